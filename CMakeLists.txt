@@ -1,0 +1,81 @@
+cmake_minimum_required(VERSION 3.18)
+project(mpic VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(MPIC_BUILD_PYTHON "Build the nanobind Python module" ON)
+option(MPIC_BUILD_TESTS "Build the GoogleTest suite and the C++ examples" ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+# Dependencies come from the PyPI wheels (cmeel prefix) or the system.
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(pinocchio REQUIRED)
+find_package(qpOASES REQUIRED)
+find_package(eiquadprog REQUIRED)
+find_package(proxsuite REQUIRED)
+
+set(MPIC_CORE_SOURCES_REL
+  src/errors.cpp
+  src/parameters.cpp
+  src/robot_model.cpp
+  src/impedance.cpp
+  src/mpic.cpp
+  src/qp_qpoases.cpp
+  src/qp_eiquadprog.cpp
+  src/qp_proxsuite.cpp)
+list(TRANSFORM MPIC_CORE_SOURCES_REL PREPEND "${CMAKE_CURRENT_SOURCE_DIR}/" OUTPUT_VARIABLE MPIC_CORE_SOURCES)
+set(MPIC_SOURCE_DIR "${CMAKE_CURRENT_SOURCE_DIR}")
+
+function(mpic_add_core name)
+  add_library(${name} STATIC ${MPIC_CORE_SOURCES})
+  target_include_directories(${name} PUBLIC
+    $<BUILD_INTERFACE:${MPIC_SOURCE_DIR}/include>
+    PRIVATE ${qpOASES_INCLUDE_DIR})
+  target_compile_options(${name} PRIVATE -Wall -Wextra)
+  target_link_libraries(${name}
+    PUBLIC Eigen3::Eigen
+    PRIVATE pinocchio::pinocchio_parsers ${qpOASES_LIBRARY} eiquadprog::eiquadprog proxsuite::proxsuite)
+endfunction()
+
+# The core, as shipped.
+mpic_add_core(mpic_core)
+
+# Shared libraries of the wheels live in the cmeel prefix's lib/.
+set(MPIC_DEP_LIBDIR "${qpOASES_LIBRARY_DIR}")
+get_filename_component(MPIC_CMEEL_PREFIX "${qpOASES_LIBRARY_DIR}/.." ABSOLUTE)
+set(MPIC_UR5_URDF "${MPIC_CMEEL_PREFIX}/share/example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"
+    CACHE FILEPATH "UR5 URDF used by the C++ tests and examples")
+
+if(MPIC_BUILD_PYTHON)
+  find_package(Python 3.9 COMPONENTS Interpreter Development.Module REQUIRED)
+  execute_process(COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
+                  OUTPUT_STRIP_TRAILING_WHITESPACE OUTPUT_VARIABLE nanobind_ROOT)
+  find_package(nanobind CONFIG REQUIRED)
+  nanobind_add_module(_core NB_STATIC
+    bindings/python/module.cpp
+    bindings/python/expose_parameters.cpp
+    bindings/python/expose_robot_model.cpp
+    bindings/python/expose_impedance.cpp
+    bindings/python/expose_mpic.cpp)
+  target_link_libraries(_core PRIVATE mpic_core)
+  # Installed as site-packages/mpic/_core*.so next to site-packages/cmeel.prefix/lib.
+  set_target_properties(_core PROPERTIES
+    INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib;${MPIC_DEP_LIBDIR}"
+    BUILD_WITH_INSTALL_RPATH ON)
+  install(TARGETS _core LIBRARY DESTINATION mpic)
+endif()
+
+if(MPIC_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests/cpp)
+  add_subdirectory(examples)
+endif()

@@ -1,0 +1,56 @@
+# make demo — install everything into .venv and run the main job
+# make test — install everything into .venv and run the C++ and Python tests
+SHELL := /bin/bash
+VENV ?= .venv
+PY := $(VENV)/bin/python
+JOBS ?= 2
+export CMAKE_BUILD_PARALLEL_LEVEL := $(JOBS)
+export CMAKE_GENERATOR := Ninja
+CMEEL_PREFIX = $(shell $(PY) -c "import cmeel, pathlib; print(pathlib.Path(cmeel.__file__).resolve().parent.parent / 'cmeel.prefix')")
+
+.PHONY: demo test install sysdeps cpp-test py-test lint format bench clean
+
+demo: install
+	$(PY) examples/01_mpic_step.py
+
+test: install cpp-test py-test
+
+# Debian packages the build needs (the machine is root-capable; CI starts from a bare image).
+sysdeps: .make/sysdeps
+.make/sysdeps:
+	@missing=""; for p in cmake ninja-build g++ libgtest-dev ccache clang-format python3-venv; do \
+	  dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -n "$$missing" ]; then echo "installing:$$missing"; apt-get update -qq && apt-get install -y -qq $$missing; fi
+	@mkdir -p .make && touch $@
+
+$(VENV)/.deps: requirements-build.txt | sysdeps
+	python3 -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -r requirements-build.txt
+	@touch $@
+
+install: $(VENV)/.deps
+	$(PY) -m pip install -q --no-build-isolation --no-deps .
+
+cpp-test: $(VENV)/.deps
+	cmake -S . -B build/cpp -DMPIC_BUILD_PYTHON=OFF -DCMAKE_PREFIX_PATH="$(CMEEL_PREFIX)" > build-cpp-configure.log \
+	  || { cat build-cpp-configure.log; exit 1; }
+	cmake --build build/cpp
+	ctest --test-dir build/cpp --output-on-failure -j $(JOBS)
+
+py-test: install
+	$(PY) -m pytest -q
+
+lint: $(VENV)/.deps
+	clang-format --dry-run -Werror $$(git ls-files '*.cpp' '*.hpp')
+	$(PY) -m ruff check python tests examples benchmarks
+
+format: $(VENV)/.deps
+	clang-format -i $$(git ls-files '*.cpp' '*.hpp')
+	$(PY) -m ruff check --fix python tests examples benchmarks
+
+bench: install
+	$(PY) benchmarks/bench_mpic.py
+
+clean:
+	rm -rf build .make build-cpp-configure.log

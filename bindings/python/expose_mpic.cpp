@@ -1,0 +1,97 @@
+#include <nanobind/eigen/dense.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/string.h>
+
+#include <mpic/errors.hpp>
+#include <mpic/mpic.hpp>
+
+#include "expose.hpp"
+
+namespace nb = nanobind;
+using namespace nb::literals;
+
+namespace mpic::python {
+
+namespace {
+
+// Accepts a (3,) sample held over the horizon or an (Np, 3) preview; writes the (3, Np) column form.
+void fillHorizon(const std::string& name, const Eigen::MatrixXd& value, Eigen::Matrix3Xd& out) {
+  const long Np = out.cols();
+  if (value.size() == 3) {
+    out.colwise() = Eigen::Map<const Eigen::Vector3d>(value.data());
+  } else if (value.rows() == Np && value.cols() == 3) {
+    out = value.transpose();
+  } else {
+    detail::fail(name, "array of shape (" + std::to_string(value.rows()) + ", " + std::to_string(value.cols()) + ")",
+                 "must have shape (3,) or (Np, 3) = (" + std::to_string(Np) + ", 3)");
+  }
+}
+
+}  // namespace
+
+void exposeMpic(nb::module_& m) {
+  nb::class_<MpicInput>(m, "MpicInput", "One cycle's input; column k of each reference is prediction step k.")
+      .def(nb::init<int>(), "Np"_a = 10)
+      .def_rw("f_ext", &MpicInput::f_ext, "external force, base frame (3,) [N]")
+      .def_rw("p_d", &MpicInput::p_d, "reference position (3, Np) [m]")
+      .def_rw("v_d", &MpicInput::v_d, "reference velocity (3, Np) [m/s]")
+      .def_rw("a_d", &MpicInput::a_d, "reference acceleration (3, Np) [m/s²]")
+      .def("hold_reference", &MpicInput::holdReference, "p"_a, "v"_a, "a"_a);
+
+  nb::class_<SolverInfo>(m, "SolverInfo", "Diagnostics of one update.")
+      .def_ro("iterations", &SolverInfo::iterations)
+      .def_ro("solve_time_us", &SolverInfo::solve_time_us, "wall time of the update [µs]")
+      .def_ro("solver_skipped", &SolverInfo::solver_skipped)
+      .def_ro("used_soft", &SolverInfo::used_soft)
+      .def_ro("active_constraints", &SolverInfo::active_constraints)
+      .def_ro("command_excess", &SolverInfo::command_excess, "largest bound excess of the command [m or m/s]")
+      .def_ro("plan_excess", &SolverInfo::plan_excess, "largest bound excess over steps 1…Np")
+      .def_ro("residual_norm", &SolverInfo::residual_norm, "‖r‖ of the applied plan [m/s²]");
+
+  nb::class_<MpicOutput>(m, "MpicOutput", "Command, status, diagnostics and the predicted plan.")
+      .def(nb::init<int>(), "Np"_a = 10)
+      .def_ro("command", &MpicOutput::command)
+      .def_ro("status", &MpicOutput::status)
+      .def_ro("info", &MpicOutput::info)
+      .def_ro("planned_p", &MpicOutput::planned_p, "p_c at steps 1…Np (3, Np) [m]")
+      .def_ro("planned_v", &MpicOutput::planned_v, "v_c at steps 1…Np (3, Np) [m/s]")
+      .def_ro("planned_a", &MpicOutput::planned_a, "a_c at steps 0…Np-1 (3, Np) [m/s²]");
+
+  nb::class_<Mpic>(m, "Mpic",
+                   "Model predictive impedance controller: condensed QP in Δu over Np steps with hard bounds on "
+                   "the predicted command (Wang et al. 2025, Sec. 3).")
+      .def(nb::init<const MpicParameters&>(), "params"_a)
+      .def("reset", &Mpic::reset, "p_c"_a, "v_c"_a = Eigen::Vector3d::Zero(), "a_prev"_a = Eigen::Vector3d::Zero(),
+           "start from a commanded state, normally the measured TCP")
+      .def("update", &Mpic::update, "input"_a, "output"_a, "one real-time cycle into a preallocated output")
+      .def(
+          "step",
+          [](Mpic& mpc, const Eigen::Vector3d& f_ext, const Eigen::MatrixXd& p_d, nb::object v_d, nb::object a_d) {
+            MpicInput in = mpc.makeInput();
+            in.f_ext = f_ext;
+            fillHorizon("p_d", p_d, in.p_d);
+            in.v_d.setZero();
+            in.a_d.setZero();
+            if (!v_d.is_none()) fillHorizon("v_d", nb::cast<Eigen::MatrixXd>(v_d), in.v_d);
+            if (!a_d.is_none()) fillHorizon("a_d", nb::cast<Eigen::MatrixXd>(a_d), in.a_d);
+            MpicOutput out = mpc.makeOutput();
+            mpc.update(in, out);
+            return out;
+          },
+          "f_ext"_a, "p_d"_a, "v_d"_a = nb::none(), "a_d"_a = nb::none(),
+          "Convenience cycle: references as (3,) held over the horizon or (Np, 3); returns MpicOutput.")
+      .def_prop_ro("parameters", &Mpic::parameters)
+      .def_prop_ro("command", &Mpic::command)
+      .def_prop_ro("horizon", &Mpic::horizon)
+      .def("make_input", &Mpic::makeInput)
+      .def("make_output", &Mpic::makeOutput)
+      .def_prop_ro("hessian", &Mpic::hessian, "H of ½ Δuᵀ H Δu + gᵀ Δu (3Np, 3Np)")
+      .def_prop_ro("gradient", &Mpic::gradient, "g of the last update (3Np,)")
+      .def_prop_ro("constraint_matrix", &Mpic::constraintMatrix, "A, unit rows (m, 3Np)")
+      .def_prop_ro("constraint_lower", &Mpic::constraintLower, "(m,)")
+      .def_prop_ro("constraint_upper", &Mpic::constraintUpper, "(m,)")
+      .def_prop_ro("residual_matrix", &Mpic::residualMatrix, "T of r = T Δu + r0 (3Np, 3Np)")
+      .def_prop_ro("residual_offset", &Mpic::residualOffset, "r0 of the last update (3Np,)");
+}
+
+}  // namespace mpic::python

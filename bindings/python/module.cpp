@@ -1,0 +1,14 @@
+#include <mpic/errors.hpp>
+
+#include "expose.hpp"
+
+namespace nb = nanobind;
+
+NB_MODULE(_core, m) {
+  m.doc() = "mpic: model predictive impedance control with ADRC (C++ core)";
+  nb::exception<mpic::MpicError>(m, "MpicError", PyExc_ValueError);
+  mpic::python::exposeParameters(m);
+  mpic::python::exposeRobotModel(m);
+  mpic::python::exposeImpedance(m);
+  mpic::python::exposeMpic(m);
+}

@@ -1,0 +1,21 @@
+// The one exception type of the library: thrown only while configuring, never on the real-time path.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+namespace mpic {
+
+/// Raised by configuration and validation. The message names the field, the value and what is allowed.
+class MpicError : public std::invalid_argument {
+ public:
+  explicit MpicError(const std::string& what) : std::invalid_argument(what) {}
+};
+
+namespace detail {
+/// "field = value: must be allowed", the common shape of every validation message.
+[[noreturn]] void fail(const std::string& field, double value, const std::string& allowed);
+[[noreturn]] void fail(const std::string& field, const std::string& value, const std::string& allowed);
+}  // namespace detail
+
+}  // namespace mpic

@@ -1,0 +1,125 @@
+// MPIC: the impedance law as the cost of a condensed QP in Δu over Np steps, with hard bounds on
+// the predicted commanded position and velocity (spec §4-5; Wang et al. 2025, Sec. 3).
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <vector>
+
+#include "mpic/impedance.hpp"
+#include "mpic/parameters.hpp"
+#include "mpic/status.hpp"
+
+namespace mpic {
+
+class QpSolver;
+
+/// One cycle's input. Column k of the reference is the reference at prediction step k (k = 0 is now).
+struct MpicInput {
+  Eigen::Vector3d f_ext = Eigen::Vector3d::Zero();  //!< external force, base frame [N]
+  Eigen::Matrix3Xd p_d;                             //!< reference position over the horizon (3, Np) [m]
+  Eigen::Matrix3Xd v_d;                             //!< reference velocity (3, Np) [m/s]
+  Eigen::Matrix3Xd a_d;                             //!< reference acceleration (3, Np) [m/s²]
+
+  explicit MpicInput(int Np = 10);
+  /// Fills every step with the same reference sample.
+  void holdReference(const Eigen::Vector3d& p, const Eigen::Vector3d& v, const Eigen::Vector3d& a);
+};
+
+/// Diagnostics of one update (proxsuite `Info`-like).
+struct SolverInfo {
+  int iterations = 0;             //!< solver iterations (active-set changes for qpOASES/eiquadprog)
+  double solve_time_us = 0.0;     //!< wall time of the whole update [µs]
+  bool solver_skipped = false;    //!< IC optimum was feasible; no QP solved
+  bool used_soft = false;         //!< the exact-penalty problem was solved
+  int active_constraints = 0;     //!< rows at their bound in the applied plan (tolerance 1e-9)
+  double command_excess = 0.0;    //!< largest bound excess of the command sent (p_c, v_c) [m or m/s]
+  double plan_excess = 0.0;       //!< largest bound excess over the predicted plan, steps 1…Np
+  double residual_norm = 0.0;     //!< ‖r‖ of the applied plan: 0 when it is exactly IC [m/s²]
+};
+
+struct MpicOutput {
+  CartesianCommand command;  //!< p_c, v_c after this cycle and the a_c that produced them
+  Status status = Status::NotReset;
+  SolverInfo info;
+  Eigen::Matrix3Xd planned_p;  //!< predicted p_c at steps 1…Np (3, Np) [m]
+  Eigen::Matrix3Xd planned_v;  //!< predicted v_c at steps 1…Np (3, Np) [m/s]
+  Eigen::Matrix3Xd planned_a;  //!< planned a_c at steps 0…Np-1 (3, Np) [m/s²]
+
+  explicit MpicOutput(int Np = 10);
+};
+
+/// The model predictive impedance controller. Sizes, the Hessian and its factorisation and the
+/// constraint matrix are fixed at construction; update() fills only the linear term and the bounds,
+/// allocates nothing and never throws.
+class Mpic {
+ public:
+  explicit Mpic(const MpicParameters& params);  // validates, throws MpicError
+  ~Mpic();
+  Mpic(const Mpic&) = delete;
+  Mpic& operator=(const Mpic&) = delete;
+
+  /// Starts from a commanded state, normally the measured TCP; a_prev is u_{-1} (Eq. 23).
+  void reset(const Eigen::Vector3d& p_c, const Eigen::Vector3d& v_c = Eigen::Vector3d::Zero(),
+             const Eigen::Vector3d& a_prev = Eigen::Vector3d::Zero());
+  Status update(const MpicInput& in, MpicOutput& out);
+
+  const MpicParameters& parameters() const { return params_; }
+  const ImpedanceModel& model() const { return model_; }
+  const CartesianCommand& command() const { return state_; }
+  int horizon() const { return params_.Np; }
+  MpicInput makeInput() const { return MpicInput(params_.Np); }
+  MpicOutput makeOutput() const { return MpicOutput(params_.Np); }
+
+  // The condensed QP, for inspection and cross-checks: min ½ Δuᵀ H Δu + gᵀ Δu, lower <= A Δu <= upper.
+  // Rows of A are scaled to unit norm; g and the bounds are those of the last update.
+  const Eigen::MatrixXd& hessian() const { return H_; }
+  const Eigen::VectorXd& gradient() const { return g_; }
+  const Eigen::MatrixXd& constraintMatrix() const { return A_; }
+  const Eigen::VectorXd& constraintLower() const { return lbA_; }
+  const Eigen::VectorXd& constraintUpper() const { return ubA_; }
+  /// Residual map r = T Δu + r0 of the last update (Sec. 3.1).
+  const Eigen::MatrixXd& residualMatrix() const { return T_; }
+  const Eigen::VectorXd& residualOffset() const { return r0_; }
+
+ private:
+  struct Row {  // one constraint row of the prediction: weights on p_k or v_k, and its limits
+    int step;            // prediction step k = 1…Np
+    bool velocity;       // constrains v_k rather than p_k
+    Eigen::Vector3d w;   // w·p_k (or w·v_k) ∈ [lo, hi]
+    double lo, hi;       // physical limits [m] or [m/s], ±inf allowed
+    double scale;        // 1/‖row of A‖
+  };
+
+  void buildCondensedProblem();
+  void fillLinearTerms();
+  void fillSoftBounds();
+  void applyPlan(const Eigen::VectorXd& du, MpicOutput& out);
+  /// Every row within `tolerance` [m or m/s] of its bounds.
+  bool planIsFeasible(const Eigen::VectorXd& du, double tolerance) const;
+
+  MpicParameters params_;
+  ImpedanceModel model_;
+  int n_;  // 3 Np decision variables
+  int m_;  // constraint rows
+
+  std::vector<Row> rows_;
+  std::vector<int> soft_rows_;  // rows that get a slack in the soft problem (position, half-space)
+  Eigen::MatrixXd T_, Tinv_, TtR_, H_, A_, Ap_, Av_;  // Ap_, Av_: p_k, v_k of Δu per axis (Np, Np)
+  Eigen::VectorXd cp_u_, cp_v_;  // p_k offset coefficients on u_{-1} and v0, per step (Np)
+  Eigen::VectorXd w_;            // G 1: residual coefficient of u_{-1} per step (per axis, 3 Np)
+  Eigen::VectorXd g_, r0_, lbA_, ubA_, du_, free_lb_, free_ub_;
+  Eigen::VectorXd soft_g_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, soft_x_;
+  Eigen::Matrix3Xd plan_u_;  // applied plan of absolute inputs, for the fallback
+  int plan_valid_steps_ = 0;
+
+  std::unique_ptr<QpSolver> hard_, soft_;
+
+  CartesianCommand state_;
+  Eigen::Vector3d last_f_;
+  Eigen::Matrix3Xd last_pd_, last_vd_, last_ad_;
+  bool reset_ = false;
+  double lambda_max_R_ = 1.0;
+};
+
+}  // namespace mpic

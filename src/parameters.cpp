@@ -1,0 +1,119 @@
+#include "mpic/parameters.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+
+#include "mpic/errors.hpp"
+
+namespace mpic {
+
+using detail::fail;
+
+namespace {
+
+std::string idx(const std::string& field, int i) { return field + "[" + std::to_string(i) + "]"; }
+
+void positiveFinite(const std::string& field, const Eigen::Vector3d& v, const std::string& unit) {
+  for (int i = 0; i < 3; ++i)
+    if (!(std::isfinite(v[i]) && v[i] > 0.0))
+      fail(idx(field, i), v[i], "must be finite and > 0 " + unit);
+}
+
+void orderedBounds(const std::string& lo_name, const Eigen::Vector3d& lo, const std::string& hi_name,
+                   const Eigen::Vector3d& hi) {
+  for (int i = 0; i < 3; ++i) {
+    if (std::isnan(lo[i]) || lo[i] == kInf) fail(idx(lo_name, i), lo[i], "must be a number below +inf");
+    if (std::isnan(hi[i]) || hi[i] == -kInf) fail(idx(hi_name, i), hi[i], "must be a number above -inf");
+    if (lo[i] > hi[i])
+      fail(idx(lo_name, i), lo[i],
+           "must be <= " + idx(hi_name, i) + " = " + std::to_string(hi[i]) + " (lower bound above upper)");
+  }
+}
+
+}  // namespace
+
+void ImpedanceParameters::validate(const std::string& prefix) const {
+  positiveFinite(prefix + ".M", M, "[kg]");
+  positiveFinite(prefix + ".D", D, "[N s/m]");
+  positiveFinite(prefix + ".K", K, "[N/m]");
+  if (!(std::isfinite(Ts) && Ts > 0.0)) fail(prefix + ".Ts", Ts, "must be finite and > 0 [s]");
+  if (Ts > 1.0) fail(prefix + ".Ts", Ts, "must be <= 1 s (a control period)");
+}
+
+int ConstraintParameters::rowsPerStep() const {
+  int rows = static_cast<int>(halfspaces.size());
+  for (int i = 0; i < 3; ++i) {
+    if (std::isfinite(position_lower[i]) || std::isfinite(position_upper[i])) ++rows;
+    if (std::isfinite(velocity_lower[i]) || std::isfinite(velocity_upper[i])) ++rows;
+  }
+  return rows;
+}
+
+void ConstraintParameters::validate(const std::string& prefix) const {
+  orderedBounds(prefix + ".position_lower", position_lower, prefix + ".position_upper", position_upper);
+  orderedBounds(prefix + ".velocity_lower", velocity_lower, prefix + ".velocity_upper", velocity_upper);
+  for (std::size_t j = 0; j < halfspaces.size(); ++j) {
+    const std::string f = prefix + ".halfspaces[" + std::to_string(j) + "]";
+    const HalfSpace& h = halfspaces[j];
+    for (int i = 0; i < 3; ++i)
+      if (!std::isfinite(h.n[i])) fail(idx(f + ".n", i), h.n[i], "must be finite");
+    if (!(h.n.norm() > 1e-12)) fail(f + ".n", h.n.norm(), "norm must be > 0 (a direction)");
+    if (!std::isfinite(h.d)) fail(f + ".d", h.d, "must be finite [m]");
+  }
+}
+
+void SolverParameters::validate(const std::string& prefix) const {
+  if (max_iterations < 1) fail(prefix + ".max_iterations", max_iterations, "must be >= 1");
+  if (!(std::isfinite(tolerance) && tolerance > 0.0 && tolerance < 1.0))
+    fail(prefix + ".tolerance", tolerance, "must be in (0, 1)");
+  if (!(std::isfinite(soft_penalty) && soft_penalty > 0.0))
+    fail(prefix + ".soft_penalty", soft_penalty, "must be finite and > 0");
+}
+
+void MpicParameters::validate() const {
+  impedance.validate("impedance");
+  if (Np < 1) fail("Np", Np, "must be >= 1 (prediction steps)");
+  if (Np > 200) fail("Np", Np, "must be <= 200 (the dense QP grows as (3 Np)^2)");
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      if (!std::isfinite(R(i, j)))
+        fail("R[" + std::to_string(i) + "][" + std::to_string(j) + "]", R(i, j), "must be finite");
+  if ((R - R.transpose()).cwiseAbs().maxCoeff() > 1e-12 * (1.0 + R.cwiseAbs().maxCoeff()))
+    fail("R", (R - R.transpose()).cwiseAbs().maxCoeff(), "must be symmetric (asymmetry shown)");
+  const double lmin = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(R).eigenvalues().minCoeff();
+  if (!(lmin > 0.0)) fail("R", lmin, "must be positive definite (smallest eigenvalue shown) [s^4/m^2]");
+  constraints.validate("constraints");
+  solver.validate("solver");
+}
+
+const char* toString(Discretization d) {
+  switch (d) {
+    case Discretization::ZeroOrderHold: return "zoh";
+    case Discretization::ForwardEuler: return "forward_euler";
+    case Discretization::SemiImplicitEuler: return "semi_implicit_euler";
+  }
+  return "?";
+}
+
+const char* toString(QpBackend b) {
+  switch (b) {
+    case QpBackend::qpOASES: return "qpoases";
+    case QpBackend::Eiquadprog: return "eiquadprog";
+    case QpBackend::ProxQP: return "proxqp";
+  }
+  return "?";
+}
+
+Discretization discretizationFromString(const std::string& s) {
+  for (auto d : {Discretization::ZeroOrderHold, Discretization::ForwardEuler, Discretization::SemiImplicitEuler})
+    if (s == toString(d)) return d;
+  fail("impedance.discretization", "'" + s + "'", "must be one of zoh, forward_euler, semi_implicit_euler");
+}
+
+QpBackend qpBackendFromString(const std::string& s) {
+  for (auto b : {QpBackend::qpOASES, QpBackend::Eiquadprog, QpBackend::ProxQP})
+    if (s == toString(b)) return b;
+  fail("solver.backend", "'" + s + "'", "must be one of qpoases, eiquadprog, proxqp");
+}
+
+}  // namespace mpic

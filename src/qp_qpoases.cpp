@@ -1,0 +1,85 @@
+// qpOASES backend: online active set, hot-started each cycle from the previous working set.
+#include <Eigen/Cholesky>
+#include <qpOASES.hpp>
+
+#include "qp_solver.hpp"
+
+namespace mpic {
+namespace {
+
+using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+void finite(const Eigen::VectorXd& in, Eigen::VectorXd& out) {
+  out = in.cwiseMax(-kQpInfinity).cwiseMin(kQpInfinity);
+}
+
+class QpOasesSolver final : public QpSolver {
+ public:
+  QpOasesSolver(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A, const SolverParameters& s)
+      : H_(H), A_(A), qp_(static_cast<int>(H.rows()), static_cast<int>(A.rows()), qpOASES::HST_POSDEF),
+        max_wsr_(s.max_iterations), warm_(s.warm_start) {
+    // qpOASES keeps shallow copies of H and A: they live here. Its initial factor is computed once.
+    const Eigen::LLT<Eigen::MatrixXd> llt(H);
+    Rchol_ = llt.matrixU();
+    qpOASES::Options options;
+    options.printLevel = qpOASES::PL_NONE;
+    options.enableRegularisation = qpOASES::BT_FALSE;  // H is positive definite by construction
+    qp_.setOptions(options);
+    lb_.resize(H.rows());
+    ub_.resize(H.rows());
+    lbA_.resize(A.rows());
+    ubA_.resize(A.rows());
+    x_.resize(H.rows());
+  }
+
+  QpResult solve(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
+                 const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x) override {
+    finite(lb, lb_);
+    finite(ub, ub_);
+    finite(lbA, lbA_);
+    finite(ubA, ubA_);
+    qpOASES::int_t nwsr = max_wsr_;
+    qpOASES::returnValue rv;
+    if (initialised_ && warm_) {
+      rv = qp_.hotstart(g.data(), lb_.data(), ub_.data(), lbA_.data(), ubA_.data(), nwsr);
+    } else {
+      rv = qp_.init(H_.data(), g.data(), A_.data(), lb_.data(), ub_.data(), lbA_.data(), ubA_.data(), nwsr,
+                    nullptr, nullptr, nullptr, nullptr, nullptr, Rchol_.data());
+    }
+    QpResult res;
+    res.iterations = static_cast<int>(nwsr);
+    if (rv == qpOASES::SUCCESSFUL_RETURN) {
+      qp_.getPrimalSolution(x_.data());
+      x = x_;
+      initialised_ = true;
+      res.outcome = QpOutcome::Solved;
+      return res;
+    }
+    initialised_ = false;  // a failed homotopy leaves no usable working set: start afresh next time
+    if (rv == qpOASES::RET_MAX_NWSR_REACHED)
+      res.outcome = QpOutcome::MaxIterations;
+    else if (qp_.isInfeasible() || rv == qpOASES::RET_INIT_FAILED_INFEASIBILITY ||
+             rv == qpOASES::RET_HOTSTART_STOPPED_INFEASIBILITY || rv == qpOASES::RET_QP_INFEASIBLE)
+      res.outcome = QpOutcome::Infeasible;
+    else
+      res.outcome = QpOutcome::Failed;
+    return res;
+  }
+
+ private:
+  RowMajor H_, A_, Rchol_;
+  qpOASES::QProblem qp_;
+  int max_wsr_;
+  bool warm_;
+  bool initialised_ = false;
+  Eigen::VectorXd lb_, ub_, lbA_, ubA_, x_;
+};
+
+}  // namespace
+
+std::unique_ptr<QpSolver> makeQpOases(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A,
+                                      const SolverParameters& settings) {
+  return std::make_unique<QpOasesSolver>(H, A, settings);
+}
+
+}  // namespace mpic

@@ -1,0 +1,54 @@
+// Internal: one interface over the QP backends. The Hessian H and the row matrix A are fixed at
+// construction; each solve takes the linear term and the bounds. Entries of the bound vectors that
+// are infinite at construction stay infinite (the structure is fixed); solves allocate nothing.
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+
+#include "mpic/parameters.hpp"
+
+namespace mpic {
+
+enum class QpOutcome { Solved, Infeasible, MaxIterations, Failed };
+
+struct QpResult {
+  QpOutcome outcome = QpOutcome::Failed;
+  int iterations = 0;
+};
+
+/// min ½ xᵀ H x + gᵀ x  s.t.  lb <= x <= ub,  lbA <= A x <= ubA
+class QpSolver {
+ public:
+  virtual ~QpSolver() = default;
+  virtual QpResult solve(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
+                         const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x) = 0;
+};
+
+/// Finite stand-in for ±inf where a backend wants one (qpOASES' INFTY).
+constexpr double kQpInfinity = 1e20;
+
+std::unique_ptr<QpSolver> makeQpOases(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A,
+                                      const SolverParameters& settings);
+std::unique_ptr<QpSolver> makeEiquadprog(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A,
+                                         const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
+                                         const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA,
+                                         const SolverParameters& settings);
+std::unique_ptr<QpSolver> makeProxQp(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A,
+                                     const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
+                                     const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA,
+                                     const SolverParameters& settings);
+
+inline std::unique_ptr<QpSolver> makeQpSolver(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A,
+                                              const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
+                                              const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA,
+                                              const SolverParameters& settings) {
+  switch (settings.backend) {
+    case QpBackend::qpOASES: return makeQpOases(H, A, settings);
+    case QpBackend::Eiquadprog: return makeEiquadprog(H, A, lb, ub, lbA, ubA, settings);
+    case QpBackend::ProxQP: return makeProxQp(H, A, lb, ub, lbA, ubA, settings);
+  }
+  return nullptr;
+}
+
+}  // namespace mpic

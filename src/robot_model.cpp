@@ -1,0 +1,132 @@
+// The only translation unit that includes Pinocchio: its headers are heavy to compile.
+#include "mpic/robot_model.hpp"
+
+#include <fstream>
+#include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/multibody.hpp>
+#include <pinocchio/parsers/urdf.hpp>
+
+#include "mpic/errors.hpp"
+
+namespace mpic {
+
+struct RobotModel::Impl {
+  std::string urdf_path;
+  std::string tool_frame;
+  pinocchio::Model model;
+  pinocchio::Data data;
+  pinocchio::FrameIndex tool_id = 0;
+  Matrix6d M = Matrix6d::Zero();
+  Matrix6d J = Matrix6d::Zero();
+  Vector6d nle = Vector6d::Zero();
+  Vector6d g = Vector6d::Zero();
+  Vector6d qdd = Vector6d::Zero();
+  Eigen::VectorXd qx, vx, tx;  // dynamic-size views Pinocchio's API takes, sized once
+
+  Impl(const std::string& path, const std::string& frame) : urdf_path(path), tool_frame(frame) {
+    if (!std::ifstream(path).good()) detail::fail("urdf_path", "'" + path + "'", "must name a readable URDF file");
+    try {
+      pinocchio::urdf::buildModel(path, model);
+    } catch (const std::exception& e) {
+      detail::fail("urdf_path", "'" + path + "'", std::string("must be a valid URDF (") + e.what() + ")");
+    }
+    if (model.nq != kDof || model.nv != kDof)
+      detail::fail("urdf_path", "'" + path + "'",
+                   "must describe 6 revolute or prismatic joints (has nq = " + std::to_string(model.nq) +
+                       ", nv = " + std::to_string(model.nv) + ")");
+    if (!model.existFrame(frame)) {
+      std::string names;
+      for (const auto& f : model.frames)
+        if (f.type == pinocchio::BODY || f.type == pinocchio::FIXED_JOINT || f.type == pinocchio::OP_FRAME)
+          names += (names.empty() ? "" : ", ") + f.name;
+      detail::fail("tool_frame", "'" + frame + "'", "must be a frame of the URDF: one of " + names);
+    }
+    tool_id = model.getFrameId(frame);
+    data = pinocchio::Data(model);
+    qx.setZero(kDof);
+    vx.setZero(kDof);
+    tx.setZero(kDof);
+  }
+};
+
+RobotModel::RobotModel(const std::string& urdf_path, const std::string& tool_frame)
+    : impl_(std::make_unique<Impl>(urdf_path, tool_frame)) {}
+RobotModel::~RobotModel() = default;
+RobotModel::RobotModel(const RobotModel& other) : impl_(std::make_unique<Impl>(*other.impl_)) {}
+
+const std::string& RobotModel::urdfPath() const { return impl_->urdf_path; }
+const std::string& RobotModel::toolFrame() const { return impl_->tool_frame; }
+Vector6d RobotModel::positionLower() const { return impl_->model.lowerPositionLimit; }
+Vector6d RobotModel::positionUpper() const { return impl_->model.upperPositionLimit; }
+Vector6d RobotModel::effortLimit() const { return impl_->model.effortLimit; }
+Vector6d RobotModel::velocityLimit() const { return impl_->model.velocityLimit; }
+
+void RobotModel::addToolPayload(double mass, const Eigen::Vector3d& com) {
+  if (!(std::isfinite(mass) && mass >= 0.0)) detail::fail("payload.mass", mass, "must be finite and >= 0 [kg]");
+  for (int i = 0; i < 3; ++i)
+    if (!std::isfinite(com[i])) detail::fail("payload.com[" + std::to_string(i) + "]", com[i], "must be finite [m]");
+  auto& m = impl_->model;
+  const auto& frame = m.frames[impl_->tool_id];
+  const pinocchio::SE3 placement = frame.placement * pinocchio::SE3(Eigen::Matrix3d::Identity(), com);
+  const pinocchio::Inertia point(mass, placement.translation(), Eigen::Matrix3d::Zero());
+  m.inertias[frame.parentJoint] += point;
+  impl_->data = pinocchio::Data(m);
+}
+
+const Matrix6d& RobotModel::massMatrix(const Vector6d& q) {
+  auto& s = *impl_;
+  s.qx = q;
+  pinocchio::crba(s.model, s.data, s.qx);
+  s.M = s.data.M.selfadjointView<Eigen::Upper>();
+  return s.M;
+}
+
+const Vector6d& RobotModel::nonlinearEffects(const Vector6d& q, const Vector6d& v) {
+  auto& s = *impl_;
+  s.qx = q;
+  s.vx = v;
+  s.nle = pinocchio::nonLinearEffects(s.model, s.data, s.qx, s.vx);
+  return s.nle;
+}
+
+const Vector6d& RobotModel::gravity(const Vector6d& q) {
+  auto& s = *impl_;
+  s.qx = q;
+  s.g = pinocchio::computeGeneralizedGravity(s.model, s.data, s.qx);
+  return s.g;
+}
+
+const Matrix6d& RobotModel::jacobian(const Vector6d& q) {
+  auto& s = *impl_;
+  s.qx = q;
+  pinocchio::computeJointJacobians(s.model, s.data, s.qx);
+  pinocchio::updateFramePlacements(s.model, s.data);
+  s.J.setZero();  // getFrameJacobian only writes the columns of the supporting joints
+  pinocchio::getFrameJacobian(s.model, s.data, s.tool_id, pinocchio::LOCAL_WORLD_ALIGNED, s.J);
+  return s.J;
+}
+
+void RobotModel::forwardKinematics(const Vector6d& q, Eigen::Vector3d& position, Eigen::Matrix3d& rotation) {
+  auto& s = *impl_;
+  s.qx = q;
+  pinocchio::framesForwardKinematics(s.model, s.data, s.qx);
+  const auto& placement = s.data.oMf[s.tool_id];
+  position = placement.translation();
+  rotation = placement.rotation();
+}
+
+const Vector6d& RobotModel::forwardDynamics(const Vector6d& q, const Vector6d& v, const Vector6d& tau) {
+  auto& s = *impl_;
+  s.qx = q;
+  s.vx = v;
+  s.tx = tau;
+  s.qdd = pinocchio::aba(s.model, s.data, s.qx, s.vx, s.tx);
+  return s.qdd;
+}
+
+}  // namespace mpic

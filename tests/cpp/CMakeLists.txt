@@ -1,0 +1,22 @@
+find_package(GTest REQUIRED)
+add_executable(mpic_tests
+  test_parameters.cpp
+  test_impedance.cpp
+  test_mpic.cpp
+  test_robot_model.cpp)
+target_link_libraries(mpic_tests PRIVATE mpic_core GTest::gtest_main)
+target_compile_definitions(mpic_tests PRIVATE MPIC_UR5_URDF="${MPIC_UR5_URDF}")
+set_target_properties(mpic_tests PROPERTIES BUILD_RPATH "${MPIC_DEP_LIBDIR}")
+include(GoogleTest)
+gtest_discover_tests(mpic_tests DISCOVERY_TIMEOUT 60)
+
+# A second build of the core with Eigen's allocation guard compiled in and assertions on (Release
+# drops eigen_assert), so that Eigen aborts on any heap allocation inside a guarded region.
+mpic_add_core(mpic_core_checked)
+target_compile_definitions(mpic_core_checked PUBLIC EIGEN_RUNTIME_NO_MALLOC)
+target_compile_options(mpic_core_checked PUBLIC -UNDEBUG)
+add_executable(mpic_no_malloc_tests test_no_malloc.cpp)
+target_link_libraries(mpic_no_malloc_tests PRIVATE mpic_core_checked GTest::gtest_main)
+target_compile_definitions(mpic_no_malloc_tests PRIVATE MPIC_UR5_URDF="${MPIC_UR5_URDF}")
+set_target_properties(mpic_no_malloc_tests PROPERTIES BUILD_RPATH "${MPIC_DEP_LIBDIR}")
+gtest_discover_tests(mpic_no_malloc_tests DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,200 @@
+#include <gtest/gtest.h>
+
+#include <mpic/mpic.hpp>
+#include <random>
+
+namespace {
+
+using V3 = Eigen::Vector3d;
+
+V3 randomVec(std::mt19937& rng, double scale) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  return V3(u(rng), u(rng), u(rng)) * scale;
+}
+
+void randomReference(std::mt19937& rng, mpic::MpicInput& in) {
+  for (int k = 0; k < in.p_d.cols(); ++k) {
+    in.p_d.col(k) = randomVec(rng, 0.1);
+    in.v_d.col(k) = randomVec(rng, 0.05);
+    in.a_d.col(k) = randomVec(rng, 0.5);
+  }
+  in.f_ext = randomVec(rng, 20.0);
+}
+
+TEST(Mpic, UnconstrainedEqualsImpedanceControl) {
+  std::mt19937 rng(7);
+  for (auto disc : {mpic::Discretization::ZeroOrderHold, mpic::Discretization::ForwardEuler,
+                    mpic::Discretization::SemiImplicitEuler}) {
+    for (auto backend : {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::ProxQP}) {
+      mpic::MpicParameters p;
+      p.impedance.discretization = disc;
+      p.solver.backend = backend;
+      p.solver.skip_when_inactive = false;  // solve the QP even though nothing binds
+      p.constraints.position_upper = V3::Constant(1e3);  // present but never active
+      mpic::Mpic mpc(p);
+      mpic::ImpedanceController ic(p.impedance);
+      const V3 p0 = randomVec(rng, 0.1), v0 = randomVec(rng, 0.05);
+      mpc.reset(p0, v0);
+      ic.reset(p0, v0);
+      auto in = mpc.makeInput();
+      auto out = mpc.makeOutput();
+      mpic::CartesianCommand c;
+      for (int step = 0; step < 200; ++step) {
+        randomReference(rng, in);
+        mpc.update(in, out);
+        ic.update(in.f_ext, in.p_d.col(0), in.v_d.col(0), in.a_d.col(0), c);
+        ASSERT_EQ(out.status, mpic::Status::Solved);
+        ASSERT_LT((out.command.p - c.p).cwiseAbs().maxCoeff(), 1e-9) << mpic::toString(backend);
+        ASSERT_LT((out.command.v - c.v).cwiseAbs().maxCoeff(), 1e-9);
+        ASSERT_LT((out.command.a - c.a).cwiseAbs().maxCoeff(), 1e-9);
+      }
+    }
+  }
+}
+
+TEST(Mpic, SkipPathEqualsImpedanceControl) {
+  std::mt19937 rng(3);
+  mpic::MpicParameters p;
+  mpic::Mpic mpc(p);
+  mpic::ImpedanceController ic(p.impedance);
+  mpc.reset(V3::Zero());
+  ic.reset(V3::Zero());
+  auto in = mpc.makeInput();
+  auto out = mpc.makeOutput();
+  mpic::CartesianCommand c;
+  for (int step = 0; step < 100; ++step) {
+    randomReference(rng, in);
+    EXPECT_EQ(mpc.update(in, out), mpic::Status::SolvedUnconstrained);
+    ic.update(in.f_ext, in.p_d.col(0), in.v_d.col(0), in.a_d.col(0), c);
+    EXPECT_LT((out.command.p - c.p).cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_LT(out.info.residual_norm, 1e-9);
+  }
+}
+
+class ClosedLoopPush : public ::testing::TestWithParam<std::tuple<mpic::QpBackend, mpic::Discretization>> {};
+
+// A constant push drives the commanded state into the bounds for seconds: the command that leaves the
+// controller stays within every bound (IC would settle f/K = 0.04 m beyond the position bound).
+TEST_P(ClosedLoopPush, CommandRespectsEveryBound) {
+  mpic::MpicParameters p;
+  p.solver.backend = std::get<0>(GetParam());
+  p.impedance.discretization = std::get<1>(GetParam());
+  p.constraints.position_upper = V3(0.01, 0.02, mpic::kInf);
+  p.constraints.position_lower = V3(-mpic::kInf, -0.02, -0.05);
+  p.constraints.velocity_upper = V3(0.05, 0.005, 0.05);
+  p.constraints.velocity_lower = V3(-0.05, -0.005, -0.05);
+  p.constraints.halfspaces.push_back({V3(1.0, 1.0, 0.0), 0.015});
+  mpic::Mpic mpc(p);
+  mpc.reset(V3::Zero());
+  auto in = mpc.makeInput();
+  auto out = mpc.makeOutput();
+  in.holdReference(V3::Zero(), V3::Zero(), V3::Zero());
+  double worst = 0.0;
+  int solved = 0;
+  for (int step = 0; step < 3000; ++step) {  // 6 s
+    const double t = step * p.impedance.Ts;
+    in.f_ext = t < 3.0 ? V3(20.0, 15.0, -30.0) : V3(-20.0, -15.0, 10.0);
+    mpc.update(in, out);
+    ASSERT_TRUE(mpic::isSolved(out.status)) << mpic::toString(out.status) << " at step " << step;
+    solved += out.status == mpic::Status::Solved;
+    const auto& c = out.command;
+    for (int i = 0; i < 3; ++i) {
+      worst = std::max({worst, c.p[i] - p.constraints.position_upper[i], p.constraints.position_lower[i] - c.p[i],
+                        c.v[i] - p.constraints.velocity_upper[i], p.constraints.velocity_lower[i] - c.v[i]});
+    }
+    worst = std::max(worst, (c.p.x() + c.p.y() - 0.015) / std::sqrt(2.0));
+    EXPECT_LE(out.info.command_excess, 1e-9);
+  }
+  EXPECT_LE(worst, 1e-9);
+  EXPECT_GT(solved, 500);  // the constraints really were active
+  // Pushed into the x bound for seconds, the command sits on it (held there, not bouncing off).
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Backends, ClosedLoopPush,
+    ::testing::Combine(::testing::Values(mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog,
+                                         mpic::QpBackend::ProxQP),
+                       ::testing::Values(mpic::Discretization::ZeroOrderHold, mpic::Discretization::ForwardEuler)),
+    [](const auto& info) {
+      return std::string(mpic::toString(std::get<0>(info.param))) + "_" + mpic::toString(std::get<1>(info.param));
+    });
+
+TEST(Mpic, BackendsAgreeOnRandomConstrainedInstances) {
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 50; ++trial) {
+    mpic::MpicParameters p;
+    p.Np = 5 + trial % 10;
+    p.constraints.position_upper = V3::Constant(0.002);
+    p.constraints.position_lower = V3::Constant(-0.002);
+    p.constraints.velocity_upper = V3::Constant(0.01);
+    p.constraints.velocity_lower = V3::Constant(-0.01);
+    const V3 p0 = randomVec(rng, 0.0015), v0 = randomVec(rng, 0.005);
+    Eigen::Vector3d first;
+    std::mt19937 ref_rng(trial);
+    for (auto backend : {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::ProxQP}) {
+      p.solver.backend = backend;
+      mpic::Mpic mpc(p);
+      mpc.reset(p0, v0);
+      auto in = mpc.makeInput();
+      auto out = mpc.makeOutput();
+      std::mt19937 r = ref_rng;
+      randomReference(r, in);
+      in.f_ext *= 5.0;
+      mpc.update(in, out);
+      ASSERT_TRUE(mpic::isSolved(out.status));
+      if (backend == mpic::QpBackend::qpOASES)
+        first = out.command.a;
+      else
+        EXPECT_LT((out.command.a - first).norm(), 1e-6 * (1.0 + first.norm())) << mpic::toString(backend);
+    }
+  }
+}
+
+TEST(Mpic, InfeasibleSetYieldsSoftSolutionNotGarbage) {
+  // Start 5 mm beyond the bound with |v| <= 1 mm/s: no plan is feasible within Np steps.
+  mpic::MpicParameters p;
+  p.constraints.position_upper.x() = 0.0;
+  p.constraints.velocity_lower.x() = -0.001;
+  p.constraints.velocity_upper.x() = 0.001;
+  for (auto backend : {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::ProxQP}) {
+    p.solver.backend = backend;
+    mpic::Mpic mpc(p);
+    mpc.reset(V3(0.005, 0, 0));
+    auto in = mpc.makeInput();
+    auto out = mpc.makeOutput();
+    in.holdReference(V3(0.005, 0, 0), V3::Zero(), V3::Zero());
+    in.f_ext = V3(30, 0, 0);
+    mpc.update(in, out);
+    EXPECT_EQ(out.status, mpic::Status::SolvedSoft) << mpic::toString(backend);
+    // The least excess the model allows at step 1: move back at the velocity limit.
+    const double Ts = p.impedance.Ts;
+    EXPECT_NEAR(out.command.v.x(), -0.001, 1e-9);
+    EXPECT_NEAR(out.command.p.x(), 0.005 - 0.5 * Ts * 0.001, 1e-9);  // ZOH from rest to -1 mm/s
+    EXPECT_NEAR(out.info.command_excess, out.command.p.x(), 1e-9);
+  }
+}
+
+TEST(Mpic, HostileInputsGiveFiniteCommands) {
+  mpic::MpicParameters p;
+  p.constraints.position_upper.x() = 0.01;
+  mpic::Mpic mpc(p);
+  mpc.reset(V3::Zero());
+  auto in = mpc.makeInput();
+  auto out = mpc.makeOutput();
+  const double bad[] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(), 1e300};
+  for (double b : bad) {
+    in.f_ext = V3(b, 0, 0);
+    EXPECT_EQ(mpc.update(in, out), mpic::Status::InvalidInput);
+    EXPECT_TRUE(out.command.p.allFinite() && out.command.v.allFinite() && out.command.a.allFinite());
+    EXPECT_LE(out.command.p.x(), 0.01 + 1e-9);
+  }
+}
+
+TEST(Mpic, UpdateBeforeResetCommandsNothing) {
+  mpic::Mpic mpc(mpic::MpicParameters{});
+  auto in = mpc.makeInput();
+  auto out = mpc.makeOutput();
+  EXPECT_EQ(mpc.update(in, out), mpic::Status::NotReset);
+}
+
+}  // namespace

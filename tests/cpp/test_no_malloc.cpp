@@ -1,0 +1,71 @@
+// The per-cycle MPIC update allocates nothing: this binary links a build of the core with
+// EIGEN_RUNTIME_NO_MALLOC and assertions on, so Eigen aborts on an allocation while it is forbidden.
+#include <gtest/gtest.h>
+
+#include <mpic/mpic.hpp>
+#include <mpic/robot_model.hpp>
+
+namespace {
+
+struct NoMalloc {
+  NoMalloc() { Eigen::internal::set_is_malloc_allowed(false); }
+  ~NoMalloc() { Eigen::internal::set_is_malloc_allowed(true); }
+};
+
+TEST(NoMalloc, GuardIsActive) {
+  NoMalloc guard;
+  EXPECT_DEATH({ Eigen::VectorXd v(100); (void)v; }, "");
+}
+
+class MpicNoMalloc : public ::testing::TestWithParam<mpic::QpBackend> {};
+
+TEST_P(MpicNoMalloc, UpdateAllocatesNothing) {
+  mpic::MpicParameters p;
+  p.solver.backend = GetParam();
+  p.constraints.position_upper.x() = 0.005;
+  p.constraints.velocity_upper = Eigen::Vector3d::Constant(0.02);
+  p.constraints.velocity_lower = Eigen::Vector3d::Constant(-0.02);
+  mpic::Mpic mpc(p);
+  mpc.reset(Eigen::Vector3d::Zero());
+  auto in = mpc.makeInput();
+  auto out = mpc.makeOutput();
+  in.holdReference(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+  int statuses[8] = {0};
+  {
+    NoMalloc guard;
+    for (int k = 0; k < 1500; ++k) {  // free, pushed into the bounds, pushed away
+      in.f_ext = Eigen::Vector3d(k < 300 ? 0.0 : (k < 1000 ? 40.0 : -40.0), 0.0, 0.0);
+      mpc.update(in, out);
+      ++statuses[static_cast<int>(out.status)];
+    }
+    // The soft path too: jump the command past the bound.
+    mpc.reset(Eigen::Vector3d(0.02, 0, 0));
+    in.f_ext.setZero();
+    mpc.update(in, out);
+    ++statuses[static_cast<int>(out.status)];
+  }
+  EXPECT_GT(statuses[static_cast<int>(mpic::Status::Solved)], 100);
+  EXPECT_GT(statuses[static_cast<int>(mpic::Status::SolvedUnconstrained)], 100);
+  EXPECT_EQ(out.status, mpic::Status::SolvedSoft);
+}
+
+INSTANTIATE_TEST_SUITE_P(Backends, MpicNoMalloc,
+                         ::testing::Values(mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog,
+                                           mpic::QpBackend::ProxQP),
+                         [](const auto& info) { return std::string(mpic::toString(info.param)); });
+
+TEST(RobotModelNoMalloc, QueriesAllocateNothing) {
+  mpic::RobotModel robot(MPIC_UR5_URDF, "tool0");
+  mpic::Vector6d q = mpic::Vector6d::Constant(0.3), v = mpic::Vector6d::Constant(0.1);
+  Eigen::Vector3d p;
+  Eigen::Matrix3d R;
+  NoMalloc guard;
+  robot.massMatrix(q);
+  robot.nonlinearEffects(q, v);
+  robot.gravity(q);
+  robot.jacobian(q);
+  robot.forwardKinematics(q, p, R);
+  robot.forwardDynamics(q, v, v);
+}
+
+}  // namespace

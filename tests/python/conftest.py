@@ -1,0 +1,14 @@
+import numpy as np
+import pytest
+
+import mpic
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(20251212)
+
+
+@pytest.fixture(scope="session")
+def ur5():
+    return mpic.load_robot("ur5")

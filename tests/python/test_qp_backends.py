@@ -1,0 +1,70 @@
+"""Every QP backend agrees with an independent OSQP solve of the same condensed problem."""
+
+import numpy as np
+import osqp
+import pytest
+import scipy.sparse as sp
+
+import mpic
+
+BACKENDS = [mpic.QpBackend.qpoases, mpic.QpBackend.eiquadprog, mpic.QpBackend.proxqp]
+
+
+def osqp_solve(H, g, A, lo, hi):
+    solver = osqp.OSQP()
+    solver.setup(P=sp.csc_matrix(np.triu(H)), q=g, A=sp.csc_matrix(A), l=lo, u=hi, eps_abs=1e-12,
+                 eps_rel=1e-12, max_iter=200000, polish=True, verbose=False, scaling=10)
+    res = solver.solve()
+    assert res.info.status == "solved", res.info.status
+    return res.x
+
+
+def instance(rng, tight):
+    p = mpic.MpicParameters()
+    p.Np = int(rng.integers(2, 16))
+    p.impedance.M = rng.uniform(1.0, 10.0, 3)
+    p.impedance.K = rng.uniform(10.0, 1000.0, 3)
+    p.impedance.D = rng.uniform(5.0, 150.0, 3)
+    p.impedance.Ts = float(rng.choice([0.002, 0.005, 0.01]))
+    p.impedance.discretization = [mpic.Discretization.zoh, mpic.Discretization.forward_euler][int(rng.integers(2))]
+    w = 0.001 if tight else 0.01
+    p.constraints.position_upper = rng.uniform(0.5, 1.0, 3) * w
+    p.constraints.position_lower = -rng.uniform(0.5, 1.0, 3) * w
+    p.constraints.velocity_upper = rng.uniform(0.5, 1.0, 3) * w * 2
+    p.constraints.velocity_lower = -rng.uniform(0.5, 1.0, 3) * w * 2
+    p.constraints.halfspaces = [mpic.HalfSpace(rng.normal(size=3), w * 0.8)]
+    return p
+
+
+@pytest.mark.parametrize("tight", [False, True], ids=["some_active", "many_active"])
+def test_backends_match_osqp(rng, tight):
+    checked = 0
+    max_active = 0
+    for _ in range(25):
+        p = instance(rng, tight)
+        p0 = rng.uniform(-0.3, 0.3, 3) * np.asarray(p.constraints.position_upper)
+        v0 = rng.uniform(-0.3, 0.3, 3) * np.asarray(p.constraints.velocity_upper)
+        f = rng.uniform(-80, 80, 3)
+        ref = rng.uniform(-0.05, 0.05, 3)
+        reference_plan = None
+        for backend in BACKENDS:
+            p.solver.backend = backend
+            ctrl = mpic.Mpic(p)
+            ctrl.reset(p0, v0)
+            out = ctrl.step(f, ref)
+            if out.status == mpic.Status.solved_unconstrained:
+                break  # nothing binds: the IC solution, checked elsewhere
+            assert out.status == mpic.Status.solved, (backend, out.status)
+            if reference_plan is None:
+                x = osqp_solve(np.asarray(ctrl.hessian), np.asarray(ctrl.gradient),
+                               np.asarray(ctrl.constraint_matrix), np.asarray(ctrl.constraint_lower),
+                               np.asarray(ctrl.constraint_upper))
+                reference_plan = np.cumsum(x.reshape(-1, 3), axis=0)  # absolute inputs u_k (u_-1 = 0)
+            plan = np.asarray(out.planned_a).T
+            np.testing.assert_allclose(plan, reference_plan, atol=1e-6 * (1 + np.abs(reference_plan).max()),
+                                       rtol=0, err_msg=str(backend))
+            max_active = max(max_active, out.info.active_constraints)
+            checked += 1
+    assert checked >= 30
+    if tight:
+        assert max_active >= 5
