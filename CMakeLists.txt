@@ -16,7 +16,16 @@ if(CCACHE_PROGRAM)
   set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
 endif()
 
-# Dependencies come from the PyPI wheels (cmeel prefix) or the system.
+# Dependencies come from the PyPI wheels: their headers and CMake configs live under the cmeel prefix
+# of the Python environment that builds us.
+find_package(Python 3.9 COMPONENTS Interpreter REQUIRED)
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" -c
+          "import cmeel, pathlib; print(pathlib.Path(cmeel.__file__).resolve().parent.parent / 'cmeel.prefix')"
+  OUTPUT_VARIABLE MPIC_PY_CMEEL_PREFIX OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE _cmeel_rc)
+if(_cmeel_rc EQUAL 0)
+  list(APPEND CMAKE_PREFIX_PATH "${MPIC_PY_CMEEL_PREFIX}")
+endif()
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(pinocchio REQUIRED)
 find_package(qpOASES REQUIRED)

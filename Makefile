@@ -6,7 +6,6 @@ PY := $(VENV)/bin/python
 JOBS ?= 2
 export CMAKE_BUILD_PARALLEL_LEVEL := $(JOBS)
 export CMAKE_GENERATOR := Ninja
-CMEEL_PREFIX = $(shell $(PY) -c "import cmeel, pathlib; print(pathlib.Path(cmeel.__file__).resolve().parent.parent / 'cmeel.prefix')")
 
 .PHONY: demo test install sysdeps cpp-test py-test lint format bench clean
 
@@ -33,7 +32,7 @@ install: $(VENV)/.deps
 	$(PY) -m pip install -q --no-build-isolation --no-deps .
 
 cpp-test: $(VENV)/.deps
-	cmake -S . -B build/cpp -DMPIC_BUILD_PYTHON=OFF -DCMAKE_PREFIX_PATH="$(CMEEL_PREFIX)" > build-cpp-configure.log \
+	cmake -S . -B build/cpp -DMPIC_BUILD_PYTHON=OFF -DPython_EXECUTABLE="$(abspath $(PY))" > build-cpp-configure.log \
 	  || { cat build-cpp-configure.log; exit 1; }
 	cmake --build build/cpp
 	ctest --test-dir build/cpp --output-on-failure -j $(JOBS)

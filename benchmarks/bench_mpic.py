@@ -11,9 +11,8 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
-
 import mpic
+import numpy as np
 
 
 def run(backend: mpic.QpBackend, constrained: bool, cycles: int) -> np.ndarray:

@@ -16,7 +16,7 @@ int main(int argc, char** argv) {
   Eigen::Matrix3d R0;
   robot.forwardKinematics(q, p0, R0);
 
-  mpic::MpicParameters params;  // the paper's experiment values: Ts = 2 ms, Np = 10
+  mpic::MpicParameters params;                            // the paper's experiment values: Ts = 2 ms, Np = 10
   params.constraints.position_upper.x() = p0.x() + 0.01;  // a wall 1 cm ahead in +x
   mpic::Mpic mpic(params);
   mpic.reset(p0);

@@ -3,9 +3,8 @@
     python examples/01_mpic_step.py
 """
 
-import numpy as np
-
 import mpic
+import numpy as np
 
 robot = mpic.load_robot("ur5")  # example-robot-data UR5, tool frame "tool0"
 q = np.array([0.0, -1.2, 1.4, -1.77, -1.57, 0.0])

@@ -35,9 +35,9 @@ Eigen::Vector3d ImpedanceModel::acceleration(const Eigen::Vector3d& p_c, const E
                                              const Eigen::Vector3d& f_ext, const Eigen::Vector3d& p_d,
                                              const Eigen::Vector3d& v_d, const Eigen::Vector3d& a_d) const {
   // Eq. 6
-  return a_d + ((f_ext - params_.D.cwiseProduct(v_c - v_d) - params_.K.cwiseProduct(p_c - p_d)).array() /
-                params_.M.array())
-                   .matrix();
+  return a_d +
+         ((f_ext - params_.D.cwiseProduct(v_c - v_d) - params_.K.cwiseProduct(p_c - p_d)).array() / params_.M.array())
+             .matrix();
 }
 
 void ImpedanceModel::integrate(Eigen::Vector3d& p, Eigen::Vector3d& v, const Eigen::Vector3d& a) const {
@@ -86,9 +86,8 @@ void ImpedanceController::reset(const Eigen::Vector3d& p_c, const Eigen::Vector3
   reset_ = true;
 }
 
-Status ImpedanceController::update(const Eigen::Vector3d& f_ext, const Eigen::Vector3d& p_d,
-                                   const Eigen::Vector3d& v_d, const Eigen::Vector3d& a_d,
-                                   CartesianCommand& out) {
+Status ImpedanceController::update(const Eigen::Vector3d& f_ext, const Eigen::Vector3d& p_d, const Eigen::Vector3d& v_d,
+                                   const Eigen::Vector3d& a_d, CartesianCommand& out) {
   if (!reset_) {
     out = state_;
     return Status::NotReset;

@@ -122,6 +122,7 @@ void Mpic::buildCondensedProblem() {
 
   g_.setZero(n_);
   r0_.setZero(n_);
+  resid_.setZero(n_);
   du_.setZero(n_);
   lbA_.resize(m_);
   ubA_.resize(m_);
@@ -202,8 +203,8 @@ void Mpic::fillLinearTerms() {
     for (int i = 0; i < 3; ++i) {
       const double kappa = imp.K[i] / imp.M[i], delta = imp.D[i] / imp.M[i];
       const double ref = last_ad_(i, k) + kappa * last_pd_(i, k) + delta * last_vd_(i, k);
-      r0_[3 * k + i] = w_[3 * k + i] * um[i] + kappa * (p0[i] + k * Ts * v0[i]) + delta * v0[i] -
-                       last_f_[i] / imp.M[i] - ref;
+      r0_[3 * k + i] =
+          w_[3 * k + i] * um[i] + kappa * (p0[i] + k * Ts * v0[i]) + delta * v0[i] - last_f_[i] / imp.M[i] - ref;
     }
   g_.noalias() = TtR_ * r0_;
   for (int r = 0; r < m_; ++r) {
@@ -253,7 +254,9 @@ void Mpic::applyPlan(const Eigen::VectorXd& du, MpicOutput& out) {
   out.command = state_;
   out.info.plan_excess = plan_excess;
   out.info.command_excess = excessAt(params_.constraints, state_.p, state_.v);
-  out.info.residual_norm = (T_ * du + r0_).norm();
+  resid_.noalias() = T_ * du;
+  resid_ += r0_;
+  out.info.residual_norm = resid_.norm();
   int active = 0;
   for (int r = 0; r < m_; ++r) {
     const double a = A_.row(r).dot(du);
@@ -290,7 +293,8 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
     const QpResult res = hard_->solve(g_, free_lb_, free_ub_, lbA_, ubA_, du_);
     out.info.iterations = res.iterations;
     QpOutcome outcome = res.outcome;
-    if (outcome == QpOutcome::Solved && !(du_.allFinite() && planIsFeasible(du_, kFeasibleTolerance))) outcome = QpOutcome::Failed;
+    if (outcome == QpOutcome::Solved && !(du_.allFinite() && planIsFeasible(du_, kFeasibleTolerance)))
+      outcome = QpOutcome::Failed;
     status = Status::Solved;
     if (outcome != QpOutcome::Solved) {
       if (soft_ && outcome != QpOutcome::MaxIterations) {
@@ -337,13 +341,11 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
 
   // Forward Euler fixes p_1 by the current state, outside the QP: a p_1 beyond a bound means the hard set
   // was infeasible after all, and the command carries the least excess the model allows.
-  if ((status == Status::Solved || status == Status::SolvedUnconstrained) &&
-      out.info.plan_excess > kFeasibleTolerance)
+  if ((status == Status::Solved || status == Status::SolvedUnconstrained) && out.info.plan_excess > kFeasibleTolerance)
     status = Status::SolvedSoft;
   if (!valid && isSolved(status)) status = Status::InvalidInput;
   out.status = status;
-  out.info.solve_time_us =
-      std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+  out.info.solve_time_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
   return status;
 }
 

@@ -11,12 +11,13 @@ using detail::fail;
 
 namespace {
 
-std::string idx(const std::string& field, int i) { return field + "[" + std::to_string(i) + "]"; }
+std::string idx(const std::string& field, int i) {
+  return field + "[" + std::to_string(i) + "]";
+}
 
 void positiveFinite(const std::string& field, const Eigen::Vector3d& v, const std::string& unit) {
   for (int i = 0; i < 3; ++i)
-    if (!(std::isfinite(v[i]) && v[i] > 0.0))
-      fail(idx(field, i), v[i], "must be finite and > 0 " + unit);
+    if (!(std::isfinite(v[i]) && v[i] > 0.0)) fail(idx(field, i), v[i], "must be finite and > 0 " + unit);
 }
 
 void orderedBounds(const std::string& lo_name, const Eigen::Vector3d& lo, const std::string& hi_name,
@@ -26,7 +27,7 @@ void orderedBounds(const std::string& lo_name, const Eigen::Vector3d& lo, const 
     if (std::isnan(hi[i]) || hi[i] == -kInf) fail(idx(hi_name, i), hi[i], "must be a number above -inf");
     if (lo[i] > hi[i])
       fail(idx(lo_name, i), lo[i],
-           "must be <= " + idx(hi_name, i) + " = " + std::to_string(hi[i]) + " (lower bound above upper)");
+           "must be <= " + idx(hi_name, i) + " = " + detail::formatNumber(hi[i]) + " (lower bound above upper)");
   }
 }
 

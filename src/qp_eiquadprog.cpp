@@ -53,8 +53,8 @@ class EiquadprogSolver final : public QpSolver {
                  const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x) override {
     for (std::size_t j = 0; j < sides_.size(); ++j) {
       const Side& sd = sides_[j];
-      const double bound = sd.sign > 0 ? (sd.variable ? lb[sd.index] : lbA[sd.index])
-                                       : (sd.variable ? ub[sd.index] : ubA[sd.index]);
+      const double bound =
+          sd.sign > 0 ? (sd.variable ? lb[sd.index] : lbA[sd.index]) : (sd.variable ? ub[sd.index] : ubA[sd.index]);
       ci0_[j] = -sd.sign * bound;  // sign·(row) − sign·bound >= 0
     }
     qp_.m_J = J0_;  // the solver rotates J in place during a solve
@@ -107,10 +107,9 @@ class EiquadprogSolver final : public QpSolver {
 
 }  // namespace
 
-std::unique_ptr<QpSolver> makeEiquadprog(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A,
-                                         const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
-                                         const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA,
-                                         const SolverParameters& settings) {
+std::unique_ptr<QpSolver> makeEiquadprog(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A, const Eigen::VectorXd& lb,
+                                         const Eigen::VectorXd& ub, const Eigen::VectorXd& lbA,
+                                         const Eigen::VectorXd& ubA, const SolverParameters& settings) {
   return std::make_unique<EiquadprogSolver>(H, A, lb, ub, lbA, ubA, settings);
 }
 

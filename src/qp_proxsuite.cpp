@@ -12,8 +12,8 @@ namespace pq = proxsuite::proxqp;
 
 class ProxQpSolver final : public QpSolver {
  public:
-  ProxQpSolver(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A, const Eigen::VectorXd& lb,
-               const Eigen::VectorXd& ub, const SolverParameters& s)
+  ProxQpSolver(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
+               const SolverParameters& s)
       : n_(static_cast<int>(H.rows())), m_(static_cast<int>(A.rows())), qp_(n_, 0, rowsWithBounds(A, lb, ub)) {
     // Finite variable bounds become identity rows after the general rows.
     for (int i = 0; i < n_; ++i)
@@ -79,9 +79,8 @@ class ProxQpSolver final : public QpSolver {
 
 }  // namespace
 
-std::unique_ptr<QpSolver> makeProxQp(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A,
-                                     const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
-                                     const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA,
+std::unique_ptr<QpSolver> makeProxQp(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A, const Eigen::VectorXd& lb,
+                                     const Eigen::VectorXd& ub, const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA,
                                      const SolverParameters& settings) {
   (void)lbA;
   (void)ubA;

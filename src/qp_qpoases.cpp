@@ -16,8 +16,11 @@ void finite(const Eigen::VectorXd& in, Eigen::VectorXd& out) {
 class QpOasesSolver final : public QpSolver {
  public:
   QpOasesSolver(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A, const SolverParameters& s)
-      : H_(H), A_(A), qp_(static_cast<int>(H.rows()), static_cast<int>(A.rows()), qpOASES::HST_POSDEF),
-        max_wsr_(s.max_iterations), warm_(s.warm_start) {
+      : H_(H),
+        A_(A),
+        qp_(static_cast<int>(H.rows()), static_cast<int>(A.rows()), qpOASES::HST_POSDEF),
+        max_wsr_(s.max_iterations),
+        warm_(s.warm_start) {
     // qpOASES keeps shallow copies of H and A: they live here. Its initial factor is computed once.
     const Eigen::LLT<Eigen::MatrixXd> llt(H);
     Rchol_ = llt.matrixU();
@@ -43,8 +46,8 @@ class QpOasesSolver final : public QpSolver {
     if (initialised_ && warm_) {
       rv = qp_.hotstart(g.data(), lb_.data(), ub_.data(), lbA_.data(), ubA_.data(), nwsr);
     } else {
-      rv = qp_.init(H_.data(), g.data(), A_.data(), lb_.data(), ub_.data(), lbA_.data(), ubA_.data(), nwsr,
-                    nullptr, nullptr, nullptr, nullptr, nullptr, Rchol_.data());
+      rv = qp_.init(H_.data(), g.data(), A_.data(), lb_.data(), ub_.data(), lbA_.data(), ubA_.data(), nwsr, nullptr,
+                    nullptr, nullptr, nullptr, nullptr, Rchol_.data());
     }
     QpResult res;
     res.iterations = static_cast<int>(nwsr);

@@ -30,13 +30,11 @@ constexpr double kQpInfinity = 1e20;
 
 std::unique_ptr<QpSolver> makeQpOases(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A,
                                       const SolverParameters& settings);
-std::unique_ptr<QpSolver> makeEiquadprog(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A,
-                                         const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
-                                         const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA,
-                                         const SolverParameters& settings);
-std::unique_ptr<QpSolver> makeProxQp(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A,
-                                     const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
-                                     const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA,
+std::unique_ptr<QpSolver> makeEiquadprog(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A, const Eigen::VectorXd& lb,
+                                         const Eigen::VectorXd& ub, const Eigen::VectorXd& lbA,
+                                         const Eigen::VectorXd& ubA, const SolverParameters& settings);
+std::unique_ptr<QpSolver> makeProxQp(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A, const Eigen::VectorXd& lb,
+                                     const Eigen::VectorXd& ub, const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA,
                                      const SolverParameters& settings);
 
 inline std::unique_ptr<QpSolver> makeQpSolver(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A,

@@ -59,12 +59,24 @@ RobotModel::RobotModel(const std::string& urdf_path, const std::string& tool_fra
 RobotModel::~RobotModel() = default;
 RobotModel::RobotModel(const RobotModel& other) : impl_(std::make_unique<Impl>(*other.impl_)) {}
 
-const std::string& RobotModel::urdfPath() const { return impl_->urdf_path; }
-const std::string& RobotModel::toolFrame() const { return impl_->tool_frame; }
-Vector6d RobotModel::positionLower() const { return impl_->model.lowerPositionLimit; }
-Vector6d RobotModel::positionUpper() const { return impl_->model.upperPositionLimit; }
-Vector6d RobotModel::effortLimit() const { return impl_->model.effortLimit; }
-Vector6d RobotModel::velocityLimit() const { return impl_->model.velocityLimit; }
+const std::string& RobotModel::urdfPath() const {
+  return impl_->urdf_path;
+}
+const std::string& RobotModel::toolFrame() const {
+  return impl_->tool_frame;
+}
+Vector6d RobotModel::positionLower() const {
+  return impl_->model.lowerPositionLimit;
+}
+Vector6d RobotModel::positionUpper() const {
+  return impl_->model.upperPositionLimit;
+}
+Vector6d RobotModel::effortLimit() const {
+  return impl_->model.effortLimit;
+}
+Vector6d RobotModel::velocityLimit() const {
+  return impl_->model.velocityLimit;
+}
 
 void RobotModel::addToolPayload(double mass, const Eigen::Vector3d& com) {
   if (!(std::isfinite(mass) && mass >= 0.0)) detail::fail("payload.mass", mass, "must be finite and >= 0 [kg]");

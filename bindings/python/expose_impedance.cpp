@@ -39,8 +39,8 @@ void exposeImpedance(nb::module_& m) {
       .def("reset", &ImpedanceController::reset, "p_c"_a, "v_c"_a = Eigen::Vector3d::Zero())
       .def(
           "update",
-          [](ImpedanceController& ic, const Eigen::Vector3d& f, const Eigen::Vector3d& p_d,
-             const Eigen::Vector3d& v_d, const Eigen::Vector3d& a_d) {
+          [](ImpedanceController& ic, const Eigen::Vector3d& f, const Eigen::Vector3d& p_d, const Eigen::Vector3d& v_d,
+             const Eigen::Vector3d& a_d) {
             CartesianCommand c;
             const Status s = ic.update(f, p_d, v_d, a_d, c);
             return std::make_pair(s, c);

@@ -1,8 +1,6 @@
 #include <nanobind/eigen/dense.h>
-#include <nanobind/ndarray.h>
 #include <nanobind/stl/string.h>
 
-#include <mpic/errors.hpp>
 #include <mpic/mpic.hpp>
 
 #include "expose.hpp"
@@ -11,23 +9,6 @@ namespace nb = nanobind;
 using namespace nb::literals;
 
 namespace mpic::python {
-
-namespace {
-
-// Accepts a (3,) sample held over the horizon or an (Np, 3) preview; writes the (3, Np) column form.
-void fillHorizon(const std::string& name, const Eigen::MatrixXd& value, Eigen::Matrix3Xd& out) {
-  const long Np = out.cols();
-  if (value.size() == 3) {
-    out.colwise() = Eigen::Map<const Eigen::Vector3d>(value.data());
-  } else if (value.rows() == Np && value.cols() == 3) {
-    out = value.transpose();
-  } else {
-    detail::fail(name, "array of shape (" + std::to_string(value.rows()) + ", " + std::to_string(value.cols()) + ")",
-                 "must have shape (3,) or (Np, 3) = (" + std::to_string(Np) + ", 3)");
-  }
-}
-
-}  // namespace
 
 void exposeMpic(nb::module_& m) {
   nb::class_<MpicInput>(m, "MpicInput", "One cycle's input; column k of each reference is prediction step k.")
@@ -64,22 +45,6 @@ void exposeMpic(nb::module_& m) {
       .def("reset", &Mpic::reset, "p_c"_a, "v_c"_a = Eigen::Vector3d::Zero(), "a_prev"_a = Eigen::Vector3d::Zero(),
            "start from a commanded state, normally the measured TCP")
       .def("update", &Mpic::update, "input"_a, "output"_a, "one real-time cycle into a preallocated output")
-      .def(
-          "step",
-          [](Mpic& mpc, const Eigen::Vector3d& f_ext, const Eigen::MatrixXd& p_d, nb::object v_d, nb::object a_d) {
-            MpicInput in = mpc.makeInput();
-            in.f_ext = f_ext;
-            fillHorizon("p_d", p_d, in.p_d);
-            in.v_d.setZero();
-            in.a_d.setZero();
-            if (!v_d.is_none()) fillHorizon("v_d", nb::cast<Eigen::MatrixXd>(v_d), in.v_d);
-            if (!a_d.is_none()) fillHorizon("a_d", nb::cast<Eigen::MatrixXd>(a_d), in.a_d);
-            MpicOutput out = mpc.makeOutput();
-            mpc.update(in, out);
-            return out;
-          },
-          "f_ext"_a, "p_d"_a, "v_d"_a = nb::none(), "a_d"_a = nb::none(),
-          "Convenience cycle: references as (3,) held over the horizon or (Np, 3); returns MpicOutput.")
       .def_prop_ro("parameters", &Mpic::parameters)
       .def_prop_ro("command", &Mpic::command)
       .def_prop_ro("horizon", &Mpic::horizon)

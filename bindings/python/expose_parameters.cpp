@@ -44,8 +44,11 @@ void exposeParameters(nb::module_& m) {
   nb::class_<HalfSpace>(m, "HalfSpace", "n · p_c <= d on the commanded position, steps 1…Np.")
       .def(nb::init<>())
       .def(
-          "__init__", [](HalfSpace* h, const Eigen::Vector3d& n, double d) { new (h) HalfSpace{n, d}; }, "n"_a,
-          "d"_a)
+          "__init__",
+          [](HalfSpace* h, const Eigen::Vector3d& n, double d) {
+            new (h) HalfSpace{n, d};
+          },
+          "n"_a, "d"_a)
       .def_rw("n", &HalfSpace::n, "outward normal (3,) [-]")
       .def_rw("d", &HalfSpace::d, "offset [m · |n|]")
       .def("__repr__", [](const HalfSpace& h) {
@@ -54,7 +57,7 @@ void exposeParameters(nb::module_& m) {
       });
 
   nb::class_<ConstraintParameters>(m, "ConstraintParameters",
-                                    "Bounds on the predicted commanded state, steps 1…Np; ±inf leaves an axis free.")
+                                   "Bounds on the predicted commanded state, steps 1…Np; ±inf leaves an axis free.")
       .def(nb::init<>())
       .def_rw("position_lower", &ConstraintParameters::position_lower, "(3,) [m]")
       .def_rw("position_upper", &ConstraintParameters::position_upper, "(3,) [m]")

@@ -30,11 +30,10 @@ void exposeRobotModel(nb::module_& m) {
           "M(q) (6, 6) [kg m²]")
       .def(
           "nonlinear_effects",
-          [](RobotModel& r, const Vector6d& q, const Vector6d& v) { return Vector6d(r.nonlinearEffects(q, v)); },
-          "q"_a, "v"_a, "C(q, q̇) q̇ + G(q) (6,) [N m]")
+          [](RobotModel& r, const Vector6d& q, const Vector6d& v) { return Vector6d(r.nonlinearEffects(q, v)); }, "q"_a,
+          "v"_a, "C(q, q̇) q̇ + G(q) (6,) [N m]")
       .def(
-          "gravity", [](RobotModel& r, const Vector6d& q) { return Vector6d(r.gravity(q)); }, "q"_a,
-          "G(q) (6,) [N m]")
+          "gravity", [](RobotModel& r, const Vector6d& q) { return Vector6d(r.gravity(q)); }, "q"_a, "G(q) (6,) [N m]")
       .def(
           "jacobian", [](RobotModel& r, const Vector6d& q) { return Matrix6d(r.jacobian(q)); }, "q"_a,
           "tool-frame Jacobian (6, 6), rows [linear; angular], base-frame axes")

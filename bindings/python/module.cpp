@@ -5,6 +5,7 @@
 namespace nb = nanobind;
 
 NB_MODULE(_core, m) {
+  nb::set_leak_warnings(false);  // the Python layer wraps methods; interpreter exit order is not ours
   m.doc() = "mpic: model predictive impedance control with ADRC (C++ core)";
   nb::exception<mpic::MpicError>(m, "MpicError", PyExc_ValueError);
   mpic::python::exposeParameters(m);

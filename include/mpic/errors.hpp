@@ -13,6 +13,8 @@ class MpicError : public std::invalid_argument {
 };
 
 namespace detail {
+/// A double as a person would write it (round-trip exact).
+std::string formatNumber(double value);
 /// "field = value: must be allowed", the common shape of every validation message.
 [[noreturn]] void fail(const std::string& field, double value, const std::string& allowed);
 [[noreturn]] void fail(const std::string& field, const std::string& value, const std::string& allowed);

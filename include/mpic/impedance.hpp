@@ -29,9 +29,9 @@ class ImpedanceModel {
   double beta() const { return beta_; }  //!< coefficient of a_c in p⁺ [s²]
 
   /// a_c = a_d + M⁻¹ (f_ext − D (v_c − v_d) − K (p_c − p_d))   (Eq. 6)
-  Eigen::Vector3d acceleration(const Eigen::Vector3d& p_c, const Eigen::Vector3d& v_c,
-                               const Eigen::Vector3d& f_ext, const Eigen::Vector3d& p_d,
-                               const Eigen::Vector3d& v_d, const Eigen::Vector3d& a_d) const;
+  Eigen::Vector3d acceleration(const Eigen::Vector3d& p_c, const Eigen::Vector3d& v_c, const Eigen::Vector3d& f_ext,
+                               const Eigen::Vector3d& p_d, const Eigen::Vector3d& v_d,
+                               const Eigen::Vector3d& a_d) const;
 
   /// One step of the discrete model with input a (the same model the MPIC predicts with).
   void integrate(Eigen::Vector3d& p, Eigen::Vector3d& v, const Eigen::Vector3d& a) const;

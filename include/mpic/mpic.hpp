@@ -28,14 +28,14 @@ struct MpicInput {
 
 /// Diagnostics of one update (proxsuite `Info`-like).
 struct SolverInfo {
-  int iterations = 0;             //!< solver iterations (active-set changes for qpOASES/eiquadprog)
-  double solve_time_us = 0.0;     //!< wall time of the whole update [µs]
-  bool solver_skipped = false;    //!< IC optimum was feasible; no QP solved
-  bool used_soft = false;         //!< the exact-penalty problem was solved
-  int active_constraints = 0;     //!< rows at their bound in the applied plan (tolerance 1e-9)
-  double command_excess = 0.0;    //!< largest bound excess of the command sent (p_c, v_c) [m or m/s]
-  double plan_excess = 0.0;       //!< largest bound excess over the predicted plan, steps 1…Np
-  double residual_norm = 0.0;     //!< ‖r‖ of the applied plan: 0 when it is exactly IC [m/s²]
+  int iterations = 0;           //!< solver iterations (active-set changes for qpOASES/eiquadprog)
+  double solve_time_us = 0.0;   //!< wall time of the whole update [µs]
+  bool solver_skipped = false;  //!< IC optimum was feasible; no QP solved
+  bool used_soft = false;       //!< the exact-penalty problem was solved
+  int active_constraints = 0;   //!< rows at their bound in the applied plan (tolerance 1e-9)
+  double command_excess = 0.0;  //!< largest bound excess of the command sent (p_c, v_c) [m or m/s]
+  double plan_excess = 0.0;     //!< largest bound excess over the predicted plan, steps 1…Np
+  double residual_norm = 0.0;   //!< ‖r‖ of the applied plan: 0 when it is exactly IC [m/s²]
 };
 
 struct MpicOutput {
@@ -83,12 +83,12 @@ class Mpic {
   const Eigen::VectorXd& residualOffset() const { return r0_; }
 
  private:
-  struct Row {  // one constraint row of the prediction: weights on p_k or v_k, and its limits
-    int step;            // prediction step k = 1…Np
-    bool velocity;       // constrains v_k rather than p_k
-    Eigen::Vector3d w;   // w·p_k (or w·v_k) ∈ [lo, hi]
-    double lo, hi;       // physical limits [m] or [m/s], ±inf allowed
-    double scale;        // 1/‖row of A‖
+  struct Row {          // one constraint row of the prediction: weights on p_k or v_k, and its limits
+    int step;           // prediction step k = 1…Np
+    bool velocity;      // constrains v_k rather than p_k
+    Eigen::Vector3d w;  // w·p_k (or w·v_k) ∈ [lo, hi]
+    double lo, hi;      // physical limits [m] or [m/s], ±inf allowed
+    double scale;       // 1/‖row of A‖
   };
 
   void buildCondensedProblem();
@@ -106,9 +106,9 @@ class Mpic {
   std::vector<Row> rows_;
   std::vector<int> soft_rows_;  // rows that get a slack in the soft problem (position, half-space)
   Eigen::MatrixXd T_, Tinv_, TtR_, H_, A_, Ap_, Av_;  // Ap_, Av_: p_k, v_k of Δu per axis (Np, Np)
-  Eigen::VectorXd cp_u_, cp_v_;  // p_k offset coefficients on u_{-1} and v0, per step (Np)
-  Eigen::VectorXd w_;            // G 1: residual coefficient of u_{-1} per step (per axis, 3 Np)
-  Eigen::VectorXd g_, r0_, lbA_, ubA_, du_, free_lb_, free_ub_;
+  Eigen::VectorXd cp_u_, cp_v_;                       // p_k offset coefficients on u_{-1} and v0, per step (Np)
+  Eigen::VectorXd w_;                                 // G 1: residual coefficient of u_{-1} per step (per axis, 3 Np)
+  Eigen::VectorXd g_, r0_, lbA_, ubA_, du_, resid_, free_lb_, free_ub_;
   Eigen::VectorXd soft_g_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, soft_x_;
   Eigen::Matrix3Xd plan_u_;  // applied plan of absolute inputs, for the fallback
   int plan_valid_steps_ = 0;

@@ -22,10 +22,10 @@ enum class Discretization {
 
 /// Translational impedance M (a_c - a_d) + D (v_c - v_d) + K (p_c - p_d) = f_ext (Eq. 5), diagonal.
 struct ImpedanceParameters {
-  Eigen::Vector3d M{5.0, 5.0, 5.0};        //!< desired inertia per axis [kg]
-  Eigen::Vector3d D{100.0, 100.0, 31.6};   //!< desired damping per axis [N s/m]
-  Eigen::Vector3d K{500.0, 500.0, 50.0};   //!< desired stiffness per axis [N/m]
-  double Ts = 0.002;                       //!< sampling period of the impedance model [s]
+  Eigen::Vector3d M{5.0, 5.0, 5.0};                               //!< desired inertia per axis [kg]
+  Eigen::Vector3d D{100.0, 100.0, 31.6};                          //!< desired damping per axis [N s/m]
+  Eigen::Vector3d K{500.0, 500.0, 50.0};                          //!< desired stiffness per axis [N/m]
+  double Ts = 0.002;                                              //!< sampling period of the impedance model [s]
   Discretization discretization = Discretization::ZeroOrderHold;  //!< predict + integrate model
 
   /// Throws MpicError naming the first invalid field; `prefix` is prepended to field names.
@@ -62,22 +62,22 @@ enum class QpBackend {
 struct SolverParameters {
   QpBackend backend = QpBackend::qpOASES;  //!< which QP solver [-]
   int max_iterations = 1000;               //!< per solve: active-set changes or ProxQP iterations [-]
-  double tolerance = 1e-10;                //!< ProxQP absolute tolerance on scaled rows [-]
+  double tolerance = 1e-12;                //!< ProxQP absolute tolerance on scaled rows [-]
   bool warm_start = true;                  //!< start from the previous cycle's solution [-]
-  bool skip_when_inactive = true;  //!< skip the solver when the IC optimum violates nothing [-]
-  bool soft_constraints = true;    //!< on an infeasible hard set, solve with exact-penalty slack [-]
-  double soft_penalty = 1e6;       //!< L1 slack weight, relative to the largest eigenvalue of R [-]
+  bool skip_when_inactive = true;          //!< skip the solver when the IC optimum violates nothing [-]
+  bool soft_constraints = true;            //!< on an infeasible hard set, solve with exact-penalty slack [-]
+  double soft_penalty = 1e6;               //!< L1 slack weight, relative to the largest eigenvalue of R [-]
 
   void validate(const std::string& prefix = "solver") const;
 };
 
 /// Everything an Mpic is configured from (spec §4-5).
 struct MpicParameters {
-  ImpedanceParameters impedance;                   //!< the impedance model and its period
-  int Np = 10;                                     //!< prediction horizon = control horizon [steps]
+  ImpedanceParameters impedance;                    //!< the impedance model and its period
+  int Np = 10;                                      //!< prediction horizon = control horizon [steps]
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  //!< weight of the impedance residual [s^4/m^2]
-  ConstraintParameters constraints;                //!< bounds on the predicted command
-  SolverParameters solver;                         //!< QP backend and its settings
+  ConstraintParameters constraints;                 //!< bounds on the predicted command
+  SolverParameters solver;                          //!< QP backend and its settings
 
   void validate() const;
 };

@@ -37,9 +37,9 @@ class RobotModel {
   void addToolPayload(double mass, const Eigen::Vector3d& com);
 
   // Real-time queries. Each computes into internal storage and returns a reference to it.
-  const Matrix6d& massMatrix(const Vector6d& q);                        //!< M(q) [kg m²]
+  const Matrix6d& massMatrix(const Vector6d& q);                           //!< M(q) [kg m²]
   const Vector6d& nonlinearEffects(const Vector6d& q, const Vector6d& v);  //!< C(q,q̇)q̇ + G(q) [N m]
-  const Vector6d& gravity(const Vector6d& q);                           //!< G(q) [N m]
+  const Vector6d& gravity(const Vector6d& q);                              //!< G(q) [N m]
   /// 6×6 Jacobian of the tool frame, rows [linear; angular] in base-frame axes (LOCAL_WORLD_ALIGNED).
   const Matrix6d& jacobian(const Vector6d& q);
   /// Tool frame pose in the base frame: position [m] and rotation.

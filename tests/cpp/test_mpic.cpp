@@ -29,7 +29,7 @@ TEST(Mpic, UnconstrainedEqualsImpedanceControl) {
       mpic::MpicParameters p;
       p.impedance.discretization = disc;
       p.solver.backend = backend;
-      p.solver.skip_when_inactive = false;  // solve the QP even though nothing binds
+      p.solver.skip_when_inactive = false;               // solve the QP even though nothing binds
       p.constraints.position_upper = V3::Constant(1e3);  // present but never active
       mpic::Mpic mpc(p);
       mpic::ImpedanceController ic(p.impedance);
@@ -110,14 +110,15 @@ TEST_P(ClosedLoopPush, CommandRespectsEveryBound) {
   // Pushed into the x bound for seconds, the command sits on it (held there, not bouncing off).
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Backends, ClosedLoopPush,
-    ::testing::Combine(::testing::Values(mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog,
-                                         mpic::QpBackend::ProxQP),
-                       ::testing::Values(mpic::Discretization::ZeroOrderHold, mpic::Discretization::ForwardEuler)),
-    [](const auto& info) {
-      return std::string(mpic::toString(std::get<0>(info.param))) + "_" + mpic::toString(std::get<1>(info.param));
-    });
+INSTANTIATE_TEST_SUITE_P(Backends, ClosedLoopPush,
+                         ::testing::Combine(::testing::Values(mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog,
+                                                              mpic::QpBackend::ProxQP),
+                                            ::testing::Values(mpic::Discretization::ZeroOrderHold,
+                                                              mpic::Discretization::ForwardEuler)),
+                         [](const auto& info) {
+                           return std::string(mpic::toString(std::get<0>(info.param))) + "_" +
+                                  mpic::toString(std::get<1>(info.param));
+                         });
 
 TEST(Mpic, BackendsAgreeOnRandomConstrainedInstances) {
   std::mt19937 rng(11);

@@ -59,7 +59,9 @@ INSTANTIATE_TEST_SUITE_P(
         InvalidCase{"position_upper_nan", [](auto& p) { p.constraints.position_upper[1] = nan; },
                     "constraints.position_upper[1]"},
         InvalidCase{"halfspace_zero_normal",
-                    [](auto& p) { p.constraints.halfspaces.push_back({Eigen::Vector3d::Zero(), 0.1}); },
+                    [](auto& p) {
+                      p.constraints.halfspaces.push_back({Eigen::Vector3d::Zero(), 0.1});
+                    },
                     "constraints.halfspaces[0].n"},
         InvalidCase{"halfspace_inf_offset",
                     [](auto& p) {

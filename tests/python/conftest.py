@@ -1,7 +1,6 @@
+import mpic
 import numpy as np
 import pytest
-
-import mpic
 
 
 @pytest.fixture

@@ -2,10 +2,9 @@
 
 import math
 
+import mpic
 import numpy as np
 import pytest
-
-import mpic
 
 
 def test_defaults_are_the_paper_experiment():

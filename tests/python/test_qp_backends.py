@@ -1,11 +1,10 @@
 """Every QP backend agrees with an independent OSQP solve of the same condensed problem."""
 
+import mpic
 import numpy as np
 import osqp
 import pytest
 import scipy.sparse as sp
-
-import mpic
 
 BACKENDS = [mpic.QpBackend.qpoases, mpic.QpBackend.eiquadprog, mpic.QpBackend.proxqp]
 

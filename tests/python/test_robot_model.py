@@ -2,11 +2,10 @@
 
 import re
 
+import mpic
 import mujoco
 import numpy as np
 import pytest
-
-import mpic
 
 
 def mujoco_model_from_urdf(path):
