@@ -62,7 +62,7 @@ enum class QpBackend {
 struct SolverParameters {
   QpBackend backend = QpBackend::qpOASES;  //!< which QP solver [-]
   int max_iterations = 1000;               //!< per solve: active-set changes or ProxQP iterations [-]
-  double tolerance = 1e-12;                //!< ProxQP absolute tolerance on scaled rows [-]
+  double tolerance = 1e-10;                //!< ProxQP absolute tolerance on scaled rows [-]
   bool warm_start = true;                  //!< start from the previous cycle's solution [-]
   bool skip_when_inactive = true;          //!< skip the solver when the IC optimum violates nothing [-]
   bool soft_constraints = true;            //!< on an infeasible hard set, solve with exact-penalty slack [-]
