@@ -106,7 +106,7 @@ class Mpic {
   std::vector<Row> rows_;
   std::vector<int> soft_rows_;  // rows that get a slack in the soft problem (position, half-space)
   Eigen::MatrixXd T_, Tinv_, TtR_, H_, A_, Ap_, Av_;  // Ap_, Av_: p_k, v_k of Δu per axis (Np, Np)
-  Eigen::VectorXd cp_u_, cp_v_;                       // p_k offset coefficients on u_{-1} and v0, per step (Np)
+  Eigen::VectorXd cp_u_;                              // p_k offset coefficient on u_{-1}, per step (Np)
   Eigen::VectorXd w_;                                 // G 1: residual coefficient of u_{-1} per step (per axis, 3 Np)
   Eigen::VectorXd g_, r0_, lbA_, ubA_, du_, resid_, free_lb_, free_ub_;
   Eigen::VectorXd soft_g_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, soft_x_;
