@@ -38,6 +38,9 @@ set(MPIC_CORE_SOURCES_REL
   src/robot_model.cpp
   src/impedance.cpp
   src/mpic.cpp
+  src/joint_map.cpp
+  src/adrc.cpp
+  src/controller.cpp
   src/qp_qpoases.cpp
   src/qp_eiquadprog.cpp
   src/qp_proxsuite.cpp)
@@ -74,7 +77,10 @@ if(MPIC_BUILD_PYTHON)
     bindings/python/expose_parameters.cpp
     bindings/python/expose_robot_model.cpp
     bindings/python/expose_impedance.cpp
-    bindings/python/expose_mpic.cpp)
+    bindings/python/expose_mpic.cpp
+    bindings/python/expose_joint_map.cpp
+    bindings/python/expose_adrc.cpp
+    bindings/python/expose_controller.cpp)
   target_link_libraries(_core PRIVATE mpic_core)
   # Installed as site-packages/mpic/_core*.so next to site-packages/cmeel.prefix/lib.
   set_target_properties(_core PROPERTIES

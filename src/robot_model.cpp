@@ -20,7 +20,10 @@ struct RobotModel::Impl {
   std::string tool_frame;
   pinocchio::Model model;
   pinocchio::Data data;
-  pinocchio::FrameIndex tool_id = 0;
+  pinocchio::FrameIndex tool_id = 0;    // the TCP: the URDF frame, or a frame added by setToolOffset
+  pinocchio::FrameIndex flange_id = 0;  // the URDF's tool frame
+  Eigen::Vector3d offset_p = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d offset_R = Eigen::Matrix3d::Identity();
   Matrix6d M = Matrix6d::Zero();
   Matrix6d J = Matrix6d::Zero();
   Vector6d nle = Vector6d::Zero();
@@ -47,6 +50,7 @@ struct RobotModel::Impl {
       detail::fail("tool_frame", "'" + frame + "'", "must be a frame of the URDF: one of " + names);
     }
     tool_id = model.getFrameId(frame);
+    flange_id = tool_id;
     data = pinocchio::Data(model);
     qx.setZero(kDof);
     vx.setZero(kDof);
@@ -83,11 +87,52 @@ void RobotModel::addToolPayload(double mass, const Eigen::Vector3d& com) {
   for (int i = 0; i < 3; ++i)
     if (!std::isfinite(com[i])) detail::fail("payload.com[" + std::to_string(i) + "]", com[i], "must be finite [m]");
   auto& m = impl_->model;
-  const auto& frame = m.frames[impl_->tool_id];
+  const auto& frame = m.frames[impl_->flange_id];
   const pinocchio::SE3 placement = frame.placement * pinocchio::SE3(Eigen::Matrix3d::Identity(), com);
   const pinocchio::Inertia point(mass, placement.translation(), Eigen::Matrix3d::Zero());
   m.inertias[frame.parentJoint] += point;
   impl_->data = pinocchio::Data(m);
+}
+
+void RobotModel::setToolOffset(const Eigen::Vector3d& position, const Eigen::Matrix3d& rotation) {
+  for (int i = 0; i < 3; ++i)
+    if (!std::isfinite(position[i]))
+      detail::fail("tool_offset.position[" + std::to_string(i) + "]", position[i], "must be finite [m]");
+  if (!rotation.allFinite() || (rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).norm() > 1e-9 ||
+      rotation.determinant() < 0.0)
+    detail::fail("tool_offset.rotation", rotation.determinant(), "must be a rotation matrix (orthonormal, det +1)");
+  auto& s = *impl_;
+  const auto& flange = s.model.frames[s.flange_id];
+  const pinocchio::SE3 placement = flange.placement * pinocchio::SE3(rotation, position);
+  if (s.tool_id == s.flange_id) {
+    s.tool_id =
+        s.model.addFrame(pinocchio::Frame("mpic_tcp", flange.parentJoint, s.flange_id, placement, pinocchio::OP_FRAME));
+  } else {
+    s.model.frames[s.tool_id].placement = placement;
+  }
+  s.offset_p = position;
+  s.offset_R = rotation;
+  s.data = pinocchio::Data(s.model);
+}
+
+const Eigen::Vector3d& RobotModel::toolOffsetPosition() const {
+  return impl_->offset_p;
+}
+const Eigen::Matrix3d& RobotModel::toolOffsetRotation() const {
+  return impl_->offset_R;
+}
+
+void RobotModel::kinematics(const Vector6d& q, Eigen::Vector3d& position, Eigen::Matrix3d& rotation,
+                            Matrix6d& jacobian) {
+  auto& s = *impl_;
+  s.qx = q;
+  pinocchio::computeJointJacobians(s.model, s.data, s.qx);
+  pinocchio::updateFramePlacements(s.model, s.data);
+  jacobian.setZero();
+  pinocchio::getFrameJacobian(s.model, s.data, s.tool_id, pinocchio::LOCAL_WORLD_ALIGNED, jacobian);
+  const auto& placement = s.data.oMf[s.tool_id];
+  position = placement.translation();
+  rotation = placement.rotation();
 }
 
 const Matrix6d& RobotModel::massMatrix(const Vector6d& q) {

@@ -7,4 +7,7 @@ void exposeParameters(nanobind::module_& m);
 void exposeRobotModel(nanobind::module_& m);
 void exposeImpedance(nanobind::module_& m);
 void exposeMpic(nanobind::module_& m);
+void exposeJointMap(nanobind::module_& m);
+void exposeAdrc(nanobind::module_& m);
+void exposeController(nanobind::module_& m);
 }  // namespace mpic::python

@@ -24,7 +24,11 @@ void exposeRobotModel(nb::module_& m) {
       .def_prop_ro("effort_limit", &RobotModel::effortLimit, "torque limits (6,) [N m]")
       .def_prop_ro("velocity_limit", &RobotModel::velocityLimit, "(6,) [rad/s]")
       .def("add_tool_payload", &RobotModel::addToolPayload, "mass"_a, "com"_a,
-           "Adds a point mass [kg] at com [m] in the tool frame.")
+           "Adds a point mass [kg] at com [m] in the flange frame (the URDF tool frame).")
+      .def("set_tool_offset", &RobotModel::setToolOffset, "position"_a, "rotation"_a = Eigen::Matrix3d::Identity(),
+           "Moves the TCP to position [m] / rotation in the flange frame; FK and J then refer to it.")
+      .def_prop_ro("tool_offset_position", &RobotModel::toolOffsetPosition, "TCP in the flange frame (3,) [m]")
+      .def_prop_ro("tool_offset_rotation", &RobotModel::toolOffsetRotation, "TCP axes in the flange frame (3, 3)")
       .def(
           "mass_matrix", [](RobotModel& r, const Vector6d& q) { return Matrix6d(r.massMatrix(q)); }, "q"_a,
           "M(q) (6, 6) [kg m²]")

@@ -12,4 +12,7 @@ NB_MODULE(_core, m) {
   mpic::python::exposeRobotModel(m);
   mpic::python::exposeImpedance(m);
   mpic::python::exposeMpic(m);
+  mpic::python::exposeJointMap(m);
+  mpic::python::exposeAdrc(m);
+  mpic::python::exposeController(m);
 }

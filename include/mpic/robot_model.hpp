@@ -32,9 +32,15 @@ class RobotModel {
   Vector6d effortLimit() const;    //!< joint torque limits from the URDF [N m]
   Vector6d velocityLimit() const;  //!< [rad/s]
 
-  /// Adds a point mass [kg] at `com` [m] (tool frame) to the link carrying the tool, e.g. a welding rod.
-  /// Configuration time only.
+  /// Adds a point mass [kg] at `com` [m] (flange frame: the URDF's `tool_frame`) to the link carrying the
+  /// tool, e.g. a welding rod. Configuration time only.
   void addToolPayload(double mass, const Eigen::Vector3d& com);
+  /// Moves the tool centre point (TCP) to `position` [m] / `rotation` in the flange frame, e.g. the tip of a
+  /// welding rod; FK and the Jacobian then refer to the TCP. A wrist F/T sensor sits at the flange.
+  /// Configuration time only; a second call replaces the first.
+  void setToolOffset(const Eigen::Vector3d& position, const Eigen::Matrix3d& rotation = Eigen::Matrix3d::Identity());
+  const Eigen::Vector3d& toolOffsetPosition() const;  //!< TCP in the flange frame [m]
+  const Eigen::Matrix3d& toolOffsetRotation() const;  //!< TCP axes in the flange frame
 
   // Real-time queries. Each computes into internal storage and returns a reference to it.
   const Matrix6d& massMatrix(const Vector6d& q);                           //!< M(q) [kg m²]
@@ -44,6 +50,8 @@ class RobotModel {
   const Matrix6d& jacobian(const Vector6d& q);
   /// Tool frame pose in the base frame: position [m] and rotation.
   void forwardKinematics(const Vector6d& q, Eigen::Vector3d& position, Eigen::Matrix3d& rotation);
+  /// FK and the Jacobian of the TCP in one pass (cheaper than the two calls).
+  void kinematics(const Vector6d& q, Eigen::Vector3d& position, Eigen::Matrix3d& rotation, Matrix6d& jacobian);
   /// Forward dynamics q̈ = M⁻¹(τ − C q̇ − G), for simulation and tests [rad/s²].
   const Vector6d& forwardDynamics(const Vector6d& q, const Vector6d& v, const Vector6d& tau);
 

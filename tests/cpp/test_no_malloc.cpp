@@ -2,6 +2,8 @@
 // EIGEN_RUNTIME_NO_MALLOC and assertions on, so Eigen aborts on an allocation while it is forbidden.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <mpic/controller.hpp>
 #include <mpic/mpic.hpp>
 #include <mpic/robot_model.hpp>
 
@@ -73,5 +75,49 @@ TEST(RobotModelNoMalloc, QueriesAllocateNothing) {
   robot.forwardKinematics(q, p, R);
   robot.forwardDynamics(q, v, v);
 }
+
+}  // namespace
+
+namespace {
+
+// The whole controller cycle — sensor path, MPIC, joint map, ADRC or computed torque — allocates nothing.
+class ControllerNoMalloc : public ::testing::TestWithParam<int> {};
+
+TEST_P(ControllerNoMalloc, UpdateAllocatesNothing) {
+  mpic::RobotModel model(MPIC_UR5_URDF, "tool0");
+  model.setToolOffset(Eigen::Vector3d(0.0, 0.0, 0.15));
+  mpic::ControllerParameters p;
+  p.cartesian_law = GetParam() == 2 ? mpic::CartesianLaw::ClampedImpedance : mpic::CartesianLaw::Mpic;
+  p.joint_tracker = GetParam() == 1 ? mpic::JointTrackerType::ComputedTorque : mpic::JointTrackerType::Adrc;
+  p.wrench.tool_mass = 0.5;
+  mpic::Controller c(model, p);
+  const mpic::Vector6d q0 = (mpic::Vector6d() << 0.3, -1.2, 1.6, -1.9, -1.57, 0.0).finished();
+  Eigen::Vector3d p0;
+  Eigen::Matrix3d R0;
+  model.forwardKinematics(q0, p0, R0);
+  p.mpic.constraints.position_upper.x() = p0.x() + 0.005;
+  c.configure(model, p);
+  auto ref = c.makeReference();
+  ref.holdReference(p0, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+  ref.R_d = R0;
+  auto out = c.makeOutput();
+  c.reset(0.0, q0, mpic::Vector6d::Zero());
+  mpic::Vector6d w = mpic::Vector6d::Zero();
+  int ok = 0;
+  {
+    NoMalloc guard;
+    for (int k = 1; k < 1500; ++k) {
+      w[0] = k < 300 ? 0.0 : (k < 1000 ? 40.0 : -40.0);
+      w[2] = k == 700 ? std::nan("") : 0.0;  // a hostile sample on the way
+      mpic::Vector6d q = q0;
+      q[1] += 1e-4 * k;
+      c.update(k * 0.002, q, mpic::Vector6d::Zero(), w, ref, out);
+      ok += out.tau.allFinite();
+    }
+  }
+  EXPECT_EQ(ok, 1499);
+}
+
+INSTANTIATE_TEST_SUITE_P(Variants, ControllerNoMalloc, ::testing::Values(0, 1, 2));
 
 }  // namespace

@@ -1,0 +1,106 @@
+#include <nanobind/eigen/dense.h>
+#include <nanobind/stl/string.h>
+
+#include <mpic/controller.hpp>
+
+#include "expose.hpp"
+
+namespace nb = nanobind;
+using namespace nb::literals;
+
+namespace mpic::python {
+
+void exposeController(nb::module_& m) {
+  nb::enum_<CartesianLaw>(m, "CartesianLaw", "How the Cartesian command is produced.")
+      .value("mpic", CartesianLaw::Mpic)
+      .value("impedance", CartesianLaw::Impedance)
+      .value("clamped_impedance", CartesianLaw::ClampedImpedance);
+  nb::enum_<JointTrackerType>(m, "JointTrackerType", "Joint-level tracker.")
+      .value("adrc", JointTrackerType::Adrc)
+      .value("computed_torque", JointTrackerType::ComputedTorque);
+  nb::enum_<ControllerStatus>(m, "ControllerStatus", "Outcome of one Controller.update.")
+      .value("ok", ControllerStatus::Ok)
+      .value("torque_saturated", ControllerStatus::TorqueSaturated)
+      .value("near_singularity", ControllerStatus::NearSingularity)
+      .value("fallback", ControllerStatus::Fallback)
+      .value("invalid_input", ControllerStatus::InvalidInput)
+      .value("not_reset", ControllerStatus::NotReset);
+  m.attr("INPUT_TIME") = static_cast<unsigned>(kInputTime);
+  m.attr("INPUT_POSITION") = static_cast<unsigned>(kInputPosition);
+  m.attr("INPUT_VELOCITY") = static_cast<unsigned>(kInputVelocity);
+  m.attr("INPUT_WRENCH") = static_cast<unsigned>(kInputWrench);
+  m.attr("INPUT_REFERENCE") = static_cast<unsigned>(kInputReference);
+  m.attr("INPUT_ORIENTATION") = static_cast<unsigned>(kInputOrientation);
+
+  nb::class_<WrenchParameters>(m, "WrenchParameters", "F/T sensor input path: bias, tool gravity, frames, filter.")
+      .def(nb::init<>())
+      .def_rw("sensor_frame", &WrenchParameters::sensor_frame, "wrench in sensor axes (else base, at the TCP)")
+      .def_rw("tool_mass", &WrenchParameters::tool_mass, "believed tool mass [kg]")
+      .def_rw("tool_com", &WrenchParameters::tool_com, "tool centre of mass, sensor frame (3,) [m]")
+      .def_rw("bias", &WrenchParameters::bias, "sensor offset (6,) [N, N m]")
+      .def_rw("gravity", &WrenchParameters::gravity, "gravity, base frame (3,) [m/s²]")
+      .def_rw("cutoff_frequency", &WrenchParameters::cutoff_frequency, "low-pass cutoff, 0 = off [Hz]")
+      .def_rw("force_limit", &WrenchParameters::force_limit, "per-axis magnitude treated as a fault [N]")
+      .def_rw("joint_feedforward", &WrenchParameters::joint_feedforward,
+              "feed Jᵀ w forward to the joint tracker as a known torque")
+      .def("validate", &WrenchParameters::validate, "prefix"_a = "wrench");
+
+  nb::class_<ControllerParameters>(m, "ControllerParameters", "Everything a Controller is configured from.")
+      .def(nb::init<>())
+      .def_rw("mpic", &ControllerParameters::mpic)
+      .def_rw("cartesian_law", &ControllerParameters::cartesian_law)
+      .def_rw("joint_map", &ControllerParameters::joint_map)
+      .def_rw("joint_tracker", &ControllerParameters::joint_tracker)
+      .def_rw("adrc", &ControllerParameters::adrc)
+      .def_rw("computed_torque", &ControllerParameters::computed_torque)
+      .def_rw("wrench", &ControllerParameters::wrench)
+      .def_rw("torque_limit", &ControllerParameters::torque_limit, "(6,) [N m] or empty for the URDF's")
+      .def_rw("torque_limit_scale", &ControllerParameters::torque_limit_scale, "(0, 1] [-]")
+      .def("validate", &ControllerParameters::validate);
+
+  nb::class_<ControllerReference>(m, "ControllerReference", "Cartesian reference over the horizon + orientation.")
+      .def(nb::init<int>(), "Np"_a = 10)
+      .def_rw("p_d", &ControllerReference::p_d, "(3, Np) [m]")
+      .def_rw("v_d", &ControllerReference::v_d, "(3, Np) [m/s]")
+      .def_rw("a_d", &ControllerReference::a_d, "(3, Np) [m/s²]")
+      .def_rw("R_d", &ControllerReference::R_d, "tool orientation (3, 3)")
+      .def_rw("w_d", &ControllerReference::w_d, "angular velocity (3,) [rad/s]")
+      .def("hold_reference", &ControllerReference::holdReference, "p"_a, "v"_a, "a"_a);
+
+  nb::class_<ControllerOutput>(m, "ControllerOutput", "Torque, commands, TD/ESO states, status, diagnostics.")
+      .def(nb::init<>())
+      .def_ro("tau", &ControllerOutput::tau, "(6,) [N m]")
+      .def_ro("status", &ControllerOutput::status)
+      .def_ro("rejected_inputs", &ControllerOutput::rejected_inputs, "INPUT_* bits")
+      .def_ro("f_ext", &ControllerOutput::f_ext, "processed force, base frame (3,) [N]")
+      .def_ro("m_ext", &ControllerOutput::m_ext, "processed moment about the TCP, base frame (3,) [N m]")
+      .def_ro("cartesian", &ControllerOutput::cartesian, "p_c, v_c, a_c")
+      .def_ro("mpic_status", &ControllerOutput::mpic_status)
+      .def_ro("mpic_info", &ControllerOutput::mpic_info)
+      .def_ro("joint", &ControllerOutput::joint, "q_c, q̇_c, R_c, joint-map diagnostics")
+      .def_ro("tracker", &ControllerOutput::tracker, "TD, ESO, unsaturated torque")
+      .def_ro("tcp_position", &ControllerOutput::tcp_position, "FK(q) (3,) [m]")
+      .def_ro("update_time_us", &ControllerOutput::update_time_us, "[µs]");
+
+  nb::class_<Controller>(m, "Controller",
+                         "wrench → MPIC (or IC) → joint map → ADRC (or computed torque) → τ. Lifecycle: configure → "
+                         "reset → update every Tc = mpic.impedance.Ts.")
+      .def(nb::init<>())
+      .def(nb::init<const RobotModel&, const ControllerParameters&>(), "model"_a, "params"_a)
+      .def("configure", &Controller::configure, "model"_a, "params"_a)
+      .def_prop_ro("configured", &Controller::configured)
+      .def("reset", nb::overload_cast<double, const Vector6d&, const Vector6d&>(&Controller::reset), "t"_a, "q"_a,
+           "qd"_a)
+      .def("reset", nb::overload_cast<double, const Vector6d&, const Vector6d&, const Vector6d&>(&Controller::reset),
+           "t"_a, "q"_a, "qd"_a, "tau_applied"_a)
+      .def("update", &Controller::update, "t"_a, "q"_a, "qd"_a, "wrench"_a, "reference"_a, "output"_a,
+           "one real-time cycle into a preallocated output")
+      .def("make_reference", &Controller::makeReference)
+      .def("make_output", &Controller::makeOutput)
+      .def_prop_ro("parameters", &Controller::parameters)
+      .def_prop_ro("torque_limit", [](const Controller& c) { return Vector6d(c.torqueLimit()); })
+      .def_prop_ro("period", &Controller::period, "Tc [s]")
+      .def_prop_ro("horizon", &Controller::horizon);
+}
+
+}  // namespace mpic::python

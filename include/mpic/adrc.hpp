@@ -1,0 +1,146 @@
+// Joint-level tracking: ADRC (Eq. 10-13; spec §7) — Han's tracking differentiator, a linear extended
+// state observer and the model-feed-forward control law — and the computed-torque baseline (Eq. 2-3).
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+
+#include "mpic/robot_model.hpp"
+
+namespace mpic {
+
+/// Han's time-optimal synthesis function fhan(x1, x2, r, h) (spec §7): the acceleration, bounded by r,
+/// that brings the discrete double integrator (x1, x2) with step h to the origin fastest.
+double fhan(double x1, double x2, double r, double h);
+
+/// ADRC settings, per joint where a vector. Defaults: the paper's r0, h0, ω0 (Sec. 5); ωc = ω0 / 3 (the
+/// paper gives no kp, kd; bandwidth tuning kp = ωc², kd = 2 ωc puts the tracking loop well inside the
+/// observer's bandwidth). Two departures from the paper, both on by default and both switchable: the TD
+/// gets q̇_c fed forward (without it, it lags a ramp by 2 h0 q̇ — 0.2 s of motion with h0 = 0.1, spec §7),
+/// and the TD's acceleration is fed forward in η, so the observer is left with the true disturbance only.
+struct AdrcParameters {
+  Vector6d r0 = Vector6d::Constant(20.0);       //!< TD acceleration bound [rad/s²]
+  double h0 = 0.1;                              //!< TD filter factor (linear-zone time constant) [s]
+  bool td_velocity_feedforward = true;          //!< TD on (R1 − q_c, R2 − q̇_c): removes its 2 h0 q̇ lag [-]
+  Vector6d omega_o = Vector6d::Constant(90.0);  //!< ESO bandwidth ω0: β = 3ω0, 3ω0², ω0³ [rad/s]
+  Vector6d omega_c = Vector6d::Constant(30.0);  //!< tracking bandwidth: kp = ωc², kd = 2 ωc [rad/s]
+  bool acceleration_feedforward = true;         //!< add the TD's R̈1 to η (Eq. 12 has none: false) [-]
+  /// Throws MpicError; `Tc` is checked against the observer's discrete stability (Tc ω0 < 2).
+  void validate(double Tc, const std::string& prefix = "adrc") const;
+};
+
+/// Computed torque τ = M̂ (q̈_ref + kp e + kd ė) + Ĉ q̇ + Ĝ (Eq. 2-3), the comparison baseline.
+struct ComputedTorqueParameters {
+  Vector6d omega_c = Vector6d::Constant(30.0);  //!< bandwidth: kp = ωc², kd = 2 ωc [rad/s]
+  void validate(const std::string& prefix = "computed_torque") const;
+};
+
+/// What a joint tracker sees each cycle.
+struct JointTrackerInput {
+  Vector6d q = Vector6d::Zero();        //!< measured joint position [rad]
+  Vector6d qd = Vector6d::Zero();       //!< measured joint velocity [rad/s]
+  Vector6d q_c = Vector6d::Zero();      //!< commanded joint position [rad]
+  Vector6d qd_c = Vector6d::Zero();     //!< commanded joint velocity [rad/s]
+  Vector6d tau_ext = Vector6d::Zero();  //!< known external joint torque, e.g. Jᵀ w from the F/T sensor [N m]
+};
+
+struct JointTrackerOutput {
+  Vector6d tau = Vector6d::Zero();                     //!< applied torque, within the limits [N m]
+  Vector6d tau_unsaturated = Vector6d::Zero();         //!< the law's torque before saturation [N m]
+  Vector6d td_position = Vector6d::Zero();             //!< TD R1 (or q_c for computed torque) [rad]
+  Vector6d td_velocity = Vector6d::Zero();             //!< TD R2 [rad/s]
+  Vector6d td_acceleration = Vector6d::Zero();         //!< TD R̈1 [rad/s²]
+  Vector6d eso_position = Vector6d::Zero();            //!< x̂1 [rad]
+  Vector6d eso_velocity = Vector6d::Zero();            //!< x̂2 [rad/s]
+  Vector6d eso_disturbance = Vector6d::Zero();         //!< x̂3, total disturbance as an acceleration [rad/s²]
+  Vector6d eso_disturbance_torque = Vector6d::Zero();  //!< M̂ x̂3: the disturbance as a joint torque [N m]
+  bool saturated = false;                              //!< some joint hit its torque limit
+};
+
+/// Han's tracking differentiator, per joint (Eq. 10).
+class TrackingDifferentiator {
+ public:
+  TrackingDifferentiator(const Vector6d& r0, double h0, double Tc, bool velocity_feedforward);
+  void reset(const Vector6d& R1, const Vector6d& R2);
+  /// One period: advances (R1, R2) to now from the previous sample of q_c (and q̇_c with velocity
+  /// feed-forward), then remembers this sample; returns R̈1 over the period. A step in q_c thus shows in
+  /// R1 one period later, and a ramp q_c = v t is followed with the lag 2 h0 v + Tc v without feed-forward.
+  const Vector6d& update(const Vector6d& q_c, const Vector6d& qd_c);
+  const Vector6d& position() const { return R1_; }
+  const Vector6d& velocity() const { return R2_; }
+  const Vector6d& acceleration() const { return acc_; }
+
+ private:
+  Vector6d r0_;
+  double h0_, Tc_;
+  bool ff_;
+  Vector6d R1_, R2_, acc_, q_c_prev_, qd_c_prev_;
+  bool have_prev_ = false;
+};
+
+/// Linear extended state observer per joint (Eq. 11): x̂1 ≈ q, x̂2 ≈ q̇, x̂3 ≈ d (total disturbance).
+class ExtendedStateObserver {
+ public:
+  ExtendedStateObserver(const Vector6d& omega_o, double Tc);
+  void reset(const Vector6d& x1, const Vector6d& x2, const Vector6d& x3 = Vector6d::Zero());
+  /// One Euler step with the measurement q and the model acceleration f + b τ of the applied τ [rad/s²].
+  void update(const Vector6d& q, const Vector6d& model_acceleration);
+  const Vector6d& position() const { return x1_; }
+  const Vector6d& velocity() const { return x2_; }
+  const Vector6d& disturbance() const { return x3_; }
+  /// Spectral radius of the discrete estimation-error dynamics of joint i (< 1: stable).
+  double spectralRadius(int joint) const;
+
+ private:
+  Vector6d b1_, b2_, b3_;
+  double Tc_;
+  Vector6d x1_, x2_, x3_;
+};
+
+/// ADRC per joint (Eq. 10-13) on the controller's rigid-body model.
+class Adrc {
+ public:
+  /// `model` must outlive the tracker. `torque_limit` [N m] per joint (> 0).
+  Adrc(RobotModel& model, const AdrcParameters& params, double Tc, const Vector6d& torque_limit);
+  /// From the measured state: TD at (q, q̇), ESO at (q, q̇). With `tau_applied` (the torque the arm gets now)
+  /// x̂3 is set so the first torque equals it; without, x̂3 = 0 and the first torque is Ĝ + Ĉ q̇ (no bump
+  /// for an arm under gravity compensation).
+  void reset(const Vector6d& q, const Vector6d& qd);
+  void reset(const Vector6d& q, const Vector6d& qd, const Vector6d& tau_applied);
+  void update(const JointTrackerInput& in, JointTrackerOutput& out);
+  const AdrcParameters& parameters() const { return params_; }
+  const TrackingDifferentiator& td() const { return td_; }
+  const ExtendedStateObserver& eso() const { return eso_; }
+
+ private:
+  RobotModel& model_;
+  AdrcParameters params_;
+  double Tc_;
+  Vector6d limit_, kp_, kd_;
+  TrackingDifferentiator td_;
+  ExtendedStateObserver eso_;
+  Matrix6d M_;
+  Vector6d n_, eta_, tau_;
+};
+
+/// Computed-torque control (Eq. 2-3) behind the same interface as Adrc; q̈_ref is the difference of q̇_c.
+class ComputedTorque {
+ public:
+  ComputedTorque(RobotModel& model, const ComputedTorqueParameters& params, double Tc, const Vector6d& torque_limit);
+  void reset(const Vector6d& q, const Vector6d& qd);
+  void update(const JointTrackerInput& in, JointTrackerOutput& out);
+
+ private:
+  RobotModel& model_;
+  ComputedTorqueParameters params_;
+  double Tc_;
+  Vector6d limit_, kp_, kd_, qd_c_prev_;
+  bool have_prev_ = false;
+};
+
+namespace detail {
+/// Clamps each entry to ±limit; NaN becomes 0. Returns true when anything was clamped.
+bool saturate(const Vector6d& in, const Vector6d& limit, Vector6d& out);
+}  // namespace detail
+
+}  // namespace mpic

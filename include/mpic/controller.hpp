@@ -1,0 +1,164 @@
+// The composed interaction controller: wrench → MPIC (or IC) → joint map → ADRC (or computed torque) → τ.
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+
+#include "mpic/adrc.hpp"
+#include "mpic/impedance.hpp"
+#include "mpic/joint_map.hpp"
+#include "mpic/mpic.hpp"
+#include "mpic/robot_model.hpp"
+
+namespace mpic {
+
+/// How the Cartesian command p_c, v_c is produced from the wrench and the reference.
+enum class CartesianLaw {
+  Mpic,              //!< model predictive impedance control: bounds hold on the command (Sec. 3)
+  Impedance,         //!< plain impedance control (Eq. 6), the paper's baseline; bounds ignored
+  ClampedImpedance,  //!< IC whose output is clipped to the bounds, what one would do without an MPC
+};
+
+enum class JointTrackerType {
+  Adrc,            //!< TD + ESO + model feed-forward (Sec. 2.3)
+  ComputedTorque,  //!< Eq. 2-3, no observer
+};
+
+/// The wrist F/T sensor's input path: bias, tool gravity, frames, filter. The sensor sits at the flange
+/// (the URDF's tool frame); the TCP is the model's tool offset from it.
+struct WrenchParameters {
+  bool sensor_frame = true;                            //!< wrench arrives in sensor axes (else base, at TCP) [-]
+  double tool_mass = 0.0;                              //!< tool mass the controller believes [kg]
+  Eigen::Vector3d tool_com = Eigen::Vector3d::Zero();  //!< tool centre of mass, sensor frame [m]
+  Vector6d bias = Vector6d::Zero();                    //!< sensor offset subtracted first [N, N m]
+  Eigen::Vector3d gravity{0.0, 0.0, -9.81};            //!< gravity in the base frame [m/s²]
+  double cutoff_frequency = 50.0;                      //!< first-order low-pass on the wrench, 0 = off [Hz]
+  double force_limit = 500.0;                          //!< |f| per axis beyond this is treated as a fault [N]
+  /// Feed the measured wrench forward to the joint tracker as the known torque Jᵀ w: the compliance is the
+  /// MPIC's, so the tracker should follow q_c stiffly instead of leaving the push to its observer [-].
+  bool joint_feedforward = true;
+  void validate(const std::string& prefix = "wrench") const;
+};
+
+struct ControllerParameters {
+  MpicParameters mpic;                              //!< impedance, horizon, bounds, solver; mpic.impedance.Ts = Tc
+  CartesianLaw cartesian_law = CartesianLaw::Mpic;  //!< MPIC, IC or clamped IC
+  JointMapParameters joint_map;                     //!< Cartesian → joint (Eq. 9)
+  JointTrackerType joint_tracker = JointTrackerType::Adrc;  //!< ADRC or computed torque
+  AdrcParameters adrc;                                      //!< Eq. 10-13
+  ComputedTorqueParameters computed_torque;                 //!< Eq. 2-3
+  WrenchParameters wrench;                                  //!< sensor input path
+  Eigen::VectorXd torque_limit;                             //!< per joint [N m]; empty: the URDF's effort limits
+  double torque_limit_scale = 1.0;                          //!< applied to the limits above, (0, 1] [-]
+  /// Throws MpicError naming the first invalid field.
+  void validate() const;
+};
+
+/// Cartesian reference over the MPIC horizon (column k = step k) plus the orientation to hold.
+struct ControllerReference {
+  Eigen::Matrix3Xd p_d;                               //!< (3, Np) [m]
+  Eigen::Matrix3Xd v_d;                               //!< (3, Np) [m/s]
+  Eigen::Matrix3Xd a_d;                               //!< (3, Np) [m/s²]
+  Eigen::Matrix3d R_d = Eigen::Matrix3d::Identity();  //!< tool orientation, base frame
+  Eigen::Vector3d w_d = Eigen::Vector3d::Zero();      //!< angular velocity [rad/s]
+  explicit ControllerReference(int Np = 10);
+  void holdReference(const Eigen::Vector3d& p, const Eigen::Vector3d& v, const Eigen::Vector3d& a);
+};
+
+/// Which inputs were rejected this cycle (bits of ControllerOutput::rejected_inputs).
+enum InputFlag : unsigned {
+  kInputTime = 1u,
+  kInputPosition = 2u,
+  kInputVelocity = 4u,
+  kInputWrench = 8u,
+  kInputReference = 16u,
+  kInputOrientation = 32u,
+};
+
+enum class ControllerStatus {
+  Ok,               //!< every stage nominal
+  TorqueSaturated,  //!< the law asked for more than the limit on some joint; limit applied
+  NearSingularity,  //!< DLS damping is on (manipulability below threshold)
+  Fallback,         //!< the MPIC did not solve; its fallback command was used
+  InvalidInput,     //!< an input was non-finite or absurd and the last valid sample was used (see flags)
+  NotReset,         //!< update before configure/reset: zero torque
+};
+const char* toString(ControllerStatus s);
+const char* toString(CartesianLaw l);
+const char* toString(JointTrackerType t);
+CartesianLaw cartesianLawFromString(const std::string& s);
+JointTrackerType jointTrackerFromString(const std::string& s);
+
+struct ControllerOutput {
+  Vector6d tau = Vector6d::Zero();  //!< joint torque to apply, within the limits [N m]
+  ControllerStatus status = ControllerStatus::NotReset;
+  unsigned rejected_inputs = 0;                            //!< InputFlag bits
+  Eigen::Vector3d f_ext = Eigen::Vector3d::Zero();         //!< processed force, base frame, at the TCP [N]
+  Eigen::Vector3d m_ext = Eigen::Vector3d::Zero();         //!< processed moment, base frame, about the TCP [N m]
+  CartesianCommand cartesian;                              //!< p_c, v_c, a_c
+  Status mpic_status = Status::NotReset;                   //!< status of the Cartesian stage
+  SolverInfo mpic_info;                                    //!< its diagnostics (zeros for IC)
+  JointCommand joint;                                      //!< q_c, q̇_c, R_c, diagnostics of the joint map
+  JointTrackerOutput tracker;                              //!< TD, ESO, unsaturated torque
+  Eigen::Vector3d tcp_position = Eigen::Vector3d::Zero();  //!< measured TCP, FK(q) [m]
+  double update_time_us = 0.0;                             //!< wall time of the whole update [µs]
+};
+
+/// Lifecycle: configure(model, parameters) → reset(measured state) → update(...) every Tc = mpic.impedance.Ts.
+/// update allocates nothing, never throws, and always returns a finite torque within the limits.
+class Controller {
+ public:
+  Controller();
+  Controller(const RobotModel& model, const ControllerParameters& params);  // = configure
+  ~Controller();
+  Controller(const Controller&) = delete;
+  Controller& operator=(const Controller&) = delete;
+
+  /// Copies the model, validates, allocates. Throws MpicError. Leaves the controller not reset.
+  void configure(const RobotModel& model, const ControllerParameters& params);
+  bool configured() const { return model_ != nullptr; }
+  /// Bumpless start from the measured joint state: the command starts at FK(q), the trackers at (q, q̇).
+  void reset(double t, const Vector6d& q, const Vector6d& qd);
+  /// As above, with the torque applied now, so the first output equals it.
+  void reset(double t, const Vector6d& q, const Vector6d& qd, const Vector6d& tau_applied);
+  /// One control cycle. wrench: [f; m] from the F/T sensor (see WrenchParameters) [N, N m].
+  ControllerStatus update(double t, const Vector6d& q, const Vector6d& qd, const Vector6d& wrench,
+                          const ControllerReference& reference, ControllerOutput& out);
+
+  ControllerReference makeReference() const;
+  ControllerOutput makeOutput() const { return ControllerOutput{}; }
+  const ControllerParameters& parameters() const { return params_; }
+  const Vector6d& torqueLimit() const { return limit_; }
+  double period() const { return params_.mpic.impedance.Ts; }
+  int horizon() const { return params_.mpic.Np; }
+  RobotModel& model() { return *model_; }
+
+ private:
+  void processWrench(const Vector6d& raw, ControllerOutput& out);
+  void clampToBounds(CartesianCommand& c) const;
+  void resetCommon(double t, const Vector6d& q, const Vector6d& qd);
+
+  ControllerParameters params_;
+  std::unique_ptr<RobotModel> model_;
+  std::unique_ptr<Mpic> mpic_;
+  std::unique_ptr<ImpedanceController> ic_;
+  std::unique_ptr<JointMap> joint_map_;
+  std::unique_ptr<Adrc> adrc_;
+  std::unique_ptr<ComputedTorque> ct_;
+  MpicInput mpic_in_;
+  MpicOutput mpic_out_;
+  JointTrackerInput tracker_in_;
+  Vector6d limit_ = Vector6d::Zero();
+  Vector6d last_q_, last_qd_, last_wrench_, last_tau_;
+  Eigen::Matrix3d last_R_d_;
+  Eigen::Vector3d last_w_d_;
+  Eigen::Vector3d filt_f_, filt_m_;
+  bool filter_started_ = false;
+  double last_t_ = 0.0;
+  bool reset_ = false;
+  Eigen::Vector3d p_meas_;
+  Eigen::Matrix3d R_meas_;
+};
+
+}  // namespace mpic

@@ -1,0 +1,346 @@
+#include "mpic/controller.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "mpic/errors.hpp"
+
+namespace mpic {
+
+using detail::fail;
+
+// ---- parameters ----------------------------------------------------------------------------------------
+
+void WrenchParameters::validate(const std::string& prefix) const {
+  if (!(std::isfinite(tool_mass) && tool_mass >= 0.0 && tool_mass < 100.0))
+    fail(prefix + ".tool_mass", tool_mass, "must be in [0, 100) [kg]");
+  for (int i = 0; i < 3; ++i) {
+    if (!std::isfinite(tool_com[i]) || std::abs(tool_com[i]) > 5.0)
+      fail(prefix + ".tool_com[" + std::to_string(i) + "]", tool_com[i], "must be finite, |x| <= 5 [m]");
+    if (!std::isfinite(gravity[i]))
+      fail(prefix + ".gravity[" + std::to_string(i) + "]", gravity[i], "must be finite [m/s²]");
+  }
+  for (int i = 0; i < 6; ++i)
+    if (!std::isfinite(bias[i])) fail(prefix + ".bias[" + std::to_string(i) + "]", bias[i], "must be finite");
+  if (!(std::isfinite(cutoff_frequency) && cutoff_frequency >= 0.0))
+    fail(prefix + ".cutoff_frequency", cutoff_frequency, "must be finite and >= 0 (0 = no filter) [Hz]");
+  if (!(std::isfinite(force_limit) && force_limit > 0.0))
+    fail(prefix + ".force_limit", force_limit, "must be finite and > 0 [N]");
+}
+
+void ControllerParameters::validate() const {
+  mpic.validate();
+  joint_map.validate("joint_map");
+  adrc.validate(mpic.impedance.Ts, "adrc");
+  computed_torque.validate("computed_torque");
+  wrench.validate("wrench");
+  if (torque_limit.size() != 0 && torque_limit.size() != 6)
+    fail("torque_limit", static_cast<double>(torque_limit.size()), "must have 6 entries or none (URDF limits)");
+  for (Eigen::Index i = 0; i < torque_limit.size(); ++i)
+    if (!(std::isfinite(torque_limit[i]) && torque_limit[i] > 0.0))
+      fail("torque_limit[" + std::to_string(i) + "]", torque_limit[i], "must be finite and > 0 [N m]");
+  if (!(std::isfinite(torque_limit_scale) && torque_limit_scale > 0.0 && torque_limit_scale <= 1.0))
+    fail("torque_limit_scale", torque_limit_scale, "must be in (0, 1]");
+}
+
+const char* toString(ControllerStatus s) {
+  switch (s) {
+    case ControllerStatus::Ok: return "ok";
+    case ControllerStatus::TorqueSaturated: return "torque_saturated";
+    case ControllerStatus::NearSingularity: return "near_singularity";
+    case ControllerStatus::Fallback: return "fallback";
+    case ControllerStatus::InvalidInput: return "invalid_input";
+    case ControllerStatus::NotReset: return "not_reset";
+  }
+  return "unknown";
+}
+
+const char* toString(CartesianLaw l) {
+  switch (l) {
+    case CartesianLaw::Mpic: return "mpic";
+    case CartesianLaw::Impedance: return "impedance";
+    case CartesianLaw::ClampedImpedance: return "clamped_impedance";
+  }
+  return "unknown";
+}
+
+const char* toString(JointTrackerType t) {
+  return t == JointTrackerType::Adrc ? "adrc" : "computed_torque";
+}
+
+CartesianLaw cartesianLawFromString(const std::string& s) {
+  for (auto l : {CartesianLaw::Mpic, CartesianLaw::Impedance, CartesianLaw::ClampedImpedance})
+    if (s == toString(l)) return l;
+  fail("cartesian_law", "'" + s + "'", "must be one of mpic, impedance, clamped_impedance");
+}
+
+JointTrackerType jointTrackerFromString(const std::string& s) {
+  for (auto t : {JointTrackerType::Adrc, JointTrackerType::ComputedTorque})
+    if (s == toString(t)) return t;
+  fail("joint_tracker", "'" + s + "'", "must be one of adrc, computed_torque");
+}
+
+ControllerReference::ControllerReference(int Np)
+    : p_d(Eigen::Matrix3Xd::Zero(3, Np)), v_d(Eigen::Matrix3Xd::Zero(3, Np)), a_d(Eigen::Matrix3Xd::Zero(3, Np)) {}
+
+void ControllerReference::holdReference(const Eigen::Vector3d& p, const Eigen::Vector3d& v, const Eigen::Vector3d& a) {
+  p_d.colwise() = p;
+  v_d.colwise() = v;
+  a_d.colwise() = a;
+}
+
+// ---- controller ----------------------------------------------------------------------------------------
+
+Controller::Controller() = default;
+Controller::~Controller() = default;
+
+Controller::Controller(const RobotModel& model, const ControllerParameters& params) {
+  configure(model, params);
+}
+
+void Controller::configure(const RobotModel& model, const ControllerParameters& params) {
+  params.validate();
+  auto robot = std::make_unique<RobotModel>(model);
+  Vector6d limit = params.torque_limit.size() == 6 ? Vector6d(params.torque_limit) : robot->effortLimit();
+  for (int i = 0; i < 6; ++i)
+    if (!(std::isfinite(limit[i]) && limit[i] > 0.0))
+      fail("torque_limit[" + std::to_string(i) + "]", limit[i],
+           "must be finite and > 0 [N m] (the URDF gives none for this joint: set torque_limit)");
+  limit *= params.torque_limit_scale;
+  const double Tc = params.mpic.impedance.Ts;
+  std::unique_ptr<Mpic> mpic;
+  std::unique_ptr<ImpedanceController> ic;
+  if (params.cartesian_law == CartesianLaw::Mpic)
+    mpic = std::make_unique<Mpic>(params.mpic);
+  else
+    ic = std::make_unique<ImpedanceController>(params.mpic.impedance);
+  auto joint_map = std::make_unique<JointMap>(*robot, params.joint_map, Tc);
+  std::unique_ptr<Adrc> adrc;
+  std::unique_ptr<ComputedTorque> ct;
+  if (params.joint_tracker == JointTrackerType::Adrc)
+    adrc = std::make_unique<Adrc>(*robot, params.adrc, Tc, limit);
+  else
+    ct = std::make_unique<ComputedTorque>(*robot, params.computed_torque, Tc, limit);
+  // Nothing above threw: commit.
+  params_ = params;
+  limit_ = limit;
+  adrc_ = std::move(adrc);
+  ct_ = std::move(ct);
+  joint_map_ = std::move(joint_map);
+  mpic_ = std::move(mpic);
+  ic_ = std::move(ic);
+  model_ = std::move(robot);
+  mpic_in_ = MpicInput(params_.mpic.Np);
+  mpic_out_ = MpicOutput(params_.mpic.Np);
+  reset_ = false;
+}
+
+ControllerReference Controller::makeReference() const {
+  return ControllerReference(params_.mpic.Np);
+}
+
+void Controller::resetCommon(double t, const Vector6d& q, const Vector6d& qd) {
+  if (!configured()) fail("controller", "not configured", "call configure(model, parameters) before reset");
+  if (!std::isfinite(t)) fail("t", t, "must be finite [s]");
+  for (int i = 0; i < 6; ++i) {
+    if (!std::isfinite(q[i])) fail("q[" + std::to_string(i) + "]", q[i], "must be finite [rad]");
+    if (!std::isfinite(qd[i])) fail("qd[" + std::to_string(i) + "]", qd[i], "must be finite [rad/s]");
+  }
+  Matrix6d J;
+  model_->kinematics(q, p_meas_, R_meas_, J);
+  const Eigen::Vector3d v0 = J.topRows<3>() * qd;
+  if (mpic_) mpic_->reset(p_meas_, v0);
+  if (ic_) ic_->reset(p_meas_, v0);
+  joint_map_->reset(q);
+  if (ct_) ct_->reset(q, qd);
+  mpic_in_.holdReference(p_meas_, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+  last_q_ = q;
+  last_qd_ = qd;
+  last_wrench_.setZero();
+  last_R_d_ = R_meas_;
+  last_w_d_.setZero();
+  filt_f_.setZero();
+  filt_m_.setZero();
+  filter_started_ = false;
+  last_t_ = t;
+  reset_ = true;
+}
+
+void Controller::reset(double t, const Vector6d& q, const Vector6d& qd) {
+  resetCommon(t, q, qd);
+  if (adrc_) adrc_->reset(q, qd);
+  last_tau_ = model_->gravity(q);
+}
+
+void Controller::reset(double t, const Vector6d& q, const Vector6d& qd, const Vector6d& tau_applied) {
+  for (int i = 0; i < 6; ++i)
+    if (!std::isfinite(tau_applied[i]))
+      fail("tau_applied[" + std::to_string(i) + "]", tau_applied[i], "must be finite [N m]");
+  resetCommon(t, q, qd);
+  if (adrc_) adrc_->reset(q, qd, tau_applied);
+  last_tau_ = tau_applied;
+}
+
+void Controller::processWrench(const Vector6d& raw, ControllerOutput& out) {
+  const WrenchParameters& w = params_.wrench;
+  Eigen::Vector3d f, m;
+  if (w.sensor_frame) {
+    // Sensor axes in the base frame; the sensor sits at the flange, the TCP at the model's tool offset.
+    const Eigen::Matrix3d R_s = R_meas_ * model_->toolOffsetRotation().transpose();
+    const Eigen::Vector3d weight = R_s.transpose() * (w.tool_mass * w.gravity);  // tool weight, sensor axes
+    const Eigen::Vector3d F = raw.head<3>() - w.bias.head<3>() - weight;
+    const Eigen::Vector3d Ms = raw.tail<3>() - w.bias.tail<3>() - w.tool_com.cross(weight);
+    f = R_s * F;
+    m = R_s * (Ms - model_->toolOffsetPosition().cross(F));  // moment about the TCP
+  } else {
+    f = raw.head<3>() - w.bias.head<3>();
+    m = raw.tail<3>() - w.bias.tail<3>();
+  }
+  if (w.cutoff_frequency > 0.0 && filter_started_) {
+    const double alpha = 1.0 - std::exp(-2.0 * M_PI * w.cutoff_frequency * period());
+    filt_f_ += alpha * (f - filt_f_);
+    filt_m_ += alpha * (m - filt_m_);
+  } else {
+    filt_f_ = f;
+    filt_m_ = m;
+    filter_started_ = true;
+  }
+  out.f_ext = filt_f_;
+  out.m_ext = filt_m_;
+}
+
+void Controller::clampToBounds(CartesianCommand& c) const {
+  const ConstraintParameters& b = params_.mpic.constraints;
+  for (int i = 0; i < 3; ++i) {
+    if (c.p[i] > b.position_upper[i]) {
+      c.p[i] = b.position_upper[i];
+      c.v[i] = std::min(c.v[i], 0.0);
+    } else if (c.p[i] < b.position_lower[i]) {
+      c.p[i] = b.position_lower[i];
+      c.v[i] = std::max(c.v[i], 0.0);
+    }
+    c.v[i] = std::min(std::max(c.v[i], b.velocity_lower[i]), b.velocity_upper[i]);
+  }
+  for (const HalfSpace& h : b.halfspaces) {
+    const Eigen::Vector3d n = h.n.normalized();
+    const double excess = n.dot(c.p) - h.d / h.n.norm();
+    if (excess > 0.0) {
+      c.p -= excess * n;
+      const double vn = n.dot(c.v);
+      if (vn > 0.0) c.v -= vn * n;
+    }
+  }
+}
+
+namespace {
+
+bool isRotation(const Eigen::Matrix3d& R) {
+  return R.allFinite() && (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-6 &&
+         R.determinant() > 0.0;
+}
+
+template <typename In, typename Last>
+bool acceptReference(const In& in, Last& last) {
+  if (in.rows() != last.rows() || in.cols() != last.cols()) return false;
+  return detail::acceptSample(in, last);
+}
+
+}  // namespace
+
+ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d& qd, const Vector6d& wrench,
+                                    const ControllerReference& ref, ControllerOutput& out) {
+  const auto start = std::chrono::steady_clock::now();
+  out.rejected_inputs = 0;
+  if (!reset_) {
+    out.tau.setZero();
+    out.status = ControllerStatus::NotReset;
+    out.mpic_status = Status::NotReset;
+    return out.status;
+  }
+  unsigned flags = 0;
+  // A time that is not finite, runs backwards or leaps ahead (> 100 periods and > 1 s) is a corrupt stamp:
+  // flagged and not kept, so one bad stamp cannot poison the ones after it. The period used is Ts regardless.
+  if (std::isfinite(t) && t >= last_t_ && t - last_t_ <= std::max(1.0, 100.0 * period()))
+    last_t_ = t;
+  else
+    flags |= kInputTime;
+  if (!detail::acceptSample(q, last_q_)) flags |= kInputPosition;
+  if (!detail::acceptSample(qd, last_qd_)) flags |= kInputVelocity;
+  if (wrench.allFinite() && wrench.cwiseAbs().maxCoeff() <= params_.wrench.force_limit)
+    last_wrench_ = wrench;
+  else
+    flags |= kInputWrench;
+  bool ref_ok = acceptReference(ref.p_d, mpic_in_.p_d);
+  ref_ok = acceptReference(ref.v_d, mpic_in_.v_d) && ref_ok;
+  ref_ok = acceptReference(ref.a_d, mpic_in_.a_d) && ref_ok;
+  if (!ref_ok) flags |= kInputReference;
+  if (isRotation(ref.R_d) && ref.w_d.allFinite() && ref.w_d.cwiseAbs().maxCoeff() < 1e3) {
+    last_R_d_ = ref.R_d;
+    last_w_d_ = ref.w_d;
+  } else {
+    flags |= kInputOrientation;
+  }
+
+  // Measured TCP (for frames and logs), then the sensor path.
+  Matrix6d J;
+  model_->kinematics(last_q_, p_meas_, R_meas_, J);
+  out.tcp_position = p_meas_;
+  processWrench(last_wrench_, out);
+
+  // Cartesian stage.
+  if (mpic_) {
+    mpic_in_.f_ext = out.f_ext;
+    out.mpic_status = mpic_->update(mpic_in_, mpic_out_);
+    out.cartesian = mpic_out_.command;
+    out.mpic_info = mpic_out_.info;
+  } else {
+    out.mpic_status =
+        ic_->update(out.f_ext, mpic_in_.p_d.col(0), mpic_in_.v_d.col(0), mpic_in_.a_d.col(0), out.cartesian);
+    out.mpic_info = SolverInfo{};
+    if (params_.cartesian_law == CartesianLaw::ClampedImpedance) clampToBounds(out.cartesian);
+  }
+
+  // Joint map (Eq. 9) and joint tracking (Eq. 10-13 or Eq. 2-3).
+  out.joint = joint_map_->update(out.cartesian.p, out.cartesian.v, last_R_d_, last_w_d_, out.m_ext);
+  tracker_in_.q = last_q_;
+  tracker_in_.qd = last_qd_;
+  tracker_in_.q_c = out.joint.q;
+  tracker_in_.qd_c = out.joint.qd;
+  if (params_.wrench.joint_feedforward) {
+    Vector6d w;
+    w << out.f_ext, out.m_ext;
+    tracker_in_.tau_ext.noalias() = J.transpose() * w;
+  } else {
+    tracker_in_.tau_ext.setZero();
+  }
+  if (adrc_)
+    adrc_->update(tracker_in_, out.tracker);
+  else
+    ct_->update(tracker_in_, out.tracker);
+
+  // Last guard: whatever happened upstream, a finite torque within the limits leaves.
+  bool saturated = out.tracker.saturated;
+  if (out.tracker.tau.allFinite()) {
+    out.tau = out.tracker.tau;
+  } else {
+    saturated = detail::saturate(model_->gravity(last_q_), limit_, out.tau) || saturated;
+  }
+  last_tau_ = out.tau;
+
+  out.rejected_inputs = flags;
+  if (flags != 0)
+    out.status = ControllerStatus::InvalidInput;
+  else if (out.mpic_status == Status::Infeasible || out.mpic_status == Status::MaxIterations)
+    out.status = ControllerStatus::Fallback;
+  else if (out.joint.info.damping > 0.0)
+    out.status = ControllerStatus::NearSingularity;
+  else if (saturated)
+    out.status = ControllerStatus::TorqueSaturated;
+  else
+    out.status = ControllerStatus::Ok;
+  out.update_time_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
+  return out.status;
+}
+
+}  // namespace mpic
