@@ -82,7 +82,7 @@ void exposeController(nb::module_& m) {
       .def_ro("tcp_position", &ControllerOutput::tcp_position, "FK(q) (3,) [m]")
       .def_ro("update_time_us", &ControllerOutput::update_time_us, "[µs]");
 
-  nb::class_<Controller>(m, "Controller",
+  nb::class_<Controller>(m, "Controller", nb::dynamic_attr(),
                          "wrench → MPIC (or IC) → joint map → ADRC (or computed torque) → τ. Lifecycle: configure → "
                          "reset → update every Tc = mpic.impedance.Ts.")
       .def(nb::init<>())
@@ -100,7 +100,10 @@ void exposeController(nb::module_& m) {
       .def_prop_ro("parameters", &Controller::parameters)
       .def_prop_ro("torque_limit", [](const Controller& c) { return Vector6d(c.torqueLimit()); })
       .def_prop_ro("period", &Controller::period, "Tc [s]")
-      .def_prop_ro("horizon", &Controller::horizon);
+      .def_prop_ro("horizon", &Controller::horizon)
+      .def_prop_ro(
+          "model", [](Controller& c) -> RobotModel& { return c.model(); }, nb::rv_policy::reference_internal,
+          "the controller's own copy of the robot model");
 }
 
 }  // namespace mpic::python

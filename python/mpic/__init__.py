@@ -10,30 +10,70 @@ import numpy as _np
 
 from mpic._convert import accept_sequences
 from mpic._core import (
+    INPUT_ORIENTATION,
+    INPUT_POSITION,
+    INPUT_REFERENCE,
+    INPUT_TIME,
+    INPUT_VELOCITY,
+    INPUT_WRENCH,
+    Adrc,
+    AdrcParameters,
     CartesianCommand,
+    CartesianLaw,
+    ComputedTorque,
+    ComputedTorqueParameters,
     ConstraintParameters,
+    Controller,
+    ControllerOutput,
+    ControllerParameters,
+    ControllerReference,
+    ControllerStatus,
     Discretization,
+    ExtendedStateObserver,
     HalfSpace,
     ImpedanceController,
     ImpedanceModel,
     ImpedanceParameters,
+    JointCommand,
+    JointMap,
+    JointMapInfo,
+    JointMapParameters,
+    JointTrackerInput,
+    JointTrackerOutput,
+    JointTrackerType,
     Mpic,
     MpicError,
     MpicInput,
     MpicOutput,
     MpicParameters,
+    OrientationParameters,
     QpBackend,
     RobotModel,
     SolverInfo,
     SolverParameters,
     Status,
+    TrackingDifferentiator,
+    WrenchParameters,
+    fhan,
     is_solved,
+    rotation_exp,
+    rotation_log,
 )
-from mpic.config import load_parameters, parameters_from_dict, parameters_to_dict
+from mpic.config import (
+    controller_parameters_from_dict,
+    controller_parameters_to_dict,
+    load_controller_parameters,
+    load_parameters,
+    parameters_from_dict,
+    parameters_to_dict,
+)
 from mpic.robots import example_robot_urdf, load_robot
 
 accept_sequences(CartesianCommand, ConstraintParameters, HalfSpace, ImpedanceController, ImpedanceModel,
-                 ImpedanceParameters, Mpic, MpicInput, MpicParameters, RobotModel, SolverParameters)
+                 ImpedanceParameters, Mpic, MpicInput, MpicParameters, RobotModel, SolverParameters, Adrc,
+                 AdrcParameters, ComputedTorque, ComputedTorqueParameters, Controller, ControllerParameters,
+                 ControllerReference, ExtendedStateObserver, JointMap, JointMapParameters, JointTrackerInput,
+                 OrientationParameters, TrackingDifferentiator, WrenchParameters)
 
 
 def _step(self: Mpic, f_ext, p_d, v_d=None, a_d=None) -> MpicOutput:
@@ -61,7 +101,89 @@ def _step(self: Mpic, f_ext, p_d, v_d=None, a_d=None) -> MpicOutput:
 
 Mpic.step = _step
 
+
+def _controller_step(self: Controller, t, q, qd, wrench=None, p_d=None, v_d=None, a_d=None, R_d=None):
+    """Convenience cycle (allocates; use update() with a preallocated reference and output in a loop).
+
+    t [s]; q (6,) [rad]; qd (6,) [rad/s]; wrench (6,) [N, N m] as the F/T sensor reads it (default zero);
+    p_d, v_d, a_d: (3,) held over the horizon or (Np, 3) [m, m/s, m/s²]; R_d (3, 3): orientation to hold
+    (default: the one at reset). Returns the ControllerOutput.
+    """
+    ref = getattr(self, "_step_reference", None)
+    if ref is None:
+        ref = self.make_reference()
+        self._step_reference = ref
+    for name, value in (("p_d", p_d), ("v_d", v_d), ("a_d", a_d)):
+        if value is None:
+            continue
+        arr = _np.asarray(value, dtype=float)
+        if arr.shape == (3,):
+            arr = _np.tile(arr, (self.horizon, 1))
+        if arr.shape != (self.horizon, 3):
+            raise MpicError(f"{name} = array of shape {arr.shape}: must have shape (3,) or (Np, 3) = "
+                            f"({self.horizon}, 3)")
+        setattr(ref, name, _np.ascontiguousarray(arr.T))
+    if R_d is not None:
+        ref.R_d = _np.asarray(R_d, dtype=float)
+    out = self.make_output()
+    w = _np.zeros(6) if wrench is None else _np.asarray(wrench, dtype=float)
+    self.update(float(t), _np.asarray(q, dtype=float), _np.asarray(qd, dtype=float), w, ref, out)
+    return out
+
+
+def _controller_reset(self: Controller, t, q, qd=None, tau_applied=None, R_d=None):
+    """Bumpless start from the measured state; the reference used by step() starts at FK(q)."""
+    q = _np.asarray(q, dtype=float)
+    qd = _np.zeros(6) if qd is None else _np.asarray(qd, dtype=float)
+    if tau_applied is None:
+        _controller_reset_raw(self, float(t), q, qd)
+    else:
+        _controller_reset_raw(self, float(t), q, qd, _np.asarray(tau_applied, dtype=float))
+    p, R = self.model.forward_kinematics(q)
+    ref = self.make_reference()
+    ref.hold_reference(p, _np.zeros(3), _np.zeros(3))
+    ref.R_d = R if R_d is None else _np.asarray(R_d, dtype=float)
+    self._step_reference = ref
+
+
+_controller_reset_raw = Controller.reset
+Controller.reset = _controller_reset
+Controller.step = _controller_step
+
 __all__ = [
+    "Adrc",
+    "AdrcParameters",
+    "CartesianLaw",
+    "ComputedTorque",
+    "ComputedTorqueParameters",
+    "Controller",
+    "ControllerOutput",
+    "ControllerParameters",
+    "ControllerReference",
+    "ControllerStatus",
+    "ExtendedStateObserver",
+    "INPUT_ORIENTATION",
+    "INPUT_POSITION",
+    "INPUT_REFERENCE",
+    "INPUT_TIME",
+    "INPUT_VELOCITY",
+    "INPUT_WRENCH",
+    "JointCommand",
+    "JointMap",
+    "JointMapInfo",
+    "JointMapParameters",
+    "JointTrackerInput",
+    "JointTrackerOutput",
+    "JointTrackerType",
+    "OrientationParameters",
+    "TrackingDifferentiator",
+    "WrenchParameters",
+    "controller_parameters_from_dict",
+    "controller_parameters_to_dict",
+    "fhan",
+    "load_controller_parameters",
+    "rotation_exp",
+    "rotation_log",
     "CartesianCommand",
     "ConstraintParameters",
     "Discretization",

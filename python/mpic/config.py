@@ -1,6 +1,6 @@
-"""MpicParameters from YAML or a dict, with the C++ field names; validated once at load time.
+"""Parameters from YAML or a dict, with the C++ field names; validated once at load time.
 
-Example YAML::
+``MpicParameters`` (the MPIC alone)::
 
     Np: 10
     impedance: {M: [5, 5, 5], D: [100, 100, 31.6], K: [500, 500, 50], Ts: 0.002, discretization: zoh}
@@ -9,6 +9,18 @@ Example YAML::
       position_upper: [0.01, .inf, .inf]
       halfspaces: [{n: [1, 1, 0], d: 0.02}]
     solver: {backend: qpoases, soft_constraints: true}
+
+``ControllerParameters`` (the whole controller) nest the above under ``mpic``::
+
+    mpic: {Np: 10, impedance: {Ts: 0.002}, constraints: {position_upper: [0.01, .inf, .inf]}}
+    cartesian_law: mpic            # mpic | impedance | clamped_impedance
+    joint_tracker: adrc            # adrc | computed_torque
+    adrc: {r0: 20, h0: 0.1, omega_o: 90, omega_c: 30, td_velocity_feedforward: true}
+    joint_map: {damping_max: 0.05, orientation: {K: [20, 20, 20]}}
+    wrench: {tool_mass: 0.6, tool_com: [0, 0, 0.08], cutoff_frequency: 50}
+    torque_limit: [150, 150, 150, 28, 28, 28]   # or omit for the URDF's
+
+A per-joint vector (6 entries) may be given as one number for all joints.
 """
 
 from __future__ import annotations
@@ -21,18 +33,28 @@ import numpy as np
 import yaml
 
 from mpic._core import (
+    AdrcParameters,
+    CartesianLaw,
+    ComputedTorqueParameters,
     ConstraintParameters,
+    ControllerParameters,
     Discretization,
     HalfSpace,
     ImpedanceParameters,
+    JointMapParameters,
+    JointTrackerType,
     MpicError,
     MpicParameters,
+    OrientationParameters,
     QpBackend,
     SolverParameters,
+    WrenchParameters,
 )
 
-_VECTOR3 = {"M", "D", "K", "position_lower", "position_upper", "velocity_lower", "velocity_upper"}
-_ENUMS = {"discretization": Discretization, "backend": QpBackend}
+_STRUCTS = (ImpedanceParameters, ConstraintParameters, SolverParameters, MpicParameters, JointMapParameters,
+            OrientationParameters, AdrcParameters, ComputedTorqueParameters, WrenchParameters)
+_ENUMS = {"discretization": Discretization, "backend": QpBackend, "cartesian_law": CartesianLaw,
+          "joint_tracker": JointTrackerType}
 
 
 def _number(path: str, value: Any) -> float:
@@ -43,26 +65,31 @@ def _number(path: str, value: Any) -> float:
     return float(value)
 
 
-def _vector3(path: str, value: Any) -> np.ndarray:
-    if not isinstance(value, (list, tuple, np.ndarray)) or len(value) != 3:
-        raise MpicError(f"{path} = {value!r}: must be a list of 3 numbers")
+def _vector(path: str, value: Any, n: int, broadcast: bool) -> np.ndarray:
+    if broadcast and not isinstance(value, (list, tuple, np.ndarray)):
+        return np.full(n, _number(path, value))
+    if not isinstance(value, (list, tuple, np.ndarray)) or len(value) != n:
+        extra = " (or one number for all)" if broadcast else ""
+        raise MpicError(f"{path} = {value!r}: must be a list of {n} numbers{extra}")
     return np.array([_number(f"{path}[{i}]", v) for i, v in enumerate(value)])
+
+
+def _fields(obj: Any) -> list[str]:
+    return sorted(n for n in dir(obj) if not n.startswith("_") and not callable(getattr(obj, n)))
 
 
 def _assign(obj: Any, data: dict, path: str) -> None:
     if not isinstance(data, dict):
         raise MpicError(f"{path or 'parameters'} = {data!r}: must be a mapping")
-    fields = sorted(n for n in dir(obj) if not n.startswith("_") and not callable(getattr(obj, n)))
+    fields = _fields(obj)
     for key, value in data.items():
         where = f"{path}.{key}" if path else str(key)
         if key not in fields:
             raise MpicError(f"{where}: unknown field; allowed: {', '.join(fields)}")
         current = getattr(obj, key)
-        if isinstance(current, (ImpedanceParameters, ConstraintParameters, SolverParameters)):
+        if isinstance(current, _STRUCTS):
             _assign(current, value, where)
             setattr(obj, key, current)
-        elif key in _VECTOR3:
-            setattr(obj, key, _vector3(where, value))
         elif key in _ENUMS:
             enum = _ENUMS[key]
             names = [m.name for m in enum]
@@ -76,13 +103,18 @@ def _assign(obj: Any, data: dict, path: str) -> None:
             for i, h in enumerate(value):
                 if not isinstance(h, dict) or set(h) != {"n", "d"}:
                     raise MpicError(f"{where}[{i}] = {h!r}: must be a mapping with keys n and d")
-                spaces.append(HalfSpace(_vector3(f"{where}[{i}].n", h["n"]), _number(f"{where}[{i}].d", h["d"])))
+                spaces.append(HalfSpace(_vector(f"{where}[{i}].n", h["n"], 3, False),
+                                        _number(f"{where}[{i}].d", h["d"])))
             setattr(obj, key, spaces)
-        elif key == "R":
+        elif key == "torque_limit":
+            setattr(obj, key, np.zeros(0) if value is None or value == [] else _vector(where, value, 6, True))
+        elif isinstance(current, np.ndarray) and current.ndim == 2:
             arr = np.asarray(value, dtype=float)
-            if arr.shape != (3, 3):
-                raise MpicError(f"{where} = {value!r}: must be a 3x3 matrix")
+            if arr.shape != current.shape:
+                raise MpicError(f"{where} = {value!r}: must be a {current.shape[0]}x{current.shape[1]} matrix")
             setattr(obj, key, arr)
+        elif isinstance(current, np.ndarray):
+            setattr(obj, key, _vector(where, value, current.shape[0], current.shape[0] == 6))
         elif isinstance(current, bool):
             if not isinstance(value, bool):
                 raise MpicError(f"{where} = {value!r}: must be true or false")
@@ -95,6 +127,23 @@ def _assign(obj: Any, data: dict, path: str) -> None:
             setattr(obj, key, _number(where, value))
 
 
+def _to_dict(obj: Any) -> dict:
+    out: dict[str, Any] = {}
+    for key in _fields(obj):
+        value = getattr(obj, key)
+        if isinstance(value, _STRUCTS):
+            out[key] = _to_dict(value)
+        elif key in _ENUMS:
+            out[key] = value.name
+        elif key == "halfspaces":
+            out[key] = [{"n": [float(x) for x in h.n], "d": float(h.d)} for h in value]
+        elif isinstance(value, np.ndarray):
+            out[key] = np.asarray(value, dtype=float).tolist()
+        else:
+            out[key] = value
+    return out
+
+
 def parameters_from_dict(data: dict | None) -> MpicParameters:
     """MpicParameters with the paper's defaults, overridden by ``data``; validated (raises MpicError)."""
     params = MpicParameters()
@@ -105,32 +154,27 @@ def parameters_from_dict(data: dict | None) -> MpicParameters:
 
 def load_parameters(path: str | Path) -> MpicParameters:
     """MpicParameters from a YAML file (see the module docstring for the layout)."""
-    text = Path(path).read_text()
-    return parameters_from_dict(yaml.safe_load(text))
+    return parameters_from_dict(yaml.safe_load(Path(path).read_text()))
 
 
 def parameters_to_dict(params: MpicParameters) -> dict:
     """The inverse of parameters_from_dict, for logging and saving next to results."""
+    return _to_dict(params)
 
-    def vec(v: np.ndarray) -> list[float]:
-        return [float(x) for x in v]
 
-    imp, cs, so = params.impedance, params.constraints, params.solver
-    return {
-        "Np": params.Np,
-        "R": [vec(r) for r in np.asarray(params.R)],
-        "impedance": {
-            "M": vec(imp.M), "D": vec(imp.D), "K": vec(imp.K), "Ts": imp.Ts,
-            "discretization": imp.discretization.name,
-        },
-        "constraints": {
-            "position_lower": vec(cs.position_lower), "position_upper": vec(cs.position_upper),
-            "velocity_lower": vec(cs.velocity_lower), "velocity_upper": vec(cs.velocity_upper),
-            "halfspaces": [{"n": vec(h.n), "d": h.d} for h in cs.halfspaces],
-        },
-        "solver": {
-            "backend": so.backend.name, "max_iterations": so.max_iterations, "tolerance": so.tolerance,
-            "warm_start": so.warm_start, "skip_when_inactive": so.skip_when_inactive,
-            "soft_constraints": so.soft_constraints, "soft_penalty": so.soft_penalty,
-        },
-    }
+def controller_parameters_from_dict(data: dict | None) -> ControllerParameters:
+    """ControllerParameters with the defaults, overridden by ``data``; validated (raises MpicError)."""
+    params = ControllerParameters()
+    _assign(params, data or {}, "")
+    params.validate()
+    return params
+
+
+def load_controller_parameters(path: str | Path) -> ControllerParameters:
+    """ControllerParameters from a YAML file (see the module docstring)."""
+    return controller_parameters_from_dict(yaml.safe_load(Path(path).read_text()))
+
+
+def controller_parameters_to_dict(params: ControllerParameters) -> dict:
+    """The inverse of controller_parameters_from_dict."""
+    return _to_dict(params)
