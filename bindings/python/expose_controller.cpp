@@ -1,5 +1,7 @@
 #include <nanobind/eigen/dense.h>
+#include <nanobind/stl/pair.h>
 #include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
 
 #include <mpic/controller.hpp>
 
@@ -9,6 +11,75 @@ namespace nb = nanobind;
 using namespace nb::literals;
 
 namespace mpic::python {
+
+namespace {
+
+// One flat row per cycle for logging from Python at full rate (one call instead of dozens of attribute reads).
+const std::vector<std::pair<std::string, int>> kLogLayout = {{"tau", 6},
+                                                             {"p_c", 3},
+                                                             {"v_c", 3},
+                                                             {"a_c", 3},
+                                                             {"q_c", 6},
+                                                             {"qd_c", 6},
+                                                             {"td_position", 6},
+                                                             {"td_velocity", 6},
+                                                             {"eso_position", 6},
+                                                             {"eso_disturbance", 6},
+                                                             {"eso_disturbance_torque", 6},
+                                                             {"tau_unsaturated", 6},
+                                                             {"f_ext", 3},
+                                                             {"m_ext", 3},
+                                                             {"tcp_position", 3},
+                                                             {"status", 1},
+                                                             {"mpic_status", 1},
+                                                             {"iterations", 1},
+                                                             {"solve_time_us", 1},
+                                                             {"update_time_us", 1},
+                                                             {"manipulability", 1},
+                                                             {"damping", 1},
+                                                             {"joint_map_error", 1},
+                                                             {"rejected_inputs", 1},
+                                                             {"saturated", 1},
+                                                             {"command_excess", 1}};
+
+Eigen::VectorXd logRow(const ControllerOutput& o) {
+  Eigen::VectorXd r(83);
+  int i = 0;
+  auto put = [&](const auto& v) {
+    r.segment(i, v.size()) = v;
+    i += static_cast<int>(v.size());
+  };
+  auto one = [&](double v) { r[i++] = v; };
+  put(o.tau);
+  put(o.cartesian.p);
+  put(o.cartesian.v);
+  put(o.cartesian.a);
+  put(o.joint.q);
+  put(o.joint.qd);
+  put(o.tracker.td_position);
+  put(o.tracker.td_velocity);
+  put(o.tracker.eso_position);
+  put(o.tracker.eso_disturbance);
+  put(o.tracker.eso_disturbance_torque);
+  put(o.tracker.tau_unsaturated);
+  put(o.f_ext);
+  put(o.m_ext);
+  put(o.tcp_position);
+  one(static_cast<double>(o.status));
+  one(static_cast<double>(o.mpic_status));
+  one(o.mpic_info.iterations);
+  one(o.mpic_info.solve_time_us);
+  one(o.update_time_us);
+  one(o.joint.info.manipulability);
+  one(o.joint.info.damping);
+  one(o.joint.info.position_error);
+  one(static_cast<double>(o.rejected_inputs));
+  one(o.tracker.saturated ? 1.0 : 0.0);
+  one(o.mpic_info.command_excess);
+  return r;
+}
+
+}  // namespace
 
 void exposeController(nb::module_& m) {
   nb::enum_<CartesianLaw>(m, "CartesianLaw", "How the Cartesian command is produced.")
@@ -80,7 +151,10 @@ void exposeController(nb::module_& m) {
       .def_ro("joint", &ControllerOutput::joint, "q_c, q̇_c, R_c, joint-map diagnostics")
       .def_ro("tracker", &ControllerOutput::tracker, "TD, ESO, unsaturated torque")
       .def_ro("tcp_position", &ControllerOutput::tcp_position, "FK(q) (3,) [m]")
-      .def_ro("update_time_us", &ControllerOutput::update_time_us, "[µs]");
+      .def_ro("update_time_us", &ControllerOutput::update_time_us, "[µs]")
+      .def("log_row", &logRow, "every field as one flat float row; layout in ControllerOutput.LOG_LAYOUT")
+      .def_prop_ro_static(
+          "LOG_LAYOUT", [](nb::handle) { return kLogLayout; }, "[(name, width), ...]");
 
   nb::class_<Controller>(m, "Controller", nb::dynamic_attr(),
                          "wrench → MPIC (or IC) → joint map → ADRC (or computed torque) → τ. Lifecycle: configure → "
