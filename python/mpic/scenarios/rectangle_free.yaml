@@ -1,8 +1,6 @@
 name: rectangle_free
-description: >
-  Rectangle 0.15 m x 0.08 m on a rigid plane, S-curve at v_max = 0.01 m/s, no constraint
-  (paper Sec. 5.1, Fig. 7-10). Experiment parameters, Ts = Tc = 2 ms.
-figures: [7, 8, 9, 10]
+description: Rectangle on a rigid plane, no constraint (paper Sec. 5.1, Fig. 7-10); experiment parameters, Ts = 2 ms.
+figures: {"07": path, "08": velocity, "09": joints, "10": eso}
 robot: {urdf: ur5, tool_frame: tool0}
 task:
   origin: [0.45, 0.0, 0.05]

@@ -194,6 +194,14 @@ class MujocoPlant:
     def tcp_velocity(self) -> np.ndarray:
         return self.data.sensordata[6:9].copy()
 
+    @property
+    def sensor_bias(self) -> np.ndarray:
+        return self._bias
+
+    def sensor_noise(self, n: int) -> np.ndarray:
+        """(n, 6) noise samples [N, N m], from the plant's generator."""
+        return self._noise * self._rng.standard_normal((n, 6))
+
     def read_wrench(self) -> np.ndarray:
         """What the sensor reports: the wrench the tool exerts on it (its weight included), in sensor axes,
         plus bias and noise [N, N m]."""

@@ -63,7 +63,7 @@ class ModelErrorSpec:
 class Scenario:
     name: str = ""
     description: str = ""
-    figures: list[int] = field(default_factory=list)  # paper figures this scenario reproduces
+    figures: dict[str, str] = field(default_factory=dict)  # paper figure -> plot kind (path, velocity, joints, eso, force)
     robot: RobotSpec = field(default_factory=RobotSpec)
     task: TaskSpec = field(default_factory=TaskSpec)
     bounds: BoundsSpec = field(default_factory=BoundsSpec)

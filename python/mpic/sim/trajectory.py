@@ -101,15 +101,18 @@ class Path:
         n = int(round((lead_in + self.duration + tail) / Ts)) + 1
         t = np.arange(n) * Ts
         p, v, a = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
-        bounds = np.cumsum([lead_in] + [d for d, _ in self.segments])
-        first = self.segments[0][1](0.0)[0]
-        for k, tk in enumerate(t):
-            if tk < lead_in:
-                p[k] = first
-                continue
-            i = min(int(np.searchsorted(bounds, tk, side="right")) - 1, len(self.segments) - 1)
-            local = tk - bounds[i]
-            p[k], v[k], a[k] = self.segments[i][1](min(local, self.segments[i][0]))
+        start = lead_in
+        p[:] = self.segments[0][1](0.0)[0]
+        for duration, fn in self.segments:
+            idx = np.nonzero(t >= start)[0]
+            for k in idx:
+                local = t[k] - start
+                p[k], v[k], a[k] = fn(min(local, duration))
+                if local > duration:  # rest at the segment's end until the next one takes over
+                    v[k] = a[k] = 0.0
+                    p[idx[idx >= k]] = p[k]
+                    break
+            start += duration
         return Sampled(t, p, v, a)
 
 

@@ -1,0 +1,3 @@
+from mpic.cli import main
+
+main()

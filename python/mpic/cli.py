@@ -1,0 +1,101 @@
+"""The command line: `mpic list`, `mpic run`, `mpic reproduce`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from mpic._core import MpicError
+
+app = typer.Typer(add_completion=False, help="MPIC + ADRC interaction control: scenarios on a simulated arm.")
+console = Console()
+
+
+def _progress():
+    return Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
+                    TimeElapsedColumn(), console=console)
+
+
+@app.command("list")
+def list_() -> None:
+    """The built-in scenarios."""
+    from mpic.sim.scenario import list_scenarios, load_scenario
+
+    table = Table("scenario", "laws", "paper figures", "description")
+    for name in list_scenarios():
+        s = load_scenario(name)
+        table.add_row(name, ", ".join(s.laws), ", ".join(s.figures), s.description)
+    console.print(table)
+
+
+@app.command()
+def run(
+    scenario: str = typer.Argument(..., help="a built-in scenario (mpic list) or a YAML file"),
+    out: Path = typer.Option(..., "--out", help="folder for logs, summaries and figures"),
+    config: Optional[Path] = typer.Option(None, "--config", help="YAML merged over the scenario"),  # noqa: UP007
+    set_: list[str] = typer.Option([], "--set", help="dotted.key=value override, repeatable"),  # noqa: B008
+    law: list[str] = typer.Option([], "--law", help="run only these laws (mpic, impedance, clamped_impedance)"),  # noqa: B008
+    quick: bool = typer.Option(False, "--quick", help="the scenario's short version"),
+) -> None:
+    """Run one scenario with its laws; writes OUT/<scenario>/<law>/{log.npz,summary.json} and figures."""
+    from mpic.report.reproduce import run_scenario
+    from mpic.sim.scenario import load_scenario
+
+    try:
+        s = load_scenario(scenario, str(config) if config else None, set_, quick)
+    except MpicError as e:
+        console.print(f"[red]error:[/red] {e}")
+        raise typer.Exit(2) from None
+    with _progress() as bar:
+        tasks = {}
+
+        def tick(name, lw, k, n):
+            if lw not in tasks:
+                tasks[lw] = bar.add_task(f"{name} / {lw}", total=n)
+            bar.update(tasks[lw], completed=k + 500)
+
+        results = run_scenario(s, out, law or None, progress=tick)
+    table = Table("law", "track err x/y [mm]", "cmd excess [m]", "TCP excess [m]", "speed excess [m/s]",
+                  "QP p99 [µs]", "not solved", "RT factor")
+    for lw, r in results.items():
+        m = r.summary
+        e = m["mean_abs_tracking_error_mm"]
+        table.add_row(lw, f"{e['x']:.3f} / {e['y']:.3f}", f"{m['max_commanded_bound_excess_m']:.2e}",
+                      f"{m['max_tcp_bound_excess_m']:.2e}", f"{m['max_speed_excess_mps']:.2e}",
+                      f"{m['solve_time_us']['p99']:.1f}", str(m["qp_not_solved"]), f"{m['realtime_factor']:.1f}")
+    console.print(table)
+    console.print(f"written to {out / s.name}")
+
+
+@app.command()
+def reproduce(
+    out: Path = typer.Option(..., "--out", help="folder for REPORT.md, figures and logs"),
+    quick: bool = typer.Option(False, "--quick", help="short versions of every scenario (minutes → seconds)"),
+) -> None:
+    """Every scenario with MPIC, IC and clamped IC; one figure per paper figure; REPORT.md."""
+    from mpic.report.reproduce import reproduce as go
+
+    with _progress() as bar:
+        tasks = {}
+
+        def tick(name, lw, k, n):
+            key = (name, lw)
+            if key not in tasks:
+                tasks[key] = bar.add_task(f"{name} / {lw}", total=n)
+            bar.update(tasks[key], completed=min(n, k + 500))
+
+        report = go(out, quick, progress=tick)
+    console.print(f"report: {report}")
+
+
+def main() -> None:
+    app()
+
+
+if __name__ == "__main__":
+    main()

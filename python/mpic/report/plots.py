@@ -1,0 +1,123 @@
+"""One figure per paper figure, from run logs: path, velocity, joints, ESO, external force."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+KINDS = ("path", "velocity", "joints", "eso", "force")
+STYLE = {"mpic": ("MPIC", "tab:blue", "-"), "impedance": ("IC", "tab:red", "--"),
+         "clamped_impedance": ("IC, clamped", "tab:orange", ":")}
+
+
+def _bound_lines(ax, log, axis: int, kind: str, vertical: bool) -> None:
+    lo, hi = (log["position_lower"], log["position_upper"]) if kind == "p" else (log["velocity_lower"],
+                                                                                   log["velocity_upper"])
+    offset = log["origin"][axis] if kind == "p" else 0.0
+    for value in (lo[axis], hi[axis]):
+        if np.isfinite(value):
+            v = (value - offset) * (1000 if kind == "p" else 1000)
+            (ax.axvline if vertical else ax.axhline)(v, color="k", lw=1.2, ls="-.", label="bound")
+
+
+def plot_path(logs: dict, title: str, out: Path) -> None:
+    fig, ax = plt.subplots(figsize=(5.5, 4.5))
+    ref = next(iter(logs.values()))
+    o = ref["origin"]
+    ax.plot((ref["p_d"][:, 0] - o[0]) * 1e3, (ref["p_d"][:, 1] - o[1]) * 1e3, color="k", lw=1, label="reference p_d")
+    for law, log in logs.items():
+        name, color, ls = STYLE[law]
+        ax.plot((log["p"][:, 0] - o[0]) * 1e3, (log["p"][:, 1] - o[1]) * 1e3, color=color, ls=ls, lw=1.4,
+                label=f"{name}: TCP")
+    _bound_lines(ax, ref, 0, "p", vertical=True)
+    _bound_lines(ax, ref, 1, "p", vertical=False)
+    ax.set_xlabel("x, task frame [mm]")
+    ax.set_ylabel("y, task frame [mm]")
+    ax.set_aspect("equal", adjustable="datalim")
+    _finish(fig, ax, title, out)
+
+
+def plot_velocity(logs: dict, title: str, out: Path) -> None:
+    fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    ref = next(iter(logs.values()))
+    for i, ax in enumerate(axes):
+        ax.plot(ref["t"], ref["v_d"][:, i] * 1e3, color="k", lw=1, label="reference")
+        for law, log in logs.items():
+            name, color, ls = STYLE[law]
+            ax.plot(log["t"], log["v_c"][:, i] * 1e3, color=color, ls=ls, lw=1.3, label=f"{name}: command v_c")
+        _bound_lines(ax, ref, i, "v", vertical=False)
+        ax.set_ylabel(f"v_{'xy'[i]} [mm/s]")
+    axes[-1].set_xlabel("time [s]")
+    _finish(fig, axes[0], title, out, legend_axes=axes)
+
+
+def plot_joints(logs: dict, title: str, out: Path, law: str = "mpic") -> None:
+    log = logs.get(law) or next(iter(logs.values()))
+    fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
+    for j, ax in enumerate(axes):
+        ax.plot(log["t"], log["q_c"][:, j], color="k", lw=1, label="target q_c")
+        ax.plot(log["t"], log["q"][:, j], color="tab:blue", ls="--", lw=1.2, label="actual q")
+        ax.set_ylabel(f"joint {j + 1} [rad]")
+        err = np.sqrt(np.mean((log["q"][:, j] - log["q_c"][:, j]) ** 2))
+        ax.text(0.01, 0.05, f"RMSE {err:.2e} rad", transform=ax.transAxes, fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    _finish(fig, axes[0], title, out, legend_axes=axes)
+
+
+def plot_eso(logs: dict, title: str, out: Path, law: str = "mpic") -> None:
+    log = logs.get(law) or next(iter(logs.values()))
+    fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
+    for j, ax in enumerate(axes):
+        ax.plot(log["t"], log["tau"][:, j], color="0.6", lw=1, label="applied torque τ")
+        ax.plot(log["t"], log["true_disturbance_torque"][:, j], color="k", lw=1, label="true disturbance")
+        ax.plot(log["t"], log["eso_disturbance_torque"][:, j], color="tab:green", ls="--", lw=1.2,
+                label="ESO estimate M̂ x̂3")
+        ax.set_ylabel(f"joint {j + 1} [N m]")
+    axes[-1].set_xlabel("time [s]")
+    _finish(fig, axes[0], title, out, legend_axes=axes)
+
+
+def plot_force(logs: dict, title: str, out: Path) -> None:
+    fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    for i, ax in enumerate(axes):
+        for law, log in logs.items():
+            name, color, ls = STYLE[law]
+            ax.plot(log["t"], log["f_measured"][:, i], color=color, ls=ls, lw=1.1, label=f"{name}: measured")
+        ref = logs.get("mpic") or next(iter(logs.values()))
+        ax.plot(ref["t"], ref["f_human"][:, i], color="k", lw=1, label="human (applied)")
+        ax.set_ylabel(f"f_{'xy'[i]} [N]")
+    axes[-1].set_xlabel("time [s]")
+    _finish(fig, axes[0], title, out, legend_axes=axes)
+
+
+def _finish(fig, ax, title, out: Path, legend_axes=None) -> None:
+    for a in legend_axes if legend_axes is not None else [ax]:
+        a.grid(alpha=0.3)
+    handles, labels = ax.get_legend_handles_labels()
+    seen = dict(zip(labels, handles))
+    ax.legend(seen.values(), seen.keys(), fontsize=7, loc="best")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=140)
+    plt.close(fig)
+
+
+PLOTTERS = {"path": plot_path, "velocity": plot_velocity, "joints": plot_joints, "eso": plot_eso, "force": plot_force}
+
+
+def figures_for(scenario, logs: dict, out_dir: Path) -> list[Path]:
+    """Writes the scenario's paper figures; returns their paths."""
+    paths = []
+    for label, kind in scenario.figures.items():
+        if kind not in PLOTTERS:
+            continue
+        path = out_dir / f"fig{label}_{scenario.name}_{kind}.png"
+        PLOTTERS[kind](logs, f"Fig. {label} ({scenario.name}): {kind}", path)
+        paths.append(path)
+    return paths
