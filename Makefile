@@ -9,8 +9,11 @@ export CMAKE_GENERATOR := Ninja
 
 .PHONY: demo test install sysdeps cpp-test py-test lint format bench clean
 
+# The main job: every scenario of the paper with MPIC, IC and clamped IC on the MuJoCo arm; figures + REPORT.md.
+RESULTS ?= results
 demo: install
-	$(PY) examples/01_mpic_step.py
+	$(VENV)/bin/mpic reproduce --out $(RESULTS)
+	@echo "open $(RESULTS)/REPORT.md"
 
 test: install cpp-test py-test
 
@@ -50,6 +53,7 @@ format: $(VENV)/.deps
 
 bench: install
 	$(PY) benchmarks/bench_mpic.py
+	$(PY) benchmarks/bench_sim.py
 
 clean:
 	rm -rf build .make build-cpp-configure.log

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
 
 import typer
 from rich.console import Console
@@ -37,7 +36,7 @@ def list_() -> None:
 def run(
     scenario: str = typer.Argument(..., help="a built-in scenario (mpic list) or a YAML file"),
     out: Path = typer.Option(..., "--out", help="folder for logs, summaries and figures"),
-    config: Optional[Path] = typer.Option(None, "--config", help="YAML merged over the scenario"),  # noqa: UP007
+    config: Path | None = typer.Option(None, "--config", help="YAML merged over the scenario"),  # noqa: UP007
     set_: list[str] = typer.Option([], "--set", help="dotted.key=value override, repeatable"),  # noqa: B008
     law: list[str] = typer.Option([], "--law", help="run only these laws (mpic, impedance, clamped_impedance)"),  # noqa: B008
     quick: bool = typer.Option(False, "--quick", help="the scenario's short version"),

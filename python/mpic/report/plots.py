@@ -99,7 +99,7 @@ def _finish(fig, ax, title, out: Path, legend_axes=None) -> None:
     for a in legend_axes if legend_axes is not None else [ax]:
         a.grid(alpha=0.3)
     handles, labels = ax.get_legend_handles_labels()
-    seen = dict(zip(labels, handles))
+    seen = dict(zip(labels, handles, strict=True))
     ax.legend(seen.values(), seen.keys(), fontsize=7, loc="best")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()

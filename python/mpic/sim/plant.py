@@ -123,6 +123,7 @@ class MujocoPlant:
                                           pos=[0.45, 0.0, spec.surface.height - 0.01], size=[0.4, 0.4, 0.01],
                                           contype=1, conaffinity=1, condim=3, rgba=[0.6, 0.6, 0.65, 1],
                                           friction=[spec.surface.friction, 0.005, 0.0001])
+        robot_spec.worldbody.add_light(pos=[0.6, -0.6, 1.5], dir=[-0.3, 0.3, -1.0], diffuse=[0.8, 0.8, 0.8])
         robot_spec.add_sensor(type=mujoco.mjtSensor.mjSENS_FORCE, objtype=mujoco.mjtObj.mjOBJ_SITE, objname="mpic_ft")
         robot_spec.add_sensor(type=mujoco.mjtSensor.mjSENS_TORQUE, objtype=mujoco.mjtObj.mjOBJ_SITE,
                               objname="mpic_ft")
@@ -130,7 +131,7 @@ class MujocoPlant:
                               objname="mpic_tcp")
         self.joint_names = [j.name for j in joints]
         self._effort = np.zeros(6)
-        for i, j in enumerate(joints):
+        for j in joints:
             act = robot_spec.add_actuator(name=f"motor_{j.name}", target=j.name,
                                           trntype=mujoco.mjtTrn.mjTRN_JOINT)
             act.set_to_motor()

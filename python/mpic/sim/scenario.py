@@ -63,7 +63,8 @@ class ModelErrorSpec:
 class Scenario:
     name: str = ""
     description: str = ""
-    figures: dict[str, str] = field(default_factory=dict)  # paper figure -> plot kind (path, velocity, joints, eso, force)
+    # paper figure -> plot kind (path, velocity, joints, eso, force)
+    figures: dict[str, str] = field(default_factory=dict)
     robot: RobotSpec = field(default_factory=RobotSpec)
     task: TaskSpec = field(default_factory=TaskSpec)
     bounds: BoundsSpec = field(default_factory=BoundsSpec)
@@ -117,7 +118,7 @@ def _check(value: Any, tp: Any, where: str) -> Any:
             return tuple(_check(v, args[0], f"{where}[{i}]") for i, v in enumerate(value))
         if len(value) != len(args):
             raise MpicError(f"{where} = {value!r}: must be a list of {len(args)} numbers")
-        return tuple(_check(v, a, f"{where}[{i}]") for i, (v, a) in enumerate(zip(value, args)))
+        return tuple(_check(v, a, f"{where}[{i}]") for i, (v, a) in enumerate(zip(value, args, strict=True)))
     if origin is list:
         (arg,) = typing.get_args(tp)
         if not isinstance(value, list):
