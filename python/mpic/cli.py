@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import typer
@@ -12,7 +13,7 @@ from rich.table import Table
 from mpic._core import MpicError
 
 app = typer.Typer(add_completion=False, help="MPIC + ADRC interaction control: scenarios on a simulated arm.")
-console = Console()
+console = Console(width=None if sys.stdout.isatty() else 160)
 
 
 def _progress():
