@@ -22,6 +22,7 @@ class ToolSpec:
     radius: float = 0.006  # [m]
     mass: float = 0.6  # true mass [kg]
     com: tuple[float, float, float] = (0.0, 0.0, 0.05)  # true centre of mass, flange frame [m]
+    inertia: tuple[float, float, float] | None = None  # about the COM, flange axes [kg m²]; None: a slender rod
 
 
 @dataclass
@@ -112,7 +113,7 @@ class MujocoPlant:
         body.mass = tool.mass
         body.ipos = list(tool.com)
         rod = tool.mass * tool.length**2 / 12.0
-        body.inertia = [rod + 1e-6, rod + 1e-6, 1e-6]
+        body.inertia = list(tool.inertia) if tool.inertia is not None else [rod + 1e-6, rod + 1e-6, 1e-6]
         body.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0.01, 0, 0, tool.length - tool.radius],
                       size=[tool.radius, 0, 0], contype=1, conaffinity=1, condim=3, rgba=[0.8, 0.5, 0.1, 1],
                       friction=[spec.surface.friction, 0.005, 0.0001], mass=0.0)
@@ -171,7 +172,11 @@ class MujocoPlant:
         d.qvel[:] = 0.0
         d.qacc[:] = 0.0
         mujoco.mj_inverse(self.model, d)
-        tau = d.qfrc_inverse[self._dadr].copy()
+        applied = np.zeros(self.model.nv)  # qfrc_inverse includes what the hand applies: leave that to the hand
+        mujoco.mj_applyFT(self.model, d, d.xfrc_applied[self.tool_body, :3].copy(),
+                          d.xfrc_applied[self.tool_body, 3:].copy(), d.xipos[self.tool_body].copy(), self.tool_body,
+                          applied)
+        tau = (d.qfrc_inverse - applied)[self._dadr]
         d.ctrl[:] = tau
         mujoco.mj_forward(self.model, d)
         return tau
