@@ -120,6 +120,16 @@ def test_cli_list_run_and_set(tmp_path):
     assert summary["duration_s"] == pytest.approx(4.002)
     assert summary["max_commanded_bound_excess_m"] <= 1e-9
     assert list((out / "figures").glob("fig11_*.png"))
+    config = tmp_path / "mine.yaml"
+    config.write_text("bounds: {position_upper: [.inf, 0.0, .inf]}\n"
+                      "human: [{type: bump, start: 1.0, duration: 1.0, force: [0, 30, 0]}]\n"
+                      "task: {duration: 3.0}\n")
+    subprocess.run(cli + ["run", "rectangle_free", "--config", str(config), "--law", "mpic", "--law", "impedance",
+                          "--out", str(out)], capture_output=True, text=True, check=True)
+    mine = {law: json.loads((out / "rectangle_free" / law / "summary.json").read_text())
+            for law in ("mpic", "impedance")}
+    assert mine["mpic"]["max_commanded_bound_excess_m"] <= 1e-9  # a y bound the scenario never had, pushed into
+    assert mine["impedance"]["max_commanded_bound_excess_m"] > 0.01
     bad = subprocess.run(cli + ["run", "rectangle_position", "--out", str(out), "--set", "controller.adrc.h0=-1"],
                          capture_output=True, text=True)
     assert bad.returncode == 2 and "adrc.h0 = -1" in bad.stdout
