@@ -145,6 +145,12 @@ READING = """\
   it false reproduces the paper's TD and its lag.
 - **Joint RMSE** is taken against the ADRC's target q_c, as in the paper's Fig. 9. Friction reversals on
   the light wrist joints dominate what is left.
+- **Contact.** The reference runs 2 mm below the plane, so with K_z = 50 N/m the tool rests on it with
+  about 0.1 N. MuJoCo resolves that as micrometre-scale bouncing (contact forces of ~2 N for a few ms,
+  tens of times a second), which the sensor path's 50 Hz filter and the impedance smooth out; pressing
+  harder raises the friction the impedance then yields to (0.2 × f_z / K_x per axis against p_d).
+- **Velocity caps** hold on the command exactly; the plant's TCP speed, differentiated from the
+  simulation without filtering, shows the arm's few-mm/s vibration about it.
 - **Simulation runs** (semicircle, Ts = 10 ms): the paper gives no ADRC values for its simulation; at
   10 ms the experiment's ω0 = 90 rad/s drives the torque-controlled arm unstable, so those scenarios use
   ω0 = 50, ωc = 15 rad/s. CoppeliaSim's position-controlled joints did not face this.
