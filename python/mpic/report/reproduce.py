@@ -7,6 +7,8 @@ import platform
 import time
 from pathlib import Path
 
+import numpy as np
+
 from mpic.report.plots import figures_for
 from mpic.sim.runner import RunResult, run
 from mpic.sim.scenario import Scenario, list_scenarios, load_scenario
@@ -53,14 +55,13 @@ def write_report(results: dict[str, dict[str, RunResult]], out: Path, quick: boo
 
     free_m, free_i = get("rectangle_free", "mpic"), get("rectangle_free", "impedance")
     if free_m:
-        s = free_m.summary
-        si = free_i.summary if free_i else None
+        s, si = free_m.summary, free_i.summary if free_i else None
+        note = "TCP of the plant against the reference p_d and against the command p_c"
         for axis, paper in (("x", 0.14), ("y", 0.34)):
             lines.append(f"| Exp. 1 mean tracking error {axis} [mm] | {paper} | "
                          f"{_fmt(s['mean_abs_tracking_error_mm'][axis])} vs p_d, "
                          f"{_fmt(s['mean_abs_command_error_mm'][axis])} vs p_c | "
-                         f"{_fmt(si['mean_abs_tracking_error_mm'][axis]) if si else '–'} vs p_d | "
-                         "TCP of the plant against the reference and against the command |")
+                         f"{_fmt(si['mean_abs_tracking_error_mm'][axis]) if si else '–'} vs p_d | {note} |")
         for j, paper in (("J1", 3.7394e-4), ("J2", 2.6978e-4), ("J3", 4.4179e-4)):
             lines.append(f"| Exp. 1 joint RMSE {j} [rad] | {paper:.4e} | {s['joint_rmse_rad'][j]:.4e} | "
                          f"{si['joint_rmse_rad'][j]:.4e} | q against the ADRC's target q_c |" if si else None)
@@ -97,6 +98,21 @@ def write_report(results: dict[str, dict[str, RunResult]], out: Path, quick: boo
                      "whole update (sensor path, MPIC, joint map, ADRC), this machine |")
     lines = [ln for ln in lines if ln is not None]
 
+    td_runs = [("ours: TD with q̇_c fed forward (default)", "rectangle_free"),
+               ("paper's TD and law (no feed-forward), in contact", "rectangle_free_paper_td"),
+               ("paper's TD and law, free space (no plane)", "rectangle_free_paper_td_free_space")]
+    if all(get(name, "mpic") for _, name in td_runs):
+        lines += ["", "## The TD lag (spec §7), rectangle_free with MPIC", "",
+                  "| ADRC | tracking err x / y vs p_d [mm] | joint RMSE J1–J3 vs q_c [rad] | "
+                  "joint RMSE J1–J3 vs TD output R1 [rad] | highest lift off the plane [mm] |", "|---|---|---|---|---|"]
+        for label, name in td_runs:
+            r = get(name, "mpic")
+            lg, sm = r.log, r.summary
+            e, jr = sm["mean_abs_tracking_error_mm"], sm["joint_rmse_rad"]
+            vs_r1 = np.sqrt(np.mean((lg["q"][:, :3] - lg["td_position"][:, :3]) ** 2, axis=0))
+            lift = (lg["p"][:, 2] - lg["origin"][2]).max() * 1e3
+            lines.append(f"| {label} | {_fmt(e['x'])} / {_fmt(e['y'])} | {jr['J1']:.2e} / {jr['J2']:.2e} / "
+                         f"{jr['J3']:.2e} | {vs_r1[0]:.2e} / {vs_r1[1]:.2e} / {vs_r1[2]:.2e} | {lift:.3g} |")
     lines += ["", "## Every run", "",
               "| scenario | law | tracking err x / y [mm] | command err x / y [mm] | joint RMSE J1–J3 [rad] | "
               "bound excess cmd / TCP [mm] | speed excess cmd [mm/s] | QP time median / p99 / max [µs] | "
@@ -139,10 +155,14 @@ READING = """\
   hundredths of a millimetre; against the reference p_d it adds what the impedance itself yields to the
   measured contact force (surface friction, sensor noise), f / K. The z error is by design: the reference
   runs `press_depth` below the surface to keep the tool in contact.
-- **TD lag.** With the paper's TD (h0 = 0.1 s) the joint target lags a ramp by 2·h0·q̇ (spec §7), which at
-  0.01 m/s is millimetres at the tool — far above the paper's own numbers. We feed q̇_c forward through the
-  TD (`adrc.td_velocity_feedforward`), which removes the lag without changing the step response; setting
-  it false reproduces the paper's TD and its lag.
+- **TD lag.** With the paper's TD (h0 = 0.1 s) the joint target lags a ramp by 2·h0·q̇ (spec §7): in free
+  space that is about a millimetre at the tool at 0.01 m/s and joint errors of a few 1e-3 rad against q_c —
+  an order of magnitude above the paper's own numbers (table above; against the TD output R1 the error is
+  small again, so that may be what the paper measured). In contact it is worse: the admittance loop then
+  closes through the TD's 0.2 s lag and limit-cycles, the tool bouncing off the plane. We feed q̇_c forward
+  through the TD (`adrc.td_velocity_feedforward`, and the TD's acceleration into the law,
+  `adrc.acceleration_feedforward`), which removes the lag without changing the step response; setting both
+  false gives the paper's TD and law.
 - **Joint RMSE** is taken against the ADRC's target q_c, as in the paper's Fig. 9. Friction reversals on
   the light wrist joints dominate what is left.
 - **Contact.** The reference runs 2 mm below the plane, so with K_z = 50 N/m the tool rests on it with
@@ -160,6 +180,9 @@ READING = """\
 """
 
 
+PAPER_TD = ["controller.adrc.td_velocity_feedforward=false", "controller.adrc.acceleration_feedforward=false"]
+
+
 def reproduce(out: Path, quick: bool = False, progress=None, names: list[str] | None = None) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
@@ -167,6 +190,12 @@ def reproduce(out: Path, quick: bool = False, progress=None, names: list[str] | 
     for name in names or list(list_scenarios()):
         scenario = load_scenario(name, quick=quick)
         results[name] = run_scenario(scenario, out, progress=progress)
+    if "rectangle_free" in results:
+        # The paper's TD and law as printed (no feed-forward), to show what the lag costs (spec §7).
+        for suffix, extra in (("", []), ("_free_space", ["plant.surface.enabled=false"])):
+            paper = load_scenario("rectangle_free", quick=quick, overrides=PAPER_TD + extra)
+            paper.name, paper.figures = f"rectangle_free_paper_td{suffix}", {}
+            results[paper.name] = run_scenario(paper, out, laws=["mpic"], progress=progress)
     video_note = None
     if "rectangle_hri" in results:
         from mpic.report.video import try_render
