@@ -137,7 +137,10 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
 }
 
 ControllerReference Controller::makeReference() const {
-  return ControllerReference(params_.mpic.Np);
+  ControllerReference ref(params_.mpic.Np);
+  ref.holdReference(p_reset_, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+  ref.R_d = R_reset_;
+  return ref;
 }
 
 void Controller::resetCommon(double t, const Vector6d& q, const Vector6d& qd) {
@@ -155,6 +158,8 @@ void Controller::resetCommon(double t, const Vector6d& q, const Vector6d& qd) {
   joint_map_->reset(q);
   if (ct_) ct_->reset(q, qd);
   mpic_in_.holdReference(p_meas_, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+  p_reset_ = p_meas_;
+  R_reset_ = R_meas_;
   last_q_ = q;
   last_qd_ = qd;
   last_wrench_.setZero();

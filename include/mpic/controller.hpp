@@ -126,6 +126,8 @@ class Controller {
   ControllerStatus update(double t, const Vector6d& q, const Vector6d& qd, const Vector6d& wrench,
                           const ControllerReference& reference, ControllerOutput& out);
 
+  /// A reference of the right size that holds the pose at the last reset (before a reset: zero, identity), so
+  /// that a forgotten field never asks the arm to move somewhere else.
   ControllerReference makeReference() const;
   ControllerOutput makeOutput() const { return ControllerOutput{}; }
   const ControllerParameters& parameters() const { return params_; }
@@ -157,8 +159,10 @@ class Controller {
   bool filter_started_ = false;
   double last_t_ = 0.0;
   bool reset_ = false;
-  Eigen::Vector3d p_meas_;
-  Eigen::Matrix3d R_meas_;
+  Eigen::Vector3d p_meas_ = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d R_meas_ = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d p_reset_ = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d R_reset_ = Eigen::Matrix3d::Identity();
 };
 
 }  // namespace mpic

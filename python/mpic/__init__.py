@@ -139,10 +139,9 @@ def _controller_reset(self: Controller, t, q, qd=None, tau_applied=None, R_d=Non
         _controller_reset_raw(self, float(t), q, qd)
     else:
         _controller_reset_raw(self, float(t), q, qd, _np.asarray(tau_applied, dtype=float))
-    p, R = self.model.forward_kinematics(q)
-    ref = self.make_reference()
-    ref.hold_reference(p, _np.zeros(3), _np.zeros(3))
-    ref.R_d = R if R_d is None else _np.asarray(R_d, dtype=float)
+    ref = self.make_reference()  # holds the pose at this reset
+    if R_d is not None:
+        ref.R_d = _np.asarray(R_d, dtype=float)
     self._step_reference = ref
 
 

@@ -139,6 +139,19 @@ TEST(Controller, HostileInputsGiveFiniteLimitedTorqueAndAStatus) {
   }
 }
 
+TEST(Controller, MadeReferenceHoldsThePoseAtReset) {
+  mpic::RobotModel model = ur5();
+  mpic::Controller c(model, mpic::ControllerParameters{});
+  c.reset(0.0, workConfig(), Vector6d::Zero());
+  const auto ref = c.makeReference();
+  Eigen::Vector3d p;
+  Eigen::Matrix3d R;
+  model.forwardKinematics(workConfig(), p, R);
+  EXPECT_LT((ref.p_d.colwise() - p).cwiseAbs().maxCoeff(), 1e-15);
+  EXPECT_LT((ref.R_d - R).cwiseAbs().maxCoeff(), 1e-15);
+  EXPECT_EQ(ref.v_d.cwiseAbs().maxCoeff(), 0.0);
+}
+
 TEST(Controller, WrongReferenceShapeIsRejectedNotFatal) {
   mpic::Controller c(ur5(), mpic::ControllerParameters{});
   mpic::ControllerReference ref(3);  // horizon 3 against Np = 10
