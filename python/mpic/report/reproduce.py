@@ -169,6 +169,10 @@ READING = """\
   about 0.1 N. MuJoCo resolves that as micrometre-scale bouncing (contact forces of ~2 N for a few ms,
   tens of times a second), which the sensor path's 50 Hz filter and the impedance smooth out; pressing
   harder raises the friction the impedance then yields to (0.2 × f_z / K_x per axis against p_d).
+  On the rectangle's y sides joints 2–3 creep slowly through their Coulomb friction; the stick-slip the
+  observer cannot cancel fully makes the tool hop, about 1 mm above the plane on average there ("highest
+  lift" above). With the plant's Coulomb friction set to zero the hopping and 90 % of the joint error go;
+  a faster observer (ω0 = 200 rad/s) halves both — the paper's ω0 = 90 is kept as the default.
 - **Velocity caps** hold on the command exactly; the plant's TCP speed, differentiated from the
   simulation without filtering, shows the arm's few-mm/s vibration about it.
 - **Simulation runs** (semicircle, Ts = 10 ms): the paper gives no ADRC values for its simulation; at
