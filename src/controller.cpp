@@ -169,6 +169,7 @@ void Controller::resetCommon(double t, const Vector6d& q, const Vector6d& qd) {
   filt_m_.setZero();
   filter_started_ = false;
   last_t_ = t;
+  raw_t_ = t;
   reset_ = true;
 }
 
@@ -264,12 +265,17 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
     return out.status;
   }
   unsigned flags = 0;
-  // A time that is not finite, runs backwards or leaps ahead (> 100 periods and > 1 s) is a corrupt stamp:
-  // flagged and not kept, so one bad stamp cannot poison the ones after it. The period used is Ts regardless.
-  if (std::isfinite(t) && t >= last_t_ && t - last_t_ <= std::max(1.0, 100.0 * period()))
+  // A time that is not finite, runs backwards or leaps ahead (> 100 periods and > 1 s) is flagged and not
+  // kept, so one bad stamp cannot poison the ones after it; a stamp consistent with the previous raw one is
+  // taken as a re-synchronised clock. The period used is Ts regardless.
+  const double leap = std::max(1.0, 100.0 * period());
+  const bool steady = std::isfinite(t) && t >= last_t_ && t - last_t_ <= leap;
+  const bool resync = std::isfinite(t) && std::isfinite(raw_t_) && t >= raw_t_ && t - raw_t_ <= leap;
+  if (steady || resync)
     last_t_ = t;
   else
     flags |= kInputTime;
+  raw_t_ = t;
   if (!detail::acceptSample(q, last_q_)) flags |= kInputPosition;
   if (!detail::acceptSample(qd, last_qd_)) flags |= kInputVelocity;
   if (wrench.allFinite() && wrench.cwiseAbs().maxCoeff() <= params_.wrench.force_limit)

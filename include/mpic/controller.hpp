@@ -158,6 +158,7 @@ class Controller {
   Eigen::Vector3d filt_f_, filt_m_;
   bool filter_started_ = false;
   double last_t_ = 0.0;
+  double raw_t_ = 0.0;  // the last stamp as received
   bool reset_ = false;
   Eigen::Vector3d p_meas_ = Eigen::Vector3d::Zero();
   Eigen::Matrix3d R_meas_ = Eigen::Matrix3d::Identity();

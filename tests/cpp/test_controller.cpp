@@ -139,6 +139,26 @@ TEST(Controller, HostileInputsGiveFiniteLimitedTorqueAndAStatus) {
   }
 }
 
+TEST(Controller, ClockLeapIsFlaggedOnceThenFollowed) {
+  mpic::Controller c(ur5(), mpic::ControllerParameters{});
+  c.reset(0.0, workConfig(), Vector6d::Zero());
+  auto ref = c.makeReference();  // holds the pose at reset
+  auto out = c.makeOutput();
+  EXPECT_EQ(c.update(0.002, workConfig(), Vector6d::Zero(), Vector6d::Zero(), ref, out), mpic::ControllerStatus::Ok);
+  // The caller's clock jumps to wall time: one flagged cycle, then followed.
+  EXPECT_EQ(c.update(1.7e9, workConfig(), Vector6d::Zero(), Vector6d::Zero(), ref, out),
+            mpic::ControllerStatus::InvalidInput);
+  EXPECT_EQ(out.rejected_inputs, static_cast<unsigned>(mpic::kInputTime));
+  for (int k = 1; k < 5; ++k)
+    EXPECT_EQ(c.update(1.7e9 + k * 0.002, workConfig(), Vector6d::Zero(), Vector6d::Zero(), ref, out),
+              mpic::ControllerStatus::Ok);
+  // A single garbage stamp does not drag the clock along.
+  EXPECT_EQ(c.update(1e300, workConfig(), Vector6d::Zero(), Vector6d::Zero(), ref, out),
+            mpic::ControllerStatus::InvalidInput);
+  EXPECT_EQ(c.update(1.7e9 + 0.012, workConfig(), Vector6d::Zero(), Vector6d::Zero(), ref, out),
+            mpic::ControllerStatus::Ok);
+}
+
 TEST(Controller, MadeReferenceHoldsThePoseAtReset) {
   mpic::RobotModel model = ur5();
   mpic::Controller c(model, mpic::ControllerParameters{});
