@@ -44,10 +44,13 @@ def run(
 ) -> None:
     """Run one scenario with its laws; writes OUT/<scenario>/<law>/{log.npz,summary.json} and figures."""
     from mpic.report.reproduce import run_scenario
-    from mpic.sim.scenario import load_scenario
+    from mpic.sim.scenario import LAWS, load_scenario
 
     try:
         s = load_scenario(scenario, str(config) if config else None, set_, quick)
+        for lw in law:
+            if lw not in LAWS:
+                raise MpicError(f"--law {lw!r}: must be one of {', '.join(LAWS)}")
     except MpicError as e:
         console.print(f"[red]error:[/red] {e}")
         raise typer.Exit(2) from None

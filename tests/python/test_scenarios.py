@@ -133,6 +133,9 @@ def test_cli_list_run_and_set(tmp_path):
     bad = subprocess.run(cli + ["run", "rectangle_position", "--out", str(out), "--set", "controller.adrc.h0=-1"],
                          capture_output=True, text=True)
     assert bad.returncode == 2 and "adrc.h0 = -1" in bad.stdout
+    bad = subprocess.run(cli + ["run", "rectangle_position", "--out", str(out), "--law", "pid"],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and "--law 'pid': must be one of mpic" in bad.stdout
     bad = subprocess.run(cli + ["run", "rectangle_position", "--out", str(out), "--set", "task.spead=1"],
                          capture_output=True, text=True)
     assert bad.returncode == 2 and "task.spead: unknown field" in bad.stdout
