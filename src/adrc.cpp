@@ -16,14 +16,8 @@ double sign(double x) {
   return static_cast<double>((x > 0.0) - (x < 0.0));
 }
 
-void positiveVector(const std::string& field, const Vector6d& v, const std::string& unit) {
-  for (int i = 0; i < 6; ++i)
-    if (!(std::isfinite(v[i]) && v[i] > 0.0))
-      fail(field + "[" + std::to_string(i) + "]", v[i], "must be finite and > 0 " + unit);
-}
-
 void checkLimit(const Vector6d& limit) {
-  positiveVector("torque_limit", limit, "[N m]");
+  detail::requirePositive("torque_limit", limit, "[N m]");
 }
 
 }  // namespace
@@ -38,11 +32,11 @@ double fhan(double x1, double x2, double r, double h) {
 }
 
 void AdrcParameters::validate(double Tc, const std::string& prefix) const {
-  positiveVector(prefix + ".r0", r0, "[rad/s²]");
+  detail::requirePositive(prefix + ".r0", r0, "[rad/s²]");
   if (!(std::isfinite(h0) && h0 > 0.0)) fail(prefix + ".h0", h0, "must be finite and > 0 [s]");
   if (h0 > 10.0) fail(prefix + ".h0", h0, "must be <= 10 s");
-  positiveVector(prefix + ".omega_o", omega_o, "[rad/s]");
-  positiveVector(prefix + ".omega_c", omega_c, "[rad/s]");
+  detail::requirePositive(prefix + ".omega_o", omega_o, "[rad/s]");
+  detail::requirePositive(prefix + ".omega_c", omega_c, "[rad/s]");
   for (int i = 0; i < 6; ++i) {
     // Euler-discretised error dynamics have the triple eigenvalue 1 − Tc ω0.
     if (omega_o[i] * Tc >= 2.0)
@@ -55,7 +49,7 @@ void AdrcParameters::validate(double Tc, const std::string& prefix) const {
 }
 
 void ComputedTorqueParameters::validate(const std::string& prefix) const {
-  positiveVector(prefix + ".omega_c", omega_c, "[rad/s]");
+  detail::requirePositive(prefix + ".omega_c", omega_c, "[rad/s]");
 }
 
 namespace detail {

@@ -37,9 +37,7 @@ void ControllerParameters::validate() const {
   wrench.validate("wrench");
   if (torque_limit.size() != 0 && torque_limit.size() != 6)
     fail("torque_limit", static_cast<double>(torque_limit.size()), "must have 6 entries or none (URDF limits)");
-  for (Eigen::Index i = 0; i < torque_limit.size(); ++i)
-    if (!(std::isfinite(torque_limit[i]) && torque_limit[i] > 0.0))
-      fail("torque_limit[" + std::to_string(i) + "]", torque_limit[i], "must be finite and > 0 [N m]");
+  detail::requirePositive("torque_limit", torque_limit, "[N m]");
   if (!(std::isfinite(torque_limit_scale) && torque_limit_scale > 0.0 && torque_limit_scale <= 1.0))
     fail("torque_limit_scale", torque_limit_scale, "must be in (0, 1]");
 }

@@ -1,5 +1,6 @@
 #include "mpic/errors.hpp"
 
+#include <cmath>
 #include <sstream>
 #include <string>
 
@@ -22,6 +23,12 @@ void fail(const std::string& field, double value, const std::string& allowed) {
 
 void fail(const std::string& field, const std::string& value, const std::string& allowed) {
   throw MpicError(field + " = " + value + ": " + allowed);
+}
+
+void requirePositive(const std::string& field, const Eigen::Ref<const Eigen::VectorXd>& v, const std::string& unit) {
+  for (Eigen::Index i = 0; i < v.size(); ++i)
+    if (!(std::isfinite(v[i]) && v[i] > 0.0))
+      fail(field + "[" + std::to_string(i) + "]", v[i], "must be finite and > 0 " + unit);
 }
 
 }  // namespace mpic::detail

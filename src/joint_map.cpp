@@ -11,16 +11,9 @@ namespace mpic {
 using detail::fail;
 
 void OrientationParameters::validate(const std::string& prefix) const {
-  const char* names[] = {"M", "D", "K"};
-  const char* units[] = {"[kg m²]", "[N m s/rad]", "[N m/rad]"};
-  const Eigen::Vector3d* values[] = {&M, &D, &K};
-  for (int j = 0; j < 3; ++j)
-    for (int i = 0; i < 3; ++i) {
-      const double v = (*values[j])[i];
-      if (!(std::isfinite(v) && v > 0.0))
-        fail(prefix + "." + names[j] + "[" + std::to_string(i) + "]", v,
-             std::string("must be finite and > 0 ") + units[j]);
-    }
+  detail::requirePositive(prefix + ".M", M, "[kg m²]");
+  detail::requirePositive(prefix + ".D", D, "[N m s/rad]");
+  detail::requirePositive(prefix + ".K", K, "[N m/rad]");
 }
 
 void JointMapParameters::validate(const std::string& prefix) const {

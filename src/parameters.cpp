@@ -15,11 +15,6 @@ std::string idx(const std::string& field, int i) {
   return field + "[" + std::to_string(i) + "]";
 }
 
-void positiveFinite(const std::string& field, const Eigen::Vector3d& v, const std::string& unit) {
-  for (int i = 0; i < 3; ++i)
-    if (!(std::isfinite(v[i]) && v[i] > 0.0)) fail(idx(field, i), v[i], "must be finite and > 0 " + unit);
-}
-
 void orderedBounds(const std::string& lo_name, const Eigen::Vector3d& lo, const std::string& hi_name,
                    const Eigen::Vector3d& hi) {
   for (int i = 0; i < 3; ++i) {
@@ -34,9 +29,9 @@ void orderedBounds(const std::string& lo_name, const Eigen::Vector3d& lo, const 
 }  // namespace
 
 void ImpedanceParameters::validate(const std::string& prefix) const {
-  positiveFinite(prefix + ".M", M, "[kg]");
-  positiveFinite(prefix + ".D", D, "[N s/m]");
-  positiveFinite(prefix + ".K", K, "[N/m]");
+  detail::requirePositive(prefix + ".M", M, "[kg]");
+  detail::requirePositive(prefix + ".D", D, "[N s/m]");
+  detail::requirePositive(prefix + ".K", K, "[N/m]");
   if (!(std::isfinite(Ts) && Ts > 0.0)) fail(prefix + ".Ts", Ts, "must be finite and > 0 [s]");
   if (Ts > 1.0) fail(prefix + ".Ts", Ts, "must be <= 1 s (a control period)");
 }
