@@ -76,6 +76,21 @@ accept_sequences(CartesianCommand, ConstraintParameters, HalfSpace, ImpedanceCon
                  OrientationParameters, TrackingDifferentiator, WrenchParameters)
 
 
+def _fill_preview(target, horizon: int, **previews) -> None:
+    """Sets target.p_d / v_d / a_d (3, Np) from a (3,) sample held over the horizon or an (Np, 3) preview;
+    None leaves a field as it is."""
+    for name, value in previews.items():
+        if value is None:
+            continue
+        arr = _np.asarray(value, dtype=float)
+        if arr.shape == (3,):
+            arr = _np.tile(arr, (horizon, 1))
+        if arr.shape != (horizon, 3):
+            raise MpicError(f"{name} = array of shape {arr.shape}: must have shape (3,) or (Np, 3) = "
+                            f"({horizon}, 3)")
+        setattr(target, name, _np.ascontiguousarray(arr.T))
+
+
 def _step(self: Mpic, f_ext, p_d, v_d=None, a_d=None) -> MpicOutput:
     """Convenience cycle (allocates; use update() in a real-time loop).
 
@@ -84,16 +99,7 @@ def _step(self: Mpic, f_ext, p_d, v_d=None, a_d=None) -> MpicOutput:
     """
     inp = self.make_input()
     inp.f_ext = _np.asarray(f_ext, dtype=float)
-    for name, value in (("p_d", p_d), ("v_d", v_d), ("a_d", a_d)):
-        if value is None:
-            continue
-        arr = _np.asarray(value, dtype=float)
-        if arr.shape == (3,):
-            arr = _np.tile(arr, (self.horizon, 1))
-        if arr.shape != (self.horizon, 3):
-            raise MpicError(f"{name} = array of shape {arr.shape}: must have shape (3,) or (Np, 3) = "
-                            f"({self.horizon}, 3)")
-        setattr(inp, name, _np.ascontiguousarray(arr.T))
+    _fill_preview(inp, self.horizon, p_d=p_d, v_d=v_d, a_d=a_d)
     out = self.make_output()
     self.update(inp, out)
     return out
@@ -113,16 +119,7 @@ def _controller_step(self: Controller, t, q, qd, wrench=None, p_d=None, v_d=None
     if ref is None:
         ref = self.make_reference()
         self._step_reference = ref
-    for name, value in (("p_d", p_d), ("v_d", v_d), ("a_d", a_d)):
-        if value is None:
-            continue
-        arr = _np.asarray(value, dtype=float)
-        if arr.shape == (3,):
-            arr = _np.tile(arr, (self.horizon, 1))
-        if arr.shape != (self.horizon, 3):
-            raise MpicError(f"{name} = array of shape {arr.shape}: must have shape (3,) or (Np, 3) = "
-                            f"({self.horizon}, 3)")
-        setattr(ref, name, _np.ascontiguousarray(arr.T))
+    _fill_preview(ref, self.horizon, p_d=p_d, v_d=v_d, a_d=a_d)
     if R_d is not None:
         ref.R_d = _np.asarray(R_d, dtype=float)
     out = self.make_output()

@@ -208,18 +208,21 @@ class MujocoPlant:
         """(n, 6) noise samples [N, N m], from the plant's generator."""
         return self._noise * self._rng.standard_normal((n, 6))
 
-    def read_wrench(self) -> np.ndarray:
+    def read_wrench(self, noise: np.ndarray | None = None) -> np.ndarray:
         """What the sensor reports: the wrench the tool exerts on it (its weight included), in sensor axes,
-        plus bias and noise [N, N m]."""
-        return -self.data.sensordata[0:6] + self._bias + self._noise * self._rng.standard_normal(6)
+        plus bias and noise [N, N m]; `noise` (6,) is a sample from sensor_noise, else one is drawn."""
+        if noise is None:
+            noise = self._noise * self._rng.standard_normal(6)
+        return self._bias - self.data.sensordata[0:6] + noise
 
     def apply_human(self, force: np.ndarray) -> None:
         """A person's hand on the tool tip: force (3,) [N], base frame, held until changed."""
-        self.human_force = np.asarray(force, dtype=float)
-        tip = self.data.site_xpos[self.tcp_site]
-        com = self.data.xipos[self.tool_body]
-        self.data.xfrc_applied[self.tool_body, :3] = self.human_force
-        self.data.xfrc_applied[self.tool_body, 3:] = np.cross(tip - com, self.human_force)
+        f = self.human_force = np.asarray(force, dtype=float)
+        r = self.data.site_xpos[self.tcp_site] - self.data.xipos[self.tool_body]
+        self.data.xfrc_applied[self.tool_body, :3] = f
+        # r × f written out: np.cross costs more than the rest of a control cycle's bookkeeping
+        self.data.xfrc_applied[self.tool_body, 3:] = (r[1] * f[2] - r[2] * f[1], r[2] * f[0] - r[0] * f[2],
+                                                      r[0] * f[1] - r[1] * f[0])
 
     def contact_force(self) -> np.ndarray:
         """Force of the surface on the tool, base frame (3,) [N]."""

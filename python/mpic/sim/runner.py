@@ -165,10 +165,9 @@ def run(scenario: Scenario, law: str, progress=None) -> RunResult:
     q_log, qd_log, qdd_log = np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, 6))
     p_log, v_log = np.zeros((n, 3)), np.zeros((n, 3))
     f_true = np.zeros((n, 3))
-    data, model, tcp_site, tool_body = plant.data, plant.model, plant.tcp_site, plant.tool_body
+    data, model, tcp_site = plant.data, plant.model, plant.tcp_site
     qadr, dadr = plant._qadr, plant._dadr
     noise = plant.sensor_noise(n)  # drawn up front: the same samples whatever the loop costs
-    bias = plant.sensor_bias
     update = getattr(Controller.update, "__wrapped__", Controller.update)  # skip the sequence conversion
     ref_p, ref_v, ref_a = ref.p_d, ref.v_d, ref.a_d  # views onto the C++ reference: filled in place
     pushing = np.any(human != 0.0, axis=1)
@@ -179,17 +178,12 @@ def run(scenario: Scenario, law: str, progress=None) -> RunResult:
         p_log[k] = data.site_xpos[tcp_site]
         v_log[k] = data.sensordata[6:9]
         ref_p[:], ref_v[:], ref_a[:] = P[:, k:k + Np], V[:, k:k + Np], A[:, k:k + Np]
-        wrench = bias - data.sensordata[0:6] + noise[k]  # what the tool exerts on the sensor, sensor axes
-        update(controller, k * Ts, q, qd, wrench, ref, out)
+        update(controller, k * Ts, q, qd, plant.read_wrench(noise[k]), ref, out)
         rows[k] = out.log_row()
         if data.ncon:
             f_true[k] = plant.contact_force()
-        if pushing[k] or (k and pushing[k - 1]):
-            f = human[k]
-            r = data.site_xpos[tcp_site] - data.xipos[tool_body]
-            data.xfrc_applied[tool_body, :3] = f
-            data.xfrc_applied[tool_body, 3:] = (r[1] * f[2] - r[2] * f[1], r[2] * f[0] - r[0] * f[2],
-                                                r[0] * f[1] - r[1] * f[0])
+        if pushing[k] or (k and pushing[k - 1]):  # (the last one clears the push)
+            plant.apply_human(human[k])
         data.ctrl[:] = out.tau
         mujoco.mj_step(model, data, substeps)
         qdd_log[k] = data.qacc[dadr]
