@@ -195,6 +195,11 @@ void Adrc::update(const JointTrackerInput& in, JointTrackerOutput& out) {
   const Eigen::LLT<Matrix6d> llt(M_);
   tau_ = out.tau - n_;
   eso_.update(in.q, llt.solve(tau_));
+  // An observer state that turned non-finite (an input no check caught) is re-initialised from the
+  // measurement, so one bad cycle never poisons the ones after it.
+  if (!(eso_.position().allFinite() && eso_.velocity().allFinite() && eso_.disturbance().allFinite()))
+    eso_.reset(in.q, in.qd);
+  if (!(td_.position().allFinite() && td_.velocity().allFinite())) td_.reset(in.q_c, in.qd_c);
   out.td_position = td_.position();
   out.td_velocity = td_.velocity();
   out.td_acceleration = td_.acceleration();

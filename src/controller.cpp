@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "mpic/errors.hpp"
 
@@ -27,6 +28,31 @@ void WrenchParameters::validate(const std::string& prefix) const {
     fail(prefix + ".cutoff_frequency", cutoff_frequency, "must be finite and >= 0 (0 = no filter) [Hz]");
   if (!(std::isfinite(force_limit) && force_limit > 0.0))
     fail(prefix + ".force_limit", force_limit, "must be finite and > 0 [N]");
+  if (!(std::isfinite(moment_limit) && moment_limit > 0.0))
+    fail(prefix + ".moment_limit", moment_limit, "must be finite and > 0 [N m]");
+  if (!(force_slew_rate > 0.0)) fail(prefix + ".force_slew_rate", force_slew_rate, "must be > 0 [N/s] (inf = off)");
+  if (!(moment_slew_rate > 0.0))
+    fail(prefix + ".moment_slew_rate", moment_slew_rate, "must be > 0 [N m/s] (inf = off)");
+}
+
+void SafetyParameters::validate(const std::string& prefix) const {
+  if (!std::isfinite(reach_margin)) fail(prefix + ".reach_margin", reach_margin, "must be finite [m] (< 0: off)");
+  if (!(std::isfinite(joint_position_margin) && joint_position_margin >= 0.0))
+    fail(prefix + ".joint_position_margin", joint_position_margin, "must be finite and >= 0 [rad]");
+  if (!(joint_velocity_scale > 0.0 && joint_velocity_scale <= 1.0))
+    fail(prefix + ".joint_velocity_scale", joint_velocity_scale, "must be in (0, 1]");
+  if (!(std::isfinite(joint_input_margin) && joint_input_margin >= 0.0))
+    fail(prefix + ".joint_input_margin", joint_input_margin, "must be finite and >= 0 [rad]");
+  if (!(std::isfinite(joint_jump_factor) && joint_jump_factor >= 1.0))
+    fail(prefix + ".joint_jump_factor", joint_jump_factor, "must be finite and >= 1");
+  if (!(std::isfinite(joint_velocity_factor) && joint_velocity_factor >= 1.0))
+    fail(prefix + ".joint_velocity_factor", joint_velocity_factor, "must be finite and >= 1");
+  if (!(std::isfinite(fault_time) && fault_time > 0.0))
+    fail(prefix + ".fault_time", fault_time, "must be finite and > 0 [s]");
+  if (!(max_tracking_error > 0.0))
+    fail(prefix + ".max_tracking_error", max_tracking_error, "must be > 0 [m] (inf = off)");
+  if (!(std::isfinite(hold_bandwidth) && hold_bandwidth > 0.0))
+    fail(prefix + ".hold_bandwidth", hold_bandwidth, "must be finite and > 0 [rad/s]");
 }
 
 void ControllerParameters::validate() const {
@@ -35,6 +61,9 @@ void ControllerParameters::validate() const {
   adrc.validate(mpic.impedance.Ts, "adrc");
   computed_torque.validate("computed_torque");
   wrench.validate("wrench");
+  safety.validate("safety");
+  if (mpic.impedance.Ts * safety.hold_bandwidth >= 1.0)
+    fail("safety.hold_bandwidth", safety.hold_bandwidth, "must be < 1 / Ts (a discrete PD stays stable) [rad/s]");
   if (torque_limit.size() != 0 && torque_limit.size() != 6)
     fail("torque_limit", static_cast<double>(torque_limit.size()), "must have 6 entries or none (URDF limits)");
   detail::requirePositive("torque_limit", torque_limit, "[N m]");
@@ -50,6 +79,20 @@ const char* toString(ControllerStatus s) {
     case ControllerStatus::Fallback: return "fallback";
     case ControllerStatus::InvalidInput: return "invalid_input";
     case ControllerStatus::NotReset: return "not_reset";
+    case ControllerStatus::Recovering: return "recovering";
+    case ControllerStatus::JointLimited: return "joint_limited";
+    case ControllerStatus::Fault: return "fault";
+  }
+  return "unknown";
+}
+
+const char* toString(FaultReason r) {
+  switch (r) {
+    case FaultReason::None: return "none";
+    case FaultReason::JointPosition: return "joint_position";
+    case FaultReason::JointVelocity: return "joint_velocity";
+    case FaultReason::Wrench: return "wrench";
+    case FaultReason::Internal: return "internal";
   }
   return "unknown";
 }
@@ -107,13 +150,39 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
            "must be finite and > 0 [N m] (the URDF gives none for this joint: set torque_limit)");
   limit *= params.torque_limit_scale;
   const double Tc = params.mpic.impedance.Ts;
+  const SafetyParameters& sp = params.safety;
+  // The MPIC's constraints: the user's, and the reach sphere of the model as an inscribed polytope.
+  ConstraintParameters constraints = params.mpic.constraints;
+  if (sp.reach_margin >= 0.0) {
+    Eigen::Vector3d center;
+    double radius = 0.0;
+    robot->reachSphere(center, radius);
+    const double r = radius - sp.reach_margin;
+    if (!(r > 0.0))
+      fail("safety.reach_margin", sp.reach_margin,
+           "must be below the arm's reach " + detail::formatNumber(radius) + " m (< 0: off)");
+    const NormPolytope poly(constraints.norm_facets);
+    for (const auto& n : poly.normals) constraints.halfspaces.push_back({n, n.dot(center) + r * poly.offset});
+  }
+  MpicParameters mpic_params = params.mpic;
+  mpic_params.constraints = constraints;
   std::unique_ptr<Mpic> mpic;
   std::unique_ptr<ImpedanceController> ic;
   if (params.cartesian_law == CartesianLaw::Mpic)
-    mpic = std::make_unique<Mpic>(params.mpic);
+    mpic = std::make_unique<Mpic>(mpic_params);
   else
     ic = std::make_unique<ImpedanceController>(params.mpic.impedance);
   auto joint_map = std::make_unique<JointMap>(*robot, params.joint_map, Tc);
+  const Vector6d q_lo = robot->positionLower(), q_hi = robot->positionUpper();
+  Vector6d qd_max = robot->velocityLimit();
+  for (int i = 0; i < 6; ++i)
+    if (!(std::isfinite(qd_max[i]) && qd_max[i] > 0.0)) qd_max[i] = kInf;
+  {
+    Vector6d lo = q_lo.array() + sp.joint_position_margin, hi = q_hi.array() - sp.joint_position_margin;
+    for (int i = 0; i < 6; ++i)
+      if (lo[i] > hi[i]) lo[i] = hi[i] = 0.5 * (q_lo[i] + q_hi[i]);
+    joint_map->setLimits(lo, hi, sp.joint_velocity_scale * qd_max);
+  }
   std::unique_ptr<Adrc> adrc;
   std::unique_ptr<ComputedTorque> ct;
   if (params.joint_tracker == JointTrackerType::Adrc)
@@ -122,6 +191,11 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
     ct = std::make_unique<ComputedTorque>(*robot, params.computed_torque, Tc, limit);
   // Nothing above threw: commit.
   params_ = params;
+  constraints_ = constraints;
+  q_lower_ = q_lo;
+  q_upper_ = q_hi;
+  qd_max_ = qd_max;
+  fault_cycles_ = std::max(1, static_cast<int>(std::ceil(sp.fault_time / Tc - 1e-9)));
   limit_ = limit;
   adrc_ = std::move(adrc);
   ct_ = std::move(ct);
@@ -151,6 +225,7 @@ void Controller::resetCommon(double t, const Vector6d& q, const Vector6d& qd) {
   Matrix6d J;
   model_->kinematics(q, p_meas_, R_meas_, J);
   const Eigen::Vector3d v0 = J.topRows<3>() * qd;
+  reset_excess_ = constraints_.excess(p_meas_, v0);
   if (mpic_) mpic_->reset(p_meas_, v0);
   if (ic_) ic_->reset(p_meas_, v0);
   joint_map_->reset(q);
@@ -160,6 +235,11 @@ void Controller::resetCommon(double t, const Vector6d& q, const Vector6d& qd) {
   R_reset_ = R_meas_;
   last_q_ = q;
   last_qd_ = qd;
+  raw_q_ = q;
+  raw_qd_ = qd;
+  raw_wrench_.setConstant(std::numeric_limits<double>::quiet_NaN());
+  stale_q_ = stale_qd_ = stale_w_ = 0;
+  fault_ = FaultReason::None;
   last_wrench_.setZero();
   last_R_d_ = R_meas_;
   last_w_d_.setZero();
@@ -215,7 +295,7 @@ void Controller::processWrench(const Vector6d& raw, ControllerOutput& out) {
 }
 
 void Controller::clampToBounds(CartesianCommand& c) const {
-  const ConstraintParameters& b = params_.mpic.constraints;
+  const ConstraintParameters& b = constraints_;
   for (int i = 0; i < 3; ++i) {
     if (c.p[i] > b.position_upper[i]) {
       c.p[i] = b.position_upper[i];
@@ -235,6 +315,96 @@ void Controller::clampToBounds(CartesianCommand& c) const {
       if (vn > 0.0) c.v -= vn * n;
     }
   }
+  if (c.v.norm() > b.speed_limit) c.v *= b.speed_limit / c.v.norm();
+}
+
+unsigned Controller::validateJoints(const Vector6d& q, const Vector6d& qd) {
+  const SafetyParameters& sp = params_.safety;
+  const double Ts = period();
+  unsigned flags = 0;
+  bool q_ok = q.allFinite();
+  for (int i = 0; i < 6 && q_ok; ++i) {
+    q_ok = q[i] >= q_lower_[i] - sp.joint_input_margin && q[i] <= q_upper_[i] + sp.joint_input_margin;
+    // A step the velocity limit cannot explain (the allowance grows with each cycle since the last accepted one).
+    q_ok = q_ok && std::abs(q[i] - last_q_[i]) <= sp.joint_jump_factor * Ts * qd_max_[i] * (stale_q_ + 1);
+  }
+  bool qd_ok = qd.allFinite();
+  for (int i = 0; i < 6 && qd_ok; ++i) qd_ok = std::abs(qd[i]) <= sp.joint_velocity_factor * qd_max_[i];
+  // A frozen sensor repeats itself to the bit while its own velocity says the arm moves.
+  if (q == raw_q_ && qd == raw_qd_ && qd.cwiseAbs().maxCoeff() > 1e-3) {
+    flags |= kInputFrozen | kInputPosition;
+    q_ok = false;
+  }
+  raw_q_ = q;
+  raw_qd_ = qd;
+  if (qd_ok) {
+    last_qd_ = qd;
+    stale_qd_ = 0;
+  } else {
+    flags |= kInputVelocity;
+    ++stale_qd_;
+  }
+  if (q_ok) {
+    last_q_ = q;
+    stale_q_ = 0;
+  } else {
+    flags |= kInputPosition;
+    ++stale_q_;
+    if (!faulted()) last_q_ += Ts * last_qd_;  // the prediction stands in for the rejected sample
+  }
+  return flags;
+}
+
+unsigned Controller::validateWrench(const Vector6d& wrench) {
+  const WrenchParameters& w = params_.wrench;
+  const double steps = period() * (stale_w_ + 1);
+  bool ok = wrench.allFinite() && wrench != raw_wrench_;  // a stuck sensor repeats itself to the bit
+  if (wrench.isZero(0.0)) ok = wrench.allFinite();        // (an all-zero wrench is a missing sensor, not a stuck one)
+  for (int i = 0; i < 3 && ok; ++i)
+    ok = std::abs(wrench[i]) <= w.force_limit && std::abs(wrench[3 + i]) <= w.moment_limit &&
+         std::abs(wrench[i] - last_wrench_[i]) <= w.force_slew_rate * steps &&
+         std::abs(wrench[3 + i] - last_wrench_[3 + i]) <= w.moment_slew_rate * steps;
+  raw_wrench_ = wrench;
+  if (ok) {
+    last_wrench_ = wrench;
+    stale_w_ = 0;
+    return 0;
+  }
+  ++stale_w_;
+  return kInputWrench;
+}
+
+void Controller::pullCommand(const CartesianCommand& current, const Eigen::Vector3d& p, const Eigen::Vector3d& v) {
+  // As far along the segment toward p as the position excess does not grow (a convex set: bisection).
+  const double e0 = std::max(constraints_.positionExcess(current.p), 0.0) + 1e-12;
+  const Eigen::Vector3d dp = p - current.p;
+  double t = 1.0;
+  if (!(constraints_.positionExcess(p) <= e0)) {
+    double lo = 0.0, hi = 1.0;
+    for (int it = 0; it < 40; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      (constraints_.positionExcess(current.p + mid * dp) <= e0 ? lo : hi) = mid;
+    }
+    t = lo;
+  }
+  const Eigen::Vector3d pn = current.p + t * dp;
+  Eigen::Vector3d vn = t * v + (1.0 - t) * current.v;
+  if (vn.norm() > constraints_.speed_limit) vn *= constraints_.speed_limit / vn.norm();
+  if (!(pn.allFinite() && vn.allFinite())) return;
+  if (mpic_) mpic_->correct(pn, vn);
+  if (ic_) ic_->correct(pn, vn);
+}
+
+void Controller::holdTorque(ControllerOutput& out) {
+  // Category-2-like stop: gravity compensation and a soft joint PD on the braked, then held, joint command.
+  const double wh = params_.safety.hold_bandwidth;
+  const Vector6d qd = fault_ == FaultReason::JointPosition || fault_ == FaultReason::JointVelocity ? Vector6d::Zero()
+                                                                                                 : last_qd_;
+  Vector6d eta = wh * wh * (out.joint.q - last_q_) - 2.0 * wh * qd;
+  if (!eta.allFinite()) eta.setZero();
+  out.tracker.tau_unsaturated = model_->massMatrix(last_q_) * eta + model_->gravity(last_q_);
+  out.tracker.saturated = detail::saturate(out.tracker.tau_unsaturated, limit_, out.tracker.tau);
+  out.tau = out.tracker.tau;
 }
 
 namespace {
@@ -274,12 +444,8 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
   else
     flags |= kInputTime;
   raw_t_ = t;
-  if (!detail::acceptSample(q, last_q_)) flags |= kInputPosition;
-  if (!detail::acceptSample(qd, last_qd_)) flags |= kInputVelocity;
-  if (wrench.allFinite() && wrench.cwiseAbs().maxCoeff() <= params_.wrench.force_limit)
-    last_wrench_ = wrench;
-  else
-    flags |= kInputWrench;
+  flags |= validateJoints(q, qd);
+  flags |= validateWrench(wrench);
   bool ref_ok = acceptReference(ref.p_d, mpic_in_.p_d);
   ref_ok = acceptReference(ref.v_d, mpic_in_.v_d) && ref_ok;
   ref_ok = acceptReference(ref.a_d, mpic_in_.a_d) && ref_ok;
@@ -290,6 +456,16 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
   } else {
     flags |= kInputOrientation;
   }
+  // An input rejected for safety.fault_time in a row latches a fault; it stays until reset().
+  if (!faulted()) {
+    if (stale_q_ >= fault_cycles_)
+      fault_ = FaultReason::JointPosition;
+    else if (stale_qd_ >= fault_cycles_)
+      fault_ = FaultReason::JointVelocity;
+    else if (stale_w_ >= fault_cycles_)
+      fault_ = FaultReason::Wrench;
+    if (faulted()) fault_R_ = joint_map_->command().R_c;
+  }
 
   // Measured TCP (for frames and logs), then the sensor path.
   Matrix6d J;
@@ -297,51 +473,92 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
   out.tcp_position = p_meas_;
   processWrench(last_wrench_, out);
 
-  // Cartesian stage.
-  if (mpic_) {
-    mpic_in_.f_ext = out.f_ext;
-    out.mpic_status = mpic_->update(mpic_in_, mpic_out_);
-    out.cartesian = mpic_out_.command;
-    out.mpic_info = mpic_out_.info;
-  } else {
-    out.mpic_status =
-        ic_->update(out.f_ext, mpic_in_.p_d.col(0), mpic_in_.v_d.col(0), mpic_in_.a_d.col(0), out.cartesian);
-    out.mpic_info = SolverInfo{};
-    if (params_.cartesian_law == CartesianLaw::ClampedImpedance) clampToBounds(out.cartesian);
-  }
+  bool limited = false;
+  if (!faulted()) {
+    // Cartesian stage.
+    if (mpic_) {
+      mpic_in_.f_ext = out.f_ext;
+      out.mpic_status = mpic_->update(mpic_in_, mpic_out_);
+      out.cartesian = mpic_out_.command;
+      out.mpic_info = mpic_out_.info;
+    } else {
+      out.mpic_status =
+          ic_->update(out.f_ext, mpic_in_.p_d.col(0), mpic_in_.v_d.col(0), mpic_in_.a_d.col(0), out.cartesian);
+      out.mpic_info = SolverInfo{};
+      if (params_.cartesian_law == CartesianLaw::ClampedImpedance) clampToBounds(out.cartesian);
+    }
+    // A command that leads the arm by more than the arm follows (a push that overpowers it) is pulled back
+    // toward the TCP, so the arm never returns to it at speed when the push ends.
+    const Eigen::Vector3d lead = out.cartesian.p - p_meas_;
+    const double e_max = params_.safety.max_tracking_error;
+    if (lead.norm() > e_max) {
+      pullCommand(out.cartesian, p_meas_ + e_max / lead.norm() * lead, Eigen::Vector3d::Zero());
+      out.cartesian = mpic_ ? mpic_->command() : ic_->command();
+    }
 
-  // Joint map (Eq. 9) and joint tracking (Eq. 10-13 or Eq. 2-3).
-  out.joint = joint_map_->update(out.cartesian.p, out.cartesian.v, last_R_d_, last_w_d_, out.m_ext);
-  tracker_in_.q = last_q_;
-  tracker_in_.qd = last_qd_;
-  tracker_in_.q_c = out.joint.q;
-  tracker_in_.qd_c = out.joint.qd;
-  if (params_.wrench.joint_feedforward) {
-    Vector6d w;
-    w << out.f_ext, out.m_ext;
-    tracker_in_.tau_ext.noalias() = J.transpose() * w;
-  } else {
-    tracker_in_.tau_ext.setZero();
-  }
-  if (adrc_)
-    adrc_->update(tracker_in_, out.tracker);
-  else
-    ct_->update(tracker_in_, out.tracker);
+    // Joint map (Eq. 9) within the joint limits; what it cannot reach is fed back to the Cartesian command.
+    out.joint = joint_map_->update(out.cartesian.p, out.cartesian.v, last_R_d_, last_w_d_, out.m_ext);
+    limited = out.joint.info.limited;
+    if (limited || out.joint.info.position_error > 1e-4) {
+      pullCommand(out.cartesian, out.joint.p_reach, out.joint.v_reach);
+      out.cartesian = mpic_ ? mpic_->command() : ic_->command();
+    }
 
+    // Joint tracking (Eq. 10-13 or Eq. 2-3); the feed-forward uses only the validated, filtered wrench.
+    tracker_in_.q = last_q_;
+    tracker_in_.qd = last_qd_;
+    tracker_in_.q_c = out.joint.q;
+    tracker_in_.qd_c = out.joint.qd;
+    if (params_.wrench.joint_feedforward) {
+      Vector6d w;
+      w << out.f_ext, out.m_ext;
+      tracker_in_.tau_ext.noalias() = J.transpose() * w;
+    } else {
+      tracker_in_.tau_ext.setZero();
+    }
+    if (adrc_)
+      adrc_->update(tracker_in_, out.tracker);
+    else
+      ct_->update(tracker_in_, out.tracker);
+    if (out.tracker.tau.allFinite() && out.cartesian.p.allFinite() && out.joint.q.allFinite())
+      out.tau = out.tracker.tau;
+    else
+      fault_ = FaultReason::Internal;
+  }
+  if (faulted()) {
+    // Controlled stop: brake the command within the acceleration limit (force and reference ignored), hold it.
+    if (mpic_) {
+      mpic_->brake(mpic_out_);
+      out.cartesian = mpic_out_.command;
+      out.mpic_info = mpic_out_.info;
+    } else {
+      ic_->brake(constraints_.acceleration_limit, out.cartesian);
+      out.mpic_info = SolverInfo{};
+    }
+    out.mpic_status = Status::Solved;
+    out.joint = joint_map_->update(out.cartesian.p, out.cartesian.v, fault_R_, Eigen::Vector3d::Zero(),
+                                   Eigen::Vector3d::Zero());
+    holdTorque(out);
+  }
   // Last guard: whatever happened upstream, a finite torque within the limits leaves.
   bool saturated = out.tracker.saturated;
-  if (out.tracker.tau.allFinite()) {
-    out.tau = out.tracker.tau;
-  } else {
-    saturated = detail::saturate(model_->gravity(last_q_), limit_, out.tau) || saturated;
-  }
+  if (!out.tau.allFinite()) saturated = detail::saturate(model_->gravity(last_q_), limit_, out.tau) || saturated;
+  if (!out.tau.allFinite()) out.tau.setZero();
   last_tau_ = out.tau;
 
   out.rejected_inputs = flags;
-  if (flags != 0)
+  out.fault_reason = fault_;
+  out.stale_cycles = std::max({stale_q_, stale_qd_, stale_w_});
+  if (faulted())
+    out.status = ControllerStatus::Fault;
+  else if (flags != 0)
     out.status = ControllerStatus::InvalidInput;
   else if (out.mpic_status == Status::Infeasible || out.mpic_status == Status::MaxIterations)
     out.status = ControllerStatus::Fallback;
+  else if (out.mpic_status == Status::SolvedSoft)
+    out.status = ControllerStatus::Recovering;
+  else if (limited)
+    out.status = ControllerStatus::JointLimited;
   else if (out.joint.info.damping > 0.0)
     out.status = ControllerStatus::NearSingularity;
   else if (saturated)

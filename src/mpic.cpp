@@ -97,28 +97,59 @@ void Mpic::buildCondensedProblem() {
   // Rows, step-major. Position rows whose Δu coefficients vanish (forward Euler, step 1: p_1 is fixed
   // by the current state) carry no decision and are left out of the QP.
   const auto& cs = params_.constraints;
+  const NormPolytope poly(cs.norm_facets);
+  const bool speed = std::isfinite(cs.speed_limit), accel = std::isfinite(cs.acceleration_limit);
+  const double r_v = cs.speed_limit * poly.offset, r_a = cs.acceleration_limit * poly.offset;
+  brake_accel_ = accel ? r_a : kInf;
+  // With both norm limits, position rows get a terminal twin w·(p_Np + c v_Np) within the same limits,
+  // c = v_max / a_brake: braking from the end of any admissible plan at a_brake then stays inside, and so
+  // does the shifted plan completed by one braking step (recursive feasibility under the acceleration limit).
+  const double c_term = speed && accel ? cs.speed_limit / r_a : 0.0;
+  const auto positionDecided = [&](int k, double cv) {
+    return (Ap_.row(k - 1) + cv * Av_.row(k - 1)).cwiseAbs().maxCoeff() > 0.0;
+  };
   rows_.clear();
   for (int k = 1; k <= Np; ++k) {
-    const bool position_decided = Ap_.row(k - 1).cwiseAbs().maxCoeff() > 0.0;
-    for (int i = 0; i < 3; ++i) {
-      if (position_decided && (std::isfinite(cs.position_lower[i]) || std::isfinite(cs.position_upper[i])))
-        rows_.push_back({k, false, Eigen::Vector3d::Unit(i), cs.position_lower[i], cs.position_upper[i], 1.0});
+    const int n_terms = k == Np && c_term > 0.0 ? 2 : 1;
+    for (int t = 0; t < n_terms; ++t) {
+      const double cv = t == 0 ? 0.0 : c_term;
+      if (!positionDecided(k, cv)) continue;
+      for (int i = 0; i < 3; ++i)
+        if (std::isfinite(cs.position_lower[i]) || std::isfinite(cs.position_upper[i]))
+          rows_.push_back({k, RowKind::Position, Eigen::Vector3d::Unit(i), cv, cs.position_lower[i],
+                           cs.position_upper[i], 1.0});
+      for (const auto& h : cs.halfspaces) rows_.push_back({k, RowKind::Position, h.n, cv, -kInf, h.d, 1.0});
     }
     for (int i = 0; i < 3; ++i)
       if (std::isfinite(cs.velocity_lower[i]) || std::isfinite(cs.velocity_upper[i]))
-        rows_.push_back({k, true, Eigen::Vector3d::Unit(i), cs.velocity_lower[i], cs.velocity_upper[i], 1.0});
-    if (position_decided)
-      for (const auto& h : cs.halfspaces) rows_.push_back({k, false, h.n, -kInf, h.d, 1.0});
+        rows_.push_back({k, RowKind::Velocity, Eigen::Vector3d::Unit(i), 0.0, cs.velocity_lower[i],
+                         cs.velocity_upper[i], 1.0});
+    for (const auto& h : cs.velocity_halfspaces) rows_.push_back({k, RowKind::Velocity, h.n, 0.0, -kInf, h.d, 1.0});
+    if (speed)
+      for (const auto& n : poly.normals) rows_.push_back({k, RowKind::Velocity, n, 0.0, -kInf, r_v, 1.0});
+    if (accel)
+      for (const auto& n : poly.normals) rows_.push_back({k, RowKind::Acceleration, n, 0.0, -kInf, r_a, 1.0});
   }
   m_ = static_cast<int>(rows_.size());
   A_.setZero(m_, n_);
   for (int r = 0; r < m_; ++r) {
     Row& row = rows_[r];
-    const Eigen::MatrixXd& S = row.velocity ? Av_ : Ap_;
-    for (int l = 0; l < Np; ++l) A_.block<1, 3>(r, 3 * l) = S(row.step - 1, l) * row.w.transpose();
+    for (int l = 0; l < Np; ++l) {
+      double s = 0.0;
+      switch (row.kind) {
+        case RowKind::Position: s = Ap_(row.step - 1, l) + row.cv * Av_(row.step - 1, l); break;
+        case RowKind::Velocity: s = Av_(row.step - 1, l); break;
+        case RowKind::Acceleration: s = l < row.step ? 1.0 : 0.0; break;
+      }
+      A_.block<1, 3>(r, 3 * l) = s * row.w.transpose();
+    }
     row.scale = 1.0 / A_.row(r).norm();  // unit rows: conditioning, and one penalty scale for all
     A_.row(r) *= row.scale;
   }
+  offset_.setZero(m_);
+  pred_p_.setZero(3, Np);
+  pred_v_.setZero(3, Np);
+  pred_u_.setZero(3, Np);
 
   g_.setZero(n_);
   r0_.setZero(n_);
@@ -137,14 +168,15 @@ void Mpic::buildCondensedProblem() {
   hard_ = makeQpSolver(H_, A_, free_lb_, free_ub_, lbA_, ubA_, params_.solver);
 
   if (params_.solver.soft_constraints) {
-    // Velocity bounds can always be met (a_c is free: v_1 = v_0 + Ts a_0), so they stay hard; position
-    // rows get one slack each with an exact L1 penalty. The soft problem is therefore always feasible
-    // and returns the least position excess the velocity bounds allow.
+    // Velocity rows stay hard, relaxed only as far as braking at the acceleration limit needs (without an
+    // acceleration limit nothing is relaxed: a_c is free, v_1 = v_0 + Ts a_0); acceleration rows stay hard
+    // (u = 0 meets them); position rows get one slack each with an exact L1 penalty. The soft problem is
+    // therefore always feasible and returns the least position excess the velocity bounds allow.
     // z = [Δu; s]:  rows r: A_r Δu − s_j <= ub_r (velocity rows: lb_r <= A_r Δu <= ub_r),
     //               rows m + j: A_r Δu + s_j >= lb_r,  s >= 0.
     soft_rows_.clear();
     for (int r = 0; r < m_; ++r)
-      if (!rows_[r].velocity) soft_rows_.push_back(r);
+      if (rows_[r].kind == RowKind::Position) soft_rows_.push_back(r);
     const int ms = static_cast<int>(soft_rows_.size());
     const int ns = n_ + ms;
     Eigen::MatrixXd Hs = Eigen::MatrixXd::Zero(ns, ns);
@@ -175,13 +207,28 @@ void Mpic::fillSoftBounds() {
   const int ms = static_cast<int>(soft_rows_.size());
   soft_lbA_.head(m_) = lbA_;
   soft_ubA_.head(m_) = ubA_;
+  if (std::isfinite(brake_accel_) && reset_) {
+    // The braking plan from v_0 meets every acceleration row; velocity rows are widened to admit it.
+    Eigen::Vector3d v = state_.v;
+    for (int k = 0; k < params_.Np; ++k) {
+      v += model_.Ts() * brakingInput(v);
+      pred_v_.col(k) = v;
+    }
+    for (int r = 0; r < m_; ++r) {
+      const Row& row = rows_[r];
+      if (row.kind != RowKind::Velocity) continue;
+      const double vb = row.w.dot(pred_v_.col(row.step - 1));
+      if (std::isfinite(row.hi) && vb > row.hi) soft_ubA_[r] = (vb - offset_[r]) * row.scale;
+      if (std::isfinite(row.lo) && vb < row.lo) soft_lbA_[r] = (vb - offset_[r]) * row.scale;
+    }
+  }
   for (int j = 0; j < ms; ++j) {
     soft_lbA_[soft_rows_[j]] = -kInf;
     soft_lbA_[m_ + j] = lbA_[soft_rows_[j]];
   }
 }
 
-void Mpic::reset(const Eigen::Vector3d& p_c, const Eigen::Vector3d& v_c, const Eigen::Vector3d& a_prev) {
+double Mpic::reset(const Eigen::Vector3d& p_c, const Eigen::Vector3d& v_c, const Eigen::Vector3d& a_prev) {
   state_.p = p_c;
   state_.v = v_c;
   state_.a = a_prev;
@@ -191,6 +238,30 @@ void Mpic::reset(const Eigen::Vector3d& p_c, const Eigen::Vector3d& v_c, const E
   last_ad_.setZero();
   plan_valid_steps_ = 0;
   reset_ = true;
+  return params_.constraints.excess(p_c, v_c);
+}
+
+void Mpic::correct(const Eigen::Vector3d& p_c, const Eigen::Vector3d& v_c) {
+  state_.p = p_c;
+  state_.v = v_c;
+  plan_valid_steps_ = 0;
+}
+
+Eigen::Vector3d Mpic::brakingInput(const Eigen::Vector3d& v) const {
+  const double speed = v.norm();
+  if (!(speed > 0.0)) return Eigen::Vector3d::Zero();
+  return -std::min(brake_accel_, speed / model_.Ts()) / speed * v;
+}
+
+void Mpic::brake(MpicOutput& out) {
+  out.info = SolverInfo{};
+  state_.a = brakingInput(state_.v);
+  model_.integrate(state_.p, state_.v, state_.a);
+  if (state_.v.norm() < 1e-12) state_.v.setZero();
+  plan_valid_steps_ = 0;
+  out.command = state_;
+  out.info.command_excess = params_.constraints.excess(state_.p, state_.v);
+  out.status = Status::Solved;
 }
 
 void Mpic::fillLinearTerms() {
@@ -209,32 +280,50 @@ void Mpic::fillLinearTerms() {
   g_.noalias() = TtR_ * r0_;
   for (int r = 0; r < m_; ++r) {
     const Row& row = rows_[r];
-    const double offset = row.velocity ? row.w.dot(v0 + row.step * Ts * um)
-                                       : row.w.dot(p0 + row.step * Ts * v0 + cp_u_[row.step - 1] * um);
+    const int k = row.step;
+    double offset = 0.0;
+    switch (row.kind) {
+      case RowKind::Position:
+        offset = row.w.dot(p0 + k * Ts * v0 + cp_u_[k - 1] * um) + row.cv * row.w.dot(v0 + k * Ts * um);
+        break;
+      case RowKind::Velocity: offset = row.w.dot(v0 + k * Ts * um); break;
+      case RowKind::Acceleration: offset = row.w.dot(um); break;
+    }
+    offset_[r] = offset;
     if (std::isfinite(row.lo)) lbA_[r] = (row.lo - offset) * row.scale;
     if (std::isfinite(row.hi)) ubA_[r] = (row.hi - offset) * row.scale;
   }
 }
 
-bool Mpic::planIsFeasible(const Eigen::VectorXd& du, double tolerance) const {
-  for (int r = 0; r < m_; ++r) {
-    const double a = A_.row(r).dot(du);
-    if (std::max(lbA_[r] - a, a - ubA_[r]) / rows_[r].scale > tolerance) return false;
+void Mpic::predict(const Eigen::VectorXd& du) {
+  Eigen::Vector3d u = state_.a, p = state_.p, v = state_.v;
+  for (int k = 0; k < params_.Np; ++k) {
+    u += du.segment<3>(3 * k);
+    model_.integrate(p, v, u);
+    pred_u_.col(k) = u;
+    pred_p_.col(k) = p;
+    pred_v_.col(k) = v;
+  }
+}
+
+double Mpic::rowValue(const Row& row) const {
+  const int j = row.step - 1;
+  switch (row.kind) {
+    case RowKind::Position: return row.w.dot(pred_p_.col(j) + row.cv * pred_v_.col(j));
+    case RowKind::Velocity: return row.w.dot(pred_v_.col(j));
+    case RowKind::Acceleration: return row.w.dot(pred_u_.col(j));
+  }
+  return 0.0;
+}
+
+bool Mpic::planIsFeasible(const Eigen::VectorXd& du, double tolerance) {
+  predict(du);
+  for (const Row& row : rows_) {
+    const double a = rowValue(row);
+    if (a - row.hi > tolerance || row.lo - a > tolerance) return false;
   }
   return true;
 }
-
-namespace {
-double excessAt(const ConstraintParameters& cs, const Eigen::Vector3d& p, const Eigen::Vector3d& v) {
-  double e = 0.0;
-  for (int i = 0; i < 3; ++i) {
-    e = std::max({e, p[i] - cs.position_upper[i], cs.position_lower[i] - p[i]});
-    e = std::max({e, v[i] - cs.velocity_upper[i], cs.velocity_lower[i] - v[i]});
-  }
-  for (const auto& h : cs.halfspaces) e = std::max(e, (h.n.dot(p) - h.d) / h.n.norm());
-  return e;
-}
-}  // namespace
 
 void Mpic::applyPlan(const Eigen::VectorXd& du, MpicOutput& out) {
   Eigen::Vector3d u = state_.a;
@@ -247,20 +336,21 @@ void Mpic::applyPlan(const Eigen::VectorXd& du, MpicOutput& out) {
     out.planned_a.col(k) = u;
     out.planned_p.col(k) = p;
     out.planned_v.col(k) = v;
-    plan_excess = std::max(plan_excess, excessAt(params_.constraints, p, v));
+    plan_excess = std::max(plan_excess, params_.constraints.excess(p, v));
   }
   state_.a = plan_u_.col(0);
   model_.integrate(state_.p, state_.v, state_.a);
   out.command = state_;
   out.info.plan_excess = plan_excess;
-  out.info.command_excess = excessAt(params_.constraints, state_.p, state_.v);
+  out.info.command_excess = params_.constraints.excess(state_.p, state_.v);
   resid_.noalias() = T_ * du;
   resid_ += r0_;
   out.info.residual_norm = resid_.norm();
   int active = 0;
-  for (int r = 0; r < m_; ++r) {
-    const double a = A_.row(r).dot(du);
-    if (a - lbA_[r] < kActiveTolerance || ubA_[r] - a < kActiveTolerance) ++active;
+  predict(du);
+  for (const Row& row : rows_) {
+    const double a = rowValue(row);
+    if ((a - row.lo) * row.scale < kActiveTolerance || (row.hi - a) * row.scale < kActiveTolerance) ++active;
   }
   out.info.active_constraints = active;
   plan_valid_steps_ = params_.Np;
@@ -321,15 +411,13 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
 
   if (!use_plan) {
     // Fallback: the previous plan shifted by one step was feasible for this state (the command follows
-    // the model exactly and the bounds do not depend on f_ext); without one, stop the command.
+    // the model exactly and the bounds do not depend on f_ext), completed by braking; without one, brake
+    // within the acceleration limit.
     const int keep = plan_valid_steps_ - 1;
-    Eigen::Vector3d prev = state_.a;
+    Eigen::Vector3d prev = state_.a, p = state_.p, v = state_.v;
     for (int k = 0; k < Np; ++k) {
-      Eigen::Vector3d u;
-      if (keep >= 1)
-        u = plan_u_.col(std::min(k + 1, Np - 1));
-      else
-        u = k == 0 ? Eigen::Vector3d(-state_.v / model_.Ts()) : Eigen::Vector3d::Zero();
+      const Eigen::Vector3d u = keep >= 1 && k + 1 < Np ? Eigen::Vector3d(plan_u_.col(k + 1)) : brakingInput(v);
+      model_.integrate(p, v, u);
       du_.segment<3>(3 * k) = u - prev;
       prev = u;
     }

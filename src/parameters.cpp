@@ -1,6 +1,8 @@
 #include "mpic/parameters.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 
 #include "mpic/errors.hpp"
@@ -36,26 +38,85 @@ void ImpedanceParameters::validate(const std::string& prefix) const {
   if (Ts > 1.0) fail(prefix + ".Ts", Ts, "must be <= 1 s (a control period)");
 }
 
+NormPolytope::NormPolytope(int facets) {
+  for (int i = 0; i < 3; ++i)
+    for (double s : {1.0, -1.0}) normals.push_back(s * Eigen::Vector3d::Unit(i));
+  if (facets >= 14)
+    for (double x : {1.0, -1.0})
+      for (double y : {1.0, -1.0})
+        for (double z : {1.0, -1.0}) normals.push_back(Eigen::Vector3d(x, y, z).normalized());
+  if (facets >= 26)
+    for (int i = 0; i < 3; ++i)
+      for (double a : {1.0, -1.0})
+        for (double b : {1.0, -1.0}) {
+          Eigen::Vector3d n = Eigen::Vector3d::Zero();
+          n[i] = a;
+          n[(i + 1) % 3] = b;
+          normals.push_back(n.normalized());
+        }
+  // Vertices of {n_i·x <= 1}: every non-degenerate triple of facets whose intersection is inside all others.
+  double rho = 1.0;
+  const int m = static_cast<int>(normals.size());
+  for (int a = 0; a < m; ++a)
+    for (int b = a + 1; b < m; ++b)
+      for (int c = b + 1; c < m; ++c) {
+        Eigen::Matrix3d N;
+        N << normals[a].transpose(), normals[b].transpose(), normals[c].transpose();
+        if (std::abs(N.determinant()) < 1e-9) continue;
+        const Eigen::Vector3d x = N.inverse() * Eigen::Vector3d::Ones();
+        bool inside = true;
+        for (const auto& n : normals) inside = inside && n.dot(x) <= 1.0 + 1e-9;
+        if (inside) rho = std::max(rho, x.norm());
+      }
+  offset = 1.0 / rho;
+}
+
 int ConstraintParameters::rowsPerStep() const {
-  int rows = static_cast<int>(halfspaces.size());
+  int rows = static_cast<int>(halfspaces.size() + velocity_halfspaces.size());
   for (int i = 0; i < 3; ++i) {
     if (std::isfinite(position_lower[i]) || std::isfinite(position_upper[i])) ++rows;
     if (std::isfinite(velocity_lower[i]) || std::isfinite(velocity_upper[i])) ++rows;
   }
+  if (std::isfinite(speed_limit)) rows += norm_facets;
+  if (std::isfinite(acceleration_limit)) rows += norm_facets;
   return rows;
+}
+
+double ConstraintParameters::positionExcess(const Eigen::Vector3d& p) const {
+  double e = 0.0;
+  for (int i = 0; i < 3; ++i) e = std::max({e, p[i] - position_upper[i], position_lower[i] - p[i]});
+  for (const auto& h : halfspaces) e = std::max(e, (h.n.dot(p) - h.d) / h.n.norm());
+  return e;
+}
+
+double ConstraintParameters::excess(const Eigen::Vector3d& p, const Eigen::Vector3d& v) const {
+  double e = positionExcess(p);
+  for (int i = 0; i < 3; ++i) e = std::max({e, v[i] - velocity_upper[i], velocity_lower[i] - v[i]});
+  for (const auto& h : velocity_halfspaces) e = std::max(e, (h.n.dot(v) - h.d) / h.n.norm());
+  if (std::isfinite(speed_limit)) e = std::max(e, v.norm() - speed_limit);
+  return e;
 }
 
 void ConstraintParameters::validate(const std::string& prefix) const {
   orderedBounds(prefix + ".position_lower", position_lower, prefix + ".position_upper", position_upper);
   orderedBounds(prefix + ".velocity_lower", velocity_lower, prefix + ".velocity_upper", velocity_upper);
-  for (std::size_t j = 0; j < halfspaces.size(); ++j) {
-    const std::string f = prefix + ".halfspaces[" + std::to_string(j) + "]";
-    const HalfSpace& h = halfspaces[j];
-    for (int i = 0; i < 3; ++i)
-      if (!std::isfinite(h.n[i])) fail(idx(f + ".n", i), h.n[i], "must be finite");
-    if (!(h.n.norm() > 1e-12)) fail(f + ".n", h.n.norm(), "norm must be > 0 (a direction)");
-    if (!std::isfinite(h.d)) fail(f + ".d", h.d, "must be finite [m]");
-  }
+  auto checkSpaces = [&](const std::vector<HalfSpace>& spaces, const std::string& name, const char* unit) {
+    for (std::size_t j = 0; j < spaces.size(); ++j) {
+      const std::string f = prefix + "." + name + "[" + std::to_string(j) + "]";
+      const HalfSpace& h = spaces[j];
+      for (int i = 0; i < 3; ++i)
+        if (!std::isfinite(h.n[i])) fail(idx(f + ".n", i), h.n[i], "must be finite");
+      if (!(h.n.norm() > 1e-12)) fail(f + ".n", h.n.norm(), "norm must be > 0 (a direction)");
+      if (!std::isfinite(h.d)) fail(f + ".d", h.d, std::string("must be finite ") + unit);
+    }
+  };
+  checkSpaces(halfspaces, "halfspaces", "[m]");
+  checkSpaces(velocity_halfspaces, "velocity_halfspaces", "[m/s]");
+  if (!(speed_limit > 0.0)) fail(prefix + ".speed_limit", speed_limit, "must be > 0 [m/s] (inf = no limit)");
+  if (!(acceleration_limit > 0.0))
+    fail(prefix + ".acceleration_limit", acceleration_limit, "must be > 0 [m/s²] (inf = no limit)");
+  if (norm_facets != 6 && norm_facets != 14 && norm_facets != 26)
+    fail(prefix + ".norm_facets", norm_facets, "must be 6, 14 or 26");
 }
 
 void SolverParameters::validate(const std::string& prefix) const {

@@ -1,7 +1,10 @@
 // The only translation unit that includes Pinocchio: its headers are heavy to compile.
 #include "mpic/robot_model.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <fstream>
+#include <random>
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/frames.hpp>
@@ -184,6 +187,38 @@ const Vector6d& RobotModel::forwardDynamics(const Vector6d& q, const Vector6d& v
   s.tx = tau;
   s.qdd = pinocchio::aba(s.model, s.data, s.qx, s.vx, s.tx);
   return s.qdd;
+}
+
+}  // namespace mpic
+
+namespace mpic {
+
+void RobotModel::reachSphere(Eigen::Vector3d& center, double& radius) {
+  auto& s = *impl_;
+  const Eigen::VectorXd q0 = Eigen::VectorXd::Zero(kDof);
+  pinocchio::computeJointJacobians(s.model, s.data, q0);
+  pinocchio::updateFramePlacements(s.model, s.data);
+  Eigen::Matrix<double, 6, Eigen::Dynamic> J2 = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, kDof);
+  pinocchio::getJointJacobian(s.model, s.data, 2, pinocchio::LOCAL_WORLD_ALIGNED, J2);
+  const Eigen::Vector3d a = s.data.oMi[1].translation();
+  Eigen::Vector3d axis = J2.block<3, 1>(3, 0);
+  const Eigen::Vector3d p2 = s.data.oMi[2].translation();
+  center = axis.norm() > 0.5 ? Eigen::Vector3d(a + axis.normalized().dot(p2 - a) * axis.normalized()) : a;
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  Vector6d q;
+  Eigen::Vector3d p;
+  Eigen::Matrix3d R;
+  radius = 0.0;
+  for (int n = 0; n < 20000; ++n) {
+    for (int i = 0; i < kDof; ++i) {
+      const double lo = std::isfinite(s.model.lowerPositionLimit[i]) ? s.model.lowerPositionLimit[i] : -M_PI;
+      const double hi = std::isfinite(s.model.upperPositionLimit[i]) ? s.model.upperPositionLimit[i] : M_PI;
+      q[i] = lo + (std::min(hi, lo + 2.0 * M_PI) - lo) * unit(rng);
+    }
+    forwardKinematics(q, p, R);
+    radius = std::max(radius, (p - center).norm());
+  }
 }
 
 }  // namespace mpic

@@ -40,10 +40,15 @@ const std::vector<std::pair<std::string, int>> kLogLayout = {{"tau", 6},
                                                              {"joint_map_error", 1},
                                                              {"rejected_inputs", 1},
                                                              {"saturated", 1},
-                                                             {"command_excess", 1}};
+                                                             {"command_excess", 1},
+                                                             {"fault_reason", 1},
+                                                             {"stale_cycles", 1},
+                                                             {"joint_limited", 1}};
 
 Eigen::VectorXd logRow(const ControllerOutput& o) {
-  Eigen::VectorXd r(83);
+  int width = 0;
+  for (const auto& [name, w] : kLogLayout) width += w;
+  Eigen::VectorXd r(width);
   int i = 0;
   auto put = [&](const auto& v) {
     r.segment(i, v.size()) = v;
@@ -76,6 +81,9 @@ Eigen::VectorXd logRow(const ControllerOutput& o) {
   one(static_cast<double>(o.rejected_inputs));
   one(o.tracker.saturated ? 1.0 : 0.0);
   one(o.mpic_info.command_excess);
+  one(static_cast<double>(o.fault_reason));
+  one(o.stale_cycles);
+  one(o.joint.info.limited ? 1.0 : 0.0);
   return r;
 }
 
@@ -95,13 +103,23 @@ void exposeController(nb::module_& m) {
       .value("near_singularity", ControllerStatus::NearSingularity)
       .value("fallback", ControllerStatus::Fallback)
       .value("invalid_input", ControllerStatus::InvalidInput)
-      .value("not_reset", ControllerStatus::NotReset);
+      .value("not_reset", ControllerStatus::NotReset)
+      .value("recovering", ControllerStatus::Recovering)
+      .value("joint_limited", ControllerStatus::JointLimited)
+      .value("fault", ControllerStatus::Fault);
+  nb::enum_<FaultReason>(m, "FaultReason", "Why the controller latched a fault.")
+      .value("none", FaultReason::None)
+      .value("joint_position", FaultReason::JointPosition)
+      .value("joint_velocity", FaultReason::JointVelocity)
+      .value("wrench", FaultReason::Wrench)
+      .value("internal", FaultReason::Internal);
   m.attr("INPUT_TIME") = static_cast<unsigned>(kInputTime);
   m.attr("INPUT_POSITION") = static_cast<unsigned>(kInputPosition);
   m.attr("INPUT_VELOCITY") = static_cast<unsigned>(kInputVelocity);
   m.attr("INPUT_WRENCH") = static_cast<unsigned>(kInputWrench);
   m.attr("INPUT_REFERENCE") = static_cast<unsigned>(kInputReference);
   m.attr("INPUT_ORIENTATION") = static_cast<unsigned>(kInputOrientation);
+  m.attr("INPUT_FROZEN") = static_cast<unsigned>(kInputFrozen);
 
   nb::class_<WrenchParameters>(m, "WrenchParameters", "F/T sensor input path: bias, tool gravity, frames, filter.")
       .def(nb::init<>())
@@ -111,10 +129,26 @@ void exposeController(nb::module_& m) {
       .def_rw("bias", &WrenchParameters::bias, "sensor offset (6,) [N, N m]")
       .def_rw("gravity", &WrenchParameters::gravity, "gravity, base frame (3,) [m/s²]")
       .def_rw("cutoff_frequency", &WrenchParameters::cutoff_frequency, "low-pass cutoff, 0 = off [Hz]")
-      .def_rw("force_limit", &WrenchParameters::force_limit, "per-axis magnitude treated as a fault [N]")
+      .def_rw("force_limit", &WrenchParameters::force_limit, "rated range per force axis [N]")
+      .def_rw("moment_limit", &WrenchParameters::moment_limit, "rated range per moment axis [N m]")
+      .def_rw("force_slew_rate", &WrenchParameters::force_slew_rate, "largest plausible |df_i/dt| [N/s]")
+      .def_rw("moment_slew_rate", &WrenchParameters::moment_slew_rate, "largest plausible |dm_i/dt| [N m/s]")
       .def_rw("joint_feedforward", &WrenchParameters::joint_feedforward,
               "feed Jᵀ w forward to the joint tracker as a known torque")
       .def("validate", &WrenchParameters::validate, "prefix"_a = "wrench");
+
+  nb::class_<SafetyParameters>(m, "SafetyParameters", "Limits below the command, the joint-sensor model, faults.")
+      .def(nb::init<>())
+      .def_rw("reach_margin", &SafetyParameters::reach_margin, "inside the model's reach sphere; < 0: off [m]")
+      .def_rw("joint_position_margin", &SafetyParameters::joint_position_margin, "q_c inside URDF limits [rad]")
+      .def_rw("joint_velocity_scale", &SafetyParameters::joint_velocity_scale, "of the URDF velocity limits (0, 1]")
+      .def_rw("joint_input_margin", &SafetyParameters::joint_input_margin, "measured q beyond limits rejected [rad]")
+      .def_rw("joint_jump_factor", &SafetyParameters::joint_jump_factor, "|Δq| > factor Ts q̇_max rejected [-]")
+      .def_rw("joint_velocity_factor", &SafetyParameters::joint_velocity_factor, "|q̇| > factor q̇_max rejected [-]")
+      .def_rw("fault_time", &SafetyParameters::fault_time, "rejected this long in a row: fault [s]")
+      .def_rw("max_tracking_error", &SafetyParameters::max_tracking_error, "command pulled toward the TCP [m]")
+      .def_rw("hold_bandwidth", &SafetyParameters::hold_bandwidth, "fault hold PD bandwidth [rad/s]")
+      .def("validate", &SafetyParameters::validate, "prefix"_a = "safety");
 
   nb::class_<ControllerParameters>(m, "ControllerParameters", "Everything a Controller is configured from.")
       .def(nb::init<>())
@@ -125,6 +159,7 @@ void exposeController(nb::module_& m) {
       .def_rw("adrc", &ControllerParameters::adrc)
       .def_rw("computed_torque", &ControllerParameters::computed_torque)
       .def_rw("wrench", &ControllerParameters::wrench)
+      .def_rw("safety", &ControllerParameters::safety)
       .def_rw("torque_limit", &ControllerParameters::torque_limit, "(6,) [N m] or empty for the URDF's")
       .def_rw("torque_limit_scale", &ControllerParameters::torque_limit_scale, "(0, 1] [-]")
       .def("validate", &ControllerParameters::validate);
@@ -143,6 +178,8 @@ void exposeController(nb::module_& m) {
       .def_ro("tau", &ControllerOutput::tau, "(6,) [N m]")
       .def_ro("status", &ControllerOutput::status)
       .def_ro("rejected_inputs", &ControllerOutput::rejected_inputs, "INPUT_* bits")
+      .def_ro("fault_reason", &ControllerOutput::fault_reason)
+      .def_ro("stale_cycles", &ControllerOutput::stale_cycles, "cycles since the oldest input was accepted")
       .def_ro("f_ext", &ControllerOutput::f_ext, "processed force, base frame (3,) [N]")
       .def_ro("m_ext", &ControllerOutput::m_ext, "processed moment about the TCP, base frame (3,) [N m]")
       .def_ro("cartesian", &ControllerOutput::cartesian, "p_c, v_c, a_c")
@@ -172,6 +209,10 @@ void exposeController(nb::module_& m) {
       .def("make_reference", &Controller::makeReference)
       .def("make_output", &Controller::makeOutput)
       .def_prop_ro("parameters", &Controller::parameters)
+      .def_prop_ro("constraints", &Controller::constraints, "what the MPIC enforces: the user's + the reach sphere")
+      .def_prop_ro("reset_excess", &Controller::resetExcess, "excess of the start over the bounds [m or m/s]")
+      .def_prop_ro("faulted", &Controller::faulted)
+      .def_prop_ro("fault_reason", &Controller::faultReason)
       .def_prop_ro("torque_limit", [](const Controller& c) { return Vector6d(c.torqueLimit()); })
       .def_prop_ro("period", &Controller::period, "Tc [s]")
       .def_prop_ro("horizon", &Controller::horizon)

@@ -35,7 +35,8 @@ void exposeJointMap(nb::module_& m) {
       .def_ro("manipulability", &JointMapInfo::manipulability, "|det J(q_c)| [m³]")
       .def_ro("damping", &JointMapInfo::damping, "DLS damping applied [m]")
       .def_ro("position_error", &JointMapInfo::position_error, "‖p_c − FK_p(q_c)‖ [m]")
-      .def_ro("orientation_error", &JointMapInfo::orientation_error, "‖log(R_c FK_R(q_c)ᵀ)‖ [rad]");
+      .def_ro("orientation_error", &JointMapInfo::orientation_error, "‖log(R_c FK_R(q_c)ᵀ)‖ [rad]")
+      .def_ro("limited", &JointMapInfo::limited, "a joint position or velocity limit was active");
 
   nb::class_<JointCommand>(m, "JointCommand", "Joint command q_c, q̇_c and the commanded orientation.")
       .def_ro("q", &JointCommand::q, "q_c (6,) [rad]")
@@ -43,6 +44,8 @@ void exposeJointMap(nb::module_& m) {
       .def_ro("twist", &JointCommand::twist, "[v_c; ω_c] (6,) [m/s; rad/s]")
       .def_ro("R_c", &JointCommand::R_c, "commanded orientation (3, 3)")
       .def_ro("w_c", &JointCommand::w_c, "commanded angular velocity (3,) [rad/s]")
+      .def_ro("p_reach", &JointCommand::p_reach, "FK_p(q_c) (3,) [m]")
+      .def_ro("v_reach", &JointCommand::v_reach, "J_v q̇_c (3,) [m/s]")
       .def_ro("info", &JointCommand::info);
 
   m.def("rotation_log", &rotationLog, "R"_a, "SO(3) log as a rotation vector (3,) [rad]");
@@ -53,6 +56,7 @@ void exposeJointMap(nb::module_& m) {
                        "q̇_c = J⁺ [v_c; ω_c] with damped least squares near singularities.")
       .def(nb::init<RobotModel&, const JointMapParameters&, double>(), "model"_a, "params"_a, "Ts"_a,
            nb::keep_alive<1, 2>())
+      .def("set_limits", &JointMap::setLimits, "q_lower"_a, "q_upper"_a, "qd_max"_a)
       .def("reset", &JointMap::reset, "q"_a)
       .def("update", &JointMap::update, "p_c"_a, "v_c"_a, "R_d"_a, "w_d"_a, "moment"_a,
            nb::rv_policy::reference_internal)

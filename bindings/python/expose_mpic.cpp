@@ -43,8 +43,10 @@ void exposeMpic(nb::module_& m) {
                    "the predicted command (Wang et al. 2025, Sec. 3).")
       .def(nb::init<const MpicParameters&>(), "params"_a)
       .def("reset", &Mpic::reset, "p_c"_a, "v_c"_a = Eigen::Vector3d::Zero(), "a_prev"_a = Eigen::Vector3d::Zero(),
-           "start from a commanded state, normally the measured TCP")
+           "start from a commanded state, normally the measured TCP; returns its excess over the bounds (0 inside)")
       .def("update", &Mpic::update, "input"_a, "output"_a, "one real-time cycle into a preallocated output")
+      .def("correct", &Mpic::correct, "p_c"_a, "v_c"_a, "replace the commanded state (joint-layer feedback)")
+      .def("brake", &Mpic::brake, "output"_a, "one cycle of the controlled stop within the acceleration limit")
       .def_prop_ro("parameters", &Mpic::parameters)
       .def_prop_ro("command", &Mpic::command)
       .def_prop_ro("horizon", &Mpic::horizon)

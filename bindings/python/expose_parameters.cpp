@@ -63,9 +63,21 @@ void exposeParameters(nb::module_& m) {
       .def_rw("position_upper", &ConstraintParameters::position_upper, "(3,) [m]")
       .def_rw("velocity_lower", &ConstraintParameters::velocity_lower, "(3,) [m/s]")
       .def_rw("velocity_upper", &ConstraintParameters::velocity_upper, "(3,) [m/s]")
-      .def_rw("halfspaces", &ConstraintParameters::halfspaces, "list of HalfSpace")
+      .def_rw("halfspaces", &ConstraintParameters::halfspaces, "list of HalfSpace: n·p_c <= d")
+      .def_rw("velocity_halfspaces", &ConstraintParameters::velocity_halfspaces, "list of HalfSpace: n·v_c <= d")
+      .def_rw("speed_limit", &ConstraintParameters::speed_limit, "‖v_c‖ <= this; inf = off [m/s]")
+      .def_rw("acceleration_limit", &ConstraintParameters::acceleration_limit, "‖a_c‖ <= this; inf = off [m/s²]")
+      .def_rw("norm_facets", &ConstraintParameters::norm_facets, "facets of the norm-limit polytopes: 6, 14 or 26")
       .def("rows_per_step", &ConstraintParameters::rowsPerStep)
+      .def("excess", &ConstraintParameters::excess, "p"_a, "v"_a,
+           "largest excess over every position and velocity bound, speed included (0 inside) [m or m/s]")
+      .def("position_excess", &ConstraintParameters::positionExcess, "p"_a, "largest position excess [m]")
       .def("validate", &ConstraintParameters::validate, "prefix"_a = "constraints");
+
+  nb::class_<NormPolytope>(m, "NormPolytope", "Unit normals of a polytope inscribed in the unit ball.")
+      .def(nb::init<int>(), "facets"_a)
+      .def_ro("normals", &NormPolytope::normals)
+      .def_ro("offset", &NormPolytope::offset, "n_i·x <= offset keeps ‖x‖ <= 1");
 
   nb::class_<SolverParameters>(m, "SolverParameters", "QP backend and its settings.")
       .def(nb::init<>())

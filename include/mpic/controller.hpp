@@ -34,11 +34,30 @@ struct WrenchParameters {
   Vector6d bias = Vector6d::Zero();                    //!< sensor offset subtracted first [N, N m]
   Eigen::Vector3d gravity{0.0, 0.0, -9.81};            //!< gravity in the base frame [m/s²]
   double cutoff_frequency = 50.0;                      //!< first-order low-pass on the wrench, 0 = off [Hz]
-  double force_limit = 500.0;                          //!< |f| per axis beyond this is treated as a fault [N]
+  double force_limit = 500.0;                          //!< rated range: |f_i| beyond this is rejected [N]
+  double moment_limit = 50.0;                          //!< rated range: |m_i| beyond this is rejected [N m]
+  double force_slew_rate = 1e5;   //!< |Δf_i| per second beyond this is rejected (200 N per 2 ms) [N/s]
+  double moment_slew_rate = 2e4;  //!< |Δm_i| per second beyond this is rejected (40 N m per 2 ms) [N m/s]
   /// Feed the measured wrench forward to the joint tracker as the known torque Jᵀ w: the compliance is the
   /// MPIC's, so the tracker should follow q_c stiffly instead of leaving the push to its observer [-].
   bool joint_feedforward = true;
   void validate(const std::string& prefix = "wrench") const;
+};
+
+/// What the arm may safely do beyond the MPIC's own bounds (the speed and acceleration limits live in
+/// mpic.constraints), the model of the joint sensors, and the fault reaction.
+struct SafetyParameters {
+  double reach_margin = 0.05;           //!< p_c stays this far inside the reach sphere of the model; < 0: off [m]
+  double joint_position_margin = 0.05;  //!< q_c stays this far inside the URDF position limits [rad]
+  double joint_velocity_scale = 1.0;    //!< |q̇_c| within this fraction of the URDF velocity limits, (0, 1] [-]
+  double joint_input_margin = 0.1;      //!< a measured q further than this beyond the URDF limits is rejected [rad]
+  double joint_jump_factor = 2.0;    //!< a measured |Δq| above factor · Ts · q̇_max (per cycle since the last
+                                     //!< accepted sample) is rejected [-]
+  double joint_velocity_factor = 2.0;  //!< a measured |q̇| above factor · q̇_max is rejected [-]
+  double fault_time = 0.02;           //!< one input rejected this long without a break latches a fault [s]
+  double max_tracking_error = 0.01;   //!< the command is pulled toward the TCP when it leads it by more [m]
+  double hold_bandwidth = 10.0;       //!< fault hold: τ = Ĝ + M̂ (ωh² (q_c − q) − 2 ωh q̇) [rad/s]
+  void validate(const std::string& prefix = "safety") const;
 };
 
 struct ControllerParameters {
@@ -49,6 +68,7 @@ struct ControllerParameters {
   AdrcParameters adrc;                                      //!< Eq. 10-13
   ComputedTorqueParameters computed_torque;                 //!< Eq. 2-3
   WrenchParameters wrench;                                  //!< sensor input path
+  SafetyParameters safety;                                  //!< limits below the command, sensor model, faults
   Eigen::VectorXd torque_limit;                             //!< per joint [N m]; empty: the URDF's effort limits
   double torque_limit_scale = 1.0;                          //!< applied to the limits above, (0, 1] [-]
   /// Throws MpicError naming the first invalid field.
@@ -74,6 +94,16 @@ enum InputFlag : unsigned {
   kInputWrench = 8u,
   kInputReference = 16u,
   kInputOrientation = 32u,
+  kInputFrozen = 64u,  //!< joint readings bitwise identical to the previous ones while q̇ says the arm moves
+};
+
+/// Why the controller latched a fault (ControllerOutput::fault_reason).
+enum class FaultReason {
+  None,
+  JointPosition,  //!< q rejected for safety.fault_time in a row (non-finite, out of range, jump, frozen)
+  JointVelocity,  //!< q̇ rejected for safety.fault_time in a row
+  Wrench,         //!< the wrench rejected for safety.fault_time in a row (non-finite, rated range, slew)
+  Internal,       //!< a stage produced a non-finite value
 };
 
 enum class ControllerStatus {
@@ -81,12 +111,17 @@ enum class ControllerStatus {
   TorqueSaturated,  //!< the law asked for more than the limit on some joint; limit applied
   NearSingularity,  //!< DLS damping is on (manipulability below threshold)
   Fallback,         //!< the MPIC did not solve; its fallback command was used
-  InvalidInput,     //!< an input was non-finite or absurd and the last valid sample was used (see flags)
+  InvalidInput,     //!< an input was rejected and replaced by a prediction (see rejected_inputs)
   NotReset,         //!< update before configure/reset: zero torque
+  Recovering,       //!< the command is outside its bounds (start outside) and returns within the limits
+  JointLimited,     //!< the joint layer met a joint limit; the command was corrected to what the arm can follow
+  Fault,            //!< latched (see fault_reason): braking to rest, then holding with gravity compensation;
+                    //!< leaves only by reset()
 };
 const char* toString(ControllerStatus s);
 const char* toString(CartesianLaw l);
 const char* toString(JointTrackerType t);
+const char* toString(FaultReason r);
 CartesianLaw cartesianLawFromString(const std::string& s);
 JointTrackerType jointTrackerFromString(const std::string& s);
 
@@ -94,6 +129,8 @@ struct ControllerOutput {
   Vector6d tau = Vector6d::Zero();  //!< joint torque to apply, within the limits [N m]
   ControllerStatus status = ControllerStatus::NotReset;
   unsigned rejected_inputs = 0;                            //!< InputFlag bits
+  FaultReason fault_reason = FaultReason::None;            //!< set while status is Fault
+  int stale_cycles = 0;                                    //!< cycles since the oldest input was last accepted
   Eigen::Vector3d f_ext = Eigen::Vector3d::Zero();         //!< processed force, base frame, at the TCP [N]
   Eigen::Vector3d m_ext = Eigen::Vector3d::Zero();         //!< processed moment, base frame, about the TCP [N m]
   CartesianCommand cartesian;                              //!< p_c, v_c, a_c
@@ -119,6 +156,8 @@ class Controller {
   void configure(const RobotModel& model, const ControllerParameters& params);
   bool configured() const { return model_ != nullptr; }
   /// Bumpless start from the measured joint state: the command starts at FK(q), the trackers at (q, q̇).
+  /// Clears a latched fault. A start outside the bounds is accepted and reported (resetExcess(), status
+  /// recovering until the command is inside).
   void reset(double t, const Vector6d& q, const Vector6d& qd);
   /// As above, with the torque applied now, so the first output equals it.
   void reset(double t, const Vector6d& q, const Vector6d& qd, const Vector6d& tau_applied);
@@ -131,6 +170,12 @@ class Controller {
   ControllerReference makeReference() const;
   ControllerOutput makeOutput() const { return ControllerOutput{}; }
   const ControllerParameters& parameters() const { return params_; }
+  /// The constraints the MPIC enforces: mpic.constraints plus the reach sphere of the model.
+  const ConstraintParameters& constraints() const { return constraints_; }
+  /// Excess of the start over the bounds at the last reset (0: inside) [m or m/s].
+  double resetExcess() const { return reset_excess_; }
+  bool faulted() const { return fault_ != FaultReason::None; }
+  FaultReason faultReason() const { return fault_; }
   const Vector6d& torqueLimit() const { return limit_; }
   double period() const { return params_.mpic.impedance.Ts; }
   int horizon() const { return params_.mpic.Np; }
@@ -140,6 +185,11 @@ class Controller {
   void processWrench(const Vector6d& raw, ControllerOutput& out);
   void clampToBounds(CartesianCommand& c) const;
   void resetCommon(double t, const Vector6d& q, const Vector6d& qd);
+  unsigned validateJoints(const Vector6d& q, const Vector6d& qd);
+  unsigned validateWrench(const Vector6d& wrench);
+  /// Moves the Cartesian command toward (p, v) as far as its position excess does not grow.
+  void pullCommand(const CartesianCommand& current, const Eigen::Vector3d& p, const Eigen::Vector3d& v);
+  void holdTorque(ControllerOutput& out);
 
   ControllerParameters params_;
   std::unique_ptr<RobotModel> model_;
@@ -153,6 +203,13 @@ class Controller {
   JointTrackerInput tracker_in_;
   Vector6d limit_ = Vector6d::Zero();
   Vector6d last_q_, last_qd_, last_wrench_, last_tau_;
+  Vector6d raw_q_, raw_qd_, raw_wrench_;  // the previous readings as received (frozen-sensor check)
+  Vector6d q_lower_, q_upper_, qd_max_;  // URDF limits
+  ConstraintParameters constraints_;
+  int stale_q_ = 0, stale_qd_ = 0, stale_w_ = 0, fault_cycles_ = 10;
+  FaultReason fault_ = FaultReason::None;
+  Eigen::Matrix3d fault_R_ = Eigen::Matrix3d::Identity();
+  double reset_excess_ = 0.0;
   Eigen::Matrix3d last_R_d_;
   Eigen::Vector3d last_w_d_;
   Eigen::Vector3d filt_f_, filt_m_;

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 
 #include "mpic/parameters.hpp"
 #include "mpic/status.hpp"
@@ -58,6 +59,20 @@ class ImpedanceController {
                 const Eigen::Vector3d& a_d, CartesianCommand& out);
   const CartesianCommand& command() const { return state_; }
   const ImpedanceModel& model() const { return model_; }
+  /// Replaces the commanded state (the joint layer's feedback), as Mpic::correct.
+  void correct(const Eigen::Vector3d& p_c, const Eigen::Vector3d& v_c) {
+    state_.p = p_c;
+    state_.v = v_c;
+  }
+  /// One cycle of the controlled stop at `max_deceleration` [m/s²], as Mpic::brake.
+  void brake(double max_deceleration, CartesianCommand& out) {
+    const double speed = state_.v.norm();
+    state_.a = speed > 0.0 ? Eigen::Vector3d(-std::min(max_deceleration, speed / model_.Ts()) / speed * state_.v)
+                           : Eigen::Vector3d::Zero();
+    model_.integrate(state_.p, state_.v, state_.a);
+    if (state_.v.norm() < 1e-12) state_.v.setZero();
+    out = state_;
+  }
 
  private:
   ImpedanceModel model_;

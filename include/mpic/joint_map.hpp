@@ -35,6 +35,7 @@ struct JointMapInfo {
   double damping = 0.0;            //!< DLS damping λ applied this cycle (0 away from singularities) [m]
   double position_error = 0.0;     //!< ‖p_c − FK_p(q_c)‖ after the correction [m]
   double orientation_error = 0.0;  //!< ‖log(R_c FK_R(q_c)ᵀ)‖ after the correction [rad]
+  bool limited = false;            //!< a joint position or velocity limit was active this cycle
 };
 
 struct JointCommand {
@@ -43,6 +44,8 @@ struct JointCommand {
   Vector6d twist = Vector6d::Zero();                  //!< [v_c; ω_c] that q̇_c realises [m/s; rad/s]
   Eigen::Matrix3d R_c = Eigen::Matrix3d::Identity();  //!< commanded tool orientation
   Eigen::Vector3d w_c = Eigen::Vector3d::Zero();      //!< commanded angular velocity [rad/s]
+  Eigen::Vector3d p_reach = Eigen::Vector3d::Zero();  //!< FK_p(q_c): the position the joint command reaches [m]
+  Eigen::Vector3d v_reach = Eigen::Vector3d::Zero();  //!< J_v q̇_c: the velocity it realises [m/s]
   JointMapInfo info;
 };
 
@@ -58,6 +61,9 @@ class JointMap {
  public:
   /// `model` must outlive the map; it is used for FK and J only.
   JointMap(RobotModel& model, const JointMapParameters& params, double Ts);
+  /// Joint limits q_c and q̇_c must respect (default: none). The Newton step and q̇_c are then solved as
+  /// box-constrained least squares, not clipped, so the joint command stays exactly consistent.
+  void setLimits(const Vector6d& q_lower, const Vector6d& q_upper, const Vector6d& qd_max);
   /// From the measured joints: q_c = q, R_c = FK_R(q), zero velocities (no bump).
   void reset(const Vector6d& q);
   /// One cycle. p_c, v_c: the MPIC/IC command [m, m/s]; R_d, w_d: orientation reference [-, rad/s];
@@ -66,6 +72,10 @@ class JointMap {
                              const Eigen::Vector3d& w_d, const Eigen::Vector3d& moment);
   /// The damped least-squares solution of J x = b; returns λ and writes w = |det J|.
   double solve(const Matrix6d& J, const Vector6d& b, Vector6d& x, double& manipulability) const;
+  /// As solve(), within lo <= x <= hi (primal active set on the damped normal equations); returns λ and
+  /// sets `active` when a bound binds.
+  double solveBounded(const Matrix6d& J, const Vector6d& b, const Vector6d& lo, const Vector6d& hi, Vector6d& x,
+                      double& manipulability, bool& active) const;
   const JointCommand& command() const { return cmd_; }
   const JointMapParameters& parameters() const { return params_; }
 
@@ -75,6 +85,8 @@ class JointMap {
   double Ts_;
   JointCommand cmd_;
   Matrix6d J_;
+  Vector6d q_lower_, q_upper_, qd_max_;
+  bool has_limits_ = false;
   Eigen::Vector3d p_;
   Eigen::Matrix3d R_;
 };

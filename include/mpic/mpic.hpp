@@ -59,10 +59,19 @@ class Mpic {
   Mpic(const Mpic&) = delete;
   Mpic& operator=(const Mpic&) = delete;
 
-  /// Starts from a commanded state, normally the measured TCP; a_prev is u_{-1} (Eq. 23).
-  void reset(const Eigen::Vector3d& p_c, const Eigen::Vector3d& v_c = Eigen::Vector3d::Zero(),
-             const Eigen::Vector3d& a_prev = Eigen::Vector3d::Zero());
+  /// Starts from a commanded state, normally the measured TCP; a_prev is u_{-1} (Eq. 23). Returns the
+  /// start's excess over the bounds (ConstraintParameters::excess; 0 inside) [m or m/s]: a start outside is
+  /// accepted, and the command returns inside within the speed and acceleration limits (status solved_soft
+  /// until it is inside).
+  double reset(const Eigen::Vector3d& p_c, const Eigen::Vector3d& v_c = Eigen::Vector3d::Zero(),
+               const Eigen::Vector3d& a_prev = Eigen::Vector3d::Zero());
   Status update(const MpicInput& in, MpicOutput& out);
+  /// Replaces the commanded state by one the arm can follow (the joint layer's feedback): the next cycle
+  /// plans from it, so nothing winds up. Real-time safe.
+  void correct(const Eigen::Vector3d& p_c, const Eigen::Vector3d& v_c);
+  /// One cycle of the controlled stop: decelerate along −v_c within the acceleration limit, ignoring force and
+  /// reference; at rest the command holds. Real-time safe.
+  void brake(MpicOutput& out);
 
   const MpicParameters& parameters() const { return params_; }
   const ImpedanceModel& model() const { return model_; }
@@ -83,11 +92,13 @@ class Mpic {
   const Eigen::VectorXd& residualOffset() const { return r0_; }
 
  private:
-  struct Row {          // one constraint row of the prediction: weights on p_k or v_k, and its limits
-    int step;           // prediction step k = 1…Np
-    bool velocity;      // constrains v_k rather than p_k
-    Eigen::Vector3d w;  // w·p_k (or w·v_k) ∈ [lo, hi]
-    double lo, hi;      // physical limits [m] or [m/s], ±inf allowed
+  enum class RowKind { Position, Velocity, Acceleration };
+  struct Row {          // one constraint row of the prediction and its limits
+    int step;           // prediction step k = 1…Np (acceleration rows: the input u_{k−1})
+    RowKind kind;       // Position: w·(p_k + cv v_k); Velocity: w·v_k; Acceleration: w·u_{k−1}
+    Eigen::Vector3d w;  // row direction
+    double cv;          // velocity coefficient of a position row (terminal braking rows) [s]
+    double lo, hi;      // physical limits [m], [m/s] or [m/s²], ±inf allowed
     double scale;       // 1/‖row of A‖
   };
 
@@ -95,8 +106,13 @@ class Mpic {
   void fillLinearTerms();
   void fillSoftBounds();
   void applyPlan(const Eigen::VectorXd& du, MpicOutput& out);
-  /// Every row within `tolerance` [m or m/s] of its bounds.
-  bool planIsFeasible(const Eigen::VectorXd& du, double tolerance) const;
+  /// Predicted p_k, v_k (k = 1…Np) and u_k (k = 0…Np−1) of a plan into pred_p_, pred_v_, pred_u_.
+  void predict(const Eigen::VectorXd& du);
+  double rowValue(const Row& row) const;  // of the last predict()
+  /// Every row within `tolerance` [m, m/s or m/s²] of its bounds.
+  bool planIsFeasible(const Eigen::VectorXd& du, double tolerance);
+  /// The acceleration that stops v within the acceleration limit (one step, or the limit along −v̂).
+  Eigen::Vector3d brakingInput(const Eigen::Vector3d& v) const;
 
   MpicParameters params_;
   ImpedanceModel model_;
@@ -108,7 +124,9 @@ class Mpic {
   Eigen::MatrixXd T_, Tinv_, TtR_, H_, A_, Ap_, Av_;  // Ap_, Av_: p_k, v_k of Δu per axis (Np, Np)
   Eigen::VectorXd cp_u_;                              // p_k offset coefficient on u_{-1}, per step (Np)
   Eigen::VectorXd w_;                                 // G 1: residual coefficient of u_{-1} per step (per axis, 3 Np)
-  Eigen::VectorXd g_, r0_, lbA_, ubA_, du_, resid_, free_lb_, free_ub_;
+  Eigen::VectorXd g_, r0_, lbA_, ubA_, du_, resid_, free_lb_, free_ub_, offset_;
+  Eigen::Matrix3Xd pred_p_, pred_v_, pred_u_;
+  double brake_accel_ = kInf;  // deceleration every acceleration row admits in any direction [m/s²]
   Eigen::VectorXd soft_g_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, soft_x_;
   Eigen::Matrix3Xd plan_u_;  // applied plan of absolute inputs, for the fallback
   int plan_valid_steps_ = 0;

@@ -32,23 +32,44 @@ struct ImpedanceParameters {
   void validate(const std::string& prefix = "impedance") const;
 };
 
-/// One half-space n·p_c <= d on the commanded position, imposed on prediction steps 1…Np.
+/// One half-space n·x <= d on the commanded position (or velocity), imposed on prediction steps 1…Np.
 struct HalfSpace {
   Eigen::Vector3d n{1.0, 0.0, 0.0};  //!< outward normal, base frame (any non-zero length) [-]
-  double d = 0.0;                    //!< offset: n·p_c <= d [m · |n|]
+  double d = 0.0;                    //!< offset: n·x <= d [m or m/s, · |n|]
 };
 
-/// Bounds on the predicted commanded state, steps 1…Np (spec §5). ±inf leaves an axis free.
+/// Unit normals of a polytope inscribed in the unit ball, used for norm limits ‖x‖ <= r as the rows
+/// n_i·x <= r·offset (spec §11): 6 (cube), 14 (cube + octahedron) or 26 (+ the 12 edge directions).
+/// `offset` is 1 / (largest vertex norm of {n_i·x <= 1}), computed exactly, so the polytope lies inside the ball.
+struct NormPolytope {
+  std::vector<Eigen::Vector3d> normals;
+  double offset = 1.0;
+  explicit NormPolytope(int facets);
+};
+
+/// Bounds on the predicted commanded state (spec §5). ±inf leaves an axis free. Position and velocity
+/// rows act on steps 1…Np, acceleration rows on the inputs of steps 0…Np−1.
 struct ConstraintParameters {
   Eigen::Vector3d position_lower = Eigen::Vector3d::Constant(-kInf);  //!< p_c lower bound [m]
   Eigen::Vector3d position_upper = Eigen::Vector3d::Constant(kInf);   //!< p_c upper bound [m]
   Eigen::Vector3d velocity_lower = Eigen::Vector3d::Constant(-kInf);  //!< v_c lower bound [m/s]
   Eigen::Vector3d velocity_upper = Eigen::Vector3d::Constant(kInf);   //!< v_c upper bound [m/s]
   std::vector<HalfSpace> halfspaces;                                  //!< extra n·p_c <= d
+  std::vector<HalfSpace> velocity_halfspaces;                         //!< extra n·v_c <= d
+  /// ‖v_c‖ <= speed_limit (inscribed polytope); default: ISO 10218-1 reduced speed; inf = off [m/s]
+  double speed_limit = 0.25;
+  /// ‖a_c‖ <= acceleration_limit (inscribed polytope); inf = off [m/s²]
+  double acceleration_limit = 10.0;
+  int norm_facets = 14;  //!< facets of the polytopes for the two norm limits: 6, 14 or 26 [-]
 
-  /// Number of QP rows per prediction step (finite axis bounds + half-spaces).
+  /// Number of QP rows per prediction step (finite axis bounds, half-spaces, norm-limit facets).
   int rowsPerStep() const;
   bool empty() const { return rowsPerStep() == 0; }
+  /// Largest excess of a commanded state over every position and velocity bound, the norm limit on v
+  /// included (0 when inside) [m or m/s]. The one definition used by the MPIC, the clamped law and the logs.
+  double excess(const Eigen::Vector3d& p, const Eigen::Vector3d& v) const;
+  /// Largest excess of p over the position bounds and half-spaces alone [m].
+  double positionExcess(const Eigen::Vector3d& p) const;
   void validate(const std::string& prefix = "constraints") const;
 };
 

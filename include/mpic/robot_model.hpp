@@ -52,6 +52,10 @@ class RobotModel {
   void forwardKinematics(const Vector6d& q, Eigen::Vector3d& position, Eigen::Matrix3d& rotation);
   /// FK and the Jacobian of the TCP in one pass (cheaper than the two calls).
   void kinematics(const Vector6d& q, Eigen::Vector3d& position, Eigen::Matrix3d& rotation, Matrix6d& jacobian);
+  /// A sphere holding every TCP position the arm reaches: centre on the first joint's axis level with the second
+  /// joint (q = 0), radius the largest TCP distance from it over 20 000 seeded random configurations within the
+  /// limits (deterministic; a sampled reach, so slightly inside the true one). Configuration time only.
+  void reachSphere(Eigen::Vector3d& center, double& radius);
   /// Forward dynamics q̈ = M⁻¹(τ − C q̇ − G), for simulation and tests [rad/s²].
   const Vector6d& forwardDynamics(const Vector6d& q, const Vector6d& v, const Vector6d& tau);
 

@@ -10,6 +10,7 @@ import numpy as _np
 
 from mpic._convert import accept_sequences
 from mpic._core import (
+    INPUT_FROZEN,
     INPUT_ORIENTATION,
     INPUT_POSITION,
     INPUT_REFERENCE,
@@ -30,6 +31,7 @@ from mpic._core import (
     ControllerStatus,
     Discretization,
     ExtendedStateObserver,
+    FaultReason,
     HalfSpace,
     ImpedanceController,
     ImpedanceModel,
@@ -46,9 +48,11 @@ from mpic._core import (
     MpicInput,
     MpicOutput,
     MpicParameters,
+    NormPolytope,
     OrientationParameters,
     QpBackend,
     RobotModel,
+    SafetyParameters,
     SolverInfo,
     SolverParameters,
     Status,
@@ -73,7 +77,7 @@ accept_sequences(CartesianCommand, ConstraintParameters, HalfSpace, ImpedanceCon
                  ImpedanceParameters, Mpic, MpicInput, MpicParameters, RobotModel, SolverParameters, Adrc,
                  AdrcParameters, ComputedTorque, ComputedTorqueParameters, Controller, ControllerParameters,
                  ControllerReference, ExtendedStateObserver, JointMap, JointMapParameters, JointTrackerInput,
-                 OrientationParameters, TrackingDifferentiator, WrenchParameters)
+                 OrientationParameters, TrackingDifferentiator, WrenchParameters, SafetyParameters)
 
 
 def _fill_preview(target, horizon: int, **previews) -> None:
@@ -158,6 +162,10 @@ __all__ = [
     "ControllerReference",
     "ControllerStatus",
     "ExtendedStateObserver",
+    "FaultReason",
+    "NormPolytope",
+    "SafetyParameters",
+    "INPUT_FROZEN",
     "INPUT_ORIENTATION",
     "INPUT_POSITION",
     "INPUT_REFERENCE",

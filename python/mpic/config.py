@@ -47,12 +47,14 @@ from mpic._core import (
     MpicParameters,
     OrientationParameters,
     QpBackend,
+    SafetyParameters,
     SolverParameters,
     WrenchParameters,
 )
 
 _STRUCTS = (ImpedanceParameters, ConstraintParameters, SolverParameters, MpicParameters, JointMapParameters,
-            OrientationParameters, AdrcParameters, ComputedTorqueParameters, WrenchParameters)
+            OrientationParameters, AdrcParameters, ComputedTorqueParameters, WrenchParameters, SafetyParameters)
+_HALFSPACE_LISTS = ("halfspaces", "velocity_halfspaces")
 _ENUMS = {"discretization": Discretization, "backend": QpBackend, "cartesian_law": CartesianLaw,
           "joint_tracker": JointTrackerType}
 
@@ -96,7 +98,7 @@ def _assign(obj: Any, data: dict, path: str) -> None:
             if value not in names:
                 raise MpicError(f"{where} = {value!r}: must be one of {', '.join(names)}")
             setattr(obj, key, enum[value])
-        elif key == "halfspaces":
+        elif key in _HALFSPACE_LISTS:
             if not isinstance(value, list):
                 raise MpicError(f"{where} = {value!r}: must be a list of {{n: [x, y, z], d: offset}}")
             spaces = []
@@ -135,7 +137,7 @@ def _to_dict(obj: Any) -> dict:
             out[key] = _to_dict(value)
         elif key in _ENUMS:
             out[key] = value.name
-        elif key == "halfspaces":
+        elif key in _HALFSPACE_LISTS:
             out[key] = [{"n": [float(x) for x in h.n], "d": float(h.d)} for h in value]
         elif isinstance(value, np.ndarray):
             out[key] = np.asarray(value, dtype=float).tolist()

@@ -106,10 +106,10 @@ TEST(Controller, HostileInputsGiveFiniteLimitedTorqueAndAStatus) {
       int invalid = 0;
       for (int k = 1; k < 3000; ++k) {
         Vector6d q = workConfig(), qd, w;
-        for (int i = 0; i < 6; ++i) {
-          q[i] += 0.5 * U(rng);
+        for (int i = 0; i < 6; ++i) {  // noisy, but what the sensors could report: the corrupt samples are below
+          q[i] += 0.004 * U(rng);
           qd[i] = 2.0 * U(rng);
-          w[i] = 100.0 * U(rng);
+          w[i] = (i < 3 ? 80.0 : 15.0) * U(rng);
         }
         ref.holdReference(Eigen::Vector3d(U(rng), U(rng), U(rng)), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
         ref.R_d = Eigen::Matrix3d::Identity();
