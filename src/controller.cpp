@@ -398,8 +398,8 @@ void Controller::pullCommand(const CartesianCommand& current, const Eigen::Vecto
 void Controller::holdTorque(ControllerOutput& out) {
   // Category-2-like stop: gravity compensation and a soft joint PD on the braked, then held, joint command.
   const double wh = params_.safety.hold_bandwidth;
-  const Vector6d qd = fault_ == FaultReason::JointPosition || fault_ == FaultReason::JointVelocity ? Vector6d::Zero()
-                                                                                                 : last_qd_;
+  const Vector6d qd =
+      fault_ == FaultReason::JointPosition || fault_ == FaultReason::JointVelocity ? Vector6d::Zero() : last_qd_;
   Vector6d eta = wh * wh * (out.joint.q - last_q_) - 2.0 * wh * qd;
   if (!eta.allFinite()) eta.setZero();
   out.tracker.tau_unsaturated = model_->massMatrix(last_q_) * eta + model_->gravity(last_q_);

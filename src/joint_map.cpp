@@ -92,8 +92,8 @@ double JointMap::solve(const Matrix6d& J, const Vector6d& b, Vector6d& x, double
   return std::sqrt(lambda2);
 }
 
-double JointMap::solveBounded(const Matrix6d& J, const Vector6d& b, const Vector6d& lo, const Vector6d& hi,
-                              Vector6d& x, double& manipulability, bool& active) const {
+double JointMap::solveBounded(const Matrix6d& J, const Vector6d& b, const Vector6d& lo, const Vector6d& hi, Vector6d& x,
+                              double& manipulability, bool& active) const {
   const double lambda = solve(J, b, x, manipulability);
   active = false;
   if (((x - lo).minCoeff() >= 0.0 && (hi - x).minCoeff() >= 0.0) || !has_limits_) return lambda;

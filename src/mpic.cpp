@@ -116,14 +116,14 @@ void Mpic::buildCondensedProblem() {
       if (!positionDecided(k, cv)) continue;
       for (int i = 0; i < 3; ++i)
         if (std::isfinite(cs.position_lower[i]) || std::isfinite(cs.position_upper[i]))
-          rows_.push_back({k, RowKind::Position, Eigen::Vector3d::Unit(i), cv, cs.position_lower[i],
-                           cs.position_upper[i], 1.0});
+          rows_.push_back(
+              {k, RowKind::Position, Eigen::Vector3d::Unit(i), cv, cs.position_lower[i], cs.position_upper[i], 1.0});
       for (const auto& h : cs.halfspaces) rows_.push_back({k, RowKind::Position, h.n, cv, -kInf, h.d, 1.0});
     }
     for (int i = 0; i < 3; ++i)
       if (std::isfinite(cs.velocity_lower[i]) || std::isfinite(cs.velocity_upper[i]))
-        rows_.push_back({k, RowKind::Velocity, Eigen::Vector3d::Unit(i), 0.0, cs.velocity_lower[i],
-                         cs.velocity_upper[i], 1.0});
+        rows_.push_back(
+            {k, RowKind::Velocity, Eigen::Vector3d::Unit(i), 0.0, cs.velocity_lower[i], cs.velocity_upper[i], 1.0});
     for (const auto& h : cs.velocity_halfspaces) rows_.push_back({k, RowKind::Velocity, h.n, 0.0, -kInf, h.d, 1.0});
     if (speed)
       for (const auto& n : poly.normals) rows_.push_back({k, RowKind::Velocity, n, 0.0, -kInf, r_v, 1.0});

@@ -51,12 +51,12 @@ struct SafetyParameters {
   double joint_position_margin = 0.05;  //!< q_c stays this far inside the URDF position limits [rad]
   double joint_velocity_scale = 1.0;    //!< |q̇_c| within this fraction of the URDF velocity limits, (0, 1] [-]
   double joint_input_margin = 0.1;      //!< a measured q further than this beyond the URDF limits is rejected [rad]
-  double joint_jump_factor = 2.0;    //!< a measured |Δq| above factor · Ts · q̇_max (per cycle since the last
-                                     //!< accepted sample) is rejected [-]
-  double joint_velocity_factor = 2.0;  //!< a measured |q̇| above factor · q̇_max is rejected [-]
-  double fault_time = 0.02;           //!< one input rejected this long without a break latches a fault [s]
-  double max_tracking_error = 0.01;   //!< the command is pulled toward the TCP when it leads it by more [m]
-  double hold_bandwidth = 10.0;       //!< fault hold: τ = Ĝ + M̂ (ωh² (q_c − q) − 2 ωh q̇) [rad/s]
+  double joint_jump_factor = 2.0;       //!< a measured |Δq| above factor · Ts · q̇_max (per cycle since the last
+                                        //!< accepted sample) is rejected [-]
+  double joint_velocity_factor = 2.0;   //!< a measured |q̇| above factor · q̇_max is rejected [-]
+  double fault_time = 0.02;             //!< one input rejected this long without a break latches a fault [s]
+  double max_tracking_error = 0.01;     //!< the command is pulled toward the TCP when it leads it by more [m]
+  double hold_bandwidth = 10.0;         //!< fault hold: τ = Ĝ + M̂ (ωh² (q_c − q) − 2 ωh q̇) [rad/s]
   void validate(const std::string& prefix = "safety") const;
 };
 
@@ -204,7 +204,7 @@ class Controller {
   Vector6d limit_ = Vector6d::Zero();
   Vector6d last_q_, last_qd_, last_wrench_, last_tau_;
   Vector6d raw_q_, raw_qd_, raw_wrench_;  // the previous readings as received (frozen-sensor check)
-  Vector6d q_lower_, q_upper_, qd_max_;  // URDF limits
+  Vector6d q_lower_, q_upper_, qd_max_;   // URDF limits
   ConstraintParameters constraints_;
   int stale_q_ = 0, stale_qd_ = 0, stale_w_ = 0, fault_cycles_ = 10;
   FaultReason fault_ = FaultReason::None;

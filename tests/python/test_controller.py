@@ -118,7 +118,8 @@ def test_hostile_inputs_through_python(rng):
     limit = c.torque_limit
     bad = [math.nan, math.inf, -math.inf, 1e300]
     for k in range(1, 600):
-        q, qd, w = Q0 + rng.normal(0, 0.2, 6), rng.normal(0, 1, 6), rng.normal(0, 30, 6)
+        # noisy but plausible readings (the sensor model rejects jumps); the corrupt ones come below
+        q, qd, w = Q0 + rng.normal(0, 0.002, 6), rng.normal(0, 1, 6), rng.normal(0, 15, 6)
         which = k % 4
         if k % 2:
             [q, qd, w][which % 3][k % 6] = bad[which]

@@ -1,5 +1,7 @@
 """Properties of the MPIC that must hold: it is IC when nothing binds, bounds hold on the command."""
 
+import math
+
 import mpic
 import numpy as np
 import pytest
@@ -42,6 +44,8 @@ def test_unconstrained_mpic_equals_ic(rng, backend, disc):
         p.solver.backend = backend
         p.solver.skip_when_inactive = False
         p.constraints.velocity_upper = [1e3, 1e3, 1e3]  # present, never active: the QP is solved
+        p.constraints.speed_limit = math.inf  # random references: no norm limit may bind either
+        p.constraints.acceleration_limit = math.inf
         ctrl = mpic.Mpic(p)
         ic = mpic.ImpedanceController(p.impedance)
         p0, v0 = rng.uniform(-0.1, 0.1, 3), rng.uniform(-0.05, 0.05, 3)

@@ -22,6 +22,7 @@ from mpic._core import (
     Status,
 )
 from mpic.robots import EXAMPLE_ROBOTS, example_robot_data_dir, example_robot_urdf, load_robot
+from mpic.sim.faults import FaultInjector
 from mpic.sim.human import force_profile
 from mpic.sim.plant import MujocoPlant
 from mpic.sim.scenario import Scenario
@@ -47,7 +48,11 @@ LOG_FIELDS = {  # name: (columns, unit, meaning) — written to log.npz and docu
     "tau": (6, "N m", "applied torque"),
     "eso_disturbance_torque": (6, "N m", "ESO total-disturbance estimate as a torque, M̂ x̂3"),
     "true_disturbance_torque": (6, "N m", "what the controller's model misses: M̂ q̈ + Ĉq̇ + Ĝ − τ − Jᵀw"),
+    "q_meas": (6, "rad", "joint positions as the controller read them (faults injected)"),
     "status": (1, "-", "ControllerStatus code"),
+    "fault_reason": (1, "-", "FaultReason code (0 = none)"),
+    "stale_cycles": (1, "-", "cycles since the oldest input was last accepted"),
+    "joint_limited": (1, "-", "1 where the joint map met a joint limit"),
     "mpic_status": (1, "-", "Status code of the Cartesian stage"),
     "iterations": (1, "-", "QP iterations"),
     "solve_time_us": (1, "µs", "MPIC update time"),
@@ -95,6 +100,12 @@ def _bound_excess(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.nda
         ex = np.maximum(x - upper[None, :], lower[None, :] - x)
     ex = np.where(np.isfinite(ex), ex, -np.inf)
     return np.maximum(ex.max(axis=1), 0.0)
+
+
+def _position_excess(constraints, p: np.ndarray) -> np.ndarray:
+    """(N,) excess of each position over every position bound the controller enforces (axis bounds,
+    half-spaces, the reach sphere) [m], 0 inside; the C++ ConstraintParameters.position_excess."""
+    return np.array([constraints.position_excess(x) for x in p])
 
 
 def run(scenario: Scenario, law: str, progress=None) -> RunResult:
@@ -161,7 +172,10 @@ def run(scenario: Scenario, law: str, progress=None) -> RunResult:
     substeps = max(1, int(round(Ts / scenario.plant.timestep)))
     human = force_profile(scenario.human, ref_s.t[:n])
 
-    rows = np.zeros((n, 83))
+    layout = ControllerOutput.LOG_LAYOUT
+    rows = np.zeros((n, sum(width for _, width in layout)))
+    q_meas = np.zeros((n, 6))
+    faults = FaultInjector(scenario.faults, ref_s.t[:n])
     q_log, qd_log, qdd_log = np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, 6))
     p_log, v_log = np.zeros((n, 3)), np.zeros((n, 3))
     f_true = np.zeros((n, 3))
@@ -178,7 +192,9 @@ def run(scenario: Scenario, law: str, progress=None) -> RunResult:
         p_log[k] = data.site_xpos[tcp_site]
         v_log[k] = data.sensordata[6:9]
         ref_p[:], ref_v[:], ref_a[:] = P[:, k:k + Np], V[:, k:k + Np], A[:, k:k + Np]
-        update(controller, k * Ts, q, qd, plant.read_wrench(noise[k]), ref, out)
+        q_in, qd_in, w_in = faults.apply(k, q, qd, plant.read_wrench(noise[k]))
+        q_meas[k] = q_in
+        update(controller, k * Ts, q_in, qd_in, w_in, ref, out)
         rows[k] = out.log_row()
         if data.ncon:
             f_true[k] = plant.contact_force()
@@ -192,7 +208,6 @@ def run(scenario: Scenario, law: str, progress=None) -> RunResult:
     wall = time.perf_counter() - wall
     f_true += human
 
-    layout = ControllerOutput.LOG_LAYOUT
     cols, i = {}, 0
     for name, width in layout:
         cols[name] = rows[:, i:i + width]
@@ -210,10 +225,16 @@ def run(scenario: Scenario, law: str, progress=None) -> RunResult:
         "v": v_log, "f_measured": cols["f_ext"], "f_true": f_true, "f_human": human, "q": q_log, "qd": qd_log,
         "q_c": cols["q_c"], "td_position": cols["td_position"], "td_velocity": cols["td_velocity"],
         "tau": cols["tau"], "eso_disturbance_torque": cols["eso_disturbance_torque"],
-        "true_disturbance_torque": true_dist, "status": cols["status"][:, 0], "mpic_status": cols["mpic_status"][:, 0],
+        "true_disturbance_torque": true_dist, "q_meas": q_meas, "status": cols["status"][:, 0],
+        "fault_reason": cols["fault_reason"][:, 0], "stale_cycles": cols["stale_cycles"][:, 0],
+        "joint_limited": cols["joint_limited"][:, 0], "mpic_status": cols["mpic_status"][:, 0],
         "iterations": cols["iterations"][:, 0], "solve_time_us": cols["solve_time_us"][:, 0],
         "update_time_us": cols["update_time_us"][:, 0],
         "origin": origin, "position_lower": pl, "position_upper": pu, "velocity_lower": vl, "velocity_upper": vu,
+        "speed_limit": np.float64(params.mpic.constraints.speed_limit),
+        "position_excess_c": _position_excess(controller.constraints, cols["p_c"]),
+        "position_excess_tcp": _position_excess(controller.constraints, p_log),
+        "q_lower": np.asarray(robot.position_lower), "q_upper": np.asarray(robot.position_upper),
     }
     summary = summarise(log, law, scenario, wall)
     return RunResult(scenario, law, log, summary)
@@ -249,8 +270,38 @@ def summarise(log: dict, law: str, scenario: Scenario, wall: float) -> dict:
                                       "p99": float(np.percentile(log["update_time_us"], 99)),
                                       "max": float(log["update_time_us"].max())},
         "qp_not_solved": qp_not_solved,
+        **_safety_summary(log),
         "invalid_input_cycles": int((ctrl_status == int(ControllerStatus.invalid_input.value)).sum()),
         "torque_saturated_cycles": int((ctrl_status == int(ControllerStatus.torque_saturated.value)).sum()),
         "realtime_factor": float((t[-1] if len(t) else 0.0) / wall) if wall > 0 else math.inf,
         "wall_time_s": float(wall),
+    }
+
+
+def _safety_summary(log: dict) -> dict:
+    """What the arm and the command did against the safety limits (measured on the plant and the command)."""
+    t, status = log["t"], log["status"].astype(int)
+    v_c, v = np.linalg.norm(log["v_c"], axis=1), np.linalg.norm(log["v"], axis=1)
+    fault = status == int(ControllerStatus.fault.value)
+    q, lo, hi = log["q"], log["q_lower"], log["q_upper"]
+    joint_excess = float(np.maximum(np.maximum(q - hi[None, :], lo[None, :] - q), 0.0).max()) if len(q) else 0.0
+    ex = log["position_excess_c"]
+    start = float(ex[0]) if len(ex) else 0.0
+    # A start outside the bounds is allowed; the command may then only come closer (running minimum).
+    growth = float((ex - np.minimum.accumulate(ex)).max()) if len(ex) else 0.0
+    return {
+        "speed_limit_mps": float(log["speed_limit"]),
+        "max_commanded_speed_mps": float(v_c.max()) if len(v_c) else 0.0,
+        "max_tcp_speed_mps": float(v.max()) if len(v) else 0.0,
+        "start_position_excess_m": start,
+        "commanded_excess_growth_m": growth,
+        "max_commanded_position_excess_m": float(ex.max()) if len(ex) else 0.0,
+        "max_tcp_position_excess_m": float(log["position_excess_tcp"].max()) if len(ex) else 0.0,
+        "max_joint_limit_excess_rad": joint_excess,
+        "nonfinite_torque_cycles": int((~np.isfinite(log["tau"])).any(axis=1).sum()),
+        "fault_cycles": int(fault.sum()),
+        "first_fault_s": float(t[np.argmax(fault)]) if fault.any() else None,
+        "fault_reason": int(log["fault_reason"][np.argmax(fault)]) if fault.any() else 0,
+        "recovering_cycles": int((status == int(ControllerStatus.recovering.value)).sum()),
+        "joint_limited_cycles": int(log["joint_limited"].sum()),
     }

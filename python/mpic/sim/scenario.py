@@ -16,6 +16,7 @@ import yaml
 
 from mpic._core import ControllerParameters, MpicError
 from mpic.config import controller_parameters_from_dict
+from mpic.sim.faults import Fault
 from mpic.sim.human import Push
 from mpic.sim.plant import PlantSpec
 
@@ -69,6 +70,7 @@ class Scenario:
     task: TaskSpec = field(default_factory=TaskSpec)
     bounds: BoundsSpec = field(default_factory=BoundsSpec)
     human: list[Push] = field(default_factory=list)
+    faults: list[Fault] = field(default_factory=list)  # sensor faults injected into what the controller reads
     plant: PlantSpec = field(default_factory=PlantSpec)
     model_error: ModelErrorSpec = field(default_factory=ModelErrorSpec)
     controller: dict = field(default_factory=dict)  # ControllerParameters fields (mpic.config)
@@ -176,6 +178,8 @@ def scenario_from_dict(data: dict, overrides: list[str] | None = None, quick: bo
     scenario = _build(Scenario, data, "")
     for i, push in enumerate(scenario.human):
         push.validate(f"human[{i}]")
+    for i, fault in enumerate(scenario.faults):
+        fault.validate(f"faults[{i}]")
     for law in scenario.laws:
         if law not in LAWS:
             raise MpicError(f"laws: {law!r}: must be one of {', '.join(LAWS)}")
