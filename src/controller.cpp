@@ -325,13 +325,16 @@ unsigned Controller::validateJoints(const Vector6d& q, const Vector6d& qd) {
   bool q_ok = q.allFinite();
   for (int i = 0; i < 6 && q_ok; ++i) {
     q_ok = q[i] >= q_lower_[i] - sp.joint_input_margin && q[i] <= q_upper_[i] + sp.joint_input_margin;
-    // A step the velocity limit cannot explain (the allowance grows with each cycle since the last accepted one).
-    q_ok = q_ok && std::abs(q[i] - last_q_[i]) <= sp.joint_jump_factor * Ts * qd_max_[i] * (stale_q_ + 1);
+    // A step from the prediction that the velocity limit cannot explain. The allowance does not grow while
+    // samples are rejected: an offset that lasts is a fault, not a new position.
+    // Once faulted, the hold needs the arm where it is: any finite, in-range, live sample is taken.
+    q_ok = q_ok && (faulted() || std::abs(q[i] - last_q_[i] - (stale_q_ > 0 ? Ts * last_qd_[i] : 0.0)) <=
+                                     sp.joint_jump_factor * Ts * qd_max_[i]);
   }
   bool qd_ok = qd.allFinite();
-  for (int i = 0; i < 6 && qd_ok; ++i) qd_ok = std::abs(qd[i]) <= sp.joint_velocity_factor * qd_max_[i];
-  // A frozen sensor repeats itself to the bit while its own velocity says the arm moves.
-  if (q == raw_q_ && qd == raw_qd_ && qd.cwiseAbs().maxCoeff() > 1e-3) {
+  for (int i = 0; i < 6 && qd_ok; ++i) qd_ok = faulted() || std::abs(qd[i]) <= sp.joint_velocity_factor * qd_max_[i];
+  // A frozen sensor repeats itself to the bit, velocity included (an all-zero q̇ is an idealised caller at rest).
+  if (q == raw_q_ && qd == raw_qd_ && qd.cwiseAbs().maxCoeff() > 0.0) {
     flags |= kInputFrozen | kInputPosition;
     q_ok = false;
   }
@@ -357,7 +360,8 @@ unsigned Controller::validateJoints(const Vector6d& q, const Vector6d& qd) {
 
 unsigned Controller::validateWrench(const Vector6d& wrench) {
   const WrenchParameters& w = params_.wrench;
-  const double steps = period() * (stale_w_ + 1);
+  // The slew allowance does not grow while samples are rejected: a glitch that lasts is a fault, not a new level.
+  const double steps = period();
   bool ok = wrench.allFinite() && wrench != raw_wrench_;  // a stuck sensor repeats itself to the bit
   if (wrench.isZero(0.0)) ok = wrench.allFinite();        // (an all-zero wrench is a missing sensor, not a stuck one)
   for (int i = 0; i < 3 && ok; ++i)
@@ -398,8 +402,7 @@ void Controller::pullCommand(const CartesianCommand& current, const Eigen::Vecto
 void Controller::holdTorque(ControllerOutput& out) {
   // Category-2-like stop: gravity compensation and a soft joint PD on the braked, then held, joint command.
   const double wh = params_.safety.hold_bandwidth;
-  const Vector6d qd =
-      fault_ == FaultReason::JointPosition || fault_ == FaultReason::JointVelocity ? Vector6d::Zero() : last_qd_;
+  const Vector6d qd = stale_qd_ > 0 ? Vector6d::Zero() : last_qd_;  // damping only on a live velocity
   Vector6d eta = wh * wh * (out.joint.q - last_q_) - 2.0 * wh * qd;
   if (!eta.allFinite()) eta.setZero();
   out.tracker.tau_unsaturated = model_->massMatrix(last_q_) * eta + model_->gravity(last_q_);

@@ -96,6 +96,46 @@ def reproduce(
     console.print(f"report: {report}")
 
 
+@app.command()
+def campaign(
+    scenario: str = typer.Argument("rectangle_hri", help="the base scenario (mpic list) or a YAML file"),
+    out: Path = typer.Option(..., "--out", help="folder for episodes.csv and summary.json"),
+    episodes: int = typer.Option(100, "--episodes", help="how many randomized episodes"),
+    seed: int = typer.Option(0, "--seed", help="campaign seed: episode i is drawn from (seed, i)"),
+    workers: int = typer.Option(0, "--workers", help="processes; 0 = all cores, 1 = in this process"),
+    duration: float = typer.Option(4.0, "--duration", help="simulated seconds per episode"),
+) -> None:
+    """Randomized episodes (pushes 0-150 N, bounds anywhere incl. the start outside, tool-mass error, sensor
+    faults); one row per episode and the safety invariants, measured on the arm."""
+    from mpic.campaign import INVARIANTS
+    from mpic.campaign import campaign as go
+    from mpic.sim.scenario import load_scenario
+
+    try:
+        if episodes < 1:
+            raise MpicError(f"--episodes {episodes}: must be >= 1")
+        if workers < 0:
+            raise MpicError(f"--workers {workers}: must be >= 0 (0 = all cores)")
+        if not (duration > 1.0):
+            raise MpicError(f"--duration {duration}: must be > 1 [s]")
+        load_scenario(scenario)
+    except MpicError as e:
+        console.print(f"[red]error:[/red] {e}")
+        raise typer.Exit(2) from None
+    with _progress() as bar:
+        task = bar.add_task(f"campaign {scenario}", total=episodes)
+        summary = go(scenario, episodes, out, seed, workers or None, duration,
+                     progress=lambda k, n: bar.update(task, completed=k))
+    table = Table("invariant", "passed", "failed")
+    for name in INVARIANTS:
+        table.add_row(name, str(summary[name]["passed"]), str(summary[name]["failed"]))
+    console.print(table)
+    console.print(f"errors: {summary['errors']}; TCP excess <= 1 mm (pushes <= 80 N): "
+                  f"{100 * summary['tcp_excess_within_1mm_share_pushes_le_80N']:.1f} %; written to {out}")
+    if not summary["all_invariants_hold"]:
+        raise typer.Exit(1)
+
+
 def main() -> None:
     app()
 
