@@ -6,7 +6,8 @@ add_executable(mpic_tests
   test_robot_model.cpp
   test_joint_map.cpp
   test_adrc.cpp
-  test_controller.cpp)
+  test_controller.cpp
+  test_safety.cpp)
 target_link_libraries(mpic_tests PRIVATE mpic_core GTest::gtest_main)
 target_compile_definitions(mpic_tests PRIVATE MPIC_UR5_URDF="${MPIC_UR5_URDF}")
 set_target_properties(mpic_tests PROPERTIES BUILD_RPATH "${MPIC_DEP_LIBDIR}")

@@ -114,8 +114,12 @@ TEST_P(ControllerNoMalloc, UpdateAllocatesNothing) {
       c.update(k * 0.002, q, mpic::Vector6d::Zero(), w, ref, out);
       ok += out.tau.allFinite();
     }
+    // A dead F/T sensor: the fault latches, the command brakes and the arm is held.
+    w.setConstant(std::nan(""));
+    for (int k = 1500; k < 1800; ++k) c.update(k * 0.002, q0, mpic::Vector6d::Zero(), w, ref, out);
   }
   EXPECT_EQ(ok, 1499);
+  EXPECT_EQ(out.status, mpic::ControllerStatus::Fault);
 }
 
 INSTANTIATE_TEST_SUITE_P(Variants, ControllerNoMalloc, ::testing::Values(0, 1, 2));
