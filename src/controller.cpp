@@ -327,12 +327,11 @@ unsigned Controller::validateJoints(const Vector6d& q, const Vector6d& qd) {
     q_ok = q[i] >= q_lower_[i] - sp.joint_input_margin && q[i] <= q_upper_[i] + sp.joint_input_margin;
     // A step from the prediction that the velocity limit cannot explain. The allowance does not grow while
     // samples are rejected: an offset that lasts is a fault, not a new position.
-    // Once faulted, the hold needs the arm where it is: any finite, in-range, live sample is taken.
-    q_ok = q_ok && (faulted() || std::abs(q[i] - last_q_[i] - (stale_q_ > 0 ? Ts * last_qd_[i] : 0.0)) <=
-                                     sp.joint_jump_factor * Ts * qd_max_[i]);
+    q_ok = q_ok && std::abs(q[i] - last_q_[i] - (stale_q_ > 0 ? Ts * last_qd_[i] : 0.0)) <=
+                       sp.joint_jump_factor * Ts * qd_max_[i];
   }
   bool qd_ok = qd.allFinite();
-  for (int i = 0; i < 6 && qd_ok; ++i) qd_ok = faulted() || std::abs(qd[i]) <= sp.joint_velocity_factor * qd_max_[i];
+  for (int i = 0; i < 6 && qd_ok; ++i) qd_ok = std::abs(qd[i]) <= sp.joint_velocity_factor * qd_max_[i];
   // A frozen sensor repeats itself to the bit, velocity included (an all-zero q̇ is an idealised caller at rest).
   if (q == raw_q_ && qd == raw_qd_ && qd.cwiseAbs().maxCoeff() > 0.0) {
     flags |= kInputFrozen | kInputPosition;
@@ -400,10 +399,14 @@ void Controller::pullCommand(const CartesianCommand& current, const Eigen::Vecto
 }
 
 void Controller::holdTorque(ControllerOutput& out) {
-  // Category-2-like stop: gravity compensation and a soft joint PD on the braked, then held, joint command.
+  // Category-2-like stop: gravity compensation plus joint damping, and a soft PD on the braked, then held,
+  // joint command while the joint readings are trusted. When they are the fault, no position stiffness acts on
+  // them (a wrong q must not whip the arm): gravity at the last trusted q and damping on a live q̇ only.
   const double wh = params_.safety.hold_bandwidth;
-  const Vector6d qd = stale_qd_ > 0 ? Vector6d::Zero() : last_qd_;  // damping only on a live velocity
-  Vector6d eta = wh * wh * (out.joint.q - last_q_) - 2.0 * wh * qd;
+  const bool joints_bad = fault_ == FaultReason::JointPosition || fault_ == FaultReason::JointVelocity;
+  const Vector6d qd = stale_qd_ > 0 ? Vector6d::Zero() : last_qd_;
+  Vector6d eta = -2.0 * wh * qd;
+  if (!joints_bad) eta += wh * wh * (out.joint.q - last_q_);
   if (!eta.allFinite()) eta.setZero();
   out.tracker.tau_unsaturated = model_->massMatrix(last_q_) * eta + model_->gravity(last_q_);
   out.tracker.saturated = detail::saturate(out.tracker.tau_unsaturated, limit_, out.tracker.tau);

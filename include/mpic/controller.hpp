@@ -56,7 +56,7 @@ struct SafetyParameters {
   double joint_velocity_factor = 2.0;   //!< a measured |q̇| above factor · q̇_max is rejected [-]
   double fault_time = 0.02;             //!< one input rejected this long without a break latches a fault [s]
   double max_tracking_error = 0.01;     //!< the command is pulled toward the TCP when it leads it by more [m]
-  double hold_bandwidth = 10.0;         //!< fault hold: τ = Ĝ + M̂ (ωh² (q_c − q) − 2 ωh q̇) [rad/s]
+  double hold_bandwidth = 30.0;         //!< fault hold: τ = Ĝ + M̂ (ωh² (q_c − q) − 2 ωh q̇) [rad/s]
   void validate(const std::string& prefix = "safety") const;
 };
 

@@ -3,7 +3,8 @@
 Each episode i is drawn from its own generator seeded with (campaign seed, i), so it can be rerun alone
 (`draw_episode`). An episode is the base scenario with: 0-2 pushes of 0-150 N in any direction (one in five
 straight up) at any time; a position bound on a random axis and side, placed from 2 cm behind the start (the
-arm starts outside it) to 6 cm ahead; the tool mass ±40 %; and, in half the episodes, one sensor fault
+arm starts outside it) to 6 cm ahead (never below the rigid surface the tool rests on: that is out of
+reach); the tool mass ±40 %; and, in half the episodes, one sensor fault
 (F/T NaN, inf, spike, stuck; a joint offset or frozen joint readings) of 2-200 ms.
 """
 
@@ -53,6 +54,8 @@ def draw_episode(base: str, i: int, seed: int, duration: float = 4.0) -> dict:
         pushes.append(push)
     axis, upper = int(rng.integers(0, 3)), bool(rng.random() < 0.5)
     offset = float(rng.uniform(-0.02, 0.06))  # < 0: the start is outside the bound
+    if axis == 2 and upper:  # not below the rigid surface the tool rests on: out of reach, not a bound
+        offset = max(offset, -scenario.task.press_depth)
     lower_b, upper_b = [-math.inf] * 3, [math.inf] * 3
     if upper:
         upper_b[axis] = float(start[axis] + offset)

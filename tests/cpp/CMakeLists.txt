@@ -24,3 +24,22 @@ target_link_libraries(mpic_no_malloc_tests PRIVATE mpic_core_checked GTest::gtes
 target_compile_definitions(mpic_no_malloc_tests PRIVATE MPIC_UR5_URDF="${MPIC_UR5_URDF}")
 set_target_properties(mpic_no_malloc_tests PROPERTIES BUILD_RPATH "${MPIC_DEP_LIBDIR}")
 gtest_discover_tests(mpic_no_malloc_tests DISCOVERY_TIMEOUT 60)
+
+# The same suite against a third build of the core with AddressSanitizer and UndefinedBehaviorSanitizer:
+# any out-of-bounds access, use after free, overflow or misaligned load in the core or the tests aborts.
+option(MPIC_SANITIZE "Build the C++ tests a second time under ASan + UBSan" ON)
+if(MPIC_SANITIZE)
+  set(MPIC_SAN_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  mpic_add_core(mpic_core_sanitized)
+  target_compile_options(mpic_core_sanitized PUBLIC ${MPIC_SAN_FLAGS} -O1)
+  target_link_options(mpic_core_sanitized PUBLIC ${MPIC_SAN_FLAGS})
+  add_executable(mpic_sanitized_tests test_parameters.cpp test_impedance.cpp test_mpic.cpp test_robot_model.cpp
+                                      test_joint_map.cpp
+                                      test_adrc.cpp test_controller.cpp test_safety.cpp)
+  target_link_libraries(mpic_sanitized_tests PRIVATE mpic_core_sanitized GTest::gtest_main)
+  target_compile_definitions(mpic_sanitized_tests PRIVATE MPIC_UR5_URDF="${MPIC_UR5_URDF}")
+  set_target_properties(mpic_sanitized_tests PROPERTIES BUILD_RPATH "${MPIC_DEP_LIBDIR}")
+  # One ctest entry for the whole sanitized suite (the plain build lists the cases one by one).
+  add_test(NAME sanitized_suite COMMAND mpic_sanitized_tests)
+  set_tests_properties(sanitized_suite PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0;UBSAN_OPTIONS=print_stacktrace=1")
+endif()

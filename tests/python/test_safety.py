@@ -1,0 +1,152 @@
+"""Safety below the command, measured on the simulated arm: each reproduction of the safety issue as a
+regression, the campaign, and property tests that feed Controller.update random hostile inputs."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import mpic
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from mpic.campaign import INVARIANTS, campaign
+from mpic.sim.runner import run
+from mpic.sim.scenario import load_scenario
+
+LIMIT = mpic.ConstraintParameters().speed_limit
+
+
+def _run(*overrides, name="rectangle_hri"):
+    return run(load_scenario(name, overrides=list(overrides)), "mpic")
+
+
+def test_a_lift_cannot_drag_the_command_out_of_reach():
+    r = _run("task.duration=4", "human=[{type: step, start: 1.0, duration: 1.5, force: [0, 0, 40]}]")
+    s = r.summary
+    assert s["max_commanded_speed_mps"] <= LIMIT + 1e-9
+    assert s["max_tcp_speed_mps"] <= 1.1 * LIMIT  # was 11.8 m/s
+    assert np.abs(r.log["q_c"]).max() < 2 * math.pi  # was 276 rad
+    assert s["max_joint_limit_excess_rad"] == 0.0 and s["fault_cycles"] == 0
+
+
+def test_a_start_beyond_a_bound_returns_within_the_limits():
+    r = _run("task.duration=2", "bounds.position_upper=[-0.06, .inf, .inf]")
+    s = r.summary
+    assert s["start_position_excess_m"] > 0.009
+    assert s["commanded_excess_growth_m"] <= 1e-12
+    assert s["max_commanded_speed_mps"] <= LIMIT + 1e-9
+    assert s["max_tcp_speed_mps"] <= 1.1 * LIMIT  # was 15.6 m/s
+    assert s["recovering_cycles"] > 0
+    inside = np.argmax(r.log["position_excess_c"] <= 1e-9)
+    assert 0 < r.log["t"][inside] < 0.15
+
+
+@pytest.mark.parametrize("offset", [0.3, 2 * math.pi, 10.0])
+def test_one_bad_joint_sample_is_replaced(offset):
+    r = _run("task.duration=2",
+             f"faults=[{{type: joint_offset, start: 1.5, duration: 0.002, channel: 1, magnitude: {offset}}}]")
+    s = r.summary
+    assert s["invalid_input_cycles"] == 1 and s["fault_cycles"] == 0
+    assert s["max_tcp_speed_mps"] < 0.05  # was 0.54 m/s (0.3 rad), 6 m/s (2π), a drop (10 rad)
+
+
+def test_a_lasting_wrench_glitch_latches_a_fault_and_the_arm_stays():
+    r = _run("task.duration=2.5", "faults=[{type: wrench_spike, start: 1.5, duration: 0.02, channel: 0, "
+             "magnitude: -450}]")
+    s = r.summary
+    assert s["first_fault_s"] is not None and s["first_fault_s"] - 1.5 <= 0.025
+    assert s["fault_reason"] == int(mpic.FaultReason.wrench.value)
+    assert s["max_tcp_speed_mps"] <= LIMIT  # was 1.15 m/s and a 63 mm excursion
+    assert np.abs(r.log["p"] - r.log["p"][0]).max() < 0.03
+
+
+def test_a_one_cycle_wrench_spike_is_not_fed_forward():
+    r = _run("task.duration=2", "faults=[{type: wrench_spike, start: 1.5, duration: 0.002, channel: 0, "
+             "magnitude: 450}]")
+    assert r.summary["invalid_input_cycles"] == 1 and r.summary["max_tcp_speed_mps"] < 0.05
+
+
+def test_frozen_joint_readings_latch_a_fault():
+    r = _run("task.duration=2.5", "faults=[{type: joint_frozen, start: 1.5, duration: 0.2}]")
+    s = r.summary
+    assert s["first_fault_s"] is not None and s["first_fault_s"] - 1.5 <= 0.025
+    assert s["max_tcp_speed_mps"] < 0.05  # was 0.76 m/s
+
+
+def test_campaign_rows_and_invariants(tmp_path):
+    summary = campaign("rectangle_hri", 4, tmp_path, seed=3, workers=1, duration=2.0)
+    assert summary["episodes"] == 4 and summary["errors"] == 0
+    for name in INVARIANTS:
+        assert summary[name]["failed"] == 0, (name, summary[name])
+    rows = (tmp_path / "episodes.csv").read_text().splitlines()
+    assert len(rows) == 5 and "max_tcp_speed_mps" in rows[0]
+    again = campaign("rectangle_hri", 4, tmp_path / "again", seed=3, workers=2, duration=2.0)
+    assert {k: v for k, v in again.items() if k not in ("wall_time_s", "workers")} == \
+        {k: v for k, v in summary.items() if k not in ("wall_time_s", "workers")}
+
+
+def test_campaign_cli_errors_are_one_line():
+    p = subprocess.run([sys.executable, "-m", "mpic", "campaign", "--episodes", "0", "--out", "/tmp/x"],
+                       capture_output=True, text=True)
+    assert p.returncode == 2 and "--episodes 0" in p.stdout and "Traceback" not in p.stdout + p.stderr
+
+
+# ---- property tests: whatever arrives, the torque is finite and limited, the command within its limits ----
+
+_ROBOT = mpic.load_robot("ur5")
+_ROBOT.set_tool_offset([0.0, 0.0, 0.15])
+Q0 = np.array([0.0, -1.2, 1.4, -1.77, -1.57, 0.0])
+BAD = [math.nan, math.inf, -math.inf, 1e300, -1e12, 450.0, 2 * math.pi, 10.0]
+
+
+@st.composite
+def hostile_streams(draw):
+    n = draw(st.integers(20, 120))
+    events = draw(st.lists(st.tuples(st.integers(0, n - 1), st.sampled_from(["q", "qd", "w", "freeze"]),
+                                     st.integers(0, 5), st.sampled_from(BAD), st.integers(1, 40)), max_size=6))
+    push = draw(st.lists(st.floats(-150, 150), min_size=3, max_size=3))
+    return n, events, np.array(push)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(hostile_streams(), st.sampled_from(["mpic", "impedance", "clamped_impedance"]))
+def test_property_hostile_inputs(stream, law):
+    n, events, push = stream
+    p = mpic.ControllerParameters()
+    p.cartesian_law = mpic.CartesianLaw.__members__[law]
+    p0 = _ROBOT.forward_kinematics(Q0)[0]
+    p.mpic.constraints.position_upper = [p0[0] + 0.005, math.inf, math.inf]
+    c = mpic.Controller(_ROBOT, p)
+    c.reset(0.0, Q0)
+    ref, out = c.make_reference(), c.make_output()
+    q, qd = Q0.copy(), np.zeros(6)
+    faulted = False
+    for k in range(1, n):
+        w = np.concatenate([push, np.zeros(3)]) * (k > 10)
+        qk, qdk = q + 1e-4 * k, qd + 0.05
+        for (start, what, ch, value, length) in events:
+            if start <= k < start + length:
+                if what == "q":
+                    qk = qk.copy()
+                    qk[ch] = value if not math.isfinite(value) or abs(value) > 100 else qk[ch] + value
+                elif what == "qd":
+                    qdk = qdk.copy()
+                    qdk[ch] = value
+                elif what == "w":
+                    w = w.copy()
+                    w[ch] = value
+                else:
+                    qk, qdk = Q0 + 1e-4 * start, qd + 0.05
+        status = c.update(k * c.period, qk, qdk, w, ref, out)
+        assert np.all(np.isfinite(out.tau)) and np.all(np.abs(out.tau) <= c.torque_limit + 1e-12)
+        assert np.all(np.isfinite(out.cartesian.p)) and np.all(np.isfinite(out.joint.q))
+        if law != "impedance":
+            assert np.linalg.norm(out.cartesian.v) <= p.mpic.constraints.speed_limit + 1e-9
+        if law == "mpic":
+            assert c.constraints.position_excess(out.cartesian.p) <= 1e-9
+        if faulted:
+            assert status == mpic.ControllerStatus.fault  # latched
+        faulted = status == mpic.ControllerStatus.fault
