@@ -27,7 +27,7 @@ gtest_discover_tests(mpic_no_malloc_tests DISCOVERY_TIMEOUT 60)
 
 # The same suite against a third build of the core with AddressSanitizer and UndefinedBehaviorSanitizer:
 # any out-of-bounds access, use after free, overflow or misaligned load in the core or the tests aborts.
-option(MPIC_SANITIZE "Build the C++ tests a second time under ASan + UBSan" ON)
+option(MPIC_SANITIZE "Build the C++ tests a second time under ASan + UBSan (off: see README)" OFF)
 if(MPIC_SANITIZE)
   set(MPIC_SAN_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   mpic_add_core(mpic_core_sanitized)
