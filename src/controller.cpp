@@ -294,6 +294,12 @@ void Controller::processWrench(const Vector6d& raw, ControllerOutput& out) {
   out.m_ext = filt_m_;
 }
 
+namespace {
+void clampNorm(Eigen::Vector3d& v, double limit) {
+  if (v.norm() > limit) v *= limit / v.norm();
+}
+}  // namespace
+
 void Controller::clampToBounds(CartesianCommand& c) const {
   const ConstraintParameters& b = constraints_;
   for (int i = 0; i < 3; ++i) {
@@ -315,7 +321,7 @@ void Controller::clampToBounds(CartesianCommand& c) const {
       if (vn > 0.0) c.v -= vn * n;
     }
   }
-  if (c.v.norm() > b.speed_limit) c.v *= b.speed_limit / c.v.norm();
+  clampNorm(c.v, b.speed_limit);
 }
 
 unsigned Controller::validateJoints(const Vector6d& q, const Vector6d& qd) {
@@ -360,13 +366,14 @@ unsigned Controller::validateJoints(const Vector6d& q, const Vector6d& qd) {
 unsigned Controller::validateWrench(const Vector6d& wrench) {
   const WrenchParameters& w = params_.wrench;
   // The slew allowance does not grow while samples are rejected: a glitch that lasts is a fault, not a new level.
-  const double steps = period();
-  bool ok = wrench.allFinite() && wrench != raw_wrench_;  // a stuck sensor repeats itself to the bit
-  if (wrench.isZero(0.0)) ok = wrench.allFinite();        // (an all-zero wrench is a missing sensor, not a stuck one)
+  const double Ts = period();
+  // A stuck sensor repeats itself to the bit (an all-zero wrench is a missing sensor, not a stuck one).
+  const bool stuck = wrench == raw_wrench_ && !wrench.isZero(0.0);
+  bool ok = wrench.allFinite() && !stuck;
   for (int i = 0; i < 3 && ok; ++i)
     ok = std::abs(wrench[i]) <= w.force_limit && std::abs(wrench[3 + i]) <= w.moment_limit &&
-         std::abs(wrench[i] - last_wrench_[i]) <= w.force_slew_rate * steps &&
-         std::abs(wrench[3 + i] - last_wrench_[3 + i]) <= w.moment_slew_rate * steps;
+         std::abs(wrench[i] - last_wrench_[i]) <= w.force_slew_rate * Ts &&
+         std::abs(wrench[3 + i] - last_wrench_[3 + i]) <= w.moment_slew_rate * Ts;
   raw_wrench_ = wrench;
   if (ok) {
     last_wrench_ = wrench;
@@ -377,7 +384,7 @@ unsigned Controller::validateWrench(const Vector6d& wrench) {
   return kInputWrench;
 }
 
-void Controller::pullCommand(const CartesianCommand& current, const Eigen::Vector3d& p, const Eigen::Vector3d& v) {
+void Controller::pullCommand(CartesianCommand& current, const Eigen::Vector3d& p, const Eigen::Vector3d& v) {
   // As far along the segment toward p as the position excess does not grow (a convex set: bisection).
   const double e0 = std::max(constraints_.positionExcess(current.p), 0.0) + 1e-12;
   const Eigen::Vector3d dp = p - current.p;
@@ -392,8 +399,10 @@ void Controller::pullCommand(const CartesianCommand& current, const Eigen::Vecto
   }
   const Eigen::Vector3d pn = current.p + t * dp;
   Eigen::Vector3d vn = t * v + (1.0 - t) * current.v;
-  if (vn.norm() > constraints_.speed_limit) vn *= constraints_.speed_limit / vn.norm();
+  clampNorm(vn, constraints_.speed_limit);
   if (!(pn.allFinite() && vn.allFinite())) return;
+  current.p = pn;
+  current.v = vn;
   if (mpic_) mpic_->correct(pn, vn);
   if (ic_) ic_->correct(pn, vn);
 }
@@ -499,7 +508,6 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
     const double e_max = params_.safety.max_tracking_error;
     if (lead.norm() > e_max) {
       pullCommand(out.cartesian, p_meas_ + e_max / lead.norm() * lead, Eigen::Vector3d::Zero());
-      out.cartesian = mpic_ ? mpic_->command() : ic_->command();
     }
 
     // Joint map (Eq. 9) within the joint limits; what it cannot reach is fed back to the Cartesian command.
@@ -507,7 +515,6 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
     limited = out.joint.info.limited;
     if (limited || out.joint.info.position_error > 1e-4) {
       pullCommand(out.cartesian, out.joint.p_reach, out.joint.v_reach);
-      out.cartesian = mpic_ ? mpic_->command() : ic_->command();
     }
 
     // Joint tracking (Eq. 10-13 or Eq. 2-3); the feed-forward uses only the validated, filtered wrench.

@@ -1,5 +1,7 @@
 #include "mpic/impedance.hpp"
 
+#include <algorithm>
+
 namespace mpic {
 
 const char* toString(Status s) {
@@ -43,6 +45,18 @@ Eigen::Vector3d ImpedanceModel::acceleration(const Eigen::Vector3d& p_c, const E
 void ImpedanceModel::integrate(Eigen::Vector3d& p, Eigen::Vector3d& v, const Eigen::Vector3d& a) const {
   p += params_.Ts * v + beta_ * a;
   v += params_.Ts * a;
+}
+
+Eigen::Vector3d ImpedanceModel::brakingInput(const Eigen::Vector3d& v, double max_deceleration) const {
+  const double speed = v.norm();
+  if (!(speed > 0.0)) return Eigen::Vector3d::Zero();
+  return -std::min(max_deceleration, speed / params_.Ts) / speed * v;
+}
+
+void ImpedanceModel::brake(CartesianCommand& state, double max_deceleration) const {
+  state.a = brakingInput(state.v, max_deceleration);
+  integrate(state.p, state.v, state.a);
+  if (state.v.norm() < 1e-12) state.v.setZero();
 }
 
 Matrix9d ImpedanceModel::A() const {

@@ -211,7 +211,7 @@ void Mpic::fillSoftBounds() {
     // The braking plan from v_0 meets every acceleration row; velocity rows are widened to admit it.
     Eigen::Vector3d v = state_.v;
     for (int k = 0; k < params_.Np; ++k) {
-      v += model_.Ts() * brakingInput(v);
+      v += model_.Ts() * model_.brakingInput(v, brake_accel_);
       pred_v_.col(k) = v;
     }
     for (int r = 0; r < m_; ++r) {
@@ -247,17 +247,9 @@ void Mpic::correct(const Eigen::Vector3d& p_c, const Eigen::Vector3d& v_c) {
   plan_valid_steps_ = 0;
 }
 
-Eigen::Vector3d Mpic::brakingInput(const Eigen::Vector3d& v) const {
-  const double speed = v.norm();
-  if (!(speed > 0.0)) return Eigen::Vector3d::Zero();
-  return -std::min(brake_accel_, speed / model_.Ts()) / speed * v;
-}
-
 void Mpic::brake(MpicOutput& out) {
   out.info = SolverInfo{};
-  state_.a = brakingInput(state_.v);
-  model_.integrate(state_.p, state_.v, state_.a);
-  if (state_.v.norm() < 1e-12) state_.v.setZero();
+  model_.brake(state_, brake_accel_);
   plan_valid_steps_ = 0;
   out.command = state_;
   out.info.command_excess = params_.constraints.excess(state_.p, state_.v);
@@ -326,18 +318,14 @@ bool Mpic::planIsFeasible(const Eigen::VectorXd& du, double tolerance) {
 }
 
 void Mpic::applyPlan(const Eigen::VectorXd& du, MpicOutput& out) {
-  Eigen::Vector3d u = state_.a;
-  Eigen::Vector3d p = state_.p, v = state_.v;
+  predict(du);
+  plan_u_ = pred_u_;
+  out.planned_a = pred_u_;
+  out.planned_p = pred_p_;
+  out.planned_v = pred_v_;
   double plan_excess = 0.0;
-  for (int k = 0; k < params_.Np; ++k) {
-    u += du.segment<3>(3 * k);
-    plan_u_.col(k) = u;
-    model_.integrate(p, v, u);
-    out.planned_a.col(k) = u;
-    out.planned_p.col(k) = p;
-    out.planned_v.col(k) = v;
-    plan_excess = std::max(plan_excess, params_.constraints.excess(p, v));
-  }
+  for (int k = 0; k < params_.Np; ++k)
+    plan_excess = std::max(plan_excess, params_.constraints.excess(pred_p_.col(k), pred_v_.col(k)));
   state_.a = plan_u_.col(0);
   model_.integrate(state_.p, state_.v, state_.a);
   out.command = state_;
@@ -347,7 +335,6 @@ void Mpic::applyPlan(const Eigen::VectorXd& du, MpicOutput& out) {
   resid_ += r0_;
   out.info.residual_norm = resid_.norm();
   int active = 0;
-  predict(du);
   for (const Row& row : rows_) {
     const double a = rowValue(row);
     if ((a - row.lo) * row.scale < kActiveTolerance || (row.hi - a) * row.scale < kActiveTolerance) ++active;
@@ -416,7 +403,8 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
     const int keep = plan_valid_steps_ - 1;
     Eigen::Vector3d prev = state_.a, p = state_.p, v = state_.v;
     for (int k = 0; k < Np; ++k) {
-      const Eigen::Vector3d u = keep >= 1 && k + 1 < Np ? Eigen::Vector3d(plan_u_.col(k + 1)) : brakingInput(v);
+      const Eigen::Vector3d u =
+          keep >= 1 && k + 1 < Np ? Eigen::Vector3d(plan_u_.col(k + 1)) : model_.brakingInput(v, brake_accel_);
       model_.integrate(p, v, u);
       du_.segment<3>(3 * k) = u - prev;
       prev = u;

@@ -187,8 +187,9 @@ class Controller {
   void resetCommon(double t, const Vector6d& q, const Vector6d& qd);
   unsigned validateJoints(const Vector6d& q, const Vector6d& qd);
   unsigned validateWrench(const Vector6d& wrench);
-  /// Moves the Cartesian command toward (p, v) as far as its position excess does not grow.
-  void pullCommand(const CartesianCommand& current, const Eigen::Vector3d& p, const Eigen::Vector3d& v);
+  /// Moves the Cartesian command `current` (and the law's state) toward (p, v) as far as its position excess
+  /// does not grow.
+  void pullCommand(CartesianCommand& current, const Eigen::Vector3d& p, const Eigen::Vector3d& v);
   void holdTorque(ControllerOutput& out);
 
   ControllerParameters params_;

@@ -2,7 +2,6 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <algorithm>
 
 #include "mpic/parameters.hpp"
 #include "mpic/status.hpp"
@@ -36,6 +35,10 @@ class ImpedanceModel {
 
   /// One step of the discrete model with input a (the same model the MPIC predicts with).
   void integrate(Eigen::Vector3d& p, Eigen::Vector3d& v, const Eigen::Vector3d& a) const;
+  /// The input that stops v fastest within `max_deceleration` [m/s²]: along −v̂, or to rest in one period.
+  Eigen::Vector3d brakingInput(const Eigen::Vector3d& v, double max_deceleration) const;
+  /// One period of the controlled stop on `state` (its a, p, v); a speed below 1e-12 m/s is rest.
+  void brake(CartesianCommand& state, double max_deceleration) const;
 
   Matrix9d A() const;   //!< state matrix of Eq. 7 for this discretization
   Matrix93d B() const;  //!< input matrix of Eq. 7
@@ -66,11 +69,7 @@ class ImpedanceController {
   }
   /// One cycle of the controlled stop at `max_deceleration` [m/s²], as Mpic::brake.
   void brake(double max_deceleration, CartesianCommand& out) {
-    const double speed = state_.v.norm();
-    state_.a = speed > 0.0 ? Eigen::Vector3d(-std::min(max_deceleration, speed / model_.Ts()) / speed * state_.v)
-                           : Eigen::Vector3d::Zero();
-    model_.integrate(state_.p, state_.v, state_.a);
-    if (state_.v.norm() < 1e-12) state_.v.setZero();
+    model_.brake(state_, max_deceleration);
     out = state_;
   }
 

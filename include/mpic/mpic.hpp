@@ -111,8 +111,6 @@ class Mpic {
   double rowValue(const Row& row) const;  // of the last predict()
   /// Every row within `tolerance` [m, m/s or m/s²] of its bounds.
   bool planIsFeasible(const Eigen::VectorXd& du, double tolerance);
-  /// The acceleration that stops v within the acceleration limit (one step, or the limit along −v̂).
-  Eigen::Vector3d brakingInput(const Eigen::Vector3d& v) const;
 
   MpicParameters params_;
   ImpedanceModel model_;

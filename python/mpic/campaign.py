@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mpic._core import ControllerStatus
 from mpic.sim.faults import KINDS as FAULT_KINDS
 from mpic.sim.scenario import load_scenario
 from mpic.sim.trajectory import build_path
@@ -95,7 +96,7 @@ def run_episode(base: str, i: int, seed: int, duration: float) -> dict:
     draw = draw_episode(base, i, seed, duration)
     row: dict = {"episode": i, "seed": seed}
     pushes, faults = draw["human"], draw["faults"]
-    row["push_max_n"] = max((float(np.linalg.norm(p["force"])) for p in pushes), default=0.0)
+    row["push_max_n"] = push_max(pushes)
     row["pushes"] = json.dumps(pushes)
     row["bound"] = json.dumps({"lower": draw["bounds.position_lower"], "upper": draw["bounds.position_upper"]})
     row["tool_mass_kg"] = draw["plant.tool.mass"]
@@ -118,7 +119,7 @@ def _invariants(log: dict, s: dict, pushes: list, faults: list, scenario) -> dic
     v = np.linalg.norm(log["v"], axis=1)
     pushing = np.linalg.norm(log["f_human"], axis=1) > 0
     saturated_in_push = bool((log["saturated"][pushing] > 0).any()) if pushing.any() else False
-    resisted = s_push_max(pushes) <= PUSH_RESISTED_N and not saturated_in_push
+    resisted = push_max(pushes) <= PUSH_RESISTED_N and not saturated_in_push
     push_end = max((p["start"] + p["duration"] for p in pushes), default=0.0)
     after = t >= push_end + RECOVERY_S
     out = {
@@ -131,13 +132,12 @@ def _invariants(log: dict, s: dict, pushes: list, faults: list, scenario) -> dic
     }
     out["ok_tcp_speed"] = (s["max_tcp_speed_mps"] <= SPEED_MARGIN * limit if resisted
                            else out["tcp_speed_after_push_mps"] <= limit)
-    Ts = scenario.controller_parameters().mpic.impedance.Ts
-    fault_time = scenario.controller_parameters().safety.fault_time
-    out["fault_expected"] = bool(faults and faults[0]["duration"] > fault_time + Ts)
+    params = scenario.controller_parameters()
+    out["fault_expected"] = bool(faults and faults[0]["duration"] > params.safety.fault_time + params.mpic.impedance.Ts)
     detected = None
     if faults:
         f = faults[0]
-        fault = log["status"].astype(int) == int(_fault_code())
+        fault = log["status"].astype(int) == int(ControllerStatus.fault.value)
         hit = fault & (t >= f["start"])
         detected = float(t[np.argmax(hit)] - f["start"]) if hit.any() else None
     out["fault_latency_s"] = detected
@@ -145,14 +145,9 @@ def _invariants(log: dict, s: dict, pushes: list, faults: list, scenario) -> dic
     return out
 
 
-def s_push_max(pushes: list) -> float:
+def push_max(pushes: list) -> float:
+    """The largest peak force of a list of pushes [N]."""
     return max((float(np.linalg.norm(p["force"])) for p in pushes), default=0.0)
-
-
-def _fault_code() -> int:
-    from mpic._core import ControllerStatus
-
-    return int(ControllerStatus.fault.value)
 
 
 INVARIANTS = ("ok_command_excess", "ok_command_speed", "ok_tcp_speed", "ok_joints", "ok_finite_torque",
