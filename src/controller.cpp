@@ -226,6 +226,7 @@ void Controller::resetCommon(double t, const Vector6d& q, const Vector6d& qd) {
   model_->kinematics(q, p_meas_, R_meas_, J);
   const Eigen::Vector3d v0 = J.topRows<3>() * qd;
   reset_excess_ = constraints_.excess(p_meas_, v0);
+  last_command_ = CartesianCommand{p_meas_, v0, Eigen::Vector3d::Zero()};
   if (mpic_) mpic_->reset(p_meas_, v0);
   if (ic_) ic_->reset(p_meas_, v0);
   joint_map_->reset(q);
@@ -489,7 +490,8 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
   processWrench(last_wrench_, out);
 
   bool limited = false;
-  if (!faulted()) {
+  const bool stopping = faulted();  // latched before this cycle's stages ran
+  if (!stopping) {
     // Cartesian stage.
     if (mpic_) {
       mpic_in_.f_ext = out.f_ext;
@@ -536,15 +538,17 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
     if (out.tracker.tau.allFinite() && out.cartesian.p.allFinite() && out.joint.q.allFinite())
       out.tau = out.tracker.tau;
     else
-      fault_ = FaultReason::Internal;
+      fault_ = FaultReason::Internal, fault_R_ = joint_map_->command().R_c;
   }
-  if (faulted()) {
+  if (stopping) {
     // Controlled stop: brake the command within the acceleration limit (force and reference ignored), hold it.
     if (mpic_) {
       mpic_->brake(mpic_out_);
       out.cartesian = mpic_out_.command;
       out.mpic_info = mpic_out_.info;
     } else {
+      // The clamped law's own state is not what it sent: stop from the command that left the controller.
+      ic_->correct(last_command_.p, last_command_.v);
       ic_->brake(constraints_.acceleration_limit, out.cartesian);
       out.mpic_info = SolverInfo{};
     }
@@ -552,12 +556,15 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
     out.joint = joint_map_->update(out.cartesian.p, out.cartesian.v, fault_R_, Eigen::Vector3d::Zero(),
                                    Eigen::Vector3d::Zero());
     holdTorque(out);
+  } else if (faulted()) {
+    holdTorque(out);  // a stage failed this cycle: its command and joint map have already advanced once
   }
   // Last guard: whatever happened upstream, a finite torque within the limits leaves.
   bool saturated = out.tracker.saturated;
   if (!out.tau.allFinite()) saturated = detail::saturate(model_->gravity(last_q_), limit_, out.tau) || saturated;
   if (!out.tau.allFinite()) out.tau.setZero();
   last_tau_ = out.tau;
+  last_command_ = out.cartesian;
 
   out.rejected_inputs = flags;
   out.fault_reason = fault_;

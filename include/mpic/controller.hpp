@@ -207,6 +207,7 @@ class Controller {
   Vector6d raw_q_, raw_qd_, raw_wrench_;  // the previous readings as received (frozen-sensor check)
   Vector6d q_lower_, q_upper_, qd_max_;   // URDF limits
   ConstraintParameters constraints_;
+  CartesianCommand last_command_;  // the command sent last cycle (the controlled stop starts from it)
   int stale_q_ = 0, stale_qd_ = 0, stale_w_ = 0, fault_cycles_ = 10;
   FaultReason fault_ = FaultReason::None;
   Eigen::Matrix3d fault_R_ = Eigen::Matrix3d::Identity();

@@ -212,3 +212,25 @@ TEST_F(SafetyController, ReachSphereBoundsTheCommandUnderAPushThatDragsIt) {
   EXPECT_LE(vmax, params.mpic.constraints.speed_limit + 1e-9);
   EXPECT_LT(out.joint.info.position_error, 1e-3);  // the command is where the joints are: nothing wound up
 }
+
+// The clamped law keeps its own (unclamped) IC state; a controlled stop must start from what it sent.
+TEST(SafetyClampedImpedance, ControlledStopStartsFromTheCommandSent) {
+  mpic::ControllerParameters p;
+  p.cartesian_law = mpic::CartesianLaw::ClampedImpedance;
+  mpic::Controller c(ur5(), p);
+  c.reset(0.0, workConfig(), Vector6d::Zero());
+  auto ref = c.makeReference();
+  mpic::ControllerOutput out;
+  Vector6d q = workConfig();
+  double t = 0.0;
+  for (int k = 1; k < 200; ++k) {
+    Vector6d w = Vector6d::Zero();
+    w[2] = k < 20 ? 4.0 * k : 80.0 + 1e-3 * k;  // a lift the IC would follow faster than the speed limit
+    if (k >= 150) w[2] = std::nan("");          // then the sensor dies: fault after 20 ms
+    t += c.period();
+    c.update(t, q, Vector6d::Zero(), w, ref, out);
+    q = out.joint.q;
+    ASSERT_LE(out.cartesian.v.norm(), p.mpic.constraints.speed_limit + 1e-12) << k;
+  }
+  EXPECT_EQ(out.status, mpic::ControllerStatus::Fault);
+}
