@@ -73,7 +73,7 @@ void Mpic::buildCondensedProblem() {
     }
   }
   Eigen::MatrixXd Rbar = Eigen::MatrixXd::Zero(n_, n_);
-  for (int k = 0; k < Np; ++k) Rbar.block<3, 3>(3 * k, 3 * k) = params_.R;
+  for (int k = 0; k < Np; ++k) Rbar.block<3, 3>(3 * k, 3 * k) = std::pow(params_.residual_decay, k) * params_.R;
   TtR_ = T_.transpose() * Rbar;
   H_ = TtR_ * T_;  // (Eq. 28), strictly convex: T has an identity diagonal
   H_ = 0.5 * (H_ + H_.transpose());

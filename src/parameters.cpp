@@ -130,6 +130,8 @@ void SolverParameters::validate(const std::string& prefix) const {
 void MpicParameters::validate() const {
   impedance.validate("impedance");
   if (Np < 1) fail("Np", Np, "must be >= 1 (prediction steps)");
+  if (!(residual_decay > 0.0 && residual_decay <= 1.0))
+    fail("residual_decay", residual_decay, "must be in (0, 1] (1: every step weighs the same)");
   if (Np > 200) fail("Np", Np, "must be <= 200 (the dense QP grows as (3 Np)^2)");
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j)

@@ -97,6 +97,7 @@ void exposeParameters(nb::module_& m) {
       .def(nb::init<>())
       .def_rw("impedance", &MpicParameters::impedance)
       .def_rw("Np", &MpicParameters::Np, "prediction horizon [steps]")
+      .def_rw("residual_decay", &MpicParameters::residual_decay, "weight of step k's residual: decay^k R, (0, 1]")
       .def_rw("R", &MpicParameters::R, "weight of the impedance residual (3, 3) [s^4/m^2]")
       .def_rw("constraints", &MpicParameters::constraints)
       .def_rw("solver", &MpicParameters::solver)

@@ -94,8 +94,14 @@ struct SolverParameters {
 
 /// Everything an Mpic is configured from (spec §4-5).
 struct MpicParameters {
-  ImpedanceParameters impedance;                    //!< the impedance model and its period
-  int Np = 10;                                      //!< prediction horizon = control horizon [steps]
+  ImpedanceParameters impedance;  //!< the impedance model and its period
+  int Np = 10;                    //!< prediction horizon = control horizon [steps]
+  /// Weight of the residual of step k: residual_decay^k R, in (0, 1]; 1 weighs every step alike (the paper).
+  /// The optimum is IC whenever nothing binds, whatever the value. With equal weights a force into a bound
+  /// leaves a residual at the bound that the plan reduces by a running start: the command backs away from the
+  /// bound, against the force, every cycle (0.45 mm under the paper's 20 N push; on a rigid surface a runaway
+  /// to saturation). 0.95 removes it and leaves the Hessian as well conditioned as 1 does [-].
+  double residual_decay = 0.95;
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  //!< weight of the impedance residual [s^4/m^2]
   ConstraintParameters constraints;                 //!< bounds on the predicted command
   SolverParameters solver;                          //!< QP backend and its settings
