@@ -28,6 +28,10 @@ class ProxQpSolver final : public QpSolver {
     qp_.settings.eps_rel = 0.0;
     qp_.settings.max_iter = s.max_iterations;
     qp_.settings.verbose = false;
+    // The rows are in metres and metres per second: the default infeasibility threshold (1e-4) is coarser than
+    // the bounds themselves and declares feasible problems infeasible.
+    qp_.settings.eps_primal_inf = 1e-10;
+    qp_.settings.eps_dual_inf = 1e-10;
     // proxsuite 0.8 reads out of bounds when asked to warm start before any solve: start cold.
     qp_.settings.initial_guess = pq::InitialGuessStatus::NO_INITIAL_GUESS;
     warm_ = s.warm_start;

@@ -88,11 +88,6 @@ TEST_P(ClosedLoopPush, CommandRespectsEveryBound) {
   p.constraints.velocity_upper = V3(0.05, 0.005, 0.05);
   p.constraints.velocity_lower = V3(-0.05, -0.005, -0.05);
   p.constraints.halfspaces.push_back({V3(1.0, 1.0, 0.0), 0.015});
-  if (p.solver.backend == mpic::QpBackend::ProxQP && p.impedance.discretization == mpic::Discretization::ForwardEuler) {
-    // Known defect: ProxQP reports this feasible problem infeasible once the norm-limit rows are present.
-    p.constraints.speed_limit = mpic::kInf;
-    p.constraints.acceleration_limit = mpic::kInf;
-  }
   mpic::Mpic mpc(p);
   mpc.reset(V3::Zero());
   auto in = mpc.makeInput();
@@ -168,8 +163,6 @@ TEST(Mpic, InfeasibleSetYieldsSoftSolutionNotGarbage) {
   p.constraints.velocity_upper.x() = 0.001;
   for (auto backend : {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::ProxQP}) {
     p.solver.backend = backend;
-    // Known defect: ProxQP fails the soft problem once the norm-limit rows are present (it then brakes).
-    p.constraints.acceleration_limit = backend == mpic::QpBackend::ProxQP ? mpic::kInf : 10.0;
     mpic::Mpic mpc(p);
     mpc.reset(V3(0.005, 0, 0));
     auto in = mpc.makeInput();

@@ -90,7 +90,7 @@ def excess(p, pos, vel):
     return e
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("backend", list(mpic.QpBackend.__members__.values()))  # ProxQP included: it holds these
 def test_closed_loop_push_into_bounds_respects_every_bound(rng, backend):
     for trial in range(4):
         p = mpic.MpicParameters()
@@ -132,12 +132,19 @@ def test_push_into_bound_is_held_at_bound_and_ic_crosses():
     for _ in range(2000):
         out = ctrl.step([20.0, 0, 0], np.zeros(3))
         _, c = ic.update(np.array([20.0, 0, 0]), np.zeros(3))
-    # Pushed for 4 s the command is held at the bound, never beyond it. It rests a little inside: at the
-    # bound every predicted residual (K p - f)/M is non-zero, and a plan with room to accelerate into
-    # the push lowers the horizon cost (measured 0.15 mm with the paper's parameters).
-    assert 0.01 - 5e-4 < out.command.p[0] <= 0.01 + 1e-9
+    # Pushed for 4 s the command is held on the bound, never beyond it, and at rest.
+    assert 0.01 - 1e-6 < out.command.p[0] <= 0.01 + 1e-9
     assert abs(out.command.v[0]) < 1e-6
     assert c.p[0] == pytest.approx(20.0 / 500.0, abs=1e-6)  # IC settles at f/K, 3 cm beyond
+    # With every step's residual weighed alike (the paper's cost) the command rests inside instead: at the
+    # bound every predicted residual (K p - f)/M is non-zero, and a plan that backs off to accelerate into the
+    # push lowers the horizon cost (0.13 mm here); residual_decay < 1 removes that running start.
+    p.residual_decay = 1.0
+    ctrl = mpic.Mpic(p)
+    ctrl.reset(np.zeros(3))
+    for _ in range(2000):
+        out = ctrl.step([20.0, 0, 0], np.zeros(3))
+    assert 0.01 - 5e-4 < out.command.p[0] < 0.01 - 5e-5
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
