@@ -341,8 +341,8 @@ unsigned Controller::validateJoints(const Vector6d& q, const Vector6d& qd) {
   for (int i = 0; i < 6 && qd_ok; ++i) qd_ok = std::abs(qd[i]) <= sp.joint_velocity_factor * qd_max_[i];
   // A frozen sensor repeats itself to the bit, velocity included (an all-zero q̇ is an idealised caller at rest).
   if (q == raw_q_ && qd == raw_qd_ && qd.cwiseAbs().maxCoeff() > 0.0) {
-    flags |= kInputFrozen | kInputPosition;
-    q_ok = false;
+    flags |= kInputFrozen;
+    q_ok = qd_ok = false;  // a frozen q̇ is as stale as q: it must not drive the damping of a hold
   }
   raw_q_ = q;
   raw_qd_ = qd;

@@ -190,6 +190,7 @@ class Controller {
   /// Moves the Cartesian command `current` (and the law's state) toward (p, v) as far as its position excess
   /// does not grow.
   void pullCommand(CartesianCommand& current, const Eigen::Vector3d& p, const Eigen::Vector3d& v);
+  /// Fault hold without the tracker: gravity, damping on a live q̇, a PD on q_c while q is trusted.
   void holdTorque(ControllerOutput& out);
 
   ControllerParameters params_;

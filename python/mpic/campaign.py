@@ -56,7 +56,7 @@ def draw_episode(base: str, i: int, seed: int, duration: float = 4.0) -> dict:
     axis, upper = int(rng.integers(0, 3)), bool(rng.random() < 0.5)
     offset = float(rng.uniform(-0.02, 0.06))  # < 0: the start is outside the bound
     if axis == 2 and upper:  # not below the rigid surface the tool rests on: out of reach, not a bound
-        offset = max(offset, -scenario.task.press_depth)
+        offset = max(offset, 0.0)
     lower_b, upper_b = [-math.inf] * 3, [math.inf] * 3
     if upper:
         upper_b[axis] = float(start[axis] + offset)
