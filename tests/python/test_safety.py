@@ -151,3 +151,13 @@ def test_property_hostile_inputs(stream, law):
         if faulted:
             assert status == mpic.ControllerStatus.fault  # latched
         faulted = status == mpic.ControllerStatus.fault
+
+
+def test_a_bound_on_the_rigid_surface_is_held_without_pressing():
+    # The tool rests on the table and the bound is the table's surface: with every step's residual weighed
+    # alike the plan backed away from the bound into the table, pressed to 480 N and ran away.
+    r = _run("task.duration=1.5", "bounds.position_upper=[.inf, .inf, 0.0]")
+    s = r.summary
+    assert s["torque_saturated_cycles"] == 0 and s["fault_cycles"] == 0
+    assert r.log["f_measured"][:, 2].max() < 30.0
+    assert s["max_tcp_speed_mps"] < 0.05
