@@ -333,9 +333,11 @@ unsigned Controller::validateJoints(const Vector6d& q, const Vector6d& qd) {
   for (int i = 0; i < 6 && q_ok; ++i) {
     q_ok = q[i] >= q_lower_[i] - sp.joint_input_margin && q[i] <= q_upper_[i] + sp.joint_input_margin;
     // A step from the prediction that the velocity limit cannot explain. The allowance does not grow while
-    // samples are rejected: an offset that lasts is a fault, not a new position.
-    q_ok = q_ok && std::abs(q[i] - last_q_[i] - (stale_q_ > 0 ? Ts * last_qd_[i] : 0.0)) <=
-                       sp.joint_jump_factor * Ts * qd_max_[i];
+    // samples are rejected: an offset that lasts is a fault, not a new position. Once faulted the prediction
+    // stands still, so a live sensor is followed again from its own previous reading (the hold then uses q for
+    // gravity only).
+    const double expected = faulted() ? raw_q_[i] : last_q_[i] + (stale_q_ > 0 ? Ts * last_qd_[i] : 0.0);
+    q_ok = q_ok && std::abs(q[i] - expected) <= sp.joint_jump_factor * Ts * qd_max_[i];
   }
   bool qd_ok = qd.allFinite();
   for (int i = 0; i < 6 && qd_ok; ++i) qd_ok = std::abs(qd[i]) <= sp.joint_velocity_factor * qd_max_[i];
@@ -543,7 +545,7 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
   if (stopping) {
     // Controlled stop: brake the command within the acceleration limit (force and reference ignored), hold it.
     if (mpic_) {
-      mpic_->brake(mpic_out_);
+      out.mpic_status = mpic_->brake(mpic_out_);
       out.cartesian = mpic_out_.command;
       out.mpic_info = mpic_out_.info;
     } else {
@@ -551,8 +553,8 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
       ic_->correct(last_command_.p, last_command_.v);
       ic_->brake(constraints_.acceleration_limit, out.cartesian);
       out.mpic_info = SolverInfo{};
+      out.mpic_status = Status::Solved;
     }
-    out.mpic_status = Status::Solved;
     out.joint = joint_map_->update(out.cartesian.p, out.cartesian.v, fault_R_, Eigen::Vector3d::Zero(),
                                    Eigen::Vector3d::Zero());
     holdTorque(out);

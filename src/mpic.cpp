@@ -42,6 +42,7 @@ Mpic::Mpic(const MpicParameters& params)
   last_vd_.setZero(3, params_.Np);
   last_ad_.setZero(3, params_.Np);
   plan_u_.setZero(3, params_.Np);
+  brake_in_ = MpicInput(params_.Np);
 }
 
 Mpic::~Mpic() = default;
@@ -247,13 +248,17 @@ void Mpic::correct(const Eigen::Vector3d& p_c, const Eigen::Vector3d& v_c) {
   plan_valid_steps_ = 0;
 }
 
-void Mpic::brake(MpicOutput& out) {
-  out.info = SolverInfo{};
-  model_.brake(state_, brake_accel_);
-  plan_valid_steps_ = 0;
-  out.command = state_;
-  out.info.command_excess = params_.constraints.excess(state_.p, state_.v);
-  out.status = Status::Solved;
+Status Mpic::brake(MpicOutput& out) {
+  MpicInput& in = brake_in_;
+  in.f_ext.setZero();
+  CartesianCommand x = state_;
+  for (int k = 0; k < params_.Np; ++k) {
+    in.p_d.col(k) = x.p;
+    in.v_d.col(k) = x.v;
+    in.a_d.col(k) = model_.brakingInput(x.v, brake_accel_);
+    model_.integrate(x.p, x.v, in.a_d.col(k));
+  }
+  return update(in, out);
 }
 
 void Mpic::fillLinearTerms() {

@@ -69,9 +69,10 @@ class Mpic {
   /// Replaces the commanded state by one the arm can follow (the joint layer's feedback): the next cycle
   /// plans from it, so nothing winds up. Real-time safe.
   void correct(const Eigen::Vector3d& p_c, const Eigen::Vector3d& v_c);
-  /// One cycle of the controlled stop: decelerate along −v_c within the acceleration limit, ignoring force and
-  /// reference; at rest the command holds. Real-time safe.
-  void brake(MpicOutput& out);
+  /// One cycle of the controlled stop: the MPIC with no force and, as reference, braking along −v_c at the
+  /// acceleration limit; so it brakes that hard where the bounds allow, and never across one. At rest it holds.
+  /// Real-time safe.
+  Status brake(MpicOutput& out);
 
   const MpicParameters& parameters() const { return params_; }
   const ImpedanceModel& model() const { return model_; }
@@ -130,6 +131,7 @@ class Mpic {
   int plan_valid_steps_ = 0;
 
   std::unique_ptr<QpSolver> hard_, soft_;
+  MpicInput brake_in_;  // the stop's reference, sized once
 
   CartesianCommand state_;
   Eigen::Vector3d last_f_;
