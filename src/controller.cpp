@@ -51,8 +51,12 @@ void SafetyParameters::validate(const std::string& prefix) const {
     fail(prefix + ".fault_time", fault_time, "must be finite and > 0 [s]");
   if (!(max_tracking_error > 0.0))
     fail(prefix + ".max_tracking_error", max_tracking_error, "must be > 0 [m] (inf = off)");
-  if (!(std::isfinite(hold_bandwidth) && hold_bandwidth > 0.0))
-    fail(prefix + ".hold_bandwidth", hold_bandwidth, "must be finite and > 0 [rad/s]");
+  if (!(std::isfinite(hold_damping) && hold_damping > 0.0))
+    fail(prefix + ".hold_damping", hold_damping, "must be finite and > 0 [rad/s]");
+  if (!(std::isfinite(hold_stiffness) && hold_stiffness >= 0.0))
+    fail(prefix + ".hold_stiffness", hold_stiffness, "must be finite and >= 0 [rad/s]");
+  if (!(std::isfinite(hold_error_limit) && hold_error_limit >= 0.0))
+    fail(prefix + ".hold_error_limit", hold_error_limit, "must be finite and >= 0 [rad]");
 }
 
 void ControllerParameters::validate() const {
@@ -62,8 +66,8 @@ void ControllerParameters::validate() const {
   computed_torque.validate("computed_torque");
   wrench.validate("wrench");
   safety.validate("safety");
-  if (mpic.impedance.Ts * safety.hold_bandwidth >= 1.0)
-    fail("safety.hold_bandwidth", safety.hold_bandwidth, "must be < 1 / Ts (a discrete PD stays stable) [rad/s]");
+  if (mpic.impedance.Ts * safety.hold_damping >= 0.5)
+    fail("safety.hold_damping", safety.hold_damping, "must be < 0.5 / Ts (discrete damping 2 ωd Ts < 1) [rad/s]");
   if (torque_limit.size() != 0 && torque_limit.size() != 6)
     fail("torque_limit", static_cast<double>(torque_limit.size()), "must have 6 entries or none (URDF limits)");
   detail::requirePositive("torque_limit", torque_limit, "[N m]");
@@ -340,7 +344,8 @@ unsigned Controller::validateJoints(const Vector6d& q, const Vector6d& qd) {
     q_ok = q_ok && std::abs(q[i] - expected) <= sp.joint_jump_factor * Ts * qd_max_[i];
   }
   bool qd_ok = qd.allFinite();
-  for (int i = 0; i < 6 && qd_ok; ++i) qd_ok = std::abs(qd[i]) <= sp.joint_velocity_factor * qd_max_[i];
+  // Once faulted, an over-speed arm is what the hold's damping must act on: a finite live q̇ is taken as it is.
+  for (int i = 0; i < 6 && qd_ok; ++i) qd_ok = faulted() || std::abs(qd[i]) <= sp.joint_velocity_factor * qd_max_[i];
   // A frozen sensor repeats itself to the bit, velocity included (an all-zero q̇ is an idealised caller at rest).
   if (q == raw_q_ && qd == raw_qd_ && qd.cwiseAbs().maxCoeff() > 0.0) {
     flags |= kInputFrozen;
@@ -411,14 +416,18 @@ void Controller::pullCommand(CartesianCommand& current, const Eigen::Vector3d& p
 }
 
 void Controller::holdTorque(ControllerOutput& out) {
-  // Category-2-like stop: gravity compensation plus joint damping, and a soft PD on the braked, then held,
-  // joint command while the joint readings are trusted. When they are the fault, no position stiffness acts on
-  // them (a wrong q must not whip the arm): gravity at the last trusted q and damping on a live q̇ only.
-  const double wh = params_.safety.hold_bandwidth;
+  // Category-2-like stop, passive: gravity compensation and joint damping on a live q̇, and a weak spring with a
+  // capped error toward the braked, then held, joint command while the joint readings are trusted (a wrong q
+  // must not pull the arm anywhere). Damping cannot add energy: under a push the arm yields and stops, and it
+  // comes back slowly when the push ends.
+  const SafetyParameters& sp = params_.safety;
   const bool joints_bad = fault_ == FaultReason::JointPosition || fault_ == FaultReason::JointVelocity;
   const Vector6d qd = stale_qd_ > 0 ? Vector6d::Zero() : last_qd_;
-  Vector6d eta = -2.0 * wh * qd;
-  if (!joints_bad) eta += wh * wh * (out.joint.q - last_q_);
+  Vector6d eta = -2.0 * sp.hold_damping * qd;
+  if (!joints_bad) {
+    const Vector6d e = (out.joint.q - last_q_).cwiseMax(-sp.hold_error_limit).cwiseMin(sp.hold_error_limit);
+    eta += sp.hold_stiffness * sp.hold_stiffness * e;
+  }
   if (!eta.allFinite()) eta.setZero();
   out.tracker.tau_unsaturated = model_->massMatrix(last_q_) * eta + model_->gravity(last_q_);
   out.tracker.saturated = detail::saturate(out.tracker.tau_unsaturated, limit_, out.tracker.tau);

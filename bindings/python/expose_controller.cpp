@@ -147,7 +147,9 @@ void exposeController(nb::module_& m) {
       .def_rw("joint_velocity_factor", &SafetyParameters::joint_velocity_factor, "|q̇| > factor q̇_max rejected [-]")
       .def_rw("fault_time", &SafetyParameters::fault_time, "rejected this long in a row: fault [s]")
       .def_rw("max_tracking_error", &SafetyParameters::max_tracking_error, "command pulled toward the TCP [m]")
-      .def_rw("hold_bandwidth", &SafetyParameters::hold_bandwidth, "fault hold PD bandwidth [rad/s]")
+      .def_rw("hold_damping", &SafetyParameters::hold_damping, "fault hold: joint damping 2 ωd M [rad/s]")
+      .def_rw("hold_stiffness", &SafetyParameters::hold_stiffness, "fault hold: joint stiffness ωk² M [rad/s]")
+      .def_rw("hold_error_limit", &SafetyParameters::hold_error_limit, "fault hold: spring error cap [rad]")
       .def("validate", &SafetyParameters::validate, "prefix"_a = "safety");
 
   nb::class_<ControllerParameters>(m, "ControllerParameters", "Everything a Controller is configured from.")

@@ -56,7 +56,11 @@ struct SafetyParameters {
   double joint_velocity_factor = 2.0;   //!< a measured |q̇| above factor · q̇_max is rejected [-]
   double fault_time = 0.02;             //!< one input rejected this long without a break latches a fault [s]
   double max_tracking_error = 0.01;     //!< the command is pulled toward the TCP when it leads it by more [m]
-  double hold_bandwidth = 30.0;         //!< fault hold: τ = Ĝ + M̂ (ωh² (q_c − q) − 2 ωh q̇) [rad/s]
+  // Fault hold, passive: τ = Ĝ + M̂ (ωk² sat(q_c − q, e_max) − 2 ωd q̇). Damping stops the arm; the spring only keeps
+  // it from drifting and, capped, never springs it back hard after a push.
+  double hold_damping = 40.0;     //!< ωd: joint damping 2 ωd M̂ [rad/s]
+  double hold_stiffness = 5.0;    //!< ωk: joint stiffness ωk² M̂ toward the held q_c [rad/s]
+  double hold_error_limit = 0.1;  //!< e_max: the spring's error cap per joint [rad]
   void validate(const std::string& prefix = "safety") const;
 };
 

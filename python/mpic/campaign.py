@@ -88,23 +88,24 @@ def _overrides(draw: dict) -> list[str]:
     return [f"{k}={json.dumps(v).replace('Infinity', '.inf')}" for k, v in draw.items()]
 
 
-def run_episode(base: str, i: int, seed: int, duration: float) -> dict:
-    """One episode: its drawn parameters, its summary and the invariants, as one flat row."""
+def run_episode(base: str, i: int, seed: int, duration: float, overrides: tuple[str, ...] = ()) -> dict:
+    """One episode: its drawn parameters, its summary and the invariants, as one flat row. `overrides`
+    (dotted `key=value`, as `--set`) apply to every episode before the draw."""
     from mpic.sim.runner import run
 
     wall = time.perf_counter()
     draw = draw_episode(base, i, seed, duration)
     row: dict = {"episode": i, "seed": seed}
     pushes, faults = draw["human"], draw["faults"]
-    row["push_max_n"] = push_max(pushes)
     row["pushes"] = json.dumps(pushes)
     row["bound"] = json.dumps({"lower": draw["bounds.position_lower"], "upper": draw["bounds.position_upper"]})
     row["tool_mass_kg"] = draw["plant.tool.mass"]
     row["fault"] = json.dumps(faults[0]) if faults else ""
     try:
-        scenario = load_scenario(base, overrides=_overrides(draw))
+        scenario = load_scenario(base, overrides=list(overrides) + _overrides(draw))
         result = run(scenario, "mpic")
         log, s = result.log, result.summary
+        row["push_max_n"] = float(np.linalg.norm(log["f_human"], axis=1).max())  # pushes may overlap: their sum
         row.update({k: v for k, v in s.items() if not isinstance(v, dict)})
         row.update(_invariants(log, s, pushes, faults, scenario))
         row["error"] = ""
@@ -119,7 +120,7 @@ def _invariants(log: dict, s: dict, pushes: list, faults: list, scenario) -> dic
     v = np.linalg.norm(log["v"], axis=1)
     pushing = np.linalg.norm(log["f_human"], axis=1) > 0
     saturated_in_push = bool((log["saturated"][pushing] > 0).any()) if pushing.any() else False
-    resisted = push_max(pushes) <= PUSH_RESISTED_N and not saturated_in_push
+    resisted = float(np.linalg.norm(log["f_human"], axis=1).max()) <= PUSH_RESISTED_N and not saturated_in_push
     push_end = max((p["start"] + p["duration"] for p in pushes), default=0.0)
     after = t >= push_end + RECOVERY_S
     out = {
@@ -145,9 +146,6 @@ def _invariants(log: dict, s: dict, pushes: list, faults: list, scenario) -> dic
     return out
 
 
-def push_max(pushes: list) -> float:
-    """The largest peak force of a list of pushes [N]."""
-    return max((float(np.linalg.norm(p["force"])) for p in pushes), default=0.0)
 
 
 INVARIANTS = ("ok_command_excess", "ok_command_speed", "ok_tcp_speed", "ok_joints", "ok_finite_torque",
@@ -178,7 +176,7 @@ def summarise(rows: list[dict]) -> dict:
 
 
 def campaign(base: str, episodes: int, out: Path, seed: int = 0, workers: int | None = None,
-             duration: float = 4.0, progress=None) -> dict:
+             duration: float = 4.0, progress=None, overrides: tuple[str, ...] = ()) -> dict:
     """Runs the episodes (in `workers` processes; 1 = in this process), writes episodes.csv and summary.json."""
     out.mkdir(parents=True, exist_ok=True)
     workers = workers or os.cpu_count() or 1
@@ -186,18 +184,19 @@ def campaign(base: str, episodes: int, out: Path, seed: int = 0, workers: int | 
     wall = time.perf_counter()
     if workers == 1:
         for i in range(episodes):
-            rows.append(run_episode(base, i, seed, duration))
+            rows.append(run_episode(base, i, seed, duration, overrides))
             if progress:
                 progress(len(rows), episodes)
     else:
         with ProcessPoolExecutor(workers) as pool:
             for row in pool.map(run_episode, [base] * episodes, range(episodes), [seed] * episodes,
-                                [duration] * episodes, chunksize=4):
+                                [duration] * episodes, [tuple(overrides)] * episodes, chunksize=4):
                 rows.append(row)
                 if progress:
                     progress(len(rows), episodes)
     summary = summarise(rows)
-    summary.update({"scenario": base, "seed": seed, "duration_s": duration, "workers": workers,
+    summary.update({"scenario": base, "seed": seed, "duration_s": duration, "overrides": list(overrides),
+                    "workers": workers,
                     "wall_time_s": time.perf_counter() - wall})
     keys: list[str] = []
     for r in rows:

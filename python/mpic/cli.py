@@ -104,6 +104,7 @@ def campaign(
     seed: int = typer.Option(0, "--seed", help="campaign seed: episode i is drawn from (seed, i)"),
     workers: int = typer.Option(0, "--workers", help="processes; 0 = all cores, 1 = in this process"),
     duration: float = typer.Option(4.0, "--duration", help="simulated seconds per episode"),
+    set_: list[str] = typer.Option([], "--set", help="dotted.key=value for every episode, repeatable"),  # noqa: B008
 ) -> None:
     """Randomized episodes (pushes 0-150 N, bounds anywhere incl. the start outside, tool-mass error, sensor
     faults); one row per episode and the safety invariants, measured on the arm."""
@@ -118,14 +119,14 @@ def campaign(
             raise MpicError(f"--workers {workers}: must be >= 0 (0 = all cores)")
         if not (duration > 1.0):
             raise MpicError(f"--duration {duration}: must be > 1 [s]")
-        load_scenario(scenario)
+        load_scenario(scenario, overrides=set_)
     except MpicError as e:
         console.print(f"[red]error:[/red] {e}")
         raise typer.Exit(2) from None
     with _progress() as bar:
         task = bar.add_task(f"campaign {scenario}", total=episodes)
         summary = go(scenario, episodes, out, seed, workers or None, duration,
-                     progress=lambda k, n: bar.update(task, completed=k))
+                     progress=lambda k, n: bar.update(task, completed=k), overrides=tuple(set_))
     table = Table("invariant", "passed", "failed")
     for name in INVARIANTS:
         table.add_row(name, str(summary[name]["passed"]), str(summary[name]["failed"]))
