@@ -150,6 +150,12 @@ READING = """\
   winds up beyond the bound and the clipped velocity contradicts the clipped position: when a push into
   the bound is released the arm lurches back (visible in the HRI run), and the command leaves the bound
   only once the wound-up state has returned. The MPIC plans the approach, so neither happens.
+- **Safety limits on** (README, "What mpic guarantees"): commanded speed ≤ 0.25 m/s and acceleration
+  ≤ 10 m/s², the reach sphere and the joint limits never bind in these slow runs. The one change the paper's
+  numbers feel is `residual_decay` = 0.95: with the paper's equal weights over the horizon a push into a bound
+  makes the plan back away from it (0.45 mm under the 20 N push), so the command now rests on the bound and
+  the TCP's excess over it is the arm's own tracking error (up to a few tenths of a millimetre, most at the
+  simulation's 10 ms period).
 - **Tracking error.** The paper does not say against which reference its 0.14 / 0.34 mm are measured
   (spec §9); we give both. Our error against the command p_c (what the ADRC is asked to follow) is a few
   hundredths of a millimetre; against the reference p_d it adds what the impedance itself yields to the
@@ -184,7 +190,10 @@ READING = """\
 """
 
 
-PAPER_TD = ["controller.adrc.td_velocity_feedforward=false", "controller.adrc.acceleration_feedforward=false"]
+# The paper's TD and law as printed; the command is not pulled toward the lagging arm (safety.max_tracking_error),
+# since that pull would hide the very lag these runs show.
+PAPER_TD = ["controller.adrc.td_velocity_feedforward=false", "controller.adrc.acceleration_feedforward=false",
+            "controller.safety.max_tracking_error=.inf"]
 
 
 def reproduce(out: Path, quick: bool = False, progress=None, names: list[str] | None = None) -> Path:
