@@ -22,7 +22,9 @@ struct RobotModel::Impl {
   std::string urdf_path;
   std::string tool_frame;
   pinocchio::Model model;
-  pinocchio::Data data;
+  // Pinocchio's workspace, built in place from the model and never copied: copying a Data copies Eigen
+  // decompositions that were never computed (undefined behaviour UBSan reports).
+  std::unique_ptr<pinocchio::Data> data;
   pinocchio::FrameIndex tool_id = 0;    // the TCP: the URDF frame, or a frame added by setToolOffset
   pinocchio::FrameIndex flange_id = 0;  // the URDF's tool frame
   Eigen::Vector3d offset_p = Eigen::Vector3d::Zero();
@@ -54,11 +56,29 @@ struct RobotModel::Impl {
     }
     tool_id = model.getFrameId(frame);
     flange_id = tool_id;
-    data = pinocchio::Data(model);
+    data = std::make_unique<pinocchio::Data>(model);
     qx.setZero(kDof);
     vx.setZero(kDof);
     tx.setZero(kDof);
   }
+  /// A copy of the model with a fresh workspace (the outputs are ours, the workspace holds nothing to keep).
+  Impl(const Impl& o)
+      : urdf_path(o.urdf_path),
+        tool_frame(o.tool_frame),
+        model(o.model),
+        data(std::make_unique<pinocchio::Data>(o.model)),
+        tool_id(o.tool_id),
+        flange_id(o.flange_id),
+        offset_p(o.offset_p),
+        offset_R(o.offset_R),
+        M(o.M),
+        J(o.J),
+        nle(o.nle),
+        g(o.g),
+        qdd(o.qdd),
+        qx(o.qx),
+        vx(o.vx),
+        tx(o.tx) {}
 };
 
 RobotModel::RobotModel(const std::string& urdf_path, const std::string& tool_frame)
@@ -94,7 +114,7 @@ void RobotModel::addToolPayload(double mass, const Eigen::Vector3d& com) {
   const pinocchio::SE3 placement = frame.placement * pinocchio::SE3(Eigen::Matrix3d::Identity(), com);
   const pinocchio::Inertia point(mass, placement.translation(), Eigen::Matrix3d::Zero());
   m.inertias[frame.parentJoint] += point;
-  impl_->data = pinocchio::Data(m);
+  impl_->data = std::make_unique<pinocchio::Data>(m);
 }
 
 void RobotModel::setToolOffset(const Eigen::Vector3d& position, const Eigen::Matrix3d& rotation) {
@@ -115,7 +135,7 @@ void RobotModel::setToolOffset(const Eigen::Vector3d& position, const Eigen::Mat
   }
   s.offset_p = position;
   s.offset_R = rotation;
-  s.data = pinocchio::Data(s.model);
+  s.data = std::make_unique<pinocchio::Data>(s.model);
 }
 
 const Eigen::Vector3d& RobotModel::toolOffsetPosition() const {
@@ -129,11 +149,11 @@ void RobotModel::kinematics(const Vector6d& q, Eigen::Vector3d& position, Eigen:
                             Matrix6d& jacobian) {
   auto& s = *impl_;
   s.qx = q;
-  pinocchio::computeJointJacobians(s.model, s.data, s.qx);
-  pinocchio::updateFramePlacements(s.model, s.data);
+  pinocchio::computeJointJacobians(s.model, *s.data, s.qx);
+  pinocchio::updateFramePlacements(s.model, *s.data);
   jacobian.setZero();
-  pinocchio::getFrameJacobian(s.model, s.data, s.tool_id, pinocchio::LOCAL_WORLD_ALIGNED, jacobian);
-  const auto& placement = s.data.oMf[s.tool_id];
+  pinocchio::getFrameJacobian(s.model, *s.data, s.tool_id, pinocchio::LOCAL_WORLD_ALIGNED, jacobian);
+  const auto& placement = s.data->oMf[s.tool_id];
   position = placement.translation();
   rotation = placement.rotation();
 }
@@ -141,8 +161,8 @@ void RobotModel::kinematics(const Vector6d& q, Eigen::Vector3d& position, Eigen:
 const Matrix6d& RobotModel::massMatrix(const Vector6d& q) {
   auto& s = *impl_;
   s.qx = q;
-  pinocchio::crba(s.model, s.data, s.qx);
-  s.M = s.data.M.selfadjointView<Eigen::Upper>();
+  pinocchio::crba(s.model, *s.data, s.qx);
+  s.M = s.data->M.selfadjointView<Eigen::Upper>();
   return s.M;
 }
 
@@ -150,32 +170,32 @@ const Vector6d& RobotModel::nonlinearEffects(const Vector6d& q, const Vector6d& 
   auto& s = *impl_;
   s.qx = q;
   s.vx = v;
-  s.nle = pinocchio::nonLinearEffects(s.model, s.data, s.qx, s.vx);
+  s.nle = pinocchio::nonLinearEffects(s.model, *s.data, s.qx, s.vx);
   return s.nle;
 }
 
 const Vector6d& RobotModel::gravity(const Vector6d& q) {
   auto& s = *impl_;
   s.qx = q;
-  s.g = pinocchio::computeGeneralizedGravity(s.model, s.data, s.qx);
+  s.g = pinocchio::computeGeneralizedGravity(s.model, *s.data, s.qx);
   return s.g;
 }
 
 const Matrix6d& RobotModel::jacobian(const Vector6d& q) {
   auto& s = *impl_;
   s.qx = q;
-  pinocchio::computeJointJacobians(s.model, s.data, s.qx);
-  pinocchio::updateFramePlacements(s.model, s.data);
+  pinocchio::computeJointJacobians(s.model, *s.data, s.qx);
+  pinocchio::updateFramePlacements(s.model, *s.data);
   s.J.setZero();  // getFrameJacobian only writes the columns of the supporting joints
-  pinocchio::getFrameJacobian(s.model, s.data, s.tool_id, pinocchio::LOCAL_WORLD_ALIGNED, s.J);
+  pinocchio::getFrameJacobian(s.model, *s.data, s.tool_id, pinocchio::LOCAL_WORLD_ALIGNED, s.J);
   return s.J;
 }
 
 void RobotModel::forwardKinematics(const Vector6d& q, Eigen::Vector3d& position, Eigen::Matrix3d& rotation) {
   auto& s = *impl_;
   s.qx = q;
-  pinocchio::framesForwardKinematics(s.model, s.data, s.qx);
-  const auto& placement = s.data.oMf[s.tool_id];
+  pinocchio::framesForwardKinematics(s.model, *s.data, s.qx);
+  const auto& placement = s.data->oMf[s.tool_id];
   position = placement.translation();
   rotation = placement.rotation();
 }
@@ -185,7 +205,7 @@ const Vector6d& RobotModel::forwardDynamics(const Vector6d& q, const Vector6d& v
   s.qx = q;
   s.vx = v;
   s.tx = tau;
-  s.qdd = pinocchio::aba(s.model, s.data, s.qx, s.vx, s.tx);
+  s.qdd = pinocchio::aba(s.model, *s.data, s.qx, s.vx, s.tx);
   return s.qdd;
 }
 
@@ -196,13 +216,13 @@ namespace mpic {
 void RobotModel::reachSphere(Eigen::Vector3d& center, double& radius) {
   auto& s = *impl_;
   const Eigen::VectorXd q0 = Eigen::VectorXd::Zero(kDof);
-  pinocchio::computeJointJacobians(s.model, s.data, q0);
-  pinocchio::updateFramePlacements(s.model, s.data);
+  pinocchio::computeJointJacobians(s.model, *s.data, q0);
+  pinocchio::updateFramePlacements(s.model, *s.data);
   Eigen::Matrix<double, 6, Eigen::Dynamic> J2 = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, kDof);
-  pinocchio::getJointJacobian(s.model, s.data, 2, pinocchio::LOCAL_WORLD_ALIGNED, J2);
-  const Eigen::Vector3d a = s.data.oMi[1].translation();
+  pinocchio::getJointJacobian(s.model, *s.data, 2, pinocchio::LOCAL_WORLD_ALIGNED, J2);
+  const Eigen::Vector3d a = s.data->oMi[1].translation();
   Eigen::Vector3d axis = J2.block<3, 1>(3, 0);
-  const Eigen::Vector3d p2 = s.data.oMi[2].translation();
+  const Eigen::Vector3d p2 = s.data->oMi[2].translation();
   center = axis.norm() > 0.5 ? Eigen::Vector3d(a + axis.normalized().dot(p2 - a) * axis.normalized()) : a;
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> unit(0.0, 1.0);

@@ -27,11 +27,15 @@ gtest_discover_tests(mpic_no_malloc_tests DISCOVERY_TIMEOUT 60)
 
 # The same suite against a third build of the core with AddressSanitizer and UndefinedBehaviorSanitizer:
 # any out-of-bounds access, use after free, overflow or misaligned load in the core or the tests aborts.
-option(MPIC_SANITIZE "Build the C++ tests a second time under ASan + UBSan (off: see README)" OFF)
+option(MPIC_SANITIZE "Build the C++ tests a second time under ASan + UBSan" ON)
 if(MPIC_SANITIZE)
   set(MPIC_SAN_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   mpic_add_core(mpic_core_sanitized)
-  target_compile_options(mpic_core_sanitized PUBLIC ${MPIC_SAN_FLAGS} -O1)
+  # Eigen picks its allocator by __SANITIZE_ADDRESS__ (handmade aligned blocks under ASan, plain malloc without);
+  # the wheels' libpinocchio was built without, so a matrix allocated on one side and freed on the other would
+  # be freed wrongly. Pin the scheme the libraries use (glibc x86-64 malloc is 16-byte aligned).
+  target_compile_definitions(mpic_core_sanitized PUBLIC EIGEN_MALLOC_ALREADY_ALIGNED=1)
+  target_compile_options(mpic_core_sanitized PUBLIC ${MPIC_SAN_FLAGS} -O1 -g)
   target_link_options(mpic_core_sanitized PUBLIC ${MPIC_SAN_FLAGS})
   add_executable(mpic_sanitized_tests test_parameters.cpp test_impedance.cpp test_mpic.cpp test_robot_model.cpp
                                       test_joint_map.cpp
@@ -41,5 +45,5 @@ if(MPIC_SANITIZE)
   set_target_properties(mpic_sanitized_tests PROPERTIES BUILD_RPATH "${MPIC_DEP_LIBDIR}")
   # One ctest entry for the whole sanitized suite (the plain build lists the cases one by one).
   add_test(NAME sanitized_suite COMMAND mpic_sanitized_tests)
-  set_tests_properties(sanitized_suite PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0;UBSAN_OPTIONS=print_stacktrace=1")
+  set_tests_properties(sanitized_suite PROPERTIES ENVIRONMENT "UBSAN_OPTIONS=print_stacktrace=1" TIMEOUT 900)
 endif()
