@@ -546,10 +546,12 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
       adrc_->update(tracker_in_, out.tracker);
     else
       ct_->update(tracker_in_, out.tracker);
-    if (out.tracker.tau.allFinite() && out.cartesian.p.allFinite() && out.joint.q.allFinite())
+    if (out.tracker.tau.allFinite() && out.cartesian.p.allFinite() && out.joint.q.allFinite()) {
       out.tau = out.tracker.tau;
-    else
-      fault_ = FaultReason::Internal, fault_R_ = joint_map_->command().R_c;
+    } else {
+      fault_ = FaultReason::Internal;
+      fault_R_ = joint_map_->command().R_c;
+    }
   }
   if (stopping) {
     // Controlled stop: brake the command within the acceleration limit (force and reference ignored), hold it.
