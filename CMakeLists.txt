@@ -34,6 +34,7 @@ find_package(proxsuite REQUIRED)
 
 set(MPIC_CORE_SOURCES_REL
   src/errors.cpp
+  src/fields.cpp
   src/parameters.cpp
   src/robot_model.cpp
   src/impedance.cpp
@@ -41,6 +42,7 @@ set(MPIC_CORE_SOURCES_REL
   src/joint_map.cpp
   src/adrc.cpp
   src/controller.cpp
+  src/log.cpp
   src/qp_qpoases.cpp
   src/qp_eiquadprog.cpp
   src/qp_proxsuite.cpp)

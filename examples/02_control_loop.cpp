@@ -22,7 +22,7 @@ int main(int argc, char** argv) {
   Eigen::Matrix3d R0;
   robot.forwardKinematics(q, p0, R0);
 
-  mpic::ControllerParameters params;  // MPIC + ADRC, paper defaults, Tc = 2 ms
+  mpic::ControllerParameters params;  // MPIC + ADRC, paper defaults, period = 2 ms
   params.mpic.constraints.position_upper.x() = p0.x() + 0.01;
   mpic::Controller controller(robot, params);  // configure: validates, copies the model, allocates
   controller.reset(0.0, q, qd);

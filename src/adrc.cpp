@@ -31,25 +31,17 @@ double fhan(double x1, double x2, double r, double h) {
   return std::abs(a) > d ? -r * sign(a) : -r * a / d;
 }
 
-void AdrcParameters::validate(double Tc, const std::string& prefix) const {
-  detail::requirePositive(prefix + ".r0", r0, "[rad/s²]");
-  if (!(std::isfinite(h0) && h0 > 0.0)) fail(prefix + ".h0", h0, "must be finite and > 0 [s]");
-  if (h0 > 10.0) fail(prefix + ".h0", h0, "must be <= 10 s");
-  detail::requirePositive(prefix + ".omega_o", omega_o, "[rad/s]");
-  detail::requirePositive(prefix + ".omega_c", omega_c, "[rad/s]");
+void AdrcParameters::validatePeriod(double period, const std::string& prefix) const {
   for (int i = 0; i < 6; ++i) {
-    // Euler-discretised error dynamics have the triple eigenvalue 1 − Tc ω0.
-    if (omega_o[i] * Tc >= 2.0)
-      fail(prefix + ".omega_o[" + std::to_string(i) + "]", omega_o[i],
-           "must be < 2 / Tc = " + detail::formatNumber(2.0 / Tc) + " rad/s (discrete observer unstable beyond)");
-    if (omega_c[i] * Tc >= 1.0)
-      fail(prefix + ".omega_c[" + std::to_string(i) + "]", omega_c[i],
-           "must be < 1 / Tc = " + detail::formatNumber(1.0 / Tc) + " rad/s");
+    // Euler-discretised error dynamics have the triple eigenvalue 1 − period ω0.
+    if (omega0[i] * period >= 2.0)
+      fail(detail::join(prefix, "omega0") + "[" + std::to_string(i) + "]", omega0[i],
+           "must be < 2 / period = " + detail::formatNumber(2.0 / period) +
+               " rad/s (discrete observer unstable beyond)");
+    if (omega_c[i] * period >= 1.0)
+      fail(detail::join(prefix, "omega_c") + "[" + std::to_string(i) + "]", omega_c[i],
+           "must be < 1 / period = " + detail::formatNumber(1.0 / period) + " rad/s");
   }
-}
-
-void ComputedTorqueParameters::validate(const std::string& prefix) const {
-  detail::requirePositive(prefix + ".omega_c", omega_c, "[rad/s]");
 }
 
 namespace detail {
@@ -76,8 +68,8 @@ bool saturate(const Vector6d& in, const Vector6d& limit, Vector6d& out) {
 
 // ---- tracking differentiator ---------------------------------------------------------------------------
 
-TrackingDifferentiator::TrackingDifferentiator(const Vector6d& r0, double h0, double Tc, bool velocity_feedforward)
-    : r0_(r0), h0_(h0), Tc_(Tc), ff_(velocity_feedforward) {
+TrackingDifferentiator::TrackingDifferentiator(const Vector6d& r0, double h0, double period, bool velocity_feedforward)
+    : r0_(r0), h0_(h0), period_(period), ff_(velocity_feedforward) {
   reset(Vector6d::Zero(), Vector6d::Zero());
 }
 
@@ -100,12 +92,12 @@ const Vector6d& TrackingDifferentiator::update(const Vector6d& q_c, const Vector
         // Han's TD on the tracking error with q̇_c and its increments fed forward: the error obeys the very
         // double integrator fhan is built for, so a ramp is followed with no lag (spec §7).
         u = fhan(R1_[i] - q_c_prev_[i], R2_[i] - qd_c_prev_[i], r0_[i], h0_);
-        a_ff = (qd_c[i] - qd_c_prev_[i]) / Tc_;
+        a_ff = (qd_c[i] - qd_c_prev_[i]) / period_;
       } else {
         u = fhan(R1_[i] - q_c_prev_[i], R2_[i], r0_[i], h0_);  // Eq. 10 as in the paper
       }
-      R1_[i] += Tc_ * R2_[i];
-      R2_[i] += Tc_ * (u + a_ff);
+      R1_[i] += period_ * R2_[i];
+      R2_[i] += period_ * (u + a_ff);
       acc_[i] = u + a_ff;
     }
   }
@@ -117,10 +109,10 @@ const Vector6d& TrackingDifferentiator::update(const Vector6d& q_c, const Vector
 
 // ---- extended state observer ---------------------------------------------------------------------------
 
-ExtendedStateObserver::ExtendedStateObserver(const Vector6d& omega_o, double Tc) : Tc_(Tc) {
-  b1_ = 3.0 * omega_o;
-  b2_ = 3.0 * omega_o.cwiseProduct(omega_o);
-  b3_ = omega_o.cwiseProduct(omega_o).cwiseProduct(omega_o);
+ExtendedStateObserver::ExtendedStateObserver(const Vector6d& omega0, double period) : period_(period) {
+  b1_ = 3.0 * omega0;
+  b2_ = 3.0 * omega0.cwiseProduct(omega0);
+  b3_ = omega0.cwiseProduct(omega0).cwiseProduct(omega0);
   reset(Vector6d::Zero(), Vector6d::Zero());
 }
 
@@ -132,30 +124,31 @@ void ExtendedStateObserver::reset(const Vector6d& x1, const Vector6d& x2, const 
 
 void ExtendedStateObserver::update(const Vector6d& q, const Vector6d& model_acceleration) {
   const Vector6d eps = x1_ - q;  // Eq. 11
-  const Vector6d x1 = x1_ + Tc_ * (x2_ - b1_.cwiseProduct(eps));
-  const Vector6d x2 = x2_ + Tc_ * (x3_ + model_acceleration - b2_.cwiseProduct(eps));
-  x3_ -= Tc_ * b3_.cwiseProduct(eps);
+  const Vector6d x1 = x1_ + period_ * (x2_ - b1_.cwiseProduct(eps));
+  const Vector6d x2 = x2_ + period_ * (x3_ + model_acceleration - b2_.cwiseProduct(eps));
+  x3_ -= period_ * b3_.cwiseProduct(eps);
   x1_ = x1;
   x2_ = x2;
 }
 
 double ExtendedStateObserver::spectralRadius(int joint) const {
   Eigen::Matrix3d A;
-  A << 1.0 - Tc_ * b1_[joint], Tc_, 0.0, -Tc_ * b2_[joint], 1.0, Tc_, -Tc_ * b3_[joint], 0.0, 1.0;
+  A << 1.0 - period_ * b1_[joint], period_, 0.0, -period_ * b2_[joint], 1.0, period_, -period_ * b3_[joint], 0.0, 1.0;
   return A.eigenvalues().cwiseAbs().maxCoeff();
 }
 
 // ---- ADRC ----------------------------------------------------------------------------------------------
 
-Adrc::Adrc(RobotModel& model, const AdrcParameters& params, double Tc, const Vector6d& torque_limit)
+Adrc::Adrc(RobotModel& model, const AdrcParameters& params, double period, const Vector6d& torque_limit)
     : model_(model),
       params_(params),
-      Tc_(Tc),
+      period_(period),
       limit_(torque_limit),
-      td_(params.r0, params.h0, Tc, params.td_velocity_feedforward),
-      eso_(params.omega_o, Tc) {
-  if (!(std::isfinite(Tc) && Tc > 0.0)) fail("Tc", Tc, "must be finite and > 0 [s]");
-  params_.validate(Tc);
+      td_(params.r0, params.h0, period, params.td_velocity_feedforward),
+      eso_(params.omega0, period) {
+  validatePeriod(period);
+  params_.validate();
+  params_.validatePeriod(period);
   checkLimit(limit_);
   kp_ = params_.omega_c.cwiseProduct(params_.omega_c);
   kd_ = 2.0 * params_.omega_c;
@@ -211,10 +204,10 @@ void Adrc::update(const JointTrackerInput& in, JointTrackerOutput& out) {
 
 // ---- computed torque -----------------------------------------------------------------------------------
 
-ComputedTorque::ComputedTorque(RobotModel& model, const ComputedTorqueParameters& params, double Tc,
+ComputedTorque::ComputedTorque(RobotModel& model, const ComputedTorqueParameters& params, double period,
                                const Vector6d& torque_limit)
-    : model_(model), params_(params), Tc_(Tc), limit_(torque_limit) {
-  if (!(std::isfinite(Tc) && Tc > 0.0)) fail("Tc", Tc, "must be finite and > 0 [s]");
+    : model_(model), params_(params), period_(period), limit_(torque_limit) {
+  validatePeriod(period);
   params_.validate();
   checkLimit(limit_);
   kp_ = params_.omega_c.cwiseProduct(params_.omega_c);
@@ -228,7 +221,7 @@ void ComputedTorque::reset(const Vector6d& /*q*/, const Vector6d& /*qd*/) {
 }
 
 void ComputedTorque::update(const JointTrackerInput& in, JointTrackerOutput& out) {
-  const Vector6d qdd_ref = have_prev_ ? Vector6d((in.qd_c - qd_c_prev_) / Tc_) : Vector6d::Zero();
+  const Vector6d qdd_ref = have_prev_ ? Vector6d((in.qd_c - qd_c_prev_) / period_) : Vector6d::Zero();
   qd_c_prev_ = in.qd_c;
   have_prev_ = true;
   const Vector6d a = qdd_ref + kp_.cwiseProduct(in.q_c - in.q) + kd_.cwiseProduct(in.qd_c - in.qd);  // Eq. 3

@@ -14,116 +14,25 @@ using detail::fail;
 // ---- parameters ----------------------------------------------------------------------------------------
 
 void WrenchParameters::validate(const std::string& prefix) const {
-  if (!(std::isfinite(tool_mass) && tool_mass >= 0.0 && tool_mass < 100.0))
-    fail(prefix + ".tool_mass", tool_mass, "must be in [0, 100) [kg]");
-  for (int i = 0; i < 3; ++i) {
-    if (!std::isfinite(tool_com[i]) || std::abs(tool_com[i]) > 5.0)
-      fail(prefix + ".tool_com[" + std::to_string(i) + "]", tool_com[i], "must be finite, |x| <= 5 [m]");
-    if (!std::isfinite(gravity[i]))
-      fail(prefix + ".gravity[" + std::to_string(i) + "]", gravity[i], "must be finite [m/s²]");
-  }
-  for (int i = 0; i < 6; ++i)
-    if (!std::isfinite(bias[i])) fail(prefix + ".bias[" + std::to_string(i) + "]", bias[i], "must be finite");
-  if (!(std::isfinite(cutoff_frequency) && cutoff_frequency >= 0.0))
-    fail(prefix + ".cutoff_frequency", cutoff_frequency, "must be finite and >= 0 (0 = no filter) [Hz]");
-  if (!(std::isfinite(force_limit) && force_limit > 0.0))
-    fail(prefix + ".force_limit", force_limit, "must be finite and > 0 [N]");
-  if (!(std::isfinite(moment_limit) && moment_limit > 0.0))
-    fail(prefix + ".moment_limit", moment_limit, "must be finite and > 0 [N m]");
-  if (!(force_slew_rate > 0.0)) fail(prefix + ".force_slew_rate", force_slew_rate, "must be > 0 [N/s] (inf = off)");
-  if (!(moment_slew_rate > 0.0))
-    fail(prefix + ".moment_slew_rate", moment_slew_rate, "must be > 0 [N m/s] (inf = off)");
+  validateFields(*this, prefix);
 }
 
 void SafetyParameters::validate(const std::string& prefix) const {
-  if (!std::isfinite(reach_margin)) fail(prefix + ".reach_margin", reach_margin, "must be finite [m] (< 0: off)");
-  if (!(std::isfinite(joint_position_margin) && joint_position_margin >= 0.0))
-    fail(prefix + ".joint_position_margin", joint_position_margin, "must be finite and >= 0 [rad]");
-  if (!(joint_velocity_scale > 0.0 && joint_velocity_scale <= 1.0))
-    fail(prefix + ".joint_velocity_scale", joint_velocity_scale, "must be in (0, 1]");
-  if (!(std::isfinite(joint_input_margin) && joint_input_margin >= 0.0))
-    fail(prefix + ".joint_input_margin", joint_input_margin, "must be finite and >= 0 [rad]");
-  if (!(std::isfinite(joint_jump_factor) && joint_jump_factor >= 1.0))
-    fail(prefix + ".joint_jump_factor", joint_jump_factor, "must be finite and >= 1");
-  if (!(std::isfinite(joint_velocity_factor) && joint_velocity_factor >= 1.0))
-    fail(prefix + ".joint_velocity_factor", joint_velocity_factor, "must be finite and >= 1");
-  if (!(std::isfinite(fault_time) && fault_time > 0.0))
-    fail(prefix + ".fault_time", fault_time, "must be finite and > 0 [s]");
-  if (!(max_tracking_error > 0.0))
-    fail(prefix + ".max_tracking_error", max_tracking_error, "must be > 0 [m] (inf = off)");
-  if (!(std::isfinite(hold_damping) && hold_damping > 0.0))
-    fail(prefix + ".hold_damping", hold_damping, "must be finite and > 0 [rad/s]");
-  if (!(std::isfinite(hold_stiffness) && hold_stiffness >= 0.0))
-    fail(prefix + ".hold_stiffness", hold_stiffness, "must be finite and >= 0 [rad/s]");
-  if (!(std::isfinite(hold_error_limit) && hold_error_limit >= 0.0))
-    fail(prefix + ".hold_error_limit", hold_error_limit, "must be finite and >= 0 [rad]");
+  validateFields(*this, prefix);
 }
 
-void ControllerParameters::validate() const {
-  mpic.validate();
-  joint_map.validate("joint_map");
-  adrc.validate(mpic.impedance.Ts, "adrc");
-  computed_torque.validate("computed_torque");
-  wrench.validate("wrench");
-  safety.validate("safety");
-  if (mpic.impedance.Ts * safety.hold_damping >= 0.5)
-    fail("safety.hold_damping", safety.hold_damping, "must be < 0.5 / Ts (discrete damping 2 ωd Ts < 1) [rad/s]");
+void ControllerParameters::validate(const std::string& prefix) const {
+  using detail::join;
+  validatePeriod(period, join(prefix, "period"));
+  validateFields(*this, prefix);
+  adrc.validatePeriod(period, join(prefix, "adrc"));
+  if (period * safety.hold_damping >= 0.5)
+    fail(join(prefix, "safety.hold_damping"), safety.hold_damping,
+         "must be < 0.5 / period = " + detail::formatNumber(0.5 / period) +
+             " (discrete damping 2 ωd period < 1) [rad/s]");
   if (torque_limit.size() != 0 && torque_limit.size() != 6)
-    fail("torque_limit", static_cast<double>(torque_limit.size()), "must have 6 entries or none (URDF limits)");
-  detail::requirePositive("torque_limit", torque_limit, "[N m]");
-  if (!(std::isfinite(torque_limit_scale) && torque_limit_scale > 0.0 && torque_limit_scale <= 1.0))
-    fail("torque_limit_scale", torque_limit_scale, "must be in (0, 1]");
-}
-
-const char* toString(ControllerStatus s) {
-  switch (s) {
-    case ControllerStatus::Ok: return "ok";
-    case ControllerStatus::TorqueSaturated: return "torque_saturated";
-    case ControllerStatus::NearSingularity: return "near_singularity";
-    case ControllerStatus::Fallback: return "fallback";
-    case ControllerStatus::InvalidInput: return "invalid_input";
-    case ControllerStatus::NotReset: return "not_reset";
-    case ControllerStatus::Recovering: return "recovering";
-    case ControllerStatus::JointLimited: return "joint_limited";
-    case ControllerStatus::Fault: return "fault";
-  }
-  return "unknown";
-}
-
-const char* toString(FaultReason r) {
-  switch (r) {
-    case FaultReason::None: return "none";
-    case FaultReason::JointPosition: return "joint_position";
-    case FaultReason::JointVelocity: return "joint_velocity";
-    case FaultReason::Wrench: return "wrench";
-    case FaultReason::Internal: return "internal";
-  }
-  return "unknown";
-}
-
-const char* toString(CartesianLaw l) {
-  switch (l) {
-    case CartesianLaw::Mpic: return "mpic";
-    case CartesianLaw::Impedance: return "impedance";
-    case CartesianLaw::ClampedImpedance: return "clamped_impedance";
-  }
-  return "unknown";
-}
-
-const char* toString(JointTrackerType t) {
-  return t == JointTrackerType::Adrc ? "adrc" : "computed_torque";
-}
-
-CartesianLaw cartesianLawFromString(const std::string& s) {
-  for (auto l : {CartesianLaw::Mpic, CartesianLaw::Impedance, CartesianLaw::ClampedImpedance})
-    if (s == toString(l)) return l;
-  fail("cartesian_law", "'" + s + "'", "must be one of mpic, impedance, clamped_impedance");
-}
-
-JointTrackerType jointTrackerFromString(const std::string& s) {
-  for (auto t : {JointTrackerType::Adrc, JointTrackerType::ComputedTorque})
-    if (s == toString(t)) return t;
-  fail("joint_tracker", "'" + s + "'", "must be one of adrc, computed_torque");
+    fail(join(prefix, "torque_limit"), static_cast<double>(torque_limit.size()),
+         "must have 6 entries or none (URDF limits)");
 }
 
 ControllerReference::ControllerReference(int Np)
@@ -153,7 +62,7 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
       fail("torque_limit[" + std::to_string(i) + "]", limit[i],
            "must be finite and > 0 [N m] (the URDF gives none for this joint: set torque_limit)");
   limit *= params.torque_limit_scale;
-  const double Tc = params.mpic.impedance.Ts;
+  const double period = params.period;
   const SafetyParameters& sp = params.safety;
   // The MPIC's constraints: the user's, and the reach sphere of the model as an inscribed polytope.
   ConstraintParameters constraints = params.mpic.constraints;
@@ -173,10 +82,10 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
   std::unique_ptr<Mpic> mpic;
   std::unique_ptr<ImpedanceController> ic;
   if (params.cartesian_law == CartesianLaw::Mpic)
-    mpic = std::make_unique<Mpic>(mpic_params);
+    mpic = std::make_unique<Mpic>(mpic_params, period);
   else
-    ic = std::make_unique<ImpedanceController>(params.mpic.impedance);
-  auto joint_map = std::make_unique<JointMap>(*robot, params.joint_map, Tc);
+    ic = std::make_unique<ImpedanceController>(params.mpic.impedance, period);
+  auto joint_map = std::make_unique<JointMap>(*robot, params.joint_map, period);
   const Vector6d q_lo = robot->positionLower(), q_hi = robot->positionUpper();
   Vector6d qd_max = robot->velocityLimit();
   for (int i = 0; i < 6; ++i)
@@ -190,16 +99,16 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
   std::unique_ptr<Adrc> adrc;
   std::unique_ptr<ComputedTorque> ct;
   if (params.joint_tracker == JointTrackerType::Adrc)
-    adrc = std::make_unique<Adrc>(*robot, params.adrc, Tc, limit);
+    adrc = std::make_unique<Adrc>(*robot, params.adrc, period, limit);
   else
-    ct = std::make_unique<ComputedTorque>(*robot, params.computed_torque, Tc, limit);
+    ct = std::make_unique<ComputedTorque>(*robot, params.computed_torque, period, limit);
   // Nothing above threw: commit.
   params_ = params;
   constraints_ = constraints;
   q_lower_ = q_lo;
   q_upper_ = q_hi;
   qd_max_ = qd_max;
-  fault_cycles_ = std::max(1, static_cast<int>(std::ceil(sp.fault_time / Tc - 1e-9)));
+  fault_cycles_ = std::max(1, static_cast<int>(std::ceil(sp.fault_time / period - 1e-9)));
   limit_ = limit;
   adrc_ = std::move(adrc);
   ct_ = std::move(ct);

@@ -4,33 +4,21 @@
 
 namespace mpic {
 
-const char* toString(Status s) {
-  switch (s) {
-    case Status::Solved: return "solved";
-    case Status::SolvedUnconstrained: return "solved_unconstrained";
-    case Status::SolvedSoft: return "solved_soft";
-    case Status::Infeasible: return "infeasible";
-    case Status::MaxIterations: return "max_iterations";
-    case Status::InvalidInput: return "invalid_input";
-    case Status::NotReset: return "not_reset";
-  }
-  return "?";
-}
-
 namespace {
-double betaOf(const ImpedanceParameters& p) {
-  switch (p.discretization) {
-    case Discretization::ZeroOrderHold: return 0.5 * p.Ts * p.Ts;
+double betaOf(Discretization d, double Ts) {
+  switch (d) {
+    case Discretization::ZeroOrderHold: return 0.5 * Ts * Ts;
     case Discretization::ForwardEuler: return 0.0;
-    case Discretization::SemiImplicitEuler: return p.Ts * p.Ts;
+    case Discretization::SemiImplicitEuler: return Ts * Ts;
   }
   return 0.0;
 }
 }  // namespace
 
-ImpedanceModel::ImpedanceModel(const ImpedanceParameters& params) : params_(params) {
+ImpedanceModel::ImpedanceModel(const ImpedanceParameters& params, double period) : params_(params), period_(period) {
   params_.validate();
-  beta_ = betaOf(params_);
+  validatePeriod(period);
+  beta_ = betaOf(params_.discretization, period_);
 }
 
 Eigen::Vector3d ImpedanceModel::acceleration(const Eigen::Vector3d& p_c, const Eigen::Vector3d& v_c,
@@ -43,14 +31,14 @@ Eigen::Vector3d ImpedanceModel::acceleration(const Eigen::Vector3d& p_c, const E
 }
 
 void ImpedanceModel::integrate(Eigen::Vector3d& p, Eigen::Vector3d& v, const Eigen::Vector3d& a) const {
-  p += params_.Ts * v + beta_ * a;
-  v += params_.Ts * a;
+  p += period_ * v + beta_ * a;
+  v += period_ * a;
 }
 
 Eigen::Vector3d ImpedanceModel::brakingInput(const Eigen::Vector3d& v, double max_deceleration) const {
   const double speed = v.norm();
   if (!(speed > 0.0)) return Eigen::Vector3d::Zero();
-  return -std::min(max_deceleration, speed / params_.Ts) / speed * v;
+  return -std::min(max_deceleration, speed / period_) / speed * v;
 }
 
 void ImpedanceModel::brake(CartesianCommand& state, double max_deceleration) const {
@@ -61,14 +49,14 @@ void ImpedanceModel::brake(CartesianCommand& state, double max_deceleration) con
 
 Matrix9d ImpedanceModel::A() const {
   Matrix9d A = Matrix9d::Identity();
-  A.block<3, 3>(0, 3).diagonal().setConstant(params_.Ts);
+  A.block<3, 3>(0, 3).diagonal().setConstant(period_);
   return A;
 }
 
 Matrix93d ImpedanceModel::B() const {
   Matrix93d B = Matrix93d::Zero();
   B.block<3, 3>(0, 0).diagonal().setConstant(beta_);
-  B.block<3, 3>(3, 0).diagonal().setConstant(params_.Ts);
+  B.block<3, 3>(3, 0).diagonal().setConstant(period_);
   return B;
 }
 
@@ -82,7 +70,7 @@ Eigen::Matrix<double, 3, 9> ImpedanceModel::Gamma() const {
   return G;
 }
 
-ImpedanceController::ImpedanceController(const ImpedanceParameters& params) : model_(params) {
+ImpedanceController::ImpedanceController(const ImpedanceParameters& params, double period) : model_(params, period) {
   last_f_.setZero();
   last_pd_.setZero();
   last_vd_.setZero();

@@ -11,22 +11,6 @@ namespace mpic {
 
 using detail::fail;
 
-void OrientationParameters::validate(const std::string& prefix) const {
-  detail::requirePositive(prefix + ".M", M, "[kg m²]");
-  detail::requirePositive(prefix + ".D", D, "[N m s/rad]");
-  detail::requirePositive(prefix + ".K", K, "[N m/rad]");
-}
-
-void JointMapParameters::validate(const std::string& prefix) const {
-  orientation.validate(prefix + ".orientation");
-  if (!(std::isfinite(damping_max) && damping_max >= 0.0 && damping_max <= 1.0))
-    fail(prefix + ".damping_max", damping_max, "must be in [0, 1] [m]");
-  if (!(std::isfinite(manipulability_threshold) && manipulability_threshold >= 0.0))
-    fail(prefix + ".manipulability_threshold", manipulability_threshold, "must be finite and >= 0 [m³]");
-  if (correction_iterations < 0 || correction_iterations > 10)
-    fail(prefix + ".correction_iterations", correction_iterations, "must be in 0…10");
-}
-
 Eigen::Vector3d rotationLog(const Eigen::Matrix3d& R) {
   const Eigen::AngleAxisd aa(R);
   return aa.angle() * aa.axis();
@@ -38,10 +22,10 @@ Eigen::Matrix3d rotationExp(const Eigen::Vector3d& w) {
   return Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
 }
 
-JointMap::JointMap(RobotModel& model, const JointMapParameters& params, double Ts)
-    : model_(model), params_(params), Ts_(Ts) {
+JointMap::JointMap(RobotModel& model, const JointMapParameters& params, double period)
+    : model_(model), params_(params), Ts_(period) {
   params_.validate();
-  if (!(std::isfinite(Ts) && Ts > 0.0)) fail("Ts", Ts, "must be finite and > 0 [s]");
+  validatePeriod(period);
   J_.setZero();
   p_.setZero();
   R_.setIdentity();

@@ -34,8 +34,8 @@ constexpr double kFeasibleTolerance = 1e-9;  // physical excess a solved plan ma
 constexpr double kSoftSlackWeight = 1e-8;    // quadratic slack weight, relative to λmax(R)
 }  // namespace
 
-Mpic::Mpic(const MpicParameters& params)
-    : params_((params.validate(), params)), model_(params.impedance), n_(3 * params.Np), m_(0) {
+Mpic::Mpic(const MpicParameters& params, double period)
+    : params_((params.validate(), params)), model_(params.impedance, period), n_(3 * params.Np), m_(0) {
   buildCondensedProblem();
   last_f_.setZero();
   last_pd_.setZero(3, params_.Np);
@@ -49,7 +49,7 @@ Mpic::~Mpic() = default;
 
 void Mpic::buildCondensedProblem() {
   const int Np = params_.Np;
-  const double Ts = model_.Ts();
+  const double Ts = model_.period();
   const double beta = model_.beta();
   const auto& imp = params_.impedance;
 
@@ -212,7 +212,7 @@ void Mpic::fillSoftBounds() {
     // The braking plan from v_0 meets every acceleration row; velocity rows are widened to admit it.
     Eigen::Vector3d v = state_.v;
     for (int k = 0; k < params_.Np; ++k) {
-      v += model_.Ts() * model_.brakingInput(v, brake_accel_);
+      v += model_.period() * model_.brakingInput(v, brake_accel_);
       pred_v_.col(k) = v;
     }
     for (int r = 0; r < m_; ++r) {
@@ -263,7 +263,7 @@ Status Mpic::brake(MpicOutput& out) {
 
 void Mpic::fillLinearTerms() {
   const auto& imp = params_.impedance;
-  const double Ts = model_.Ts();
+  const double Ts = model_.period();
   const Eigen::Vector3d& p0 = state_.p;
   const Eigen::Vector3d& v0 = state_.v;
   const Eigen::Vector3d& um = state_.a;

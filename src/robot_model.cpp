@@ -55,6 +55,20 @@ struct RobotModel::Impl {
       detail::fail("tool_frame", "'" + frame + "'", "must be a frame of the URDF: one of " + names);
     }
     tool_id = model.getFrameId(frame);
+    // Every joint must move the tool: a joint off the chain to it (a gripper jaw) would be taken for an arm
+    // joint, and the arm would then have fewer than 6 that position the tool.
+    const auto& chain = model.supports[model.frames[tool_id].parentJoint];
+    const int on_chain = static_cast<int>(chain.size()) - 1;  // without the universe
+    if (on_chain != kDof) {
+      std::string off;
+      for (pinocchio::JointIndex j = 1; j < static_cast<pinocchio::JointIndex>(model.njoints); ++j)
+        if (std::find(chain.begin(), chain.end(), j) == chain.end()) off += (off.empty() ? "" : ", ") + model.names[j];
+      detail::fail("urdf_path", "'" + path + "'",
+                   "must have 6 joints on the chain from the base to tool_frame '" + frame + "' (has " +
+                       std::to_string(on_chain) + (off.empty() ? "" : "; not on it: " + off) +
+                       "); fewer than 6 actuated joints cannot hold a pose, and extra joints (a gripper) "
+                       "must be locked in the URDF");
+    }
     flange_id = tool_id;
     data = std::make_unique<pinocchio::Data>(model);
     qx.setZero(kDof);

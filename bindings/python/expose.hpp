@@ -2,6 +2,8 @@
 
 #include <nanobind/nanobind.h>
 
+#include "sequence_casters.hpp"
+
 namespace mpic::python {
 void exposeParameters(nanobind::module_& m);
 void exposeRobotModel(nanobind::module_& m);

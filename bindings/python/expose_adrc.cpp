@@ -3,6 +3,7 @@
 
 #include <mpic/adrc.hpp>
 
+#include "bind_fields.hpp"
 #include "expose.hpp"
 
 namespace nb = nanobind;
@@ -13,21 +14,9 @@ namespace mpic::python {
 void exposeAdrc(nb::module_& m) {
   m.def("fhan", &fhan, "x1"_a, "x2"_a, "r"_a, "h"_a, "Han's time-optimal synthesis function (spec §7)");
 
-  nb::class_<AdrcParameters>(m, "AdrcParameters", "ADRC per joint (Eq. 10-13); defaults: the paper's r0, h0, ω0.")
-      .def(nb::init<>())
-      .def_rw("r0", &AdrcParameters::r0, "TD acceleration bound (6,) [rad/s²]")
-      .def_rw("h0", &AdrcParameters::h0, "TD filter factor [s]")
-      .def_rw("td_velocity_feedforward", &AdrcParameters::td_velocity_feedforward,
-              "TD on the error to (q_c, q̇_c): removes the 2 h0 q̇ lag")
-      .def_rw("omega_o", &AdrcParameters::omega_o, "ESO bandwidth (6,) [rad/s]")
-      .def_rw("omega_c", &AdrcParameters::omega_c, "tracking bandwidth, kp = ωc², kd = 2ωc (6,) [rad/s]")
-      .def_rw("acceleration_feedforward", &AdrcParameters::acceleration_feedforward, "add R̈1 to η")
-      .def("validate", &AdrcParameters::validate, "Tc"_a, "prefix"_a = "adrc");
-
-  nb::class_<ComputedTorqueParameters>(m, "ComputedTorqueParameters", "Computed torque (Eq. 2-3).")
-      .def(nb::init<>())
-      .def_rw("omega_c", &ComputedTorqueParameters::omega_c, "bandwidth (6,) [rad/s]")
-      .def("validate", &ComputedTorqueParameters::validate, "prefix"_a = "computed_torque");
+  bindParameters<AdrcParameters>(m, "AdrcParameters")
+      .def("validate_period", &AdrcParameters::validatePeriod, "period"_a, "prefix"_a = "");
+  bindParameters<ComputedTorqueParameters>(m, "ComputedTorqueParameters");
 
   nb::class_<JointTrackerInput>(m, "JointTrackerInput")
       .def(nb::init<>())
@@ -51,7 +40,8 @@ void exposeAdrc(nb::module_& m) {
       .def_ro("saturated", &JointTrackerOutput::saturated);
 
   nb::class_<TrackingDifferentiator>(m, "TrackingDifferentiator", "Han's TD per joint (Eq. 10).")
-      .def(nb::init<const Vector6d&, double, double, bool>(), "r0"_a, "h0"_a, "Tc"_a, "velocity_feedforward"_a = false)
+      .def(nb::init<const Vector6d&, double, double, bool>(), "r0"_a, "h0"_a, "period"_a,
+           "velocity_feedforward"_a = false)
       .def("reset", &TrackingDifferentiator::reset, "R1"_a, "R2"_a)
       .def(
           "update",
@@ -64,7 +54,7 @@ void exposeAdrc(nb::module_& m) {
       .def_prop_ro("acceleration", [](const TrackingDifferentiator& td) { return Vector6d(td.acceleration()); });
 
   nb::class_<ExtendedStateObserver>(m, "ExtendedStateObserver", "Linear ESO per joint (Eq. 11).")
-      .def(nb::init<const Vector6d&, double>(), "omega_o"_a, "Tc"_a)
+      .def(nb::init<const Vector6d&, double>(), "omega0"_a, "period"_a)
       .def("reset", &ExtendedStateObserver::reset, "x1"_a, "x2"_a, "x3"_a = Vector6d::Zero())
       .def("update", &ExtendedStateObserver::update, "q"_a, "model_acceleration"_a)
       .def("spectral_radius", &ExtendedStateObserver::spectralRadius, "joint"_a)
@@ -73,7 +63,7 @@ void exposeAdrc(nb::module_& m) {
       .def_prop_ro("disturbance", [](const ExtendedStateObserver& e) { return Vector6d(e.disturbance()); });
 
   nb::class_<Adrc>(m, "Adrc", "ADRC per joint on the controller's model (Eq. 10-13).")
-      .def(nb::init<RobotModel&, const AdrcParameters&, double, const Vector6d&>(), "model"_a, "params"_a, "Tc"_a,
+      .def(nb::init<RobotModel&, const AdrcParameters&, double, const Vector6d&>(), "model"_a, "params"_a, "period"_a,
            "torque_limit"_a, nb::keep_alive<1, 2>())
       .def("reset", nb::overload_cast<const Vector6d&, const Vector6d&>(&Adrc::reset), "q"_a, "qd"_a)
       .def("reset", nb::overload_cast<const Vector6d&, const Vector6d&, const Vector6d&>(&Adrc::reset), "q"_a, "qd"_a,
@@ -82,7 +72,7 @@ void exposeAdrc(nb::module_& m) {
 
   nb::class_<ComputedTorque>(m, "ComputedTorque", "Computed-torque baseline (Eq. 2-3).")
       .def(nb::init<RobotModel&, const ComputedTorqueParameters&, double, const Vector6d&>(), "model"_a, "params"_a,
-           "Tc"_a, "torque_limit"_a, nb::keep_alive<1, 2>())
+           "period"_a, "torque_limit"_a, nb::keep_alive<1, 2>())
       .def("reset", &ComputedTorque::reset, "q"_a, "qd"_a)
       .def("update", &ComputedTorque::update, "input"_a, "output"_a);
 }

@@ -18,8 +18,9 @@ void exposeImpedance(nb::module_& m) {
       .def_rw("a", &CartesianCommand::a, "a_c applied last step (3,) [m/s²]");
 
   nb::class_<ImpedanceModel>(m, "ImpedanceModel", "Discrete impedance model x⁺ = A x + B u (Eq. 7).")
-      .def(nb::init<const ImpedanceParameters&>(), "params"_a)
+      .def(nb::init<const ImpedanceParameters&, double>(), "params"_a, "period"_a = kDefaultPeriod)
       .def_prop_ro("parameters", &ImpedanceModel::parameters)
+      .def_prop_ro("period", &ImpedanceModel::period, "the control period [s]")
       .def_prop_ro("beta", &ImpedanceModel::beta, "coefficient of a_c in p⁺ [s²]")
       .def("acceleration", &ImpedanceModel::acceleration, "p_c"_a, "v_c"_a, "f_ext"_a, "p_d"_a, "v_d"_a, "a_d"_a,
            "a_c of Eq. 6 (3,) [m/s²]")
@@ -35,7 +36,7 @@ void exposeImpedance(nb::module_& m) {
       .def("Gamma", &ImpedanceModel::Gamma, "Γ = M⁻¹ [K, D, −I] (3, 9)");
 
   nb::class_<ImpedanceController>(m, "ImpedanceController", "Plain impedance control (Eq. 6), the paper's baseline.")
-      .def(nb::init<const ImpedanceParameters&>(), "params"_a)
+      .def(nb::init<const ImpedanceParameters&, double>(), "params"_a, "period"_a = kDefaultPeriod)
       .def("reset", &ImpedanceController::reset, "p_c"_a, "v_c"_a = Eigen::Vector3d::Zero())
       .def(
           "update",

@@ -4,6 +4,7 @@
 
 #include <mpic/joint_map.hpp>
 
+#include "bind_fields.hpp"
 #include "expose.hpp"
 
 namespace nb = nanobind;
@@ -12,24 +13,8 @@ using namespace nb::literals;
 namespace mpic::python {
 
 void exposeJointMap(nb::module_& m) {
-  nb::class_<OrientationParameters>(m, "OrientationParameters",
-                                    "Rotational impedance M ω̇ + D (ω − ω_d) + K log(R_c R_dᵀ) = m_ext, diagonal.")
-      .def(nb::init<>())
-      .def_rw("M", &OrientationParameters::M, "rotational inertia (3,) [kg m²]")
-      .def_rw("D", &OrientationParameters::D, "rotational damping (3,) [N m s/rad]")
-      .def_rw("K", &OrientationParameters::K, "rotational stiffness (3,) [N m/rad]")
-      .def_rw("compliant", &OrientationParameters::compliant, "false: R_c = R_d, the moment is ignored")
-      .def("validate", &OrientationParameters::validate, "prefix"_a = "joint_map.orientation");
-
-  nb::class_<JointMapParameters>(m, "JointMapParameters", "Cartesian → joint map (Eq. 9) settings.")
-      .def(nb::init<>())
-      .def_rw("orientation", &JointMapParameters::orientation)
-      .def_rw("damping_max", &JointMapParameters::damping_max, "DLS damping at w = 0 [m]")
-      .def_rw("manipulability_threshold", &JointMapParameters::manipulability_threshold,
-              "w = |det J| below which damping starts [m³]")
-      .def_rw("correction_iterations", &JointMapParameters::correction_iterations,
-              "Newton steps of FK(q_c) onto the commanded pose per cycle [-]")
-      .def("validate", &JointMapParameters::validate, "prefix"_a = "joint_map");
+  bindParameters<OrientationParameters>(m, "OrientationParameters");
+  bindParameters<JointMapParameters>(m, "JointMapParameters");
 
   nb::class_<JointMapInfo>(m, "JointMapInfo", "Diagnostics of one joint-map update.")
       .def_ro("manipulability", &JointMapInfo::manipulability, "|det J(q_c)| [m³]")
@@ -52,9 +37,9 @@ void exposeJointMap(nb::module_& m) {
   m.def("rotation_exp", &rotationExp, "w"_a, "SO(3) exp of a rotation vector [rad]");
 
   nb::class_<JointMap>(m, "JointMap",
-                       "Eq. 9 closed on FK(q_c): predict q_c += Ts q̇_c, Newton-correct onto (p_c, R_c), "
+                       "Eq. 9 closed on FK(q_c): predict q_c += period q̇_c, Newton-correct onto (p_c, R_c), "
                        "q̇_c = J⁺ [v_c; ω_c] with damped least squares near singularities.")
-      .def(nb::init<RobotModel&, const JointMapParameters&, double>(), "model"_a, "params"_a, "Ts"_a,
+      .def(nb::init<RobotModel&, const JointMapParameters&, double>(), "model"_a, "params"_a, "period"_a,
            nb::keep_alive<1, 2>())
       .def("set_limits", &JointMap::setLimits, "q_lower"_a, "q_upper"_a, "qd_max"_a)
       .def("reset", &JointMap::reset, "q"_a)

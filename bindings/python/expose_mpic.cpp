@@ -12,7 +12,7 @@ namespace mpic::python {
 
 void exposeMpic(nb::module_& m) {
   nb::class_<MpicInput>(m, "MpicInput", "One cycle's input; column k of each reference is prediction step k.")
-      .def(nb::init<int>(), "Np"_a = 10)
+      .def(nb::init<int>(), "Np"_a = kDefaultHorizon)
       .def_rw("f_ext", &MpicInput::f_ext, "external force, base frame (3,) [N]")
       .def_rw("p_d", &MpicInput::p_d, "reference position (3, Np) [m]")
       .def_rw("v_d", &MpicInput::v_d, "reference velocity (3, Np) [m/s]")
@@ -30,7 +30,7 @@ void exposeMpic(nb::module_& m) {
       .def_ro("residual_norm", &SolverInfo::residual_norm, "‖r‖ of the applied plan [m/s²]");
 
   nb::class_<MpicOutput>(m, "MpicOutput", "Command, status, diagnostics and the predicted plan.")
-      .def(nb::init<int>(), "Np"_a = 10)
+      .def(nb::init<int>(), "Np"_a = kDefaultHorizon)
       .def_ro("command", &MpicOutput::command)
       .def_ro("status", &MpicOutput::status)
       .def_ro("info", &MpicOutput::info)
@@ -41,7 +41,8 @@ void exposeMpic(nb::module_& m) {
   nb::class_<Mpic>(m, "Mpic",
                    "Model predictive impedance controller: condensed QP in Δu over Np steps with hard bounds on "
                    "the predicted command (Wang et al. 2025, Sec. 3).")
-      .def(nb::init<const MpicParameters&>(), "params"_a)
+      .def(nb::init<const MpicParameters&, double>(), "params"_a, "period"_a = kDefaultPeriod)
+      .def_prop_ro("period", &Mpic::period, "the control period [s]")
       .def("reset", &Mpic::reset, "p_c"_a, "v_c"_a = Eigen::Vector3d::Zero(), "a_prev"_a = Eigen::Vector3d::Zero(),
            "start from a commanded state, normally the measured TCP; returns its excess over the bounds (0 inside)")
       .def("update", &Mpic::update, "input"_a, "output"_a, "one real-time cycle into a preallocated output")

@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <string>
 
+#include "mpic/fields.hpp"
 #include "mpic/robot_model.hpp"
 
 namespace mpic {
@@ -19,20 +20,31 @@ double fhan(double x1, double x2, double r, double h);
 /// gets q̇_c fed forward (without it, it lags a ramp by 2 h0 q̇ — 0.2 s of motion with h0 = 0.1, spec §7),
 /// and the TD's acceleration is fed forward in η, so the observer is left with the true disturbance only.
 struct AdrcParameters {
-  Vector6d r0 = Vector6d::Constant(20.0);       //!< TD acceleration bound [rad/s²]
-  double h0 = 0.1;                              //!< TD filter factor (linear-zone time constant) [s]
-  bool td_velocity_feedforward = true;          //!< TD on (R1 − q_c, R2 − q̇_c): removes its 2 h0 q̇ lag [-]
-  Vector6d omega_o = Vector6d::Constant(90.0);  //!< ESO bandwidth ω0: β = 3ω0, 3ω0², ω0³ [rad/s]
-  Vector6d omega_c = Vector6d::Constant(30.0);  //!< tracking bandwidth: kp = ωc², kd = 2 ωc [rad/s]
-  bool acceleration_feedforward = true;         //!< add the TD's R̈1 to η (Eq. 12 has none: false) [-]
-  /// Throws MpicError; `Tc` is checked against the observer's discrete stability (Tc ω0 < 2).
-  void validate(double Tc, const std::string& prefix = "adrc") const;
+#define MPIC_ADRC_FIELDS(F)                                                                                           \
+  F(Vector6d, r0, Vector6d::Constant(20.0), Range::above(0), "rad/s²", "TD acceleration bound")                       \
+  F(double, h0, 0.1, Range::openClosed(0, 10), "s", "TD filter factor (linear-zone time constant)")                   \
+  F(bool, td_velocity_feedforward, true, Range{}, "", "TD on (R1 − q_c, R2 − q̇_c): removes its 2 h0 q̇ lag")           \
+  F(Vector6d, omega0, Vector6d::Constant(90.0), Range::above(0), "rad/s", "ESO bandwidth ω0: β = 3ω0, 3ω0², ω0³")     \
+  F(Vector6d, omega_c, Vector6d::Constant(30.0), Range::above(0), "rad/s", "tracking bandwidth: kp = ωc², kd = 2 ωc") \
+  F(bool, acceleration_feedforward, true, Range{}, "", "add the TD's R̈1 to η (Eq. 12 has none: false)")
+  MPIC_FIELDS(AdrcParameters, MPIC_ADRC_FIELDS)
+  static constexpr const char* kDoc = "ADRC per joint (Eq. 10-13); defaults: the paper's r0, h0, ω0.";
+  void validate(const std::string& prefix = "") const {
+    validateFields(*this, prefix);
+  }
+  /// The observer's and the tracking loop's discrete stability at `period`: period ω0 < 2, period ωc < 1.
+  void validatePeriod(double period, const std::string& prefix = "") const;
 };
 
 /// Computed torque τ = M̂ (q̈_ref + kp e + kd ė) + Ĉ q̇ + Ĝ (Eq. 2-3), the comparison baseline.
 struct ComputedTorqueParameters {
-  Vector6d omega_c = Vector6d::Constant(30.0);  //!< bandwidth: kp = ωc², kd = 2 ωc [rad/s]
-  void validate(const std::string& prefix = "computed_torque") const;
+#define MPIC_COMPUTED_TORQUE_FIELDS(F) \
+  F(Vector6d, omega_c, Vector6d::Constant(30.0), Range::above(0), "rad/s", "bandwidth: kp = ωc², kd = 2 ωc")
+  MPIC_FIELDS(ComputedTorqueParameters, MPIC_COMPUTED_TORQUE_FIELDS)
+  static constexpr const char* kDoc = "Computed torque (Eq. 2-3).";
+  void validate(const std::string& prefix = "") const {
+    validateFields(*this, prefix);
+  }
 };
 
 /// What a joint tracker sees each cycle.
@@ -60,11 +72,11 @@ struct JointTrackerOutput {
 /// Han's tracking differentiator, per joint (Eq. 10).
 class TrackingDifferentiator {
  public:
-  TrackingDifferentiator(const Vector6d& r0, double h0, double Tc, bool velocity_feedforward);
+  TrackingDifferentiator(const Vector6d& r0, double h0, double period, bool velocity_feedforward);
   void reset(const Vector6d& R1, const Vector6d& R2);
   /// One period: advances (R1, R2) to now from the previous sample of q_c (and q̇_c with velocity
   /// feed-forward), then remembers this sample; returns R̈1 over the period. A step in q_c thus shows in
-  /// R1 one period later, and a ramp q_c = v t is followed with the lag 2 h0 v + Tc v without feed-forward.
+  /// R1 one period later, and a ramp q_c = v t is followed with the lag 2 h0 v + period · v without feed-forward.
   const Vector6d& update(const Vector6d& q_c, const Vector6d& qd_c);
   const Vector6d& position() const { return R1_; }
   const Vector6d& velocity() const { return R2_; }
@@ -72,7 +84,7 @@ class TrackingDifferentiator {
 
  private:
   Vector6d r0_;
-  double h0_, Tc_;
+  double h0_, period_;
   bool ff_;
   Vector6d R1_, R2_, acc_, q_c_prev_, qd_c_prev_;
   bool have_prev_ = false;
@@ -81,7 +93,7 @@ class TrackingDifferentiator {
 /// Linear extended state observer per joint (Eq. 11): x̂1 ≈ q, x̂2 ≈ q̇, x̂3 ≈ d (total disturbance).
 class ExtendedStateObserver {
  public:
-  ExtendedStateObserver(const Vector6d& omega_o, double Tc);
+  ExtendedStateObserver(const Vector6d& omega0, double period);
   void reset(const Vector6d& x1, const Vector6d& x2, const Vector6d& x3 = Vector6d::Zero());
   /// One Euler step with the measurement q and the model acceleration f + b τ of the applied τ [rad/s²].
   void update(const Vector6d& q, const Vector6d& model_acceleration);
@@ -93,7 +105,7 @@ class ExtendedStateObserver {
 
  private:
   Vector6d b1_, b2_, b3_;
-  double Tc_;
+  double period_;
   Vector6d x1_, x2_, x3_;
 };
 
@@ -101,7 +113,7 @@ class ExtendedStateObserver {
 class Adrc {
  public:
   /// `model` must outlive the tracker. `torque_limit` [N m] per joint (> 0).
-  Adrc(RobotModel& model, const AdrcParameters& params, double Tc, const Vector6d& torque_limit);
+  Adrc(RobotModel& model, const AdrcParameters& params, double period, const Vector6d& torque_limit);
   /// From the measured state: TD at (q, q̇), ESO at (q, q̇). With `tau_applied` (the torque the arm gets now)
   /// x̂3 is set so the first torque equals it; without, x̂3 = 0 and the first torque is Ĝ + Ĉ q̇ (no bump
   /// for an arm under gravity compensation).
@@ -115,7 +127,7 @@ class Adrc {
  private:
   RobotModel& model_;
   AdrcParameters params_;
-  double Tc_;
+  double period_;
   Vector6d limit_, kp_, kd_;
   TrackingDifferentiator td_;
   ExtendedStateObserver eso_;
@@ -126,14 +138,15 @@ class Adrc {
 /// Computed-torque control (Eq. 2-3) behind the same interface as Adrc; q̈_ref is the difference of q̇_c.
 class ComputedTorque {
  public:
-  ComputedTorque(RobotModel& model, const ComputedTorqueParameters& params, double Tc, const Vector6d& torque_limit);
+  ComputedTorque(RobotModel& model, const ComputedTorqueParameters& params, double period,
+                 const Vector6d& torque_limit);
   void reset(const Vector6d& q, const Vector6d& qd);
   void update(const JointTrackerInput& in, JointTrackerOutput& out);
 
  private:
   RobotModel& model_;
   ComputedTorqueParameters params_;
-  double Tc_;
+  double period_;
   Vector6d limit_, kp_, kd_, qd_c_prev_;
   bool have_prev_ = false;
 };

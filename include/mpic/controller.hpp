@@ -14,69 +14,84 @@
 namespace mpic {
 
 /// How the Cartesian command p_c, v_c is produced from the wrench and the reference.
-enum class CartesianLaw {
-  Mpic,              //!< model predictive impedance control: bounds hold on the command (Sec. 3)
-  Impedance,         //!< plain impedance control (Eq. 6), the paper's baseline; bounds ignored
-  ClampedImpedance,  //!< IC whose output is clipped to the bounds, what one would do without an MPC
-};
+#define MPIC_CARTESIAN_LAW(E)                                                                        \
+  E(Mpic, "mpic", "model predictive impedance control: bounds hold on the command (Sec. 3)")         \
+  E(Impedance, "impedance", "plain impedance control (Eq. 6), the paper's baseline; bounds ignored") \
+  E(ClampedImpedance, "clamped_impedance", "IC whose output is clipped to the bounds, what one would do without an MPC")
+MPIC_ENUM(CartesianLaw, MPIC_CARTESIAN_LAW)
 
-enum class JointTrackerType {
-  Adrc,            //!< TD + ESO + model feed-forward (Sec. 2.3)
-  ComputedTorque,  //!< Eq. 2-3, no observer
-};
+#define MPIC_JOINT_TRACKER(E)                                 \
+  E(Adrc, "adrc", "TD + ESO + model feed-forward (Sec. 2.3)") \
+  E(ComputedTorque, "computed_torque", "Eq. 2-3, no observer")
+MPIC_ENUM(JointTrackerType, MPIC_JOINT_TRACKER)
 
-/// The wrist F/T sensor's input path: bias, tool gravity, frames, filter. The sensor sits at the flange
-/// (the URDF's tool frame); the TCP is the model's tool offset from it.
+/// The wrist F/T sensor's input path: bias, tool gravity, frames, filter, plausibility. The sensor sits at
+/// the flange (the URDF's tool frame); the TCP is the model's tool offset from it. joint_feedforward: the
+/// compliance is the MPIC's, so the tracker should follow q_c stiffly instead of leaving the push to its observer.
 struct WrenchParameters {
-  bool sensor_frame = true;                            //!< wrench arrives in sensor axes (else base, at TCP) [-]
-  double tool_mass = 0.0;                              //!< tool mass the controller believes [kg]
-  Eigen::Vector3d tool_com = Eigen::Vector3d::Zero();  //!< tool centre of mass, sensor frame [m]
-  Vector6d bias = Vector6d::Zero();                    //!< sensor offset subtracted first [N, N m]
-  Eigen::Vector3d gravity{0.0, 0.0, -9.81};            //!< gravity in the base frame [m/s²]
-  double cutoff_frequency = 50.0;                      //!< first-order low-pass on the wrench, 0 = off [Hz]
-  double force_limit = 500.0;                          //!< rated range: |f_i| beyond this is rejected [N]
-  double moment_limit = 50.0;                          //!< rated range: |m_i| beyond this is rejected [N m]
-  double force_slew_rate = 1e5;   //!< |Δf_i| per second beyond this is rejected (200 N per 2 ms) [N/s]
-  double moment_slew_rate = 2e4;  //!< |Δm_i| per second beyond this is rejected (40 N m per 2 ms) [N m/s]
-  /// Feed the measured wrench forward to the joint tracker as the known torque Jᵀ w: the compliance is the
-  /// MPIC's, so the tracker should follow q_c stiffly instead of leaving the push to its observer [-].
-  bool joint_feedforward = true;
-  void validate(const std::string& prefix = "wrench") const;
+#define MPIC_WRENCH_FIELDS(F)                                                                                     \
+  F(bool, sensor_frame, true, Range{}, "", "the wrench arrives in sensor axes (else base axes, at the TCP)")      \
+  F(double, tool_mass, 0.0, Range::closedOpen(0, 100), "kg", "tool mass the controller believes")                 \
+  F(Eigen::Vector3d, tool_com, Eigen::Vector3d::Zero(), Range::closed(-5, 5), "m",                                \
+    "tool centre of mass, sensor frame")                                                                          \
+  F(Vector6d, bias, Vector6d::Zero(), Range::finite(), "N, N m", "sensor offset, subtracted first")               \
+  F(Eigen::Vector3d, gravity, (Eigen::Vector3d(0.0, 0.0, -9.81)), Range::finite(), "m/s²", "gravity, base frame") \
+  F(double, cutoff_frequency, 50.0, Range::atLeast(0), "Hz", "first-order low-pass on the wrench, 0 = off")       \
+  F(double, force_limit, 500.0, Range::above(0), "N", "rated range: |f_i| beyond this is rejected")               \
+  F(double, moment_limit, 50.0, Range::above(0), "N m", "rated range: |m_i| beyond this is rejected")             \
+  F(double, force_slew_rate, 1e5, Range::above(0).orInf(), "N/s",                                                 \
+    "|Δf_i| per second beyond this is rejected (200 N per 2 ms)")                                                 \
+  F(double, moment_slew_rate, 2e4, Range::above(0).orInf(), "N m/s",                                              \
+    "|Δm_i| per second beyond this is rejected (40 N m per 2 ms)")                                                \
+  F(bool, joint_feedforward, true, Range{}, "", "feed the measured wrench forward to the joint tracker as Jᵀ w")
+  MPIC_FIELDS(WrenchParameters, MPIC_WRENCH_FIELDS)
+  static constexpr const char* kDoc = "F/T sensor input path: bias, tool gravity, frames, filter, plausibility.";
+  void validate(const std::string& prefix = "") const;
 };
 
 /// What the arm may safely do beyond the MPIC's own bounds (the speed and acceleration limits live in
-/// mpic.constraints), the model of the joint sensors, and the fault reaction.
+/// mpic.constraints), the model of the joint sensors, and the fault reaction. The fault hold is passive:
+/// τ = Ĝ + M̂ (ωk² sat(q_c − q, e_max) − 2 ωd q̇). Damping stops the arm; the spring only keeps it from
+/// drifting and, capped, never springs it back hard after a push.
 struct SafetyParameters {
-  double reach_margin = 0.05;           //!< p_c stays this far inside the reach sphere of the model; < 0: off [m]
-  double joint_position_margin = 0.05;  //!< q_c stays this far inside the URDF position limits [rad]
-  double joint_velocity_scale = 1.0;    //!< |q̇_c| within this fraction of the URDF velocity limits, (0, 1] [-]
-  double joint_input_margin = 0.1;      //!< a measured q further than this beyond the URDF limits is rejected [rad]
-  double joint_jump_factor = 2.0;       //!< a measured |Δq| above factor · Ts · q̇_max (per cycle since the last
-                                        //!< accepted sample) is rejected [-]
-  double joint_velocity_factor = 2.0;   //!< a measured |q̇| above factor · q̇_max is rejected [-]
-  double fault_time = 0.02;             //!< one input rejected this long without a break latches a fault [s]
-  double max_tracking_error = 0.01;     //!< the command is pulled toward the TCP when it leads it by more [m]
-  // Fault hold, passive: τ = Ĝ + M̂ (ωk² sat(q_c − q, e_max) − 2 ωd q̇). Damping stops the arm; the spring only keeps
-  // it from drifting and, capped, never springs it back hard after a push.
-  double hold_damping = 40.0;     //!< ωd: joint damping 2 ωd M̂ [rad/s]
-  double hold_stiffness = 5.0;    //!< ωk: joint stiffness ωk² M̂ toward the held q_c [rad/s]
-  double hold_error_limit = 0.1;  //!< e_max: the spring's error cap per joint [rad]
-  void validate(const std::string& prefix = "safety") const;
+#define MPIC_SAFETY_FIELDS(F)                                                                                         \
+  F(double, reach_margin, 0.05, Range::finite(), "m", "p_c stays this far inside the model's reach sphere; < 0: off") \
+  F(double, joint_position_margin, 0.05, Range::atLeast(0), "rad", "q_c stays this far inside the URDF limits")       \
+  F(double, joint_velocity_scale, 1.0, Range::openClosed(0, 1), "", "|q̇_c| within this fraction of the URDF limits")  \
+  F(double, joint_input_margin, 0.1, Range::atLeast(0), "rad",                                                        \
+    "a measured q further beyond the URDF limits is rejected")                                                        \
+  F(double, joint_jump_factor, 2.0, Range::atLeast(1), "",                                                            \
+    "a measured |Δq| above factor · period · q̇_max (per cycle since the last accepted sample) is rejected")           \
+  F(double, joint_velocity_factor, 2.0, Range::atLeast(1), "", "a measured |q̇| above factor · q̇_max is rejected")     \
+  F(double, fault_time, 0.02, Range::above(0), "s", "one input rejected this long without a break latches a fault")   \
+  F(double, max_tracking_error, 0.01, Range::above(0).orInf(), "m",                                                   \
+    "the command is pulled toward the TCP when it leads it by more")                                                  \
+  F(double, hold_damping, 40.0, Range::above(0), "rad/s", "fault hold ωd: joint damping 2 ωd M̂")                      \
+  F(double, hold_stiffness, 5.0, Range::atLeast(0), "rad/s",                                                          \
+    "fault hold ωk: joint stiffness ωk² M̂ toward the held q_c")                                                       \
+  F(double, hold_error_limit, 0.1, Range::atLeast(0), "rad", "fault hold e_max: the spring's error cap per joint")
+  MPIC_FIELDS(SafetyParameters, MPIC_SAFETY_FIELDS)
+  static constexpr const char* kDoc = "Limits below the command, the joint-sensor model, the fault reaction.";
+  void validate(const std::string& prefix = "") const;
 };
 
 struct ControllerParameters {
-  MpicParameters mpic;                              //!< impedance, horizon, bounds, solver; mpic.impedance.Ts = Tc
-  CartesianLaw cartesian_law = CartesianLaw::Mpic;  //!< MPIC, IC or clamped IC
-  JointMapParameters joint_map;                     //!< Cartesian → joint (Eq. 9)
-  JointTrackerType joint_tracker = JointTrackerType::Adrc;  //!< ADRC or computed torque
-  AdrcParameters adrc;                                      //!< Eq. 10-13
-  ComputedTorqueParameters computed_torque;                 //!< Eq. 2-3
-  WrenchParameters wrench;                                  //!< sensor input path
-  SafetyParameters safety;                                  //!< limits below the command, sensor model, faults
-  Eigen::VectorXd torque_limit;                             //!< per joint [N m]; empty: the URDF's effort limits
-  double torque_limit_scale = 1.0;                          //!< applied to the limits above, (0, 1] [-]
+#define MPIC_CONTROLLER_FIELDS(F)                                                                               \
+  F(double, period, kDefaultPeriod, Range::openClosed(0, 1), "s", "the control period: every stage runs on it") \
+  F(MpicParameters, mpic, {}, Range{}, "", "impedance, horizon, bounds, solver")                                \
+  F(CartesianLaw, cartesian_law, CartesianLaw::Mpic, Range{}, "", "MPIC, IC or clamped IC")                     \
+  F(JointMapParameters, joint_map, {}, Range{}, "", "Cartesian → joint (Eq. 9)")                                \
+  F(JointTrackerType, joint_tracker, JointTrackerType::Adrc, Range{}, "", "ADRC or computed torque")            \
+  F(AdrcParameters, adrc, {}, Range{}, "", "Eq. 10-13")                                                         \
+  F(ComputedTorqueParameters, computed_torque, {}, Range{}, "", "Eq. 2-3")                                      \
+  F(WrenchParameters, wrench, {}, Range{}, "", "sensor input path")                                             \
+  F(SafetyParameters, safety, {}, Range{}, "", "limits below the command, sensor model, faults")                \
+  F(Eigen::VectorXd, torque_limit, {}, Range::above(0), "N m", "per joint; empty: the URDF's effort limits")    \
+  F(double, torque_limit_scale, 1.0, Range::openClosed(0, 1), "", "applied to the torque limits")
+  MPIC_FIELDS(ControllerParameters, MPIC_CONTROLLER_FIELDS)
+  static constexpr const char* kDoc = "Everything a Controller is configured from.";
   /// Throws MpicError naming the first invalid field.
-  void validate() const;
+  void validate(const std::string& prefix = "") const;
 };
 
 /// Cartesian reference over the MPIC horizon (column k = step k) plus the orientation to hold.
@@ -86,7 +101,7 @@ struct ControllerReference {
   Eigen::Matrix3Xd a_d;                               //!< (3, Np) [m/s²]
   Eigen::Matrix3d R_d = Eigen::Matrix3d::Identity();  //!< tool orientation, base frame
   Eigen::Vector3d w_d = Eigen::Vector3d::Zero();      //!< angular velocity [rad/s]
-  explicit ControllerReference(int Np = 10);
+  explicit ControllerReference(int Np = kDefaultHorizon);
   void holdReference(const Eigen::Vector3d& p, const Eigen::Vector3d& v, const Eigen::Vector3d& a);
 };
 
@@ -102,32 +117,27 @@ enum InputFlag : unsigned {
 };
 
 /// Why the controller latched a fault (ControllerOutput::fault_reason).
-enum class FaultReason {
-  None,
-  JointPosition,  //!< q rejected for safety.fault_time in a row (non-finite, out of range, jump, frozen)
-  JointVelocity,  //!< q̇ rejected for safety.fault_time in a row
-  Wrench,         //!< the wrench rejected for safety.fault_time in a row (non-finite, rated range, slew)
-  Internal,       //!< a stage produced a non-finite value
-};
+#define MPIC_FAULT_REASON(E)                                                                                \
+  E(None, "none", "no fault")                                                                               \
+  E(JointPosition, "joint_position",                                                                        \
+    "q rejected for safety.fault_time in a row (non-finite, out of range, jump, frozen)")                   \
+  E(JointVelocity, "joint_velocity", "q̇ rejected for safety.fault_time in a row")                           \
+  E(Wrench, "wrench", "the wrench rejected for safety.fault_time in a row (non-finite, rated range, slew)") \
+  E(Internal, "internal", "a stage produced a non-finite value")
+MPIC_ENUM(FaultReason, MPIC_FAULT_REASON)
 
-enum class ControllerStatus {
-  Ok,               //!< every stage nominal
-  TorqueSaturated,  //!< the law asked for more than the limit on some joint; limit applied
-  NearSingularity,  //!< DLS damping is on (manipulability below threshold)
-  Fallback,         //!< the MPIC did not solve; its fallback command was used
-  InvalidInput,     //!< an input was rejected and replaced by a prediction (see rejected_inputs)
-  NotReset,         //!< update before configure/reset: zero torque
-  Recovering,       //!< the command is outside its bounds (start outside) and returns within the limits
-  JointLimited,     //!< the joint layer met a joint limit; the command was corrected to what the arm can follow
-  Fault,            //!< latched (see fault_reason): braking to rest, then holding with gravity compensation;
-                    //!< leaves only by reset()
-};
-const char* toString(ControllerStatus s);
-const char* toString(CartesianLaw l);
-const char* toString(JointTrackerType t);
-const char* toString(FaultReason r);
-CartesianLaw cartesianLawFromString(const std::string& s);
-JointTrackerType jointTrackerFromString(const std::string& s);
+#define MPIC_CONTROLLER_STATUS(E)                                                                                \
+  E(Ok, "ok", "every stage nominal")                                                                             \
+  E(TorqueSaturated, "torque_saturated", "the law asked for more than the limit on some joint; limit applied")   \
+  E(NearSingularity, "near_singularity", "DLS damping is on (manipulability below threshold)")                   \
+  E(Fallback, "fallback", "the MPIC did not solve; its fallback command was used")                               \
+  E(InvalidInput, "invalid_input", "an input was rejected and replaced by a prediction (see rejected_inputs)")   \
+  E(NotReset, "not_reset", "update before configure/reset: zero torque")                                         \
+  E(Recovering, "recovering", "the command is outside its bounds (start outside) and returns within the limits") \
+  E(JointLimited, "joint_limited",                                                                               \
+    "the joint layer met a joint limit; the command was corrected to what the arm can follow")                   \
+  E(Fault, "fault", "latched (see fault_reason): braking to rest, then a passive hold; leaves only by reset()")
+MPIC_ENUM(ControllerStatus, MPIC_CONTROLLER_STATUS)
 
 struct ControllerOutput {
   Vector6d tau = Vector6d::Zero();  //!< joint torque to apply, within the limits [N m]
@@ -146,7 +156,7 @@ struct ControllerOutput {
   double update_time_us = 0.0;                             //!< wall time of the whole update [µs]
 };
 
-/// Lifecycle: configure(model, parameters) → reset(measured state) → update(...) every Tc = mpic.impedance.Ts.
+/// Lifecycle: configure(model, parameters) → reset(measured state) → update(...) every parameters.period.
 /// update allocates nothing, never throws, and always returns a finite torque within the limits.
 class Controller {
  public:
@@ -181,7 +191,7 @@ class Controller {
   bool faulted() const { return fault_ != FaultReason::None; }
   FaultReason faultReason() const { return fault_; }
   const Vector6d& torqueLimit() const { return limit_; }
-  double period() const { return params_.mpic.impedance.Ts; }
+  double period() const { return params_.period; }
   int horizon() const { return params_.mpic.Np; }
   RobotModel& model() { return *model_; }
 

@@ -22,10 +22,11 @@ struct CartesianCommand {
 /// Discretization. Per axis p⁺ = p + Ts v + beta u and v⁺ = v + Ts u.
 class ImpedanceModel {
  public:
-  explicit ImpedanceModel(const ImpedanceParameters& params);  // validates, throws MpicError
+  /// Validates (throws MpicError); `period` is the controller's control period [s].
+  explicit ImpedanceModel(const ImpedanceParameters& params, double period = kDefaultPeriod);
 
   const ImpedanceParameters& parameters() const { return params_; }
-  double Ts() const { return params_.Ts; }
+  double period() const { return period_; }
   double beta() const { return beta_; }  //!< coefficient of a_c in p⁺ [s²]
 
   /// a_c = a_d + M⁻¹ (f_ext − D (v_c − v_d) − K (p_c − p_d))   (Eq. 6)
@@ -47,13 +48,14 @@ class ImpedanceModel {
 
  private:
   ImpedanceParameters params_;
+  double period_;
   double beta_;
 };
 
 /// Plain impedance control (Eq. 6): integrates the command with the model's discretization.
 class ImpedanceController {
  public:
-  explicit ImpedanceController(const ImpedanceParameters& params);
+  explicit ImpedanceController(const ImpedanceParameters& params, double period = kDefaultPeriod);
 
   /// Starts from a commanded state, normally the measured TCP (no bump).
   void reset(const Eigen::Vector3d& p_c, const Eigen::Vector3d& v_c = Eigen::Vector3d::Zero());

@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 #include <string>
 
+#include "mpic/fields.hpp"
 #include "mpic/robot_model.hpp"
 
 namespace mpic {
@@ -14,19 +15,30 @@ namespace mpic {
 /// The paper holds the orientation (its MPC is only translational); this gives the held orientation a
 /// stiffness a person can feel and bounds the moment the tool can exert.
 struct OrientationParameters {
-  Eigen::Vector3d M{0.05, 0.05, 0.05};  //!< rotational inertia per axis [kg m²]
-  Eigen::Vector3d D{2.0, 2.0, 2.0};     //!< rotational damping per axis [N m s/rad]
-  Eigen::Vector3d K{20.0, 20.0, 20.0};  //!< rotational stiffness per axis [N m/rad]
-  bool compliant = true;                //!< false: R_c = R_d exactly, the measured moment is ignored [-]
-  void validate(const std::string& prefix = "joint_map.orientation") const;
+#define MPIC_ORIENTATION_FIELDS(F)                                                                                     \
+  F(Eigen::Vector3d, M, (Eigen::Vector3d(0.05, 0.05, 0.05)), Range::above(0), "kg m²", "rotational inertia per axis")  \
+  F(Eigen::Vector3d, D, (Eigen::Vector3d(2.0, 2.0, 2.0)), Range::above(0), "N m s/rad", "rotational damping per axis") \
+  F(Eigen::Vector3d, K, (Eigen::Vector3d(20.0, 20.0, 20.0)), Range::above(0), "N m/rad",                               \
+    "rotational stiffness per axis")                                                                                   \
+  F(bool, compliant, true, Range{}, "", "false: R_c = R_d exactly, the measured moment is ignored")
+  MPIC_FIELDS(OrientationParameters, MPIC_ORIENTATION_FIELDS)
+  static constexpr const char* kDoc = "Rotational impedance M ω̇ + D (ω − ω_d) + K log(R_c R_dᵀ) = m_ext, diagonal.";
+  void validate(const std::string& prefix = "") const {
+    validateFields(*this, prefix);
+  }
 };
 
 struct JointMapParameters {
-  OrientationParameters orientation;       //!< the orientation task
-  double damping_max = 0.05;               //!< DLS damping λ reached at w = 0 [m] (twist units)
-  double manipulability_threshold = 1e-3;  //!< w = |det J| below which damping starts [m³]
-  int correction_iterations = 1;           //!< Newton steps of FK(q_c) onto (p_c, R_c) per cycle [-]
-  void validate(const std::string& prefix = "joint_map") const;
+#define MPIC_JOINT_MAP_FIELDS(F)                                                                               \
+  F(OrientationParameters, orientation, {}, Range{}, "", "the orientation task")                               \
+  F(double, damping_max, 0.05, Range::closed(0, 1), "m", "DLS damping λ reached at w = 0 (twist units)")       \
+  F(double, manipulability_threshold, 1e-3, Range::atLeast(0), "m³", "w = |det J| below which damping starts") \
+  F(int, correction_iterations, 1, Range::closed(0, 10), "", "Newton steps of FK(q_c) onto (p_c, R_c) per cycle")
+  MPIC_FIELDS(JointMapParameters, MPIC_JOINT_MAP_FIELDS)
+  static constexpr const char* kDoc = "Cartesian → joint map (Eq. 9) settings.";
+  void validate(const std::string& prefix = "") const {
+    validateFields(*this, prefix);
+  }
 };
 
 /// Diagnostics of one joint-map update.
@@ -60,7 +72,7 @@ Eigen::Matrix3d rotationExp(const Eigen::Vector3d& w);
 class JointMap {
  public:
   /// `model` must outlive the map; it is used for FK and J only.
-  JointMap(RobotModel& model, const JointMapParameters& params, double Ts);
+  JointMap(RobotModel& model, const JointMapParameters& params, double period);
   /// Joint limits q_c and q̇_c must respect (default: none). The Newton step and q̇_c are then solved as
   /// box-constrained least squares, not clipped, so the joint command stays exactly consistent.
   void setLimits(const Vector6d& q_lower, const Vector6d& q_upper, const Vector6d& qd_max);

@@ -21,7 +21,7 @@ struct MpicInput {
   Eigen::Matrix3Xd v_d;                             //!< reference velocity (3, Np) [m/s]
   Eigen::Matrix3Xd a_d;                             //!< reference acceleration (3, Np) [m/s²]
 
-  explicit MpicInput(int Np = 10);
+  explicit MpicInput(int Np = kDefaultHorizon);
   /// Fills every step with the same reference sample.
   void holdReference(const Eigen::Vector3d& p, const Eigen::Vector3d& v, const Eigen::Vector3d& a);
 };
@@ -46,7 +46,7 @@ struct MpicOutput {
   Eigen::Matrix3Xd planned_v;  //!< predicted v_c at steps 1…Np (3, Np) [m/s]
   Eigen::Matrix3Xd planned_a;  //!< planned a_c at steps 0…Np-1 (3, Np) [m/s²]
 
-  explicit MpicOutput(int Np = 10);
+  explicit MpicOutput(int Np = kDefaultHorizon);
 };
 
 /// The model predictive impedance controller. Sizes, the Hessian and its factorisation and the
@@ -54,7 +54,9 @@ struct MpicOutput {
 /// allocates nothing and never throws.
 class Mpic {
  public:
-  explicit Mpic(const MpicParameters& params);  // validates, throws MpicError
+  /// Validates (throws MpicError); `period` is the control period the impedance model is discretized with [s].
+  explicit Mpic(const MpicParameters& params, double period = kDefaultPeriod);
+  double period() const { return model_.period(); }
   ~Mpic();
   Mpic(const Mpic&) = delete;
   Mpic& operator=(const Mpic&) = delete;

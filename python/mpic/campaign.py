@@ -41,7 +41,7 @@ def draw_episode(base: str, i: int, seed: int, duration: float = 4.0) -> dict:
     """The overrides (dotted keys, as `--set`) of episode i, and what was drawn."""
     rng = np.random.default_rng([seed, i])
     scenario = load_scenario(base)
-    start = build_path(scenario.task.path).sample(scenario.controller_parameters().mpic.impedance.Ts,
+    start = build_path(scenario.task.path).sample(scenario.period,
                                                   scenario.task.lead_in, scenario.task.tail).p[0]
     pushes = []
     for _ in range(int(rng.integers(0, 3))):
@@ -134,7 +134,7 @@ def _invariants(log: dict, s: dict, pushes: list, faults: list, scenario) -> dic
     out["ok_tcp_speed"] = (s["max_tcp_speed_mps"] <= SPEED_MARGIN * limit if resisted
                            else out["tcp_speed_after_push_mps"] <= limit)
     params = scenario.controller_parameters()
-    out["fault_expected"] = bool(faults and faults[0]["duration"] > params.safety.fault_time + params.mpic.impedance.Ts)
+    out["fault_expected"] = bool(faults and faults[0]["duration"] > params.safety.fault_time + params.period)
     detected = None
     if faults:
         f = faults[0]

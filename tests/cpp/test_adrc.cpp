@@ -107,13 +107,14 @@ TEST(ExtendedStateObserver, DiscreteStableForPaperValues) {
   mpic::ExtendedStateObserver eso(Vector6d::Constant(90.0), 0.002);
   for (int i = 0; i < 6; ++i) {
     EXPECT_LT(eso.spectralRadius(i), 1.0);
-    EXPECT_NEAR(eso.spectralRadius(i), 1.0 - 0.002 * 90.0, 1e-3);  // triple eigenvalue 1 − Tc ω0
+    EXPECT_NEAR(eso.spectralRadius(i), 1.0 - 0.002 * 90.0, 1e-3);  // triple eigenvalue 1 − period ω0
   }
   mpic::ExtendedStateObserver too_fast(Vector6d::Constant(1100.0), 0.002);
   EXPECT_GT(too_fast.spectralRadius(0), 1.0);
   mpic::AdrcParameters p;
-  p.omega_o[3] = 1100.0;
-  EXPECT_THROW(p.validate(0.002), mpic::MpicError);
+  p.omega0[3] = 1100.0;
+  EXPECT_NO_THROW(p.validate());  // a valid bandwidth on its own, unstable at this period
+  EXPECT_THROW(p.validatePeriod(0.002), mpic::MpicError);
 }
 
 // Double integrator q̈ = u + d under an observer-based loop; d constant, then slowly varying.

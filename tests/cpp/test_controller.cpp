@@ -286,8 +286,15 @@ TEST(Controller, InvalidParameters) {
   p.joint_map.damping_max = 2.0;
   expectError(p, "joint_map.damping_max");
   p = {};
-  p.mpic.impedance.Ts = -1.0;
-  expectError(p, "impedance.Ts");
+  p.period = -1.0;
+  expectError(p, "period = -1");
+  p = {};
+  p.period = 0.02;  // ω0 = 90 rad/s: period ω0 = 1.8 < 2, but ωc = 30: period ωc = 0.6 < 1; hold damping 40: 0.8 >= 0.5
+  expectError(p, "safety.hold_damping");
+  p = {};
+  p.adrc.omega0.setConstant(200.0);
+  p.period = 0.011;  // period ω0 = 2.2: the discrete observer diverges
+  expectError(p, "adrc.omega0[0] = 200: must be < 2 / period");
 }
 
 }  // namespace

@@ -7,8 +7,7 @@ TEST(ImpedanceModel, DiscretizationsMatchTheirDefinition) {
                  mpic::Discretization::SemiImplicitEuler}) {
     mpic::ImpedanceParameters p;
     p.discretization = d;
-    p.Ts = 0.01;
-    const mpic::ImpedanceModel m(p);
+    const mpic::ImpedanceModel m(p, 0.01);
     Eigen::Vector3d pos(0.1, 0.2, 0.3), vel(1.0, -1.0, 0.5), acc(2.0, 3.0, -4.0);
     Eigen::Matrix<double, 9, 1> x;
     x << pos, vel, Eigen::Vector3d(1, 2, 3);

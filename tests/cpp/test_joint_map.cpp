@@ -151,22 +151,22 @@ TEST(JointMap, InvalidParameters) {
   };
   mpic::JointMapParameters p;
   p.damping_max = -1.0;
-  expectError(p, "joint_map.damping_max");
+  expectError(p, "damping_max");
   p = {};
   p.manipulability_threshold = std::nan("");
-  expectError(p, "joint_map.manipulability_threshold");
+  expectError(p, "manipulability_threshold");
   p = {};
   p.correction_iterations = -1;
-  expectError(p, "joint_map.correction_iterations");
+  expectError(p, "correction_iterations");
   p = {};
   p.orientation.K[1] = 0.0;
-  expectError(p, "joint_map.orientation.K[1]");
+  expectError(p, "orientation.K[1]");
   p = {};
   p.orientation.M[2] = INFINITY;
-  expectError(p, "joint_map.orientation.M[2]");
+  expectError(p, "orientation.M[2]");
   p = {};
   p.orientation.D[0] = -2.0;
-  expectError(p, "joint_map.orientation.D[0]");
+  expectError(p, "orientation.D[0]");
 }
 
 }  // namespace

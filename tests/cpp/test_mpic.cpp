@@ -96,7 +96,7 @@ TEST_P(ClosedLoopPush, CommandRespectsEveryBound) {
   double worst = 0.0;
   int solved = 0;
   for (int step = 0; step < 3000; ++step) {  // 6 s
-    const double t = step * p.impedance.Ts;
+    const double t = step * mpic::kDefaultPeriod;
     in.f_ext = t < 3.0 ? V3(20.0, 15.0, -30.0) : V3(-20.0, -15.0, 10.0);
     mpc.update(in, out);
     ASSERT_TRUE(mpic::isSolved(out.status)) << mpic::toString(out.status) << " at step " << step;
@@ -172,7 +172,7 @@ TEST(Mpic, InfeasibleSetYieldsSoftSolutionNotGarbage) {
     mpc.update(in, out);
     EXPECT_EQ(out.status, mpic::Status::SolvedSoft) << mpic::toString(backend);
     // The least excess the model allows at step 1: move back at the velocity limit.
-    const double Ts = p.impedance.Ts;
+    const double Ts = mpic::kDefaultPeriod;
     EXPECT_NEAR(out.command.v.x(), -0.001, 1e-9);
     EXPECT_NEAR(out.command.p.x(), 0.005 - 0.5 * Ts * 0.001, 1e-9);  // ZOH from rest to -1 mm/s
     EXPECT_NEAR(out.info.command_excess, out.command.p.x(), 1e-9);

@@ -4,6 +4,7 @@
 #include <mpic/errors.hpp>
 #include <mpic/mpic.hpp>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -38,8 +39,6 @@ INSTANTIATE_TEST_SUITE_P(
         InvalidCase{"D_zero", [](auto& p) { p.impedance.D[1] = 0.0; }, "impedance.D[1] = 0"},
         InvalidCase{"K_negative", [](auto& p) { p.impedance.K[0] = -5.0; }, "impedance.K[0] = -5"},
         InvalidCase{"K_nan", [](auto& p) { p.impedance.K[1] = nan; }, "impedance.K[1]"},
-        InvalidCase{"Ts_zero", [](auto& p) { p.impedance.Ts = 0.0; }, "impedance.Ts = 0"},
-        InvalidCase{"Ts_negative", [](auto& p) { p.impedance.Ts = -0.002; }, "impedance.Ts = -0.002"},
         InvalidCase{"Np_zero", [](auto& p) { p.Np = 0; }, "Np = 0"},
         InvalidCase{"R_not_pd", [](auto& p) { p.R(1, 1) = -1.0; }, "R = "},
         InvalidCase{"R_zero", [](auto& p) { p.R.setZero(); }, "R = "},
@@ -73,9 +72,44 @@ INSTANTIATE_TEST_SUITE_P(
         InvalidCase{"soft_penalty", [](auto& p) { p.solver.soft_penalty = 0.0; }, "solver.soft_penalty = 0"}),
     [](const auto& info) { return info.param.name; });
 
+TEST(Parameters, PeriodIsCheckedWhereItIsUsed) {
+  const mpic::MpicParameters p;
+  for (double bad : {0.0, -0.002, 2.0, nan}) {
+    try {
+      mpic::Mpic m(p, bad);
+      FAIL() << bad;
+    } catch (const mpic::MpicError& e) {
+      EXPECT_EQ(std::string(e.what()).rfind("period = ", 0), 0u) << e.what();
+    }
+  }
+  EXPECT_EQ(mpic::Mpic(p, 0.01).period(), 0.01);
+}
+
+TEST(Parameters, FieldTableGivesMembersDefaultsAndChecks) {
+  // The table of a struct is its one definition: the visitor sees every member in order, with its range.
+  std::vector<std::string> names;
+  mpic::SolverParameters::visitFields(
+      [&](const char* name, auto, const mpic::Range&, const char*, const char*) { names.emplace_back(name); });
+  EXPECT_EQ(names, (std::vector<std::string>{"backend", "max_iterations", "tolerance", "warm_start",
+                                             "skip_when_inactive", "soft_constraints", "soft_penalty"}));
+  mpic::MpicParameters p;
+  p.solver.tolerance = 2.0;
+  try {
+    p.validate("mpic");
+    FAIL();
+  } catch (const mpic::MpicError& e) {
+    EXPECT_STREQ(e.what(), "mpic.solver.tolerance = 2: must be finite and in (0, 1)");
+  }
+  EXPECT_EQ(mpic::Range::above(0).orInf().describe(), "must be > 0 (inf = off)");
+  EXPECT_EQ(mpic::Range::closed(1, 200).describe(), "must be finite and in [1, 200]");
+  EXPECT_TRUE(mpic::Range::above(0).orInf().accepts(mpic::kInf));
+  EXPECT_FALSE(mpic::Range::above(0).accepts(mpic::kInf));
+  EXPECT_STREQ(mpic::toString(mpic::QpBackend::ProxQP), "proxqp");
+}
+
 TEST(Parameters, DefaultsArePaperExperimentValues) {
   const mpic::MpicParameters p;
-  EXPECT_EQ(p.impedance.Ts, 0.002);
+  EXPECT_EQ(mpic::kDefaultPeriod, 0.002);
   EXPECT_EQ(p.Np, 10);
   EXPECT_EQ(p.impedance.M, Eigen::Vector3d(5, 5, 5));
   EXPECT_EQ(p.impedance.D, Eigen::Vector3d(100, 100, 31.6));
@@ -84,9 +118,10 @@ TEST(Parameters, DefaultsArePaperExperimentValues) {
 }
 
 TEST(Parameters, BackendAndDiscretizationNames) {
-  EXPECT_EQ(mpic::qpBackendFromString("eiquadprog"), mpic::QpBackend::Eiquadprog);
-  EXPECT_EQ(mpic::discretizationFromString("forward_euler"), mpic::Discretization::ForwardEuler);
-  EXPECT_THROW(mpic::qpBackendFromString("gurobi"), mpic::MpicError);
+  EXPECT_EQ(mpic::enumFromString<mpic::QpBackend>("eiquadprog", "solver.backend"), mpic::QpBackend::Eiquadprog);
+  EXPECT_EQ(mpic::enumFromString<mpic::Discretization>("forward_euler", "impedance.discretization"),
+            mpic::Discretization::ForwardEuler);
+  EXPECT_THROW(mpic::enumFromString<mpic::QpBackend>("gurobi", "solver.backend"), mpic::MpicError);
 }
 
 }  // namespace

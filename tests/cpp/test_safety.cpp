@@ -67,7 +67,7 @@ TEST(NormLimits, SpeedAndAccelerationHoldUnderPushesAndTheWallHolds) {
       ASSERT_TRUE(mpic::isSolved(out.status)) << k;
       vmax = std::max(vmax, out.command.v.norm());
       EXPECT_LE(out.command.v.norm(), p.constraints.speed_limit + 1e-9) << k;
-      EXPECT_LE(((out.command.v - v_prev) / p.impedance.Ts).norm(), p.constraints.acceleration_limit + 1e-6) << k;
+      EXPECT_LE(((out.command.v - v_prev) / mpic::kDefaultPeriod).norm(), p.constraints.acceleration_limit + 1e-6) << k;
       EXPECT_LE(out.command.p.x(), 0.03 + 1e-9) << k;
       v_prev = out.command.v;
     }
@@ -89,7 +89,7 @@ TEST(NormLimits, StartOutsideReturnsWithinTheLimits) {
     mpc.update(in, out);
     if (out.command.p.x() > 1e-9) EXPECT_EQ(out.status, mpic::Status::SolvedSoft);  // reported while outside
     EXPECT_LE(out.command.v.norm(), p.constraints.speed_limit + 1e-9);
-    EXPECT_LE(((out.command.v - v_prev) / p.impedance.Ts).norm(), p.constraints.acceleration_limit + 1e-6);
+    EXPECT_LE(((out.command.v - v_prev) / mpic::kDefaultPeriod).norm(), p.constraints.acceleration_limit + 1e-6);
     v_prev = out.command.v;
   }
   EXPECT_LT(k, 60);  // back inside (1 cm at <= 0.25 m/s, 10 m/s²) within 120 ms
@@ -110,7 +110,7 @@ TEST(NormLimits, FallbackBrakesWithinTheAccelerationLimit) {
   in.holdReference(V3(0.01, 0, 0), V3::Zero(), V3::Zero());
   mpc.update(in, out);
   EXPECT_EQ(out.status, mpic::Status::Infeasible);
-  EXPECT_LE((0.2 - out.command.v.x()) / p.impedance.Ts, p.constraints.acceleration_limit + 1e-9);
+  EXPECT_LE((0.2 - out.command.v.x()) / mpic::kDefaultPeriod, p.constraints.acceleration_limit + 1e-9);
   EXPECT_LT(out.command.v.x(), 0.2);
 }
 

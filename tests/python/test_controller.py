@@ -132,10 +132,11 @@ def test_hostile_inputs_through_python(rng):
 def test_controller_yaml(tmp_path):
     (tmp_path / "c.yaml").write_text(
         """
-mpic: {Np: 8, impedance: {Ts: 0.004}, constraints: {position_upper: [0.4, .inf, .inf]}}
+period: 0.004
+mpic: {Np: 8, constraints: {position_upper: [0.4, .inf, .inf]}}
 cartesian_law: clamped_impedance
 joint_tracker: computed_torque
-adrc: {r0: 30, h0: 0.05, omega_o: 100, omega_c: [20, 20, 20, 25, 25, 25]}
+adrc: {r0: 30, h0: 0.05, omega0: 100, omega_c: [20, 20, 20, 25, 25, 25]}
 joint_map: {damping_max: 0.02, orientation: {K: [10, 10, 10], compliant: false}}
 wrench: {tool_mass: 0.6, tool_com: [0, 0, 0.08], cutoff_frequency: 30}
 torque_limit: [100, 100, 100, 20, 20, 20]
@@ -147,13 +148,15 @@ torque_limit: [100, 100, 100, 20, 20, 20]
     assert p.joint_map.orientation.compliant is False and p.wrench.tool_mass == 0.6
     again = mpic.controller_parameters_from_dict(mpic.controller_parameters_to_dict(p))
     assert mpic.controller_parameters_to_dict(again) == mpic.controller_parameters_to_dict(p)
+    assert again == p and p.period == 0.004
     mpic.Controller(make_robot(), p)
 
 
 INVALID = [
-    ({"adrc": {"h0": 0}}, r"adrc\.h0 = 0: must be finite and > 0"),
+    ({"adrc": {"h0": 0}}, r"adrc\.h0 = 0: must be finite and in \(0, 10\] \[s\]"),
     ({"adrc": {"r0": [1, 1, 1, -1, 1, 1]}}, r"adrc\.r0\[3\] = -1"),
-    ({"adrc": {"omega_o": 1200}}, r"adrc\.omega_o\[0\] = 1200: must be < 2 / Tc"),
+    ({"adrc": {"omega0": 1200}}, r"adrc\.omega0\[0\] = 1200: must be < 2 / period = 1000"),
+    ({"adrc": {"omega_o": 90}}, r"adrc\.omega_o: unknown field; moved to adrc\.omega0"),
     ({"adrc": {"omega_c": [30, 30, 30]}}, r"adrc\.omega_c = \[30, 30, 30\]: must be a list of 6 numbers"),
     ({"computed_torque": {"omega_c": 0}}, r"computed_torque\.omega_c\[0\] = 0"),
     ({"joint_map": {"damping_max": -0.1}}, r"joint_map\.damping_max = -0\.1"),
@@ -163,11 +166,14 @@ INVALID = [
     ({"wrench": {"cutoff_frequency": -1}}, r"wrench\.cutoff_frequency = -1"),
     ({"wrench": {"force_limit": 0}}, r"wrench\.force_limit = 0"),
     ({"torque_limit": [1, 2, 3, 4, 5, -6]}, r"torque_limit\[5\] = -6"),
-    ({"torque_limit_scale": 1.5}, r"torque_limit_scale = 1\.5: must be in \(0, 1\]"),
+    ({"torque_limit_scale": 1.5}, r"torque_limit_scale = 1\.5: must be finite and in \(0, 1\]"),
     ({"cartesian_law": "admittance"}, r"cartesian_law = 'admittance': must be one of mpic, impedance"),
     ({"joint_tracker": "pid"}, r"joint_tracker = 'pid': must be one of adrc, computed_torque"),
-    ({"mpic": {"impedance": {"Ts": 0}}}, r"impedance\.Ts = 0"),
-    ({"adrc": {"gain": 1}}, r"adrc\.gain: unknown field; allowed: acceleration_feedforward"),
+    ({"mpic": {"impedance": {"Ts": 0.002}}}, r"mpic\.impedance\.Ts: unknown field; moved to period"),
+    ({"period": 0}, r"period = 0: must be finite and in \(0, 1\] \[s\]"),
+    ({"mpic": {"Np": 0}}, r"mpic\.Np = 0: must be in \[1, 200\]"),
+    ({"mpic": {"Np": 1.5}}, r"mpic\.Np = 1\.5: must be an integer"),
+    ({"adrc": {"gain": 1}}, r"adrc\.gain: unknown field; allowed: r0, h0, td_velocity_feedforward, omega0"),
 ]
 
 

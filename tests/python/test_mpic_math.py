@@ -18,10 +18,11 @@ def random_impedance(rng, p):
     p.impedance.M = rng.uniform(1.0, 10.0, 3)
     p.impedance.K = rng.uniform(10.0, 2000.0, 3)
     p.impedance.D = rng.uniform(5.0, 200.0, 3)
-    p.impedance.Ts = float(rng.choice([0.001, 0.002, 0.01]))
+    period = float(rng.choice([0.001, 0.002, 0.01]))
     p.Np = int(rng.integers(1, 25))
     a = rng.normal(size=(3, 3))
     p.R = a @ a.T + 0.1 * np.eye(3)
+    return period
 
 
 def random_input(rng, ctrl):
@@ -39,15 +40,15 @@ def random_input(rng, ctrl):
 def test_unconstrained_mpic_equals_ic(rng, backend, disc):
     for _ in range(5):
         p = mpic.MpicParameters()
-        random_impedance(rng, p)
+        period = random_impedance(rng, p)
         p.impedance.discretization = disc
         p.solver.backend = backend
         p.solver.skip_when_inactive = False
         p.constraints.velocity_upper = [1e3, 1e3, 1e3]  # present, never active: the QP is solved
         p.constraints.speed_limit = math.inf  # random references: no norm limit may bind either
         p.constraints.acceleration_limit = math.inf
-        ctrl = mpic.Mpic(p)
-        ic = mpic.ImpedanceController(p.impedance)
+        ctrl = mpic.Mpic(p, period)
+        ic = mpic.ImpedanceController(p.impedance, period)
         p0, v0 = rng.uniform(-0.1, 0.1, 3), rng.uniform(-0.05, 0.05, 3)
         ctrl.reset(p0, v0)
         ic.reset(p0, v0)
@@ -64,8 +65,8 @@ def test_unconstrained_mpic_equals_ic(rng, backend, disc):
 
 def test_residual_map_and_hessian(rng):
     p = mpic.MpicParameters()
-    random_impedance(rng, p)
-    ctrl = mpic.Mpic(p)
+    period = random_impedance(rng, p)
+    ctrl = mpic.Mpic(p, period)
     ctrl.reset(rng.normal(size=3) * 0.01)
     ctrl.update(random_input(rng, ctrl), ctrl.make_output())
     T, H = np.asarray(ctrl.residual_matrix), np.asarray(ctrl.hessian)
@@ -113,8 +114,8 @@ def test_closed_loop_push_into_bounds_respects_every_bound(rng, backend):
         inp.hold_reference(np.zeros(3), np.zeros(3), np.zeros(3))
         force = rng.uniform(-40, 40, 3)
         active = 0
-        for k in range(int(3.0 / p.impedance.Ts)):
-            inp.f_ext = force if k * p.impedance.Ts < 2.0 else -force
+        for k in range(int(3.0 / ctrl.period)):
+            inp.f_ext = force if k * ctrl.period < 2.0 else -force
             ctrl.update(inp, out)
             assert out.status in (mpic.Status.solved, mpic.Status.solved_unconstrained), out.status
             assert excess(p, np.asarray(out.command.p), np.asarray(out.command.v)) <= 1e-9
@@ -157,7 +158,7 @@ def test_soft_constraints_give_least_excess_and_report_it(backend):
     p.constraints.velocity_upper = [0.001, np.inf, np.inf]
     ctrl = mpic.Mpic(p)
     ctrl.reset([0.005, 0, 0])
-    Ts = p.impedance.Ts
+    Ts = ctrl.period
     x = 0.005
     for k in range(200):
         out = ctrl.step([30.0, 0, 0], [0.005, 0, 0])

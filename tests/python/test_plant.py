@@ -25,13 +25,13 @@ def test_plant_matches_the_controller_model_without_model_error(rng):
     m, d = plant.model, plant.data
     for _ in range(10):
         q, v = rng.uniform(-3, 3, 6), rng.uniform(-1, 1, 6)
-        d.qpos[plant._qadr], d.qvel[plant._dadr] = q, v
+        d.qpos[plant.qpos_index], d.qvel[plant.qvel_index] = q, v
         mujoco.mj_forward(m, d)
         M = np.zeros((m.nv, m.nv))
         mujoco.mj_fullM(m, d, M)
-        M = M[np.ix_(plant._dadr, plant._dadr)]
+        M = M[np.ix_(plant.qvel_index, plant.qvel_index)]
         np.testing.assert_allclose(model.mass_matrix(q), M, atol=1e-9)
-        np.testing.assert_allclose(model.nonlinear_effects(q, v), d.qfrc_bias[plant._dadr], atol=1e-9)
+        np.testing.assert_allclose(model.nonlinear_effects(q, v), d.qfrc_bias[plant.qvel_index], atol=1e-9)
         p, R = model.forward_kinematics(q)
         tcp, R_tcp = plant.tcp()
         np.testing.assert_allclose(tcp, p, atol=1e-12)
@@ -41,9 +41,9 @@ def test_plant_matches_the_controller_model_without_model_error(rng):
 def test_friction_rotor_inertia_and_limits_are_the_plants_own():
     plant = make_plant()
     spec = plant.spec
-    np.testing.assert_allclose(plant.model.dof_damping[plant._dadr], spec.viscous)
-    np.testing.assert_allclose(plant.model.dof_frictionloss[plant._dadr], spec.coulomb)
-    np.testing.assert_allclose(plant.model.dof_armature[plant._dadr], spec.armature)
+    np.testing.assert_allclose(plant.model.dof_damping[plant.qvel_index], spec.viscous)
+    np.testing.assert_allclose(plant.model.dof_frictionloss[plant.qvel_index], spec.coulomb)
+    np.testing.assert_allclose(plant.model.dof_armature[plant.qvel_index], spec.armature)
     limit = mpic.load_robot("ur5").effort_limit
     plant.set_effort_limit(limit)
     plant.reset(Q)

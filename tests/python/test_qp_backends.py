@@ -24,7 +24,7 @@ def instance(rng, tight):
     p.impedance.M = rng.uniform(1.0, 10.0, 3)
     p.impedance.K = rng.uniform(10.0, 1000.0, 3)
     p.impedance.D = rng.uniform(5.0, 150.0, 3)
-    p.impedance.Ts = float(rng.choice([0.002, 0.005, 0.01]))
+    period = float(rng.choice([0.002, 0.005, 0.01]))
     p.impedance.discretization = [mpic.Discretization.zoh, mpic.Discretization.forward_euler][int(rng.integers(2))]
     w = 0.001 if tight else 0.01
     p.constraints.position_upper = rng.uniform(0.5, 1.0, 3) * w
@@ -32,7 +32,7 @@ def instance(rng, tight):
     p.constraints.velocity_upper = rng.uniform(0.5, 1.0, 3) * w * 2
     p.constraints.velocity_lower = -rng.uniform(0.5, 1.0, 3) * w * 2
     p.constraints.halfspaces = [mpic.HalfSpace(rng.normal(size=3), w * 0.8)]
-    return p
+    return p, period
 
 
 @pytest.mark.parametrize("tight", [False, True], ids=["some_active", "many_active"])
@@ -40,7 +40,7 @@ def test_backends_match_osqp(rng, tight):
     checked = 0
     max_active = 0
     for _ in range(25):
-        p = instance(rng, tight)
+        p, period = instance(rng, tight)
         p0 = rng.uniform(-0.3, 0.3, 3) * np.asarray(p.constraints.position_upper)
         v0 = rng.uniform(-0.3, 0.3, 3) * np.asarray(p.constraints.velocity_upper)
         f = rng.uniform(-80, 80, 3)
@@ -48,7 +48,7 @@ def test_backends_match_osqp(rng, tight):
         reference_plan = None
         for backend in BACKENDS:
             p.solver.backend = backend
-            ctrl = mpic.Mpic(p)
+            ctrl = mpic.Mpic(p, period)
             ctrl.reset(p0, v0)
             out = ctrl.step(f, ref)
             if out.status == mpic.Status.solved_unconstrained:

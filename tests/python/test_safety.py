@@ -159,5 +159,5 @@ def test_a_bound_on_the_rigid_surface_is_held_without_pressing():
     r = _run("task.duration=1.5", "bounds.position_upper=[.inf, .inf, 0.0]")
     s = r.summary
     assert s["torque_saturated_cycles"] == 0 and s["fault_cycles"] == 0
-    assert r.log["f_measured"][:, 2].max() < 30.0
+    assert r.log["f_ext"][:, 2].max() < 30.0
     assert s["max_tcp_speed_mps"] < 0.05

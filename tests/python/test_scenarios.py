@@ -70,7 +70,7 @@ def test_hri_push_away_is_compliant_push_into_is_held(quick_runs):
     assert (log["p_c"][in_into, 0] - bound).max() <= 1e-9
     assert (log["p"][in_into, 0] - bound).max() < 1e-3
     assert (bound - log["p_c"][in_into, 0]).max() < 2e-3
-    assert np.abs(log["f_measured"][in_into, 0]).max() > 10.0  # the sensor saw the push
+    assert np.abs(log["f_ext"][in_into, 0]).max() > 10.0  # the sensor saw the push
 
 
 @pytest.mark.parametrize("name", ["rectangle_free", "semicircle_free"])

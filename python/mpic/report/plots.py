@@ -87,7 +87,7 @@ def plot_force(logs: dict, title: str, out: Path) -> None:
     for i, ax in enumerate(axes):
         for law, log in logs.items():
             name, color, ls = STYLE[law]
-            ax.plot(log["t"], log["f_measured"][:, i], color=color, ls=ls, lw=1.1, label=f"{name}: measured")
+            ax.plot(log["t"], log["f_ext"][:, i], color=color, ls=ls, lw=1.1, label=f"{name}: measured")
         ref = logs.get("mpic") or next(iter(logs.values()))
         ax.plot(ref["t"], ref["f_human"][:, i], color="k", lw=1, label="human (applied)")
         ax.set_ylabel(f"f_{'xy'[i]} [N]")

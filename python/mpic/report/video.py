@@ -19,14 +19,11 @@ def render_gif(scenario_name: str, law: str, log_path: Path, out: Path, start: f
     import mujoco
     from PIL import Image
 
-    from mpic.sim.plant import MujocoPlant
-    from mpic.sim.runner import _robot_path
+    from mpic.sim.runner import build_plant
     from mpic.sim.scenario import load_scenario
 
     scenario = load_scenario(scenario_name)
-    scenario.plant.surface.height = float(scenario.task.origin[2])
-    urdf, dirs = _robot_path(scenario.robot)
-    plant = MujocoPlant(urdf, scenario.robot.tool_frame, scenario.plant, dirs)
+    plant = build_plant(scenario)
     log = np.load(log_path)
     t, q = log["t"], log["q"]
     bound = log["position_upper"][0]
@@ -36,7 +33,7 @@ def render_gif(scenario_name: str, law: str, log_path: Path, out: Path, start: f
     cam.distance, cam.azimuth, cam.elevation = 0.9, 150.0, -25.0
     frames = []
     for k in np.searchsorted(t, np.arange(start, min(stop, t[-1]), 1.0 / fps)):
-        plant.data.qpos[plant._qadr] = q[k]
+        plant.data.qpos[plant.qpos_index] = q[k]
         mujoco.mj_forward(plant.model, plant.data)
         renderer.update_scene(plant.data, cam)
         scene = renderer.scene

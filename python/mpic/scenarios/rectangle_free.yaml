@@ -7,7 +7,8 @@ task:
   path: {type: rectangle, corner: [-0.05, -0.04], length: 0.15, width: 0.08, v_max: 0.01, a_max: 0.05, j_max: 0.5}
   press_depth: 0.002
 controller:
-  mpic: {impedance: {Ts: 0.002, M: [5, 5, 5], D: [100, 100, 31.6], K: [500, 500, 50]}, Np: 10}
-  adrc: {r0: 20, h0: 0.1, omega_o: 90}
+  period: 0.002
+  mpic: {impedance: {M: [5, 5, 5], D: [100, 100, 31.6], K: [500, 500, 50]}, Np: 10}
+  adrc: {r0: 20, h0: 0.1, omega0: 90}
 laws: [mpic, impedance]
 quick: {task.duration: 8.0}

@@ -7,10 +7,11 @@ task:
   path: {type: semicircle, center: [0.0675, 0.46], radius: 0.0825, v_max: 0.02, a_max: 0.05, j_max: 0.5}
 plant: {surface: {enabled: false}}
 controller:
-  mpic: {impedance: {Ts: 0.01, M: [5, 5, 5], D: [70.7, 70.7, 31.6], K: [250, 250, 50]}, Np: 10}
-  # The paper gives no ADRC values for its simulation; at Tc = 10 ms its experiment's omega_o = 90 rad/s
-  # drives this torque-controlled arm unstable, so the bandwidths are lowered (omega_c = omega_o / 3.3).
-  adrc: {r0: 20, h0: 0.1, omega_o: 50, omega_c: 15}
+  period: 0.01
+  mpic: {impedance: {M: [5, 5, 5], D: [70.7, 70.7, 31.6], K: [250, 250, 50]}, Np: 10}
+  # The paper gives no ADRC values for its simulation; at period = 10 ms its experiment's omega0 = 90 rad/s
+  # drives this torque-controlled arm unstable, so the bandwidths are lowered (omega_c = omega0 / 3.3).
+  adrc: {r0: 20, h0: 0.1, omega0: 50, omega_c: 15}
 bounds: {position_upper: [0.05, .inf, .inf]}
 laws: [mpic, impedance, clamped_impedance]
 quick: {task.duration: 8.0}

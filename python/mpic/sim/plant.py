@@ -4,6 +4,7 @@ surface, a wrist F/T sensor with noise and bias, and a pushing human."""
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +25,16 @@ class ToolSpec:
     com: tuple[float, float, float] = (0.0, 0.0, 0.05)  # true centre of mass, flange frame [m]
     inertia: tuple[float, float, float] | None = None  # about the COM, flange axes [kg m²]; None: a slender rod
 
+    def validate(self, where: str) -> None:
+        for name in ("length", "radius", "mass"):
+            _positive(f"{where}.{name}", getattr(self, name))
+        if self.radius >= self.length:
+            raise MpicError(f"{where}.radius = {self.radius!r}: must be below {where}.length = {self.length!r}")
+        _finite(f"{where}.com", self.com)
+        if self.inertia is not None:
+            for i, x in enumerate(self.inertia):
+                _positive(f"{where}.inertia[{i}]", x)
+
 
 @dataclass
 class SurfaceSpec:
@@ -33,6 +44,10 @@ class SurfaceSpec:
     height: float = 0.0  # [m], base frame
     friction: float = 0.2  # sliding friction coefficient [-]
 
+    def validate(self, where: str) -> None:
+        _finite(f"{where}.height", [self.height])
+        _non_negative(f"{where}.friction", self.friction)
+
 
 @dataclass
 class SensorSpec:
@@ -41,6 +56,11 @@ class SensorSpec:
     bias: tuple[float, ...] = (0.8, -0.5, 1.2, 0.03, -0.02, 0.01)  # [N, N m]
     force_noise: float = 0.1  # standard deviation [N]
     torque_noise: float = 0.005  # standard deviation [N m]
+
+    def validate(self, where: str) -> None:
+        _finite(f"{where}.bias", self.bias, 6)
+        _non_negative(f"{where}.force_noise", self.force_noise)
+        _non_negative(f"{where}.torque_noise", self.torque_noise)
 
 
 @dataclass
@@ -53,6 +73,31 @@ class PlantSpec:
     surface: SurfaceSpec = field(default_factory=SurfaceSpec)
     sensor: SensorSpec = field(default_factory=SensorSpec)
     seed: int = 1
+
+    def validate(self, where: str) -> None:
+        _positive(f"{where}.timestep", self.timestep)
+        for name in ("viscous", "coulomb", "armature"):
+            values = getattr(self, name)
+            _finite(f"{where}.{name}", values, 6)
+            for i, x in enumerate(values):
+                _non_negative(f"{where}.{name}[{i}]", x)
+
+
+def _finite(where: str, values, n: int | None = None) -> None:
+    if n is not None and len(values) != n:
+        raise MpicError(f"{where} = {list(values)!r}: must be a list of {n} numbers (one per joint)")
+    if not all(math.isfinite(x) for x in values):
+        raise MpicError(f"{where} = {list(values)!r}: must be finite")
+
+
+def _positive(where: str, x: float) -> None:
+    if not (math.isfinite(x) and x > 0.0):
+        raise MpicError(f"{where} = {x!r}: must be finite and > 0")
+
+
+def _non_negative(where: str, x: float) -> None:
+    if not (math.isfinite(x) and x >= 0.0):
+        raise MpicError(f"{where} = {x!r}: must be finite and >= 0")
 
 
 def _resolve_package(path: str, package_dirs: list[Path]) -> str | None:
@@ -141,9 +186,9 @@ class MujocoPlant:
         self.model = robot_spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
-        self._qadr = np.array([m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)]
+        self.qpos_index = np.array([m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)]
                                for n in self.joint_names])
-        self._dadr = np.array([m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)]
+        self.qvel_index = np.array([m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)]
                                for n in self.joint_names])
         self.tool_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "mpic_tool")
         self.tool_geom = m.body_geomadr[self.tool_body]
@@ -162,7 +207,7 @@ class MujocoPlant:
 
     def reset(self, q: np.ndarray) -> None:
         mujoco.mj_resetData(self.model, self.data)
-        self.data.qpos[self._qadr] = q
+        self.data.qpos[self.qpos_index] = q
         mujoco.mj_forward(self.model, self.data)
 
     def hold(self) -> np.ndarray:
@@ -176,22 +221,22 @@ class MujocoPlant:
         mujoco.mj_applyFT(self.model, d, d.xfrc_applied[self.tool_body, :3].copy(),
                           d.xfrc_applied[self.tool_body, 3:].copy(), d.xipos[self.tool_body].copy(), self.tool_body,
                           applied)
-        tau = (d.qfrc_inverse - applied)[self._dadr]
+        tau = (d.qfrc_inverse - applied)[self.qvel_index]
         d.ctrl[:] = tau
         mujoco.mj_forward(self.model, d)
         return tau
 
     @property
     def q(self) -> np.ndarray:
-        return self.data.qpos[self._qadr]
+        return self.data.qpos[self.qpos_index]
 
     @property
     def qd(self) -> np.ndarray:
-        return self.data.qvel[self._dadr]
+        return self.data.qvel[self.qvel_index]
 
     @property
     def qdd(self) -> np.ndarray:
-        return self.data.qacc[self._dadr]
+        return self.data.qacc[self.qvel_index]
 
     def tcp(self) -> tuple[np.ndarray, np.ndarray]:
         """TCP position (3,) [m] and rotation (3, 3), base frame."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import time
@@ -13,14 +14,15 @@ import numpy as np
 
 from mpic._core import (
     CartesianLaw,
-    Controller,
     ControllerOutput,
     ControllerStatus,
     JointMap,
     JointMapParameters,
     MpicError,
+    RobotModel,
     Status,
 )
+from mpic.api import Controller
 from mpic.robots import EXAMPLE_ROBOTS, example_robot_data_dir, example_robot_urdf, load_robot
 from mpic.sim.faults import FaultInjector
 from mpic.sim.human import force_profile
@@ -29,36 +31,37 @@ from mpic.sim.scenario import Scenario
 from mpic.sim.trajectory import build_path
 
 TOOL_DOWN = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])  # tool z toward −z of the base
-LOG_FIELDS = {  # name: (columns, unit, meaning) — written to log.npz and documented in README
+
+# What log.npz holds per cycle besides the controller's own columns (ControllerOutput.LOG_LAYOUT, under their
+# C++ names): the plant's truth, the reference and what the controller was fed. name: (columns, unit, meaning).
+PLANT_LOG_FIELDS = {
     "t": (1, "s", "time"),
     "p_d": (3, "m", "reference TCP position, base frame"),
     "v_d": (3, "m/s", "reference TCP velocity"),
-    "p_c": (3, "m", "commanded TCP position (MPIC / IC output)"),
-    "v_c": (3, "m/s", "commanded TCP velocity"),
     "p": (3, "m", "actual TCP position (plant)"),
     "v": (3, "m/s", "actual TCP velocity (plant)"),
-    "f_measured": (3, "N", "external force after the controller's sensor path, base frame"),
     "f_true": (3, "N", "true external force on the tool: human + surface"),
     "f_human": (3, "N", "the human's force"),
-    "q": (6, "rad", "joint positions"),
-    "qd": (6, "rad/s", "joint velocities"),
-    "q_c": (6, "rad", "joint command (joint map output)"),
-    "td_position": (6, "rad", "TD output R1"),
-    "td_velocity": (6, "rad/s", "TD output R2"),
-    "tau": (6, "N m", "applied torque"),
-    "eso_disturbance_torque": (6, "N m", "ESO total-disturbance estimate as a torque, M̂ x̂3"),
-    "true_disturbance_torque": (6, "N m", "what the controller's model misses: M̂ q̈ + Ĉq̇ + Ĝ − τ − Jᵀw"),
+    "q": (6, "rad", "joint positions (plant)"),
+    "qd": (6, "rad/s", "joint velocities (plant)"),
     "q_meas": (6, "rad", "joint positions as the controller read them (faults injected)"),
-    "status": (1, "-", "ControllerStatus code"),
-    "fault_reason": (1, "-", "FaultReason code (0 = none)"),
-    "stale_cycles": (1, "-", "cycles since the oldest input was last accepted"),
-    "joint_limited": (1, "-", "1 where the joint map met a joint limit"),
-    "saturated": (1, "-", "1 where some joint torque was at its limit"),
-    "mpic_status": (1, "-", "Status code of the Cartesian stage"),
-    "iterations": (1, "-", "QP iterations"),
-    "solve_time_us": (1, "µs", "MPIC update time"),
-    "update_time_us": (1, "µs", "whole controller update time"),
+    "true_disturbance_torque": (6, "N m", "what the controller's model misses: M̂ q̈ + Ĉq̇ + Ĝ − τ − Jᵀw"),
+    "position_excess_c": (1, "m", "p_c's excess over every position bound the controller enforces"),
+    "position_excess_tcp": (1, "m", "the TCP's excess over the same bounds"),
 }
+# Per run, not per cycle.
+RUN_LOG_FIELDS = {
+    "origin": (3, "m", "task-frame origin, base frame"),
+    "position_lower": (3, "m", "the bounds enforced, base frame (controller.mpic.constraints)"),
+    "position_upper": (3, "m", ""),
+    "velocity_lower": (3, "m/s", ""),
+    "velocity_upper": (3, "m/s", ""),
+    "speed_limit": (1, "m/s", "the commanded-speed limit"),
+    "q_lower": (6, "rad", "URDF joint position limits"),
+    "q_upper": (6, "rad", ""),
+}
+CONTROLLER_LOG_FIELDS = {name: (width, unit, doc) for name, width, unit, doc in ControllerOutput.LOG_LAYOUT}
+LOG_FIELDS = {**PLANT_LOG_FIELDS, **CONTROLLER_LOG_FIELDS}
 
 
 @dataclass
@@ -81,11 +84,11 @@ def _robot_path(spec) -> tuple[Path, list[Path]]:
     return Path(spec.urdf), [Path(p) for p in spec.package_dirs]
 
 
-def _inverse_kinematics(robot, q_seed, p, R, Ts) -> np.ndarray:
+def _inverse_kinematics(robot, q_seed, p, R, period) -> np.ndarray:
     params = JointMapParameters()
     params.orientation.compliant = False
     params.correction_iterations = 10
-    jm = JointMap(robot, params, Ts)
+    jm = JointMap(robot, params, period)
     jm.reset(np.asarray(q_seed, dtype=float))
     for _ in range(30):
         cmd = jm.update(p, np.zeros(3), R, np.zeros(3), np.zeros(3))
@@ -95,107 +98,111 @@ def _inverse_kinematics(robot, q_seed, p, R, Ts) -> np.ndarray:
     return np.array(cmd.q)
 
 
-def _bound_excess(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """Per-sample largest excess over the bounds (N,); zero where inside."""
-    with np.errstate(invalid="ignore"):
-        ex = np.maximum(x - upper[None, :], lower[None, :] - x)
-    ex = np.where(np.isfinite(ex), ex, -np.inf)
-    return np.maximum(ex.max(axis=1), 0.0)
-
-
 def _position_excess(constraints, p: np.ndarray) -> np.ndarray:
     """(N,) excess of each position over every position bound the controller enforces (axis bounds,
     half-spaces, the reach sphere) [m], 0 inside; the C++ ConstraintParameters.position_excess."""
     return np.array([constraints.position_excess(x) for x in p])
 
 
-def run(scenario: Scenario, law: str, progress=None) -> RunResult:
-    """Simulates `scenario` with the Cartesian `law` (mpic, impedance, clamped_impedance); ADRC (or the
-    scenario's joint tracker) underneath in every case."""
-    params = scenario.controller_parameters()
-    params.cartesian_law = CartesianLaw.__members__[law]
-    Ts = params.mpic.impedance.Ts
-    urdf, package_dirs = _robot_path(scenario.robot)
-    tool = scenario.plant.tool
-    origin = np.asarray(scenario.task.origin, dtype=float)
+@dataclass
+class Reference:
+    """The scenario's reference in the base frame, sampled every period, padded by a horizon at the end."""
 
-    # The controller's model: same URDF, TCP at the rod tip, the tool as it believes it to be.
-    robot = load_robot(str(urdf), scenario.robot.tool_frame)
-    robot.set_tool_offset([0.0, 0.0, tool.length])
-    me = scenario.model_error
-    believed_mass = tool.mass * me.tool_mass_factor
-    believed_com = np.asarray(tool.com) + np.asarray(me.tool_com_offset)
-    robot.add_tool_payload(believed_mass, believed_com)
+    t: np.ndarray
+    p: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    P: np.ndarray  # (3, n + Np) columns for the horizon window
+    V: np.ndarray
+    A: np.ndarray
 
-    # Reference in the base frame; the surface is the task plane z = origin_z.
+
+def build_reference(scenario: Scenario, period: float, horizon: int) -> Reference:
     path = build_path(scenario.task.path)
-    ref_s = path.sample(Ts, scenario.task.lead_in, scenario.task.tail)
-    n = len(ref_s.t)
+    ref = path.sample(period, scenario.task.lead_in, scenario.task.tail)
+    n = len(ref.t)
     if scenario.task.duration > 0:
-        n = min(n, int(round(scenario.task.duration / Ts)) + 1)
-    surface = scenario.plant.surface
-    press = scenario.task.press_depth if surface.enabled else 0.0
-    p_d = ref_s.p + origin + np.array([0.0, 0.0, -press])
-    v_d, a_d = ref_s.v, ref_s.a
-    Np = params.mpic.Np
-    pad = lambda x: np.vstack([x, np.repeat(x[-1:], Np, axis=0)])  # noqa: E731
-    P, V, A = (np.ascontiguousarray(pad(x).T) for x in (p_d, v_d, a_d))
+        n = min(n, int(round(scenario.task.duration / period)) + 1)
+    press = scenario.task.press_depth if scenario.plant.surface.enabled else 0.0
+    p = ref.p[:n] + np.asarray(scenario.task.origin, dtype=float) + np.array([0.0, 0.0, -press])
+    v, a = ref.v[:n], ref.a[:n]
+    pad = lambda x: np.vstack([x, np.repeat(x[-1:], horizon, axis=0)])  # noqa: E731
+    P, V, A = (np.ascontiguousarray(pad(x).T) for x in (p, v, a))
+    return Reference(ref.t[:n], p, v, a, P, V, A)
 
-    # Bounds, task frame → base frame (a translation).
-    b = scenario.bounds
-    pl, pu = np.asarray(b.position_lower) + origin, np.asarray(b.position_upper) + origin
-    vl, vu = np.asarray(b.velocity_lower), np.asarray(b.velocity_upper)
-    params.mpic.constraints.position_lower, params.mpic.constraints.position_upper = pl, pu
-    params.mpic.constraints.velocity_lower, params.mpic.constraints.velocity_upper = vl, vu
 
-    # Plant, with the tool's true mass, friction, rotor inertia, the surface at the task plane.
-    scenario.plant.surface.height = float(origin[2])
-    plant = MujocoPlant(urdf, scenario.robot.tool_frame, scenario.plant, package_dirs)
-    start = ref_s.p[0] + origin
-    q0 = _inverse_kinematics(robot, scenario.robot.q_seed, start, TOOL_DOWN, Ts)
-    plant.reset(q0)
+def build_controller_model(scenario: Scenario, params) -> RobotModel:
+    """The controller's robot model: the scenario's URDF, TCP at the rod tip, the tool as the controller
+    believes it to be (controller.wrench.tool_mass / tool_com, from model_error)."""
+    urdf, _ = _robot_path(scenario.robot)
+    robot = load_robot(str(urdf), scenario.robot.tool_frame)
+    robot.set_tool_offset([0.0, 0.0, scenario.plant.tool.length])
+    robot.add_tool_payload(params.wrench.tool_mass, params.wrench.tool_com)
+    return robot
 
-    # Tare: the sensor read at the start pose, arm held still, with the believed tool weight removed.
-    tau_hold = plant.hold()
-    R_s = plant.tcp()[1]
-    if me.tare:
-        raw = np.mean([plant.read_wrench() for _ in range(500)], axis=0)
-        w_s = R_s.T @ (believed_mass * np.array([0.0, 0.0, -9.81]))
-        params.wrench.bias = raw - np.concatenate([w_s, np.cross(believed_com, w_s)])
-    params.wrench.tool_mass = believed_mass
-    params.wrench.tool_com = believed_com
 
-    controller = Controller(robot, params)
-    plant.set_effort_limit(controller.torque_limit)
-    controller.reset(0.0, plant.q.copy(), plant.qd.copy(), tau_hold)  # bumpless from the holding torque
-    ref, out = controller.make_reference(), ControllerOutput()
-    ref.R_d = TOOL_DOWN
-    substeps = max(1, int(round(Ts / scenario.plant.timestep)))
-    human = force_profile(scenario.human, ref_s.t[:n])
+def build_plant(scenario: Scenario) -> MujocoPlant:
+    """The simulated arm with the tool's true mass, friction, rotor inertia and the surface at the task plane."""
+    urdf, package_dirs = _robot_path(scenario.robot)
+    spec = copy.deepcopy(scenario.plant)
+    spec.surface.height = float(scenario.task.origin[2])
+    return MujocoPlant(urdf, scenario.robot.tool_frame, spec, package_dirs)
 
-    layout = ControllerOutput.LOG_LAYOUT
-    rows = np.zeros((n, sum(width for _, width in layout)))
+
+def tare(plant: MujocoPlant, params, samples: int = 500) -> np.ndarray:
+    """The sensor bias as a tare at the current pose, arm held still, with the believed tool weight removed."""
+    raw = np.mean([plant.read_wrench() for _ in range(samples)], axis=0)
+    w_s = plant.tcp()[1].T @ (params.wrench.tool_mass * np.asarray(params.wrench.gravity))
+    return raw - np.concatenate([w_s, np.cross(params.wrench.tool_com, w_s)])
+
+
+@dataclass
+class Trace:
+    """What the closed loop recorded, one row per cycle."""
+
+    rows: np.ndarray  # ControllerOutput.log_row() per cycle
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    q_meas: np.ndarray
+    p: np.ndarray
+    v: np.ndarray
+    f_true: np.ndarray
+    human: np.ndarray
+    wall: float
+
+
+def simulate(scenario: Scenario, controller: Controller, plant: MujocoPlant, ref: Reference,
+             progress=None) -> Trace:
+    """The closed loop: read the plant (faults injected), one controller update, apply the torque and the
+    human's force, step the plant a period."""
+    period, horizon, n = controller.period, controller.horizon, len(ref.t)
+    reference, out = controller.make_reference(), ControllerOutput()
+    reference.R_d = TOOL_DOWN
+    substeps = int(round(period / scenario.plant.timestep))
+    human = force_profile(scenario.human, ref.t)
+    rows = np.zeros((n, sum(width for _, width, _, _ in ControllerOutput.LOG_LAYOUT)))
     q_meas = np.zeros((n, 6))
-    faults = FaultInjector(scenario.faults, ref_s.t[:n])
+    faults = FaultInjector(scenario.faults, ref.t)
     q_log, qd_log, qdd_log = np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, 6))
     p_log, v_log = np.zeros((n, 3)), np.zeros((n, 3))
     f_true = np.zeros((n, 3))
     data, model, tcp_site = plant.data, plant.model, plant.tcp_site
-    qadr, dadr = plant._qadr, plant._dadr
+    qadr, dadr = plant.qpos_index, plant.qvel_index
     noise = plant.sensor_noise(n)  # drawn up front: the same samples whatever the loop costs
-    update = getattr(Controller.update, "__wrapped__", Controller.update)  # skip the sequence conversion
-    ref_p, ref_v, ref_a = ref.p_d, ref.v_d, ref.a_d  # views onto the C++ reference: filled in place
+    ref_p, ref_v, ref_a = reference.p_d, reference.v_d, reference.a_d  # views onto the C++ reference
     pushing = np.any(human != 0.0, axis=1)
+    update = controller.update
     wall = time.perf_counter()
     for k in range(n):
         q, qd = data.qpos[qadr], data.qvel[dadr]
         q_log[k], qd_log[k] = q, qd
         p_log[k] = data.site_xpos[tcp_site]
         v_log[k] = data.sensordata[6:9]
-        ref_p[:], ref_v[:], ref_a[:] = P[:, k:k + Np], V[:, k:k + Np], A[:, k:k + Np]
+        ref_p[:], ref_v[:], ref_a[:] = ref.P[:, k:k + horizon], ref.V[:, k:k + horizon], ref.A[:, k:k + horizon]
         q_in, qd_in, w_in = faults.apply(k, q, qd, plant.read_wrench(noise[k]))
         q_meas[k] = q_in
-        update(controller, k * Ts, q_in, qd_in, w_in, ref, out)
+        update(k * period, q_in, qd_in, w_in, reference, out)
         rows[k] = out.log_row()
         if data.ncon:
             f_true[k] = plant.contact_force()
@@ -207,48 +214,78 @@ def run(scenario: Scenario, law: str, progress=None) -> RunResult:
         if progress is not None and k % 500 == 0:
             progress(k, n)
     wall = time.perf_counter() - wall
-    f_true += human
+    return Trace(rows, q_log, qd_log, qdd_log, q_meas, p_log, v_log, f_true + human, human, wall)
 
-    cols, i = {}, 0
-    for name, width in layout:
-        cols[name] = rows[:, i:i + width]
+
+def decode(trace: Trace, controller: Controller, scenario: Scenario, ref: Reference) -> dict[str, np.ndarray]:
+    """log.npz: every controller column under its C++ name, the plant's truth, the bounds enforced."""
+    log: dict[str, np.ndarray] = {}
+    i = 0
+    for name, width, _, _ in ControllerOutput.LOG_LAYOUT:
+        log[name] = trace.rows[:, i] if width == 1 else trace.rows[:, i:i + width]
         i += width
     # What the controller's model misses, from the plant's motion (post hoc: not part of the timed loop).
     model = controller.model
-    true_dist = np.zeros((n, 6))
-    for k in range(n):
-        q = q_log[k]
-        w = np.concatenate([cols["f_ext"][k], cols["m_ext"][k]])
-        true_dist[k] = (model.mass_matrix(q) @ qdd_log[k] + model.nonlinear_effects(q, qd_log[k])
-                        - cols["tau"][k] - model.jacobian(q).T @ w)
-    log = {
-        "t": ref_s.t[:n], "p_d": p_d[:n], "v_d": v_d[:n], "p_c": cols["p_c"], "v_c": cols["v_c"], "p": p_log,
-        "v": v_log, "f_measured": cols["f_ext"], "f_true": f_true, "f_human": human, "q": q_log, "qd": qd_log,
-        "q_c": cols["q_c"], "td_position": cols["td_position"], "td_velocity": cols["td_velocity"],
-        "tau": cols["tau"], "eso_disturbance_torque": cols["eso_disturbance_torque"],
-        "true_disturbance_torque": true_dist, "q_meas": q_meas, "status": cols["status"][:, 0],
-        "fault_reason": cols["fault_reason"][:, 0], "stale_cycles": cols["stale_cycles"][:, 0],
-        "joint_limited": cols["joint_limited"][:, 0], "saturated": cols["saturated"][:, 0],
-        "mpic_status": cols["mpic_status"][:, 0],
-        "iterations": cols["iterations"][:, 0], "solve_time_us": cols["solve_time_us"][:, 0],
-        "update_time_us": cols["update_time_us"][:, 0],
-        "origin": origin, "position_lower": pl, "position_upper": pu, "velocity_lower": vl, "velocity_upper": vu,
-        "speed_limit": np.float64(params.mpic.constraints.speed_limit),
-        "position_excess_c": _position_excess(controller.constraints, cols["p_c"]),
-        "position_excess_tcp": _position_excess(controller.constraints, p_log),
-        "q_lower": np.asarray(robot.position_lower), "q_upper": np.asarray(robot.position_upper),
-    }
-    summary = summarise(log, law, scenario, wall)
-    return RunResult(scenario, law, log, summary)
+    true_dist = np.zeros_like(trace.q)
+    for k in range(len(trace.q)):
+        q = trace.q[k]
+        w = np.concatenate([log["f_ext"][k], log["m_ext"][k]])
+        true_dist[k] = (model.mass_matrix(q) @ trace.qdd[k] + model.nonlinear_effects(q, trace.qd[k])
+                        - log["tau"][k] - model.jacobian(q).T @ w)
+    c = controller.parameters.mpic.constraints
+    log.update({
+        "t": ref.t, "p_d": ref.p, "v_d": ref.v, "p": trace.p, "v": trace.v, "f_true": trace.f_true,
+        "f_human": trace.human, "q": trace.q, "qd": trace.qd, "q_meas": trace.q_meas,
+        "true_disturbance_torque": true_dist,
+        "position_excess_c": _position_excess(controller.constraints, log["p_c"]),
+        "position_excess_tcp": _position_excess(controller.constraints, trace.p),
+        "origin": np.asarray(scenario.task.origin, dtype=float),
+        "position_lower": np.asarray(c.position_lower), "position_upper": np.asarray(c.position_upper),
+        "velocity_lower": np.asarray(c.velocity_lower), "velocity_upper": np.asarray(c.velocity_upper),
+        "speed_limit": np.float64(c.speed_limit),
+        "q_lower": np.asarray(model.position_lower), "q_upper": np.asarray(model.position_upper),
+    })
+    return log
 
 
-def summarise(log: dict, law: str, scenario: Scenario, wall: float) -> dict:
+def run(scenario: Scenario, law: str, progress=None) -> RunResult:
+    """Simulates `scenario` with the Cartesian `law` (mpic, impedance, clamped_impedance); ADRC (or the
+    scenario's joint tracker) underneath in every case."""
+    params = scenario.controller_parameters()
+    params.cartesian_law = CartesianLaw.__members__[law]
+    robot = build_controller_model(scenario, params)
+    ref = build_reference(scenario, params.period, params.mpic.Np)
+    plant = build_plant(scenario)
+    plant.reset(_inverse_kinematics(robot, scenario.robot.q_seed, ref.p[0] + _press_offset(scenario), TOOL_DOWN,
+                                    params.period))
+    tau_hold = plant.hold()
+    if scenario.model_error.tare:
+        params.wrench.bias = tare(plant, params)
+    controller = Controller(robot, params)
+    plant.set_effort_limit(controller.torque_limit)
+    controller.reset(0.0, plant.q.copy(), plant.qd.copy(), tau_hold)  # bumpless from the holding torque
+    trace = simulate(scenario, controller, plant, ref, progress)
+    log = decode(trace, controller, scenario, ref)
+    return RunResult(scenario, law, log, summarise(log, law, scenario, trace.wall, controller.parameters))
+
+
+def _press_offset(scenario: Scenario) -> np.ndarray:
+    """The start pose is the path's start at the task plane, not pressed into it."""
+    press = scenario.task.press_depth if scenario.plant.surface.enabled else 0.0
+    return np.array([0.0, 0.0, press])
+
+
+def summarise(log: dict, law: str, scenario: Scenario, wall: float, params) -> dict:
+    """The run's figures; every bound excess is ConstraintParameters.excess of the user's bounds (base frame:
+    axis bounds, half-spaces, the speed limit), the one definition the MPIC and the clamped law use."""
     t = log["t"]
     mm = 1000.0
     e_ref = np.abs(log["p"] - log["p_d"]).mean(axis=0) * mm
     e_cmd = np.abs(log["p"] - log["p_c"]).mean(axis=0) * mm
     joint_rmse = np.sqrt(((log["q"] - log["q_c"]) ** 2).mean(axis=0))
-    pl, pu, vl, vu = log["position_lower"], log["position_upper"], log["velocity_lower"], log["velocity_upper"]
+    bounds = params.mpic.constraints
+    pos_excess = lambda x: np.maximum([bounds.position_excess(r) for r in x], 0.0)  # noqa: E731
+    vel_excess = lambda x: np.maximum([bounds.velocity_excess(r) for r in x], 0.0)  # noqa: E731
     solve = log["solve_time_us"]
     status = log["mpic_status"].astype(int)
     solved = {int(Status.solved.value), int(Status.solved_unconstrained.value), int(Status.solved_soft.value)}
@@ -262,10 +299,10 @@ def summarise(log: dict, law: str, scenario: Scenario, wall: float) -> dict:
         "mean_abs_tracking_error_mm": dict(zip("xyz", e_ref.round(5).tolist(), strict=True)),
         "mean_abs_command_error_mm": dict(zip("xyz", e_cmd.round(5).tolist(), strict=True)),
         "joint_rmse_rad": {f"J{i + 1}": float(f"{v:.4e}") for i, v in enumerate(joint_rmse)},
-        "max_commanded_bound_excess_m": float(_bound_excess(log["p_c"], pl, pu).max()),
-        "max_tcp_bound_excess_m": float(_bound_excess(log["p"], pl, pu).max()),
-        "max_speed_excess_mps": float(_bound_excess(log["v_c"], vl, vu).max()),
-        "max_tcp_speed_excess_mps": float(_bound_excess(log["v"], vl, vu).max()),
+        "max_commanded_bound_excess_m": float(pos_excess(log["p_c"]).max()),
+        "max_tcp_bound_excess_m": float(pos_excess(log["p"]).max()),
+        "max_speed_excess_mps": float(vel_excess(log["v_c"]).max()),
+        "max_tcp_speed_excess_mps": float(vel_excess(log["v"]).max()),
         "solve_time_us": {"median": float(np.median(solve)), "p99": float(np.percentile(solve, 99)),
                           "max": float(solve.max())},
         "controller_update_time_us": {"median": float(np.median(log["update_time_us"])),

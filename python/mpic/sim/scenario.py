@@ -6,16 +6,18 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+import types
 import typing
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
-from mpic._core import ControllerParameters, MpicError
-from mpic.config import controller_parameters_from_dict
+from mpic._core import ConstraintParameters, ControllerParameters, HalfSpace, MpicError
+from mpic.config import _number, assign, read_yaml
 from mpic.sim.faults import Fault
 from mpic.sim.human import Push
 from mpic.sim.plant import PlantSpec
@@ -38,26 +40,50 @@ class TaskSpec:
     press_depth: float = 0.002  # the reference runs this far below the surface, to keep contact [m]
     lead_in: float = 1.0  # hold the start before the path [s]
     tail: float = 1.0  # hold the end after it [s]
-    duration: float = 0.0  # cut the run here if > 0 [s]
+    duration: float = 0.0  # cut the run here if > 0 [s]; 0: the whole path
+
+    def validate(self, where: str) -> None:
+        for name in ("press_depth", "lead_in", "tail", "duration"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                extra = " (0: the whole path)" if name == "duration" else ""
+                raise MpicError(f"{where}.{name} = {value!r}: must be finite and >= 0{extra} [s or m]")
+        if not all(math.isfinite(x) for x in self.origin):
+            raise MpicError(f"{where}.origin = {list(self.origin)!r}: must be finite [m]")
 
 
 @dataclass
-class BoundsSpec:
-    """Bounds in the task frame (a translation of the base frame), on the commanded TCP."""
+class TaskFrame:
+    """The task frame: a translation of the base frame by `origin`. Bounds written in it (``bounds:``) are
+    moved into the base frame, where the controller enforces them, by `to_base`."""
 
-    position_lower: tuple[float, float, float] = (-math.inf,) * 3  # [m]
-    position_upper: tuple[float, float, float] = (math.inf,) * 3  # [m]
-    velocity_lower: tuple[float, float, float] = (-math.inf,) * 3  # [m/s]
-    velocity_upper: tuple[float, float, float] = (math.inf,) * 3  # [m/s]
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def to_base(self, constraints: ConstraintParameters) -> ConstraintParameters:
+        """The same constraints in the base frame: position bounds and half-space offsets move with the
+        origin (n·(p − o) <= d ⇔ n·p <= d + n·o); velocity bounds and norm limits are frame-free here."""
+        o = np.asarray(self.origin, dtype=float)
+        out = copy.copy(constraints)
+        out.position_lower = np.asarray(constraints.position_lower) + o
+        out.position_upper = np.asarray(constraints.position_upper) + o
+        out.halfspaces = [HalfSpace(h.n, float(h.d + np.dot(h.n, o))) for h in constraints.halfspaces]
+        return out
 
 
 @dataclass
 class ModelErrorSpec:
-    """What the controller believes about the tool, against the plant's truth."""
+    """What the controller believes about the tool, against the plant's truth. In a scenario this sets
+    controller.wrench.tool_mass, tool_com (and bias, with tare); setting those too is an error."""
 
     tool_mass_factor: float = 0.7  # believed mass = factor × true mass [-]
     tool_com_offset: tuple[float, float, float] = (0.0, 0.005, 0.02)  # believed COM − true COM [m]
     tare: bool = True  # zero the F/T sensor at the start pose (removes bias and the weight error there)
+
+    def validate(self, where: str) -> None:
+        if not (math.isfinite(self.tool_mass_factor) and self.tool_mass_factor >= 0.0):
+            raise MpicError(f"{where}.tool_mass_factor = {self.tool_mass_factor!r}: must be finite and >= 0")
+        if not all(math.isfinite(x) and abs(x) <= 1.0 for x in self.tool_com_offset):
+            raise MpicError(f"{where}.tool_com_offset = {list(self.tool_com_offset)!r}: must be finite, |x| <= 1 [m]")
 
 
 @dataclass
@@ -68,7 +94,9 @@ class Scenario:
     figures: dict[str, str] = field(default_factory=dict)
     robot: RobotSpec = field(default_factory=RobotSpec)
     task: TaskSpec = field(default_factory=TaskSpec)
-    bounds: BoundsSpec = field(default_factory=BoundsSpec)
+    # ConstraintParameters fields in the task frame (TaskFrame.to_base): position/velocity bounds, half-spaces,
+    # speed and acceleration limits; the same names as controller.mpic.constraints, which must then not set them.
+    bounds: dict = field(default_factory=dict)
     human: list[Push] = field(default_factory=list)
     faults: list[Fault] = field(default_factory=list)  # sensor faults injected into what the controller reads
     plant: PlantSpec = field(default_factory=PlantSpec)
@@ -78,24 +106,55 @@ class Scenario:
     quick: dict = field(default_factory=dict)  # dotted overrides applied by --quick
     source: str = ""  # where it was loaded from
 
+    def task_frame(self) -> TaskFrame:
+        return TaskFrame(self.task.origin)
+
+    def bounds_in_task_frame(self) -> ConstraintParameters:
+        """The scenario's bounds as written (task frame), validated with their own names (bounds.*)."""
+        return assign(ConstraintParameters(), self.bounds, "bounds")
+
     def controller_parameters(self) -> ControllerParameters:
-        return controller_parameters_from_dict(self.controller)
+        """The controller section (controller.*), with the bounds moved into the base frame and the tool as
+        model_error says the controller believes it; a field set in two places is an error naming both."""
+        user = self.controller.get("mpic", {}).get("constraints", {}) if isinstance(self.controller, dict) else {}
+        for key in self.bounds:
+            if isinstance(user, dict) and key in user:
+                raise MpicError(f"controller.mpic.constraints.{key}: also set by bounds.{key} (task frame); "
+                                f"set one of them")
+        wrench = self.controller.get("wrench", {}) if isinstance(self.controller, dict) else {}
+        for key, by in (("tool_mass", "model_error.tool_mass_factor × plant.tool.mass"),
+                        ("tool_com", "plant.tool.com + model_error.tool_com_offset"),
+                        ("bias", "the tare at the start pose (model_error.tare: true)")):
+            if isinstance(wrench, dict) and key in wrench and (key != "bias" or self.model_error.tare):
+                raise MpicError(f"controller.wrench.{key}: set in a scenario by {by}; change that instead")
+        params = assign(ControllerParameters(), self.controller, "controller")
+        base = self.task_frame().to_base(self.bounds_in_task_frame())
+        constraints = params.mpic.constraints
+        for key in self.bounds:
+            setattr(constraints, key, getattr(base, key))
+        params.mpic.constraints = constraints
+        tool = self.plant.tool
+        params.wrench.tool_mass = tool.mass * self.model_error.tool_mass_factor
+        params.wrench.tool_com = np.asarray(tool.com) + np.asarray(self.model_error.tool_com_offset)
+        params.validate("controller")
+        return params
 
     @property
-    def Ts(self) -> float:
-        return self.controller_parameters().mpic.impedance.Ts
+    def period(self) -> float:
+        return self.controller_parameters().period
 
 
 def _check(value: Any, tp: Any, where: str) -> Any:
     origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if value is None and len(args) < len(typing.get_args(tp)):
+            return None
+        return _check(value, args[0], where)
     if dataclasses.is_dataclass(tp):
         return _build(tp, value, where)
     if tp is float:
-        if isinstance(value, str) and value.strip().lower() in {"inf", ".inf", "+inf", "-inf", "-.inf"}:
-            return -math.inf if value.strip().startswith("-") else math.inf
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise MpicError(f"{where} = {value!r}: must be a number")
-        return float(value)
+        return _number(where, value)
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise MpicError(f"{where} = {value!r}: must be an integer")
@@ -183,9 +242,31 @@ def scenario_from_dict(data: dict, overrides: list[str] | None = None, quick: bo
     for law in scenario.laws:
         if law not in LAWS:
             raise MpicError(f"laws: {law!r}: must be one of {', '.join(LAWS)}")
-    scenario.controller_parameters()  # validates the controller section now, with its field names
+    params = scenario.controller_parameters()  # validates the controller section now, with its field names
+    _check_plant(scenario, params.period)
+    _check_robot(scenario)
     scenario.source = source
     return scenario
+
+
+def _check_plant(scenario: Scenario, period: float) -> None:
+    step = scenario.plant.timestep
+    ratio = period / step
+    if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+        raise MpicError(f"plant.timestep = {step!r}: must divide the control period controller.period = {period!r} "
+                        f"(the plant steps a whole number of times per control cycle)")
+
+
+def _check_robot(scenario: Scenario) -> None:
+    from mpic.robots import EXAMPLE_ROBOTS, load_robot
+
+    urdf = scenario.robot.urdf
+    if urdf not in EXAMPLE_ROBOTS and not Path(urdf).is_file():
+        raise MpicError(f"robot.urdf = {urdf!r}: neither a file nor a built-in arm ({', '.join(EXAMPLE_ROBOTS)})")
+    try:
+        load_robot(urdf, scenario.robot.tool_frame)
+    except MpicError as e:
+        raise MpicError(f"robot: {e}") from None
 
 
 def builtin_dir() -> Path:
@@ -203,9 +284,14 @@ def load_scenario(name_or_path: str, config: str | None = None, overrides: list[
     path = known.get(name_or_path, Path(name_or_path))
     if not path.is_file():
         raise MpicError(f"scenario = {name_or_path!r}: not a file; built-in: {', '.join(known)}")
-    data = yaml.safe_load(path.read_text()) or {}
+    data = read_yaml(path, "scenario") or {}
     if config:
-        data = _merge(data, yaml.safe_load(Path(config).read_text()) or {})
+        extra = read_yaml(config, "--config") or {}
+        if not isinstance(extra, dict):
+            raise MpicError(f"--config = {str(config)!r}: must be a YAML mapping")
+        data = _merge(data, extra)
+    if not isinstance(data, dict):
+        raise MpicError(f"scenario = {name_or_path!r}: must be a YAML mapping")
     return scenario_from_dict(data, overrides, quick, source=str(path))
 
 

@@ -1,0 +1,58 @@
+// The controller's log: one table of (name, accessor, unit, doc) rows that gives the flat per-cycle row
+// (logRow), its layout (logLayout: name, width, unit, doc) and, through the bindings, the Python decoding
+// and the README's table. Names are the ControllerOutput's own.
+#pragma once
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "mpic/controller.hpp"
+
+namespace mpic {
+
+#define MPIC_LOG_FIELDS(F)                                                                                \
+  F(tau, o.tau, "N m", "applied joint torque, within the limits")                                         \
+  F(p_c, o.cartesian.p, "m", "commanded TCP position (MPIC / IC output), base frame")                     \
+  F(v_c, o.cartesian.v, "m/s", "commanded TCP velocity")                                                  \
+  F(a_c, o.cartesian.a, "m/s²", "commanded TCP acceleration")                                             \
+  F(q_c, o.joint.q, "rad", "joint command (joint map output)")                                            \
+  F(qd_c, o.joint.qd, "rad/s", "joint velocity command")                                                  \
+  F(td_position, o.tracker.td_position, "rad", "TD output R1")                                            \
+  F(td_velocity, o.tracker.td_velocity, "rad/s", "TD output R2")                                          \
+  F(eso_position, o.tracker.eso_position, "rad", "ESO estimate x̂1")                                       \
+  F(eso_disturbance, o.tracker.eso_disturbance, "rad/s²", "ESO total disturbance x̂3")                     \
+  F(eso_disturbance_torque, o.tracker.eso_disturbance_torque, "N m", "ESO disturbance as a torque, M̂ x̂3") \
+  F(tau_unsaturated, o.tracker.tau_unsaturated, "N m", "the tracker's torque before saturation")          \
+  F(f_ext, o.f_ext, "N", "measured force after the sensor path, base frame, at the TCP")                  \
+  F(m_ext, o.m_ext, "N m", "measured moment after the sensor path, about the TCP")                        \
+  F(tcp_position, o.tcp_position, "m", "the TCP as the controller computes it, FK(q)")                    \
+  F(status, o.status, "-", "ControllerStatus code")                                                       \
+  F(mpic_status, o.mpic_status, "-", "Status code of the Cartesian stage")                                \
+  F(iterations, o.mpic_info.iterations, "-", "QP iterations")                                             \
+  F(solve_time_us, o.mpic_info.solve_time_us, "µs", "MPIC update time")                                   \
+  F(update_time_us, o.update_time_us, "µs", "whole controller update time")                               \
+  F(manipulability, o.joint.info.manipulability, "m³", "|det J(q_c)|")                                    \
+  F(damping, o.joint.info.damping, "m", "DLS damping applied")                                            \
+  F(joint_map_error, o.joint.info.position_error, "m", "‖p_c − FK_p(q_c)‖ after the correction")          \
+  F(rejected_inputs, o.rejected_inputs, "-", "InputFlag bits of the inputs rejected this cycle")          \
+  F(saturated, o.tracker.saturated, "-", "1 where some joint torque was at its limit")                    \
+  F(command_excess, o.mpic_info.command_excess, "m or m/s", "the command's excess over its bounds")       \
+  F(fault_reason, o.fault_reason, "-", "FaultReason code (0 = none)")                                     \
+  F(stale_cycles, o.stale_cycles, "-", "cycles since the oldest input was last accepted")                 \
+  F(joint_limited, o.joint.info.limited, "-", "1 where the joint map met a joint limit")
+
+struct LogField {
+  const char* name;
+  int width;  //!< columns in the row
+  const char* unit;
+  const char* doc;
+};
+
+/// The columns of logRow, in order.
+const std::vector<LogField>& logLayout();
+/// Sum of the widths.
+int logWidth();
+/// Every field of `o` into `row` (size logWidth()); allocation-free.
+void logRow(const ControllerOutput& o, Eigen::Ref<Eigen::VectorXd> row);
+
+}  // namespace mpic
