@@ -2,6 +2,7 @@
 #include "mpic/robot_model.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <pinocchio/algorithm/aba.hpp>
@@ -69,6 +70,21 @@ struct RobotModel::Impl {
                        "); fewer than 6 actuated joints cannot hold a pose, and extra joints (a gripper) "
                        "must be locked in the URDF");
     }
+    std::string grippers;  // joints that move a gripper, by name: on the chain to a jaw, but not arm joints
+    int arm_joints = kDof;
+    for (pinocchio::JointIndex j = 1; j < static_cast<pinocchio::JointIndex>(model.njoints); ++j) {
+      std::string name = model.names[j];
+      std::transform(name.begin(), name.end(), name.begin(), [](unsigned char c) { return std::tolower(c); });
+      if (name.find("gripper") != std::string::npos || name.find("finger") != std::string::npos ||
+          name.find("jaw") != std::string::npos) {
+        grippers += (grippers.empty() ? "'" : ", '") + model.names[j] + "'";
+        --arm_joints;
+      }
+    }
+    if (!grippers.empty())
+      detail::fail("urdf_path", "'" + path + "'",
+                   "joint " + grippers + " moves a gripper, not the arm: the arm has " + std::to_string(arm_joints) +
+                       " joints, and 6 are needed to hold a pose (lock the gripper in the URDF)");
     flange_id = tool_id;
     data = std::make_unique<pinocchio::Data>(model);
     qx.setZero(kDof);

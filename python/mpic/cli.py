@@ -16,6 +16,12 @@ app = typer.Typer(add_completion=False, help="MPIC + ADRC interaction control: s
 console = Console(width=None if sys.stdout.isatty() else 160)
 
 
+def _fail(e: Exception) -> typer.Exit:
+    """A configuration error: one line naming the field, exit code 2, no traceback."""
+    print(f"error: {e}", file=sys.stderr)
+    return typer.Exit(2)
+
+
 def _progress():
     return Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
                     TimeElapsedColumn(), console=console)
@@ -52,8 +58,7 @@ def run(
             if lw not in LAWS:
                 raise MpicError(f"--law {lw!r}: must be one of {', '.join(LAWS)}")
     except MpicError as e:
-        console.print(f"[red]error:[/red] {e}")
-        raise typer.Exit(2) from None
+        raise _fail(e) from None
     with _progress() as bar:
         tasks = {}
 
@@ -62,7 +67,10 @@ def run(
                 tasks[lw] = bar.add_task(f"{name} / {lw}", total=n)
             bar.update(tasks[lw], completed=k + 500)
 
-        results = run_scenario(s, out, law or None, progress=tick)
+        try:
+            results = run_scenario(s, out, law or None, progress=tick)
+        except MpicError as e:  # found only once the arm is built (a start pose out of reach)
+            raise _fail(e) from None
     table = Table("law", "track err x/y [mm]", "cmd excess [m]", "TCP excess [m]", "speed excess [m/s]",
                   "QP p99 [µs]", "not solved", "RT factor")
     for lw, r in results.items():
@@ -121,8 +129,7 @@ def campaign(
             raise MpicError(f"--duration {duration}: must be > 1 [s]")
         load_scenario(scenario, overrides=set_)
     except MpicError as e:
-        console.print(f"[red]error:[/red] {e}")
-        raise typer.Exit(2) from None
+        raise _fail(e) from None
     with _progress() as bar:
         task = bar.add_task(f"campaign {scenario}", total=episodes)
         summary = go(scenario, episodes, out, seed, workers or None, duration,

@@ -49,6 +49,18 @@ MOVED = {
 }
 
 
+def fmt(value: Any) -> str:
+    """A number as the C++ messages write it (the shortest form that reads back: -2, not -2.0)."""
+    if isinstance(value, float) and math.isfinite(value):
+        for digits in (15, 17):
+            text = f"{value:.{digits}g}"
+            if float(text) == value:
+                return text
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(fmt(v) for v in value) + "]"
+    return repr(value)
+
+
 def _number(path: str, value: Any, integer: bool = False) -> float:
     if isinstance(value, str):
         text = value.strip().lower()

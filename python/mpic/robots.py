@@ -36,5 +36,6 @@ def load_robot(name_or_urdf: str = "ur5", tool_frame: str | None = None) -> Robo
     if name_or_urdf in EXAMPLE_ROBOTS:
         return RobotModel(str(example_robot_urdf(name_or_urdf)), tool_frame or EXAMPLE_ROBOTS[name_or_urdf][1])
     if tool_frame is None:
-        raise MpicError(f"tool_frame = None: must name a frame of {name_or_urdf}")
+        known = ", ".join(sorted(EXAMPLE_ROBOTS))
+        raise MpicError(f"robot = {name_or_urdf!r}: not a built-in arm ({known}); a URDF path needs its tool_frame")
     return RobotModel(str(name_or_urdf), tool_frame)

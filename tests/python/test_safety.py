@@ -92,7 +92,7 @@ def test_campaign_rows_and_invariants(tmp_path):
 def test_campaign_cli_errors_are_one_line():
     p = subprocess.run([sys.executable, "-m", "mpic", "campaign", "--episodes", "0", "--out", "/tmp/x"],
                        capture_output=True, text=True)
-    assert p.returncode == 2 and "--episodes 0" in p.stdout and "Traceback" not in p.stdout + p.stderr
+    assert p.returncode == 2 and "--episodes 0" in p.stderr and "Traceback" not in p.stdout + p.stderr
 
 
 # ---- property tests: whatever arrives, the torque is finite and limited, the command within its limits ----

@@ -132,13 +132,13 @@ def test_cli_list_run_and_set(tmp_path):
     assert mine["impedance"]["max_commanded_bound_excess_m"] > 0.01
     bad = subprocess.run(cli + ["run", "rectangle_position", "--out", str(out), "--set", "controller.adrc.h0=-1"],
                          capture_output=True, text=True)
-    assert bad.returncode == 2 and "adrc.h0 = -1" in bad.stdout
+    assert bad.returncode == 2 and "controller.adrc.h0 = -1" in bad.stderr
     bad = subprocess.run(cli + ["run", "rectangle_position", "--out", str(out), "--law", "pid"],
                          capture_output=True, text=True)
-    assert bad.returncode == 2 and "--law 'pid': must be one of mpic" in bad.stdout
+    assert bad.returncode == 2 and "--law 'pid': must be one of mpic" in bad.stderr
     bad = subprocess.run(cli + ["run", "rectangle_position", "--out", str(out), "--set", "task.spead=1"],
                          capture_output=True, text=True)
-    assert bad.returncode == 2 and "task.spead: unknown field" in bad.stdout
+    assert bad.returncode == 2 and "task.spead: unknown field" in bad.stderr
 
 
 def test_scenario_errors_name_the_field():
@@ -147,7 +147,7 @@ def test_scenario_errors_name_the_field():
     with pytest.raises(MpicError, match=r"human\[0\]\.type = 'shove': must be one of step, ramp, bump"):
         load_scenario("rectangle_hri", overrides=["human=[{type: shove}]"])
     with pytest.raises(MpicError, match=r"task\.path\.type = 'spiral'"):
-        run(load_scenario("rectangle_free", overrides=["task.path={type: spiral}"]), "mpic")
+        load_scenario("rectangle_free", overrides=["task.path={type: spiral}"])
     with pytest.raises(MpicError, match=r"laws: 'admittance'"):
         load_scenario("rectangle_free", overrides=["laws=[admittance]"])
     with pytest.raises(MpicError, match=r"scenario = 'nope'"):

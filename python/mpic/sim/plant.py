@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 
 from mpic._core import MpicError
+from mpic.config import fmt
 
 
 @dataclass
@@ -29,7 +30,7 @@ class ToolSpec:
         for name in ("length", "radius", "mass"):
             _positive(f"{where}.{name}", getattr(self, name))
         if self.radius >= self.length:
-            raise MpicError(f"{where}.radius = {self.radius!r}: must be below {where}.length = {self.length!r}")
+            raise MpicError(f"{where}.radius = {fmt(self.radius)}: must be below {where}.length = {fmt(self.length)}")
         _finite(f"{where}.com", self.com)
         if self.inertia is not None:
             for i, x in enumerate(self.inertia):
@@ -85,19 +86,19 @@ class PlantSpec:
 
 def _finite(where: str, values, n: int | None = None) -> None:
     if n is not None and len(values) != n:
-        raise MpicError(f"{where} = {list(values)!r}: must be a list of {n} numbers (one per joint)")
+        raise MpicError(f"{where} = {fmt(list(values))}: must be a list of {n} numbers (one per joint)")
     if not all(math.isfinite(x) for x in values):
-        raise MpicError(f"{where} = {list(values)!r}: must be finite")
+        raise MpicError(f"{where} = {fmt(list(values))}: must be finite")
 
 
 def _positive(where: str, x: float) -> None:
     if not (math.isfinite(x) and x > 0.0):
-        raise MpicError(f"{where} = {x!r}: must be finite and > 0")
+        raise MpicError(f"{where} = {fmt(x)}: must be finite and > 0")
 
 
 def _non_negative(where: str, x: float) -> None:
     if not (math.isfinite(x) and x >= 0.0):
-        raise MpicError(f"{where} = {x!r}: must be finite and >= 0")
+        raise MpicError(f"{where} = {fmt(x)}: must be finite and >= 0")
 
 
 def _resolve_package(path: str, package_dirs: list[Path]) -> str | None:

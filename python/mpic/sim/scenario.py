@@ -17,10 +17,11 @@ import numpy as np
 import yaml
 
 from mpic._core import ConstraintParameters, ControllerParameters, HalfSpace, MpicError
-from mpic.config import _number, assign, read_yaml
+from mpic.config import _number, assign, fmt, read_yaml
 from mpic.sim.faults import Fault
 from mpic.sim.human import Push
 from mpic.sim.plant import PlantSpec
+from mpic.sim.trajectory import build_path
 
 LAWS = ("mpic", "impedance", "clamped_impedance")
 
@@ -47,9 +48,9 @@ class TaskSpec:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 extra = " (0: the whole path)" if name == "duration" else ""
-                raise MpicError(f"{where}.{name} = {value!r}: must be finite and >= 0{extra} [s or m]")
+                raise MpicError(f"{where}.{name} = {fmt(value)}: must be finite and >= 0{extra} [s or m]")
         if not all(math.isfinite(x) for x in self.origin):
-            raise MpicError(f"{where}.origin = {list(self.origin)!r}: must be finite [m]")
+            raise MpicError(f"{where}.origin = {fmt(list(self.origin))}: must be finite [m]")
 
 
 @dataclass
@@ -81,9 +82,10 @@ class ModelErrorSpec:
 
     def validate(self, where: str) -> None:
         if not (math.isfinite(self.tool_mass_factor) and self.tool_mass_factor >= 0.0):
-            raise MpicError(f"{where}.tool_mass_factor = {self.tool_mass_factor!r}: must be finite and >= 0")
+            raise MpicError(f"{where}.tool_mass_factor = {fmt(self.tool_mass_factor)}: must be finite and >= 0")
         if not all(math.isfinite(x) and abs(x) <= 1.0 for x in self.tool_com_offset):
-            raise MpicError(f"{where}.tool_com_offset = {list(self.tool_com_offset)!r}: must be finite, |x| <= 1 [m]")
+            offset = fmt(list(self.tool_com_offset))
+            raise MpicError(f"{where}.tool_com_offset = {offset}: must be finite, |x| <= 1 [m]")
 
 
 @dataclass
@@ -121,6 +123,8 @@ class Scenario:
             if isinstance(user, dict) and key in user:
                 raise MpicError(f"controller.mpic.constraints.{key}: also set by bounds.{key} (task frame); "
                                 f"set one of them")
+        if isinstance(self.controller, dict) and "cartesian_law" in self.controller:
+            raise MpicError("controller.cartesian_law: chosen per run in a scenario, by laws (or mpic run --law)")
         wrench = self.controller.get("wrench", {}) if isinstance(self.controller, dict) else {}
         for key, by in (("tool_mass", "model_error.tool_mass_factor × plant.tool.mass"),
                         ("tool_com", "plant.tool.com + model_error.tool_com_offset"),
@@ -157,33 +161,33 @@ def _check(value: Any, tp: Any, where: str) -> Any:
         return _number(where, value)
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise MpicError(f"{where} = {value!r}: must be an integer")
+            raise MpicError(f"{where} = {fmt(value)}: must be an integer")
         return value
     if tp is bool:
         if not isinstance(value, bool):
-            raise MpicError(f"{where} = {value!r}: must be true or false")
+            raise MpicError(f"{where} = {fmt(value)}: must be true or false")
         return value
     if tp is str:
         if not isinstance(value, str):
-            raise MpicError(f"{where} = {value!r}: must be a string")
+            raise MpicError(f"{where} = {fmt(value)}: must be a string")
         return value
     if tp is dict or origin is dict:
         if not isinstance(value, dict):
-            raise MpicError(f"{where} = {value!r}: must be a mapping")
+            raise MpicError(f"{where} = {fmt(value)}: must be a mapping")
         return value
     if origin is tuple:
         args = typing.get_args(tp)
         if not isinstance(value, (list, tuple)):
-            raise MpicError(f"{where} = {value!r}: must be a list")
+            raise MpicError(f"{where} = {fmt(value)}: must be a list")
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(_check(v, args[0], f"{where}[{i}]") for i, v in enumerate(value))
         if len(value) != len(args):
-            raise MpicError(f"{where} = {value!r}: must be a list of {len(args)} numbers")
+            raise MpicError(f"{where} = {fmt(value)}: must be a list of {len(args)} numbers")
         return tuple(_check(v, a, f"{where}[{i}]") for i, (v, a) in enumerate(zip(value, args, strict=True)))
     if origin is list:
         (arg,) = typing.get_args(tp)
         if not isinstance(value, list):
-            raise MpicError(f"{where} = {value!r}: must be a list")
+            raise MpicError(f"{where} = {fmt(value)}: must be a list")
         return [_check(v, arg, f"{where}[{i}]") for i, v in enumerate(value)]
     raise TypeError(f"unsupported field type {tp} at {where}")
 
@@ -242,6 +246,7 @@ def scenario_from_dict(data: dict, overrides: list[str] | None = None, quick: bo
     for law in scenario.laws:
         if law not in LAWS:
             raise MpicError(f"laws: {law!r}: must be one of {', '.join(LAWS)}")
+    build_path(scenario.task.path)  # validates task.path
     params = scenario.controller_parameters()  # validates the controller section now, with its field names
     _check_plant(scenario, params.period)
     _check_robot(scenario)
@@ -253,7 +258,8 @@ def _check_plant(scenario: Scenario, period: float) -> None:
     step = scenario.plant.timestep
     ratio = period / step
     if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
-        raise MpicError(f"plant.timestep = {step!r}: must divide the control period controller.period = {period!r} "
+        raise MpicError(f"plant.timestep = {fmt(step)}: must divide the control period "
+                        f"controller.period = {fmt(period)} "
                         f"(the plant steps a whole number of times per control cycle)")
 
 
