@@ -45,3 +45,9 @@ def test_python_passes_ruff():
     res = subprocess.run([sys.executable, "-m", "ruff", "check", "python", "tests", "examples", "benchmarks"],
                          cwd=ROOT, capture_output=True, text=True)
     assert res.returncode == 0, res.stdout[:3000]
+
+
+def test_readme_tables_are_generated_and_current():
+    from mpic.docs import main
+
+    assert main(["--check", str(ROOT / "README.md")]) == 0, "run: python -m mpic.docs --write README.md"
