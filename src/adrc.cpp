@@ -165,6 +165,7 @@ void Adrc::reset(const Vector6d& q, const Vector6d& qd) {
 
 void Adrc::reset(const Vector6d& q, const Vector6d& qd, const Vector6d& tau_applied) {
   reset(q, qd);
+  if (!params_.observer_bumpless_start) return;
   // x̂3 such that the first law output, M̂ (−x̂3) + Ĉ q̇ + Ĝ, equals the torque applied now.
   const Matrix6d& M = model_.massMatrix(q);
   const Vector6d& n = model_.nonlinearEffects(q, qd);

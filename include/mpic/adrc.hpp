@@ -26,7 +26,9 @@ struct AdrcParameters {
   F(bool, td_velocity_feedforward, true, Range{}, "", "TD on (R1 − q_c, R2 − q̇_c): removes its 2 h0 q̇ lag")           \
   F(Vector6d, omega0, Vector6d::Constant(90.0), Range::above(0), "rad/s", "ESO bandwidth ω0: β = 3ω0, 3ω0², ω0³")     \
   F(Vector6d, omega_c, Vector6d::Constant(30.0), Range::above(0), "rad/s", "tracking bandwidth: kp = ωc², kd = 2 ωc") \
-  F(bool, acceleration_feedforward, true, Range{}, "", "add the TD's R̈1 to η (Eq. 12 has none: false)")
+  F(bool, acceleration_feedforward, true, Range{}, "", "add the TD's R̈1 to η (Eq. 12 has none: false)")               \
+  F(bool, observer_bumpless_start, true, Range{}, "",                                                                 \
+    "reset with the applied torque starts x̂3 so the first torque equals it (false: x̂3 = 0, the paper's start)")
   MPIC_FIELDS(AdrcParameters, MPIC_ADRC_FIELDS)
   static constexpr const char* kDoc = "ADRC per joint (Eq. 10-13); defaults: the paper's r0, h0, ω0.";
   void validate(const std::string& prefix = "") const {

@@ -257,6 +257,13 @@ TEST(Adrc, ResetIsBumpless) {
   adrc.reset(q, qd, applied);
   adrc.update(in, out);
   EXPECT_LT((out.tau - applied).norm(), 1e-9);
+  // The paper's start: the observer at rest whatever is applied, so the first torque is the model's.
+  mpic::AdrcParameters at_rest;
+  at_rest.observer_bumpless_start = false;
+  mpic::Adrc paper(model, at_rest, 0.002, limit);
+  paper.reset(q, qd, applied);
+  paper.update(in, out);
+  EXPECT_LT((out.tau - model.gravity(q)).norm(), 1e-9);
 }
 
 TEST(Adrc, SaturatesAndFeedsTheAppliedTorqueToTheObserver) {
