@@ -89,6 +89,10 @@ if(MPIC_BUILD_PYTHON)
     INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib;${MPIC_DEP_LIBDIR}"
     BUILD_WITH_INSTALL_RPATH ON)
   install(TARGETS _core LIBRARY DESTINATION mpic)
+  # Type stubs generated from the bindings (and so from the field tables), never written by hand.
+  nanobind_add_stub(_core_stub MODULE _core OUTPUT _core.pyi MARKER_FILE py.typed
+                    PYTHON_PATH $<TARGET_FILE_DIR:_core> DEPENDS _core)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/_core.pyi ${CMAKE_CURRENT_BINARY_DIR}/py.typed DESTINATION mpic)
 endif()
 
 if(MPIC_BUILD_TESTS)

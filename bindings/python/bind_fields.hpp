@@ -22,11 +22,6 @@ namespace mpic::python {
 
 namespace nb = nanobind;
 
-template <class T>
-struct IsStdVector : std::false_type {};
-template <class T>
-struct IsStdVector<std::vector<T>> : std::true_type {};
-
 template <class E>
 void bindEnum(nb::module_& m, const char* name, const char* doc) {
   nb::enum_<E> e(m, name, doc);
@@ -66,62 +61,6 @@ M fromPython(nb::handle value, const std::string& field) {
     } else {
       detail::fail(field, shown, std::string("must be of type ") + fieldKind<M>());
     }
-  }
-}
-
-template <class M>
-void printValue(std::ostream& os, const M& v) {
-  if constexpr (std::is_same_v<M, bool>)
-    os << (v ? "True" : "False");
-  else if constexpr (std::is_enum_v<M>)
-    os << "'" << toString(v) << "'";
-  else if constexpr (std::is_arithmetic_v<M>)
-    os << detail::formatNumber(static_cast<double>(v));
-  else if constexpr (IsEigenMatrix<M>::value) {
-    os << "[";
-    for (Eigen::Index i = 0; i < v.rows(); ++i) {
-      if (v.cols() > 1) os << (i ? ", [" : "[");
-      for (Eigen::Index j = 0; j < v.cols(); ++j)
-        os << (j || (v.cols() == 1 && i) ? ", " : "") << detail::formatNumber(v(i, j));
-      if (v.cols() > 1) os << "]";
-    }
-    os << "]";
-  } else if constexpr (HasFields<M>::value) {
-    bool first = true;
-    os << "{";
-    M::visitFields([&](const char* name, auto M::*member, const Range&, const char*, const char*) {
-      os << (first ? "" : ", ") << name << "=";
-      printValue(os, v.*member);
-      first = false;
-    });
-    os << "}";
-  } else {
-    os << "[";
-    for (std::size_t j = 0; j < v.size(); ++j) {
-      if (j) os << ", ";
-      printValue(os, v[j]);
-    }
-    os << "]";
-  }
-}
-
-template <class M>
-bool sameValue(const M& a, const M& b) {
-  if constexpr (IsEigenMatrix<M>::value)
-    return a.size() == b.size() && (a.array() == b.array()).all();
-  else if constexpr (HasFields<M>::value) {
-    bool same = true;
-    M::visitFields([&](const char*, auto M::*member, const Range&, const char*, const char*) {
-      same = same && sameValue(a.*member, b.*member);
-    });
-    return same;
-  } else if constexpr (IsStdVector<M>::value) {
-    if (a.size() != b.size()) return false;
-    for (std::size_t j = 0; j < a.size(); ++j)
-      if (!sameValue(a[j], b[j])) return false;
-    return true;
-  } else {
-    return a == b;
   }
 }
 
@@ -179,11 +118,9 @@ nb::class_<T> bindParameters(nb::module_& m, const char* name) {
   T::visitFields(FieldBinder<T>{cls});
   cls.def("validate", &T::validate, "prefix"_a = "",
           "throws MpicError naming the first invalid field (prefix.field[i]) and what is allowed");
-  cls.def("__eq__", [](const T& a, const T& b) { return sameValue(a, b); });
+  cls.def("__eq__", [](const T& a, const T& b) { return a == b; });
   cls.def("__repr__", [name](const T& v) {
-    std::ostringstream os;
-    printValue(os, v);
-    std::string s = os.str();
+    const std::string s = toString(v);
     return std::string(name) + "(" + s.substr(1, s.size() - 2) + ")";
   });
   cls.def("__copy__", [](const T& v) { return T(v); });

@@ -5,6 +5,7 @@
 #include "sequence_casters.hpp"
 
 namespace mpic::python {
+void exposeEnums(nanobind::module_& m);
 void exposeParameters(nanobind::module_& m);
 void exposeRobotModel(nanobind::module_& m);
 void exposeImpedance(nanobind::module_& m);

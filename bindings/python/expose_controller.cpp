@@ -15,10 +15,6 @@ using namespace nb::literals;
 namespace mpic::python {
 
 void exposeController(nb::module_& m) {
-  bindEnum<CartesianLaw>(m, "CartesianLaw", "How the Cartesian command is produced.");
-  bindEnum<JointTrackerType>(m, "JointTrackerType", "Joint-level tracker.");
-  bindEnum<ControllerStatus>(m, "ControllerStatus", "Outcome of one Controller.update.");
-  bindEnum<FaultReason>(m, "FaultReason", "Why the controller latched a fault.");
   m.attr("INPUT_TIME") = static_cast<unsigned>(kInputTime);
   m.attr("INPUT_POSITION") = static_cast<unsigned>(kInputPosition);
   m.attr("INPUT_VELOCITY") = static_cast<unsigned>(kInputVelocity);

@@ -2,6 +2,7 @@
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
+#include <mpic/controller.hpp>
 #include <mpic/parameters.hpp>
 #include <mpic/status.hpp>
 
@@ -13,10 +14,17 @@ using namespace nb::literals;
 
 namespace mpic::python {
 
-void exposeParameters(nb::module_& m) {
+void exposeEnums(nb::module_& m) {
   bindEnum<Discretization>(m, "Discretization", "How the impedance state advances over one period.");
   bindEnum<QpBackend>(m, "QpBackend", "QP solver used by the MPIC.");
   bindEnum<Status>(m, "Status", "Outcome of one real-time update.");
+  bindEnum<CartesianLaw>(m, "CartesianLaw", "How the Cartesian command is produced.");
+  bindEnum<JointTrackerType>(m, "JointTrackerType", "Joint-level tracker.");
+  bindEnum<ControllerStatus>(m, "ControllerStatus", "Outcome of one Controller.update.");
+  bindEnum<FaultReason>(m, "FaultReason", "Why the controller latched a fault.");
+}
+
+void exposeParameters(nb::module_& m) {
   m.def("is_solved", &isSolved, "status"_a, "True when the command is an optimum of the MPIC problem.");
   m.attr("DEFAULT_PERIOD") = kDefaultPeriod;
   m.attr("DEFAULT_HORIZON") = kDefaultHorizon;

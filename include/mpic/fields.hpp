@@ -10,6 +10,8 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <ostream>
+#include <sstream>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -59,6 +61,11 @@ template <class T>
 struct IsEigenMatrix : std::false_type {};
 template <class S, int R, int C, int O, int MR, int MC>
 struct IsEigenMatrix<Eigen::Matrix<S, R, C, O, MR, MC>> : std::true_type {};
+
+template <class T>
+struct IsStdVector : std::false_type {};
+template <class T>
+struct IsStdVector<std::vector<T>> : std::true_type {};
 
 template <class E>
 struct EnumEntry {
@@ -135,6 +142,84 @@ E enumFromString(const std::string& name, const std::string& field) {
   detail::fail(field, "'" + name + "'", "must be one of " + names);
 }
 
+namespace detail {
+template <class M>
+void printValue(std::ostream& os, const M& v) {
+  if constexpr (std::is_same_v<M, bool>)
+    os << (v ? "True" : "False");
+  else if constexpr (std::is_enum_v<M>)
+    os << "'" << toString(v) << "'";
+  else if constexpr (std::is_arithmetic_v<M>)
+    os << formatNumber(static_cast<double>(v));
+  else if constexpr (IsEigenMatrix<M>::value) {
+    os << "[";
+    for (Eigen::Index i = 0; i < v.rows(); ++i) {
+      if (v.cols() > 1) os << (i ? ", [" : "[");
+      for (Eigen::Index j = 0; j < v.cols(); ++j)
+        os << (j || (v.cols() == 1 && i) ? ", " : "") << formatNumber(v(i, j));
+      if (v.cols() > 1) os << "]";
+    }
+    os << "]";
+  } else if constexpr (HasFields<M>::value) {
+    bool first = true;
+    os << "{";
+    M::visitFields([&](const char* name, auto M::*member, const Range&, const char*, const char*) {
+      os << (first ? "" : ", ") << name << "=";
+      printValue(os, v.*member);
+      first = false;
+    });
+    os << "}";
+  } else {
+    os << "[";
+    for (std::size_t j = 0; j < v.size(); ++j) {
+      if (j) os << ", ";
+      printValue(os, v[j]);
+    }
+    os << "]";
+  }
+}
+
+}  // namespace detail
+
+namespace detail {
+template <class M>
+bool sameValue(const M& a, const M& b) {
+  if constexpr (IsEigenMatrix<M>::value)
+    return a.size() == b.size() && (a.array() == b.array()).all();
+  else if constexpr (HasFields<M>::value) {
+    bool same = true;
+    M::visitFields([&](const char*, auto M::*member, const Range&, const char*, const char*) {
+      same = same && sameValue(a.*member, b.*member);
+    });
+    return same;
+  } else if constexpr (IsStdVector<M>::value) {
+    if (a.size() != b.size()) return false;
+    for (std::size_t j = 0; j < a.size(); ++j)
+      if (!sameValue(a[j], b[j])) return false;
+    return true;
+  } else {
+    return a == b;
+  }
+}
+}  // namespace detail
+
+/// Every field, as {name=value, ...} (vectors as [a, b, c], enums by name): printable parameters.
+template <class T, std::enable_if_t<HasFields<T>::value, int> = 0>
+std::string toString(const T& value) {
+  std::ostringstream os;
+  detail::printValue(os, value);
+  return os.str();
+}
+
+/// Field-wise equality (vectors entry by entry, nested structs and lists recursively).
+template <class T, std::enable_if_t<HasFields<T>::value, int> = 0>
+bool operator==(const T& a, const T& b) {
+  return detail::sameValue(a, b);
+}
+template <class T, std::enable_if_t<HasFields<T>::value, int> = 0>
+bool operator!=(const T& a, const T& b) {
+  return !detail::sameValue(a, b);
+}
 }  // namespace mpic
 
 #define MPIC_DECLARE_FIELD(type, name, init, range, unit, doc) type name = init;

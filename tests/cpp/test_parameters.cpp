@@ -107,6 +107,17 @@ TEST(Parameters, FieldTableGivesMembersDefaultsAndChecks) {
   EXPECT_STREQ(mpic::toString(mpic::QpBackend::ProxQP), "proxqp");
 }
 
+TEST(Parameters, PrintableAndComparable) {
+  mpic::MpicParameters a, b;
+  EXPECT_TRUE(a == b);
+  b.constraints.halfspaces.push_back({Eigen::Vector3d::UnitZ(), 0.1});
+  EXPECT_TRUE(a != b);
+  const std::string s = mpic::toString(b.constraints);
+  EXPECT_NE(s.find("position_upper=[inf, inf, inf]"), std::string::npos) << s;
+  EXPECT_NE(s.find("halfspaces=[{n=[0, 0, 1], d=0.1}]"), std::string::npos) << s;
+  EXPECT_NE(mpic::toString(a.impedance).find("discretization='zoh'"), std::string::npos);
+}
+
 TEST(Parameters, DefaultsArePaperExperimentValues) {
   const mpic::MpicParameters p;
   EXPECT_EQ(mpic::kDefaultPeriod, 0.002);

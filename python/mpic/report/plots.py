@@ -56,9 +56,15 @@ def plot_velocity(logs: dict, title: str, out: Path) -> None:
     _finish(fig, axes[0], title, out, legend_axes=axes)
 
 
-def plot_joints(logs: dict, title: str, out: Path, law: str = "mpic") -> None:
+def _joint_axes(logs: dict, law: str):
+    """The log of `law` (or the first) and three stacked axes for joints 1-3."""
     log = logs.get(law) or next(iter(logs.values()))
     fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
+    return log, fig, axes
+
+
+def plot_joints(logs: dict, title: str, out: Path, law: str = "mpic") -> None:
+    log, fig, axes = _joint_axes(logs, law)
     for j, ax in enumerate(axes):
         ax.plot(log["t"], log["q_c"][:, j], color="k", lw=1, label="target q_c")
         ax.plot(log["t"], log["q"][:, j], color="tab:blue", ls="--", lw=1.2, label="actual q")
@@ -70,8 +76,7 @@ def plot_joints(logs: dict, title: str, out: Path, law: str = "mpic") -> None:
 
 
 def plot_eso(logs: dict, title: str, out: Path, law: str = "mpic") -> None:
-    log = logs.get(law) or next(iter(logs.values()))
-    fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
+    log, fig, axes = _joint_axes(logs, law)
     for j, ax in enumerate(axes):
         ax.plot(log["t"], log["tau"][:, j], color="0.6", lw=1, label="applied torque τ")
         ax.plot(log["t"], log["true_disturbance_torque"][:, j], color="k", lw=1, label="true disturbance")
