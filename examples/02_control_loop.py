@@ -15,7 +15,7 @@ robot.set_tool_offset([0.0, 0.0, 0.15])  # TCP 15 cm beyond the flange, where th
 q = np.array([0.3, -1.2, 1.6, -1.9, -1.57, 0.0])
 p0, R0 = robot.forward_kinematics(q)
 
-params = mpic.ControllerParameters()  # MPIC + ADRC, paper defaults (Tc = 2 ms, Np = 10, r0, h0, omega_o)
+params = mpic.ControllerParameters()  # MPIC + ADRC, paper defaults (period = 2 ms, Np = 10, r0, h0, omega0)
 params.mpic.constraints.position_upper = [p0[0] + 0.01, np.inf, np.inf]  # wall 1 cm ahead in +x [m]
 controller = mpic.Controller(robot, params)
 

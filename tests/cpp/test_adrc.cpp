@@ -21,18 +21,18 @@ struct StepRun {
   double max_acc_after = 0.0;
 };
 
-StepRun runStep(double L, double r0, double h0, double Tc, double duration, double tol = 1e-6) {
-  mpic::TrackingDifferentiator td(Vector6d::Constant(r0), h0, Tc, false);
+StepRun runStep(double L, double r0, double h0, double period, double duration, double tol = 1e-6) {
+  mpic::TrackingDifferentiator td(Vector6d::Constant(r0), h0, period, false);
   const Vector6d target = Vector6d::Constant(L);
   StepRun run;
   double last_sign = 0.0;
-  for (int k = 1; k * Tc <= duration; ++k) {
+  for (int k = 1; k * period <= duration; ++k) {
     const double acc = td.update(target, Vector6d::Zero())[0];
     const double R1 = td.position()[0];
     run.max_acc = std::max(run.max_acc, std::abs(acc));
     run.max_R1 = std::max(run.max_R1, R1);
-    if (run.arrival < 0.0 && std::abs(R1 - L) <= tol * L) run.arrival = k * Tc;
-    if (run.arrival > 0.0 && k * Tc > run.arrival + 0.02) {
+    if (run.arrival < 0.0 && std::abs(R1 - L) <= tol * L) run.arrival = k * period;
+    if (run.arrival > 0.0 && k * period > run.arrival + 0.02) {
       run.max_acc_after = std::max(run.max_acc_after, std::abs(acc));
       // Sign changes above rounding level (1e-9 r0) would be chatter.
       const double s = acc > 1e-9 * r0 ? 1.0 : (acc < -1e-9 * r0 ? -1.0 : 0.0);
@@ -44,14 +44,14 @@ StepRun runStep(double L, double r0, double h0, double Tc, double duration, doub
 }
 
 TEST(TrackingDifferentiator, StepWithH0EqualTcIsNearTimeOptimal) {
-  const double Tc = 0.002, r0 = 20.0;
+  const double period = 0.002, r0 = 20.0;
   for (double L : {0.05, 0.5, 2.0}) {
-    const StepRun run = runStep(L, r0, Tc, Tc, 3.0);
+    const StepRun run = runStep(L, r0, period, period, 3.0);
     const double t_min = 2.0 * std::sqrt(L / r0);  // bang-bang double integrator, |ü| <= r0
     EXPECT_LE(run.max_acc, r0 * (1.0 + 1e-12)) << "L = " << L;
     ASSERT_GT(run.arrival, 0.0) << "L = " << L;
-    EXPECT_LE(run.arrival, t_min + 6 * Tc) << "L = " << L;
-    EXPECT_GE(run.arrival, t_min - Tc) << "faster than time-optimal is impossible, L = " << L;
+    EXPECT_LE(run.arrival, t_min + 6 * period) << "L = " << L;
+    EXPECT_GE(run.arrival, t_min - period) << "faster than time-optimal is impossible, L = " << L;
     EXPECT_LE(run.max_R1, L * (1.0 + 1e-5)) << "overshoot, L = " << L;
     EXPECT_EQ(run.sign_changes_after, 0) << "chatter once settled, L = " << L;
     EXPECT_LE(run.max_acc_after, 1e-9 * r0) << "L = " << L;
@@ -59,10 +59,10 @@ TEST(TrackingDifferentiator, StepWithH0EqualTcIsNearTimeOptimal) {
 }
 
 TEST(TrackingDifferentiator, LargerH0IsSlowerWithoutOvershoot) {
-  const double Tc = 0.002, r0 = 20.0, L = 0.5;
-  const StepRun fast = runStep(L, r0, Tc, Tc, 4.0, 1e-3);
+  const double period = 0.002, r0 = 20.0, L = 0.5;
+  const StepRun fast = runStep(L, r0, period, period, 4.0, 1e-3);
   for (double h0 : {0.02, 0.1, 0.3}) {
-    const StepRun slow = runStep(L, r0, h0, Tc, 6.0, 1e-3);
+    const StepRun slow = runStep(L, r0, h0, period, 6.0, 1e-3);
     ASSERT_GT(slow.arrival, 0.0) << "h0 = " << h0;
     EXPECT_GT(slow.arrival, fast.arrival) << "h0 = " << h0;
     EXPECT_LE(slow.max_acc, r0 * (1.0 + 1e-12));
@@ -70,15 +70,15 @@ TEST(TrackingDifferentiator, LargerH0IsSlowerWithoutOvershoot) {
     EXPECT_EQ(slow.sign_changes_after, 0) << "h0 = " << h0;
   }
   // The spec's figure: r0 = 20, h0 = 0.1, a 0.5 rad step settles (to 0.1 %) in about 0.94 s.
-  const StepRun paper = runStep(L, r0, 0.1, Tc, 4.0, 1e-3);
+  const StepRun paper = runStep(L, r0, 0.1, period, 4.0, 1e-3);
   EXPECT_NEAR(paper.arrival, 0.94, 0.02);
 }
 
-double rampLag(double h0, bool feedforward, double v = 0.02, double Tc = 0.002) {
-  mpic::TrackingDifferentiator td(Vector6d::Constant(20.0), h0, Tc, feedforward);
+double rampLag(double h0, bool feedforward, double v = 0.02, double period = 0.002) {
+  mpic::TrackingDifferentiator td(Vector6d::Constant(20.0), h0, period, feedforward);
   double lag = 0.0;
-  for (int k = 0; k * Tc <= 10.0; ++k) {
-    const double t = k * Tc;
+  for (int k = 0; k * period <= 10.0; ++k) {
+    const double t = k * period;
     td.update(Vector6d::Constant(v * t), Vector6d::Constant(v));
     lag = v * t - td.position()[0];  // against the present q_c
   }
@@ -94,8 +94,8 @@ TEST(TrackingDifferentiator, RampLagIsTwoH0VAndFeedforwardRemovesIt) {
 }
 
 TEST(TrackingDifferentiator, FeedforwardStillSmoothsASteps) {
-  const double Tc = 0.002, r0 = 20.0, L = 0.5;
-  mpic::TrackingDifferentiator td(Vector6d::Constant(r0), Tc, Tc, true);
+  const double period = 0.002, r0 = 20.0, L = 0.5;
+  mpic::TrackingDifferentiator td(Vector6d::Constant(r0), period, period, true);
   double max_acc = 0.0;
   for (int k = 0; k < 1000; ++k)
     max_acc = std::max(max_acc, std::abs(td.update(Vector6d::Constant(L), Vector6d::Zero())[0]));
@@ -119,12 +119,12 @@ TEST(ExtendedStateObserver, DiscreteStableForPaperValues) {
 
 // Double integrator q̈ = u + d under an observer-based loop; d constant, then slowly varying.
 TEST(ExtendedStateObserver, ConvergesToDisturbanceOnDoubleIntegrator) {
-  const double Tc = 0.002, w0 = 90.0;
+  const double period = 0.002, w0 = 90.0;
   for (int variant = 0; variant < 2; ++variant) {
-    mpic::ExtendedStateObserver eso(Vector6d::Constant(w0), Tc);
+    mpic::ExtendedStateObserver eso(Vector6d::Constant(w0), period);
     double q = 0.1, qd = 0.0, worst = 0.0, bound = 0.0;
-    for (int k = 0; k * Tc < 8.0; ++k) {
-      const double t = k * Tc;
+    for (int k = 0; k * period < 8.0; ++k) {
+      const double t = k * period;
       const double d = variant == 0 ? 3.0 : 3.0 * std::sin(0.5 * t);
       const double ddot_max = variant == 0 ? 0.0 : 1.5;
       const Vector6d x3 = eso.disturbance();
@@ -137,8 +137,8 @@ TEST(ExtendedStateObserver, ConvergesToDisturbanceOnDoubleIntegrator) {
       eso.update(Vector6d::Constant(q), Vector6d::Constant(u));
       // Exact integration of the plant over one period with u + d held.
       const double a = u + d;
-      q += Tc * qd + 0.5 * Tc * Tc * a;
-      qd += Tc * a;
+      q += period * qd + 0.5 * period * period * a;
+      qd += period * a;
     }
     EXPECT_LT(worst, bound) << (variant == 0 ? "constant" : "slowly varying") << " disturbance";
   }
@@ -147,11 +147,11 @@ TEST(ExtendedStateObserver, ConvergesToDisturbanceOnDoubleIntegrator) {
 // One joint: a link under gravity with viscous and Coulomb friction; the observer's model knows only
 // the inertia, so x̂3 must converge to everything else.
 TEST(ExtendedStateObserver, ConvergesToTrueDisturbanceOfASimulatedJoint) {
-  const double Tc = 0.002, dt = 0.0005, I = 0.8, mgl = 4.0, b = 1.5, tc = 0.7;
-  mpic::ExtendedStateObserver eso(Vector6d::Constant(90.0), Tc);
+  const double period = 0.002, dt = 0.0005, I = 0.8, mgl = 4.0, b = 1.5, tc = 0.7;
+  mpic::ExtendedStateObserver eso(Vector6d::Constant(90.0), period);
   double q = 0.0, qd = 0.0, worst = 0.0;
-  for (int k = 0; k * Tc < 6.0; ++k) {
-    const double t = k * Tc;
+  for (int k = 0; k * period < 6.0; ++k) {
+    const double t = k * period;
     const double q_ref = 0.4 * std::sin(0.3 * t);
     const double eta = 400.0 * (q_ref - eso.position()[0]) - 40.0 * eso.velocity()[0] - eso.disturbance()[0];
     const double tau = I * eta;
@@ -187,7 +187,7 @@ struct Plant {
 
 template <typename Tracker>
 double trackingRmse(Tracker& tracker, const mpic::RobotModel& truth, double* max_tau_ratio, const Vector6d& limit) {
-  const double Tc = 0.002, dt = 0.001, T = 4.0;
+  const double period = 0.002, dt = 0.001, T = 4.0;
   const Vector6d q0 = (Vector6d() << 0.2, -1.2, 1.5, -1.9, -1.57, 0.3).finished();
   const Vector6d amp = (Vector6d() << 0.3, 0.2, 0.25, 0.3, 0.3, 0.4).finished();
   const double w = 2.0 * M_PI * 0.4;
@@ -198,8 +198,8 @@ double trackingRmse(Tracker& tracker, const mpic::RobotModel& truth, double* max
   double sq = 0.0;
   int n = 0;
   *max_tau_ratio = 0.0;
-  for (int k = 0; k * Tc < T; ++k) {
-    const double t = k * Tc;
+  for (int k = 0; k * period < T; ++k) {
+    const double t = k * period;
     const double s = 1.0 - std::exp(-t / 0.3);  // smooth start from rest
     in.q = plant.q;
     in.qd = plant.qd;
@@ -209,7 +209,7 @@ double trackingRmse(Tracker& tracker, const mpic::RobotModel& truth, double* max
     *max_tau_ratio = std::max(*max_tau_ratio, out.tau.cwiseAbs().cwiseQuotient(limit).maxCoeff());
     for (int i = 0; i < 2; ++i) plant.step(out.tau, dt);
     if (t > 1.0) {
-      const Vector6d q_c_next = q0 + amp * ((1.0 - std::exp(-(t + Tc) / 0.3)) * std::sin(w * (t + Tc)));
+      const Vector6d q_c_next = q0 + amp * ((1.0 - std::exp(-(t + period) / 0.3)) * std::sin(w * (t + period)));
       sq += (plant.q - q_c_next).squaredNorm();
       n += 6;
     }

@@ -146,3 +146,13 @@ def test_every_controller_field_set_through_set_reaches_the_controller():
             np.testing.assert_allclose(node, value, err_msg=path)
         else:
             assert node == value, path
+
+
+def test_summary_counts_task_frame_halfspaces():
+    # A slanted plane in the task frame: IC crosses it, the summary says so; the MPIC holds it.
+    from mpic.sim.runner import run
+
+    s = load_scenario("rectangle_free", overrides=["task.duration=6.0", "bounds.halfspaces=[{n: [1, 1, 0], d: -0.07}]"])
+    ic, mp = run(s, "impedance").summary, run(s, "mpic").summary
+    assert ic["max_commanded_bound_excess_m"] > 5e-3
+    assert mp["max_commanded_bound_excess_m"] <= 1e-9
