@@ -495,7 +495,8 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
     out.status = ControllerStatus::Fault;
   else if (flags != 0)
     out.status = ControllerStatus::InvalidInput;
-  else if (out.mpic_status == Status::Infeasible || out.mpic_status == Status::MaxIterations)
+  else if (out.mpic_status == Status::Infeasible || out.mpic_status == Status::MaxIterations ||
+           out.mpic_status == Status::OverBudget)
     out.status = ControllerStatus::Fallback;
   else if (out.mpic_status == Status::SolvedSoft)
     out.status = ControllerStatus::Recovering;

@@ -372,17 +372,28 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
   bool use_plan = true;
   if (m_ > 0 && !(params_.solver.skip_when_inactive && planIsFeasible(du_, 0.0))) {
     if (!params_.solver.warm_start) du_.setZero();
-    const QpResult res = hard_->solve(g_, free_lb_, free_ub_, lbA_, ubA_, du_);
+    // What is left of the time budget for a solve, from the start of this update [s].
+    const double budget_s = params_.solver.time_budget_us * 1e-6;
+    auto remaining = [&] {
+      return budget_s - std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    };
+    auto failed = [](QpOutcome o) {
+      return o == QpOutcome::OverBudget      ? Status::OverBudget
+             : o == QpOutcome::MaxIterations ? Status::MaxIterations
+                                             : Status::Infeasible;
+    };
+    const QpResult res = hard_->solve(g_, free_lb_, free_ub_, lbA_, ubA_, du_, remaining());
     out.info.iterations = res.iterations;
     QpOutcome outcome = res.outcome;
     if (outcome == QpOutcome::Solved && !(du_.allFinite() && planIsFeasible(du_, kFeasibleTolerance)))
       outcome = QpOutcome::Failed;
     status = Status::Solved;
     if (outcome != QpOutcome::Solved) {
-      if (soft_ && outcome != QpOutcome::MaxIterations) {
+      // The soft problem is always feasible: try it whenever the hard one gave nothing and time is left.
+      if (soft_ && outcome != QpOutcome::OverBudget && remaining() > 0.0) {
         fillSoftBounds();
         soft_g_.head(n_) = g_;
-        const QpResult sres = soft_->solve(soft_g_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, soft_x_);
+        const QpResult sres = soft_->solve(soft_g_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, soft_x_, remaining());
         out.info.iterations += sres.iterations;
         out.info.used_soft = true;
         if (sres.outcome == QpOutcome::Solved && soft_x_.allFinite()) {
@@ -390,11 +401,11 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
           status = Status::SolvedSoft;
         } else {
           use_plan = false;
-          status = sres.outcome == QpOutcome::MaxIterations ? Status::MaxIterations : Status::Infeasible;
+          status = failed(sres.outcome);
         }
       } else {
         use_plan = false;
-        status = outcome == QpOutcome::MaxIterations ? Status::MaxIterations : Status::Infeasible;
+        status = outcome == QpOutcome::OverBudget || remaining() <= 0.0 ? Status::OverBudget : failed(outcome);
       }
     }
   } else {

@@ -107,6 +107,14 @@ void ConstraintParameters::validate(const std::string& prefix) const {
     fail(join(prefix, "norm_facets"), norm_facets, "must be 6, 14 or 26");
 }
 
+void SolverParameters::validate(const std::string& prefix) const {
+  validateFields(*this, prefix);
+  if (std::isfinite(time_budget_us) && backend != QpBackend::qpOASES)
+    fail(detail::join(prefix, "time_budget_us"), time_budget_us,
+         std::string("must be inf with backend ") + toString(backend) +
+             ": only qpoases can be interrupted (the others are bounded by max_iterations)");
+}
+
 void MpicParameters::validate(const std::string& prefix) const {
   validateFields(*this, prefix);
   const std::string r = detail::join(prefix, "R");

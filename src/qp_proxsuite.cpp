@@ -40,7 +40,8 @@ class ProxQpSolver final : public QpSolver {
   }
 
   QpResult solve(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
-                 const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x) override {
+                 const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x,
+                 double /*time_limit_s: not interruptible, bounded by max_iterations*/) override {
     l_.head(m_) = lbA.cwiseMax(-kQpInfinity);
     u_.head(m_) = ubA.cwiseMin(kQpInfinity);
     for (std::size_t j = 0; j < bounded_.size(); ++j) {

@@ -1,5 +1,6 @@
 // qpOASES backend: online active set, hot-started each cycle from the previous working set.
 #include <Eigen/Cholesky>
+#include <cmath>
 #include <qpOASES.hpp>
 
 #include "qp_solver.hpp"
@@ -13,6 +14,16 @@ void finite(const Eigen::VectorXd& in, Eigen::VectorXd& out) {
   out = in.cwiseMax(-kQpInfinity).cwiseMin(kQpInfinity);
 }
 
+// qpOASES reports through one global message handler whose visibility any QProblem's printLevel (set at
+// construction, or reset when one is destroyed) changes for all: a real-time loop must not print, so every
+// solve hides it again (three stores).
+void quiet() {
+  qpOASES::MessageHandling* handler = qpOASES::getGlobalMessageHandler();
+  handler->setErrorVisibilityStatus(qpOASES::VS_HIDDEN);
+  handler->setWarningVisibilityStatus(qpOASES::VS_HIDDEN);
+  handler->setInfoVisibilityStatus(qpOASES::VS_HIDDEN);
+}
+
 class QpOasesSolver final : public QpSolver {
  public:
   QpOasesSolver(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A, const SolverParameters& s)
@@ -24,6 +35,7 @@ class QpOasesSolver final : public QpSolver {
     // qpOASES keeps shallow copies of H and A: they live here. Its initial factor is computed once.
     const Eigen::LLT<Eigen::MatrixXd> llt(H);
     Rchol_ = llt.matrixU();
+    quiet();
     qpOASES::Options options;
     options.printLevel = qpOASES::PL_NONE;
     options.enableRegularisation = qpOASES::BT_FALSE;  // H is positive definite by construction
@@ -36,17 +48,22 @@ class QpOasesSolver final : public QpSolver {
   }
 
   QpResult solve(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
-                 const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x) override {
+                 const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x,
+                 double time_limit_s) override {
+    quiet();
     finite(lb, lb_);
     finite(ub, ub_);
     finite(lbA, lbA_);
     finite(ubA, ubA_);
     qpOASES::int_t nwsr = max_wsr_;
+    // In: the CPU time allowed; out: the time taken (qpOASES stops its homotopy when it runs out).
+    qpOASES::real_t cputime = time_limit_s;
+    qpOASES::real_t* limit = std::isfinite(time_limit_s) ? &cputime : nullptr;
     qpOASES::returnValue rv;
     if (initialised_ && warm_) {
-      rv = qp_.hotstart(g.data(), lb_.data(), ub_.data(), lbA_.data(), ubA_.data(), nwsr);
+      rv = qp_.hotstart(g.data(), lb_.data(), ub_.data(), lbA_.data(), ubA_.data(), nwsr, limit);
     } else {
-      rv = qp_.init(H_.data(), g.data(), A_.data(), lb_.data(), ub_.data(), lbA_.data(), ubA_.data(), nwsr, nullptr,
+      rv = qp_.init(H_.data(), g.data(), A_.data(), lb_.data(), ub_.data(), lbA_.data(), ubA_.data(), nwsr, limit,
                     nullptr, nullptr, nullptr, nullptr, Rchol_.data());
     }
     QpResult res;
@@ -60,7 +77,7 @@ class QpOasesSolver final : public QpSolver {
     }
     initialised_ = false;  // a failed homotopy leaves no usable working set: start afresh next time
     if (rv == qpOASES::RET_MAX_NWSR_REACHED)
-      res.outcome = QpOutcome::MaxIterations;
+      res.outcome = limit && nwsr < max_wsr_ ? QpOutcome::OverBudget : QpOutcome::MaxIterations;
     else if (qp_.isInfeasible() || rv == qpOASES::RET_INIT_FAILED_INFEASIBILITY ||
              rv == qpOASES::RET_HOTSTART_STOPPED_INFEASIBILITY || rv == qpOASES::RET_QP_INFEASIBLE)
       res.outcome = QpOutcome::Infeasible;

@@ -10,7 +10,7 @@
 
 namespace mpic {
 
-enum class QpOutcome { Solved, Infeasible, MaxIterations, Failed };
+enum class QpOutcome { Solved, Infeasible, MaxIterations, OverBudget, Failed };
 
 struct QpResult {
   QpOutcome outcome = QpOutcome::Failed;
@@ -21,8 +21,10 @@ struct QpResult {
 class QpSolver {
  public:
   virtual ~QpSolver() = default;
+  /// `time_limit_s`: wall time the solve may take (inf: none); only an interruptible backend honours it.
   virtual QpResult solve(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
-                         const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x) = 0;
+                         const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x,
+                         double time_limit_s) = 0;
 };
 
 /// Finite stand-in for ±inf where a backend wants one (qpOASES' INFTY).

@@ -99,19 +99,21 @@ struct ConstraintParameters {
 };
 
 struct SolverParameters {
-#define MPIC_SOLVER_FIELDS(F)                                                                               \
-  F(QpBackend, backend, QpBackend::qpOASES, Range{}, "", "which QP solver")                                 \
-  F(int, max_iterations, 1000, Range::atLeast(1), "", "per solve: active-set changes or ProxQP iterations") \
-  F(double, tolerance, 1e-10, Range::open(0, 1), "", "ProxQP absolute tolerance on scaled rows")            \
-  F(bool, warm_start, true, Range{}, "", "start from the previous cycle's solution")                        \
-  F(bool, skip_when_inactive, true, Range{}, "", "skip the solver when the IC optimum violates nothing")    \
-  F(bool, soft_constraints, true, Range{}, "", "on an infeasible hard set, solve with exact-penalty slack") \
+#define MPIC_SOLVER_FIELDS(F)                                                                                 \
+  F(QpBackend, backend, QpBackend::qpOASES, Range{}, "", "which QP solver")                                   \
+  F(int, max_iterations, 1000, Range::atLeast(1), "",                                                         \
+    "iteration budget per solve: active-set changes, or ProxQP outer iterations")                             \
+  F(double, time_budget_us, kInf, Range::above(0).orInf(), "µs",                                              \
+    "wall-time budget of one update's solves (qpoases only: the others cannot be interrupted); when it runs " \
+    "out, the previous plan shifted and completed by braking (every hard bound holds), status over_budget")   \
+  F(double, tolerance, 1e-10, Range::open(0, 1), "", "ProxQP absolute tolerance on scaled rows")              \
+  F(bool, warm_start, true, Range{}, "", "start from the previous cycle's solution")                          \
+  F(bool, skip_when_inactive, true, Range{}, "", "skip the solver when the IC optimum violates nothing")      \
+  F(bool, soft_constraints, true, Range{}, "", "on an infeasible hard set, solve with exact-penalty slack")   \
   F(double, soft_penalty, 1e6, Range::above(0), "", "L1 slack weight, relative to the largest eigenvalue of R")
   MPIC_FIELDS(SolverParameters, MPIC_SOLVER_FIELDS)
   static constexpr const char* kDoc = "QP backend and its settings.";
-  void validate(const std::string& prefix = "") const {
-    validateFields(*this, prefix);
-  }
+  void validate(const std::string& prefix = "") const;
 };
 
 /// Everything an Mpic is configured from (spec §4-5); the period is the controller's (Mpic's constructor).

@@ -12,7 +12,9 @@ namespace mpic {
   E(Infeasible, "infeasible", "no usable solution: fallback applied (braking plan)")                        \
   E(MaxIterations, "max_iterations", "solver hit its iteration limit: fallback applied")                    \
   E(InvalidInput, "invalid_input", "non-finite or absurd input replaced by the last valid sample")          \
-  E(NotReset, "not_reset", "update before reset: nothing commanded")
+  E(NotReset, "not_reset", "update before reset: nothing commanded")                                        \
+  E(OverBudget, "over_budget",                                                                              \
+    "the solves ran out of solver.time_budget_us: fallback applied (the previous plan shifted, then braking)")
 MPIC_ENUM(Status, MPIC_STATUS)
 
 /// True when the command that left the controller is an optimum of the MPIC problem.

@@ -90,7 +90,7 @@ TEST(Parameters, FieldTableGivesMembersDefaultsAndChecks) {
   std::vector<std::string> names;
   mpic::SolverParameters::visitFields(
       [&](const char* name, auto, const mpic::Range&, const char*, const char*) { names.emplace_back(name); });
-  EXPECT_EQ(names, (std::vector<std::string>{"backend", "max_iterations", "tolerance", "warm_start",
+  EXPECT_EQ(names, (std::vector<std::string>{"backend", "max_iterations", "time_budget_us", "tolerance", "warm_start",
                                              "skip_when_inactive", "soft_constraints", "soft_penalty"}));
   mpic::MpicParameters p;
   p.solver.tolerance = 2.0;

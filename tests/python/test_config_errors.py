@@ -84,8 +84,9 @@ def test_load_robot_without_tool_frame_says_what_is_missing():
 
 # ---- zero silent overrides ----------------------------------------------------------------------------------
 
-# Set by the scenario itself (an override is an error, tested above) or per run.
-SCENARIO_OWNED = {"wrench.tool_mass", "wrench.tool_com", "wrench.bias", "cartesian_law"}
+# Set by the scenario itself (an override is an error, tested above) or per run; a time budget needs the
+# default backend (qpoases), which the test changes: it is read back on its own below.
+SCENARIO_OWNED = {"wrench.tool_mass", "wrench.tool_com", "wrench.bias", "cartesian_law", "mpic.solver.time_budget_us"}
 
 
 def _changed(field, value):
@@ -133,7 +134,7 @@ def test_every_controller_field_set_through_set_reaches_the_controller():
         value = _changed(field, obj)
         overrides.append(f"controller.{path}={value}")
         expected[path] = value
-    assert len(expected) >= 60  # every leaf field of ControllerParameters but the four above
+    assert len(expected) >= 60  # every leaf field of ControllerParameters but the five above
     scenario = load_scenario("rectangle_free", overrides=overrides)
     params = scenario.controller_parameters()
     controller = mpic.Controller(build_controller_model(scenario, params), params)
@@ -146,6 +147,10 @@ def test_every_controller_field_set_through_set_reaches_the_controller():
             np.testing.assert_allclose(node, value, err_msg=path)
         else:
             assert node == value, path
+    budget = load_scenario("rectangle_free", overrides=["controller.mpic.solver.time_budget_us=400"])
+    params = budget.controller_parameters()
+    controller = mpic.Controller(build_controller_model(budget, params), params)
+    assert controller.parameters.mpic.solver.time_budget_us == 400.0
 
 
 def test_summary_counts_task_frame_halfspaces():

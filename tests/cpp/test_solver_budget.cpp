@@ -1,0 +1,135 @@
+// The solve's worst case: a time budget that qpOASES honours (falling back within every hard bound), the
+// same answers from every backend on an infeasible set, and nothing printed from the update path.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <mpic/errors.hpp>
+#include <mpic/mpic.hpp>
+
+namespace {
+
+using V3 = Eigen::Vector3d;
+
+// The stream of the issue: a reference circling ±3 cm / ±2 cm past box bounds, a speed cap, a push that
+// switches sign; many active rows at a long horizon.
+mpic::MpicParameters streamParameters(int Np) {
+  mpic::MpicParameters p;
+  p.Np = Np;
+  p.constraints.position_upper = V3(0.01, 0.01, mpic::kInf);
+  p.constraints.position_lower = V3(-0.01, -0.01, -mpic::kInf);
+  p.constraints.velocity_upper = V3(0.005, 0.05, 0.05);
+  p.constraints.velocity_lower = V3(-0.005, -0.05, -0.05);
+  return p;
+}
+
+void streamInput(int k, double period, mpic::MpicInput& in) {
+  const double t = k * period;
+  in.holdReference(V3(0.03 * std::sin(t), 0.02 * std::cos(t), 0.0), V3(0.03 * std::cos(t), -0.02 * std::sin(t), 0.0),
+                   V3::Zero());
+  in.f_ext = V3(30.0 * (std::sin(0.5 * t) >= 0.0 ? 1.0 : -1.0), 10.0, 0.0);
+}
+
+TEST(SolverBudget, OutOfTimeFallsBackWithinEveryBound) {
+  mpic::MpicParameters p = streamParameters(50);
+  p.solver.time_budget_us = 2.0;  // far below what an active Np = 50 solve takes
+  mpic::Mpic mpc(p);
+  mpc.reset(V3::Zero());
+  mpic::MpicInput in = mpc.makeInput();
+  mpic::MpicOutput out = mpc.makeOutput();
+  int over = 0;
+  for (int k = 0; k < 1000; ++k) {
+    streamInput(k, mpc.period(), in);
+    mpc.update(in, out);
+    ASSERT_TRUE(out.status == mpic::Status::SolvedUnconstrained || out.status == mpic::Status::Solved ||
+                out.status == mpic::Status::OverBudget)
+        << k << " " << mpic::toString(out.status);
+    over += out.status == mpic::Status::OverBudget;
+    // The fallback (previous plan shifted, then braking) keeps every hard bound, velocity included.
+    ASSERT_LE(out.info.command_excess, 1e-9) << k;
+    ASSERT_TRUE(out.command.p.allFinite() && out.command.v.allFinite());
+  }
+  EXPECT_GT(over, 0);
+}
+
+TEST(SolverBudget, GenerousBudgetChangesNothing) {
+  for (double budget : {mpic::kInf, 1e6}) {
+    mpic::MpicParameters p = streamParameters(10);
+    p.solver.time_budget_us = budget;
+    mpic::Mpic mpc(p);
+    mpc.reset(V3::Zero());
+    mpic::MpicInput in = mpc.makeInput();
+    mpic::MpicOutput out = mpc.makeOutput();
+    for (int k = 0; k < 2000; ++k) {
+      streamInput(k, mpc.period(), in);
+      mpc.update(in, out);
+      ASSERT_TRUE(mpic::isSolved(out.status)) << k;
+    }
+  }
+}
+
+TEST(SolverBudget, OnlyAnInterruptibleBackendTakesOne) {
+  mpic::MpicParameters p;
+  p.solver.backend = mpic::QpBackend::Eiquadprog;
+  p.solver.time_budget_us = 500.0;
+  try {
+    p.validate();
+    FAIL();
+  } catch (const mpic::MpicError& e) {
+    EXPECT_NE(std::string(e.what()).find("solver.time_budget_us = 500: must be inf with backend eiquadprog"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+// The issue's case: the bound behind a start moving toward it at 0.047 m/s, |v_x| <= 0.0083 (norm limits off).
+TEST(SolverBudget, EveryBackendGivesTheSameLeastExcessOnAnInfeasibleSet) {
+  double excess[3], v[3];
+  int i = 0;
+  for (auto backend : {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::ProxQP}) {
+    mpic::MpicParameters p;
+    p.solver.backend = backend;
+    p.constraints.position_upper = V3(-1.3e-4, mpic::kInf, mpic::kInf);
+    p.constraints.velocity_upper = V3(0.0083, mpic::kInf, mpic::kInf);
+    p.constraints.velocity_lower = V3(-0.0083, -mpic::kInf, -mpic::kInf);
+    p.constraints.speed_limit = mpic::kInf;
+    p.constraints.acceleration_limit = mpic::kInf;
+    mpic::Mpic mpc(p);
+    mpc.reset(V3::Zero(), V3(0.047, 0, 0));
+    mpic::MpicInput in = mpc.makeInput();
+    in.holdReference(V3::Zero(), V3::Zero(), V3::Zero());
+    in.f_ext = V3(39, 0, 0);
+    mpic::MpicOutput out = mpc.makeOutput();
+    mpc.update(in, out);
+    EXPECT_EQ(out.status, mpic::Status::SolvedSoft) << mpic::toString(backend);
+    excess[i] = out.info.command_excess;
+    v[i++] = out.command.v.x();
+  }
+  for (int j = 0; j < 3; ++j) {
+    EXPECT_NEAR(v[j], -0.0083, 1e-9) << j;  // back at the velocity bound: the least excess it allows
+    EXPECT_NEAR(excess[j], excess[0], 1e-9) << j;
+  }
+}
+
+TEST(SolverBudget, TheUpdatePathPrintsNothing) {
+  // qpOASES' message handler is global: another Mpic's construction or destruction must not make this one print.
+  mpic::MpicParameters p = streamParameters(10);
+  p.constraints.position_upper = V3(-0.02, 0.01, mpic::kInf);  // the start is outside: soft solves
+  p.constraints.position_lower = V3(-0.03, -0.01, -mpic::kInf);
+  p.solver.max_iterations = 2;  // and hard solves that run out of iterations
+  auto keep = std::make_unique<mpic::Mpic>(p);
+  keep->reset(V3::Zero(), V3(0.1, 0, 0));
+  { mpic::Mpic other(p); }
+  mpic::MpicInput in = keep->makeInput();
+  mpic::MpicOutput out = keep->makeOutput();
+  testing::internal::CaptureStdout();
+  testing::internal::CaptureStderr();
+  for (int k = 0; k < 200; ++k) {
+    streamInput(k, keep->period(), in);
+    keep->update(in, out);
+  }
+  const std::string printed = testing::internal::GetCapturedStdout() + testing::internal::GetCapturedStderr();
+  EXPECT_TRUE(printed.empty()) << printed.substr(0, 300);
+}
+
+}  // namespace
