@@ -54,6 +54,7 @@ format: $(VENV)/.deps
 bench: install
 	$(PY) benchmarks/bench_mpic.py
 	$(PY) benchmarks/bench_sim.py
+	$(PY) benchmarks/bench_qp.py
 
 clean:
 	rm -rf build .make build-cpp-configure.log

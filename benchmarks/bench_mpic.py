@@ -28,7 +28,7 @@ def run(backend: mpic.QpBackend, constrained: bool, cycles: int) -> np.ndarray:
     inp, out = ctrl.make_input(), ctrl.make_output()
     times, active = np.empty(cycles), 0
     for k in range(cycles):
-        t = k * p.impedance.Ts
+        t = k * ctrl.period
         inp.hold_reference([0.03 * np.sin(t), 0.02 * np.cos(t), 0], [0.03 * np.cos(t), -0.02 * np.sin(t), 0], [0, 0, 0])
         inp.f_ext = [30.0 * np.sign(np.sin(0.5 * t)), 10.0, 0.0]
         ctrl.update(inp, out)

@@ -75,11 +75,16 @@ class QpOasesSolver final : public QpSolver {
       res.outcome = QpOutcome::Solved;
       return res;
     }
-    initialised_ = false;  // a failed homotopy leaves no usable working set: start afresh next time
-    if (rv == qpOASES::RET_MAX_NWSR_REACHED)
+    if (rv == qpOASES::RET_MAX_NWSR_REACHED) {
+      // Stopped part-way along the homotopy: the working set is that of an intermediate problem, a valid start
+      // for the next hot start (starting cold instead would cost more than the budget every cycle).
       res.outcome = limit && nwsr < max_wsr_ ? QpOutcome::OverBudget : QpOutcome::MaxIterations;
-    else if (qp_.isInfeasible() || rv == qpOASES::RET_INIT_FAILED_INFEASIBILITY ||
-             rv == qpOASES::RET_HOTSTART_STOPPED_INFEASIBILITY || rv == qpOASES::RET_QP_INFEASIBLE)
+      initialised_ = true;
+      return res;
+    }
+    initialised_ = false;  // a failed homotopy leaves no usable working set: start afresh next time
+    if (qp_.isInfeasible() || rv == qpOASES::RET_INIT_FAILED_INFEASIBILITY ||
+        rv == qpOASES::RET_HOTSTART_STOPPED_INFEASIBILITY || rv == qpOASES::RET_QP_INFEASIBLE)
       res.outcome = QpOutcome::Infeasible;
     else
       res.outcome = QpOutcome::Failed;

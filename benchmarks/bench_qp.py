@@ -1,0 +1,176 @@
+"""The MPIC's solve against general QP solvers on the same captured problems, horizon by horizon.
+
+    make bench-qp     (or: python benchmarks/bench_qp.py [--scale 1.0])
+
+One stream of problems (period 2 ms; a reference circling ±3 cm / ±2 cm pulled past box bounds
+|p_x|, |p_y| <= 0.01 m and a speed cap |v_x| <= 0.005 m/s, |v_y| <= 0.05 m/s, the default speed (0.25 m/s)
+and acceleration (10 m/s²) limits as inscribed polytopes; a 30 N push switching sign every ~6 s plus 10 N
+on y) drives an Mpic per backend. Times are each solver's own: SolverInfo.solve_time_us for the MPIC (the
+whole update: linear terms, solve, plan, no Python), the solvers' internal solve times for OSQP (warm,
+eps 1e-6), DAQP (cold) and ProxQP dense (warm), on the condensed QPs the qpOASES MPIC solved (status
+solved), captured from it. Printed: median / p99 / p99.9 / max in µs and the peers' medians as ratios to
+the MPIC's, measured in the same run. With --budget-us the qpOASES MPIC also runs with that time budget.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+
+import mpic
+import numpy as np
+
+CYCLES = {10: 4000, 25: 2000, 50: 1000, 100: 300, 200: 120}  # per horizon; --scale multiplies
+SLOW_CYCLES = {10: 4000, 25: 1000, 50: 200, 100: 40, 200: 15}  # eiquadprog and ProxQP MPICs (dense, cubic)
+PEER_PROBLEMS = {10: 300, 25: 150, 50: 60, 100: 20, 200: 8}  # captured problems given to the peers
+
+
+NORM_LIMITS = True  # the default speed and acceleration limits; --no-norm-limits: the stream as first measured
+
+
+def stream_parameters(Np: int, backend: mpic.QpBackend, budget_us: float = np.inf) -> mpic.MpicParameters:
+    p = mpic.MpicParameters()
+    if not NORM_LIMITS:
+        p.constraints.speed_limit = p.constraints.acceleration_limit = np.inf
+    p.Np = Np
+    p.solver.backend = backend
+    p.solver.time_budget_us = budget_us
+    p.constraints.position_upper = [0.01, 0.01, np.inf]
+    p.constraints.position_lower = [-0.01, -0.01, -np.inf]
+    p.constraints.velocity_upper = [0.005, 0.05, 0.05]
+    p.constraints.velocity_lower = [-0.005, -0.05, -0.05]
+    return p
+
+
+def run_stream(Np: int, backend: mpic.QpBackend, cycles: int, capture: int = 0, budget_us: float = np.inf):
+    """(update times [µs], statuses, captured QPs) of one Mpic on the stream."""
+    ctrl = mpic.Mpic(stream_parameters(Np, backend, budget_us), period=0.002)
+    ctrl.reset(np.zeros(3))
+    inp, out = ctrl.make_input(), ctrl.make_output()
+    times, statuses, qps = np.empty(cycles), [], []
+    H = A = None
+    stride = max(1, cycles // capture) if capture else 0
+    for k in range(cycles):
+        t = k * ctrl.period
+        inp.hold_reference([0.03 * np.sin(t), 0.02 * np.cos(t), 0], [0.03 * np.cos(t), -0.02 * np.sin(t), 0], [0, 0, 0])
+        inp.f_ext = [30.0 * np.sign(np.sin(0.5 * t)), 10.0, 0.0]
+        ctrl.update(inp, out)
+        times[k] = out.info.solve_time_us
+        statuses.append(out.status)
+        if capture and out.status == mpic.Status.solved and k % stride == 0 and len(qps) < capture:
+            if H is None:
+                H, A = np.array(ctrl.hessian), np.array(ctrl.constraint_matrix)
+            qps.append((np.array(ctrl.gradient), np.array(ctrl.constraint_lower), np.array(ctrl.constraint_upper),
+                        np.array(out.planned_a)))
+    return times, statuses, (H, A, qps)
+
+
+def osqp_times(H, A, qps) -> np.ndarray:
+    import osqp
+    import scipy.sparse as sp
+
+    solver = osqp.OSQP()
+    g, lo, hi, _ = qps[0]
+    solver.setup(sp.csc_matrix(np.triu(H)), g, sp.csc_matrix(A), np.maximum(lo, -1e20), np.minimum(hi, 1e20),
+                 eps_abs=1e-6, eps_rel=1e-6, verbose=False, polishing=True, warm_starting=True, max_iter=4000)
+    out, unsolved = [], 0
+    for g, lo, hi, _ in qps:
+        solver.update(q=g, l=np.maximum(lo, -1e20), u=np.minimum(hi, 1e20))
+        res = solver.solve()
+        unsolved += res.info.status_val not in (1, 2)  # solved, solved inaccurate
+        out.append(res.info.solve_time * 1e6)
+    osqp_times.unsolved = unsolved
+    return np.array(out)
+
+
+def daqp_times(H, A, qps) -> np.ndarray:
+    import daqp
+
+    out = []
+    sense = np.zeros(A.shape[0], dtype=np.int32)
+    for g, lo, hi, _ in qps:
+        _, _, flag, info = daqp.solve(H, g, A, np.minimum(hi, 1e30), np.maximum(lo, -1e30), sense)
+        out.append(info["solve_time"] * 1e6 if flag >= 1 else np.nan)
+    return np.array(out)
+
+
+def proxqp_times(H, A, qps) -> np.ndarray:
+    import proxsuite
+
+    n, m = H.shape[0], A.shape[0]
+    qp = proxsuite.proxqp.dense.QP(n, 0, m)
+    g, lo, hi, _ = qps[0]
+    qp.settings.eps_abs, qp.settings.verbose, qp.settings.compute_timings = 1e-9, False, True
+    qp.init(H, g, None, None, A, np.maximum(lo, -1e20), np.minimum(hi, 1e20))
+    out = []
+    for i, (g, lo, hi, _) in enumerate(qps):
+        qp.update(g=g, l=np.maximum(lo, -1e20), u=np.minimum(hi, 1e20))
+        qp.solve()  # cold the first time (proxsuite 0.8 reads out of bounds warm-starting before any solve)
+        qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        if i:
+            out.append(qp.results.info.solve_time)  # µs
+    return np.array(out)
+
+
+def stats(t: np.ndarray) -> str:
+    t = t[np.isfinite(t)]
+    return f"{np.median(t):.1f} / {np.percentile(t, 99):.1f} / {np.percentile(t, 99.9):.0f} / {t.max():.0f}"
+
+
+def controller_update(Np: int) -> dict:
+    """Controller.update times (whole cycle) on the recorded HRI run, short version."""
+    from mpic.sim.runner import run
+    from mpic.sim.scenario import load_scenario
+
+    s = load_scenario("rectangle_hri", quick=True, overrides=[f"controller.mpic.Np={Np}", "task.duration=10"])
+    return run(s, "mpic").summary["controller_update_time_us"]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--scale", type=float, default=1.0, help="multiplies the number of cycles")
+    ap.add_argument("--horizons", type=int, nargs="*", default=list(CYCLES))
+    ap.add_argument("--budget-us", type=float, default=500.0, help="time budget of the budgeted qpOASES run")
+    ap.add_argument("--no-norm-limits", action="store_true", help="without the speed and acceleration limits")
+    ap.add_argument("--no-controller", action="store_true", help="skip the Controller.update runs")
+    args = ap.parse_args()
+    global NORM_LIMITS
+    NORM_LIMITS = not args.no_norm_limits
+    print(f"# {platform.machine()} / {platform.python_implementation()} {platform.python_version()}; times in µs "
+          f"(median / p99 / p99.9 / max); peers' medians as ratios to the qpOASES MPIC's, same run; "
+          f"speed and acceleration limits {'on' if NORM_LIMITS else 'off'}; budget {args.budget_us:g} µs")
+    print("| Np | QP rows | mpic qpoases | qpoases, budget | eiquadprog | proxqp | OSQP warm | DAQP cold "
+          "| ProxQP dense |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for Np in args.horizons:
+        cycles = max(50, int(CYCLES.get(Np, 200) * args.scale))
+        t_qp, st, (H, A, qps) = run_stream(Np, mpic.QpBackend.qpoases, cycles, PEER_PROBLEMS.get(Np, 50))
+        t_budget, st_budget, _ = run_stream(Np, mpic.QpBackend.qpoases, cycles, budget_us=args.budget_us)
+        over = sum(s == mpic.Status.over_budget for s in st_budget)
+        slow = max(10, int(SLOW_CYCLES.get(Np, 20) * args.scale))
+        t_eq, _, _ = run_stream(Np, mpic.QpBackend.eiquadprog, slow)
+        t_px, _, _ = run_stream(Np, mpic.QpBackend.proxqp, slow)
+        solved = np.array([s == mpic.Status.solved for s in st])
+        med = np.median(t_qp[solved]) if solved.any() else np.nan
+        peers = []
+        for fn in (osqp_times, daqp_times, proxqp_times):
+            try:
+                tp = fn(H, A, qps) if qps else np.array([np.nan])
+                note = f", {fn.unsolved} of {len(tp)} unsolved" if getattr(fn, "unsolved", 0) else ""
+                peers.append(f"{np.nanmedian(tp):.0f} ({np.nanmedian(tp) / med:.1f}×{note})")
+            except ImportError as e:
+                peers.append(f"n/a ({e.name})")
+        print(f"| {Np} | {A.shape[0] if A is not None else 0} | {stats(t_qp)} | {stats(t_budget)}, {over} over | "
+              f"{stats(t_eq)} | {stats(t_px)} | {' | '.join(peers)} |", flush=True)
+    if args.no_controller:
+        return
+    print()
+    print("| Np | Controller.update on rectangle_hri (10 s): median / p99 / max [µs] |")
+    print("|---|---|")
+    for Np in (10, 50):
+        u = controller_update(Np)
+        print(f"| {Np} | {u['median']:.1f} / {u['p99']:.1f} / {u['max']:.0f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
