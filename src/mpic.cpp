@@ -31,7 +31,7 @@ MpicOutput::MpicOutput(int Np) : planned_p(3, Np), planned_v(3, Np), planned_a(3
 namespace {
 constexpr double kActiveTolerance = 1e-9;    // normalised rows: [m/s²] of Δu along the row
 constexpr double kFeasibleTolerance = 1e-9;  // physical excess a solved plan may show [m, m/s]
-constexpr double kSoftSlackWeight = 1e-8;    // quadratic slack weight, relative to λmax(R)
+constexpr double kSoftSlackWeight = 1e-4;    // quadratic slack weight, relative to λmax(R)
 }  // namespace
 
 Mpic::Mpic(const MpicParameters& params, double period)

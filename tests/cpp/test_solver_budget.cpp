@@ -111,6 +111,34 @@ TEST(SolverBudget, EveryBackendGivesTheSameLeastExcessOnAnInfeasibleSet) {
   }
 }
 
+// The Np = 3 soft case, where eiquadprog's solution was 7e-3 off in a_y (an ill-conditioned soft Hessian).
+TEST(SolverBudget, SoftSolutionsAgreeAcrossBackends) {
+  Eigen::Vector3d a[3];
+  int i = 0;
+  for (auto backend : {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::ProxQP}) {
+    mpic::MpicParameters p;
+    p.Np = 3;
+    p.solver.backend = backend;
+    p.constraints.position_upper = V3(-1e-3, mpic::kInf, mpic::kInf);
+    p.constraints.position_lower = V3(-mpic::kInf, -3e-4, -mpic::kInf);
+    p.constraints.velocity_upper = V3(0.01, mpic::kInf, mpic::kInf);
+    p.constraints.velocity_lower = V3(-0.01, -mpic::kInf, -mpic::kInf);
+    p.constraints.speed_limit = mpic::kInf;
+    p.constraints.acceleration_limit = mpic::kInf;
+    mpic::Mpic mpc(p);
+    const V3 p0(0, -2e-4, -2.5e-3);
+    mpc.reset(p0, V3(-0.05, -0.09, 0.01));
+    mpic::MpicInput in = mpc.makeInput();
+    in.holdReference(p0, V3::Zero(), V3::Zero());
+    in.f_ext = V3(16, -10, 40);
+    mpic::MpicOutput out = mpc.makeOutput();
+    mpc.update(in, out);
+    EXPECT_EQ(out.status, mpic::Status::SolvedSoft) << mpic::toString(backend);
+    a[i++] = out.command.a;
+  }
+  for (int j = 1; j < 3; ++j) EXPECT_LT((a[j] - a[0]).norm(), 1e-6 * a[0].norm()) << j << ": " << a[j].transpose();
+}
+
 TEST(SolverBudget, TheUpdatePathPrintsNothing) {
   // qpOASES' message handler is global: another Mpic's construction or destruction must not make this one print.
   mpic::MpicParameters p = streamParameters(10);
