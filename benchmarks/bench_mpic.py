@@ -15,22 +15,32 @@ import mpic
 import numpy as np
 
 
+def stream_bounds(c: mpic.ConstraintParameters) -> None:
+    """The stream's box bounds |p_x|, |p_y| <= 0.01 m and speed cap |v_x| <= 0.005, |v_y|, |v_z| <= 0.05 m/s."""
+    c.position_upper = [0.01, 0.01, np.inf]
+    c.position_lower = [-0.01, -0.01, -np.inf]
+    c.velocity_upper = [0.005, 0.05, 0.05]
+    c.velocity_lower = [-0.005, -0.05, -0.05]
+
+
+def stream_input(inp: mpic.MpicInput, t: float) -> None:
+    """The stream's cycle at time t: a reference circling ±3 cm / ±2 cm, a 30 N push switching sign every ~6 s
+    plus 10 N on y."""
+    inp.hold_reference([0.03 * np.sin(t), 0.02 * np.cos(t), 0], [0.03 * np.cos(t), -0.02 * np.sin(t), 0], [0, 0, 0])
+    inp.f_ext = [30.0 * np.sign(np.sin(0.5 * t)), 10.0, 0.0]
+
+
 def run(backend: mpic.QpBackend, constrained: bool, cycles: int) -> np.ndarray:
     p = mpic.MpicParameters()
     p.solver.backend = backend
     if constrained:
-        p.constraints.position_upper = [0.01, 0.01, np.inf]
-        p.constraints.position_lower = [-0.01, -0.01, -np.inf]
-        p.constraints.velocity_upper = [0.005, 0.05, 0.05]
-        p.constraints.velocity_lower = [-0.005, -0.05, -0.05]
+        stream_bounds(p.constraints)
     ctrl = mpic.Mpic(p)
     ctrl.reset(np.zeros(3))
     inp, out = ctrl.make_input(), ctrl.make_output()
     times, active = np.empty(cycles), 0
     for k in range(cycles):
-        t = k * ctrl.period
-        inp.hold_reference([0.03 * np.sin(t), 0.02 * np.cos(t), 0], [0.03 * np.cos(t), -0.02 * np.sin(t), 0], [0, 0, 0])
-        inp.f_ext = [30.0 * np.sign(np.sin(0.5 * t)), 10.0, 0.0]
+        stream_input(inp, k * ctrl.period)
         ctrl.update(inp, out)
         times[k] = out.info.solve_time_us
         active += out.status == mpic.Status.solved

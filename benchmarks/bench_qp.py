@@ -19,6 +19,7 @@ import platform
 
 import mpic
 import numpy as np
+from bench_mpic import stream_bounds, stream_input  # the stream, defined once (run from benchmarks/)
 
 CYCLES = {10: 4000, 25: 2000, 50: 1000, 100: 300, 200: 120}  # per horizon; --scale multiplies
 SLOW_CYCLES = {10: 4000, 25: 1000, 50: 200, 100: 40, 200: 15}  # eiquadprog and ProxQP MPICs (dense, cubic)
@@ -35,10 +36,7 @@ def stream_parameters(Np: int, backend: mpic.QpBackend, budget_us: float = np.in
     p.Np = Np
     p.solver.backend = backend
     p.solver.time_budget_us = budget_us
-    p.constraints.position_upper = [0.01, 0.01, np.inf]
-    p.constraints.position_lower = [-0.01, -0.01, -np.inf]
-    p.constraints.velocity_upper = [0.005, 0.05, 0.05]
-    p.constraints.velocity_lower = [-0.005, -0.05, -0.05]
+    stream_bounds(p.constraints)
     return p
 
 
@@ -51,9 +49,7 @@ def run_stream(Np: int, backend: mpic.QpBackend, cycles: int, capture: int = 0, 
     H = A = None
     stride = max(1, cycles // capture) if capture else 0
     for k in range(cycles):
-        t = k * ctrl.period
-        inp.hold_reference([0.03 * np.sin(t), 0.02 * np.cos(t), 0], [0.03 * np.cos(t), -0.02 * np.sin(t), 0], [0, 0, 0])
-        inp.f_ext = [30.0 * np.sign(np.sin(0.5 * t)), 10.0, 0.0]
+        stream_input(inp, k * ctrl.period)
         ctrl.update(inp, out)
         times[k] = out.info.solve_time_us
         statuses.append(out.status)

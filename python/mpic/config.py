@@ -79,7 +79,7 @@ def _number(path: str, value: Any, integer: bool = False) -> float:
     return float(value)
 
 
-def _array(path: str, value: Any, shape: tuple, default: np.ndarray) -> np.ndarray:
+def _array(path: str, value: Any, shape: tuple) -> np.ndarray:
     if len(shape) == 2:
         rows = value if isinstance(value, list | tuple) else None
         if rows is None or len(rows) != shape[0] or any(not isinstance(r, list | tuple) or len(r) != shape[1]
@@ -127,7 +127,7 @@ def _value(field: dict, current: Any, value: Any, where: str) -> Any:
             items.append(obj)
         return items
     if kind in ("vector", "matrix"):
-        return _array(where, value, field["shape"], field["default"])
+        return _array(where, value, field["shape"])
     if kind == "bool":
         if not isinstance(value, bool):
             raise MpicError(f"{where} = {value!r}: must be true or false")

@@ -115,6 +115,7 @@ class Reference:
     P: np.ndarray  # (3, n + Np) columns for the horizon window
     V: np.ndarray
     A: np.ndarray
+    start: np.ndarray  # the start pose: the path's first point at the task plane, not pressed into it [m]
 
 
 def build_reference(scenario: Scenario, period: float, horizon: int) -> Reference:
@@ -124,11 +125,12 @@ def build_reference(scenario: Scenario, period: float, horizon: int) -> Referenc
     if scenario.task.duration > 0:
         n = min(n, int(round(scenario.task.duration / period)) + 1)
     press = scenario.task.press_depth if scenario.plant.surface.enabled else 0.0
-    p = ref.p[:n] + np.asarray(scenario.task.origin, dtype=float) + np.array([0.0, 0.0, -press])
+    on_plane = ref.p[:n] + np.asarray(scenario.task.origin, dtype=float)
+    p = on_plane + np.array([0.0, 0.0, -press])
     v, a = ref.v[:n], ref.a[:n]
     pad = lambda x: np.vstack([x, np.repeat(x[-1:], horizon, axis=0)])  # noqa: E731
     P, V, A = (np.ascontiguousarray(pad(x).T) for x in (p, v, a))
-    return Reference(ref.t[:n], p, v, a, P, V, A)
+    return Reference(ref.t[:n], p, v, a, P, V, A, on_plane[0])
 
 
 def build_controller_model(scenario: Scenario, params) -> RobotModel:
@@ -256,8 +258,7 @@ def run(scenario: Scenario, law: str, progress=None) -> RunResult:
     robot = build_controller_model(scenario, params)
     ref = build_reference(scenario, params.period, params.mpic.Np)
     plant = build_plant(scenario)
-    plant.reset(_inverse_kinematics(robot, scenario.robot.q_seed, ref.p[0] + _press_offset(scenario), TOOL_DOWN,
-                                    params.period))
+    plant.reset(_inverse_kinematics(robot, scenario.robot.q_seed, ref.start, TOOL_DOWN, params.period))
     tau_hold = plant.hold()
     if scenario.model_error.tare:
         params.wrench.bias = tare(plant, params)
@@ -267,12 +268,6 @@ def run(scenario: Scenario, law: str, progress=None) -> RunResult:
     trace = simulate(scenario, controller, plant, ref, progress)
     log = decode(trace, controller, scenario, ref)
     return RunResult(scenario, law, log, summarise(log, law, scenario, trace.wall, controller.parameters))
-
-
-def _press_offset(scenario: Scenario) -> np.ndarray:
-    """The start pose is the path's start at the task plane, not pressed into it."""
-    press = scenario.task.press_depth if scenario.plant.surface.enabled else 0.0
-    return np.array([0.0, 0.0, press])
 
 
 def summarise(log: dict, law: str, scenario: Scenario, wall: float, params) -> dict:
