@@ -153,6 +153,8 @@ void Controller::resetCommon(double t, const Vector6d& q, const Vector6d& qd) {
   raw_qd_ = qd;
   raw_wrench_.setConstant(std::numeric_limits<double>::quiet_NaN());
   stale_q_ = stale_qd_ = stale_w_ = 0;
+  live_cycles_ = hold_saturated_ = 0;
+  hold_passive_ = passive_only_ = false;
   fault_ = FaultReason::None;
   last_wrench_.setZero();
   last_R_d_ = R_meas_;
@@ -324,6 +326,52 @@ void Controller::pullCommand(CartesianCommand& current, const Eigen::Vector3d& p
   if (ic_) ic_->correct(pn, vn);
 }
 
+void Controller::pullLead(CartesianCommand& command) {
+  // A command that leads the arm by more than the arm follows (a push that overpowers it) is pulled back
+  // toward the TCP, so the arm never returns to it at speed when the push ends.
+  const Eigen::Vector3d lead = command.p - p_meas_;
+  const double e_max = params_.safety.max_tracking_error;
+  if (lead.norm() > e_max) pullCommand(command, p_meas_ + e_max / lead.norm() * lead, Eigen::Vector3d::Zero());
+}
+
+bool Controller::track(const Matrix6d& J, bool feedforward, ControllerOutput& out) {
+  tracker_in_.q = last_q_;
+  tracker_in_.qd = last_qd_;
+  tracker_in_.q_c = out.joint.q;
+  tracker_in_.qd_c = out.joint.qd;
+  if (feedforward) {
+    Vector6d w;
+    w << out.f_ext, out.m_ext;
+    tracker_in_.tau_ext.noalias() = J.transpose() * w;
+  } else {
+    tracker_in_.tau_ext.setZero();
+  }
+  if (adrc_)
+    adrc_->update(tracker_in_, out.tracker);
+  else
+    ct_->update(tracker_in_, out.tracker);
+  if (!out.tracker.tau.allFinite()) return false;
+  out.tau = out.tracker.tau;
+  return true;
+}
+
+void Controller::anchorHold() {
+  // The joint readings are trusted after a passive hold: the stop restarts from where the arm is, as far as
+  // the bounds allow, so the tracker holds it there (a reading that stays offset is held as it reads, never
+  // pulled back).
+  CartesianCommand c = last_command_;
+  pullCommand(c, p_meas_, Eigen::Vector3d::Zero());
+  // At rest there: a velocity carried over could take the next step across the bound the pull stopped at.
+  c.v.setZero();
+  if (mpic_) mpic_->correct(c.p, c.v);
+  if (ic_) ic_->correct(c.p, c.v);
+  last_command_ = c;
+  joint_map_->reset(last_q_);
+  fault_R_ = R_meas_;
+  if (adrc_) adrc_->reset(last_q_, last_qd_, last_tau_);
+  if (ct_) ct_->reset(last_q_, last_qd_);
+}
+
 void Controller::holdTorque(ControllerOutput& out) {
   // Category-2-like stop, passive: gravity compensation and joint damping on a live q̇, and a weak spring with a
   // capped error toward the braked, then held, joint command while the joint readings are trusted (a wrong q
@@ -381,6 +429,7 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
     flags |= kInputTime;
   raw_t_ = t;
   flags |= validateJoints(q, qd);
+  live_cycles_ = stale_q_ == 0 && stale_qd_ == 0 ? std::min(live_cycles_ + 1, 1 << 30) : 0;
   flags |= validateWrench(wrench);
   bool ref_ok = acceptReference(ref.p_d, mpic_in_.p_d);
   ref_ok = acceptReference(ref.v_d, mpic_in_.v_d) && ref_ok;
@@ -415,6 +464,13 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
     // Cartesian stage.
     if (mpic_) {
       mpic_in_.f_ext = out.f_ext;
+      // The arm overshoots the commanded speed while it catches up a tracking lag: the command's speed limit is
+      // lowered in proportion to the measured TCP speed above a threshold under the limit, so the arm, not only
+      // the command, keeps it (in steady state at v = v_max (1 + g θ) / (1 + g), 97.6 % with the defaults).
+      const double v_max = constraints_.speed_limit;
+      const SafetyParameters& sp = params_.safety;
+      const double over = (J.topRows<3>() * last_qd_).norm() - sp.speed_feedback_threshold * v_max;
+      mpic_in_.speed_limit = over > 0.0 ? v_max - sp.speed_feedback * over : kInf;
       out.mpic_status = mpic_->update(mpic_in_, mpic_out_);
       out.cartesian = mpic_out_.command;
       out.mpic_info = mpic_out_.info;
@@ -424,13 +480,7 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
       out.mpic_info = SolverInfo{};
       if (params_.cartesian_law == CartesianLaw::ClampedImpedance) clampToBounds(out.cartesian);
     }
-    // A command that leads the arm by more than the arm follows (a push that overpowers it) is pulled back
-    // toward the TCP, so the arm never returns to it at speed when the push ends.
-    const Eigen::Vector3d lead = out.cartesian.p - p_meas_;
-    const double e_max = params_.safety.max_tracking_error;
-    if (lead.norm() > e_max) {
-      pullCommand(out.cartesian, p_meas_ + e_max / lead.norm() * lead, Eigen::Vector3d::Zero());
-    }
+    pullLead(out.cartesian);
 
     // Joint map (Eq. 9) within the joint limits; what it cannot reach is fed back to the Cartesian command.
     out.joint = joint_map_->update(out.cartesian.p, out.cartesian.v, last_R_d_, last_w_d_, out.m_ext);
@@ -440,30 +490,25 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
     }
 
     // Joint tracking (Eq. 10-13 or Eq. 2-3); the feed-forward uses only the validated, filtered wrench.
-    tracker_in_.q = last_q_;
-    tracker_in_.qd = last_qd_;
-    tracker_in_.q_c = out.joint.q;
-    tracker_in_.qd_c = out.joint.qd;
-    if (params_.wrench.joint_feedforward) {
-      Vector6d w;
-      w << out.f_ext, out.m_ext;
-      tracker_in_.tau_ext.noalias() = J.transpose() * w;
-    } else {
-      tracker_in_.tau_ext.setZero();
-    }
-    if (adrc_)
-      adrc_->update(tracker_in_, out.tracker);
-    else
-      ct_->update(tracker_in_, out.tracker);
-    if (out.tracker.tau.allFinite() && out.cartesian.p.allFinite() && out.joint.q.allFinite()) {
-      out.tau = out.tracker.tau;
-    } else {
+    if (!(track(J, params_.wrench.joint_feedforward, out) && out.cartesian.p.allFinite() && out.joint.q.allFinite())) {
       fault_ = FaultReason::Internal;
       fault_R_ = joint_map_->command().R_c;
     }
   }
   if (stopping) {
-    // Controlled stop: brake the command within the acceleration limit (force and reference ignored), hold it.
+    // Controlled stop: brake the command within the acceleration limit (force and reference ignored), hold it;
+    // with the joint tracker while the joint readings are trusted, else passively.
+    bool active = params_.safety.active_hold && !passive_only_ && fault_ != FaultReason::Internal &&
+                  live_cycles_ >= fault_cycles_;
+    if (active && hold_passive_) {
+      // From the passive hold only once it has nearly stopped the arm: the tracker holds, the damping stops.
+      const bool slow = (J.topRows<3>() * last_qd_).norm() <= 0.2 * constraints_.speed_limit &&
+                        (last_qd_.array().abs() <= 0.05 * qd_max_.array()).all();
+      if (slow)
+        anchorHold();
+      else
+        active = false;
+    }
     if (mpic_) {
       out.mpic_status = mpic_->brake(mpic_out_);
       out.cartesian = mpic_out_.command;
@@ -475,9 +520,31 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
       out.mpic_info = SolverInfo{};
       out.mpic_status = Status::Solved;
     }
+    hold_passive_ = !active;
+    if (active) pullLead(out.cartesian);
     out.joint = joint_map_->update(out.cartesian.p, out.cartesian.v, fault_R_, Eigen::Vector3d::Zero(),
                                    Eigen::Vector3d::Zero());
-    holdTorque(out);
+    if (active) {
+      // An arm pushed away from the held command (further than the command may follow: past a bound, or by more
+      // than max_tracking_error) is tracked back with its error scaled to hold_return_error at the TCP, so it
+      // comes back slowly, never sprung back; the observer still cancels the push.
+      const double lead = (out.cartesian.p - p_meas_).norm(), e_max = params_.safety.hold_return_error;
+      if (lead > e_max) {
+        out.joint.q = last_q_ + (e_max / lead) * (out.joint.q - last_q_);
+        out.joint.qd.setZero();
+      }
+    }
+    // No wrench feed-forward: in contact with a rigid surface it would cancel the reaction to the arm's own
+    // push, which then grows until the torque saturates (the command no longer yields to the force).
+    if (!(active && track(J, false, out))) {
+      if (active) fault_ = FaultReason::Internal;  // the tracker failed: the passive hold from now on
+      holdTorque(out);
+    } else {
+      // An active hold that saturates for safety.fault_time cannot hold (a push that overpowers the arm, an
+      // obstacle the tracker winds up against): passive from the next cycle on, until reset().
+      hold_saturated_ = out.tracker.saturated ? hold_saturated_ + 1 : 0;
+      if (hold_saturated_ >= fault_cycles_) passive_only_ = true;
+    }
   } else if (faulted()) {
     holdTorque(out);  // a stage failed this cycle: its command and joint map have already advanced once
   }

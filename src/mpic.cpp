@@ -102,6 +102,7 @@ void Mpic::buildCondensedProblem() {
   const bool speed = std::isfinite(cs.speed_limit), accel = std::isfinite(cs.acceleration_limit);
   const double r_v = cs.speed_limit * poly.offset, r_a = cs.acceleration_limit * poly.offset;
   brake_accel_ = accel ? r_a : kInf;
+  speed_offset_ = poly.offset;
   // With both norm limits, position rows get a terminal twin w·(p_Np + c v_Np) within the same limits,
   // c = v_max / a_brake: braking from the end of any admissible plan at a_brake then stays inside, and so
   // does the shifted plan completed by one braking step (recursive feasibility under the acceleration limit).
@@ -127,7 +128,7 @@ void Mpic::buildCondensedProblem() {
             {k, RowKind::Velocity, Eigen::Vector3d::Unit(i), 0.0, cs.velocity_lower[i], cs.velocity_upper[i], 1.0});
     for (const auto& h : cs.velocity_halfspaces) rows_.push_back({k, RowKind::Velocity, h.n, 0.0, -kInf, h.d, 1.0});
     if (speed)
-      for (const auto& n : poly.normals) rows_.push_back({k, RowKind::Velocity, n, 0.0, -kInf, r_v, 1.0});
+      for (const auto& n : poly.normals) rows_.push_back({k, RowKind::Velocity, n, 0.0, -kInf, r_v, 1.0, true});
     if (accel)
       for (const auto& n : poly.normals) rows_.push_back({k, RowKind::Acceleration, n, 0.0, -kInf, r_a, 1.0});
   }
@@ -261,12 +262,21 @@ Status Mpic::brake(MpicOutput& out) {
   return update(in, out);
 }
 
-void Mpic::fillLinearTerms() {
+void Mpic::fillLinearTerms(double speed_limit) {
   const auto& imp = params_.impedance;
   const double Ts = model_.period();
   const Eigen::Vector3d& p0 = state_.p;
   const Eigen::Vector3d& v0 = state_.v;
   const Eigen::Vector3d& um = state_.a;
+  // The speed rows of this cycle: a lower limit is met as fast as braking along −v_0 at the acceleration limit
+  // allows (that plan scales v_0 by λ_k = 1 − k Ts a / ‖v_0‖, so rows n·v_k <= λ_k max_n n·v_0 stay feasible),
+  // never above the configured one.
+  const double v_max = params_.constraints.speed_limit;
+  const double target = speed_offset_ * (speed_limit >= 0.0 && speed_limit < v_max ? speed_limit : v_max);
+  const double v0_norm = v0.norm();
+  double m0 = 0.0;
+  for (const Row& row : rows_)
+    if (row.speed && row.step == 1) m0 = std::max(m0, row.w.dot(v0));
   for (int k = 0; k < params_.Np; ++k)
     for (int i = 0; i < 3; ++i) {
       const double kappa = imp.K[i] / imp.M[i], delta = imp.D[i] / imp.M[i];
@@ -287,6 +297,10 @@ void Mpic::fillLinearTerms() {
       case RowKind::Acceleration: offset = row.w.dot(um); break;
     }
     offset_[r] = offset;
+    if (row.speed) {
+      const double lambda = v0_norm > 0.0 ? std::max(0.0, 1.0 - k * Ts * brake_accel_ / v0_norm) : 0.0;
+      rows_[r].hi = std::min(speed_offset_ * v_max, std::max(target, lambda * m0));
+    }
     if (std::isfinite(row.lo)) lbA_[r] = (row.lo - offset) * row.scale;
     if (std::isfinite(row.hi)) ubA_[r] = (row.hi - offset) * row.scale;
   }
@@ -365,7 +379,7 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
   } else {
     valid = false;
   }
-  fillLinearTerms();
+  fillLinearTerms(in.speed_limit);
 
   Status status = Status::SolvedUnconstrained;
   du_.noalias() = -Tinv_ * r0_;  // unconstrained optimum: every residual zero, i.e. IC (spec §4)

@@ -17,6 +17,9 @@ void exposeMpic(nb::module_& m) {
       .def_rw("p_d", &MpicInput::p_d, "reference position (3, Np) [m]")
       .def_rw("v_d", &MpicInput::v_d, "reference velocity (3, Np) [m/s]")
       .def_rw("a_d", &MpicInput::a_d, "reference acceleration (3, Np) [m/s²]")
+      .def_rw("speed_limit", &MpicInput::speed_limit,
+              "this cycle's speed limit if below constraints.speed_limit, reached within the acceleration limit; "
+              "inf: the configured one [m/s]")
       .def("hold_reference", &MpicInput::holdReference, "p"_a, "v"_a, "a"_a);
 
   nb::class_<SolverInfo>(m, "SolverInfo", "Diagnostics of one update.")

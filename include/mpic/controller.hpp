@@ -50,26 +50,40 @@ struct WrenchParameters {
 };
 
 /// What the arm may safely do beyond the MPIC's own bounds (the speed and acceleration limits live in
-/// mpic.constraints), the model of the joint sensors, and the fault reaction. The fault hold is passive:
-/// τ = Ĝ + M̂ (ωk² sat(q_c − q, e_max) − 2 ωd q̇). Damping stops the arm; the spring only keeps it from
-/// drifting and, capped, never springs it back hard after a push.
+/// mpic.constraints), the model of the joint sensors, and the fault reaction. A latched fault brakes the
+/// command to rest and holds it. While the joint readings are trusted (a wrench fault; a joint fault once the
+/// readings have been accepted again for fault_time) the joint tracker holds the arm there (active_hold: a
+/// stiff standstill that resists a push, without the wrench feed-forward, which would wind up against a rigid
+/// surface; an arm pushed past a bound is tracked back with its error scaled to max_tracking_error); one that
+/// saturates for fault_time cannot hold and turns passive. Otherwise the hold
+/// is passive: τ = Ĝ + M̂ (ωk² sat(q_c − q, e_max) − 2 ωd q̇), no spring while q is the fault. Damping stops the
+/// arm; the spring only keeps it from drifting and, capped, never springs it back hard after a push.
 struct SafetyParameters {
-#define MPIC_SAFETY_FIELDS(F)                                                                                         \
-  F(double, reach_margin, 0.05, Range::finite(), "m", "p_c stays this far inside the model's reach sphere; < 0: off") \
-  F(double, joint_position_margin, 0.05, Range::atLeast(0), "rad", "q_c stays this far inside the URDF limits")       \
-  F(double, joint_velocity_scale, 1.0, Range::openClosed(0, 1), "", "|q̇_c| within this fraction of the URDF limits")  \
-  F(double, joint_input_margin, 0.1, Range::atLeast(0), "rad",                                                        \
-    "a measured q further beyond the URDF limits is rejected")                                                        \
-  F(double, joint_jump_factor, 2.0, Range::atLeast(1), "",                                                            \
-    "a measured |Δq| above factor · period · q̇_max (per cycle since the last accepted sample) is rejected")           \
-  F(double, joint_velocity_factor, 2.0, Range::atLeast(1), "", "a measured |q̇| above factor · q̇_max is rejected")     \
-  F(double, fault_time, 0.02, Range::above(0), "s", "one input rejected this long without a break latches a fault")   \
-  F(double, max_tracking_error, 0.01, Range::above(0).orInf(), "m",                                                   \
-    "the command is pulled toward the TCP when it leads it by more")                                                  \
-  F(double, hold_damping, 40.0, Range::above(0), "rad/s", "fault hold ωd: joint damping 2 ωd M̂")                      \
-  F(double, hold_stiffness, 5.0, Range::atLeast(0), "rad/s",                                                          \
-    "fault hold ωk: joint stiffness ωk² M̂ toward the held q_c")                                                       \
-  F(double, hold_error_limit, 0.1, Range::atLeast(0), "rad", "fault hold e_max: the spring's error cap per joint")
+#define MPIC_SAFETY_FIELDS(F)                                                                                          \
+  F(double, reach_margin, 0.05, Range::finite(), "m", "p_c stays this far inside the model's reach sphere; < 0: off")  \
+  F(double, joint_position_margin, 0.05, Range::atLeast(0), "rad", "q_c stays this far inside the URDF limits")        \
+  F(double, joint_velocity_scale, 1.0, Range::openClosed(0, 1), "", "|q̇_c| within this fraction of the URDF limits")   \
+  F(double, joint_input_margin, 0.1, Range::atLeast(0), "rad",                                                         \
+    "a measured q further beyond the URDF limits is rejected")                                                         \
+  F(double, joint_jump_factor, 2.0, Range::atLeast(1), "",                                                             \
+    "a measured |Δq| above factor · period · q̇_max (per cycle since the last accepted sample) is rejected")            \
+  F(double, joint_velocity_factor, 2.0, Range::atLeast(1), "", "a measured |q̇| above factor · q̇_max is rejected")      \
+  F(double, fault_time, 0.02, Range::above(0), "s", "one input rejected this long without a break latches a fault")    \
+  F(double, max_tracking_error, 0.01, Range::above(0).orInf(), "m",                                                    \
+    "the command is pulled toward the TCP when it leads it by more")                                                   \
+  F(double, speed_feedback, 4.0, Range::atLeast(0), "",                                                                \
+    "the MPIC's speed limit is lowered by this times the measured TCP speed over the threshold; 0: off")               \
+  F(double, speed_feedback_threshold, 0.97, Range::openClosed(0, 1), "",                                               \
+    "the measured TCP speed the feedback starts at, a fraction of the speed limit")                                    \
+  F(double, hold_damping, 40.0, Range::above(0), "rad/s", "fault hold ωd: joint damping 2 ωd M̂")                       \
+  F(double, hold_stiffness, 5.0, Range::atLeast(0), "rad/s",                                                           \
+    "fault hold ωk: joint stiffness ωk² M̂ toward the held q_c")                                                        \
+  F(double, hold_error_limit, 0.1, Range::atLeast(0), "rad", "fault hold e_max: the spring's error cap per joint")     \
+  F(bool, active_hold, true, Range{}, "",                                                                              \
+    "the fault hold tracks the held command with the joint tracker while q is trusted; passive once it saturates for " \
+    "fault_time")                                                                                                      \
+  F(double, hold_return_error, 0.002, Range::above(0), "m",                                                            \
+    "active hold: the tracker's error is scaled to at most this at the TCP, so a pushed arm comes back slowly")
   MPIC_FIELDS(SafetyParameters, MPIC_SAFETY_FIELDS)
   static constexpr const char* kDoc = "Limits below the command, the joint-sensor model, the fault reaction.";
   void validate(const std::string& prefix = "") const;
@@ -136,7 +150,8 @@ MPIC_ENUM(FaultReason, MPIC_FAULT_REASON)
   E(Recovering, "recovering", "the command is outside its bounds (start outside) and returns within the limits") \
   E(JointLimited, "joint_limited",                                                                               \
     "the joint layer met a joint limit; the command was corrected to what the arm can follow")                   \
-  E(Fault, "fault", "latched (see fault_reason): braking to rest, then a passive hold; leaves only by reset()")
+  E(Fault, "fault",                                                                                              \
+    "latched (see fault_reason): braking to rest, then holding (safety.active_hold); leaves only by reset()")
 MPIC_ENUM(ControllerStatus, MPIC_CONTROLLER_STATUS)
 
 struct ControllerOutput {
@@ -206,6 +221,13 @@ class Controller {
   void pullCommand(CartesianCommand& current, const Eigen::Vector3d& p, const Eigen::Vector3d& v);
   /// Fault hold without the tracker: gravity, damping on a live q̇, a PD on q_c while q is trusted.
   void holdTorque(ControllerOutput& out);
+  /// A command that leads the TCP by more than safety.max_tracking_error is pulled toward it.
+  void pullLead(CartesianCommand& command);
+  /// The joint tracker toward out.joint; false (out.tau untouched) if its torque is not finite.
+  bool track(const Matrix6d& J, bool feedforward, ControllerOutput& out);
+  /// Restarts the controlled stop from the measured state (the trackers, the joint map, the command, as far
+  /// as the bounds allow).
+  void anchorHold();
 
   ControllerParameters params_;
   std::unique_ptr<RobotModel> model_;
@@ -224,6 +246,10 @@ class Controller {
   ConstraintParameters constraints_;
   CartesianCommand last_command_;  // the command sent last cycle (the controlled stop starts from it)
   int stale_q_ = 0, stale_qd_ = 0, stale_w_ = 0, fault_cycles_ = 10;
+  int live_cycles_ = 0;        // cycles in a row with q and q̇ accepted
+  bool hold_passive_ = false;  // the fault hold ran passive: an active hold restarts from the measured state
+  int hold_saturated_ = 0;     // cycles in a row the active hold saturated
+  bool passive_only_ = false;  // the active hold could not hold: passive until reset
   FaultReason fault_ = FaultReason::None;
   Eigen::Matrix3d fault_R_ = Eigen::Matrix3d::Identity();
   double reset_excess_ = 0.0;

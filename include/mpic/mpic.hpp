@@ -20,6 +20,9 @@ struct MpicInput {
   Eigen::Matrix3Xd p_d;                             //!< reference position over the horizon (3, Np) [m]
   Eigen::Matrix3Xd v_d;                             //!< reference velocity (3, Np) [m/s]
   Eigen::Matrix3Xd a_d;                             //!< reference acceleration (3, Np) [m/s²]
+  /// This cycle's speed limit, if below constraints.speed_limit (which must be finite): ‖v_c‖ is brought
+  /// under it as fast as the acceleration limit allows, never faster; inf, NaN or above: the configured one [m/s]
+  double speed_limit = kInf;
 
   explicit MpicInput(int Np = kDefaultHorizon);
   /// Fills every step with the same reference sample.
@@ -96,17 +99,18 @@ class Mpic {
 
  private:
   enum class RowKind { Position, Velocity, Acceleration };
-  struct Row {          // one constraint row of the prediction and its limits
-    int step;           // prediction step k = 1…Np (acceleration rows: the input u_{k−1})
-    RowKind kind;       // Position: w·(p_k + cv v_k); Velocity: w·v_k; Acceleration: w·u_{k−1}
-    Eigen::Vector3d w;  // row direction
-    double cv;          // velocity coefficient of a position row (terminal braking rows) [s]
-    double lo, hi;      // physical limits [m], [m/s] or [m/s²], ±inf allowed
-    double scale;       // 1/‖row of A‖
+  struct Row {           // one constraint row of the prediction and its limits
+    int step;            // prediction step k = 1…Np (acceleration rows: the input u_{k−1})
+    RowKind kind;        // Position: w·(p_k + cv v_k); Velocity: w·v_k; Acceleration: w·u_{k−1}
+    Eigen::Vector3d w;   // row direction
+    double cv;           // velocity coefficient of a position row (terminal braking rows) [s]
+    double lo, hi;       // physical limits [m], [m/s] or [m/s²], ±inf allowed
+    double scale;        // 1/‖row of A‖
+    bool speed = false;  // a row of the speed polytope: hi is set every cycle from the input's speed limit
   };
 
   void buildCondensedProblem();
-  void fillLinearTerms();
+  void fillLinearTerms(double speed_limit);
   void fillSoftBounds();
   void applyPlan(const Eigen::VectorXd& du, MpicOutput& out);
   /// Predicted p_k, v_k (k = 1…Np) and u_k (k = 0…Np−1) of a plan into pred_p_, pred_v_, pred_u_.
@@ -128,6 +132,7 @@ class Mpic {
   Eigen::VectorXd g_, r0_, lbA_, ubA_, du_, resid_, free_lb_, free_ub_, offset_;
   Eigen::Matrix3Xd pred_p_, pred_v_, pred_u_;
   double brake_accel_ = kInf;  // deceleration every acceleration row admits in any direction [m/s²]
+  double speed_offset_ = 1.0;  // facet distance of the speed polytope per m/s of limit
   Eigen::VectorXd soft_g_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, soft_x_;
   Eigen::Matrix3Xd plan_u_;  // applied plan of absolute inputs, for the fallback
   int plan_valid_steps_ = 0;

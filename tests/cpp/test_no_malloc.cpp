@@ -117,9 +117,20 @@ TEST_P(ControllerNoMalloc, UpdateAllocatesNothing) {
     // A dead F/T sensor: the fault latches, the command brakes and the arm is held.
     w.setConstant(std::nan(""));
     for (int k = 1500; k < 1800; ++k) c.update(k * 0.002, q0, mpic::Vector6d::Zero(), w, ref, out);
+    // A joint encoder that freezes, then comes back: the passive hold, then the active one from the measured state.
+    c.reset(1800 * 0.002, q0, mpic::Vector6d::Zero());
+    w.setZero();
+    mpic::Vector6d qd = mpic::Vector6d::Constant(0.01);
+    for (int k = 1801; k < 2100; ++k) {
+      mpic::Vector6d q = q0 + 0.002 * (std::min(k, 1850) - 1800) * qd;  // frozen from 1850 to 1900
+      if (k > 1900) q = q0 + 0.002 * (k - 1850) * qd;
+      c.update(k * 0.002, q, qd, w, ref, out);
+      ok += out.tau.allFinite();
+    }
   }
-  EXPECT_EQ(ok, 1499);
+  EXPECT_EQ(ok, 1499 + 299);
   EXPECT_EQ(out.status, mpic::ControllerStatus::Fault);
+  EXPECT_EQ(out.fault_reason, mpic::FaultReason::JointPosition);
 }
 
 INSTANTIATE_TEST_SUITE_P(Variants, ControllerNoMalloc, ::testing::Values(0, 1, 2));

@@ -45,6 +45,52 @@ TEST(NormPolytope, LiesInsideTheUnitBallAndTouchesIt) {
   EXPECT_NEAR(mpic::NormPolytope(6).offset, 1.0 / std::sqrt(3.0), 1e-12);
 }
 
+// A speed limit lowered in the input while the command runs at the configured one: the command slows within the
+// acceleration limit (no soft mode, no fallback) and then keeps the lower limit; inf, NaN or a value above the
+// configured limit leave the configured one.
+TEST(NormLimits, ASpeedLimitLoweredInTheInputIsReachedWithinTheAccelerationLimit) {
+  for (auto backend : {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog}) {
+    mpic::MpicParameters p;
+    p.solver.backend = backend;
+    mpic::Mpic mpc(p);
+    mpc.reset(V3::Zero());
+    auto in = mpc.makeInput();
+    auto out = mpc.makeOutput();
+    const double Ts = mpc.period(), a_max = p.constraints.acceleration_limit, v_max = p.constraints.speed_limit;
+    const V3 v_ref = 0.6 * V3(1.0, -0.5, 0.3).normalized();  // a reference faster than the limit
+    double t = 0.0;
+    auto step = [&] {
+      t += Ts;
+      for (int k = 0; k < mpc.horizon(); ++k) {
+        in.p_d.col(k) = (t + k * Ts) * v_ref;
+        in.v_d.col(k) = v_ref;
+      }
+      in.a_d.setZero();
+      return mpc.update(in, out);
+    };
+    for (double above : {mpic::kInf, std::nan(""), 0.4}) {
+      in.speed_limit = above;
+      for (int k = 0; k < 200; ++k) step();
+      EXPECT_NEAR(out.command.v.norm(), v_max, 0.05 * v_max) << above;  // the polytope: within 4 % of the ball
+      EXPECT_LE(out.command.v.norm(), v_max + 1e-9) << above;
+    }
+    for (double lower : {0.1, 0.0}) {
+      V3 v_prev = out.command.v;
+      in.speed_limit = lower;
+      // The braking plan scales v_0 at the polytope's inscribed acceleration (>= a_max / √3 for any facets).
+      const int n_brake = static_cast<int>(std::ceil((v_prev.norm() - lower) / (a_max / std::sqrt(3.0) * Ts)));
+      for (int k = 0; k < 200; ++k) {
+        const mpic::Status st = step();
+        ASSERT_TRUE(st == mpic::Status::Solved || st == mpic::Status::SolvedUnconstrained) << lower << " " << k;
+        ASSERT_LE(((out.command.v - v_prev) / Ts).norm(), a_max + 1e-6) << k;
+        ASSERT_LE(out.command.v.norm(), v_prev.norm() + 1e-9) << k;  // it only slows down
+        if (k >= n_brake) ASSERT_LE(out.command.v.norm(), lower + 1e-9) << lower << " " << k;
+        v_prev = out.command.v;
+      }
+    }
+  }
+}
+
 // A push in a random direction: the commanded speed never exceeds the limit, the acceleration never exceeds its
 // limit, and a wall ahead holds (the terminal braking rows keep the plan recursively feasible).
 TEST(NormLimits, SpeedAndAccelerationHoldUnderPushesAndTheWallHolds) {

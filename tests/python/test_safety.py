@@ -76,6 +76,42 @@ def test_frozen_joint_readings_latch_a_fault():
     assert s["max_tcp_speed_mps"] < 0.05  # was 0.76 m/s
 
 
+def test_the_arm_keeps_the_speed_limit_when_a_push_lets_go():
+    # A 106 N push for 1 s, released at once: the command returns toward the reference at the speed limit and
+    # the arm, catching up its tracking lag, overshoots it by 6 % without the speed feedback (campaign episode
+    # 532 of seed 0); with it the measured TCP speed stays under the limit.
+    push = ("human=[{type: step, start: 0.73, duration: 0.99, force: [-49.967, -3.5, 93.717]}, "
+            "{type: bump, start: 0.26, duration: 0.6, force: [-19.278, 52.266, 48.638]}]")
+    bound = "bounds.position_upper=[-0.0577, .inf, .inf]"
+    off = _run("task.duration=3", push, bound, "controller.safety.speed_feedback=0").summary
+    on = _run("task.duration=3", push, bound).summary
+    assert off["max_commanded_speed_mps"] <= LIMIT + 1e-9 and on["max_commanded_speed_mps"] <= LIMIT + 1e-9
+    assert off["max_tcp_speed_mps"] > 1.05 * LIMIT, off["max_tcp_speed_mps"]
+    assert on["max_tcp_speed_mps"] <= 1.02 * LIMIT, on["max_tcp_speed_mps"]
+
+
+def _moved_by_push_in_hold(fault: str, *overrides: str) -> tuple[float, dict]:
+    """A fault latched at 1 s (100 ms long), then a 49 N push at 1.5 s for 0.5 s: how far the TCP moves."""
+    r = _run("task.duration=2.5", f"faults=[{{type: {fault}, start: 1.0, duration: 0.1, channel: 1, magnitude: 0.3}}]",
+             "human=[{type: step, start: 1.5, duration: 0.5, force: [30, 30, 25]}]", *overrides)
+    t, p = r.log["t"], r.log["p"]
+    moved = float(np.linalg.norm(p[t >= 1.5] - p[np.argmax(t >= 1.5)], axis=1).max())
+    return moved, r.summary
+
+
+@pytest.mark.parametrize("fault", ["wrench_nan", "joint_frozen", "joint_offset"])
+def test_the_fault_hold_resists_a_push_while_the_joints_are_trusted(fault):
+    # A wrench fault: the joint tracker holds the arm. A joint fault: passive while q is bad, then, the readings
+    # accepted again, the hold restarts from the measured state and tracks it. The passive hold (active_hold
+    # off) only damps: the push moves the arm ten times as far (measured: 10 mm against 100 mm).
+    moved, s = _moved_by_push_in_hold(fault)
+    assert s["first_fault_s"] is not None and s["fault_cycles"] > 0
+    assert moved < 0.015, moved
+    assert s["max_tcp_speed_mps"] <= 1.1 * LIMIT
+    passive, _ = _moved_by_push_in_hold(fault, "controller.safety.active_hold=false")
+    assert passive > 5 * moved, (passive, moved)
+
+
 def test_campaign_rows_and_invariants(tmp_path):
     summary = campaign("rectangle_hri", 4, tmp_path, seed=3, workers=1, duration=2.0)
     assert summary["episodes"] == 4 and summary["errors"] == 0
