@@ -49,19 +49,30 @@ set(MPIC_CORE_SOURCES_REL
 list(TRANSFORM MPIC_CORE_SOURCES_REL PREPEND "${CMAKE_CURRENT_SOURCE_DIR}/" OUTPUT_VARIABLE MPIC_CORE_SOURCES)
 set(MPIC_SOURCE_DIR "${CMAKE_CURRENT_SOURCE_DIR}")
 
-function(mpic_add_core name)
-  add_library(${name} STATIC ${MPIC_CORE_SOURCES})
-  target_include_directories(${name} PUBLIC
-    $<BUILD_INTERFACE:${MPIC_SOURCE_DIR}/include>
-    PRIVATE ${qpOASES_INCLUDE_DIR})
-  target_compile_options(${name} PRIVATE -Wall -Wextra)
+# What every build of the core links and exposes (Eigen is its only public dependency).
+function(mpic_core_links name)
+  target_include_directories(${name} PUBLIC $<BUILD_INTERFACE:${MPIC_SOURCE_DIR}/include>)
   target_link_libraries(${name}
     PUBLIC Eigen3::Eigen
     PRIVATE pinocchio::pinocchio_parsers ${qpOASES_LIBRARY} eiquadprog::eiquadprog proxsuite::proxsuite)
 endfunction()
 
-# The core, as shipped.
-mpic_add_core(mpic_core)
+# A variant of the core, compiled with the flags its users add (allocation guard, sanitizers).
+function(mpic_add_core name)
+  add_library(${name} STATIC ${MPIC_CORE_SOURCES})
+  target_include_directories(${name} PRIVATE ${qpOASES_INCLUDE_DIR})
+  target_compile_options(${name} PRIVATE -Wall -Wextra)
+  mpic_core_links(${name})
+endfunction()
+
+# The core as shipped, compiled once: the static library the tests, the examples and the Python module link,
+# and the shared library of the installed C++ package below.
+add_library(mpic_objects OBJECT ${MPIC_CORE_SOURCES})
+target_include_directories(mpic_objects PRIVATE ${qpOASES_INCLUDE_DIR})
+target_compile_options(mpic_objects PRIVATE -Wall -Wextra)
+mpic_core_links(mpic_objects)
+add_library(mpic_core STATIC $<TARGET_OBJECTS:mpic_objects>)
+mpic_core_links(mpic_core)
 
 # Shared libraries of the wheels live in the cmeel prefix's lib/.
 set(MPIC_DEP_LIBDIR "${qpOASES_LIBRARY_DIR}")
@@ -93,6 +104,31 @@ if(MPIC_BUILD_PYTHON)
   nanobind_add_stub(_core_stub MODULE _core OUTPUT _core.pyi MARKER_FILE py.typed
                     PYTHON_PATH $<TARGET_FILE_DIR:_core> DEPENDS _core)
   install(FILES ${CMAKE_CURRENT_BINARY_DIR}/_core.pyi ${CMAKE_CURRENT_BINARY_DIR}/py.typed DESTINATION mpic)
+endif()
+
+# The installable C++ package (not part of the Python wheel): libmpic.so from the same objects as mpic_core,
+# the headers and a CMake package, so that find_package(mpic) gives mpic::mpic to any C++ loop (ros2_control).
+# The dependencies' shared libraries stay in the Python environment's cmeel prefix: libmpic.so finds them by RPATH.
+option(MPIC_INSTALL_CXX "Build and install the C++ package (libmpic, headers, CMake config)" ${MPIC_BUILD_TESTS})
+if(MPIC_INSTALL_CXX AND NOT MPIC_BUILD_PYTHON)
+  include(GNUInstallDirs)
+  include(CMakePackageConfigHelpers)
+  add_library(mpic SHARED $<TARGET_OBJECTS:mpic_objects>)
+  mpic_core_links(mpic)
+  target_include_directories(mpic PUBLIC $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_compile_features(mpic PUBLIC cxx_std_17)
+  set_target_properties(mpic PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
+                                        INSTALL_RPATH "${MPIC_DEP_LIBDIR}" EXPORT_NAME mpic)
+  install(TARGETS mpic EXPORT mpicTargets LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(DIRECTORY include/mpic DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  set(MPIC_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/mpic)
+  install(EXPORT mpicTargets NAMESPACE mpic:: DESTINATION ${MPIC_CMAKE_DIR})
+  configure_package_config_file(cmake/mpicConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/mpicConfig.cmake
+                                INSTALL_DESTINATION ${MPIC_CMAKE_DIR})
+  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/mpicConfigVersion.cmake
+                                   COMPATIBILITY SameMinorVersion)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/mpicConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/mpicConfigVersion.cmake
+          DESTINATION ${MPIC_CMAKE_DIR})
 endif()
 
 if(MPIC_BUILD_TESTS)

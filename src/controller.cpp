@@ -449,7 +449,12 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
       fault_ = FaultReason::JointVelocity;
     else if (stale_w_ >= fault_cycles_)
       fault_ = FaultReason::Wrench;
-    if (faulted()) fault_R_ = joint_map_->command().R_c;
+    if (faulted()) {
+      fault_R_ = joint_map_->command().R_c;
+      // The hold has no wrench feed-forward: the observer takes over what it cancelled, bumplessly (a push that
+      // goes on is then rejected from the first cycle, not only once the observer has learnt it).
+      if (adrc_ && !hold_passive_) adrc_->reset(last_q_, last_qd_, last_tau_);
+    }
   }
 
   // Measured TCP (for frames and logs), then the sensor path.

@@ -48,3 +48,12 @@ if(MPIC_SANITIZE)
   add_test(NAME sanitized_suite COMMAND mpic_sanitized_tests)
   set_tests_properties(sanitized_suite PROPERTIES ENVIRONMENT "UBSAN_OPTIONS=print_stacktrace=1" TIMEOUT 900)
 endif()
+
+# The installed C++ package: install it, build examples/02_control_loop.cpp against the prefix alone, run it.
+if(TARGET mpic)
+  add_test(NAME installed_package
+           COMMAND "${CMAKE_COMMAND}" "-DBUILD_DIR=${CMAKE_BINARY_DIR}" "-DPREFIX=${CMAKE_BINARY_DIR}/installed"
+                   "-DSOURCE_DIR=${CMAKE_SOURCE_DIR}" "-DEIGEN3_DIR=${Eigen3_DIR}" "-DURDF=${MPIC_UR5_URDF}"
+                   "-DGENERATOR=${CMAKE_GENERATOR}" -P "${CMAKE_CURRENT_SOURCE_DIR}/installed_package.cmake")
+  set_tests_properties(installed_package PROPERTIES TIMEOUT 600)
+endif()

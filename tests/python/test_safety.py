@@ -115,7 +115,8 @@ def test_the_fault_hold_resists_a_push_while_the_joints_are_trusted(fault):
 def test_campaign_rows_and_invariants(tmp_path):
     summary = campaign("rectangle_hri", 4, tmp_path, seed=3, workers=1, duration=2.0)
     assert summary["episodes"] == 4 and summary["errors"] == 0
-    # The command-level invariants hold; ok_tcp_speed is a target not met yet (README, "What mpic guarantees").
+    # The command-level invariants hold; ok_tcp_speed is not met in every episode with a latched sensor fault
+    # (README, "What mpic guarantees").
     for name in [n for n in INVARIANTS if n != "ok_tcp_speed"]:
         assert summary[name]["failed"] == 0, (name, summary[name])
     rows = (tmp_path / "episodes.csv").read_text().splitlines()

@@ -1,0 +1,22 @@
+# ctest installed_package: `cmake --install` of this build into a fresh prefix, then examples/02_control_loop.cpp
+# configured and built against that prefix alone (find_package(mpic), mpic::mpic) in a fresh tree, and run.
+foreach(step IN ITEMS install configure build run)
+  if(step STREQUAL "install")
+    file(REMOVE_RECURSE "${PREFIX}" "${PREFIX}-consumer")
+    set(cmd "${CMAKE_COMMAND}" --install "${BUILD_DIR}" --prefix "${PREFIX}")
+  elseif(step STREQUAL "configure")
+    set(cmd "${CMAKE_COMMAND}" -S "${SOURCE_DIR}/examples/installed" -B "${PREFIX}-consumer" -G "${GENERATOR}"
+        "-DCMAKE_PREFIX_PATH=${PREFIX}" "-DEigen3_DIR=${EIGEN3_DIR}" -DCMAKE_BUILD_TYPE=Release)
+  elseif(step STREQUAL "build")
+    set(cmd "${CMAKE_COMMAND}" --build "${PREFIX}-consumer")
+  else()
+    set(cmd "${PREFIX}-consumer/02_control_loop" "${URDF}")
+  endif()
+  execute_process(COMMAND ${cmd} RESULT_VARIABLE rc)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "installed package: ${step} failed (${rc}): ${cmd}")
+  endif()
+endforeach()
+if(NOT EXISTS "${PREFIX}/lib/cmake/mpic/mpicConfig.cmake" OR NOT EXISTS "${PREFIX}/include/mpic/controller.hpp")
+  message(FATAL_ERROR "installed package: the prefix lacks the CMake config or the headers")
+endif()
