@@ -334,15 +334,18 @@ void Controller::pullLead(CartesianCommand& command) {
   if (lead.norm() > e_max) pullCommand(command, p_meas_ + e_max / lead.norm() * lead, Eigen::Vector3d::Zero());
 }
 
-bool Controller::track(const Matrix6d& J, bool feedforward, ControllerOutput& out) {
+bool Controller::track(const Matrix6d& J, double feedforward, ControllerOutput& out) {
   tracker_in_.q = last_q_;
   tracker_in_.qd = last_qd_;
   tracker_in_.q_c = out.joint.q;
   tracker_in_.qd_c = out.joint.qd;
-  if (feedforward) {
+  if (feedforward > 0.0) {
     Vector6d w;
     w << out.f_ext, out.m_ext;
-    tracker_in_.tau_ext.noalias() = J.transpose() * w;
+    const double f_max = params_.wrench.feedforward_limit;
+    if (w.head<3>().norm() > f_max) w.head<3>() *= f_max / w.head<3>().norm();
+    if (w.tail<3>().norm() > 0.1 * f_max) w.tail<3>() *= 0.1 * f_max / w.tail<3>().norm();
+    tracker_in_.tau_ext.noalias() = feedforward * (J.transpose() * w);
   } else {
     tracker_in_.tau_ext.setZero();
   }
@@ -495,7 +498,8 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
     }
 
     // Joint tracking (Eq. 10-13 or Eq. 2-3); the feed-forward uses only the validated, filtered wrench.
-    if (!(track(J, params_.wrench.joint_feedforward, out) && out.cartesian.p.allFinite() && out.joint.q.allFinite())) {
+    if (!(track(J, params_.wrench.joint_feedforward ? 1.0 : 0.0, out) && out.cartesian.p.allFinite() &&
+          out.joint.q.allFinite())) {
       fault_ = FaultReason::Internal;
       fault_R_ = joint_map_->command().R_c;
     }
@@ -539,9 +543,13 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
         out.joint.qd.setZero();
       }
     }
-    // No wrench feed-forward: in contact with a rigid surface it would cancel the reaction to the arm's own
-    // push, which then grows until the torque saturates (the command no longer yields to the force).
-    if (!(active && track(J, false, out))) {
+    // Part of the wrench feed-forward while the wrench is trusted: it resists a push, and lets go when the push
+    // does, at once for that part (the observer alone lags both). The whole of it would, against a rigid
+    // surface, cancel the reaction to the arm's own push, which then grows until the torque saturates (the
+    // held command does not yield to the force); below one that loop converges.
+    const double ff =
+        params_.wrench.joint_feedforward && fault_ != FaultReason::Wrench ? params_.safety.hold_feedforward : 0.0;
+    if (!(active && track(J, ff, out))) {
       if (active) fault_ = FaultReason::Internal;  // the tracker failed: the passive hold from now on
       holdTorque(out);
     } else {

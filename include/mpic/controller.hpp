@@ -29,21 +29,24 @@ MPIC_ENUM(JointTrackerType, MPIC_JOINT_TRACKER)
 /// the flange (the URDF's tool frame); the TCP is the model's tool offset from it. joint_feedforward: the
 /// compliance is the MPIC's, so the tracker should follow q_c stiffly instead of leaving the push to its observer.
 struct WrenchParameters {
-#define MPIC_WRENCH_FIELDS(F)                                                                                     \
-  F(bool, sensor_frame, true, Range{}, "", "the wrench arrives in sensor axes (else base axes, at the TCP)")      \
-  F(double, tool_mass, 0.0, Range::closedOpen(0, 100), "kg", "tool mass the controller believes")                 \
-  F(Eigen::Vector3d, tool_com, Eigen::Vector3d::Zero(), Range::closed(-5, 5), "m",                                \
-    "tool centre of mass, sensor frame")                                                                          \
-  F(Vector6d, bias, Vector6d::Zero(), Range::finite(), "N, N m", "sensor offset, subtracted first")               \
-  F(Eigen::Vector3d, gravity, (Eigen::Vector3d(0.0, 0.0, -9.81)), Range::finite(), "m/s²", "gravity, base frame") \
-  F(double, cutoff_frequency, 50.0, Range::atLeast(0), "Hz", "first-order low-pass on the wrench, 0 = off")       \
-  F(double, force_limit, 500.0, Range::above(0), "N", "rated range: |f_i| beyond this is rejected")               \
-  F(double, moment_limit, 50.0, Range::above(0), "N m", "rated range: |m_i| beyond this is rejected")             \
-  F(double, force_slew_rate, 1e5, Range::above(0).orInf(), "N/s",                                                 \
-    "|Δf_i| per second beyond this is rejected (200 N per 2 ms)")                                                 \
-  F(double, moment_slew_rate, 2e4, Range::above(0).orInf(), "N m/s",                                              \
-    "|Δm_i| per second beyond this is rejected (40 N m per 2 ms)")                                                \
-  F(bool, joint_feedforward, true, Range{}, "", "feed the measured wrench forward to the joint tracker as Jᵀ w")
+#define MPIC_WRENCH_FIELDS(F)                                                                                         \
+  F(bool, sensor_frame, true, Range{}, "", "the wrench arrives in sensor axes (else base axes, at the TCP)")          \
+  F(double, tool_mass, 0.0, Range::closedOpen(0, 100), "kg", "tool mass the controller believes")                     \
+  F(Eigen::Vector3d, tool_com, Eigen::Vector3d::Zero(), Range::closed(-5, 5), "m",                                    \
+    "tool centre of mass, sensor frame")                                                                              \
+  F(Vector6d, bias, Vector6d::Zero(), Range::finite(), "N, N m", "sensor offset, subtracted first")                   \
+  F(Eigen::Vector3d, gravity, (Eigen::Vector3d(0.0, 0.0, -9.81)), Range::finite(), "m/s²", "gravity, base frame")     \
+  F(double, cutoff_frequency, 50.0, Range::atLeast(0), "Hz", "first-order low-pass on the wrench, 0 = off")           \
+  F(double, force_limit, 500.0, Range::above(0), "N", "rated range: |f_i| beyond this is rejected")                   \
+  F(double, moment_limit, 50.0, Range::above(0), "N m", "rated range: |m_i| beyond this is rejected")                 \
+  F(double, force_slew_rate, 1e5, Range::above(0).orInf(), "N/s",                                                     \
+    "|Δf_i| per second beyond this is rejected (200 N per 2 ms)")                                                     \
+  F(double, moment_slew_rate, 2e4, Range::above(0).orInf(), "N m/s",                                                  \
+    "|Δm_i| per second beyond this is rejected (40 N m per 2 ms)")                                                    \
+  F(bool, joint_feedforward, true, Range{}, "", "feed the measured wrench forward to the joint tracker as Jᵀ w")      \
+  F(double, feedforward_limit, 150.0, Range::above(0).orInf(), "N",                                                   \
+    "the force fed forward is clamped to this norm, the moment to 0.1 m times it (a tool pinned between a bound and " \
+    "a rigid surface would wind up)")
   MPIC_FIELDS(WrenchParameters, MPIC_WRENCH_FIELDS)
   static constexpr const char* kDoc = "F/T sensor input path: bias, tool gravity, frames, filter, plausibility.";
   void validate(const std::string& prefix = "") const;
@@ -53,8 +56,9 @@ struct WrenchParameters {
 /// mpic.constraints), the model of the joint sensors, and the fault reaction. A latched fault brakes the
 /// command to rest and holds it. While the joint readings are trusted (a wrench fault; a joint fault once the
 /// readings have been accepted again for fault_time) the joint tracker holds the arm there (active_hold: a
-/// stiff standstill that resists a push, without the wrench feed-forward, which would wind up against a rigid
-/// surface; an arm pushed past a bound is tracked back with its error scaled to max_tracking_error); one that
+/// stiff standstill that resists a push, with a share hold_feedforward < 1 of the wrench feed-forward while the
+/// wrench is trusted, since all of it would wind up against a rigid surface; an arm pushed away is tracked back
+/// with its error scaled to hold_return_error); one that
 /// saturates for fault_time cannot hold and turns passive. Otherwise the hold
 /// is passive: τ = Ĝ + M̂ (ωk² sat(q_c − q, e_max) − 2 ωd q̇), no spring while q is the fault. Damping stops the
 /// arm; the spring only keeps it from drifting and, capped, never springs it back hard after a push.
@@ -82,6 +86,8 @@ struct SafetyParameters {
   F(bool, active_hold, true, Range{}, "",                                                                              \
     "the fault hold tracks the held command with the joint tracker while q is trusted; passive once it saturates for " \
     "fault_time")                                                                                                      \
+  F(double, hold_feedforward, 0.5, Range::closedOpen(0, 1), "",                                                        \
+    "active hold: share of the Jᵀw feed-forward while the wrench is trusted (1 winds up on a rigid surface)")          \
   F(double, hold_return_error, 0.002, Range::above(0), "m",                                                            \
     "active hold: the tracker's error is scaled to at most this at the TCP, so a pushed arm comes back slowly")
   MPIC_FIELDS(SafetyParameters, MPIC_SAFETY_FIELDS)
@@ -224,7 +230,7 @@ class Controller {
   /// A command that leads the TCP by more than safety.max_tracking_error is pulled toward it.
   void pullLead(CartesianCommand& command);
   /// The joint tracker toward out.joint; false (out.tau untouched) if its torque is not finite.
-  bool track(const Matrix6d& J, bool feedforward, ControllerOutput& out);
+  bool track(const Matrix6d& J, double feedforward, ControllerOutput& out);
   /// Restarts the controlled stop from the measured state (the trackers, the joint map, the command, as far
   /// as the bounds allow).
   void anchorHold();

@@ -90,6 +90,33 @@ def test_the_arm_keeps_the_speed_limit_when_a_push_lets_go():
     assert on["max_tcp_speed_mps"] <= 1.02 * LIMIT, on["max_tcp_speed_mps"]
 
 
+def test_a_tool_pinned_between_a_bound_and_the_surface_does_not_wind_up():
+    # The bound holds the command on the rigid surface while a person lifts the tool: the MPIC cannot yield
+    # to the measured force, and the whole Jᵀw feed-forward cancels the surface's reaction to the arm's own
+    # push, which grows until the joints saturate and the arm runs (campaign episode 343 of seed 0). Clamped to
+    # wrench.feedforward_limit the loop is bounded.
+    push = "human=[{type: step, start: 1.29, duration: 0.57, force: [26.09, -37.7, 59.55]}]"
+    bound = "bounds.position_upper=[.inf, .inf, 0.0]"
+    unlimited = _run("task.duration=2.2", push, bound, "controller.wrench.feedforward_limit=.inf").summary
+    assert unlimited["max_tcp_speed_mps"] > 0.5 and unlimited["max_tcp_position_excess_m"] > 0.02
+    s = _run("task.duration=2.2", push, bound).summary
+    assert s["max_tcp_speed_mps"] <= 1.1 * LIMIT and s["max_tcp_position_excess_m"] < 2e-3
+    assert s["fault_cycles"] == 0 and s["commanded_excess_growth_m"] <= 1e-12
+
+
+def test_the_fault_hold_does_not_wind_up_on_the_surface():
+    # After a joint fault the arm rests on the rigid surface in the active hold. The full wrench feed-forward
+    # cancels the surface's reaction to the arm's own push, which grows (114 N after 2 s, still rising); half of
+    # it converges (campaign episode 544 of seed 0 saturated the joints at 300 N before the share was 0.5).
+    def contact(share: str) -> float:
+        r = _run("task.duration=2.5", "faults=[{type: joint_frozen, start: 0.685, duration: 0.037}]",
+                 f"controller.safety.hold_feedforward={share}")
+        assert r.summary["fault_cycles"] > 0
+        return float(np.linalg.norm(r.log["f_true"][r.log["t"] > 0.75], axis=1).max())
+    assert contact("0.5") < 10.0
+    assert contact("0.99") > 50.0
+
+
 def _moved_by_push_in_hold(fault: str, *overrides: str) -> tuple[float, dict]:
     """A fault latched at 1 s (100 ms long), then a 49 N push at 1.5 s for 0.5 s: how far the TCP moves."""
     r = _run("task.duration=2.5", f"faults=[{{type: {fault}, start: 1.0, duration: 0.1, channel: 1, magnitude: 0.3}}]",
