@@ -334,7 +334,13 @@ void Controller::pullLead(CartesianCommand& command) {
   if (lead.norm() > e_max) pullCommand(command, p_meas_ + e_max / lead.norm() * lead, Eigen::Vector3d::Zero());
 }
 
-bool Controller::track(const Matrix6d& J, double feedforward, ControllerOutput& out) {
+void Controller::clampWrench(Vector6d& w) const {
+  const double f_max = params_.wrench.feedforward_limit;
+  if (w.head<3>().norm() > f_max) w.head<3>() *= f_max / w.head<3>().norm();
+  if (w.tail<3>().norm() > 0.1 * f_max) w.tail<3>() *= 0.1 * f_max / w.tail<3>().norm();
+}
+
+bool Controller::track(const Matrix6d& J, double feedforward, double damping, ControllerOutput& out) {
   tracker_in_.q = last_q_;
   tracker_in_.qd = last_qd_;
   tracker_in_.q_c = out.joint.q;
@@ -342,13 +348,12 @@ bool Controller::track(const Matrix6d& J, double feedforward, ControllerOutput& 
   if (feedforward > 0.0) {
     Vector6d w;
     w << out.f_ext, out.m_ext;
-    const double f_max = params_.wrench.feedforward_limit;
-    if (w.head<3>().norm() > f_max) w.head<3>() *= f_max / w.head<3>().norm();
-    if (w.tail<3>().norm() > 0.1 * f_max) w.tail<3>() *= 0.1 * f_max / w.tail<3>().norm();
+    clampWrench(w);
     tracker_in_.tau_ext.noalias() = feedforward * (J.transpose() * w);
   } else {
     tracker_in_.tau_ext.setZero();
   }
+  if (damping > 0.0) tracker_in_.tau_ext.noalias() += (2.0 * damping) * (model_->massMatrix(last_q_) * last_qd_);
   if (adrc_)
     adrc_->update(tracker_in_, out.tracker);
   else
@@ -375,7 +380,7 @@ void Controller::anchorHold() {
   if (ct_) ct_->reset(last_q_, last_qd_);
 }
 
-void Controller::holdTorque(ControllerOutput& out) {
+void Controller::holdTorque(const Matrix6d& J, ControllerOutput& out) {
   // Category-2-like stop, passive: gravity compensation and joint damping on a live q̇, and a weak spring with a
   // capped error toward the braked, then held, joint command while the joint readings are trusted (a wrong q
   // must not pull the arm anywhere). Damping cannot add energy: under a push the arm yields and stops, and it
@@ -390,6 +395,16 @@ void Controller::holdTorque(ControllerOutput& out) {
   }
   if (!eta.allFinite()) eta.setZero();
   out.tracker.tau_unsaturated = model_->massMatrix(last_q_) * eta + model_->gravity(last_q_);
+  // While the wrench is trusted, a share hold_feedforward of it is cancelled (clamped as in operation): a push
+  // that goes on when the joint readings fail is still resisted, and one that ends lets go at once.
+  if (params_.wrench.joint_feedforward && fault_ != FaultReason::Wrench && fault_ != FaultReason::Internal &&
+      stale_w_ == 0) {
+    Vector6d w;
+    w << out.f_ext, out.m_ext;
+    clampWrench(w);
+    const Vector6d tau_ff = sp.hold_feedforward * (J.transpose() * w);
+    if (tau_ff.allFinite()) out.tracker.tau_unsaturated -= tau_ff;
+  }
   out.tracker.saturated = detail::saturate(out.tracker.tau_unsaturated, limit_, out.tracker.tau);
   out.tau = out.tracker.tau;
 }
@@ -498,7 +513,7 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
     }
 
     // Joint tracking (Eq. 10-13 or Eq. 2-3); the feed-forward uses only the validated, filtered wrench.
-    if (!(track(J, params_.wrench.joint_feedforward ? 1.0 : 0.0, out) && out.cartesian.p.allFinite() &&
+    if (!(track(J, params_.wrench.joint_feedforward ? 1.0 : 0.0, 0.0, out) && out.cartesian.p.allFinite() &&
           out.joint.q.allFinite())) {
       fault_ = FaultReason::Internal;
       fault_R_ = joint_map_->command().R_c;
@@ -549,9 +564,9 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
     // held command does not yield to the force); below one that loop converges.
     const double ff =
         params_.wrench.joint_feedforward && fault_ != FaultReason::Wrench ? params_.safety.hold_feedforward : 0.0;
-    if (!(active && track(J, ff, out))) {
+    if (!(active && track(J, ff, params_.safety.hold_damping, out))) {
       if (active) fault_ = FaultReason::Internal;  // the tracker failed: the passive hold from now on
-      holdTorque(out);
+      holdTorque(J, out);
     } else {
       // An active hold that saturates for safety.fault_time cannot hold (a push that overpowers the arm, an
       // obstacle the tracker winds up against): passive from the next cycle on, until reset().
@@ -559,7 +574,7 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
       if (hold_saturated_ >= fault_cycles_) passive_only_ = true;
     }
   } else if (faulted()) {
-    holdTorque(out);  // a stage failed this cycle: its command and joint map have already advanced once
+    holdTorque(J, out);  // a stage failed this cycle: its command and joint map have already advanced once
   }
   // Last guard: whatever happened upstream, a finite torque within the limits leaves.
   bool saturated = out.tracker.saturated;

@@ -56,10 +56,10 @@ struct WrenchParameters {
 /// mpic.constraints), the model of the joint sensors, and the fault reaction. A latched fault brakes the
 /// command to rest and holds it. While the joint readings are trusted (a wrench fault; a joint fault once the
 /// readings have been accepted again for fault_time) the joint tracker holds the arm there (active_hold: a
-/// stiff standstill that resists a push, with a share hold_feedforward < 1 of the wrench feed-forward while the
-/// wrench is trusted, since all of it would wind up against a rigid surface; an arm pushed away is tracked back
-/// with its error scaled to hold_return_error); one that
-/// saturates for fault_time cannot hold and turns passive. Otherwise the hold
+/// stiff standstill that resists a push, damped by hold_damping, with a share hold_feedforward < 1 of the
+/// wrench feed-forward while the wrench is trusted, since all of it would wind up against a rigid surface; an
+/// arm pushed away is tracked back with its error scaled to hold_return_error); one that saturates for
+/// fault_time cannot hold and turns passive. Otherwise the hold
 /// is passive: τ = Ĝ + M̂ (ωk² sat(q_c − q, e_max) − 2 ωd q̇), no spring while q is the fault. Damping stops the
 /// arm; the spring only keeps it from drifting and, capped, never springs it back hard after a push.
 struct SafetyParameters {
@@ -226,11 +226,13 @@ class Controller {
   /// does not grow.
   void pullCommand(CartesianCommand& current, const Eigen::Vector3d& p, const Eigen::Vector3d& v);
   /// Fault hold without the tracker: gravity, damping on a live q̇, a PD on q_c while q is trusted.
-  void holdTorque(ControllerOutput& out);
+  void holdTorque(const Matrix6d& J, ControllerOutput& out);
+  /// The wrench fed forward: its force clamped to wrench.feedforward_limit, its moment to 0.1 m times that.
+  void clampWrench(Vector6d& w) const;
   /// A command that leads the TCP by more than safety.max_tracking_error is pulled toward it.
   void pullLead(CartesianCommand& command);
   /// The joint tracker toward out.joint; false (out.tau untouched) if its torque is not finite.
-  bool track(const Matrix6d& J, double feedforward, ControllerOutput& out);
+  bool track(const Matrix6d& J, double feedforward, double damping, ControllerOutput& out);
   /// Restarts the controlled stop from the measured state (the trackers, the joint map, the command, as far
   /// as the bounds allow).
   void anchorHold();
