@@ -469,8 +469,8 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
       fault_ = FaultReason::Wrench;
     if (faulted()) {
       fault_R_ = joint_map_->command().R_c;
-      // The hold has no wrench feed-forward: the observer takes over what it cancelled, bumplessly (a push that
-      // goes on is then rejected from the first cycle, not only once the observer has learnt it).
+      // The hold feeds forward less of the wrench (none after a wrench fault): the observer takes over the rest,
+      // bumplessly (a push that goes on is then rejected from the first cycle, not once the observer has learnt it).
       if (adrc_ && !hold_passive_) adrc_->reset(last_q_, last_qd_, last_tau_);
     }
   }
@@ -492,8 +492,11 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
       // the command, keeps it (in steady state at v = v_max (1 + g θ) / (1 + g), 97.6 % with the defaults).
       const double v_max = constraints_.speed_limit;
       const SafetyParameters& sp = params_.safety;
+      // Only where slowing the command slows the arm: an arm so far over that the limit would drop below zero is
+      // being pushed, not catching up (pullLead keeps the command at it), and keeps the configured limit.
       const double over = (J.topRows<3>() * last_qd_).norm() - sp.speed_feedback_threshold * v_max;
-      mpic_in_.speed_limit = over > 0.0 ? v_max - sp.speed_feedback * over : kInf;
+      const double lowered = v_max - sp.speed_feedback * over;
+      mpic_in_.speed_limit = over > 0.0 && lowered >= 0.0 ? lowered : kInf;
       out.mpic_status = mpic_->update(mpic_in_, mpic_out_);
       out.cartesian = mpic_out_.command;
       out.mpic_info = mpic_out_.info;
@@ -562,8 +565,9 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
     // does, at once for that part (the observer alone lags both). The whole of it would, against a rigid
     // surface, cancel the reaction to the arm's own push, which then grows until the torque saturates (the
     // held command does not yield to the force); below one that loop converges.
-    const double ff =
-        params_.wrench.joint_feedforward && fault_ != FaultReason::Wrench ? params_.safety.hold_feedforward : 0.0;
+    const double ff = params_.wrench.joint_feedforward && fault_ != FaultReason::Wrench && stale_w_ == 0
+                          ? params_.safety.hold_feedforward
+                          : 0.0;
     if (!(active && track(J, ff, params_.safety.hold_damping, out))) {
       if (active) fault_ = FaultReason::Internal;  // the tracker failed: the passive hold from now on
       holdTorque(J, out);

@@ -272,7 +272,7 @@ void Mpic::fillLinearTerms(double speed_limit) {
   // allows (that plan scales v_0 by λ_k = 1 − k Ts a / ‖v_0‖, so rows n·v_k <= λ_k max_n n·v_0 stay feasible),
   // never above the configured one.
   const double v_max = params_.constraints.speed_limit;
-  const double target = speed_offset_ * (speed_limit >= 0.0 && speed_limit < v_max ? speed_limit : v_max);
+  const double target = speed_offset_ * (speed_limit < v_max ? std::max(speed_limit, 0.0) : v_max);  // NaN: v_max
   const double v0_norm = v0.norm();
   double m0 = 0.0;
   for (const Row& row : rows_)

@@ -21,7 +21,8 @@ struct MpicInput {
   Eigen::Matrix3Xd v_d;                             //!< reference velocity (3, Np) [m/s]
   Eigen::Matrix3Xd a_d;                             //!< reference acceleration (3, Np) [m/s²]
   /// This cycle's speed limit, if below constraints.speed_limit (which must be finite): ‖v_c‖ is brought
-  /// under it as fast as the acceleration limit allows, never faster; inf, NaN or above: the configured one [m/s]
+  /// under it as fast as the acceleration limit allows, never faster; below 0: 0; inf, NaN or above: the
+  /// configured one [m/s]
   double speed_limit = kInf;
 
   explicit MpicInput(int Np = kDefaultHorizon);
