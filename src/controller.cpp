@@ -149,6 +149,10 @@ void Controller::resetCommon(double t, const Vector6d& q, const Vector6d& qd) {
   R_reset_ = R_meas_;
   last_q_ = q;
   last_qd_ = qd;
+  pred_qd_ = qd;
+  push_tau_.setZero();
+  hold_offset_.setZero();
+  hold_rate_.setZero();
   raw_q_ = q;
   raw_qd_ = qd;
   raw_wrench_.setConstant(std::numeric_limits<double>::quiet_NaN());
@@ -266,10 +270,16 @@ unsigned Controller::validateJoints(const Vector6d& q, const Vector6d& qd) {
   raw_qd_ = qd;
   if (qd_ok) {
     last_qd_ = qd;
+    pred_qd_ = qd;
     stale_qd_ = 0;
   } else {
     flags |= kInputVelocity;
     ++stale_qd_;
+    // Dead reckoning for the hold's damping: the model driven by the torque applied last cycle and the push of
+    // the last trusted wrench (none when it is not). Bounded by the velocity check's own limit.
+    pred_qd_ += Ts * model_->forwardDynamics(last_q_, pred_qd_, last_tau_ + push_tau_);
+    pred_qd_ = pred_qd_.cwiseMax(-sp.joint_velocity_factor * qd_max_).cwiseMin(sp.joint_velocity_factor * qd_max_);
+    if (!pred_qd_.allFinite()) pred_qd_.setZero();
   }
   if (q_ok) {
     last_q_ = q;
@@ -303,20 +313,22 @@ unsigned Controller::validateWrench(const Vector6d& wrench) {
   return kInputWrench;
 }
 
-void Controller::pullCommand(CartesianCommand& current, const Eigen::Vector3d& p, const Eigen::Vector3d& v) {
-  // As far along the segment toward p as the position excess does not grow (a convex set: bisection).
-  const double e0 = std::max(constraints_.positionExcess(current.p), 0.0) + 1e-12;
-  const Eigen::Vector3d dp = p - current.p;
-  double t = 1.0;
-  if (!(constraints_.positionExcess(p) <= e0)) {
-    double lo = 0.0, hi = 1.0;
-    for (int it = 0; it < 40; ++it) {
-      const double mid = 0.5 * (lo + hi);
-      (constraints_.positionExcess(current.p + mid * dp) <= e0 ? lo : hi) = mid;
-    }
-    t = lo;
+double Controller::reachableFraction(const Eigen::Vector3d& from, const Eigen::Vector3d& to) const {
+  // A convex set: bisection along the segment.
+  const double e0 = std::max(constraints_.positionExcess(from), 0.0) + 1e-12;
+  if (constraints_.positionExcess(to) <= e0) return 1.0;
+  const Eigen::Vector3d d = to - from;
+  double lo = 0.0, hi = 1.0;
+  for (int it = 0; it < 40; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (constraints_.positionExcess(from + mid * d) <= e0 ? lo : hi) = mid;
   }
-  const Eigen::Vector3d pn = current.p + t * dp;
+  return lo;
+}
+
+void Controller::pullCommand(CartesianCommand& current, const Eigen::Vector3d& p, const Eigen::Vector3d& v) {
+  const double t = reachableFraction(current.p, p);
+  const Eigen::Vector3d pn = current.p + t * (p - current.p);
   Eigen::Vector3d vn = t * v + (1.0 - t) * current.v;
   clampNorm(vn, constraints_.speed_limit);
   if (!(pn.allFinite() && vn.allFinite())) return;
@@ -324,6 +336,30 @@ void Controller::pullCommand(CartesianCommand& current, const Eigen::Vector3d& p
   current.v = vn;
   if (mpic_) mpic_->correct(pn, vn);
   if (ic_) ic_->correct(pn, vn);
+}
+
+void Controller::yieldHold(CartesianCommand& c, const Eigen::Vector3d& f_ext) {
+  // The offset follows f/K with a first-order lag of kYieldTime, its rate within what the command's own speed
+  // leaves under the speed limit and changing no faster than the acceleration limit: a smooth command, so the
+  // tracker's feed-forward does not kick.
+  constexpr double kYieldTime = 0.3;  // [s]
+  const double K = params_.safety.hold_yield_stiffness, Ts = period();
+  const bool trusted = fault_ != FaultReason::Wrench && stale_w_ == 0 && std::isfinite(K);
+  const Eigen::Vector3d target = trusted ? Eigen::Vector3d(f_ext / K) : Eigen::Vector3d::Zero();
+  Eigen::Vector3d rate = (target - hold_offset_) / kYieldTime;
+  const double room = constraints_.speed_limit - c.v.norm();
+  clampNorm(rate, std::max(room, 0.0));
+  Eigen::Vector3d change = rate - hold_rate_;
+  clampNorm(change, constraints_.acceleration_limit * Ts);
+  Eigen::Vector3d next = hold_rate_ + change;
+  if (!next.allFinite()) next.setZero();
+  // As far as the bounds allow; stopped where they do.
+  const Eigen::Vector3d from = c.p + hold_offset_;
+  const double t = reachableFraction(from, from + Ts * next);
+  hold_offset_ += (t * Ts) * next;
+  hold_rate_ = t * next;
+  c.p += hold_offset_;
+  c.v += hold_rate_;
 }
 
 void Controller::pullLead(CartesianCommand& command) {
@@ -374,6 +410,8 @@ void Controller::anchorHold() {
   if (mpic_) mpic_->correct(c.p, c.v);
   if (ic_) ic_->correct(c.p, c.v);
   last_command_ = c;
+  hold_offset_.setZero();
+  hold_rate_.setZero();
   joint_map_->reset(last_q_);
   fault_R_ = R_meas_;
   if (adrc_) adrc_->reset(last_q_, last_qd_, last_tau_);
@@ -381,13 +419,14 @@ void Controller::anchorHold() {
 }
 
 void Controller::holdTorque(const Matrix6d& J, ControllerOutput& out) {
-  // Category-2-like stop, passive: gravity compensation and joint damping on a live q̇, and a weak spring with a
+  // Category-2-like stop, passive: gravity compensation and joint damping on a live q̇ (while its readings are
+  // rejected, on q̇ dead-reckoned from the model, so a push on a blind arm is still damped), and a weak spring with a
   // capped error toward the braked, then held, joint command while the joint readings are trusted (a wrong q
   // must not pull the arm anywhere). Damping cannot add energy: under a push the arm yields and stops, and it
   // comes back slowly when the push ends.
   const SafetyParameters& sp = params_.safety;
   const bool joints_bad = fault_ == FaultReason::JointPosition || fault_ == FaultReason::JointVelocity;
-  const Vector6d qd = stale_qd_ > 0 ? Vector6d::Zero() : last_qd_;
+  const Vector6d& qd = stale_qd_ > 0 ? pred_qd_ : last_qd_;
   Vector6d eta = -2.0 * sp.hold_damping * qd;
   if (!joints_bad) {
     const Vector6d e = (out.joint.q - last_q_).cwiseMax(-sp.hold_error_limit).cwiseMin(sp.hold_error_limit);
@@ -548,7 +587,13 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
       out.mpic_status = Status::Solved;
     }
     hold_passive_ = !active;
-    if (active) pullLead(out.cartesian);
+    if (active) {
+      pullLead(out.cartesian);
+      yieldHold(out.cartesian, out.f_ext);
+    } else {
+      hold_offset_.setZero();
+      hold_rate_.setZero();
+    }
     out.joint = joint_map_->update(out.cartesian.p, out.cartesian.v, fault_R_, Eigen::Vector3d::Zero(),
                                    Eigen::Vector3d::Zero());
     if (active) {
@@ -586,6 +631,14 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
   if (!out.tau.allFinite()) out.tau.setZero();
   last_tau_ = out.tau;
   last_command_ = out.cartesian;
+  if (fault_ != FaultReason::Wrench && stale_w_ == 0) {
+    Vector6d w;
+    w << out.f_ext, out.m_ext;
+    push_tau_.noalias() = J.transpose() * w;
+    if (!push_tau_.allFinite()) push_tau_.setZero();
+  } else {
+    push_tau_.setZero();
+  }
 
   out.rejected_inputs = flags;
   out.fault_reason = fault_;

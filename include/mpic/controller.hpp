@@ -58,7 +58,9 @@ struct WrenchParameters {
 /// readings have been accepted again for fault_time) the joint tracker holds the arm there (active_hold: a
 /// stiff standstill that resists a push, damped by hold_damping, with a share hold_feedforward < 1 of the
 /// wrench feed-forward while the wrench is trusted, since all of it would wind up against a rigid surface; an
-/// arm pushed away is tracked back with its error scaled to hold_return_error); one that saturates for
+/// arm pushed away is tracked back with its error scaled to hold_return_error; the held command gives way to
+/// the trusted force at hold_yield_stiffness, else the tracker's observer winds up against an obstacle the
+/// command lies in, however shallow); one that saturates for
 /// fault_time cannot hold and turns passive. Otherwise the hold
 /// is passive: τ = Ĝ + M̂ (ωk² sat(q_c − q, e_max) − 2 ωd q̇), no spring while q is the fault. Damping stops the
 /// arm; the spring only keeps it from drifting and, capped, never springs it back hard after a push.
@@ -89,7 +91,10 @@ struct SafetyParameters {
   F(double, hold_feedforward, 0.5, Range::closedOpen(0, 1), "",                                                        \
     "active hold: share of the Jᵀw feed-forward while the wrench is trusted (1 winds up on a rigid surface)")          \
   F(double, hold_return_error, 0.002, Range::above(0), "m",                                                            \
-    "active hold: the tracker's error is scaled to at most this at the TCP, so a pushed arm comes back slowly")
+    "active hold: the tracker's error is scaled to at most this at the TCP, so a pushed arm comes back slowly")        \
+  F(double, hold_yield_stiffness, 20000.0, Range::above(0).orInf(), "N/m",                                             \
+    "active hold: the held command gives way to the trusted force at this stiffness, so the tracker does not wind up " \
+    "against a rigid obstacle; inf: rigid")
   MPIC_FIELDS(SafetyParameters, MPIC_SAFETY_FIELDS)
   static constexpr const char* kDoc = "Limits below the command, the joint-sensor model, the fault reaction.";
   void validate(const std::string& prefix = "") const;
@@ -225,6 +230,11 @@ class Controller {
   /// Moves the Cartesian command `current` (and the law's state) toward (p, v) as far as its position excess
   /// does not grow.
   void pullCommand(CartesianCommand& current, const Eigen::Vector3d& p, const Eigen::Vector3d& v);
+  /// How far along the segment from `from` to `to` the position excess does not grow, in [0, 1].
+  double reachableFraction(const Eigen::Vector3d& from, const Eigen::Vector3d& to) const;
+  /// The active hold's command gives way to the trusted force at safety.hold_yield_stiffness, as fast as the
+  /// speed limit allows and as far as the bounds do (the law's state is left as it is).
+  void yieldHold(CartesianCommand& c, const Eigen::Vector3d& f_ext);
   /// Fault hold without the tracker: gravity, damping on a live q̇, a PD on q_c while q is trusted.
   void holdTorque(const Matrix6d& J, ControllerOutput& out);
   /// The wrench fed forward: its force clamped to wrench.feedforward_limit, its moment to 0.1 m times that.
@@ -250,7 +260,12 @@ class Controller {
   Vector6d limit_ = Vector6d::Zero();
   Vector6d last_q_, last_qd_, last_wrench_, last_tau_;
   Vector6d raw_q_, raw_qd_, raw_wrench_;  // the previous readings as received (frozen-sensor check)
-  Vector6d q_lower_, q_upper_, qd_max_;   // URDF limits
+  // q̇ dead-reckoned from the model while its readings are rejected, and the joint torque of the last trusted
+  // wrench that drives it.
+  Vector6d pred_qd_, push_tau_;
+  Eigen::Vector3d hold_offset_ = Eigen::Vector3d::Zero();  // how far the active hold has given way to the force
+  Eigen::Vector3d hold_rate_ = Eigen::Vector3d::Zero();    // and how fast it does
+  Vector6d q_lower_, q_upper_, qd_max_;                    // URDF limits
   ConstraintParameters constraints_;
   CartesianCommand last_command_;  // the command sent last cycle (the controlled stop starts from it)
   int stale_q_ = 0, stale_qd_ = 0, stale_w_ = 0, fault_cycles_ = 10;

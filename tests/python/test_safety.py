@@ -105,16 +105,33 @@ def test_a_tool_pinned_between_a_bound_and_the_surface_does_not_wind_up():
 
 
 def test_the_fault_hold_does_not_wind_up_on_the_surface():
-    # After a joint fault the arm rests on the rigid surface in the active hold. The full wrench feed-forward
-    # cancels the surface's reaction to the arm's own push, which grows (114 N after 2 s, still rising); half of
-    # it converges (campaign episode 544 of seed 0 saturated the joints at 300 N before the share was 0.5).
-    def contact(share: str) -> float:
-        r = _run("task.duration=2.5", "faults=[{type: joint_frozen, start: 0.685, duration: 0.037}]",
-                 f"controller.safety.hold_feedforward={share}")
+    # After a joint fault the arm rests on the rigid surface in the active hold, its held command a few µm inside
+    # it. The full wrench feed-forward cancels the surface's reaction to the arm's own push, which grows until the
+    # torque saturates (campaign episode 544 of seed 0: 300 N); half of it converges. A rigid held command winds the
+    # tracker's observer up even so, slowly (measured: 7.7 N at 1 s, 16 N at 6 s, still rising); one that gives way
+    # to the force at hold_yield_stiffness settles at a light touch.
+    def contact(*overrides: str) -> tuple[float, float]:
+        r = _run("task.duration=6", "faults=[{type: joint_frozen, start: 0.685, duration: 0.037}]", *overrides)
         assert r.summary["fault_cycles"] > 0
-        return float(np.linalg.norm(r.log["f_true"][r.log["t"] > 0.75], axis=1).max())
-    assert contact("0.5") < 10.0
-    assert contact("0.99") > 50.0
+        t, f = r.log["t"], np.linalg.norm(r.log["f_true"], axis=1)
+        return float(f[(t > 0.75) & (t < 2.0)].max()), float(f[t > 4.0].max())
+    early, late = contact()
+    assert early < 10.0 and late < 3.0, (early, late)
+    rigid_early, rigid_late = contact("controller.safety.hold_yield_stiffness=.inf")
+    assert rigid_late > rigid_early + 5.0, (rigid_early, rigid_late)
+    assert contact("controller.safety.hold_feedforward=0.99")[0] > 50.0
+
+
+def test_a_blind_hold_still_damps_a_lift():
+    # The joint readings freeze while a 76 N lift carries the arm up at 0.2 m/s, and a fault latches: the passive
+    # hold cannot see the arm. Damping on q̇ dead-reckoned from the model (applied torque and trusted wrench)
+    # still stops it; with no damping while blind it reached 0.50 m/s (campaign episode 500 of seed 0: 0.53).
+    r = _run("task.duration=2.6", "human=[{type: ramp, start: 1.7, duration: 0.8, force: [0, 0, 76], rise: 0.2}]",
+             "faults=[{type: joint_frozen, start: 2.04, duration: 0.06}]")
+    s, t = r.summary, r.log["t"]
+    assert s["first_fault_s"] is not None and s["first_fault_s"] - 2.04 <= 0.025
+    assert np.linalg.norm(r.log["v"][(t > 1.95) & (t < 2.04)], axis=1).min() > 0.18  # lifted when it froze
+    assert s["max_tcp_speed_mps"] <= 1.1 * LIMIT
 
 
 def _moved_by_push_in_hold(fault: str, *overrides: str) -> tuple[float, dict]:
