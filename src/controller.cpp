@@ -353,11 +353,11 @@ void Controller::yieldHold(CartesianCommand& c, const Eigen::Vector3d& f_ext) {
   clampNorm(change, constraints_.acceleration_limit * Ts);
   Eigen::Vector3d next = hold_rate_ + change;
   if (!next.allFinite()) next.setZero();
-  // As far as the bounds allow; stopped where they do.
-  const Eigen::Vector3d from = c.p + hold_offset_;
-  const double t = reachableFraction(from, from + Ts * next);
-  hold_offset_ += (t * Ts) * next;
-  hold_rate_ = t * next;
+  // As far as the bounds allow the braked command itself (its excess never grows): stopped where they stop it.
+  const Eigen::Vector3d wanted = hold_offset_ + Ts * next;
+  const double t = reachableFraction(c.p, c.p + wanted);
+  hold_rate_ = t < 1.0 ? Eigen::Vector3d::Zero() : next;
+  hold_offset_ = t * wanted;
   c.p += hold_offset_;
   c.v += hold_rate_;
 }
@@ -370,10 +370,13 @@ void Controller::pullLead(CartesianCommand& command) {
   if (lead.norm() > e_max) pullCommand(command, p_meas_ + e_max / lead.norm() * lead, Eigen::Vector3d::Zero());
 }
 
-void Controller::clampWrench(Vector6d& w) const {
+Vector6d Controller::feedforwardTorque(const Matrix6d& J, const ControllerOutput& out) const {
+  Vector6d w;
+  w << out.f_ext, out.m_ext;
   const double f_max = params_.wrench.feedforward_limit;
   if (w.head<3>().norm() > f_max) w.head<3>() *= f_max / w.head<3>().norm();
   if (w.tail<3>().norm() > 0.1 * f_max) w.tail<3>() *= 0.1 * f_max / w.tail<3>().norm();
+  return J.transpose() * w;
 }
 
 bool Controller::track(const Matrix6d& J, double feedforward, double damping, ControllerOutput& out) {
@@ -381,14 +384,10 @@ bool Controller::track(const Matrix6d& J, double feedforward, double damping, Co
   tracker_in_.qd = last_qd_;
   tracker_in_.q_c = out.joint.q;
   tracker_in_.qd_c = out.joint.qd;
-  if (feedforward > 0.0) {
-    Vector6d w;
-    w << out.f_ext, out.m_ext;
-    clampWrench(w);
-    tracker_in_.tau_ext.noalias() = feedforward * (J.transpose() * w);
-  } else {
+  if (feedforward > 0.0)
+    tracker_in_.tau_ext = feedforward * feedforwardTorque(J, out);
+  else
     tracker_in_.tau_ext.setZero();
-  }
   if (damping > 0.0) tracker_in_.tau_ext.noalias() += (2.0 * damping) * (model_->massMatrix(last_q_) * last_qd_);
   if (adrc_)
     adrc_->update(tracker_in_, out.tracker);
@@ -404,7 +403,7 @@ void Controller::anchorHold() {
   // the bounds allow, so the tracker holds it there (a reading that stays offset is held as it reads, never
   // pulled back).
   CartesianCommand c = last_command_;
-  pullCommand(c, p_meas_, Eigen::Vector3d::Zero());
+  c.p += reachableFraction(c.p, p_meas_) * (p_meas_ - c.p);
   // At rest there: a velocity carried over could take the next step across the bound the pull stopped at.
   c.v.setZero();
   if (mpic_) mpic_->correct(c.p, c.v);
@@ -438,10 +437,7 @@ void Controller::holdTorque(const Matrix6d& J, ControllerOutput& out) {
   // that goes on when the joint readings fail is still resisted, and one that ends lets go at once.
   if (params_.wrench.joint_feedforward && fault_ != FaultReason::Wrench && fault_ != FaultReason::Internal &&
       stale_w_ == 0) {
-    Vector6d w;
-    w << out.f_ext, out.m_ext;
-    clampWrench(w);
-    const Vector6d tau_ff = sp.hold_feedforward * (J.transpose() * w);
+    const Vector6d tau_ff = sp.hold_feedforward * feedforwardTorque(J, out);
     if (tau_ff.allFinite()) out.tracker.tau_unsaturated -= tau_ff;
   }
   out.tracker.saturated = detail::saturate(out.tracker.tau_unsaturated, limit_, out.tracker.tau);
@@ -568,8 +564,9 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
                   live_cycles_ >= fault_cycles_;
     if (active && hold_passive_) {
       // From the passive hold only once it has nearly stopped the arm: the tracker holds, the damping stops.
-      const bool slow = (J.topRows<3>() * last_qd_).norm() <= 0.2 * constraints_.speed_limit &&
-                        (last_qd_.array().abs() <= 0.05 * qd_max_.array()).all();
+      const SafetyParameters& sp = params_.safety;
+      const bool slow = (J.topRows<3>() * last_qd_).norm() <= sp.hold_restart_speed * constraints_.speed_limit &&
+                        (last_qd_.array().abs() <= sp.hold_restart_joint_speed * qd_max_.array()).all();
       if (slow)
         anchorHold();
       else

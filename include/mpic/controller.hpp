@@ -89,9 +89,13 @@ struct SafetyParameters {
     "the fault hold tracks the held command with the joint tracker while q is trusted; passive once it saturates for " \
     "fault_time")                                                                                                      \
   F(double, hold_feedforward, 0.5, Range::closedOpen(0, 1), "",                                                        \
-    "active hold: share of the Jᵀw feed-forward while the wrench is trusted (1 winds up on a rigid surface)")          \
+    "fault hold: share of the Jᵀw feed-forward while the wrench is trusted (1 winds up on a rigid surface)")           \
   F(double, hold_return_error, 0.002, Range::above(0), "m",                                                            \
     "active hold: the tracker's error is scaled to at most this at the TCP, so a pushed arm comes back slowly")        \
+  F(double, hold_restart_speed, 0.2, Range::openClosed(0, 1), "",                                                      \
+    "after a joint fault the active hold restarts once the TCP is slower than this share of the speed limit")          \
+  F(double, hold_restart_joint_speed, 0.05, Range::openClosed(0, 1), "",                                               \
+    "... and every joint slower than this share of its URDF velocity limit")                                           \
   F(double, hold_yield_stiffness, 20000.0, Range::above(0).orInf(), "N/m",                                             \
     "active hold: the held command gives way to the trusted force at this stiffness, so the tracker does not wind up " \
     "against a rigid obstacle; inf: rigid")
@@ -237,8 +241,8 @@ class Controller {
   void yieldHold(CartesianCommand& c, const Eigen::Vector3d& f_ext);
   /// Fault hold without the tracker: gravity, damping on a live q̇, a PD on q_c while q is trusted.
   void holdTorque(const Matrix6d& J, ControllerOutput& out);
-  /// The wrench fed forward: its force clamped to wrench.feedforward_limit, its moment to 0.1 m times that.
-  void clampWrench(Vector6d& w) const;
+  /// Jᵀw of the filtered wrench, its force clamped to wrench.feedforward_limit, its moment to 0.1 m times that.
+  Vector6d feedforwardTorque(const Matrix6d& J, const ControllerOutput& out) const;
   /// A command that leads the TCP by more than safety.max_tracking_error is pulled toward it.
   void pullLead(CartesianCommand& command);
   /// The joint tracker toward out.joint; false (out.tau untouched) if its torque is not finite.

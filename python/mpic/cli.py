@@ -1,4 +1,4 @@
-"""The command line: `mpic list`, `mpic run`, `mpic reproduce`."""
+"""The command line: `mpic list`, `mpic run`, `mpic reproduce`, `mpic campaign`."""
 
 from __future__ import annotations
 
@@ -106,40 +106,91 @@ def reproduce(
 
 @app.command()
 def campaign(
-    scenario: str = typer.Argument("rectangle_hri", help="the base scenario (mpic list) or a YAML file"),
-    out: Path = typer.Option(..., "--out", help="folder for episodes.csv and summary.json"),
-    episodes: int = typer.Option(100, "--episodes", help="how many randomized episodes"),
-    seed: int = typer.Option(0, "--seed", help="campaign seed: episode i is drawn from (seed, i)"),
-    workers: int = typer.Option(0, "--workers", help="processes; 0 = all cores, 1 = in this process"),
-    duration: float = typer.Option(4.0, "--duration", help="simulated seconds per episode"),
+    spec: str = typer.Argument("safety", help="a built-in spec (safety, push_sweep, stiffness_sweep), a YAML file, "
+                               "or a scenario name (the safety spec on it); or `replay` DIR"),
+    folder: Path = typer.Argument(None, help="replay only: the campaign folder"),
+    out: Path = typer.Option(None, "--out", help="folder for the table, summary.json and REPORT.md (rerun into it "
+                             "to resume); replay: where the episode goes (default DIR/replay/episode_i)"),
+    episodes: int = typer.Option(0, "--episodes", help="how many episodes (0: the spec's)"),
+    episode: int = typer.Option(None, "--episode", help="replay only: which episode"),
+    seed: int = typer.Option(None, "--seed", help="campaign seed (default: the spec's); episode i draws from it"),
+    workers: int = typer.Option(0, "--workers", help="Ray workers; 0 = all cores, 1 = in this process without Ray"),
+    address: str = typer.Option(None, "--address", help="join the Ray cluster at ADDR instead of a local one"),
+    duration: float = typer.Option(None, "--duration", help="simulated seconds per episode (default: the spec's)"),
+    worst: int = typer.Option(3, "--worst", help="how many of the worst episodes the report replays"),
+    gif: bool = typer.Option(True, "--gif/--no-gif", help="animate the replayed episodes (MuJoCo, offscreen)"),
     set_: list[str] = typer.Option([], "--set", help="dotted.key=value for every episode, repeatable"),  # noqa: B008
 ) -> None:
-    """Randomized episodes (pushes 0-150 N, bounds anywhere incl. the start outside, tool-mass error, sensor
-    faults); one row per episode and the safety invariants, measured on the arm."""
-    from mpic.campaign import INVARIANTS
-    from mpic.campaign import campaign as go
-    from mpic.sim.scenario import load_scenario
+    """Randomized episodes of a scenario as a campaign spec draws them (pushes, bounds, tool-mass error, sensor
+    faults, any field); one row per episode, the safety invariants measured on the arm, REPORT.md."""
+    from mpic.campaign import INVARIANTS, load_folder_spec, load_spec, replay, run_campaign
+    from mpic.campaign.spec import parse_spec
 
+    if spec == "replay":
+        try:
+            if folder is None:
+                raise MpicError("replay: name the campaign folder: mpic campaign replay DIR --episode i")
+            if episode is None or episode < 0:
+                raise MpicError(f"--episode {episode}: replay needs an episode >= 0")
+            s = load_folder_spec(folder)
+        except MpicError as e:
+            raise _fail(e) from None
+        dest = out or folder / "replay" / f"episode_{episode}"
+        done = replay(s, episode, dest, gif=gif)
+        summary = done["summary"]
+        console.print(f"episode {episode}: max TCP speed {summary['max_tcp_speed_mps']:.4f} m/s, TCP excess "
+                      f"{summary['max_tcp_position_excess_m']:.3g} m, faults {summary['fault_cycles']} cycles; "
+                      f"written to {dest}" + (f" (no GIF: {done['gif_note']})" if done["gif_note"] else ""))
+        return
     try:
-        if episodes < 1:
-            raise MpicError(f"--episodes {episodes}: must be >= 1")
+        if folder is not None:
+            raise MpicError(f"{folder}: unexpected argument (only `mpic campaign replay DIR` takes a folder)")
+        if out is None:
+            raise MpicError("--out: required (the campaign folder)")
+        if episodes < 0:
+            raise MpicError(f"--episodes {episodes}: must be >= 1 (0: the spec's)")
         if workers < 0:
             raise MpicError(f"--workers {workers}: must be >= 0 (0 = all cores)")
-        if not (duration > 1.0):
+        if duration is not None and not (duration > 1.0):
             raise MpicError(f"--duration {duration}: must be > 1 [s]")
-        load_scenario(scenario, overrides=set_)
+        if worst < 0:
+            raise MpicError(f"--worst {worst}: must be >= 0")
+        s = load_spec(spec)
+        if seed is not None or duration is not None or set_:
+            data = dict(s.source, scenario=s.scenario)
+            if seed is not None:
+                data["seed"] = seed
+            if duration is not None:
+                data["duration"] = duration
+            data["set"] = dict(data.get("set") or {})
+            from mpic.sim.scenario import parse_override
+
+            for text in set_:
+                key, value = parse_override(text)
+                data["set"][key] = value
+            s = parse_spec(data)
     except MpicError as e:
         raise _fail(e) from None
+    n = episodes or s.episodes
     with _progress() as bar:
-        task = bar.add_task(f"campaign {scenario}", total=episodes)
-        summary = go(scenario, episodes, out, seed, workers or None, duration,
-                     progress=lambda k, n: bar.update(task, completed=k), overrides=tuple(set_))
+        task = bar.add_task(f"campaign {s.name or s.scenario}", total=n)
+
+        def tick(k, total, counts):
+            failed = ", ".join(f"{name} {c}" for name, c in counts.items() if c)
+            bar.update(task, completed=k, description=f"campaign {s.name or s.scenario}"
+                       + (f" (failed: {failed})" if failed else ""))
+
+        try:
+            summary = run_campaign(s, out, n, workers, address, progress=tick, worst=worst, gifs=gif)
+        except MpicError as e:
+            raise _fail(e) from None
     table = Table("invariant", "passed", "failed")
     for name in INVARIANTS:
         table.add_row(name, str(summary[name]["passed"]), str(summary[name]["failed"]))
     console.print(table)
     console.print(f"errors: {summary['errors']}; TCP excess <= 1 mm (pushes <= 80 N): "
-                  f"{100 * summary['tcp_excess_within_1mm_share_pushes_le_80N']:.1f} %; written to {out}")
+                  f"{100 * summary['tcp_excess_within_1mm_share_pushes_le_80N']:.1f} %; "
+                  f"{summary['wall_time_s']:.0f} s; written to {out} (REPORT.md)")
     if not summary["all_invariants_hold"]:
         raise typer.Exit(1)
 

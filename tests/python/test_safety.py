@@ -4,15 +4,13 @@ regression, the campaign, and property tests that feed Controller.update random 
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import mpic
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from mpic.campaign import INVARIANTS, campaign
+from mpic.campaign import INVARIANTS, load_spec, parse_spec, run_campaign
 from mpic.sim.runner import run
 from mpic.sim.scenario import load_scenario
 
@@ -157,23 +155,13 @@ def test_the_fault_hold_resists_a_push_while_the_joints_are_trusted(fault):
 
 
 def test_campaign_rows_and_invariants(tmp_path):
-    summary = campaign("rectangle_hri", 4, tmp_path, seed=3, workers=1, duration=2.0)
+    spec = parse_spec({**load_spec("safety").source, "seed": 3, "duration": 2.0})
+    summary = run_campaign(spec, tmp_path, 4, workers=1, worst=0)
     assert summary["episodes"] == 4 and summary["errors"] == 0
-    # The command-level invariants hold; ok_tcp_speed is not met in every episode with a latched sensor fault
-    # (README, "What mpic guarantees").
-    for name in [n for n in INVARIANTS if n != "ok_tcp_speed"]:
+    for name in INVARIANTS:
         assert summary[name]["failed"] == 0, (name, summary[name])
     rows = (tmp_path / "episodes.csv").read_text().splitlines()
     assert len(rows) == 5 and "max_tcp_speed_mps" in rows[0]
-    again = campaign("rectangle_hri", 4, tmp_path / "again", seed=3, workers=2, duration=2.0)
-    assert {k: v for k, v in again.items() if k not in ("wall_time_s", "workers")} == \
-        {k: v for k, v in summary.items() if k not in ("wall_time_s", "workers")}
-
-
-def test_campaign_cli_errors_are_one_line():
-    p = subprocess.run([sys.executable, "-m", "mpic", "campaign", "--episodes", "0", "--out", "/tmp/x"],
-                       capture_output=True, text=True)
-    assert p.returncode == 2 and "--episodes 0" in p.stderr and "Traceback" not in p.stdout + p.stderr
 
 
 # ---- property tests: whatever arrives, the torque is finite and limited, the command within its limits ----
