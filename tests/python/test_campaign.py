@@ -116,6 +116,7 @@ def test_serial_and_ray_give_the_identical_table(tmp_path, monkeypatch):
     report = (tmp_path / "serial" / "REPORT.md").read_text()
     assert "ok_command_excess (pass)" in report and "figures/histograms.png" in report
     assert (tmp_path / "serial" / "figures" / "scatter_push.png").is_file()
+    assert (tmp_path / "serial" / "figures" / "scatter_fields.png").is_file()  # against the drawn tool mass
     assert "### Episode" in report  # the worst one (one that raised), with its traceback
 
 

@@ -38,7 +38,49 @@ def _has_fault(r: dict) -> bool:
     return bool(faults) and faults != "[]"
 
 
-def _figures(rows: list[dict], out: Path) -> list[tuple[str, str]]:
+def _drawn(r: dict, key: str) -> float:
+    """The value drawn for a spec field in row r (key[i]: element i)."""
+    from mpic.campaign.spec import _INDEX
+
+    m = _INDEX.match(key)
+    value = r.get(m.group("key") if m else key)
+    if isinstance(value, str):
+        value = json.loads(value)
+    if m:
+        value = value[int(m.group("i"))]
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _field_figure(spec: CampaignSpec, good: list[dict], fig_dir: Path) -> list[tuple[str, str]]:
+    """TCP excess and speed against each drawn field (a sweep's figure)."""
+    keys = [k for k in spec.fields if np.isfinite([_drawn(r, k) for r in good]).any()]
+    if not keys:
+        return []
+    plt = _plt()
+    fig, ax = plt.subplots(2, len(keys), figsize=(3.2 * len(keys), 5.6), squeeze=False)
+    excess = np.array([1e3 * excess_growth(r) for r in good])
+    speed = np.array([r["max_tcp_speed_mps"] for r in good])
+    for j, key in enumerate(keys):
+        x = np.array([_drawn(r, key) for r in good])
+        ax[0][j].scatter(x, np.maximum(excess, 1e-6), s=8, alpha=0.6)
+        ax[0][j].set_yscale("log")
+        ax[1][j].scatter(x, speed, s=8, alpha=0.6, color="tab:green")
+        ax[1][j].set_xlabel(key, fontsize=8)
+        if spec.fields[key].kind == "log_uniform":
+            ax[0][j].set_xscale("log")
+            ax[1][j].set_xscale("log")
+    ax[0][0].set_ylabel("TCP bound excess [mm]")
+    ax[1][0].set_ylabel("max TCP speed [m/s]")
+    fig.tight_layout()
+    fig.savefig(fig_dir / "scatter_fields.png", dpi=110)
+    plt.close(fig)
+    return [("Against each drawn field", "figures/scatter_fields.png")]
+
+
+def _figures(spec: CampaignSpec, rows: list[dict], out: Path) -> list[tuple[str, str]]:
     plt = _plt()
     good = [r for r in rows if not r.get("error")]
     if not good:
@@ -84,7 +126,7 @@ def _figures(rows: list[dict], out: Path) -> list[tuple[str, str]]:
     fig.savefig(fig_dir / "scatter_push.png", dpi=110)
     plt.close(fig)
     made.append(("Against the push force (dotted: the resisted-push limit)", "figures/scatter_push.png"))
-    return made
+    return made + _field_figure(spec, good, fig_dir)
 
 
 def _badness(r: dict) -> tuple:
@@ -182,7 +224,7 @@ def write_report(spec: CampaignSpec, rows: list[dict], summary: dict, out: Path,
               f"{summary['max_fault_latency_s'] if summary['max_fault_latency_s'] is not None else '-'} s",
               f"- TCP excess growth percentiles [m]: {_fmt_pct(summary['tcp_excess_growth_m_percentiles'])}",
               f"- max TCP speed percentiles [m/s]: {_fmt_pct(summary['max_tcp_speed_mps_percentiles'])}", ""]
-    for caption, path in _figures(rows, out):
+    for caption, path in _figures(spec, rows, out):
         lines += [f"![{caption}]({path})", "", f"*{caption}*", ""]
     chosen = worst_episodes(rows, worst) if worst > 0 else []
     if chosen:
