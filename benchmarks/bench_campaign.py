@@ -25,6 +25,9 @@ def main() -> None:
     spec = parse_spec({**load_spec("safety").source, "duration": args.duration})
     n = args.episodes
     walls, rows = {}, {}
+    from mpic.campaign import run_episode
+
+    run_episode(spec, 0)  # warm: imports, model loading and caches are not the baseline's to pay
     with tempfile.TemporaryDirectory() as tmp:
         for label, workers in (("serial", 1), ("ray x1", -1), ("ray x2", 2)):
             out = Path(tmp) / label.replace(" ", "")

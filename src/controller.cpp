@@ -249,14 +249,21 @@ unsigned Controller::validateJoints(const Vector6d& q, const Vector6d& qd) {
   const double Ts = period();
   unsigned flags = 0;
   bool q_ok = q.allFinite();
+  // The velocity the prediction moves with: none while the readings are accepted (the sample is compared with
+  // the last one), else the live q̇ if it is trusted, else the model's dead reckoning.
+  Vector6d qd_pred = Vector6d::Zero();
+  if (stale_q_ > 0) qd_pred = qd.allFinite() && stale_qd_ == 0 ? last_qd_ : pred_qd_;
   for (int i = 0; i < 6 && q_ok; ++i) {
     q_ok = q[i] >= q_lower_[i] - sp.joint_input_margin && q[i] <= q_upper_[i] + sp.joint_input_margin;
-    // A step from the prediction that the velocity limit cannot explain. The allowance does not grow while
-    // samples are rejected: an offset that lasts is a fault, not a new position. Once faulted the prediction
-    // stands still, so a live sensor is followed again from its own previous reading (the hold then uses q for
-    // gravity only).
-    const double expected = faulted() ? raw_q_[i] : last_q_[i] + (stale_q_ > 0 ? Ts * last_qd_[i] : 0.0);
-    q_ok = q_ok && std::abs(q[i] - expected) <= sp.joint_jump_factor * Ts * qd_max_[i];
+    // A step from the prediction (the last accepted q, or, while samples are rejected, q integrated from the
+    // trusted q̇ or the model's) that the velocity limit cannot explain. The allowance does not grow while
+    // samples are rejected: an offset that lasts is a fault, not a new position. Once faulted, a reading within
+    // joint_resync_error of the prediction is taken again (the prediction drifts while it is blind); one that
+    // stays offset further is never believed (the hold stays passive, gravity at the prediction).
+    const double allowance = faulted() && stale_q_ > 0
+                                 ? std::max(sp.joint_resync_error, sp.joint_jump_factor * Ts * qd_max_[i])
+                                 : sp.joint_jump_factor * Ts * qd_max_[i];
+    q_ok = q_ok && std::abs(q[i] - (last_q_[i] + Ts * qd_pred[i])) <= allowance;
   }
   bool qd_ok = qd.allFinite();
   // Once faulted, an over-speed arm is what the hold's damping must act on: a finite live q̇ is taken as it is.
@@ -287,7 +294,9 @@ unsigned Controller::validateJoints(const Vector6d& q, const Vector6d& qd) {
   } else {
     flags |= kInputPosition;
     ++stale_q_;
-    if (!faulted()) last_q_ += Ts * last_qd_;  // the prediction stands in for the rejected sample
+    // The prediction stands in for the rejected sample: integrated from this cycle's q̇ if it was accepted,
+    // else from the model's.
+    last_q_ += Ts * (qd_ok ? last_qd_ : pred_qd_);
   }
   return flags;
 }

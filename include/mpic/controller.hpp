@@ -73,6 +73,8 @@ struct SafetyParameters {
     "a measured q further beyond the URDF limits is rejected")                                                         \
   F(double, joint_jump_factor, 2.0, Range::atLeast(1), "",                                                             \
     "a measured |Δq| above factor · period · q̇_max (per cycle since the last accepted sample) is rejected")            \
+  F(double, joint_resync_error, 0.05, Range::atLeast(0), "rad",                                                        \
+    "after a joint fault, a reading this close to the prediction (q integrated from q̇) is believed again")             \
   F(double, joint_velocity_factor, 2.0, Range::atLeast(1), "", "a measured |q̇| above factor · q̇_max is rejected")      \
   F(double, fault_time, 0.02, Range::above(0), "s", "one input rejected this long without a break latches a fault")    \
   F(double, max_tracking_error, 0.01, Range::above(0).orInf(), "m",                                                    \

@@ -1,7 +1,8 @@
-"""The command line: `mpic list`, `mpic run`, `mpic reproduce`, `mpic campaign`."""
+"""The command line: `mpic list`, `mpic run`, `mpic reproduce`, `mpic campaign`, `mpic play`."""
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -193,6 +194,38 @@ def campaign(
                   f"{summary['wall_time_s']:.0f} s; written to {out} (REPORT.md)")
     if not summary["all_invariants_hold"]:
         raise typer.Exit(1)
+
+
+@app.command()
+def play(
+    scenario: str = typer.Argument("rectangle_hri", help="a built-in scenario (mpic list) or a YAML file"),
+    law: str = typer.Option("mpic", "--law", help="mpic | impedance | clamped_impedance (Insert switches it)"),
+    out: Path = typer.Option(Path("play"), "--out", help="where the session's log.npz + summary.json go"),
+    hold: bool = typer.Option(False, "--hold", help="hold the start pose instead of running the reference"),
+    duration: float = typer.Option(None, "--duration", help="stop after this many simulated seconds"),
+    push: list[str] = typer.Option([], "--push", help="START,DURATION,FX,FY,FZ: a scripted force on the tool "  # noqa: B008
+                                   "body, as the viewer's perturbation applies it (repeatable)"),
+    set_: list[str] = typer.Option([], "--set", help="dotted.key=value override, repeatable"),  # noqa: B008
+) -> None:
+    """The scenario's arm in MuJoCo's viewer, the controller in closed loop at the wall clock; push the tool with
+    the mouse (Ctrl + right-drag) and feel it yield and stop at the bound."""
+    from mpic.play import ScriptedPush, check_display
+    from mpic.play import play as go
+    from mpic.sim.scenario import LAWS, load_scenario
+
+    try:
+        if law not in LAWS:
+            raise MpicError(f"--law {law!r}: must be one of {', '.join(LAWS)}")
+        if duration is not None and not (duration > 0 and duration < float("inf")):
+            raise MpicError(f"--duration {duration}: must be > 0 [s]")
+        pushes = [ScriptedPush.parse(p) for p in push]
+        s = load_scenario(scenario, overrides=list(set_) + ["human=[]"])
+        check_display()
+    except MpicError as e:
+        raise _fail(e) from None
+    go(s, law, out, hold, duration, pushes)
+    sys.stdout.flush()
+    os._exit(0)  # the viewer's GL teardown at interpreter exit can crash; everything is written
 
 
 def main() -> None:

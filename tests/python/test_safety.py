@@ -105,19 +105,32 @@ def test_a_tool_pinned_between_a_bound_and_the_surface_does_not_wind_up():
 def test_the_fault_hold_does_not_wind_up_on_the_surface():
     # After a joint fault the arm rests on the rigid surface in the active hold, its held command a few µm inside
     # it. The full wrench feed-forward cancels the surface's reaction to the arm's own push, which grows until the
-    # torque saturates (campaign episode 544 of seed 0: 300 N); half of it converges. A rigid held command winds the
-    # tracker's observer up even so, slowly (measured: 7.7 N at 1 s, 16 N at 6 s, still rising); one that gives way
-    # to the force at hold_yield_stiffness settles at a light touch.
-    def contact(*overrides: str) -> tuple[float, float]:
+    # torque saturates (campaign episode 544 of an earlier seed-0 campaign: 300 N); half of it converges. A rigid
+    # held command winds the tracker's observer up even so, slowly (measured: 8.3 N mean over 1.5-2.5 s, 12.5 N
+    # over 5-6 s, still rising); one that gives way to the force at hold_yield_stiffness settles at a light touch.
+    def contact(*overrides: str) -> tuple[float, float, float]:
         r = _run("task.duration=6", "faults=[{type: joint_frozen, start: 0.685, duration: 0.037}]", *overrides)
         assert r.summary["fault_cycles"] > 0
         t, f = r.log["t"], np.linalg.norm(r.log["f_true"], axis=1)
-        return float(f[(t > 0.75) & (t < 2.0)].max()), float(f[t > 4.0].max())
-    early, late = contact()
-    assert early < 10.0 and late < 3.0, (early, late)
-    rigid_early, rigid_late = contact("controller.safety.hold_yield_stiffness=.inf")
-    assert rigid_late > rigid_early + 5.0, (rigid_early, rigid_late)
+        return float(f[(t > 0.75) & (t < 2.0)].max()), float(f[(t > 1.5) & (t < 2.5)].mean()), float(f[t > 5].mean())
+    peak, early, late = contact()
+    assert peak < 10.0 and late < 1.0 and late <= early + 0.5, (peak, early, late)
+    _, rigid_early, rigid_late = contact("controller.safety.hold_yield_stiffness=.inf")
+    assert rigid_late > rigid_early + 3.0, (rigid_early, rigid_late)
     assert contact("controller.safety.hold_feedforward=0.99")[0] > 50.0
+
+
+def test_a_reading_that_stays_offset_is_not_believed():
+    # Joint 2 reads 2.32 rad off for 0.3 s, continuously from the jump on: a fault latches, and the offset
+    # reading must not become the arm's q (gravity compensated at a pose 2.3 rad away moved the arm 2.1 mm at
+    # 0.052 m/s; after an overpowering lift, campaign episode 611 of seed 0, to 0.32 m/s). The prediction, q
+    # integrated from the trusted q̇, stands in until a reading agrees with it within joint_resync_error.
+    r = _run("task.duration=2.5",
+             "faults=[{type: joint_offset, start: 1.0, duration: 0.3, channel: 2, magnitude: -2.32}]")
+    s, t, p = r.summary, r.log["t"], r.log["p"]
+    assert s["first_fault_s"] is not None and s["fault_cycles"] > 0
+    moved = np.linalg.norm(p[t > 1.0] - p[np.argmax(t >= 1.0)], axis=1).max()
+    assert moved < 1e-3 and np.linalg.norm(r.log["v"][t > 1.0], axis=1).max() < 0.02, moved
 
 
 def test_a_blind_hold_still_damps_a_lift():
