@@ -20,7 +20,7 @@ test: install cpp-test py-test
 # Debian packages the build needs (the machine is root-capable; CI starts from a bare image).
 sysdeps: .make/sysdeps
 .make/sysdeps:
-	@missing=""; for p in cmake ninja-build g++ libgtest-dev ccache clang-format python3-venv; do \
+	@missing=""; for p in cmake ninja-build g++ libgtest-dev ccache clang-format python3-venv xvfb libgl1-mesa-dri libglx-mesa0; do \
 	  dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
 	if [ -n "$$missing" ]; then echo "installing:$$missing"; apt-get update -qq && apt-get install -y -qq $$missing; fi
 	@mkdir -p .make && touch $@

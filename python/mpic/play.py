@@ -124,6 +124,7 @@ class Session:
     def _build(self, tau_applied: np.ndarray) -> None:
         params = self._params()
         params.validate("controller")
+        self.user_constraints = params.mpic.constraints  # as configured (the controller adds the reach sphere)
         self.controller = Controller(self.robot, params)
         self.plant.set_effort_limit(self.controller.torque_limit)
         self.controller.reset(self.k * self.period, self.plant.q.copy(), self.plant.qd.copy(), tau_applied)
@@ -226,7 +227,7 @@ def _scene(session: Session, scn) -> None:
         scn.ngeom += 1
         return g
 
-    c = session.controller.constraints
+    c = session.user_constraints
     origin = np.asarray(session.scenario.task.origin, dtype=float)
     if session.bounds_on:
         for level_set, _side in ((c.position_lower, "lower"), (c.position_upper, "upper")):
