@@ -3,9 +3,10 @@ as Ray tasks on one worker (Ray's own cost per episode) and on two (the scaling)
 
     python benchmarks/bench_campaign.py [--episodes 60] [--duration 4]
 
-Wall times include starting the local Ray instance (reported apart) and writing the table and the report (no
-replays). Targets (issue "Validation campaigns at scale"): two workers within 1.3 x (serial / 2), that is a
-scaling >= 1.54; Ray's overhead <= 5 % of an episode.
+Each Ray instance is started and its workers warmed (their first episode imports MuJoCo and Pinocchio) before
+the timed run; both are reported apart. Wall times include writing the table and the report (no replays).
+Targets (issue "Validation campaigns at scale"): two workers within 1.3 x (serial / 2), that is a scaling
+>= 1.54; Ray's overhead <= 5 % of an episode.
 """
 
 import argparse
@@ -22,45 +23,52 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=60)
     ap.add_argument("--duration", type=float, default=4.0)
     args = ap.parse_args()
+    import ray
+    from mpic.campaign import run_episode
+
     spec = parse_spec({**load_spec("safety").source, "duration": args.duration})
     n = args.episodes
     walls, rows = {}, {}
-    from mpic.campaign import run_episode
-
     run_episode(spec, 0)  # warm: imports, model loading and caches are not the baseline's to pay
     with tempfile.TemporaryDirectory() as tmp:
-        for label, workers in (("serial", 1), ("ray x1", -1), ("ray x2", 2)):
-            out = Path(tmp) / label.replace(" ", "")
+        start = time.perf_counter()
+        run_campaign(spec, Path(tmp) / "serial", n, workers=1, worst=0)
+        walls["serial"] = time.perf_counter() - start
+        rows["serial"] = read_rows(Path(tmp) / "serial")
+        for cpus in (1, 2):
+            label = f"ray x{cpus}"
             start = time.perf_counter()
-            if workers == -1:
-                import ray
-
-                ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False, configure_logging=False,
-                         object_store_memory=200 * 1024 * 1024)
-                walls["ray init"] = time.perf_counter() - start
-                start = time.perf_counter()
-                run_campaign(spec, out, n, workers=0, worst=0)  # joins the instance started above (1 CPU)
-                walls[label] = time.perf_counter() - start
-                ray.shutdown()
-            else:
-                run_campaign(spec, out, n, workers=workers, worst=0)
-                walls[label] = time.perf_counter() - start
-            rows[label] = read_rows(out)
+            ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False, configure_logging=False,
+                     object_store_memory=200 * 1024 * 1024)
+            walls[f"{label} start"] = time.perf_counter() - start
+            start = time.perf_counter()
+            # Warm each worker (its first episode imports mpic, MuJoCo and Pinocchio), in the instance above.
+            run_campaign(spec, Path(tmp) / f"warm{cpus}", 2 * cpus, workers=0, worst=0)
+            walls[f"{label} warm-up"] = time.perf_counter() - start
+            start = time.perf_counter()
+            run_campaign(spec, Path(tmp) / label.replace(" ", ""), n, workers=0, worst=0)
+            walls[label] = time.perf_counter() - start
+            ray.shutdown()
+            rows[label] = read_rows(Path(tmp) / label.replace(" ", ""))
     serial = walls["serial"]
     per_episode = serial / n
     overhead = (walls["ray x1"] - serial) / n
-    scaling = serial / walls["ray x2"]
-    print(f"{n} episodes of {args.duration:g} s (safety spec), this machine")
-    print(f"  serial (--workers 1):        {serial:7.1f} s  {n / serial:5.2f} episodes/s  (baseline)")
-    print(f"  Ray, 1 worker:               {walls['ray x1']:7.1f} s  {n / walls['ray x1']:5.2f} episodes/s  "
-          f"overhead {1e3 * overhead:+.1f} ms/episode = {100 * overhead / per_episode:+.1f} % of one "
-          f"(instance start {walls['ray init']:.1f} s apart)")
-    print(f"  Ray, 2 workers (with start): {walls['ray x2']:7.1f} s  {n / walls['ray x2']:5.2f} episodes/s  "
-          f"scaling {scaling:.2f}x; {walls['ray x2'] / (serial / 2):.2f} x (serial / 2)")
+    print(f"{n} episodes of {args.duration:g} s (safety spec), this machine; Ray instances warmed "
+          "(start and warm-up reported apart)")
+    print(f"  serial (--workers 1):  {serial:7.1f} s  {n / serial:5.2f} episodes/s  (baseline)")
+    for cpus in (1, 2):
+        label = f"ray x{cpus}"
+        cold = walls[label] + walls[f"{label} start"] + walls[f"{label} warm-up"]
+        print(f"  Ray, {cpus} worker{'s' if cpus > 1 else ' '}:        {walls[label]:7.1f} s  "
+              f"{n / walls[label]:5.2f} episodes/s  scaling {serial / walls[label]:.2f}x "
+              f"({walls[label] / (serial / cpus):.2f} x serial / {cpus}); start {walls[f'{label} start']:.1f} s, "
+              f"warm-up {walls[f'{label} warm-up']:.1f} s (with them: scaling {serial / cold:.2f}x)")
+    print(f"  Ray's overhead per episode (1 worker against serial): {1e3 * overhead:+.1f} ms = "
+          f"{100 * overhead / per_episode:+.1f} % of an episode ({1e3 * per_episode:.0f} ms)")
     same = all(identical_tables(rows["serial"], r) for r in rows.values())
     print(f"  identical tables (wall times aside): {same}")
-    print(json.dumps({"episodes": n, "walls_s": walls, "scaling": scaling,
-                      "overhead_share": overhead / per_episode, "identical": same}))
+    print(json.dumps({"episodes": n, "walls_s": walls, "overhead_share": overhead / per_episode,
+                      "identical": same}))
 
 
 if __name__ == "__main__":

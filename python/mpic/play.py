@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -170,7 +171,7 @@ class Session:
 
     def step(self, extra_force: np.ndarray | None = None) -> None:
         """One period: read the plant, update the controller, apply the torque, step the physics. The tool body's
-        applied force (the viewer's perturbation) is left as the viewer set it; `extra_force` is added to it."""
+        applied force (the viewer's perturbation, set before the call) is left as it is; `extra_force` is added."""
         plant, data, k = self.plant, self.plant.data, self.k
         q, qd = data.qpos[plant.qpos_index].copy(), data.qvel[plant.qvel_index].copy()
         p_w, v_w, a_w = self._window(k)
@@ -298,6 +299,20 @@ def play(scenario: Scenario, law: str, out: Path, hold: bool = False, duration: 
     window = [(start, 0)]
     rtf = 1.0
     next_status = status_every
+    max_lag = 0.0  # how far the loop fell behind the wall clock [s]
+    sync_every = max(1, int(round(1.0 / (60.0 * period))))
+    viewer_force = np.zeros(3)
+    # The overlay from its own thread: set_texts waits for the frame being drawn (70 ms with software GL), which
+    # the control loop must not.
+    shown = {"rtf": 1.0, "stop": False}
+
+    def overlay() -> None:
+        while not shown["stop"] and viewer.is_running():
+            viewer.set_texts((None, mujoco.mjtGridPos.mjGRID_TOPLEFT, *_overlay(session, shown["rtf"])))
+            time.sleep(0.2)
+
+    texts = threading.Thread(target=overlay, daemon=True)
+    texts.start()
     try:
         while viewer.is_running() and (duration is None or session.k * period < duration - 1e-9):
             if session.paused:
@@ -308,31 +323,40 @@ def play(scenario: Scenario, law: str, out: Path, hold: bool = False, duration: 
                 continue
             t = session.k * period
             extra = sum((p.force for p in pushes if p.start <= t < p.start + p.duration), np.zeros(3))
-            viewer.sync()  # the viewer's perturbation into the tool body's applied force (zeroed first)
+            if session.k % sync_every == 0:
+                # The viewer's perturbation into the applied forces (it zeroes them first), about 60 times a
+                # second: each sync waits for the frame being drawn, so not every period.
+                viewer.sync()
+                viewer_force = session.plant.data.xfrc_applied[session.plant.tool_body, :3].copy()
+            session.plant.data.xfrc_applied[session.plant.tool_body, :3] = viewer_force
             session.step(extra)
             # Paced to the wall clock: ahead of it, wait; behind it, run on and show the real-time factor.
             now = time.perf_counter()
             ahead = session.k * period - (now - start - paused_wall)
             if ahead > 0.002:
                 time.sleep(ahead)
+            elif -ahead > max_lag:
+                max_lag = -ahead
             if session.k % 25 == 0:
                 now = time.perf_counter()
                 window.append((now - paused_wall, session.k))
                 if len(window) > 20:
                     window.pop(0)
                 (w0, k0), (w1, k1) = window[0], window[-1]
-                rtf = (k1 - k0) * period / (w1 - w0) if w1 > w0 else 1.0
+                shown["rtf"] = rtf = (k1 - k0) * period / (w1 - w0) if w1 > w0 else 1.0
                 with viewer.lock():
                     _scene(session, viewer.user_scn)
-                viewer.set_texts((None, mujoco.mjtGridPos.mjGRID_TOPLEFT, *_overlay(session, rtf)))
             if session.k * period >= next_status - 1e-9:
                 next_status += status_every
                 o = session.out
                 print(f"t={session.k * period:.1f} s rtf={rtf:.2f} law={session.law} status={o.status.name} "
                       f"f=[{o.f_ext[0]:.1f}, {o.f_ext[1]:.1f}, {o.f_ext[2]:.1f}] N", flush=True)
     finally:
+        shown["stop"] = True
+        texts.join(timeout=1.0)
         wall = time.perf_counter() - start - paused_wall
         result = session.result(wall)
+        result.summary["played"]["max_lag_s"] = max_lag
         result.save(out)
         viewer.close()
     print(f"written to {out} (real-time factor {result.summary['played']['real_time_factor']:.2f})", flush=True)

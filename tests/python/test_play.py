@@ -89,3 +89,37 @@ def test_play_bad_push_is_one_line(tmp_path):
     p = subprocess.run([sys.executable, "-m", "mpic", "play", "--push", "1,2,3", "--out", str(tmp_path)],
                        capture_output=True, text=True)
     assert p.returncode == 2 and "--push '1,2,3'" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_play_keys_switch_bumplessly_without_a_viewer():
+    # The session's loop and keys without the viewer: the law switch and the stiffness step rebuild the
+    # controller from the measured state and the torque applied last, so the torque does not jump.
+    from mpic.play import Session
+    from mpic.sim.scenario import load_scenario
+
+    s = Session(load_scenario("rectangle_hri", overrides=["human=[]"]), "mpic", hold=True)
+    for _ in range(250):
+        s.step()
+    tcp = s.plant.tcp_site
+    for code, check in ((260, lambda: s.law == "impedance"), (266, lambda: abs(s.k_scale - 1.25) < 1e-12),
+                        (269, lambda: not s.bounds_on), (260, lambda: s.law == "clamped_impedance")):
+        tau, p0 = s.out.tau.copy(), s.plant.data.site_xpos[tcp].copy()
+        s.key(code)
+        s.step()
+        assert check()
+        assert np.abs(s.out.tau - tau).max() < 1.0, (code, s.out.tau - tau)  # measured <= 0.35 N m
+        moved = 0.0
+        for _ in range(100):  # keys 0.2 s apart: the arm does not jump (measured <= 0.51 mm, 7 mm/s)
+            s.step()
+            moved = max(moved, float(np.linalg.norm(s.plant.data.site_xpos[tcp] - p0)))
+            assert np.linalg.norm(s.plant.data.sensordata[6:9]) < 0.02
+        assert moved < 1e-3, (code, moved)
+    assert np.isinf(np.asarray(s.user_constraints.position_upper)).all()
+    k_before = s.k
+    s.key(268)  # reset to the start pose: time goes on
+    s.step()
+    assert s.k == k_before + 1 and len(s.events) == 5
+    s.key(32)
+    assert s.paused
+    result = s.result(wall=1.0)
+    assert set(result.log["law_index"]) == {0.0, 1.0, 2.0} and result.summary["played"]["events"]
