@@ -407,14 +407,21 @@ bool Controller::track(const Matrix6d& J, double feedforward, double damping, Co
   return true;
 }
 
-void Controller::anchorHold() {
+void Controller::anchorHold(const Matrix6d& J) {
   // The joint readings are trusted after a passive hold: the stop restarts from where the arm is, as far as
-  // the bounds allow, so the tracker holds it there (a reading that stays offset is held as it reads, never
-  // pulled back).
+  // the bounds allow, so the tracker holds it there.
   CartesianCommand c = last_command_;
-  c.p += reachableFraction(c.p, p_meas_) * (p_meas_ - c.p);
-  // At rest there: a velocity carried over could take the next step across the bound the pull stopped at.
-  c.v.setZero();
+  const double t = reachableFraction(c.p, p_meas_);
+  c.p += t * (p_meas_ - c.p);
+  // Where the pull reached the arm, at the arm's velocity: the MPIC then brakes it within the acceleration limit
+  // and the bounds (a pushed arm drifting through the passive hold is caught while it moves). Where a bound
+  // stopped the pull, at rest: a velocity carried over could take the next step across it.
+  if (t >= 1.0) {
+    c.v = J.topRows<3>() * last_qd_;
+    clampNorm(c.v, constraints_.speed_limit);
+  } else {
+    c.v.setZero();
+  }
   if (mpic_) mpic_->correct(c.p, c.v);
   if (ic_) ic_->correct(c.p, c.v);
   last_command_ = c;
@@ -577,7 +584,7 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
       const bool slow = (J.topRows<3>() * last_qd_).norm() <= sp.hold_restart_speed * constraints_.speed_limit &&
                         (last_qd_.array().abs() <= sp.hold_restart_joint_speed * qd_max_.array()).all();
       if (slow)
-        anchorHold();
+        anchorHold(J);
       else
         active = false;
     }

@@ -94,9 +94,10 @@ struct SafetyParameters {
     "fault hold: share of the Jᵀw feed-forward while the wrench is trusted (1 winds up on a rigid surface)")           \
   F(double, hold_return_error, 0.002, Range::above(0), "m",                                                            \
     "active hold: the tracker's error is scaled to at most this at the TCP, so a pushed arm comes back slowly")        \
-  F(double, hold_restart_speed, 0.2, Range::openClosed(0, 1), "",                                                      \
-    "after a joint fault the active hold restarts once the TCP is slower than this share of the speed limit")          \
-  F(double, hold_restart_joint_speed, 0.05, Range::openClosed(0, 1), "",                                               \
+  F(double, hold_restart_speed, 1.0, Range::openClosed(0, 1), "",                                                      \
+    "after a joint fault the active hold restarts, at the arm's velocity, once the TCP is slower than this share of "  \
+    "the speed limit")                                                                                                 \
+  F(double, hold_restart_joint_speed, 0.5, Range::openClosed(0, 1), "",                                                \
     "... and every joint slower than this share of its URDF velocity limit")                                           \
   F(double, hold_yield_stiffness, 20000.0, Range::above(0).orInf(), "N/m",                                             \
     "active hold: the held command gives way to the trusted force at this stiffness, so the tracker does not wind up " \
@@ -251,7 +252,7 @@ class Controller {
   bool track(const Matrix6d& J, double feedforward, double damping, ControllerOutput& out);
   /// Restarts the controlled stop from the measured state (the trackers, the joint map, the command, as far
   /// as the bounds allow).
-  void anchorHold();
+  void anchorHold(const Matrix6d& J);
 
   ControllerParameters params_;
   std::unique_ptr<RobotModel> model_;

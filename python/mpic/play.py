@@ -42,6 +42,7 @@ KEYS = {
     268: ("Home", "reset to the start pose"),
     32: ("Space", "pause"),
     269: ("End", "bounds on / off"),
+    261: ("Delete", "show / hide the workspace (reach sphere)"),
     266: ("PageUp", "stiffness K x 1.25"),
     267: ("PageDown", "stiffness K / 1.25"),
 }
@@ -88,7 +89,7 @@ class Session:
         self.ref = build_reference(scenario, self.period, self.base_params.mpic.Np)
         self.plant = build_plant(scenario)
         self.substeps = int(round(self.period / scenario.plant.timestep))
-        self.bounds_on, self.k_scale, self.paused = True, 1.0, False
+        self.bounds_on, self.k_scale, self.paused, self.show_workspace = True, 1.0, False, False
         self.q_start = _inverse_kinematics(self.robot, scenario.robot.q_seed, self.ref.start, TOOL_DOWN, self.period)
         self.plant.reset(self.q_start)
         tau = self.plant.hold()
@@ -147,6 +148,8 @@ class Session:
             self.events.append(f"t={self.k * self.period:.3f} s: reset to the start pose")
         elif code == 32:
             self.paused = not self.paused
+        elif code == 261:
+            self.show_workspace = not self.show_workspace
         elif code == 269:
             self.bounds_on = not self.bounds_on
             self.rebuild(f"bounds {'on' if self.bounds_on else 'off'}")
@@ -240,7 +243,12 @@ def _scene(session: Session, scn) -> None:
                     centre = origin + [0.0, 0.0, 0.1]
                     centre[axis] = level
                     add(mujoco.mjtGeom.mjGEOM_BOX, size, centre, np.eye(3), [1.0, 0.15, 0.1, 0.3])
-        for h in c.halfspaces:
+    planes = list(c.halfspaces) if session.bounds_on else []
+    user = len(planes)
+    if session.show_workspace:  # the controller's half-spaces beyond the user's: the reach sphere's polytope
+        planes += list(session.controller.constraints.halfspaces)[user:]
+    if planes:
+        for j, h in enumerate(planes):
             n = np.asarray(h.n, dtype=float)
             n = n / np.linalg.norm(n)
             d = float(h.d) / float(np.linalg.norm(h.n))
@@ -249,7 +257,9 @@ def _scene(session: Session, scn) -> None:
             x = np.cross(z, [0.0, 0.0, 1.0] if abs(z[2]) < 0.9 else [1.0, 0.0, 0.0])
             x /= np.linalg.norm(x)
             mat = np.column_stack([x, np.cross(z, x), z])
-            add(mujoco.mjtGeom.mjGEOM_BOX, [0.15, 0.15, 0.0008], centre, mat, [1.0, 0.5, 0.1, 0.3])
+            rgba = [1.0, 0.5, 0.1, 0.3] if j < user else [0.2, 0.6, 1.0, 0.08]
+            add(mujoco.mjtGeom.mjGEOM_BOX, [0.15, 0.15, 0.0008] if j < user else [0.4, 0.4, 0.0008], centre, mat,
+                rgba)
     out = session.out
     add(mujoco.mjtGeom.mjGEOM_SPHERE, [0.012, 0, 0], out.cartesian.p, np.eye(3), [0.1, 0.9, 0.2, 0.45])
     f = np.asarray(out.f_ext, dtype=float)
