@@ -579,7 +579,8 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
     bool active = params_.safety.active_hold && !passive_only_ && fault_ != FaultReason::Internal &&
                   live_cycles_ >= fault_cycles_;
     if (active && hold_passive_) {
-      // From the passive hold only once it has nearly stopped the arm: the tracker holds, the damping stops.
+      // From the passive hold once the arm is within the speed limit (and every joint within a share of its
+      // own): the hold restarts at the arm's velocity, and the MPIC brakes it.
       const SafetyParameters& sp = params_.safety;
       const bool slow = (J.topRows<3>() * last_qd_).norm() <= sp.hold_restart_speed * constraints_.speed_limit &&
                         (last_qd_.array().abs() <= sp.hold_restart_joint_speed * qd_max_.array()).all();
