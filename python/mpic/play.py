@@ -362,9 +362,9 @@ def play(scenario: Scenario, law: str, out: Path, hold: bool = False, duration: 
                 print(f"t={session.k * period:.1f} s rtf={rtf:.2f} law={session.law} status={o.status.name} "
                       f"f=[{o.f_ext[0]:.1f}, {o.f_ext[1]:.1f}, {o.f_ext[2]:.1f}] N", flush=True)
     finally:
+        wall = time.perf_counter() - start - paused_wall  # the session's, not the overlay thread's last frame
         shown["stop"] = True
         texts.join(timeout=1.0)
-        wall = time.perf_counter() - start - paused_wall
         result = session.result(wall)
         result.summary["played"]["max_lag_s"] = max_lag
         result.save(out)
