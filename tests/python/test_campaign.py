@@ -161,3 +161,15 @@ def test_replay_reproduces_the_row(tmp_path):
                         "--out", str(tmp_path / "cli"), "--no-gif"], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "cli" / "summary.json").is_file()
+
+
+def test_the_readme_spec_example_parses_and_draws():
+    import pathlib
+
+    import yaml
+
+    text = (pathlib.Path(__file__).resolve().parents[2] / "README.md").read_text()
+    block = text.split("```yaml\nscenario: rectangle_hri", 1)[1].split("```", 1)[0]
+    spec = parse_spec(yaml.safe_load("scenario: rectangle_hri" + block))
+    draw = draw_episode(spec, 3)
+    assert 100 <= draw["controller.mpic.impedance.K"][0] <= 2000 and draw["controller.adrc.omega0"] in (60, 90, 120)
