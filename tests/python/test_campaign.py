@@ -134,6 +134,8 @@ def test_a_killed_run_resumes(tmp_path):
     p.wait()
     first = read_rows(out)
     assert 3 <= len(first) < 8 and not (out / "summary.json").exists()
+    with open(out / "episodes.jsonl", "a") as f:  # a row the kill cut short: dropped, and nothing glued onto it
+        f.write('{"episode": 99, "seed"')
     done = subprocess.run(cmd, capture_output=True, text=True)
     assert done.returncode in (0, 1), done.stderr
     summary = json.loads((out / "summary.json").read_text())

@@ -33,17 +33,23 @@ def _spec_record(spec: CampaignSpec) -> dict:
     return data
 
 
-def read_rows(out: Path) -> list[dict]:
-    """The rows finished so far (a line cut short by a kill is dropped)."""
+def _complete_lines(out: Path) -> list[str]:
+    """The lines of episodes.jsonl that hold a whole row (a line cut short by a kill does not)."""
     path = out / "episodes.jsonl"
-    rows = []
+    lines = []
     if path.is_file():
         for line in path.read_text().splitlines():
             try:
-                rows.append(json.loads(line))
+                json.loads(line)
             except json.JSONDecodeError:
                 continue
-    return rows
+            lines.append(line)
+    return lines
+
+
+def read_rows(out: Path) -> list[dict]:
+    """The rows finished so far (a line cut short by a kill is dropped)."""
+    return [json.loads(line) for line in _complete_lines(out)]
 
 
 def _open_folder(spec: CampaignSpec, out: Path) -> list[dict]:
@@ -57,7 +63,10 @@ def _open_folder(spec: CampaignSpec, out: Path) -> list[dict]:
                             "use a new --out, or the same spec and seed to resume")
     else:
         path.write_text(yaml.safe_dump(json.loads(json.dumps(record)), sort_keys=False))
-    return read_rows(out)
+    # Only whole rows stay: the rows this run appends must not be glued onto a line a kill cut short.
+    lines = _complete_lines(out)
+    (out / "episodes.jsonl").write_text("".join(line + "\n" for line in lines))
+    return [json.loads(line) for line in lines]
 
 
 def load_folder_spec(out: Path) -> CampaignSpec:
@@ -67,11 +76,13 @@ def load_folder_spec(out: Path) -> CampaignSpec:
     return parse_spec(yaml.safe_load(path.read_text()), "spec.yaml")
 
 
-def _running(rows: list[dict]) -> dict:
-    counts = {"errors": sum(1 for r in rows if r.get("error"))}
-    for name in INVARIANTS:
-        counts[name] = sum(1 for r in rows if not r.get("error") and not r.get(name, True))
-    return counts
+def _count(counts: dict, row: dict) -> None:
+    """Adds a row to the running counts of errors and failed invariants."""
+    if row.get("error"):
+        counts["errors"] += 1
+    else:
+        for name in INVARIANTS:
+            counts[name] += not row.get(name, True)
 
 
 def _ray_episode(spec: CampaignSpec, i: int) -> dict:
@@ -127,16 +138,20 @@ def run_campaign(spec: CampaignSpec, out: Path, episodes: int | None = None, wor
     todo = [i for i in range(n) if i not in done]
     wall = time.perf_counter()
     skipped = len(done)
+    counts = dict.fromkeys(("errors", *INVARIANTS), 0)
+    for row in rows:
+        _count(counts, row)
     with open(out / "episodes.jsonl", "a") as sink:
         def emit(row: dict) -> None:
             sink.write(json.dumps(row, default=str) + "\n")
             sink.flush()
             rows.append(row)
+            _count(counts, row)
             if progress:
-                progress(len(rows), n, _running(rows))
+                progress(len(rows), n, dict(counts))
 
         if progress:
-            progress(len(rows), n, _running(rows))
+            progress(len(rows), n, dict(counts))
         if workers == 1 and not address:
             for i in todo:
                 emit(run_episode(spec, i))
