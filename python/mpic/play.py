@@ -143,7 +143,6 @@ class Session:
         elif code == 268:
             self.plant.reset(self.q_start)
             tau = self.plant.hold()
-            self.k_reset = self.k
             self._build(tau)
             self.events.append(f"t={self.k * self.period:.3f} s: reset to the start pose")
         elif code == 32:

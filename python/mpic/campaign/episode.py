@@ -65,11 +65,13 @@ def _cell(value):
     return json.dumps(value)
 
 
-def simulate_episode(spec: CampaignSpec, i: int):
-    """Episode i in full: (what was drawn, the scenario, the RunResult with its log)."""
+def simulate_episode(spec: CampaignSpec, i: int, draw: dict | None = None):
+    """Episode i in full: (what was drawn, the scenario, the RunResult with its log); `draw`: episode i's
+    draw_episode, when the caller has it already."""
     from mpic.sim.runner import run
 
-    draw = draw_episode(spec, i)
+    if draw is None:
+        draw = draw_episode(spec, i)
     scenario = spec.base_scenario(overrides_of(draw))
     return draw, scenario, run(scenario, spec.law)
 
@@ -84,7 +86,7 @@ def run_episode(spec: CampaignSpec, i: int) -> dict:
         for key, value in draw.items():
             if key not in ("task.duration", "laws"):
                 row[key] = _cell(value)
-        draw, scenario, result = simulate_episode(spec, i)
+        draw, scenario, result = simulate_episode(spec, i, draw)
         log, s = result.log, result.summary
         row["push_max_n"] = float(np.linalg.norm(log["f_human"], axis=1).max())  # overlapping pushes: their sum
         keep = set(spec.record) if spec.record is not None else None

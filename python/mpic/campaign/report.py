@@ -33,6 +33,13 @@ def _plt():
     return plt
 
 
+def _save(plt, fig, path: Path, dpi: int = 110) -> None:
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+
+
 def _has_fault(r: dict) -> bool:
     faults = r.get("faults")
     return bool(faults) and faults != "[]"
@@ -74,9 +81,7 @@ def _field_figure(spec: CampaignSpec, good: list[dict], fig_dir: Path) -> list[t
             ax[1][j].set_xscale("log")
     ax[0][0].set_ylabel("TCP bound excess [mm]")
     ax[1][0].set_ylabel("max TCP speed [m/s]")
-    fig.tight_layout()
-    fig.savefig(fig_dir / "scatter_fields.png", dpi=110)
-    plt.close(fig)
+    _save(plt, fig, fig_dir / "scatter_fields.png")
     return [("Against each drawn field", "figures/scatter_fields.png")]
 
 
@@ -105,9 +110,7 @@ def _figures(spec: CampaignSpec, rows: list[dict], out: Path) -> list[tuple[str,
     ax[1].axvline(1.0, color="r", lw=1, ls="--", label="1 mm")
     ax[1].set(xlabel="TCP bound excess beyond the start's [mm] (floored at 1e-6)", ylabel="episodes")
     ax[1].legend()
-    fig.tight_layout()
-    fig.savefig(fig_dir / "histograms.png", dpi=110)
-    plt.close(fig)
+    _save(plt, fig, fig_dir / "histograms.png")
     made.append(("Histograms: the arm's worst speed and bound excess per episode", "figures/histograms.png"))
 
     fig, ax = plt.subplots(1, 2, figsize=(10, 3.6))
@@ -122,9 +125,7 @@ def _figures(spec: CampaignSpec, rows: list[dict], out: Path) -> list[tuple[str,
     ax[1].axvline(PUSH_RESISTED_N, color="k", lw=0.8, ls=":")
     ax[1].set(xlabel="peak push force [N]", ylabel="max TCP speed [m/s]")
     ax[1].legend()
-    fig.tight_layout()
-    fig.savefig(fig_dir / "scatter_push.png", dpi=110)
-    plt.close(fig)
+    _save(plt, fig, fig_dir / "scatter_push.png")
     made.append(("Against the push force (dotted: the resisted-push limit)", "figures/scatter_push.png"))
     return made + _field_figure(spec, good, fig_dir)
 
@@ -165,10 +166,7 @@ def plot_timeline(log: dict, title: str, path: Path) -> None:
         if fault.any():
             a.fill_between(t, 0, 1, where=fault, transform=a.get_xaxis_transform(), color="r", alpha=0.08)
     ax[0].set_title(title + " (red: fault hold)")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    _save(plt, fig, path, dpi=100)
 
 
 def replay(spec: CampaignSpec, i: int, dest: Path, gif: bool = True) -> dict:
