@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "mpic/errors.hpp"
 #include "qp_solver.hpp"
 
 namespace mpic {
@@ -20,6 +21,37 @@ void MpicInput::holdReference(const Eigen::Vector3d& p, const Eigen::Vector3d& v
   p_d.colwise() = p;
   v_d.colwise() = v;
   a_d.colwise() = a;
+}
+
+void ConstraintValues::assign(const ConstraintParameters& c, int columns) {
+  const int nh = static_cast<int>(c.halfspaces.size()), nv = static_cast<int>(c.velocity_halfspaces.size());
+  position_lower = c.position_lower.replicate(1, columns);
+  position_upper = c.position_upper.replicate(1, columns);
+  velocity_lower = c.velocity_lower.replicate(1, columns);
+  velocity_upper = c.velocity_upper.replicate(1, columns);
+  halfspace_normals.resize(3, nh);
+  halfspace_offsets.resize(nh, columns);
+  for (int h = 0; h < nh; ++h) {
+    halfspace_normals.col(h) = c.halfspaces[h].n;
+    halfspace_offsets.row(h).setConstant(c.halfspaces[h].d);
+  }
+  velocity_halfspace_normals.resize(3, nv);
+  velocity_halfspace_offsets.resize(nv, columns);
+  for (int h = 0; h < nv; ++h) {
+    velocity_halfspace_normals.col(h) = c.velocity_halfspaces[h].n;
+    velocity_halfspace_offsets.row(h).setConstant(c.velocity_halfspaces[h].d);
+  }
+}
+
+void ConstraintValues::clear() {
+  position_lower.resize(3, 0);
+  position_upper.resize(3, 0);
+  velocity_lower.resize(3, 0);
+  velocity_upper.resize(3, 0);
+  halfspace_normals.resize(3, 0);
+  halfspace_offsets.resize(0, 0);
+  velocity_halfspace_normals.resize(3, 0);
+  velocity_halfspace_offsets.resize(0, 0);
 }
 
 MpicOutput::MpicOutput(int Np) : planned_p(3, Np), planned_v(3, Np), planned_a(3, Np) {
@@ -45,41 +77,167 @@ Mpic::Mpic(const MpicParameters& params, double period)
   brake_in_ = MpicInput(params_.Np);
 }
 
+namespace {
+// Shape of a per-cycle field: 0 empty (configured values), 1 usable, -1 rejected. Levels may be ±inf.
+template <typename M>
+int fieldShape(const M& m, int rows, int Np) {
+  if (m.cols() == 0) return 0;
+  if (m.rows() != rows || (m.cols() != 1 && m.cols() != Np)) return -1;
+  for (Eigen::Index j = 0; j < m.cols(); ++j)
+    for (Eigen::Index i = 0; i < m.rows(); ++i) {
+      const double x = m(i, j);
+      if (std::isnan(x) || (std::isfinite(x) && std::abs(x) > detail::kInputSanityLimit)) return -1;
+    }
+  return 1;
+}
+
+// Normals: every entry finite and sane, none zero.
+int normalsShape(const Eigen::Matrix3Xd& n, int count) {
+  if (n.cols() == 0) return 0;
+  if (n.cols() != count || !n.allFinite() || n.cwiseAbs().maxCoeff() > detail::kInputSanityLimit) return -1;
+  for (int h = 0; h < count; ++h)
+    if (!(n.col(h).norm() > 1e-12)) return -1;
+  return 1;
+}
+}  // namespace
+
+bool Mpic::applyValues(const ConstraintValues& in) {
+  const ConstraintParameters& cs = params_.constraints;
+  const int Np = params_.Np;
+  bool valid = true;
+  const auto axis = [&](const Eigen::Matrix3Xd& m, Eigen::Vector3d ConstraintParameters::*field) {
+    const int shape = fieldShape(m, 3, Np);
+    if (shape < 0) valid = false;
+    if (shape == 0)
+      for (auto& s : steps_) s.*field = cs.*field;
+    if (shape == 1)
+      for (int k = 0; k < Np; ++k) steps_[k].*field = m.col(std::min<Eigen::Index>(k, m.cols() - 1));
+  };
+  axis(in.position_lower, &ConstraintParameters::position_lower);
+  axis(in.position_upper, &ConstraintParameters::position_upper);
+  axis(in.velocity_lower, &ConstraintParameters::velocity_lower);
+  axis(in.velocity_upper, &ConstraintParameters::velocity_upper);
+  const auto half = [&](const Eigen::Matrix3Xd& normals, const Eigen::MatrixXd& offsets,
+                        std::vector<HalfSpace> ConstraintParameters::*field) {
+    const std::vector<HalfSpace>& conf = cs.*field;
+    const int count = static_cast<int>(conf.size());
+    const int sn = normalsShape(normals, count), so = fieldShape(offsets, count, Np);
+    if (sn < 0 || so < 0) valid = false;
+    for (int k = 0; k < Np; ++k) {
+      std::vector<HalfSpace>& hs = steps_[k].*field;
+      for (int h = 0; h < count; ++h) {
+        if (sn == 0) hs[h].n = conf[h].n;
+        if (sn == 1) hs[h].n = normals.col(h);
+        if (so == 0) hs[h].d = conf[h].d;
+        if (so == 1) hs[h].d = offsets(h, std::min<Eigen::Index>(k, offsets.cols() - 1));
+      }
+    }
+  };
+  half(in.halfspace_normals, in.halfspace_offsets, &ConstraintParameters::halfspaces);
+  half(in.velocity_halfspace_normals, in.velocity_halfspace_offsets, &ConstraintParameters::velocity_halfspaces);
+
+  // The rows take their levels from their step; a half-space whose normal moved rewrites its rows of A.
+  bool matrix_changed = false;
+  for (int r = 0; r < m_; ++r) {
+    Row& row = rows_[r];
+    const ConstraintParameters& s = steps_[row.step - 1];
+    const HalfSpace* h = nullptr;
+    switch (row.origin) {
+      case Origin::AxisPosition:
+        row.lo = s.position_lower[row.index];
+        row.hi = s.position_upper[row.index];
+        break;
+      case Origin::AxisVelocity:
+        row.lo = s.velocity_lower[row.index];
+        row.hi = s.velocity_upper[row.index];
+        break;
+      case Origin::HalfSpace: h = &s.halfspaces[row.index]; break;
+      case Origin::VelocityHalfSpace: h = &s.velocity_halfspaces[row.index]; break;
+      default: break;
+    }
+    if (!h) continue;
+    row.hi = h->d;
+    if (h->n != row.w) {
+      row.w = h->n;
+      setMatrixRow(r);
+      matrix_changed = true;
+    }
+  }
+  if (matrix_changed) {
+    hard_->updateMatrices(nullptr, &A_);
+    if (soft_) {
+      As_.topLeftCorner(m_, n_) = A_;
+      for (std::size_t j = 0; j < soft_rows_.size(); ++j)
+        As_.block(m_ + static_cast<int>(j), 0, 1, n_) = A_.row(soft_rows_[j]);
+      soft_->updateMatrices(nullptr, &As_);
+    }
+  }
+  return valid;
+}
+
 Mpic::~Mpic() = default;
 
-void Mpic::buildCondensedProblem() {
+void Mpic::buildResidualMap() {
   const int Np = params_.Np;
   const double Ts = model_.period();
   const double beta = model_.beta();
   const auto& imp = params_.impedance;
-
   // Coefficient of u_j in p_k (j < k): p_k = p_0 + k Ts v_0 + Σ_j c(k, j) u_j, v_k = v_0 + Ts Σ_{j<k} u_j.
   auto c = [&](int k, int j) { return j < k ? beta + Ts * Ts * (k - 1 - j) : 0.0; };
-
-  // Residual r_k = u_k + Γ x_k − (a_d,k + Γ x_d,k), k = 0…Np−1 (Eq. 14-16), as T Δu + r0.
-  T_.setZero(n_, n_);
-  w_.setZero(n_);
+  // Residual r_k = u_k + Γ x_k − (a_d,k + Γ x_d,k), k = 0…Np−1 (Eq. 14-16), as T Δu + r0: r = G u + ... with G
+  // lower triangular, G(k, j) = δ_kj + κ c(k, j) + δ Ts (j < k), and T = G Φ with Φ the cumulative sum (Eq. 23).
   for (int i = 0; i < 3; ++i) {
     const double kappa = imp.K[i] / imp.M[i], delta = imp.D[i] / imp.M[i];
-    Eigen::MatrixXd G = Eigen::MatrixXd::Identity(Np, Np);  // r = G u + ..., lower triangular
-    for (int k = 0; k < Np; ++k)
-      for (int j = 0; j < k; ++j) G(k, j) += kappa * c(k, j) + delta * Ts;
     for (int k = 0; k < Np; ++k) {
-      double acc = 0.0;  // T = G Φ with Φ the cumulative sum (Eq. 23)
+      double acc = 0.0;
       for (int l = k; l >= 0; --l) {
-        acc += G(k, l);
+        acc += l == k ? 1.0 : kappa * c(k, l) + delta * Ts;
         T_(3 * k + i, 3 * l + i) = acc;
       }
       w_[3 * k + i] = acc;  // G Φ applied to u_{-1}: Σ_j G(k, j)
     }
   }
-  Eigen::MatrixXd Rbar = Eigen::MatrixXd::Zero(n_, n_);
-  for (int k = 0; k < Np; ++k) Rbar.block<3, 3>(3 * k, 3 * k) = std::pow(params_.residual_decay, k) * params_.R;
-  TtR_ = T_.transpose() * Rbar;
-  H_ = TtR_ * T_;  // (Eq. 28), strictly convex: T has an identity diagonal
-  H_ = 0.5 * (H_ + H_.transpose());
-  Tinv_ = T_.triangularView<Eigen::Lower>().solve(Eigen::MatrixXd::Identity(n_, n_));
+  for (int k = 0; k < Np; ++k) Rbar_.block<3, 3>(3 * k, 3 * k) = std::pow(params_.residual_decay, k) * params_.R;
+  TtR_.noalias() = T_.transpose() * Rbar_;
+  H_.noalias() = TtR_ * T_;  // (Eq. 28), strictly convex: T has an identity diagonal
+  Ht_ = H_.transpose();
+  H_ += Ht_;
+  H_ *= 0.5;
+  Tinv_.setIdentity();
+  T_.triangularView<Eigen::Lower>().solveInPlace(Tinv_);
   lambda_max_R_ = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(params_.R).eigenvalues().maxCoeff();
+}
+
+void Mpic::setMatrixRow(int r) {
+  Row& row = rows_[r];
+  const int Np = params_.Np;
+  for (int l = 0; l < Np; ++l) {
+    double s = 0.0;
+    switch (row.kind) {
+      case RowKind::Position: s = Ap_(row.step - 1, l) + row.cv * Av_(row.step - 1, l); break;
+      case RowKind::Velocity: s = Av_(row.step - 1, l); break;
+      case RowKind::Acceleration: s = l < row.step ? 1.0 : 0.0; break;
+    }
+    A_.block<1, 3>(r, 3 * l) = s * row.w.transpose();
+  }
+  row.scale = 1.0 / A_.row(r).norm();  // unit rows: conditioning, and one penalty scale for all
+  A_.row(r) *= row.scale;
+}
+
+void Mpic::buildCondensedProblem() {
+  const int Np = params_.Np;
+  const double Ts = model_.period();
+  const double beta = model_.beta();
+  auto c = [&](int k, int j) { return j < k ? beta + Ts * Ts * (k - 1 - j) : 0.0; };  // as in buildResidualMap
+
+  T_.setZero(n_, n_);
+  w_.setZero(n_);
+  Rbar_.setZero(n_, n_);
+  TtR_.setZero(n_, n_);
+  H_.setZero(n_, n_);
+  Ht_.setZero(n_, n_);
+  Tinv_.setZero(n_, n_);
+  buildResidualMap();
 
   // Predicted p_k, v_k at steps k = 1…Np as functions of Δu (Eq. 25), the same for every axis.
   Ap_.setZero(Np, Np);
@@ -118,36 +276,30 @@ void Mpic::buildCondensedProblem() {
       if (!positionDecided(k, cv)) continue;
       for (int i = 0; i < 3; ++i)
         if (std::isfinite(cs.position_lower[i]) || std::isfinite(cs.position_upper[i]))
-          rows_.push_back(
-              {k, RowKind::Position, Eigen::Vector3d::Unit(i), cv, cs.position_lower[i], cs.position_upper[i], 1.0});
-      for (const auto& h : cs.halfspaces) rows_.push_back({k, RowKind::Position, h.n, cv, -kInf, h.d, 1.0});
+          rows_.push_back({k, RowKind::Position, Eigen::Vector3d::Unit(i), cv, cs.position_lower[i],
+                           cs.position_upper[i], 1.0, Origin::AxisPosition, i});
+      for (std::size_t h = 0; h < cs.halfspaces.size(); ++h)
+        rows_.push_back({k, RowKind::Position, cs.halfspaces[h].n, cv, -kInf, cs.halfspaces[h].d, 1.0,
+                         Origin::HalfSpace, static_cast<int>(h)});
     }
     for (int i = 0; i < 3; ++i)
       if (std::isfinite(cs.velocity_lower[i]) || std::isfinite(cs.velocity_upper[i]))
-        rows_.push_back(
-            {k, RowKind::Velocity, Eigen::Vector3d::Unit(i), 0.0, cs.velocity_lower[i], cs.velocity_upper[i], 1.0});
-    for (const auto& h : cs.velocity_halfspaces) rows_.push_back({k, RowKind::Velocity, h.n, 0.0, -kInf, h.d, 1.0});
+        rows_.push_back({k, RowKind::Velocity, Eigen::Vector3d::Unit(i), 0.0, cs.velocity_lower[i],
+                         cs.velocity_upper[i], 1.0, Origin::AxisVelocity, i});
+    for (std::size_t h = 0; h < cs.velocity_halfspaces.size(); ++h)
+      rows_.push_back({k, RowKind::Velocity, cs.velocity_halfspaces[h].n, 0.0, -kInf, cs.velocity_halfspaces[h].d, 1.0,
+                       Origin::VelocityHalfSpace, static_cast<int>(h)});
     if (speed)
-      for (const auto& n : poly.normals) rows_.push_back({k, RowKind::Velocity, n, 0.0, -kInf, r_v, 1.0, true});
+      for (const auto& n : poly.normals)
+        rows_.push_back({k, RowKind::Velocity, n, 0.0, -kInf, r_v, 1.0, Origin::Speed, 0});
     if (accel)
-      for (const auto& n : poly.normals) rows_.push_back({k, RowKind::Acceleration, n, 0.0, -kInf, r_a, 1.0});
+      for (const auto& n : poly.normals)
+        rows_.push_back({k, RowKind::Acceleration, n, 0.0, -kInf, r_a, 1.0, Origin::Acceleration, 0});
   }
   m_ = static_cast<int>(rows_.size());
   A_.setZero(m_, n_);
-  for (int r = 0; r < m_; ++r) {
-    Row& row = rows_[r];
-    for (int l = 0; l < Np; ++l) {
-      double s = 0.0;
-      switch (row.kind) {
-        case RowKind::Position: s = Ap_(row.step - 1, l) + row.cv * Av_(row.step - 1, l); break;
-        case RowKind::Velocity: s = Av_(row.step - 1, l); break;
-        case RowKind::Acceleration: s = l < row.step ? 1.0 : 0.0; break;
-      }
-      A_.block<1, 3>(r, 3 * l) = s * row.w.transpose();
-    }
-    row.scale = 1.0 / A_.row(r).norm();  // unit rows: conditioning, and one penalty scale for all
-    A_.row(r) *= row.scale;
-  }
+  for (int r = 0; r < m_; ++r) setMatrixRow(r);
+  steps_.assign(Np, cs);
   offset_.setZero(m_);
   pred_p_.setZero(3, Np);
   pred_v_.setZero(3, Np);
@@ -159,9 +311,12 @@ void Mpic::buildCondensedProblem() {
   du_.setZero(n_);
   lbA_.resize(m_);
   ubA_.resize(m_);
+  // The sides that exist: both of an axis row (a per-cycle value may set or free either), the upper of a
+  // half-space or norm-limit row.
   for (int r = 0; r < m_; ++r) {
-    lbA_[r] = std::isfinite(rows_[r].lo) ? 0.0 : -kInf;
-    ubA_[r] = std::isfinite(rows_[r].hi) ? 0.0 : kInf;
+    const bool axis = rows_[r].origin == Origin::AxisPosition || rows_[r].origin == Origin::AxisVelocity;
+    lbA_[r] = axis || std::isfinite(rows_[r].lo) ? 0.0 : -kInf;
+    ubA_[r] = axis || std::isfinite(rows_[r].hi) ? 0.0 : kInf;
   }
   if (m_ == 0) return;
 
@@ -181,15 +336,15 @@ void Mpic::buildCondensedProblem() {
       if (rows_[r].kind == RowKind::Position) soft_rows_.push_back(r);
     const int ms = static_cast<int>(soft_rows_.size());
     const int ns = n_ + ms;
-    Eigen::MatrixXd Hs = Eigen::MatrixXd::Zero(ns, ns);
-    Hs.topLeftCorner(n_, n_) = H_;
-    Hs.bottomRightCorner(ms, ms).diagonal().setConstant(kSoftSlackWeight * lambda_max_R_);
-    Eigen::MatrixXd As = Eigen::MatrixXd::Zero(m_ + ms, ns);
-    As.topLeftCorner(m_, n_) = A_;
+    Hs_.setZero(ns, ns);
+    Hs_.topLeftCorner(n_, n_) = H_;
+    Hs_.bottomRightCorner(ms, ms).diagonal().setConstant(kSoftSlackWeight * lambda_max_R_);
+    As_.setZero(m_ + ms, ns);
+    As_.topLeftCorner(m_, n_) = A_;
     for (int j = 0; j < ms; ++j) {
-      As(soft_rows_[j], n_ + j) = -1.0;
-      As.block(m_ + j, 0, 1, n_) = A_.row(soft_rows_[j]);
-      As(m_ + j, n_ + j) = 1.0;
+      As_(soft_rows_[j], n_ + j) = -1.0;
+      As_.block(m_ + j, 0, 1, n_) = A_.row(soft_rows_[j]);
+      As_(m_ + j, n_ + j) = 1.0;
     }
     soft_g_.setZero(ns);
     soft_g_.tail(ms).setConstant(params_.solver.soft_penalty * lambda_max_R_);
@@ -201,7 +356,7 @@ void Mpic::buildCondensedProblem() {
     soft_ubA_.setConstant(m_ + ms, kInf);
     fillSoftBounds();
     soft_x_.setZero(ns);
-    soft_ = makeQpSolver(Hs, As, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, params_.solver);
+    soft_ = makeQpSolver(Hs_, As_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, params_.solver);
   }
 }
 
@@ -262,6 +417,53 @@ Status Mpic::brake(MpicOutput& out) {
   return update(in, out);
 }
 
+void Mpic::setImpedance(const ImpedanceParameters& impedance, const Eigen::Matrix3d& R, double ramp_time) {
+  // Checked without allocating when valid (the field validators build their names as strings).
+  const auto positive = [](const Eigen::Vector3d& x) { return x.allFinite() && x.minCoeff() > 0.0; };
+  if (!(positive(impedance.M) && positive(impedance.D) && positive(impedance.K))) impedance.validate("impedance");
+  if (impedance.discretization != params_.impedance.discretization)
+    detail::fail("impedance.discretization", toString(impedance.discretization),
+                 std::string("must stay ") + toString(params_.impedance.discretization) +
+                     " (the prediction's structure is fixed at configuration)");
+  if (!R.allFinite() || (R - R.transpose()).cwiseAbs().maxCoeff() > 1e-12 * (1.0 + R.cwiseAbs().maxCoeff()))
+    detail::fail("R", R.cwiseAbs().maxCoeff(), "must be finite and symmetric [s⁴/m²]");
+  const double lmin = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(R).eigenvalues().minCoeff();
+  if (!(lmin > 0.0)) detail::fail("R", lmin, "must be positive definite (smallest eigenvalue shown) [s⁴/m²]");
+  if (!(std::isfinite(ramp_time) && ramp_time >= 0.0))
+    detail::fail("ramp_time", ramp_time, "must be finite and >= 0 [s]");
+  ramp_from_ = params_.impedance;
+  ramp_R_from_ = params_.R;
+  ramp_to_ = impedance;
+  ramp_R_to_ = R;
+  ramp_cycles_ = std::max(1, static_cast<int>(std::ceil(ramp_time / model_.period() - 1e-9)));
+  ramp_done_ = 0;
+}
+
+void Mpic::stepImpedanceRamp() {
+  ++ramp_done_;
+  const double s = static_cast<double>(ramp_done_) / ramp_cycles_;
+  ImpedanceParameters& imp = params_.impedance;
+  imp.M = ramp_from_.M + s * (ramp_to_.M - ramp_from_.M);
+  imp.D = ramp_from_.D + s * (ramp_to_.D - ramp_from_.D);
+  imp.K = ramp_from_.K + s * (ramp_to_.K - ramp_from_.K);
+  params_.R = ramp_R_from_ + s * (ramp_R_to_ - ramp_R_from_);
+  if (ramp_done_ == ramp_cycles_) {  // exactly the target at the end
+    imp = ramp_to_;
+    params_.R = ramp_R_to_;
+  }
+  model_ = ImpedanceModel(imp, model_.period());
+  buildResidualMap();
+  if (m_ == 0) return;
+  hard_->updateMatrices(&H_, nullptr);
+  if (soft_) {
+    const int ms = static_cast<int>(soft_rows_.size());
+    Hs_.topLeftCorner(n_, n_) = H_;
+    Hs_.bottomRightCorner(ms, ms).diagonal().setConstant(kSoftSlackWeight * lambda_max_R_);
+    soft_g_.tail(ms).setConstant(params_.solver.soft_penalty * lambda_max_R_);
+    soft_->updateMatrices(&Hs_, nullptr);
+  }
+}
+
 void Mpic::fillLinearTerms(double speed_limit) {
   const auto& imp = params_.impedance;
   const double Ts = model_.period();
@@ -276,7 +478,7 @@ void Mpic::fillLinearTerms(double speed_limit) {
   const double v0_norm = v0.norm();
   double m0 = 0.0;
   for (const Row& row : rows_)
-    if (row.speed && row.step == 1) m0 = std::max(m0, row.w.dot(v0));
+    if (row.origin == Origin::Speed && row.step == 1) m0 = std::max(m0, row.w.dot(v0));
   for (int k = 0; k < params_.Np; ++k)
     for (int i = 0; i < 3; ++i) {
       const double kappa = imp.K[i] / imp.M[i], delta = imp.D[i] / imp.M[i];
@@ -297,12 +499,12 @@ void Mpic::fillLinearTerms(double speed_limit) {
       case RowKind::Acceleration: offset = row.w.dot(um); break;
     }
     offset_[r] = offset;
-    if (row.speed) {
+    if (row.origin == Origin::Speed) {
       const double lambda = v0_norm > 0.0 ? std::max(0.0, 1.0 - k * Ts * brake_accel_ / v0_norm) : 0.0;
       rows_[r].hi = std::min(speed_offset_ * v_max, std::max(target, lambda * m0));
     }
-    if (std::isfinite(row.lo)) lbA_[r] = (row.lo - offset) * row.scale;
-    if (std::isfinite(row.hi)) ubA_[r] = (row.hi - offset) * row.scale;
+    lbA_[r] = std::isfinite(row.lo) ? (row.lo - offset) * row.scale : -kInf;
+    ubA_[r] = std::isfinite(row.hi) ? (row.hi - offset) * row.scale : kInf;
   }
 }
 
@@ -344,12 +546,12 @@ void Mpic::applyPlan(const Eigen::VectorXd& du, MpicOutput& out) {
   out.planned_v = pred_v_;
   double plan_excess = 0.0;
   for (int k = 0; k < params_.Np; ++k)
-    plan_excess = std::max(plan_excess, params_.constraints.excess(pred_p_.col(k), pred_v_.col(k)));
+    plan_excess = std::max(plan_excess, steps_[k].excess(pred_p_.col(k), pred_v_.col(k)));
   state_.a = plan_u_.col(0);
   model_.integrate(state_.p, state_.v, state_.a);
   out.command = state_;
   out.info.plan_excess = plan_excess;
-  out.info.command_excess = params_.constraints.excess(state_.p, state_.v);
+  out.info.command_excess = steps_[0].excess(state_.p, state_.v);
   resid_.noalias() = T_ * du;
   resid_ += r0_;
   out.info.residual_norm = resid_.norm();
@@ -379,6 +581,8 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
   } else {
     valid = false;
   }
+  if (ramp_done_ < ramp_cycles_) stepImpedanceRamp();
+  if (m_ > 0) valid = applyValues(in.limits) && valid;
   fillLinearTerms(in.speed_limit);
 
   Status status = Status::SolvedUnconstrained;

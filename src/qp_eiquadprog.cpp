@@ -1,6 +1,7 @@
 // eiquadprog backend: Goldfarb-Idnani dual active set with the inverse Cholesky factor of the constant
 // Hessian computed once. Two-sided rows become one-sided rows CI x + ci0 >= 0, finite sides only.
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <cmath>
 #include <eiquadprog/eiquadprog-fast.hpp>
 #include <vector>
@@ -39,8 +40,8 @@ class EiquadprogSolver final : public QpSolver {
     ci0_.setZero(p);
     CE_.resize(0, n);
     ce0_.resize(0);
-    const Eigen::LLT<Eigen::MatrixXd> llt(H);
-    J0_ = llt.matrixU().solve(Eigen::MatrixXd::Identity(n, n));  // L^-T, what the solver starts from
+    llt_.compute(H);
+    J0_ = llt_.matrixU().solve(Eigen::MatrixXd::Identity(n, n));  // L^-T, what the solver starts from
     qp_.reset(n, 0, p);
     qp_.setMaxIter(s.max_iterations);
     qp_.is_inverse_provided_ = true;
@@ -56,7 +57,7 @@ class EiquadprogSolver final : public QpSolver {
       const Side& sd = sides_[j];
       const double bound =
           sd.sign > 0 ? (sd.variable ? lb[sd.index] : lbA[sd.index]) : (sd.variable ? ub[sd.index] : ubA[sd.index]);
-      ci0_[j] = -sd.sign * bound;  // sign·(row) − sign·bound >= 0
+      ci0_[j] = -sd.sign * std::clamp(bound, -kQpInfinity, kQpInfinity);  // sign·(row) − sign·bound >= 0
     }
     qp_.m_J = J0_;  // the solver rotates J in place during a solve
     if (negate_gradient_)
@@ -76,6 +77,18 @@ class EiquadprogSolver final : public QpSolver {
       default: res.outcome = QpOutcome::Failed;
     }
     return res;
+  }
+
+  void updateMatrices(const Eigen::MatrixXd* H, const Eigen::MatrixXd* A) override {
+    if (H) {
+      H_ = *H;
+      llt_.compute(H_);  // in place: the factor's storage has this size already
+      J0_.setIdentity();
+      llt_.matrixU().solveInPlace(J0_);
+    }
+    if (A)
+      for (std::size_t j = 0; j < sides_.size(); ++j)
+        if (!sides_[j].variable) CI_.row(static_cast<int>(j)) = sides_[j].sign * A->row(sides_[j].index);
   }
 
  private:
@@ -100,6 +113,7 @@ class EiquadprogSolver final : public QpSolver {
     double sign;
   };
   Eigen::MatrixXd H_, CI_, CE_, J0_;
+  Eigen::LLT<Eigen::MatrixXd> llt_;
   Eigen::VectorXd ci0_, ce0_, g_;
   bool negate_gradient_ = false;
   std::vector<Side> sides_;

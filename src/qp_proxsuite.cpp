@@ -36,6 +36,7 @@ class ProxQpSolver final : public QpSolver {
     qp_.settings.initial_guess = pq::InitialGuessStatus::NO_INITIAL_GUESS;
     warm_ = s.warm_start;
     const Eigen::VectorXd g0 = Eigen::VectorXd::Zero(n_);
+    H_ = H;
     qp_.init(H, g0, proxsuite::nullopt, proxsuite::nullopt, C_, l_, u_);
   }
 
@@ -48,7 +49,13 @@ class ProxQpSolver final : public QpSolver {
       l_[m_ + static_cast<int>(j)] = std::max(lb[bounded_[j]], -kQpInfinity);
       u_[m_ + static_cast<int>(j)] = std::min(ub[bounded_[j]], kQpInfinity);
     }
-    qp_.update(proxsuite::nullopt, g, proxsuite::nullopt, proxsuite::nullopt, proxsuite::nullopt, l_, u_);
+    if (new_H_ || new_C_)
+      qp_.update(new_H_ ? proxsuite::optional<pq::dense::MatRef<double>>(H_) : proxsuite::nullopt, g,
+                 proxsuite::nullopt, proxsuite::nullopt,
+                 new_C_ ? proxsuite::optional<pq::dense::MatRef<double>>(C_) : proxsuite::nullopt, l_, u_);
+    else
+      qp_.update(proxsuite::nullopt, g, proxsuite::nullopt, proxsuite::nullopt, proxsuite::nullopt, l_, u_);
+    new_H_ = new_C_ = false;
     qp_.solve();
     QpResult res;
     res.iterations = static_cast<int>(qp_.results.info.iter);
@@ -66,6 +73,13 @@ class ProxQpSolver final : public QpSolver {
     return res;
   }
 
+  void updateMatrices(const Eigen::MatrixXd* H, const Eigen::MatrixXd* A) override {
+    if (H) H_ = *H;
+    if (A) C_.topRows(m_) = *A;
+    new_H_ = new_H_ || H;
+    new_C_ = new_C_ || A;
+  }
+
  private:
   static int rowsWithBounds(const Eigen::MatrixXd& A, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub) {
     int rows = static_cast<int>(A.rows());
@@ -78,7 +92,8 @@ class ProxQpSolver final : public QpSolver {
   pq::dense::QP<double> qp_;
   bool warm_ = true;
   std::vector<int> bounded_;
-  Eigen::MatrixXd C_;
+  Eigen::MatrixXd C_, H_;
+  bool new_H_ = false, new_C_ = false;  // replaced since the last solve
   Eigen::VectorXd l_, u_;
 };
 

@@ -29,6 +29,8 @@ class QpOasesSolver final : public QpSolver {
   QpOasesSolver(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A, const SolverParameters& s)
       : H_(H),
         A_(A),
+        Hm_(static_cast<int>(H.rows()), static_cast<int>(H.cols()), static_cast<int>(H.cols()), H_.data()),
+        Am_(static_cast<int>(A.rows()), static_cast<int>(A.cols()), static_cast<int>(A.cols()), A_.data()),
         qp_(static_cast<int>(H.rows()), static_cast<int>(A.rows()), qpOASES::HST_POSDEF),
         max_wsr_(s.max_iterations),
         warm_(s.warm_start) {
@@ -60,12 +62,16 @@ class QpOasesSolver final : public QpSolver {
     qpOASES::real_t cputime = time_limit_s;
     qpOASES::real_t* limit = std::isfinite(time_limit_s) ? &cputime : nullptr;
     qpOASES::returnValue rv;
-    if (initialised_ && warm_) {
+    if (initialised_ && warm_ && changed_) {
+      // New H or A: qpOASES refactors from the previous working set (the matrices are ours, no copy made).
+      rv = qp_.hotstart(&Hm_, g.data(), &Am_, lb_.data(), ub_.data(), lbA_.data(), ubA_.data(), nwsr, limit);
+    } else if (initialised_ && warm_) {
       rv = qp_.hotstart(g.data(), lb_.data(), ub_.data(), lbA_.data(), ubA_.data(), nwsr, limit);
     } else {
-      rv = qp_.init(H_.data(), g.data(), A_.data(), lb_.data(), ub_.data(), lbA_.data(), ubA_.data(), nwsr, limit,
-                    nullptr, nullptr, nullptr, nullptr, Rchol_.data());
+      rv = qp_.init(&Hm_, g.data(), &Am_, lb_.data(), ub_.data(), lbA_.data(), ubA_.data(), nwsr, limit, nullptr,
+                    nullptr, nullptr, nullptr, factor_stale_ ? nullptr : Rchol_.data());
     }
+    changed_ = false;
     QpResult res;
     res.iterations = static_cast<int>(nwsr);
     if (rv == qpOASES::SUCCESSFUL_RETURN) {
@@ -91,9 +97,20 @@ class QpOasesSolver final : public QpSolver {
     return res;
   }
 
+  void updateMatrices(const Eigen::MatrixXd* H, const Eigen::MatrixXd* A) override {
+    if (H) H_ = *H;  // same size: copied in place
+    if (A) A_ = *A;
+    changed_ = changed_ || H || A;
+    factor_stale_ = factor_stale_ || H;
+  }
+
  private:
   RowMajor H_, A_, Rchol_;
-  qpOASES::QProblem qp_;
+  qpOASES::SymDenseMat Hm_;  // qpOASES' views of H_ and A_
+  qpOASES::DenseMatrix Am_;
+  qpOASES::SQProblem qp_;
+  bool changed_ = false;       // H or A replaced since the last solve
+  bool factor_stale_ = false;  // H replaced once: Rchol_ no longer its factor (a cold start factors it itself)
   int max_wsr_;
   bool warm_;
   bool initialised_ = false;

@@ -1,6 +1,7 @@
-// Internal: one interface over the QP backends. The Hessian H and the row matrix A are fixed at
-// construction; each solve takes the linear term and the bounds. Entries of the bound vectors that
-// are infinite at construction stay infinite (the structure is fixed); solves allocate nothing.
+// Internal: one interface over the QP backends. The Hessian H and the row matrix A are set at construction
+// and may be replaced (same sizes) by updateMatrices; each solve takes the linear term and the bounds. Entries
+// of the bound vectors that are infinite at construction stay infinite (the structure is fixed); a finite side
+// may become infinite in a solve (free this time). Solves allocate nothing.
 #pragma once
 
 #include <Eigen/Core>
@@ -25,6 +26,9 @@ class QpSolver {
   virtual QpResult solve(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
                          const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x,
                          double time_limit_s) = 0;
+  /// New values of H and/or A (nullptr: unchanged), same sizes; the next solve uses them, hot-started from the
+  /// previous working set where the backend can. No allocation.
+  virtual void updateMatrices(const Eigen::MatrixXd* H, const Eigen::MatrixXd* A) = 0;
 };
 
 /// Finite stand-in for ±inf where a backend wants one (qpOASES' INFTY).

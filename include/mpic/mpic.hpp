@@ -14,6 +14,30 @@ namespace mpic {
 
 class QpSolver;
 
+/// This cycle's values of the constraint rows configured in MpicParameters::constraints (spec §5). The rows
+/// themselves are fixed at configuration: an axis has a position (velocity) row where either configured bound
+/// on it is finite, each configured half-space has one; a value for an axis without a row is ignored, so
+/// configure a far finite bound for a wall that appears later. A field left empty (0 columns) keeps the
+/// configured values. One column applies to every step; Np columns are a preview over the horizon, column k−1
+/// for step k (a wall whose motion is known). Levels may be ±inf (that side is free this cycle). A field with
+/// the wrong shape, a NaN, or a normal that is zero or not finite is rejected (status invalid_input) and its
+/// previous values are kept. Sized once (assign), nothing allocates.
+struct ConstraintValues {
+  Eigen::Matrix3Xd position_lower;              //!< (3, 1 or Np) [m]
+  Eigen::Matrix3Xd position_upper;              //!< (3, 1 or Np) [m]
+  Eigen::Matrix3Xd velocity_lower;              //!< (3, 1 or Np) [m/s]
+  Eigen::Matrix3Xd velocity_upper;              //!< (3, 1 or Np) [m/s]
+  Eigen::Matrix3Xd halfspace_normals;           //!< (3, halfspaces): this cycle's n of each n·p_c <= d, every step
+  Eigen::MatrixXd halfspace_offsets;            //!< (halfspaces, 1 or Np): d [m · |n|]
+  Eigen::Matrix3Xd velocity_halfspace_normals;  //!< (3, velocity_halfspaces): n of each n·v_c <= d
+  Eigen::MatrixXd velocity_halfspace_offsets;   //!< (velocity_halfspaces, 1 or Np): d [m/s · |n|]
+
+  /// Sizes every field for `constraints` with `columns` (1 or Np) and fills it with the configured values.
+  void assign(const ConstraintParameters& constraints, int columns = 1);
+  /// Empties every field: the configured values apply.
+  void clear();
+};
+
 /// One cycle's input. Column k of the reference is the reference at prediction step k (k = 0 is now).
 struct MpicInput {
   Eigen::Vector3d f_ext = Eigen::Vector3d::Zero();  //!< external force, base frame [N]
@@ -24,6 +48,8 @@ struct MpicInput {
   /// under it as fast as the acceleration limit allows, never faster; below 0: 0; inf, NaN or above: the
   /// configured one [m/s]
   double speed_limit = kInf;
+  /// This cycle's bound levels and half-spaces (default: the configured ones).
+  ConstraintValues limits;
 
   explicit MpicInput(int Np = kDefaultHorizon);
   /// Fills every step with the same reference sample.
@@ -79,6 +105,17 @@ class Mpic {
   /// acceleration limit; so it brakes that hard where the bounds allow, and never across one. At rest it holds.
   /// Real-time safe.
   Status brake(MpicOutput& out);
+  /// New impedance gains M, D, K and residual weight R, reached linearly over `ramp_time` [s] (0: from the next
+  /// update). The command's state p_c, v_c carries over, so nothing jumps; a_c stays within the acceleration
+  /// limit. The Hessian, its factor and the residual map are rebuilt in place in each update of the ramp
+  /// (allocation-free; the QP backends refactor). The discretization cannot change. Throws MpicError naming the
+  /// field for an invalid value; otherwise real-time safe.
+  void setImpedance(const ImpedanceParameters& impedance, const Eigen::Matrix3d& R, double ramp_time = 0.0);
+  void setImpedance(const ImpedanceParameters& impedance, double ramp_time = 0.0) {
+    setImpedance(impedance, params_.R, ramp_time);
+  }
+  /// The bound levels and half-spaces of step k = 1…Np as applied in the last update.
+  const ConstraintParameters& constraintsAt(int k) const { return steps_[k - 1]; }
 
   const MpicParameters& parameters() const { return params_; }
   const ImpedanceModel& model() const { return model_; }
@@ -100,17 +137,29 @@ class Mpic {
 
  private:
   enum class RowKind { Position, Velocity, Acceleration };
-  struct Row {           // one constraint row of the prediction and its limits
-    int step;            // prediction step k = 1…Np (acceleration rows: the input u_{k−1})
-    RowKind kind;        // Position: w·(p_k + cv v_k); Velocity: w·v_k; Acceleration: w·u_{k−1}
-    Eigen::Vector3d w;   // row direction
-    double cv;           // velocity coefficient of a position row (terminal braking rows) [s]
-    double lo, hi;       // physical limits [m], [m/s] or [m/s²], ±inf allowed
-    double scale;        // 1/‖row of A‖
-    bool speed = false;  // a row of the speed polytope: hi is set every cycle from the input's speed limit
+  // Where a row's values come from: an axis bound or half-space `index` (set every cycle from the input), the
+  // speed polytope (hi set every cycle from the speed limit) or the acceleration polytope (fixed).
+  enum class Origin { AxisPosition, HalfSpace, AxisVelocity, VelocityHalfSpace, Speed, Acceleration };
+  struct Row {          // one constraint row of the prediction and its limits
+    int step;           // prediction step k = 1…Np (acceleration rows: the input u_{k−1})
+    RowKind kind;       // Position: w·(p_k + cv v_k); Velocity: w·v_k; Acceleration: w·u_{k−1}
+    Eigen::Vector3d w;  // row direction
+    double cv;          // velocity coefficient of a position row (terminal braking rows) [s]
+    double lo, hi;      // physical limits [m], [m/s] or [m/s²], ±inf allowed
+    double scale;       // 1/‖row of A‖
+    Origin origin;
+    int index;  // axis or half-space number
   };
 
   void buildCondensedProblem();
+  /// T, w, TtR, H and T⁻¹ of the current impedance and R, in place (no allocation after the first call).
+  void buildResidualMap();
+  /// Row r of A from its direction, scaled to unit norm.
+  void setMatrixRow(int r);
+  /// This cycle's levels and half-spaces into steps_ and the rows; false if a field was rejected.
+  bool applyValues(const ConstraintValues& values);
+  /// One step of a running impedance ramp (rebuilds the problem's matrices).
+  void stepImpedanceRamp();
   void fillLinearTerms(double speed_limit);
   void fillSoftBounds();
   void applyPlan(const Eigen::VectorXd& du, MpicOutput& out);
@@ -126,8 +175,10 @@ class Mpic {
   int m_;  // constraint rows
 
   std::vector<Row> rows_;
-  std::vector<int> soft_rows_;  // rows that get a slack in the soft problem (position, half-space)
+  std::vector<int> soft_rows_;               // rows that get a slack in the soft problem (position, half-space)
+  std::vector<ConstraintParameters> steps_;  // the levels and half-spaces of steps 1…Np this cycle
   Eigen::MatrixXd T_, Tinv_, TtR_, H_, A_, Ap_, Av_;  // Ap_, Av_: p_k, v_k of Δu per axis (Np, Np)
+  Eigen::MatrixXd Rbar_, Hs_, As_, Ht_;               // Rbar_: step weights; Hs_, As_: the soft problem
   Eigen::VectorXd cp_u_;                              // p_k offset coefficient on u_{-1}, per step (Np)
   Eigen::VectorXd w_;                                 // G 1: residual coefficient of u_{-1} per step (per axis, 3 Np)
   Eigen::VectorXd g_, r0_, lbA_, ubA_, du_, resid_, free_lb_, free_ub_, offset_;
@@ -146,6 +197,10 @@ class Mpic {
   Eigen::Matrix3Xd last_pd_, last_vd_, last_ad_;
   bool reset_ = false;
   double lambda_max_R_ = 1.0;
+  // A running impedance change: from ramp_from_ to ramp_to_ in ramp_cycles_ updates, ramp_done_ so far.
+  ImpedanceParameters ramp_from_, ramp_to_;
+  Eigen::Matrix3d ramp_R_from_, ramp_R_to_;
+  int ramp_cycles_ = 0, ramp_done_ = 0;
 };
 
 }  // namespace mpic

@@ -1,0 +1,333 @@
+// Limits that move: per-cycle bound levels and half-spaces (with previews over the horizon) and impedance
+// gains changed while the command runs.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <mpic/errors.hpp>
+#include <mpic/mpic.hpp>
+#include <random>
+
+namespace {
+
+using V3 = Eigen::Vector3d;
+constexpr double kTol = 1e-9;
+
+const mpic::QpBackend kBackends[] = {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::ProxQP};
+
+// A wall x <= w(t) that moves toward the arm (and back) at random speeds up to the speed limit, with random
+// accelerations up to `accel_share` of the acceleration limit; a 30 N push holds the arm against it.
+struct Wall {
+  double w, v = 0.0, target = 0.0;
+  std::mt19937 rng;
+  Wall(double w0, unsigned seed) : w(w0), rng(seed) {}
+  void step(double Ts, double v_max, double a_max) {
+    if (std::uniform_real_distribution<double>(0, 1)(rng) < 0.01)
+      target = std::uniform_real_distribution<double>(-v_max, 0.5 * v_max)(rng);
+    v += std::clamp(target - v, -a_max * Ts, a_max * Ts);
+    w += Ts * v;
+  }
+};
+
+}  // namespace
+
+// A wall whose motion is known over the horizon (a preview, one column per step), moving toward the pushed arm at
+// up to the speed limit: the command never crosses it, on every backend, in every cycle. "The speed limit" along
+// the wall's normal (an axis) is the inscribed polytope's extent there, offset · v_max: the command may not be
+// faster in that direction, so no wall faster than that can be followed.
+TEST(MovingBounds, AWallWithAPreviewHoldsInEveryCycle) {
+  for (auto backend : kBackends) {
+    for (unsigned seed = 1; seed <= 4; ++seed) {
+      mpic::MpicParameters p;
+      p.solver.backend = backend;
+      p.constraints.position_upper.x() = 0.05;  // configured level; moved by the input
+      mpic::Mpic mpc(p);
+      const int Np = p.Np;
+      const double offset = mpic::NormPolytope(p.constraints.norm_facets).offset;
+      const double Ts = mpc.period(), v_max = offset * p.constraints.speed_limit;
+      const double a_max = offset * p.constraints.acceleration_limit;
+      mpc.reset(V3::Zero());
+      auto in = mpc.makeInput();
+      auto out = mpc.makeOutput();
+      in.limits.assign(p.constraints, Np);
+      in.holdReference(V3(0.1, 0, 0), V3::Zero(), V3::Zero());
+      in.f_ext = V3(30.0, 0.0, 0.0);
+      Wall wall(0.02, seed);
+      // The preview: the wall's own future, drawn ahead (a ring of Np future positions).
+      std::vector<double> future;
+      for (int k = 0; k < Np; ++k) {
+        wall.step(Ts, v_max, a_max);
+        future.push_back(wall.w);
+      }
+      double worst = 0.0, closest = 1.0;
+      int soft = 0;
+      for (int cycle = 0; cycle < 3000; ++cycle) {
+        for (int k = 0; k < Np; ++k) in.limits.position_upper(0, k) = future[k];
+        mpc.update(in, out);
+        ASSERT_TRUE(mpic::isSolved(out.status)) << mpic::toString(out.status);
+        soft += out.status == mpic::Status::SolvedSoft;
+        worst = std::max(worst, out.command.p.x() - future[0]);
+        closest = std::min(closest, future[0] - out.command.p.x());
+        EXPECT_NEAR(out.info.command_excess, std::max(0.0, out.command.p.x() - future[0]), 1e-12);
+        future.erase(future.begin());
+        wall.step(Ts, v_max, a_max);
+        future.push_back(wall.w);
+      }
+      EXPECT_LE(worst, kTol) << mpic::toString(backend) << " seed " << seed;
+      EXPECT_LT(closest, 1e-6) << "the push must hold the arm at the wall";
+      EXPECT_EQ(soft, 0);
+    }
+  }
+}
+
+// The same wall without a preview (one column: its level now, for every step): it gains on the command by about
+// its own speed times the period each time it starts inward; that is reported (solved_soft), the command
+// stays within the acceleration and speed limits, and the excess is the least the limits allow.
+TEST(MovingBounds, AWallWithoutAPreviewIsFollowedWithinTheLimitsAndSaysSo) {
+  mpic::MpicParameters p;
+  p.constraints.position_upper.x() = 0.05;
+  mpic::Mpic mpc(p);
+  const double offset = mpic::NormPolytope(p.constraints.norm_facets).offset;
+  const double Ts = mpc.period(), v_max = p.constraints.speed_limit, a_max = p.constraints.acceleration_limit;
+  mpc.reset(V3::Zero());
+  auto in = mpc.makeInput();
+  auto out = mpc.makeOutput();
+  in.limits.assign(p.constraints, 1);
+  in.holdReference(V3(0.1, 0, 0), V3::Zero(), V3::Zero());
+  in.f_ext = V3(30.0, 0.0, 0.0);
+  Wall wall(0.02, 7);
+  double worst = 0.0;
+  int soft = 0;
+  V3 v_prev = V3::Zero();
+  for (int cycle = 0; cycle < 3000; ++cycle) {
+    wall.step(Ts, offset * v_max, offset * a_max);
+    in.limits.position_upper(0, 0) = wall.w;
+    mpc.update(in, out);
+    ASSERT_TRUE(mpic::isSolved(out.status));
+    const double excess = out.command.p.x() - wall.w;
+    if (excess > kTol) {
+      ++soft;
+      EXPECT_EQ(out.status, mpic::Status::SolvedSoft);
+    }
+    worst = std::max(worst, excess);
+    EXPECT_LE(out.command.a.norm(), a_max * (1 + 1e-9));
+    EXPECT_LE(out.command.v.norm(), v_max * (1 + 1e-9));
+    EXPECT_LE((out.command.v - v_prev).norm(), a_max * Ts * (1 + 1e-9));
+    v_prev = out.command.v;
+  }
+  EXPECT_GT(soft, 0);
+  EXPECT_LE(worst, 2.0 * v_max * Ts) << "more than the wall gains in a period or two";
+}
+
+// A bound that jumps inward by 5 mm (faster than any arm follows): solved_soft while outside, braking and
+// returning within the acceleration limit, inside again in about the time the limits give.
+TEST(MovingBounds, ABoundThatJumpsInwardIsMetWithinTheAccelerationLimit) {
+  for (auto backend : kBackends) {
+    mpic::MpicParameters p;
+    p.solver.backend = backend;
+    p.constraints.position_upper.x() = 0.01;
+    mpic::Mpic mpc(p);
+    const double Ts = mpc.period(), a_max = p.constraints.acceleration_limit;
+    mpc.reset(V3(0.01, 0, 0));
+    auto in = mpc.makeInput();
+    auto out = mpc.makeOutput();
+    in.holdReference(V3(0.01, 0, 0), V3::Zero(), V3::Zero());
+    in.limits.assign(p.constraints);
+    in.limits.position_upper(0, 0) = 0.005;
+    int outside = 0;
+    double prev_excess = mpic::kInf;
+    for (int k = 0; k < 500; ++k) {
+      mpc.update(in, out);
+      // ProxQP warm-started across the jump can run out of iterations (its known weakness, issue 9): the
+      // fallback then holds the command where it is for that cycle, which the checks below still cover.
+      if (backend != mpic::QpBackend::ProxQP) ASSERT_TRUE(mpic::isSolved(out.status)) << mpic::toString(out.status);
+      EXPECT_LE(out.command.a.norm(), a_max * (1 + 1e-9));
+      const double e = out.info.command_excess;
+      if (e > kTol) {
+        ++outside;
+        if (backend != mpic::QpBackend::ProxQP) EXPECT_EQ(out.status, mpic::Status::SolvedSoft);
+        EXPECT_LE(e, prev_excess + 1e-12) << "the excess never grows";
+      }
+      prev_excess = e;
+    }
+    EXPECT_LE(out.info.command_excess, kTol);
+    // Accelerating all the way across 5 mm at 10 m/s² takes √(2 d / a) = 32 ms (the command may cross the bound
+    // at speed and brake inside); the impedance's own approach is slower.
+    EXPECT_GE(outside * Ts, std::sqrt(2.0 * 0.005 / a_max) - Ts);
+    EXPECT_LE(outside * Ts, 0.5) << mpic::toString(backend);
+  }
+}
+
+// A half-space whose normal turns while the arm is pushed against it (a wall that rotates about the start):
+// the command stays on the right side in every cycle, and the backends agree.
+TEST(MovingBounds, AHalfSpaceThatTurnsHoldsAndTheBackendsAgree) {
+  std::vector<std::vector<V3>> commands;
+  for (auto backend : kBackends) {
+    mpic::MpicParameters p;
+    p.solver.backend = backend;
+    p.constraints.halfspaces = {{V3(1, 0, 0), 0.01}};
+    mpic::Mpic mpc(p);
+    mpc.reset(V3::Zero());
+    auto in = mpc.makeInput();
+    auto out = mpc.makeOutput();
+    in.limits.assign(p.constraints);
+    in.holdReference(V3::Zero(), V3::Zero(), V3::Zero());
+    std::vector<V3> cmd;
+    double worst = 0.0;
+    for (int k = 0; k < 2000; ++k) {
+      const double th = 0.5 * std::sin(2.0 * k * mpc.period());  // ±29°, slow enough to be followed
+      const V3 n(std::cos(th), std::sin(th), 0.0);
+      in.limits.halfspace_normals.col(0) = 2.0 * n;  // any length: d scales with it
+      in.limits.halfspace_offsets(0, 0) = 2.0 * 0.01;
+      in.f_ext = 30.0 * V3(1.0, 0.3, 0.0).normalized();
+      mpc.update(in, out);
+      ASSERT_TRUE(mpic::isSolved(out.status));
+      worst = std::max(worst, n.dot(out.command.p) - 0.01);
+      EXPECT_NEAR(out.info.command_excess, std::max(0.0, n.dot(out.command.p) - 0.01), 1e-12);
+      cmd.push_back(out.command.p);
+    }
+    // The turning wall sweeps the pushed command with it: a rotation rate the preview does not show, so a
+    // small excess is allowed only where the wall turns into the command.
+    EXPECT_LE(worst, 2e-6) << mpic::toString(backend);
+    commands.push_back(cmd);
+  }
+  for (std::size_t b = 1; b < commands.size(); ++b)
+    for (std::size_t k = 0; k < commands[0].size(); ++k)
+      ASSERT_NEAR((commands[b][k] - commands[0][k]).norm(), 0.0, 1e-7) << "backend " << b << " cycle " << k;
+}
+
+// Values left empty, or given equal to the configured ones, change nothing; a rejected field keeps the last
+// accepted values and says so.
+TEST(MovingBounds, EmptyOrConfiguredValuesChangeNothingAndBadValuesAreRejected) {
+  mpic::MpicParameters p;
+  p.constraints.position_upper = V3(0.01, 0.02, mpic::kInf);
+  p.constraints.halfspaces = {{V3(1, 1, 0), 0.02}};
+  p.constraints.velocity_halfspaces = {{V3(0, 1, 0), 0.05}};
+  mpic::Mpic a(p), b(p);
+  a.reset(V3::Zero());
+  b.reset(V3::Zero());
+  auto ia = a.makeInput(), ib = b.makeInput();
+  auto oa = a.makeOutput(), ob = b.makeOutput();
+  ib.limits.assign(p.constraints, p.Np);
+  for (int k = 0; k < 400; ++k) {
+    ia.f_ext = ib.f_ext = V3(40.0 * std::sin(0.01 * k), 35.0, 0.0);
+    a.update(ia, oa);
+    b.update(ib, ob);
+    ASSERT_EQ(oa.status, ob.status);
+    ASSERT_EQ(oa.command.p, ob.command.p);
+  }
+  // Rejected: a NaN level, a wrong shape, a zero normal. Each keeps the last accepted values.
+  ib.limits.position_upper(0, 3) = std::nan("");
+  EXPECT_EQ(b.update(ib, ob), mpic::Status::InvalidInput);
+  EXPECT_EQ(b.constraintsAt(4).position_upper.x(), 0.01);
+  ib.limits.position_upper.setConstant(0.0);
+  ib.limits.position_upper.conservativeResize(3, 2);
+  EXPECT_EQ(b.update(ib, ob), mpic::Status::InvalidInput);
+  EXPECT_EQ(b.constraintsAt(1).position_upper.x(), 0.01);
+  ib.limits.position_upper.resize(3, 0);
+  ib.limits.halfspace_normals.setZero();
+  EXPECT_EQ(b.update(ib, ob), mpic::Status::InvalidInput);
+  EXPECT_EQ(b.constraintsAt(1).halfspaces[0].n, V3(1, 1, 0));
+  ib.limits.clear();
+  EXPECT_TRUE(mpic::isSolved(b.update(ib, ob)));
+  EXPECT_NE(ob.status, mpic::Status::InvalidInput);
+  // A level set to inf frees that side this cycle; the command then follows the push past the old level.
+  ib.limits.assign(p.constraints);
+  ib.limits.position_upper(0, 0) = mpic::kInf;
+  ib.limits.halfspace_offsets(0, 0) = mpic::kInf;
+  ib.f_ext = V3(40.0, 0.0, 0.0);
+  for (int k = 0; k < 300; ++k) b.update(ib, ob);
+  EXPECT_GT(ob.command.p.x(), 0.02);
+  EXPECT_LE(ob.info.command_excess, kTol);
+}
+
+// After an impedance change (no ramp) the MPIC computes exactly what one configured with the new gains does
+// from the same state: the rebuilt Hessian, residual map and factor are those of a fresh build.
+TEST(ImpedanceChange, ARebuiltProblemEqualsAFreshOne) {
+  for (auto backend : kBackends) {
+    mpic::MpicParameters p;
+    p.solver.backend = backend;
+    p.constraints.position_upper.x() = 0.01;
+    mpic::Mpic a(p);
+    a.reset(V3::Zero());
+    auto in = a.makeInput();
+    auto out = a.makeOutput();
+    in.f_ext = V3(20, 5, 0);
+    for (int k = 0; k < 300; ++k) a.update(in, out);
+    mpic::MpicParameters q = p;
+    q.impedance.K = V3(50, 80, 20);
+    q.impedance.D = V3(40, 60, 10);
+    q.impedance.M = V3(2, 3, 4);
+    q.R = V3(1.0, 2.0, 0.5).asDiagonal();
+    a.setImpedance(q.impedance, q.R);
+    mpic::Mpic b(q);
+    b.reset(a.command().p, a.command().v, a.command().a);
+    auto ob = b.makeOutput();
+    // The first update of b has no previous force sample: feed one first (the reference is held at the reset).
+    for (int k = 0; k < 200; ++k) {
+      in.f_ext = V3(20.0 + 10.0 * std::sin(0.05 * k), 5, 0);
+      a.update(in, out);
+      b.update(in, ob);
+      if (k == 0) {
+        EXPECT_LE((a.hessian() - b.hessian()).cwiseAbs().maxCoeff(), 1e-9 * b.hessian().cwiseAbs().maxCoeff());
+        EXPECT_LE((a.residualMatrix() - b.residualMatrix()).cwiseAbs().maxCoeff(), 1e-12);
+      }
+      ASSERT_EQ(out.status, ob.status) << k;
+      ASSERT_LE((out.command.a - ob.command.a).norm(), 1e-7 * (1.0 + ob.command.a.norm())) << k;
+    }
+  }
+}
+
+// K from 500 to 50 and back in the middle of a 20 N push: p_c and v_c never step (each cycle changes them by no
+// more than the acceleration limit allows), a_c stays within the limit, and a ramp spreads the change of a_c:
+// its largest step per cycle falls by about the ramp's length against a switch without one.
+TEST(ImpedanceChange, StiffnessChangedMidPushIsBumpFree) {
+  auto run = [](double ramp_time, double& worst_da) {
+    mpic::MpicParameters p;
+    p.constraints.position_upper.x() = 0.2;
+    mpic::Mpic mpc(p);
+    const double Ts = mpc.period(), a_max = p.constraints.acceleration_limit, beta = mpc.model().beta();
+    mpc.reset(V3::Zero());
+    auto in = mpc.makeInput();
+    auto out = mpc.makeOutput();
+    mpic::ImpedanceParameters soft = p.impedance, stiff = p.impedance;
+    soft.K = V3(50, 50, 50);
+    worst_da = 0.0;
+    mpic::CartesianCommand prev = mpc.command();
+    for (int k = 0; k < 3000; ++k) {
+      in.f_ext = V3(k < 2500 ? 20.0 * std::min(1.0, k / 250.0) : 0.0, 0, 0);  // a push that builds up over 0.5 s
+      if (k == 1000) mpc.setImpedance(soft, ramp_time);
+      if (k == 1750) mpc.setImpedance(stiff, ramp_time);
+      mpc.update(in, out);
+      EXPECT_TRUE(mpic::isSolved(out.status));
+      const auto& c = out.command;
+      EXPECT_LE(c.a.norm(), a_max * (1 + 1e-9));
+      EXPECT_LE((c.v - prev.v).norm(), Ts * a_max * (1 + 1e-9)) << k;
+      EXPECT_LE((c.p - prev.p - Ts * prev.v).norm(), beta * a_max * (1 + 1e-9)) << k;
+      if (k >= 1000 && k < 2500) worst_da = std::max(worst_da, (c.a - prev.a).norm());
+      prev = c;
+    }
+  };
+  double jump = 0.0, ramped = 0.0;
+  run(0.0, jump);
+  run(0.2, ramped);
+  // The switch without a ramp: a_c jumps by about Δκ (p − p_d) = 90 s⁻² · 0.04 m (capped by the limit).
+  EXPECT_GT(jump, 1.0);
+  EXPECT_LT(ramped, jump / 20.0) << "a 100-cycle ramp should spread the step";
+}
+
+TEST(ImpedanceChange, BadValuesAreRejectedNamingTheField) {
+  mpic::Mpic mpc{mpic::MpicParameters{}};
+  mpic::ImpedanceParameters imp;
+  imp.K.x() = -1.0;
+  try {
+    mpc.setImpedance(imp);
+    FAIL();
+  } catch (const mpic::MpicError& e) {
+    EXPECT_NE(std::string(e.what()).find("impedance.K"), std::string::npos) << e.what();
+  }
+  imp = {};
+  imp.discretization = mpic::Discretization::ForwardEuler;
+  EXPECT_THROW(mpc.setImpedance(imp), mpic::MpicError);
+  EXPECT_THROW(mpc.setImpedance(mpic::ImpedanceParameters{}, -0.1), mpic::MpicError);
+  EXPECT_THROW(mpc.setImpedance(mpic::ImpedanceParameters{}, -Eigen::Matrix3d::Identity()), mpic::MpicError);
+}
