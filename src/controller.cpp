@@ -1,5 +1,7 @@
 #include "mpic/controller.hpp"
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -21,6 +23,56 @@ void SafetyParameters::validate(const std::string& prefix) const {
   validateFields(*this, prefix);
 }
 
+BodyRegionLimits isoBodyRegionLimits(BodyRegion region) {
+  // ISO/TS 15066:2016, Annex A: quasi-static force limits (Table A.2), doubled for transient contact (A.3.3), and the
+  // effective spring constants [N/mm] and masses [kg] of Table A.3.
+  struct Row {
+    double quasi_static, k_n_per_mm, mass;
+  };
+  static constexpr Row kTable[] = {
+      {130, 150, 4.4},  // skull and forehead
+      {65, 75, 4.4},    // face
+      {150, 50, 1.2},   // neck
+      {210, 35, 40},    // back and shoulders
+      {140, 25, 40},    // chest
+      {110, 10, 40},    // abdomen
+      {180, 25, 40},    // pelvis
+      {150, 30, 3},     // upper arms and elbow joints
+      {160, 40, 2},     // lower arms and wrist joints
+      {140, 75, 0.6},   // hands and fingers
+      {220, 50, 75},    // thighs and knees
+      {130, 60, 75},    // lower legs
+  };
+  const Row& r = kTable[static_cast<int>(region)];
+  return {2.0 * r.quasi_static, 1e3 * r.k_n_per_mm, r.mass};
+}
+
+double pflSpeedLimit(const BodyRegionLimits& body, double robot_mass) {
+  const double inv_mu = 1.0 / body.mass + (robot_mass > 0.0 ? 1.0 / robot_mass : kInf);
+  return body.transient_force * std::sqrt(inv_mu / body.stiffness);  // F / √(μ k)
+}
+
+BodyRegionLimits PflParameters::limits() const {
+  BodyRegionLimits b = isoBodyRegionLimits(region);
+  if (transient_force > 0.0) b.transient_force = transient_force;
+  if (stiffness > 0.0) b.stiffness = stiffness;
+  if (body_mass > 0.0) b.mass = body_mass;
+  return b;
+}
+
+double SsmParameters::speedLimit(double separation, double v_h, double a) const {
+  // S >= v_h (T_r + v_r / a) + v_r T_r + v_r² / (2 a) + C + Z: the largest root v_r of
+  // v_r² / (2 a) + v_r (T_r + v_h / a) − (S − C − Z − v_h T_r) = 0.
+  const double room = separation - intrusion - uncertainty - v_h * reaction_time;
+  if (!(room > 0.0)) return 0.0;
+  if (!std::isfinite(a)) {
+    const double b = reaction_time;
+    return b > 0.0 ? room / b : kInf;
+  }
+  const double b = reaction_time + v_h / a;
+  return a * (std::sqrt(b * b + 2.0 * room / a) - b);
+}
+
 void ControllerParameters::validate(const std::string& prefix) const {
   using detail::join;
   validatePeriod(period, join(prefix, "period"));
@@ -37,6 +89,10 @@ void ControllerParameters::validate(const std::string& prefix) const {
 
 ControllerReference::ControllerReference(int Np)
     : p_d(Eigen::Matrix3Xd::Zero(3, Np)), v_d(Eigen::Matrix3Xd::Zero(3, Np)), a_d(Eigen::Matrix3Xd::Zero(3, Np)) {}
+
+namespace {
+constexpr double kFarOffset = 1e3;  // a configured level far from any arm, for rows set every cycle [m, m/s]
+}  // namespace
 
 void ControllerReference::holdReference(const Eigen::Vector3d& p, const Eigen::Vector3d& v, const Eigen::Vector3d& a) {
   p_d.colwise() = p;
@@ -77,6 +133,10 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
     const NormPolytope poly(constraints.norm_facets);
     for (const auto& n : poly.normals) constraints.halfspaces.push_back({n, n.dot(center) + r * poly.offset});
   }
+  // Rows whose values are set every cycle: the PFL speed along its direction, one keep-out per tracked point.
+  if (params.pfl.enabled && params.pfl.direction.norm() > 0.0)
+    constraints.velocity_halfspaces.push_back({params.pfl.direction.normalized(), kFarOffset});
+  for (int j = 0; j < params.ssm.points; ++j) constraints.halfspaces.push_back({Eigen::Vector3d::UnitX(), kFarOffset});
   MpicParameters mpic_params = params.mpic;
   mpic_params.constraints = constraints;
   std::unique_ptr<Mpic> mpic;
@@ -105,6 +165,12 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
   // Nothing above threw: commit.
   params_ = params;
   constraints_ = constraints;
+  current_ = constraints;
+  polytope_offset_ = NormPolytope(constraints.norm_facets).offset;
+  user_halfspaces_ = static_cast<int>(params.mpic.constraints.halfspaces.size());
+  user_velocity_halfspaces_ = static_cast<int>(params.mpic.constraints.velocity_halfspaces.size());
+  humans_.setConstant(3, params.ssm.points, kInf);
+  human_v_.setZero(3, params.ssm.points);
   q_lower_ = q_lo;
   q_upper_ = q_hi;
   qd_max_ = qd_max;
@@ -117,12 +183,158 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
   ic_ = std::move(ic);
   model_ = std::move(robot);
   mpic_in_ = MpicInput(params_.mpic.Np);
+  mpic_in_.limits.assign(constraints_, params_.mpic.Np);
   mpic_out_ = MpicOutput(params_.mpic.Np);
   reset_ = false;
 }
 
+void Controller::setImpedance(const ImpedanceParameters& impedance, const Eigen::Matrix3d& R, double ramp_time) {
+  if (!configured()) fail("controller", "not configured", "call configure(model, parameters) first");
+  if (mpic_) mpic_->setImpedance(impedance, R, ramp_time);
+  if (ic_) ic_->setImpedance(impedance);
+}
+
+unsigned Controller::prepareLimits(const ControllerReference& ref, const Matrix6d& J, ControllerOutput& out) {
+  unsigned flags = 0;
+  const int Np = params_.mpic.Np;
+  const ConstraintParameters& user = params_.mpic.constraints;
+  ConstraintValues& v = mpic_in_.limits;
+  // The user's rows: empty fields take the configured values, rejected ones keep the last.
+  const auto levels = [&](const Eigen::Matrix3Xd& in, const Eigen::Vector3d& conf, Eigen::Matrix3Xd& to) {
+    const int shape = detail::constraintFieldShape(in, 3, Np);
+    if (shape < 0) flags |= kInputLimits;
+    if (shape == 0) to.colwise() = conf;
+    if (shape == 1)
+      for (int k = 0; k < Np; ++k) to.col(k) = in.col(std::min<Eigen::Index>(k, in.cols() - 1));
+  };
+  levels(ref.limits.position_lower, user.position_lower, v.position_lower);
+  levels(ref.limits.position_upper, user.position_upper, v.position_upper);
+  levels(ref.limits.velocity_lower, user.velocity_lower, v.velocity_lower);
+  levels(ref.limits.velocity_upper, user.velocity_upper, v.velocity_upper);
+  const auto half = [&](const Eigen::Matrix3Xd& n_in, const Eigen::MatrixXd& d_in, const std::vector<HalfSpace>& conf,
+                        Eigen::Matrix3Xd& n_to, Eigen::MatrixXd& d_to) {
+    const int count = static_cast<int>(conf.size());
+    const int sn = detail::normalsShape(n_in, count), so = detail::constraintFieldShape(d_in, count, Np);
+    if (sn < 0 || so < 0) flags |= kInputLimits;
+    for (int h = 0; h < count; ++h) {
+      if (sn >= 0) n_to.col(h) = sn == 0 ? conf[h].n : Eigen::Vector3d(n_in.col(h));
+      for (int k = 0; k < Np && so >= 0; ++k)
+        d_to(h, k) = so == 0 ? conf[h].d : d_in(h, std::min<Eigen::Index>(k, d_in.cols() - 1));
+    }
+  };
+  half(ref.limits.halfspace_normals, ref.limits.halfspace_offsets, user.halfspaces, v.halfspace_normals,
+       v.halfspace_offsets);
+  half(ref.limits.velocity_halfspace_normals, ref.limits.velocity_halfspace_offsets, user.velocity_halfspaces,
+       v.velocity_halfspace_normals, v.velocity_halfspace_offsets);
+
+  // The speed limit of every source: configured, the caller's, PFL in every direction, SSM.
+  const double configured = constraints_.speed_limit;
+  double limit = configured;
+  if (std::isnan(ref.speed_limit))
+    flags |= kInputLimits;
+  else
+    limit = std::min(limit, std::max(ref.speed_limit, 0.0));
+  const Eigen::Vector3d v_tcp = J.topRows<3>() * last_qd_;
+  const SafetyParameters& sp = params_.safety;
+  // The command's speed along u may fall to `target` no faster than braking along −v_c at the acceleration limit
+  // lowers it (as the MPIC does for its speed rows), so the rows stay feasible.
+  const Eigen::Vector3d& v_c = last_command_.v;
+  const double a_brake = constraints_.acceleration_limit * polytope_offset_;
+  const auto reachable = [&](int k, double along, double target) {
+    const double vn = v_c.norm();
+    const double lambda = vn > 0.0 && std::isfinite(a_brake) ? std::max(0.0, 1.0 - k * period() * a_brake / vn) : 0.0;
+    return std::max(target, lambda * along);
+  };
+
+  out.pfl_speed_limit = kInf;
+  out.effective_mass = 0.0;
+  const PflParameters& pfl = params_.pfl;
+  if (pfl.enabled) {
+    // m_R(u) = 1 / (uᵀ J_v M⁻¹ J_vᵀ u): the arm's mass felt at the TCP along u.
+    const Eigen::LLT<Matrix6d> llt(model_->massMatrix(last_q_));
+    const Eigen::Matrix<double, 6, 3> X = llt.solve(J.topRows<3>().transpose());
+    const Eigen::Matrix3d Lambda_inv = J.topRows<3>() * X;
+    const bool every = !(pfl.direction.norm() > 0.0);
+    const Eigen::Vector3d u = every ? Eigen::Vector3d::UnitX() : Eigen::Vector3d(pfl.direction.normalized());
+    const double inv = every ? Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(Lambda_inv).eigenvalues().minCoeff()
+                             : u.dot(Lambda_inv * u);
+    const double m_R = inv > 0.0 && std::isfinite(inv) ? 1.0 / inv : kInf;
+    const double v_pfl = pflSpeedLimit(pfl.limits(), m_R);
+    out.pfl_speed_limit = v_pfl;
+    out.effective_mass = m_R;
+    if (every) {
+      limit = std::min(limit, v_pfl);
+    } else {
+      // The speed along u, with the arm's own speed along u fed back as for the speed limit.
+      const double over = u.dot(v_tcp) - sp.speed_feedback_threshold * v_pfl;
+      const double lowered = v_pfl - sp.speed_feedback * over;
+      const double target = over > 0.0 && lowered >= 0.0 ? lowered : v_pfl;
+      const int row = user_velocity_halfspaces_;
+      for (int k = 0; k < Np; ++k) v.velocity_halfspace_offsets(row, k) = reachable(k + 1, u.dot(v_c), target);
+    }
+  }
+
+  out.ssm_speed_limit = kInf;
+  out.separation = kInf;
+  const SsmParameters& ssm = params_.ssm;
+  if (ssm.points > 0) {
+    const auto sane = [](const Eigen::Matrix3Xd& m) {
+      return !m.hasNaN() && (m.array().abs() <= detail::kInputSanityLimit || m.array().isInf()).all();
+    };
+    if (ref.human_points.cols() == ssm.points && sane(ref.human_points))
+      humans_ = ref.human_points;
+    else
+      flags |= kInputHumans;
+    const bool moving = ref.human_velocities.cols() == ssm.points;
+    if (moving && ref.human_velocities.allFinite() &&
+        ref.human_velocities.cwiseAbs().maxCoeff() <= detail::kInputSanityLimit)
+      human_v_ = ref.human_velocities;
+    else if (ref.human_velocities.cols() != 0)
+      flags |= kInputHumans;
+    const double a = ssm.stop_deceleration > 0.0 ? ssm.stop_deceleration : constraints_.acceleration_limit;
+    const int base = static_cast<int>(constraints_.halfspaces.size()) - ssm.points;
+    double v_ssm = kInf;
+    for (int j = 0; j < ssm.points; ++j) {
+      const Eigen::Vector3d h = humans_.col(j);
+      if (!h.allFinite()) {  // nobody there: the keep-out is free
+        v.halfspace_offsets.row(base + j).setConstant(kInf);
+        continue;
+      }
+      const Eigen::Vector3d d = p_meas_ - h;
+      const double S = d.norm();
+      out.separation = std::min(out.separation, S);
+      const double v_h = moving ? std::max(0.0, human_v_.col(j).dot(d) / std::max(S, 1e-9)) : ssm.human_speed;
+      v_ssm = std::min(v_ssm, ssm.speedLimit(S, v_h, a));
+      // Keep-out: a plane tangent to the sphere around h, n·p_c >= n·h + r with n toward the command. Any unit n
+      // keeps the sphere out, so the normal is renewed only once it is 5° off (each renewal refactors the QP).
+      const Eigen::Vector3d e = last_command_.p - h;
+      Eigen::Vector3d n = -Eigen::Vector3d(v.halfspace_normals.col(base + j));
+      if (e.norm() > 1e-9 && n.dot(e) < std::cos(5.0 * M_PI / 180.0) * e.norm()) n = e.normalized();
+      v.halfspace_normals.col(base + j) = -n;
+      v.halfspace_offsets.row(base + j).setConstant(-(n.dot(h) + ssm.keep_out));
+    }
+    out.ssm_speed_limit = v_ssm;
+    limit = std::min(limit, v_ssm);
+  }
+
+  // Speed feedback on the limit of every source: the arm overshoots the commanded speed while it catches up a
+  // tracking lag, so the command's limit is lowered in proportion to the measured TCP speed above a threshold under
+  // it, and the arm, not only the command, keeps it (in steady state at v = v_max (1 + g θ) / (1 + g), 97.6 % with
+  // the defaults). Only where slowing the command slows the arm: an arm so far over that the limit would drop
+  // below zero is being pushed, not catching up (pullLead keeps the command at it), and keeps the limit.
+  out.speed_limit = limit;
+  const double over = v_tcp.norm() - sp.speed_feedback_threshold * limit;
+  const double lowered = limit - sp.speed_feedback * over;
+  const double applied = over > 0.0 && lowered >= 0.0 ? lowered : limit;
+  mpic_in_.speed_limit = applied < configured ? applied : kInf;
+  v.applyTo(constraints_, Np, &current_, 1);
+  current_.speed_limit = std::min(configured, limit);
+  return flags;
+}
+
 ControllerReference Controller::makeReference() const {
   ControllerReference ref(params_.mpic.Np);
+  ref.human_points.setConstant(3, params_.ssm.points, kInf);
   ref.holdReference(p_reset_, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
   ref.R_d = R_reset_;
   return ref;
@@ -221,7 +433,7 @@ void clampNorm(Eigen::Vector3d& v, double limit) {
 }  // namespace
 
 void Controller::clampToBounds(CartesianCommand& c) const {
-  const ConstraintParameters& b = constraints_;
+  const ConstraintParameters& b = current_;
   for (int i = 0; i < 3; ++i) {
     if (c.p[i] > b.position_upper[i]) {
       c.p[i] = b.position_upper[i];
@@ -324,13 +536,13 @@ unsigned Controller::validateWrench(const Vector6d& wrench) {
 
 double Controller::reachableFraction(const Eigen::Vector3d& from, const Eigen::Vector3d& to) const {
   // A convex set: bisection along the segment.
-  const double e0 = std::max(constraints_.positionExcess(from), 0.0) + 1e-12;
-  if (constraints_.positionExcess(to) <= e0) return 1.0;
+  const double e0 = std::max(current_.positionExcess(from), 0.0) + 1e-12;
+  if (current_.positionExcess(to) <= e0) return 1.0;
   const Eigen::Vector3d d = to - from;
   double lo = 0.0, hi = 1.0;
   for (int it = 0; it < 40; ++it) {
     const double mid = 0.5 * (lo + hi);
-    (constraints_.positionExcess(from + mid * d) <= e0 ? lo : hi) = mid;
+    (current_.positionExcess(from + mid * d) <= e0 ? lo : hi) = mid;
   }
   return lo;
 }
@@ -535,19 +747,10 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
   bool limited = false;
   const bool stopping = faulted();  // latched before this cycle's stages ran
   if (!stopping) {
+    flags |= prepareLimits(ref, J, out);
     // Cartesian stage.
     if (mpic_) {
       mpic_in_.f_ext = out.f_ext;
-      // The arm overshoots the commanded speed while it catches up a tracking lag: the command's speed limit is
-      // lowered in proportion to the measured TCP speed above a threshold under the limit, so the arm, not only
-      // the command, keeps it (in steady state at v = v_max (1 + g θ) / (1 + g), 97.6 % with the defaults).
-      const double v_max = constraints_.speed_limit;
-      const SafetyParameters& sp = params_.safety;
-      // Only where slowing the command slows the arm: an arm so far over that the limit would drop below zero is
-      // being pushed, not catching up (pullLead keeps the command at it), and keeps the configured limit.
-      const double over = (J.topRows<3>() * last_qd_).norm() - sp.speed_feedback_threshold * v_max;
-      const double lowered = v_max - sp.speed_feedback * over;
-      mpic_in_.speed_limit = over > 0.0 && lowered >= 0.0 ? lowered : kInf;
       out.mpic_status = mpic_->update(mpic_in_, mpic_out_);
       out.cartesian = mpic_out_.command;
       out.mpic_info = mpic_out_.info;

@@ -77,55 +77,48 @@ Mpic::Mpic(const MpicParameters& params, double period)
   brake_in_ = MpicInput(params_.Np);
 }
 
-namespace {
-// Shape of a per-cycle field: 0 empty (configured values), 1 usable, -1 rejected. Levels may be ±inf.
-template <typename M>
-int fieldShape(const M& m, int rows, int Np) {
+namespace detail {
+int constraintFieldShape(const Eigen::Ref<const Eigen::MatrixXd>& m, int rows, int Np) {
   if (m.cols() == 0) return 0;
   if (m.rows() != rows || (m.cols() != 1 && m.cols() != Np)) return -1;
   for (Eigen::Index j = 0; j < m.cols(); ++j)
     for (Eigen::Index i = 0; i < m.rows(); ++i) {
       const double x = m(i, j);
-      if (std::isnan(x) || (std::isfinite(x) && std::abs(x) > detail::kInputSanityLimit)) return -1;
+      if (std::isnan(x) || (std::isfinite(x) && std::abs(x) > kInputSanityLimit)) return -1;
     }
   return 1;
 }
 
-// Normals: every entry finite and sane, none zero.
-int normalsShape(const Eigen::Matrix3Xd& n, int count) {
+int normalsShape(const Eigen::Ref<const Eigen::MatrixXd>& n, int count) {
   if (n.cols() == 0) return 0;
-  if (n.cols() != count || !n.allFinite() || n.cwiseAbs().maxCoeff() > detail::kInputSanityLimit) return -1;
+  if (n.rows() != 3 || n.cols() != count || !n.allFinite() || n.cwiseAbs().maxCoeff() > kInputSanityLimit) return -1;
   for (int h = 0; h < count; ++h)
     if (!(n.col(h).norm() > 1e-12)) return -1;
   return 1;
 }
-}  // namespace
+}  // namespace detail
 
-bool Mpic::applyValues(const ConstraintValues& in) {
-  const ConstraintParameters& cs = params_.constraints;
-  const int Np = params_.Np;
+bool ConstraintValues::applyTo(const ConstraintParameters& cs, int Np, ConstraintParameters* steps, int count) const {
   bool valid = true;
   const auto axis = [&](const Eigen::Matrix3Xd& m, Eigen::Vector3d ConstraintParameters::*field) {
-    const int shape = fieldShape(m, 3, Np);
+    const int shape = detail::constraintFieldShape(m, 3, Np);
     if (shape < 0) valid = false;
-    if (shape == 0)
-      for (auto& s : steps_) s.*field = cs.*field;
-    if (shape == 1)
-      for (int k = 0; k < Np; ++k) steps_[k].*field = m.col(std::min<Eigen::Index>(k, m.cols() - 1));
+    for (int k = 0; k < count && shape >= 0; ++k)
+      steps[k].*field = shape == 0 ? cs.*field : Eigen::Vector3d(m.col(std::min<Eigen::Index>(k, m.cols() - 1)));
   };
-  axis(in.position_lower, &ConstraintParameters::position_lower);
-  axis(in.position_upper, &ConstraintParameters::position_upper);
-  axis(in.velocity_lower, &ConstraintParameters::velocity_lower);
-  axis(in.velocity_upper, &ConstraintParameters::velocity_upper);
+  axis(position_lower, &ConstraintParameters::position_lower);
+  axis(position_upper, &ConstraintParameters::position_upper);
+  axis(velocity_lower, &ConstraintParameters::velocity_lower);
+  axis(velocity_upper, &ConstraintParameters::velocity_upper);
   const auto half = [&](const Eigen::Matrix3Xd& normals, const Eigen::MatrixXd& offsets,
                         std::vector<HalfSpace> ConstraintParameters::*field) {
     const std::vector<HalfSpace>& conf = cs.*field;
-    const int count = static_cast<int>(conf.size());
-    const int sn = normalsShape(normals, count), so = fieldShape(offsets, count, Np);
+    const int n = static_cast<int>(conf.size());
+    const int sn = detail::normalsShape(normals, n), so = detail::constraintFieldShape(offsets, n, Np);
     if (sn < 0 || so < 0) valid = false;
-    for (int k = 0; k < Np; ++k) {
-      std::vector<HalfSpace>& hs = steps_[k].*field;
-      for (int h = 0; h < count; ++h) {
+    for (int k = 0; k < count; ++k) {
+      std::vector<HalfSpace>& hs = steps[k].*field;
+      for (int h = 0; h < n; ++h) {
         if (sn == 0) hs[h].n = conf[h].n;
         if (sn == 1) hs[h].n = normals.col(h);
         if (so == 0) hs[h].d = conf[h].d;
@@ -133,9 +126,13 @@ bool Mpic::applyValues(const ConstraintValues& in) {
       }
     }
   };
-  half(in.halfspace_normals, in.halfspace_offsets, &ConstraintParameters::halfspaces);
-  half(in.velocity_halfspace_normals, in.velocity_halfspace_offsets, &ConstraintParameters::velocity_halfspaces);
+  half(halfspace_normals, halfspace_offsets, &ConstraintParameters::halfspaces);
+  half(velocity_halfspace_normals, velocity_halfspace_offsets, &ConstraintParameters::velocity_halfspaces);
+  return valid;
+}
 
+bool Mpic::applyValues(const ConstraintValues& in) {
+  const bool valid = in.applyTo(params_.constraints, params_.Np, steps_.data(), params_.Np);
   // The rows take their levels from their step; a half-space whose normal moved rewrites its rows of A.
   bool matrix_changed = false;
   for (int r = 0; r < m_; ++r) {
@@ -414,7 +411,10 @@ Status Mpic::brake(MpicOutput& out) {
     in.a_d.col(k) = model_.brakingInput(x.v, brake_accel_);
     model_.integrate(x.p, x.v, in.a_d.col(k));
   }
-  return update(in, out);
+  braking_ = true;  // the stop keeps the constraint values of the last update
+  const Status status = update(in, out);
+  braking_ = false;
+  return status;
 }
 
 void Mpic::setImpedance(const ImpedanceParameters& impedance, const Eigen::Matrix3d& R, double ramp_time) {
@@ -582,7 +582,7 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
     valid = false;
   }
   if (ramp_done_ < ramp_cycles_) stepImpedanceRamp();
-  if (m_ > 0) valid = applyValues(in.limits) && valid;
+  if (m_ > 0 && !braking_) valid = applyValues(in.limits) && valid;
   fillLinearTerms(in.speed_limit);
 
   Status status = Status::SolvedUnconstrained;

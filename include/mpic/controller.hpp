@@ -107,6 +107,84 @@ struct SafetyParameters {
   void validate(const std::string& prefix = "") const;
 };
 
+/// Body regions of ISO/TS 15066:2016, Annex A (Tables A.2 and A.3), in the table's order.
+#define MPIC_BODY_REGION(E)                                    \
+  E(SkullForehead, "skull_forehead", "skull and forehead")     \
+  E(Face, "face", "face")                                      \
+  E(Neck, "neck", "neck")                                      \
+  E(BackShoulders, "back_shoulders", "back and shoulders")     \
+  E(Chest, "chest", "chest")                                   \
+  E(Abdomen, "abdomen", "abdomen")                             \
+  E(Pelvis, "pelvis", "pelvis")                                \
+  E(UpperArm, "upper_arm", "upper arms and elbow joints")      \
+  E(LowerArm, "lower_arm", "lower arms and wrist joints")      \
+  E(Hand, "hand", "hands and fingers")                         \
+  E(ThighKnee, "thigh_knee", "thighs and knees")               \
+  E(LowerLeg, "lower_leg", "lower legs")
+MPIC_ENUM(BodyRegion, MPIC_BODY_REGION)
+
+/// One row of ISO/TS 15066:2016 Annex A: the permissible transient contact force (twice the quasi-static limit of
+/// Table A.2), the effective spring constant and the effective mass of the body region (Table A.3).
+struct BodyRegionLimits {
+  double transient_force;  //!< F_T [N]
+  double stiffness;        //!< k [N/m]
+  double mass;             //!< m_H [kg]
+};
+/// The Annex's values for `region`.
+BodyRegionLimits isoBodyRegionLimits(BodyRegion region);
+/// v_max = F_T / √(μ k), μ = (1/m_H + 1/m_R)⁻¹ (ISO/TS 15066:2016, Annex A, Eq. A.6) [m/s].
+double pflSpeedLimit(const BodyRegionLimits& body, double robot_mass);
+
+/// Power and force limiting (ISO/TS 15066:2016, 5.5.5 and Annex A): the command's speed toward the body region is
+/// limited to the relative speed at which a transient contact stays within the region's force limit, with the
+/// arm's effective mass at the TCP along that direction, m_R(u) = 1 / (uᵀ J_v M(q)⁻¹ J_vᵀ u), from the model every
+/// cycle (the payload the model carries included; the person taken at rest). direction = 0: every direction, the
+/// worst one (the largest m_R: the smallest eigenvalue of J_v M⁻¹ J_vᵀ) as a limit on ‖v_c‖; else a velocity
+/// half-space u·v_c <= v_max along the unit direction u. The table's values may be overridden one by one.
+struct PflParameters {
+#define MPIC_PFL_FIELDS(F)                                                                                           \
+  F(bool, enabled, false, Range{}, "", "limit the command's speed toward the body region")                          \
+  F(BodyRegion, region, BodyRegion::Hand, Range{}, "", "the body region contact is possible with (ISO/TS 15066)")    \
+  F(double, transient_force, 0.0, Range::atLeast(0), "N", "F_T; 0: the region's (2 × Table A.2)")                    \
+  F(double, stiffness, 0.0, Range::atLeast(0), "N/m", "k; 0: the region's (Table A.3)")                              \
+  F(double, body_mass, 0.0, Range::atLeast(0), "kg", "m_H; 0: the region's (Table A.3)")                             \
+  F(Eigen::Vector3d, direction, Eigen::Vector3d::Zero(), Range::finite(), "",                                        \
+    "approach direction toward the region, base frame (any length); 0: every direction")
+  MPIC_FIELDS(PflParameters, MPIC_PFL_FIELDS)
+  static constexpr const char* kDoc = "ISO/TS 15066 power and force limiting: the speed toward a body region.";
+  void validate(const std::string& prefix = "") const {
+    validateFields(*this, prefix);
+  }
+  /// The region's limits with the overrides applied.
+  BodyRegionLimits limits() const;
+};
+
+/// Speed and separation monitoring (ISO/TS 15066:2016, 5.5.4) against tracked points of people
+/// (ControllerReference::human_points): the protective separation distance
+/// S_p = v_h (T_r + T_s) + v_r T_r + S_s + C + Z (Eq. 1 of 5.5.4, with S_s = v_r² / (2 a) and T_s = v_r / a for a
+/// stop at deceleration a) becomes the largest TCP speed v_r at which the measured separation S still satisfies
+/// S >= S_p, and a keep-out half-space tangent to a sphere around each point holds the command outside it.
+struct SsmParameters {
+#define MPIC_SSM_FIELDS(F)                                                                                            \
+  F(int, points, 0, Range::closed(0, 32), "", "tracked points (columns of human_points); 0: off")                    \
+  F(double, human_speed, 1.6, Range::atLeast(0), "m/s",                                                               \
+    "v_h where no velocity is given (ISO 13855 walking speed)")                                                       \
+  F(double, reaction_time, 0.1, Range::atLeast(0), "s", "T_r: sensing, processing and reaction of the system")        \
+  F(double, stop_deceleration, 0.0, Range::atLeast(0), "m/s²",                                                        \
+    "a: the arm's deceleration in a stop; 0: mpic.constraints.acceleration_limit")                                    \
+  F(double, intrusion, 0.0, Range::atLeast(0), "m", "C: how far a body part may reach past the tracked point")        \
+  F(double, uncertainty, 0.02, Range::atLeast(0), "m", "Z_d + Z_r: position uncertainty of the person and the arm")   \
+  F(double, keep_out, 0.1, Range::atLeast(0), "m", "the command stays this far from each point")
+  MPIC_FIELDS(SsmParameters, MPIC_SSM_FIELDS)
+  static constexpr const char* kDoc = "ISO/TS 15066 speed and separation monitoring against tracked points.";
+  void validate(const std::string& prefix = "") const {
+    validateFields(*this, prefix);
+  }
+  /// The largest robot speed v_r with S_p(v_r) <= separation, for a person approaching at human_speed [m/s];
+  /// `deceleration` is a (> 0).
+  double speedLimit(double separation, double human_speed, double deceleration) const;
+};
+
 struct ControllerParameters {
 #define MPIC_CONTROLLER_FIELDS(F)                                                                               \
   F(double, period, kDefaultPeriod, Range::openClosed(0, 1), "s", "the control period: every stage runs on it") \
@@ -118,6 +196,8 @@ struct ControllerParameters {
   F(ComputedTorqueParameters, computed_torque, {}, Range{}, "", "Eq. 2-3")                                      \
   F(WrenchParameters, wrench, {}, Range{}, "", "sensor input path")                                             \
   F(SafetyParameters, safety, {}, Range{}, "", "limits below the command, sensor model, faults")                \
+  F(PflParameters, pfl, {}, Range{}, "", "ISO/TS 15066 power and force limiting")                               \
+  F(SsmParameters, ssm, {}, Range{}, "", "ISO/TS 15066 speed and separation monitoring")                        \
   F(Eigen::VectorXd, torque_limit, {}, Range::above(0), "N m", "per joint; empty: the URDF's effort limits")    \
   F(double, torque_limit_scale, 1.0, Range::openClosed(0, 1), "", "applied to the torque limits")
   MPIC_FIELDS(ControllerParameters, MPIC_CONTROLLER_FIELDS)
@@ -133,6 +213,14 @@ struct ControllerReference {
   Eigen::Matrix3Xd a_d;                               //!< (3, Np) [m/s²]
   Eigen::Matrix3d R_d = Eigen::Matrix3d::Identity();  //!< tool orientation, base frame
   Eigen::Vector3d w_d = Eigen::Vector3d::Zero();      //!< angular velocity [rad/s]
+  /// This cycle's values of mpic.constraints (empty fields: the configured ones; see ConstraintValues).
+  ConstraintValues limits;
+  /// This cycle's speed limit if below mpic.constraints.speed_limit (e.g. from a safety controller) [m/s].
+  double speed_limit = kInf;
+  /// Tracked points of people, base frame (3, ssm.points) [m]; a column of ±inf: nobody at that slot.
+  Eigen::Matrix3Xd human_points;
+  /// Their velocities (3, ssm.points) [m/s]; empty: ssm.human_speed toward the arm.
+  Eigen::Matrix3Xd human_velocities;
   explicit ControllerReference(int Np = kDefaultHorizon);
   void holdReference(const Eigen::Vector3d& p, const Eigen::Vector3d& v, const Eigen::Vector3d& a);
 };
@@ -146,6 +234,8 @@ enum InputFlag : unsigned {
   kInputReference = 16u,
   kInputOrientation = 32u,
   kInputFrozen = 64u,  //!< joint readings bitwise identical to the previous ones while q̇ says the arm moves
+  kInputLimits = 128u,  //!< a field of reference.limits or reference.speed_limit (previous values kept)
+  kInputHumans = 256u,  //!< human_points or human_velocities (previous values kept)
 };
 
 /// Why the controller latched a fault (ControllerOutput::fault_reason).
@@ -186,7 +276,12 @@ struct ControllerOutput {
   JointCommand joint;                                      //!< q_c, q̇_c, R_c, diagnostics of the joint map
   JointTrackerOutput tracker;                              //!< TD, ESO, unsaturated torque
   Eigen::Vector3d tcp_position = Eigen::Vector3d::Zero();  //!< measured TCP, FK(q) [m]
-  double update_time_us = 0.0;                             //!< wall time of the whole update [µs]
+  double speed_limit = kInf;        //!< the speed limit the command had this cycle (all sources, before feedback)
+  double pfl_speed_limit = kInf;    //!< v_max of power and force limiting (inf: off) [m/s]
+  double effective_mass = 0.0;      //!< m_R of the arm along the PFL direction (or the worst one) [kg]
+  double separation = kInf;         //!< smallest TCP distance to a tracked point [m]
+  double ssm_speed_limit = kInf;    //!< the speed limit of speed and separation monitoring (inf: off) [m/s]
+  double update_time_us = 0.0;      //!< wall time of the whole update [µs]
 };
 
 /// Lifecycle: configure(model, parameters) → reset(measured state) → update(...) every parameters.period.
@@ -212,13 +307,22 @@ class Controller {
   ControllerStatus update(double t, const Vector6d& q, const Vector6d& qd, const Vector6d& wrench,
                           const ControllerReference& reference, ControllerOutput& out);
 
+  /// New impedance gains (and residual weight R), reached over `ramp_time` [s] without a jump in the command
+  /// (Mpic::setImpedance; the plain impedance laws take them at once). Throws MpicError for a bad value.
+  void setImpedance(const ImpedanceParameters& impedance, const Eigen::Matrix3d& R, double ramp_time = 0.0);
+  void setImpedance(const ImpedanceParameters& impedance, double ramp_time = 0.0) {
+    setImpedance(impedance, params_.mpic.R, ramp_time);
+  }
   /// A reference of the right size that holds the pose at the last reset (before a reset: zero, identity), so
   /// that a forgotten field never asks the arm to move somewhere else.
   ControllerReference makeReference() const;
   ControllerOutput makeOutput() const { return ControllerOutput{}; }
   const ControllerParameters& parameters() const { return params_; }
-  /// The constraints the MPIC enforces: mpic.constraints plus the reach sphere of the model.
+  /// The constraints the MPIC enforces: mpic.constraints, then the reach sphere of the model, the PFL half-space
+  /// and the SSM keep-out half-spaces, as configured.
   const ConstraintParameters& constraints() const { return constraints_; }
+  /// Their values in the last update (step 1).
+  const ConstraintParameters& currentConstraints() const { return current_; }
   /// Excess of the start over the bounds at the last reset (0: inside) [m or m/s].
   double resetExcess() const { return reset_excess_; }
   bool faulted() const { return fault_ != FaultReason::None; }
@@ -230,6 +334,8 @@ class Controller {
 
  private:
   void processWrench(const Vector6d& raw, ControllerOutput& out);
+  /// This cycle's constraint values for the MPIC: the user's, the PFL and SSM rows; the speed limit of all sources.
+  unsigned prepareLimits(const ControllerReference& ref, const Matrix6d& J, ControllerOutput& out);
   void clampToBounds(CartesianCommand& c) const;
   void resetCommon(double t, const Vector6d& q, const Vector6d& qd);
   unsigned validateJoints(const Vector6d& q, const Vector6d& qd);
@@ -273,7 +379,10 @@ class Controller {
   Eigen::Vector3d hold_offset_ = Eigen::Vector3d::Zero();  // how far the active hold has given way to the force
   Eigen::Vector3d hold_rate_ = Eigen::Vector3d::Zero();    // and how fast it does
   Vector6d q_lower_, q_upper_, qd_max_;                    // URDF limits
-  ConstraintParameters constraints_;
+  ConstraintParameters constraints_, current_;
+  int user_halfspaces_ = 0, user_velocity_halfspaces_ = 0;  // the user's rows come first
+  double polytope_offset_ = 1.0;                            // of the norm-limit polytopes
+  Eigen::Matrix3Xd humans_, human_v_;                      // the last accepted human points and velocities
   CartesianCommand last_command_;  // the command sent last cycle (the controlled stop starts from it)
   int stale_q_ = 0, stale_qd_ = 0, stale_w_ = 0, fault_cycles_ = 10;
   int live_cycles_ = 0;        // cycles in a row with q and q̇ accepted

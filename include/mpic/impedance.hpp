@@ -69,6 +69,8 @@ class ImpedanceController {
     state_.p = p_c;
     state_.v = v_c;
   }
+  /// New gains from the next update on (the state carries over: p_c and v_c do not jump). Validates.
+  void setImpedance(const ImpedanceParameters& params) { model_ = ImpedanceModel(params, model_.period()); }
   /// One cycle of the controlled stop at `max_deceleration` [m/s²], as Mpic::brake.
   void brake(double max_deceleration, CartesianCommand& out) {
     model_.brake(state_, max_deceleration);

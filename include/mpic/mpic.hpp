@@ -36,7 +36,19 @@ struct ConstraintValues {
   void assign(const ConstraintParameters& constraints, int columns = 1);
   /// Empties every field: the configured values apply.
   void clear();
+  /// Writes the values of steps 1…count (count <= Np) into steps[0…count−1], starting from `configured` for the
+  /// fields left empty; a rejected field leaves its entries of `steps` as they were and the result is false.
+  /// `steps` must have the configured number of half-spaces. No allocation.
+  bool applyTo(const ConstraintParameters& configured, int Np, ConstraintParameters* steps, int count) const;
 };
+
+namespace detail {
+/// Shape of a per-cycle constraint field: 0 empty, 1 usable ((rows, 1 or Np), no NaN, finite entries sane; ±inf
+/// allowed), −1 rejected.
+int constraintFieldShape(const Eigen::Ref<const Eigen::MatrixXd>& m, int rows, int Np);
+/// Shape of half-space normals: 0 empty, 1 usable ((3, count), finite, sane, none zero), −1 rejected.
+int normalsShape(const Eigen::Ref<const Eigen::MatrixXd>& n, int count);
+}  // namespace detail
 
 /// One cycle's input. Column k of the reference is the reference at prediction step k (k = 0 is now).
 struct MpicInput {
@@ -103,7 +115,7 @@ class Mpic {
   void correct(const Eigen::Vector3d& p_c, const Eigen::Vector3d& v_c);
   /// One cycle of the controlled stop: the MPIC with no force and, as reference, braking along −v_c at the
   /// acceleration limit; so it brakes that hard where the bounds allow, and never across one. At rest it holds.
-  /// Real-time safe.
+  /// The constraint values of the last update stay. Real-time safe.
   Status brake(MpicOutput& out);
   /// New impedance gains M, D, K and residual weight R, reached linearly over `ramp_time` [s] (0: from the next
   /// update). The command's state p_c, v_c carries over, so nothing jumps; a_c stays within the acceleration
@@ -201,6 +213,7 @@ class Mpic {
   ImpedanceParameters ramp_from_, ramp_to_;
   Eigen::Matrix3d ramp_R_from_, ramp_R_to_;
   int ramp_cycles_ = 0, ramp_done_ = 0;
+  bool braking_ = false;  // inside brake(): the constraint values stay as they are
 };
 
 }  // namespace mpic

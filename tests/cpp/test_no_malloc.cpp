@@ -2,12 +2,42 @@
 // EIGEN_RUNTIME_NO_MALLOC and assertions on, so Eigen aborts on an allocation while it is forbidden.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <mpic/controller.hpp>
+#include <new>
 #include <mpic/mpic.hpp>
 #include <mpic/robot_model.hpp>
 
+// Eigen's guard sees only Eigen's own allocations. Every C++ `new` in the process (qpOASES' included, which it
+// uses for its matrices and workspaces) comes through this replacement, which counts while `g_counting` is set.
 namespace {
+std::atomic<bool> g_counting{false};
+std::atomic<long> g_news{0};
+}  // namespace
+
+void* operator new(std::size_t size) {
+  if (g_counting.load(std::memory_order_relaxed)) g_news.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t size) { return operator new(size); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+namespace {
+
+// Counts the C++ allocations made while it lives.
+struct CountNew {
+  long start;
+  CountNew() : start(g_news.load()) { g_counting = true; }
+  ~CountNew() { g_counting = false; }
+  long count() const { return g_news.load() - start; }
+};
 
 struct NoMalloc {
   NoMalloc() { Eigen::internal::set_is_malloc_allowed(false); }
@@ -38,8 +68,10 @@ TEST_P(MpicNoMalloc, UpdateAllocatesNothing) {
   auto out = mpc.makeOutput();
   in.holdReference(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
   int statuses[8] = {0};
+  long news = -1;
   {
     NoMalloc guard;
+    CountNew counter;
     for (int k = 0; k < 1500; ++k) {  // free, pushed into the bounds, pushed away
       in.f_ext = Eigen::Vector3d(k < 300 ? 0.0 : (k < 1000 ? 40.0 : -40.0), 0.0, 0.0);
       mpc.update(in, out);
@@ -50,6 +82,14 @@ TEST_P(MpicNoMalloc, UpdateAllocatesNothing) {
     in.f_ext.setZero();
     mpc.update(in, out);
     ++statuses[static_cast<int>(out.status)];
+    news = counter.count();
+  }
+  // qpOASES allocates inside its own solves (its hot start takes temporaries from new[]: about 19 per solve here),
+  // which mpic cannot avoid from outside; eiquadprog does not. Reported, not hidden (README, "Real time").
+  if (GetParam() == mpic::QpBackend::qpOASES) {
+    std::printf("[qpOASES] %ld C++ allocations inside the solves\n", news);
+  } else {
+    EXPECT_EQ(news, 0) << "C++ allocations inside the backend";
   }
   EXPECT_GT(statuses[static_cast<int>(mpic::Status::Solved)], 100);
   EXPECT_GT(statuses[static_cast<int>(mpic::Status::SolvedUnconstrained)], 100);
@@ -134,5 +174,100 @@ TEST_P(ControllerNoMalloc, UpdateAllocatesNothing) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Variants, ControllerNoMalloc, ::testing::Values(0, 1, 2));
+
+}  // namespace
+
+namespace {
+
+// Limits that move: per-cycle levels with a preview, a half-space that turns (its rows of A rewritten, the backend
+// refactoring), an impedance ramp (the Hessian rebuilt every cycle of it).
+class MovingLimitsNoMalloc : public ::testing::TestWithParam<mpic::QpBackend> {};
+
+TEST_P(MovingLimitsNoMalloc, UpdateAllocatesNothing) {
+  mpic::MpicParameters p;
+  p.solver.backend = GetParam();
+  p.constraints.position_upper.x() = 0.01;
+  p.constraints.halfspaces = {{Eigen::Vector3d(0, 1, 0), 0.01}};
+  mpic::Mpic mpc(p);
+  mpc.reset(Eigen::Vector3d::Zero());
+  auto in = mpc.makeInput();
+  auto out = mpc.makeOutput();
+  in.limits.assign(p.constraints, p.Np);
+  mpic::ImpedanceParameters soft = p.impedance;
+  soft.K = Eigen::Vector3d(50, 50, 50);
+  int solved = 0;
+  long news = -1;
+  {
+    NoMalloc guard;
+    CountNew counter;
+    for (int k = 0; k < 1500; ++k) {
+      for (int j = 0; j < p.Np; ++j) in.limits.position_upper(0, j) = 0.01 - 1e-5 * (k + j);
+      const double th = 0.3 * std::sin(0.004 * k);
+      in.limits.halfspace_normals.col(0) = Eigen::Vector3d(std::sin(th), std::cos(th), 0.0);
+      in.f_ext = Eigen::Vector3d(30.0, 30.0, 0.0);
+      if (k == 500) mpc.setImpedance(soft, 0.2);
+      if (k == 1000) mpc.setImpedance(p.impedance, p.R, 0.0);
+      mpc.update(in, out);
+      solved += mpic::isSolved(out.status);
+    }
+    news = counter.count();
+  }
+  EXPECT_EQ(solved, 1500);
+  // qpOASES allocates inside its own solves (its hot start takes temporaries from new[]: about 19 per solve here),
+  // which mpic cannot avoid from outside; eiquadprog does not. Reported, not hidden (README, "Real time").
+  if (GetParam() == mpic::QpBackend::qpOASES) {
+    std::printf("[qpOASES] %ld C++ allocations inside the solves\n", news);
+  } else {
+    EXPECT_EQ(news, 0) << "C++ allocations inside the backend";
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Backends, MovingLimitsNoMalloc,
+                         ::testing::Values(mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog),
+                         [](const auto& info) { return std::string(mpic::toString(info.param)); });
+
+// The controller with every per-cycle source on: the caller's moving wall, PFL along a direction and in every
+// direction, SSM with a person walking in (keep-out normals renewed), an impedance ramp.
+TEST(ControllerLimitsNoMalloc, UpdateAllocatesNothing) {
+  mpic::RobotModel model(MPIC_UR5_URDF, "tool0");
+  model.setToolOffset(Eigen::Vector3d(0.0, 0.0, 0.15));
+  const mpic::Vector6d q0 = (mpic::Vector6d() << 0.3, -1.2, 1.6, -1.9, -1.57, 0.0).finished();
+  Eigen::Vector3d p0;
+  Eigen::Matrix3d R0;
+  model.forwardKinematics(q0, p0, R0);
+  for (int variant = 0; variant < 2; ++variant) {
+    mpic::ControllerParameters p;
+    p.mpic.constraints.position_upper.x() = p0.x() + 0.01;
+    p.pfl.enabled = true;
+    p.pfl.direction = variant == 0 ? Eigen::Vector3d(1, 0, 0) : Eigen::Vector3d::Zero();
+    p.ssm.points = 2;
+    mpic::Controller c(model, p);
+    auto ref = c.makeReference();
+    ref.holdReference(p0, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+    ref.R_d = R0;
+    ref.limits.position_upper.setConstant(3, p.mpic.Np, mpic::kInf);
+    ref.human_velocities.setZero(3, 2);
+    auto out = c.makeOutput();
+    c.reset(0.0, q0, mpic::Vector6d::Zero());
+    mpic::ImpedanceParameters soft = p.mpic.impedance;
+    soft.K = Eigen::Vector3d(50, 50, 50);
+    int ok = 0;
+    {
+      NoMalloc guard;
+      for (int k = 1; k < 1500; ++k) {
+        for (int j = 0; j < p.mpic.Np; ++j) ref.limits.position_upper(0, j) = p0.x() + 0.01 - 1e-5 * (k + j);
+        ref.human_points.col(0) = p0 + Eigen::Vector3d(1.5 - 0.0008 * k, 0.3 * std::sin(0.01 * k), 0.0);
+        ref.human_velocities.col(0) = Eigen::Vector3d(-0.4, 0.0, 0.0);
+        ref.human_points.col(1).setConstant(mpic::kInf);  // nobody at the second slot
+        if (k == 700) c.setImpedance(soft, 0.2);
+        mpic::Vector6d w = mpic::Vector6d::Zero();
+        w[0] = k > 300 ? 30.0 : 0.0;
+        c.update(k * 0.002, q0, mpic::Vector6d::Zero(), w, ref, out);
+        ok += out.tau.allFinite() && std::isfinite(out.pfl_speed_limit) && std::isfinite(out.ssm_speed_limit);
+      }
+    }
+    EXPECT_EQ(ok, 1499) << variant;
+  }
+}
 
 }  // namespace
