@@ -136,7 +136,9 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
   // Rows whose values are set every cycle: the PFL speed along its direction, one keep-out per tracked point.
   if (params.pfl.enabled && params.pfl.direction.norm() > 0.0)
     constraints.velocity_halfspaces.push_back({params.pfl.direction.normalized(), kFarOffset});
-  for (int j = 0; j < params.ssm.points; ++j) constraints.halfspaces.push_back({Eigen::Vector3d::UnitX(), kFarOffset});
+  const NormPolytope poly(constraints.norm_facets);
+  for (int j = 0; j < params.ssm.points; ++j)
+    for (const auto& n : poly.normals) constraints.halfspaces.push_back({-n, kFarOffset});
   MpicParameters mpic_params = params.mpic;
   mpic_params.constraints = constraints;
   std::unique_ptr<Mpic> mpic;
@@ -166,7 +168,9 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
   params_ = params;
   constraints_ = constraints;
   current_ = constraints;
-  polytope_offset_ = NormPolytope(constraints.norm_facets).offset;
+  polytope_offset_ = poly.offset;
+  polytope_normals_ = poly.normals;
+  keep_out_facet_.assign(params.ssm.points, 0);
   user_halfspaces_ = static_cast<int>(params.mpic.constraints.halfspaces.size());
   user_velocity_halfspaces_ = static_cast<int>(params.mpic.constraints.velocity_halfspaces.size());
   humans_.setConstant(3, params.ssm.points, kInf);
@@ -292,12 +296,14 @@ unsigned Controller::prepareLimits(const ControllerReference& ref, const Matrix6
     else if (ref.human_velocities.cols() != 0)
       flags |= kInputHumans;
     const double a = ssm.stop_deceleration > 0.0 ? ssm.stop_deceleration : constraints_.acceleration_limit;
-    const int base = static_cast<int>(constraints_.halfspaces.size()) - ssm.points;
+    const int base =
+        static_cast<int>(constraints_.halfspaces.size()) - ssm.points * static_cast<int>(polytope_normals_.size());
     double v_ssm = kInf;
     for (int j = 0; j < ssm.points; ++j) {
       const Eigen::Vector3d h = humans_.col(j);
       if (!h.allFinite()) {  // nobody there: the keep-out is free
-        v.halfspace_offsets.row(base + j).setConstant(kInf);
+        const int facets = static_cast<int>(polytope_normals_.size());
+        v.halfspace_offsets.middleRows(base + j * facets, facets).setConstant(kInf);
         continue;
       }
       const Eigen::Vector3d d = p_meas_ - h;
@@ -305,13 +311,18 @@ unsigned Controller::prepareLimits(const ControllerReference& ref, const Matrix6
       out.separation = std::min(out.separation, S);
       const double v_h = moving ? std::max(0.0, human_v_.col(j).dot(d) / std::max(S, 1e-9)) : ssm.human_speed;
       v_ssm = std::min(v_ssm, ssm.speedLimit(S, v_h, a));
-      // Keep-out: a plane tangent to the sphere around h, n·p_c >= n·h + r with n toward the command. Any unit n
-      // keeps the sphere out, so the normal is renewed only once it is 5° off (each renewal refactors the QP).
+      // Keep-out: a plane tangent to the sphere around h, n·p_c >= n·h + r, with n the facet normal of the norm
+      // polytope that separates the command from the person best (any unit n keeps the sphere out; at worst the
+      // command keeps r / cos θ with θ the angle to the nearest facet). Each facet has its own row, all but the
+      // chosen one free, so the QP's matrix never changes (a new normal would make the backend refactor).
       const Eigen::Vector3d e = last_command_.p - h;
-      Eigen::Vector3d n = -Eigen::Vector3d(v.halfspace_normals.col(base + j));
-      if (e.norm() > 1e-9 && n.dot(e) < std::cos(5.0 * M_PI / 180.0) * e.norm()) n = e.normalized();
-      v.halfspace_normals.col(base + j) = -n;
-      v.halfspace_offsets.row(base + j).setConstant(-(n.dot(h) + ssm.keep_out));
+      const int facets = static_cast<int>(polytope_normals_.size());
+      int& best = keep_out_facet_[j];
+      for (int i = 0; i < facets; ++i)  // hysteresis: another facet must separate better by 1 mm
+        if (polytope_normals_[i].dot(e) > polytope_normals_[best].dot(e) + 1e-3) best = i;
+      for (int i = 0; i < facets; ++i)
+        v.halfspace_offsets.row(base + j * facets + i)
+            .setConstant(i == best ? -(polytope_normals_[i].dot(h) + ssm.keep_out) : kInf);
     }
     out.ssm_speed_limit = v_ssm;
     limit = std::min(limit, v_ssm);

@@ -64,6 +64,10 @@ namespace {
 constexpr double kActiveTolerance = 1e-9;    // normalised rows: [m/s²] of Δu along the row
 constexpr double kFeasibleTolerance = 1e-9;  // physical excess a solved plan may show [m, m/s]
 constexpr double kSoftSlackWeight = 1e-4;    // quadratic slack weight, relative to λmax(R)
+// The least speed limit a cycle may ask for [m/s]: at exactly 0 every facet of the speed polytope passes through
+// the origin, all are active at once at every step and the active set degenerates (solves of 1.7 ms measured
+// with a person standing next to the arm); 0.1 mm/s is a standstill for any arm.
+constexpr double kStandstillSpeed = 1e-4;
 }  // namespace
 
 Mpic::Mpic(const MpicParameters& params, double period)
@@ -474,7 +478,8 @@ void Mpic::fillLinearTerms(double speed_limit) {
   // allows (that plan scales v_0 by λ_k = 1 − k Ts a / ‖v_0‖, so rows n·v_k <= λ_k max_n n·v_0 stay feasible),
   // never above the configured one.
   const double v_max = params_.constraints.speed_limit;
-  const double target = speed_offset_ * (speed_limit < v_max ? std::max(speed_limit, 0.0) : v_max);  // NaN: v_max
+  const double target =
+      speed_offset_ * (speed_limit < v_max ? std::max(speed_limit, kStandstillSpeed) : v_max);  // NaN: v_max
   const double v0_norm = v0.norm();
   double m0 = 0.0;
   for (const Row& row : rows_)

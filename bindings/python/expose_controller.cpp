@@ -22,10 +22,36 @@ void exposeController(nb::module_& m) {
   m.attr("INPUT_REFERENCE") = static_cast<unsigned>(kInputReference);
   m.attr("INPUT_ORIENTATION") = static_cast<unsigned>(kInputOrientation);
   m.attr("INPUT_FROZEN") = static_cast<unsigned>(kInputFrozen);
+  m.attr("INPUT_LIMITS") = static_cast<unsigned>(kInputLimits);
+  m.attr("INPUT_HUMANS") = static_cast<unsigned>(kInputHumans);
 
   bindParameters<WrenchParameters>(m, "WrenchParameters");
   bindParameters<SafetyParameters>(m, "SafetyParameters");
+  bindParameters<PflParameters>(m, "PflParameters")
+      .def(
+          "limits",
+          [](const PflParameters& p) {
+            const BodyRegionLimits b = p.limits();
+            return nb::make_tuple(b.transient_force, b.stiffness, b.mass);
+          },
+          "(F_T [N], k [N/m], m_H [kg]) of the region with the overrides");
+  bindParameters<SsmParameters>(m, "SsmParameters")
+      .def("speed_limit", &SsmParameters::speedLimit, "separation"_a, "human_speed"_a, "deceleration"_a,
+           "the largest v_r with S_p(v_r) <= separation [m/s]");
   bindParameters<ControllerParameters>(m, "ControllerParameters");
+  m.def(
+      "iso_body_region_limits",
+      [](BodyRegion r) {
+        const BodyRegionLimits b = isoBodyRegionLimits(r);
+        return nb::make_tuple(b.transient_force, b.stiffness, b.mass);
+      },
+      "region"_a, "ISO/TS 15066 Annex A: (F_T = 2 × quasi-static [N], k [N/m], m_H [kg])");
+  m.def(
+      "pfl_speed_limit",
+      [](double force, double stiffness, double body_mass, double robot_mass) {
+        return pflSpeedLimit({force, stiffness, body_mass}, robot_mass);
+      },
+      "transient_force"_a, "stiffness"_a, "body_mass"_a, "robot_mass"_a, "v_max = F_T / √(μ k) [m/s]");
 
   nb::class_<ControllerReference>(m, "ControllerReference", "Cartesian reference over the horizon + orientation.")
       .def(nb::init<int>(), "Np"_a = kDefaultHorizon)
@@ -34,6 +60,10 @@ void exposeController(nb::module_& m) {
       .def_rw("a_d", &ControllerReference::a_d, "(3, Np) [m/s²]")
       .def_rw("R_d", &ControllerReference::R_d, "tool orientation (3, 3)")
       .def_rw("w_d", &ControllerReference::w_d, "angular velocity (3,) [rad/s]")
+      .def_rw("limits", &ControllerReference::limits, "this cycle's values of mpic.constraints (ConstraintValues)")
+      .def_rw("speed_limit", &ControllerReference::speed_limit, "this cycle's speed limit, if lower [m/s]")
+      .def_rw("human_points", &ControllerReference::human_points, "(3, ssm.points) [m]; a column of inf: nobody")
+      .def_rw("human_velocities", &ControllerReference::human_velocities, "(3, ssm.points) or empty [m/s]")
       .def("hold_reference", &ControllerReference::holdReference, "p"_a, "v"_a, "a"_a);
 
   nb::class_<ControllerOutput>(m, "ControllerOutput", "Torque, commands, TD/ESO states, status, diagnostics.")
@@ -51,6 +81,11 @@ void exposeController(nb::module_& m) {
       .def_ro("joint", &ControllerOutput::joint, "q_c, q̇_c, R_c, joint-map diagnostics")
       .def_ro("tracker", &ControllerOutput::tracker, "TD, ESO, unsaturated torque")
       .def_ro("tcp_position", &ControllerOutput::tcp_position, "FK(q) (3,) [m]")
+      .def_ro("speed_limit", &ControllerOutput::speed_limit, "the command's speed limit this cycle [m/s]")
+      .def_ro("pfl_speed_limit", &ControllerOutput::pfl_speed_limit, "v_max of PFL (inf: off) [m/s]")
+      .def_ro("effective_mass", &ControllerOutput::effective_mass, "m_R along the PFL direction [kg]")
+      .def_ro("separation", &ControllerOutput::separation, "smallest TCP distance to a tracked point [m]")
+      .def_ro("ssm_speed_limit", &ControllerOutput::ssm_speed_limit, "SSM speed limit (inf: off) [m/s]")
       .def_ro("update_time_us", &ControllerOutput::update_time_us, "[µs]")
       .def(
           "log_row",
@@ -82,6 +117,12 @@ void exposeController(nb::module_& m) {
            "t"_a, "q"_a, "qd"_a, "tau_applied"_a)
       .def("update", &Controller::update, "t"_a, "q"_a, "qd"_a, "wrench"_a, "reference"_a, "output"_a,
            "one real-time cycle into a preallocated output")
+      .def("set_impedance",
+           nb::overload_cast<const ImpedanceParameters&, const Eigen::Matrix3d&, double>(&Controller::setImpedance),
+           "impedance"_a, "R"_a, "ramp_time"_a = 0.0, "new gains reached over ramp_time [s], bump-free")
+      .def("set_impedance", nb::overload_cast<const ImpedanceParameters&, double>(&Controller::setImpedance),
+           "impedance"_a, "ramp_time"_a = 0.0)
+      .def_prop_ro("current_constraints", &Controller::currentConstraints, "their values in the last update")
       .def("make_reference", &Controller::makeReference)
       .def("make_output", &Controller::makeOutput)
       .def_prop_ro("parameters", &Controller::parameters)

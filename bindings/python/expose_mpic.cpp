@@ -11,6 +11,23 @@ using namespace nb::literals;
 namespace mpic::python {
 
 void exposeMpic(nb::module_& m) {
+  nb::class_<ConstraintValues>(m, "ConstraintValues",
+                               "This cycle's values of the configured constraint rows: empty fields keep the "
+                               "configured ones; 1 column applies to every step, Np columns are a preview.")
+      .def(nb::init<>())
+      .def_rw("position_lower", &ConstraintValues::position_lower, "(3, 1 or Np) [m]")
+      .def_rw("position_upper", &ConstraintValues::position_upper, "(3, 1 or Np) [m]")
+      .def_rw("velocity_lower", &ConstraintValues::velocity_lower, "(3, 1 or Np) [m/s]")
+      .def_rw("velocity_upper", &ConstraintValues::velocity_upper, "(3, 1 or Np) [m/s]")
+      .def_rw("halfspace_normals", &ConstraintValues::halfspace_normals, "(3, halfspaces)")
+      .def_rw("halfspace_offsets", &ConstraintValues::halfspace_offsets, "(halfspaces, 1 or Np) [m · |n|]")
+      .def_rw("velocity_halfspace_normals", &ConstraintValues::velocity_halfspace_normals, "(3, velocity_halfspaces)")
+      .def_rw("velocity_halfspace_offsets", &ConstraintValues::velocity_halfspace_offsets,
+              "(velocity_halfspaces, 1 or Np) [m/s · |n|]")
+      .def("assign", &ConstraintValues::assign, "constraints"_a, "columns"_a = 1,
+           "size every field for these constraints and fill it with their values")
+      .def("clear", &ConstraintValues::clear, "empty every field: the configured values apply");
+
   nb::class_<MpicInput>(m, "MpicInput", "One cycle's input; column k of each reference is prediction step k.")
       .def(nb::init<int>(), "Np"_a = kDefaultHorizon)
       .def_rw("f_ext", &MpicInput::f_ext, "external force, base frame (3,) [N]")
@@ -20,6 +37,7 @@ void exposeMpic(nb::module_& m) {
       .def_rw("speed_limit", &MpicInput::speed_limit,
               "this cycle's speed limit if below constraints.speed_limit, reached within the acceleration limit; "
               "inf: the configured one [m/s]")
+      .def_rw("limits", &MpicInput::limits, "this cycle's bound levels and half-spaces (ConstraintValues)")
       .def("hold_reference", &MpicInput::holdReference, "p"_a, "v"_a, "a"_a);
 
   nb::class_<SolverInfo>(m, "SolverInfo", "Diagnostics of one update.")
@@ -51,6 +69,13 @@ void exposeMpic(nb::module_& m) {
       .def("update", &Mpic::update, "input"_a, "output"_a, "one real-time cycle into a preallocated output")
       .def("correct", &Mpic::correct, "p_c"_a, "v_c"_a, "replace the commanded state (joint-layer feedback)")
       .def("brake", &Mpic::brake, "output"_a, "one cycle of the controlled stop within the acceleration limit")
+      .def("set_impedance",
+           nb::overload_cast<const ImpedanceParameters&, const Eigen::Matrix3d&, double>(&Mpic::setImpedance),
+           "impedance"_a, "R"_a, "ramp_time"_a = 0.0,
+           "new M, D, K and R reached linearly over ramp_time [s] without a jump in the command")
+      .def("set_impedance", nb::overload_cast<const ImpedanceParameters&, double>(&Mpic::setImpedance), "impedance"_a,
+           "ramp_time"_a = 0.0)
+      .def("constraints_at", &Mpic::constraintsAt, "k"_a, "the levels and half-spaces of step k = 1…Np, last update")
       .def_prop_ro("parameters", &Mpic::parameters)
       .def_prop_ro("command", &Mpic::command)
       .def_prop_ro("horizon", &Mpic::horizon)

@@ -22,6 +22,7 @@ void exposeEnums(nb::module_& m) {
   bindEnum<JointTrackerType>(m, "JointTrackerType", "Joint-level tracker.");
   bindEnum<ControllerStatus>(m, "ControllerStatus", "Outcome of one Controller.update.");
   bindEnum<FaultReason>(m, "FaultReason", "Why the controller latched a fault.");
+  bindEnum<BodyRegion>(m, "BodyRegion", "Body regions of ISO/TS 15066:2016, Annex A.");
 }
 
 void exposeParameters(nb::module_& m) {

@@ -108,18 +108,18 @@ struct SafetyParameters {
 };
 
 /// Body regions of ISO/TS 15066:2016, Annex A (Tables A.2 and A.3), in the table's order.
-#define MPIC_BODY_REGION(E)                                    \
-  E(SkullForehead, "skull_forehead", "skull and forehead")     \
-  E(Face, "face", "face")                                      \
-  E(Neck, "neck", "neck")                                      \
-  E(BackShoulders, "back_shoulders", "back and shoulders")     \
-  E(Chest, "chest", "chest")                                   \
-  E(Abdomen, "abdomen", "abdomen")                             \
-  E(Pelvis, "pelvis", "pelvis")                                \
-  E(UpperArm, "upper_arm", "upper arms and elbow joints")      \
-  E(LowerArm, "lower_arm", "lower arms and wrist joints")      \
-  E(Hand, "hand", "hands and fingers")                         \
-  E(ThighKnee, "thigh_knee", "thighs and knees")               \
+#define MPIC_BODY_REGION(E)                                \
+  E(SkullForehead, "skull_forehead", "skull and forehead") \
+  E(Face, "face", "face")                                  \
+  E(Neck, "neck", "neck")                                  \
+  E(BackShoulders, "back_shoulders", "back and shoulders") \
+  E(Chest, "chest", "chest")                               \
+  E(Abdomen, "abdomen", "abdomen")                         \
+  E(Pelvis, "pelvis", "pelvis")                            \
+  E(UpperArm, "upper_arm", "upper arms and elbow joints")  \
+  E(LowerArm, "lower_arm", "lower arms and wrist joints")  \
+  E(Hand, "hand", "hands and fingers")                     \
+  E(ThighKnee, "thigh_knee", "thighs and knees")           \
   E(LowerLeg, "lower_leg", "lower legs")
 MPIC_ENUM(BodyRegion, MPIC_BODY_REGION)
 
@@ -142,13 +142,13 @@ double pflSpeedLimit(const BodyRegionLimits& body, double robot_mass);
 /// worst one (the largest m_R: the smallest eigenvalue of J_v M⁻¹ J_vᵀ) as a limit on ‖v_c‖; else a velocity
 /// half-space u·v_c <= v_max along the unit direction u. The table's values may be overridden one by one.
 struct PflParameters {
-#define MPIC_PFL_FIELDS(F)                                                                                           \
-  F(bool, enabled, false, Range{}, "", "limit the command's speed toward the body region")                          \
-  F(BodyRegion, region, BodyRegion::Hand, Range{}, "", "the body region contact is possible with (ISO/TS 15066)")    \
-  F(double, transient_force, 0.0, Range::atLeast(0), "N", "F_T; 0: the region's (2 × Table A.2)")                    \
-  F(double, stiffness, 0.0, Range::atLeast(0), "N/m", "k; 0: the region's (Table A.3)")                              \
-  F(double, body_mass, 0.0, Range::atLeast(0), "kg", "m_H; 0: the region's (Table A.3)")                             \
-  F(Eigen::Vector3d, direction, Eigen::Vector3d::Zero(), Range::finite(), "",                                        \
+#define MPIC_PFL_FIELDS(F)                                                                                        \
+  F(bool, enabled, false, Range{}, "", "limit the command's speed toward the body region")                        \
+  F(BodyRegion, region, BodyRegion::Hand, Range{}, "", "the body region contact is possible with (ISO/TS 15066)") \
+  F(double, transient_force, 0.0, Range::atLeast(0), "N", "F_T; 0: the region's (2 × Table A.2)")                 \
+  F(double, stiffness, 0.0, Range::atLeast(0), "N/m", "k; 0: the region's (Table A.3)")                           \
+  F(double, body_mass, 0.0, Range::atLeast(0), "kg", "m_H; 0: the region's (Table A.3)")                          \
+  F(Eigen::Vector3d, direction, Eigen::Vector3d::Zero(), Range::finite(), "",                                     \
     "approach direction toward the region, base frame (any length); 0: every direction")
   MPIC_FIELDS(PflParameters, MPIC_PFL_FIELDS)
   static constexpr const char* kDoc = "ISO/TS 15066 power and force limiting: the speed toward a body region.";
@@ -163,17 +163,18 @@ struct PflParameters {
 /// (ControllerReference::human_points): the protective separation distance
 /// S_p = v_h (T_r + T_s) + v_r T_r + S_s + C + Z (Eq. 1 of 5.5.4, with S_s = v_r² / (2 a) and T_s = v_r / a for a
 /// stop at deceleration a) becomes the largest TCP speed v_r at which the measured separation S still satisfies
-/// S >= S_p, and a keep-out half-space tangent to a sphere around each point holds the command outside it.
+/// S >= S_p, and a keep-out plane tangent to a sphere around each point holds the command outside it (the plane
+/// whose normal, among the facets of mpic.constraints.norm_facets, separates them best: so the QP's matrix stays
+/// fixed, and the command keeps at worst keep_out / cos θ, θ the angle to the nearest facet normal).
 struct SsmParameters {
-#define MPIC_SSM_FIELDS(F)                                                                                            \
-  F(int, points, 0, Range::closed(0, 32), "", "tracked points (columns of human_points); 0: off")                    \
-  F(double, human_speed, 1.6, Range::atLeast(0), "m/s",                                                               \
-    "v_h where no velocity is given (ISO 13855 walking speed)")                                                       \
-  F(double, reaction_time, 0.1, Range::atLeast(0), "s", "T_r: sensing, processing and reaction of the system")        \
-  F(double, stop_deceleration, 0.0, Range::atLeast(0), "m/s²",                                                        \
-    "a: the arm's deceleration in a stop; 0: mpic.constraints.acceleration_limit")                                    \
-  F(double, intrusion, 0.0, Range::atLeast(0), "m", "C: how far a body part may reach past the tracked point")        \
-  F(double, uncertainty, 0.02, Range::atLeast(0), "m", "Z_d + Z_r: position uncertainty of the person and the arm")   \
+#define MPIC_SSM_FIELDS(F)                                                                                          \
+  F(int, points, 0, Range::closed(0, 32), "", "tracked points (columns of human_points); 0: off")                   \
+  F(double, human_speed, 1.6, Range::atLeast(0), "m/s", "v_h where no velocity is given (ISO 13855 walking speed)") \
+  F(double, reaction_time, 0.1, Range::atLeast(0), "s", "T_r: sensing, processing and reaction of the system")      \
+  F(double, stop_deceleration, 0.0, Range::atLeast(0), "m/s²",                                                      \
+    "a: the arm's deceleration in a stop; 0: mpic.constraints.acceleration_limit")                                  \
+  F(double, intrusion, 0.0, Range::atLeast(0), "m", "C: how far a body part may reach past the tracked point")      \
+  F(double, uncertainty, 0.02, Range::atLeast(0), "m", "Z_d + Z_r: position uncertainty of the person and the arm") \
   F(double, keep_out, 0.1, Range::atLeast(0), "m", "the command stays this far from each point")
   MPIC_FIELDS(SsmParameters, MPIC_SSM_FIELDS)
   static constexpr const char* kDoc = "ISO/TS 15066 speed and separation monitoring against tracked points.";
@@ -233,7 +234,7 @@ enum InputFlag : unsigned {
   kInputWrench = 8u,
   kInputReference = 16u,
   kInputOrientation = 32u,
-  kInputFrozen = 64u,  //!< joint readings bitwise identical to the previous ones while q̇ says the arm moves
+  kInputFrozen = 64u,   //!< joint readings bitwise identical to the previous ones while q̇ says the arm moves
   kInputLimits = 128u,  //!< a field of reference.limits or reference.speed_limit (previous values kept)
   kInputHumans = 256u,  //!< human_points or human_velocities (previous values kept)
 };
@@ -276,12 +277,12 @@ struct ControllerOutput {
   JointCommand joint;                                      //!< q_c, q̇_c, R_c, diagnostics of the joint map
   JointTrackerOutput tracker;                              //!< TD, ESO, unsaturated torque
   Eigen::Vector3d tcp_position = Eigen::Vector3d::Zero();  //!< measured TCP, FK(q) [m]
-  double speed_limit = kInf;        //!< the speed limit the command had this cycle (all sources, before feedback)
-  double pfl_speed_limit = kInf;    //!< v_max of power and force limiting (inf: off) [m/s]
-  double effective_mass = 0.0;      //!< m_R of the arm along the PFL direction (or the worst one) [kg]
-  double separation = kInf;         //!< smallest TCP distance to a tracked point [m]
-  double ssm_speed_limit = kInf;    //!< the speed limit of speed and separation monitoring (inf: off) [m/s]
-  double update_time_us = 0.0;      //!< wall time of the whole update [µs]
+  double speed_limit = kInf;      //!< the speed limit the command had this cycle (all sources, before feedback)
+  double pfl_speed_limit = kInf;  //!< v_max of power and force limiting (inf: off) [m/s]
+  double effective_mass = 0.0;    //!< m_R of the arm along the PFL direction (or the worst one) [kg]
+  double separation = kInf;       //!< smallest TCP distance to a tracked point [m]
+  double ssm_speed_limit = kInf;  //!< the speed limit of speed and separation monitoring (inf: off) [m/s]
+  double update_time_us = 0.0;    //!< wall time of the whole update [µs]
 };
 
 /// Lifecycle: configure(model, parameters) → reset(measured state) → update(...) every parameters.period.
@@ -382,7 +383,9 @@ class Controller {
   ConstraintParameters constraints_, current_;
   int user_halfspaces_ = 0, user_velocity_halfspaces_ = 0;  // the user's rows come first
   double polytope_offset_ = 1.0;                            // of the norm-limit polytopes
-  Eigen::Matrix3Xd humans_, human_v_;                      // the last accepted human points and velocities
+  std::vector<Eigen::Vector3d> polytope_normals_;           // their facets: the keep-out planes' normals
+  std::vector<int> keep_out_facet_;                         // per tracked point, the facet in use
+  Eigen::Matrix3Xd humans_, human_v_;                       // the last accepted human points and velocities
   CartesianCommand last_command_;  // the command sent last cycle (the controlled stop starts from it)
   int stale_q_ = 0, stale_qd_ = 0, stale_w_ = 0, fault_cycles_ = 10;
   int live_cycles_ = 0;        // cycles in a row with q and q̇ accepted

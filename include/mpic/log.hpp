@@ -39,7 +39,12 @@ namespace mpic {
   F(command_excess, o.mpic_info.command_excess, "m or m/s", "the command's excess over its bounds")       \
   F(fault_reason, o.fault_reason, "-", "FaultReason code (0 = none)")                                     \
   F(stale_cycles, o.stale_cycles, "-", "cycles since the oldest input was last accepted")                 \
-  F(joint_limited, o.joint.info.limited, "-", "1 where the joint map met a joint limit")
+  F(joint_limited, o.joint.info.limited, "-", "1 where the joint map met a joint limit")                  \
+  F(applied_speed_limit, o.speed_limit, "m/s", "the command's speed limit this cycle, every source")      \
+  F(pfl_speed_limit, o.pfl_speed_limit, "m/s", "v_max of power and force limiting (inf: off)")            \
+  F(effective_mass, o.effective_mass, "kg", "m_R of the arm along the PFL direction (or the worst one)")  \
+  F(separation, o.separation, "m", "smallest TCP distance to a tracked person (inf: none)")               \
+  F(ssm_speed_limit, o.ssm_speed_limit, "m/s", "the speed limit of separation monitoring (inf: off)")
 
 struct LogField {
   const char* name;

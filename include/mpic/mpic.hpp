@@ -57,8 +57,8 @@ struct MpicInput {
   Eigen::Matrix3Xd v_d;                             //!< reference velocity (3, Np) [m/s]
   Eigen::Matrix3Xd a_d;                             //!< reference acceleration (3, Np) [m/s²]
   /// This cycle's speed limit, if below constraints.speed_limit (which must be finite): ‖v_c‖ is brought
-  /// under it as fast as the acceleration limit allows, never faster; below 0: 0; inf, NaN or above: the
-  /// configured one [m/s]
+  /// under it as fast as the acceleration limit allows, never faster; below 0.1 mm/s: 0.1 mm/s (a standstill; at
+  /// exactly 0 the active set degenerates); inf, NaN or above: the configured one [m/s]
   double speed_limit = kInf;
   /// This cycle's bound levels and half-spaces (default: the configured ones).
   ConstraintValues limits;

@@ -7,9 +7,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <mpic/controller.hpp>
-#include <new>
 #include <mpic/mpic.hpp>
 #include <mpic/robot_model.hpp>
+#include <new>
 
 // Eigen's guard sees only Eigen's own allocations. Every C++ `new` in the process (qpOASES' included, which it
 // uses for its matrices and workspaces) comes through this replacement, which counts while `g_counting` is set.
@@ -23,11 +23,21 @@ void* operator new(std::size_t size) {
   if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
   throw std::bad_alloc();
 }
-void* operator new[](std::size_t size) { return operator new(size); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void* operator new[](std::size_t size) {
+  return operator new(size);
+}
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::size_t) noexcept {
+  std::free(p);
+}
 
 namespace {
 

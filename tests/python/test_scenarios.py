@@ -87,11 +87,17 @@ def test_free_run_tracking_error_is_bounded(quick_runs, name):
 def test_log_and_summary_have_the_documented_fields(quick_runs, tmp_path):
     r = quick_runs("rectangle_position", "mpic")
     n = len(r.log["t"])
-    for name, (width, _, _) in LOG_FIELDS.items():
+    # Per-scenario widths (one column per moving wall, three per person: none here); columns documented as
+    # "inf: off" (or none) are inf in a run without that limit, never NaN.
+    widths = {"wall_level": 0, "human_points": 0}
+    for name, (width, _, doc) in LOG_FIELDS.items():
         arr = np.asarray(r.log[name])
         assert arr.shape[0] == n, name
-        assert (arr.shape[1] if arr.ndim == 2 else 1) == width, name
-        assert np.all(np.isfinite(arr)), name
+        assert (arr.shape[1] if arr.ndim == 2 else 1) == widths.get(name, width), name
+        if "inf: " in doc:
+            assert not np.isnan(arr).any(), name
+        else:
+            assert np.all(np.isfinite(arr)), name
     assert SUMMARY_KEYS <= set(r.summary)
     assert set(r.summary["joint_rmse_rad"]) == {f"J{i}" for i in range(1, 7)}
     assert set(r.summary["solve_time_us"]) == {"median", "p99", "max"}

@@ -1,4 +1,5 @@
-"""One figure per paper figure, from run logs: path, velocity, joints, ESO, external force."""
+"""One figure per paper figure, from run logs: path, velocity, joints, ESO, external force; and one per run of
+the limits that move: a moving wall, power and force limiting, separation monitoring, impedance changes."""
 
 from __future__ import annotations
 
@@ -113,7 +114,78 @@ def _finish(fig, ax, title, out: Path, legend_axes=None) -> None:
     plt.close(fig)
 
 
-PLOTTERS = {"path": plot_path, "velocity": plot_velocity, "joints": plot_joints, "eso": plot_eso, "force": plot_force}
+def plot_wall(logs: dict, title: str, out: Path) -> None:
+    """x over time: the moving wall (what each command had to keep), the command and the TCP of every law."""
+    fig, axes = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    ref = next(iter(logs.values()))
+    o = ref["origin"][0]
+    axes[0].plot(ref["t"], (ref["wall_level"][:, 0] - o) * 1e3, color="k", lw=1.4, ls="-.", label="wall (moving bound)")
+    for law, log in logs.items():
+        name, color, ls = STYLE[law]
+        axes[0].plot(log["t"], (log["p_c"][:, 0] - o) * 1e3, color=color, ls=ls, lw=1.0, label=f"{name}: command")
+        axes[0].plot(log["t"], (log["p"][:, 0] - o) * 1e3, color=color, ls=ls, lw=1.8, alpha=0.5, label=f"{name}: TCP")
+        axes[1].semilogy(log["t"], np.maximum(log["position_excess_tcp"], 1e-7) * 1e3, color=color, ls=ls,
+                         label=f"{name}: TCP beyond the wall")
+    axes[0].set_ylabel("x, task frame [mm]")
+    axes[1].set_ylabel("excess [mm] (floor 1e-4)")
+    axes[1].set_xlabel("time [s]")
+    _finish(fig, axes[0], title, out, legend_axes=axes)
+
+
+def plot_pfl(logs: dict, title: str, out: Path) -> None:
+    """Speed toward the body region: the PFL limit v_max(region, q) against the command and the TCP, and m_R."""
+    log = logs.get("mpic", next(iter(logs.values())))
+    u = np.asarray(log["pfl_direction"], dtype=float)
+    along = (lambda v: v @ (u / np.linalg.norm(u))) if np.linalg.norm(u) > 0 else (lambda v: np.linalg.norm(v, axis=1))
+    fig, axes = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    axes[0].plot(log["t"], log["pfl_speed_limit"], color="k", lw=1.4, ls="-.", label="PFL limit v_max(region, q)")
+    axes[0].plot(log["t"], along(log["v_c"]), color="tab:blue", lw=1.0, label="command, along the approach")
+    axes[0].plot(log["t"], along(log["v"]), color="tab:green", lw=1.0, alpha=0.8, label="TCP, along the approach")
+    axes[0].plot(log["t"], np.linalg.norm(log["v_d"], axis=1), color="0.6", lw=0.8, label="reference speed")
+    axes[0].set_ylabel("speed [m/s]")
+    axes[1].plot(log["t"], log["effective_mass"], color="tab:purple", label="m_R along the approach")
+    axes[1].set_ylabel("effective mass [kg]")
+    axes[1].set_xlabel("time [s]")
+    _finish(fig, axes[0], title, out, legend_axes=axes)
+
+
+def plot_ssm(logs: dict, title: str, out: Path) -> None:
+    """Separation, the SSM speed limit and the command's speed while a person walks by."""
+    log = logs.get("mpic", next(iter(logs.values())))
+    fig, axes = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    axes[0].plot(log["t"], log["separation"], color="tab:red", label="separation TCP–person")
+    axes[0].set_ylabel("separation [m]")
+    axes[1].plot(log["t"], np.minimum(log["ssm_speed_limit"], 2.0), color="k", ls="-.", lw=1.4,
+                 label="SSM speed limit (capped at 2)")
+    axes[1].plot(log["t"], log["applied_speed_limit"], color="0.5", lw=1.0, label="applied speed limit")
+    axes[1].plot(log["t"], np.linalg.norm(log["v_c"], axis=1), color="tab:blue", lw=1.0, label="command speed")
+    axes[1].plot(log["t"], np.linalg.norm(log["v"], axis=1), color="tab:green", lw=1.0, alpha=0.7, label="TCP speed")
+    axes[1].set_ylim(0, max(0.3, 1.2 * float(np.linalg.norm(log["v_d"], axis=1).max())))
+    axes[1].set_ylabel("speed [m/s]")
+    axes[1].set_xlabel("time [s]")
+    _finish(fig, axes[1], title, out, legend_axes=axes)
+
+
+def plot_impedance(logs: dict, title: str, out: Path) -> None:
+    """Variable impedance: y of the reference, command and TCP; the command's jerk; the stiffness schedule."""
+    fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
+    ref = next(iter(logs.values()))
+    o = ref["origin"]
+    axes[0].plot(ref["t"], (ref["p_d"][:, 1] - o[1]) * 1e3, color="k", lw=1, label="reference")
+    for law, log in logs.items():
+        name, color, ls = STYLE[law]
+        axes[0].plot(log["t"], (log["p_c"][:, 1] - o[1]) * 1e3, color=color, ls=ls, lw=1.2, label=f"{name}: command")
+        jerk = np.linalg.norm(np.diff(log["a_c"], axis=0), axis=1) / (log["t"][1] - log["t"][0])
+        axes[1].semilogy(log["t"][1:], np.maximum(jerk, 1e-3), color=color, ls=ls, lw=0.8, label=f"{name}: jerk")
+    axes[2].plot(ref["t"], ref["stiffness"][:, 1], color="tab:purple", label="K_y scheduled")
+    axes[0].set_ylabel("y, task frame [mm]")
+    axes[1].set_ylabel("|Δa_c| / Ts [m/s³]")
+    axes[2].set_ylabel("K_y [N/m]")
+    axes[2].set_xlabel("time [s]")
+    _finish(fig, axes[0], title, out, legend_axes=axes)
+
+
+PLOTTERS = {"wall": plot_wall, "pfl": plot_pfl, "ssm": plot_ssm, "impedance": plot_impedance, "path": plot_path, "velocity": plot_velocity, "joints": plot_joints, "eso": plot_eso, "force": plot_force}
 
 
 def figures_for(scenario, logs: dict, out_dir: Path) -> list[Path]:

@@ -113,6 +113,7 @@ def write_report(results: dict[str, dict[str, RunResult]], out: Path, quick: boo
             lift = (lg["p"][:, 2] - lg["origin"][2]).max() * 1e3
             lines.append(f"| {label} | {_fmt(e['x'])} / {_fmt(e['y'])} | {jr['J1']:.2e} / {jr['J2']:.2e} / "
                          f"{jr['J3']:.2e} | {vs_r1[0]:.2e} / {vs_r1[1]:.2e} / {vs_r1[2]:.2e} | {lift:.3g} |")
+    lines += _limits_section(results)
     lines += ["", "## Every run", "",
               "| scenario | law | tracking err x / y [mm] | command err x / y [mm] | joint RMSE J1–J3 [rad] | "
               "bound excess cmd / TCP [mm] | speed excess cmd [mm/s] | QP time median / p99 / max [µs] | "
@@ -140,6 +141,58 @@ def write_report(results: dict[str, dict[str, RunResult]], out: Path, quick: boo
     path = out / "REPORT.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def _limits_section(results: dict[str, dict[str, RunResult]]) -> list[str]:
+    """Limits that move: a wall, power and force limiting, separation monitoring, impedance changes."""
+    lines: list[str] = []
+
+    def run_of(name: str, law: str = "mpic"):
+        return results.get(name, {}).get(law)
+
+    rows = []
+    for law in ("mpic", "clamped_impedance"):
+        r = run_of("moving_wall", law)
+        if r:
+            s = r.summary
+            rows.append(f"| moving_wall ({LAW_NAMES[law]}) | the wall closes in at 0.1 m/s under a 20 N push | "
+                        f"command {s['max_commanded_bound_excess_m'] * 1e3:.3g} mm, TCP "
+                        f"{s['max_tcp_bound_excess_m'] * 1e3:.3g} mm beyond the wall | "
+                        f"{s['controller_update_time_us']['p99']:.0f} µs |")
+    for name in ("rectangle_hri_pfl", "pfl_fast"):
+        r = run_of(name)
+        if r and "pfl" in r.summary:
+            p = r.summary["pfl"]
+            rows.append(f"| {name} | PFL, {p['region']}, along {p['direction']}: v_max {p['min_limit_mps']:.3g}–"
+                        f"{p['max_limit_mps']:.3g} m/s, m_R {p['effective_mass_kg']['min']:.2f}–"
+                        f"{p['effective_mass_kg']['max']:.2f} kg | speed along it / v_max: command "
+                        f"{p['max_command_over_limit']:.3f}, TCP {p['max_tcp_over_limit']:.3f} | "
+                        f"{r.summary['controller_update_time_us']['p99']:.0f} µs |")
+    r = run_of("ssm_walk")
+    if r and "ssm" in r.summary:
+        m = r.summary["ssm"]
+        rows.append(f"| ssm_walk | a person walks in to {m['min_separation_m']:.2f} m; SSM limit down to "
+                    f"{m['min_speed_limit_mps']:.3g} m/s | speed over the applied limit: command "
+                    f"{m['max_command_over_limit_mps'] * 1e3:.2g} mm/s, TCP {m['max_tcp_over_limit_mps'] * 1e3:.2g} "
+                    f"mm/s; command clearance beyond the keep-out {m['min_command_clearance_m'] * 1e3:.0f} mm | "
+                    f"{r.summary['controller_update_time_us']['p99']:.0f} µs |")
+    r = run_of("variable_impedance")
+    if r and "impedance_changes" in r.summary:
+        ch = r.summary["impedance_changes"]
+        for c in ch["changes"]:
+            rows.append(f"| variable_impedance | K changed at {c['time_s']:g} s over {c['ramp_s']:g} s | jerk while "
+                        f"it ramps {c['max_jerk_mps3']:.3g} m/s³ (the second before: "
+                        f"{c['max_jerk_before_mps3']:.3g}); largest v_c step {c['max_velocity_step_mps'] * 1e3:.3g} "
+                        f"mm/s (one period at the acceleration limit: {ch['velocity_step_allowed_mps'] * 1e3:.3g}) | "
+                        f"{r.summary['controller_update_time_us']['p99']:.0f} µs |")
+    if rows:
+        lines += ["", "## Limits that move", "",
+                  "Per-cycle bounds (a wall with a preview of its motion), ISO/TS 15066 power and force limiting "
+                  "with the arm's effective mass from the model, speed and separation monitoring, and impedance "
+                  "gains changed while the arm runs (figures below: `*_wall`, `*_pfl`, `*_ssm`, `*_impedance`).",
+                  "", "| run | what moves | measured on the command and the plant | update p99 |",
+                  "|---|---|---|---|", *rows]
+    return lines
 
 
 READING = """\
@@ -209,6 +262,12 @@ def reproduce(out: Path, quick: bool = False, progress=None, names: list[str] | 
             paper = load_scenario("rectangle_free", quick=quick, overrides=PAPER_TD + extra)
             paper.name, paper.figures = f"rectangle_free_paper_td{suffix}", {}
             results[paper.name] = run_scenario(paper, out, laws=["mpic"], progress=progress)
+    if "rectangle_hri" in results:
+        # Power and force limiting on the paper's HRI run: a person's chest may be met along +x.
+        pfl = load_scenario("rectangle_hri", quick=quick, overrides=[
+            "controller.pfl.enabled=true", "controller.pfl.region=chest", "controller.pfl.direction=[1, 0, 0]"])
+        pfl.name, pfl.figures = "rectangle_hri_pfl", {"pfl": "pfl"}
+        results[pfl.name] = run_scenario(pfl, out, laws=["mpic"], progress=progress)
     video_note = None
     if "rectangle_hri" in results:
         from mpic.report.video import try_render

@@ -48,6 +48,9 @@ PLANT_LOG_FIELDS = {
     "true_disturbance_torque": (6, "N m", "what the controller's model misses: M̂ q̈ + Ĉq̇ + Ĝ − τ − Jᵀw"),
     "position_excess_c": (1, "m", "p_c's excess over every position bound the controller enforces"),
     "position_excess_tcp": (1, "m", "the TCP's excess over the same bounds"),
+    "wall_level": ("1 per wall", "m", "each moving wall's level the command had to keep (step 1), base frame"),
+    "human_points": ("3 per person", "m", "each tracked person's point, base frame (3 columns per person)"),
+    "stiffness": (3, "N/m", "the stiffness K the impedance changes schedule (reached at the end of each ramp)"),
 }
 # Per run, not per cycle.
 RUN_LOG_FIELDS = {
@@ -57,6 +60,7 @@ RUN_LOG_FIELDS = {
     "velocity_lower": (3, "m/s", ""),
     "velocity_upper": (3, "m/s", ""),
     "speed_limit": (1, "m/s", "the commanded-speed limit"),
+    "pfl_direction": (3, "-", "controller.pfl.direction (0: every direction)"),
     "q_lower": (6, "rad", "URDF joint position limits"),
     "q_upper": (6, "rad", ""),
 }
@@ -102,6 +106,36 @@ def _position_excess(constraints, p: np.ndarray) -> np.ndarray:
     """(N,) excess of each position over every position bound the controller enforces (axis bounds,
     half-spaces, the reach sphere) [m], 0 inside; the C++ ConstraintParameters.position_excess."""
     return np.array([constraints.position_excess(x) for x in p])
+
+
+def _stiffness_schedule(scenario: Scenario, params, t: np.ndarray) -> np.ndarray:
+    """(N, 3) K over time as the scenario's impedance changes set it (linear over each ramp)."""
+    K = np.tile(np.asarray(params.mpic.impedance.K, dtype=float), (len(t), 1))
+    current = K[0].copy()
+    for ch in sorted(scenario.impedance_changes, key=lambda c: c.time):
+        if ch.K is None:
+            continue
+        target = np.asarray(ch.K, dtype=float)
+        s = np.clip((t - ch.time) / ch.ramp, 0.0, 1.0) if ch.ramp > 0 else (t >= ch.time).astype(float)
+        K = np.where((t >= ch.time)[:, None], current + s[:, None] * (target - current), K)
+        current = target
+    return K
+
+
+def _moving_excess(controller, scenario: Scenario, p: np.ndarray, levels: np.ndarray) -> np.ndarray:
+    """As _position_excess, with each moving wall's axis held to its level of that cycle (`levels`, (N, walls))."""
+    if not scenario.walls:
+        return _position_excess(controller.constraints, p)
+    static = copy.copy(controller.constraints)
+    for w in scenario.walls:
+        vec = np.asarray(getattr(static, w.bound), dtype=float).copy()
+        vec[w.axis] = math.inf if w.bound.endswith("upper") else -math.inf
+        setattr(static, w.bound, vec)
+    excess = _position_excess(static, p)
+    for j, w in enumerate(scenario.walls):
+        gap = p[:, w.axis] - levels[:, j] if w.bound.endswith("upper") else levels[:, j] - p[:, w.axis]
+        excess = np.maximum(excess, gap)
+    return np.maximum(excess, 0.0)
 
 
 @dataclass
@@ -172,6 +206,9 @@ class Trace:
     f_true: np.ndarray
     human: np.ndarray
     wall: float
+    wall_levels: np.ndarray  # (n, walls) the level each command had to keep (step 1), base frame [m]
+    wall_now: np.ndarray  # (n, walls) the level at the start of each cycle, what the TCP is held to [m]
+    human_points: np.ndarray  # (n, 3 people) tracked points, base frame [m]
 
 
 def simulate(scenario: Scenario, controller: Controller, plant: MujocoPlant, ref: Reference,
@@ -194,6 +231,28 @@ def simulate(scenario: Scenario, controller: Controller, plant: MujocoPlant, ref
     noise = plant.sensor_noise(n)  # drawn up front: the same samples whatever the loop costs
     ref_p, ref_v, ref_a = reference.p_d, reference.v_d, reference.a_d  # views onto the C++ reference
     pushing = np.any(human != 0.0, axis=1)
+    origin = np.asarray(scenario.task.origin, dtype=float)
+    t_all = np.arange(n + horizon + 1) * period
+    # Moving walls: the level at every cycle (and a horizon beyond), base frame; each cycle's preview.
+    walls = scenario.walls
+    levels = np.stack([w.level(t_all) + origin[w.axis] for w in walls], axis=1) if walls else np.zeros((0, 0))
+    wall_fields = {}
+    if walls:
+        c = controller.parameters.mpic.constraints
+        for w in walls:
+            wall_fields.setdefault(w.bound, np.ascontiguousarray(np.tile(np.asarray(getattr(c, w.bound))[:, None],
+                                                                           (1, horizon))))
+    people = scenario.people
+    human_pos = np.stack([pp.position(t_all) + origin for pp in people], axis=1) if people else np.zeros((0, 0, 3))
+    human_vel = np.stack([pp.velocity(t_all) for pp in people], axis=1) if people else np.zeros((0, 0, 3))
+    changes = {}
+    imp = copy.copy(controller.parameters.mpic.impedance)
+    for ch in sorted(scenario.impedance_changes, key=lambda c: c.time):
+        imp = copy.copy(imp)
+        for name in ("M", "D", "K"):
+            if getattr(ch, name) is not None:
+                setattr(imp, name, np.asarray(getattr(ch, name), dtype=float))
+        changes.setdefault(int(round(ch.time / period)), []).append((imp, ch.ramp))
     update = controller.update
     wall = time.perf_counter()
     for k in range(n):
@@ -204,6 +263,17 @@ def simulate(scenario: Scenario, controller: Controller, plant: MujocoPlant, ref
         ref_p[:], ref_v[:], ref_a[:] = ref.P[:, k:k + horizon], ref.V[:, k:k + horizon], ref.A[:, k:k + horizon]
         q_in, qd_in, w_in = faults.apply(k, q, qd, plant.read_wrench(noise[k]))
         q_meas[k] = q_in
+        if walls:
+            for j, w in enumerate(walls):
+                wall_fields[w.bound][w.axis, :] = levels[k + 1:k + 1 + horizon, j] if w.preview else levels[k, j]
+            for name, value in wall_fields.items():
+                setattr(reference.limits, name, value)
+        if people:
+            reference.human_points = np.ascontiguousarray(human_pos[k].T)
+            if people[0].tracked_velocity:
+                reference.human_velocities = np.ascontiguousarray(human_vel[k].T)
+        for imp_k, ramp in changes.get(k, ()):
+            controller.set_impedance(imp_k, ramp)
         update(k * period, q_in, qd_in, w_in, reference, out)
         rows[k] = out.log_row()
         if data.ncon:
@@ -216,7 +286,11 @@ def simulate(scenario: Scenario, controller: Controller, plant: MujocoPlant, ref
         if progress is not None and k % 500 == 0:
             progress(k, n)
     wall = time.perf_counter() - wall
-    return Trace(rows, q_log, qd_log, qdd_log, q_meas, p_log, v_log, f_true + human, human, wall)
+    wall_levels = levels[1:n + 1] if walls else np.zeros((n, 0))
+    wall_now = levels[:n] if walls else np.zeros((n, 0))
+    points = human_pos[:n].reshape(n, -1) if people else np.zeros((n, 0))
+    return Trace(rows, q_log, qd_log, qdd_log, q_meas, p_log, v_log, f_true + human, human, wall, wall_levels,
+                 wall_now, points)
 
 
 def decode(trace: Trace, controller: Controller, scenario: Scenario, ref: Reference) -> dict[str, np.ndarray]:
@@ -239,12 +313,15 @@ def decode(trace: Trace, controller: Controller, scenario: Scenario, ref: Refere
         "t": ref.t, "p_d": ref.p, "v_d": ref.v, "p": trace.p, "v": trace.v, "f_true": trace.f_true,
         "f_human": trace.human, "q": trace.q, "qd": trace.qd, "q_meas": trace.q_meas,
         "true_disturbance_torque": true_dist,
-        "position_excess_c": _position_excess(controller.constraints, log["p_c"]),
-        "position_excess_tcp": _position_excess(controller.constraints, trace.p),
+        "position_excess_c": _moving_excess(controller, scenario, log["p_c"], trace.wall_levels),
+        "position_excess_tcp": _moving_excess(controller, scenario, trace.p, trace.wall_now),
+        "wall_level": trace.wall_levels, "human_points": trace.human_points,
         "origin": np.asarray(scenario.task.origin, dtype=float),
         "position_lower": np.asarray(c.position_lower), "position_upper": np.asarray(c.position_upper),
         "velocity_lower": np.asarray(c.velocity_lower), "velocity_upper": np.asarray(c.velocity_upper),
         "speed_limit": np.float64(c.speed_limit),
+        "pfl_direction": np.asarray(controller.parameters.pfl.direction, dtype=float),
+        "stiffness": _stiffness_schedule(scenario, controller.parameters, ref.t),
         "q_lower": np.asarray(model.position_lower), "q_upper": np.asarray(model.position_upper),
     })
     return log
@@ -294,8 +371,10 @@ def summarise(log: dict, law: str, scenario: Scenario, wall: float, params) -> d
         "mean_abs_tracking_error_mm": dict(zip("xyz", e_ref.round(5).tolist(), strict=True)),
         "mean_abs_command_error_mm": dict(zip("xyz", e_cmd.round(5).tolist(), strict=True)),
         "joint_rmse_rad": {f"J{i + 1}": float(f"{v:.4e}") for i, v in enumerate(joint_rmse)},
-        "max_commanded_bound_excess_m": float(pos_excess(log["p_c"]).max()),
-        "max_tcp_bound_excess_m": float(pos_excess(log["p"]).max()),
+        "max_commanded_bound_excess_m": float(pos_excess(log["p_c"]).max() if not scenario.walls
+                                              else log["position_excess_c"].max()),
+        "max_tcp_bound_excess_m": float(pos_excess(log["p"]).max() if not scenario.walls
+                                        else log["position_excess_tcp"].max()),
         "max_speed_excess_mps": float(vel_excess(log["v_c"]).max()),
         "max_tcp_speed_excess_mps": float(vel_excess(log["v"]).max()),
         "solve_time_us": {"median": float(np.median(solve)), "p99": float(np.percentile(solve, 99)),
@@ -305,11 +384,64 @@ def summarise(log: dict, law: str, scenario: Scenario, wall: float, params) -> d
                                       "max": float(log["update_time_us"].max())},
         "qp_not_solved": qp_not_solved,
         **_safety_summary(log),
+        **_limits_summary(log, scenario, params),
         "invalid_input_cycles": int((ctrl_status == int(ControllerStatus.invalid_input.value)).sum()),
         "torque_saturated_cycles": int((ctrl_status == int(ControllerStatus.torque_saturated.value)).sum()),
         "realtime_factor": float((t[-1] if len(t) else 0.0) / wall) if wall > 0 else math.inf,
         "wall_time_s": float(wall),
     }
+
+
+def _limits_summary(log: dict, scenario: Scenario, params) -> dict:
+    """Power and force limiting, separation monitoring, impedance changes: what the command and the arm did."""
+    out: dict = {}
+    period = float(log["t"][1] - log["t"][0]) if len(log["t"]) > 1 else params.period
+    if params.pfl.enabled:
+        u = np.asarray(params.pfl.direction, dtype=float)
+        along = (lambda v: v @ (u / np.linalg.norm(u))) if np.linalg.norm(u) > 0 else (
+            lambda v: np.linalg.norm(v, axis=1))
+        limit = log["pfl_speed_limit"]
+        out["pfl"] = {
+            "direction": u.tolist(), "region": params.pfl.region.name,
+            "min_limit_mps": float(limit.min()), "max_limit_mps": float(limit.max()),
+            "effective_mass_kg": {"min": float(log["effective_mass"].min()), "max": float(log["effective_mass"].max())},
+            "max_command_over_limit": float((along(log["v_c"]) / limit).max()),
+            "max_tcp_over_limit": float((along(log["v"]) / limit).max()),
+            "max_command_speed_along_mps": float(along(log["v_c"]).max()),
+        }
+    if scenario.people:
+        points = log["human_points"].reshape(len(log["t"]), -1, 3)
+        d_c = np.linalg.norm(log["p_c"][:, None, :] - points, axis=2).min(axis=1)
+        out["ssm"] = {
+            "min_separation_m": float(log["separation"].min()),
+            "min_command_clearance_m": float(d_c.min() - params.ssm.keep_out),
+            "min_speed_limit_mps": float(log["ssm_speed_limit"].min()),
+            "max_command_over_limit_mps": float((np.linalg.norm(log["v_c"], axis=1) - log["applied_speed_limit"]).max()),
+            "max_tcp_over_limit_mps": float((np.linalg.norm(log["v"], axis=1) - log["applied_speed_limit"]).max()),
+        }
+    if scenario.impedance_changes:
+        # Each change: the command's largest jerk and velocity step while it ramps (and 0.1 s after), against the
+        # largest jerk in the second before it.
+        t = log["t"]
+        jerk = np.linalg.norm(np.diff(log["a_c"], axis=0), axis=1) / period
+        dv = np.linalg.norm(np.diff(log["v_c"], axis=0), axis=1)
+        changes = []
+        for ch in sorted(scenario.impedance_changes, key=lambda c: c.time):
+            during = (t[1:] >= ch.time) & (t[1:] <= ch.time + ch.ramp + 0.1)
+            before = (t[1:] >= ch.time - 1.0) & (t[1:] < ch.time)
+            if not during.any():
+                continue
+            changes.append({
+                "time_s": ch.time, "ramp_s": ch.ramp,
+                "max_jerk_mps3": float(jerk[during].max()),
+                "max_jerk_before_mps3": float(jerk[before].max()) if before.any() else 0.0,
+                "max_velocity_step_mps": float(dv[during].max()),
+            })
+        out["impedance_changes"] = {
+            "changes": changes,
+            "velocity_step_allowed_mps": float(params.mpic.constraints.acceleration_limit * period),
+        }
+    return out
 
 
 def _safety_summary(log: dict) -> dict:

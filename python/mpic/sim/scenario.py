@@ -88,6 +88,96 @@ class ModelErrorSpec:
             raise MpicError(f"{where}.tool_com_offset = {offset}: must be finite, |x| <= 1 [m]")
 
 
+BOUND_FIELDS = ("position_lower", "position_upper")  # the bounds a scenario's wall may move
+
+
+def _schedule(points, where: str, width: int) -> np.ndarray:
+    """[[t, values...], ...] as an (n, 1 + width) array with increasing times."""
+    arr = np.asarray(points, dtype=float)
+    if arr.ndim != 2 or arr.shape[0] < 1 or arr.shape[1] != 1 + width or not np.isfinite(arr).all():
+        raise MpicError(f"{where} = {fmt(list(map(list, points)))}: must be a non-empty list of finite "
+                        f"[t, {', '.join(['value'] * width)}] rows")
+    if np.any(np.diff(arr[:, 0]) < 0.0):
+        raise MpicError(f"{where}: the times must not decrease")
+    return arr
+
+
+@dataclass
+class WallSpec:
+    """A bound that moves while the run goes: bounds.<bound>[axis] (task frame) follows `points`, rows
+    [t, level], linearly between them and held before the first and after the last. The bound must be set in
+    bounds (its row exists from the start). preview: the controller is told the level at every step of its
+    horizon (a wall whose motion is known); else only the level now."""
+
+    bound: str = "position_upper"
+    axis: int = 0
+    points: list[tuple[float, float]] = field(default_factory=list)
+    preview: bool = True
+
+    def validate(self, where: str) -> None:
+        if self.bound not in BOUND_FIELDS:
+            raise MpicError(f"{where}.bound = {self.bound!r}: must be one of {', '.join(BOUND_FIELDS)}")
+        if self.axis not in (0, 1, 2):
+            raise MpicError(f"{where}.axis = {self.axis}: must be 0, 1 or 2 (x, y, z)")
+        _schedule(self.points, f"{where}.points", 1)
+
+    def level(self, t: np.ndarray) -> np.ndarray:
+        arr = np.asarray(self.points, dtype=float)
+        return np.interp(t, arr[:, 0], arr[:, 1])
+
+
+@dataclass
+class PersonSpec:
+    """A tracked point of a person (task frame), walking through `points`, rows [t, x, y, z], linearly and held
+    before the first and after the last. The controller reads its position and velocity every cycle (speed and
+    separation monitoring: controller.ssm.points is the number of people). tracked_velocity: the controller is given
+    the person's velocity too (else it takes controller.ssm.human_speed toward the arm, ISO 13855's 1.6 m/s)."""
+
+    points: list[tuple[float, float, float, float]] = field(default_factory=list)
+    tracked_velocity: bool = False
+
+    def validate(self, where: str) -> None:
+        _schedule(self.points, f"{where}.points", 3)
+
+    def position(self, t: np.ndarray) -> np.ndarray:
+        arr = np.asarray(self.points, dtype=float)
+        return np.stack([np.interp(t, arr[:, 0], arr[:, 1 + i]) for i in range(3)], axis=1)
+
+    def velocity(self, t: np.ndarray) -> np.ndarray:
+        arr = np.asarray(self.points, dtype=float)
+        if len(arr) < 2:
+            return np.zeros((len(t), 3))
+        dt = np.diff(arr[:, 0])
+        slopes = np.where(dt[:, None] > 0, np.diff(arr[:, 1:], axis=0) / np.maximum(dt, 1e-12)[:, None], 0.0)
+        seg = np.searchsorted(arr[:, 0], t, side="right") - 1
+        inside = (seg >= 0) & (seg < len(dt))
+        out = np.zeros((len(t), 3))
+        out[inside] = slopes[seg[inside]]
+        return out
+
+
+@dataclass
+class ImpedanceChangeSpec:
+    """At `time` [s] the impedance becomes M, D, K (each left out: unchanged), reached linearly over `ramp` [s]
+    (Controller.set_impedance: no jump in the command)."""
+
+    time: float = 0.0
+    M: tuple[float, float, float] | None = None
+    D: tuple[float, float, float] | None = None
+    K: tuple[float, float, float] | None = None
+    ramp: float = 0.0
+
+    def validate(self, where: str) -> None:
+        for name in ("time", "ramp"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise MpicError(f"{where}.{name} = {fmt(value)}: must be finite and >= 0 [s]")
+        for name in ("M", "D", "K"):
+            value = getattr(self, name)
+            if value is not None and not all(math.isfinite(x) and x > 0 for x in value):
+                raise MpicError(f"{where}.{name} = {fmt(list(value))}: must be finite and > 0")
+
+
 @dataclass
 class Scenario:
     name: str = ""
@@ -101,6 +191,9 @@ class Scenario:
     bounds: dict = field(default_factory=dict)
     human: list[Push] = field(default_factory=list)
     faults: list[Fault] = field(default_factory=list)  # sensor faults injected into what the controller reads
+    walls: list[WallSpec] = field(default_factory=list)  # bounds that move while the run goes
+    people: list[PersonSpec] = field(default_factory=list)  # tracked people (speed and separation monitoring)
+    impedance_changes: list[ImpedanceChangeSpec] = field(default_factory=list)  # gains changed while it runs
     plant: PlantSpec = field(default_factory=PlantSpec)
     model_error: ModelErrorSpec = field(default_factory=ModelErrorSpec)
     controller: dict = field(default_factory=dict)  # ControllerParameters fields (mpic.config)
@@ -131,7 +224,19 @@ class Scenario:
                         ("bias", "the tare at the start pose (model_error.tare: true)")):
             if isinstance(wrench, dict) and key in wrench and (key != "bias" or self.model_error.tare):
                 raise MpicError(f"controller.wrench.{key}: set in a scenario by {by}; change that instead")
+        ssm = self.controller.get("ssm", {}) if isinstance(self.controller, dict) else {}
+        if self.people and isinstance(ssm, dict) and "points" in ssm:
+            raise MpicError("controller.ssm.points: set in a scenario by the number of people; change that instead")
+        for i, wall in enumerate(self.walls):
+            if wall.bound not in self.bounds:
+                raise MpicError(f"walls[{i}].bound = {wall.bound!r}: must be set in bounds too (its starting "
+                                f"level), so that the controller has the row")
         params = assign(ControllerParameters(), self.controller, "controller")
+        if self.people:
+            params.ssm.points = len(self.people)
+            if len({p.tracked_velocity for p in self.people}) > 1:
+                raise MpicError("people[*].tracked_velocity: must be the same for every person (the controller "
+                                "takes velocities for all tracked points or for none)")
         base = self.task_frame().to_base(self.bounds_in_task_frame())
         constraints = params.mpic.constraints
         for key in self.bounds:

@@ -1,0 +1,148 @@
+"""Limits that move, end to end on the MuJoCo plant and through the API: a wall with a preview, ISO/TS 15066
+power and force limiting and speed and separation monitoring, impedance changes while the arm runs."""
+
+import math
+
+import mpic
+import numpy as np
+import pytest
+from mpic.sim.runner import run
+from mpic.sim.scenario import load_scenario, scenario_from_dict
+
+
+@pytest.fixture(scope="module")
+def runs():
+    cache = {}
+
+    def get(name, law="mpic", *overrides):
+        key = (name, law, overrides)
+        if key not in cache:
+            cache[key] = run(load_scenario(name, quick=True, overrides=list(overrides)), law)
+        return cache[key]
+
+    return get
+
+
+def test_a_wall_that_closes_in_under_a_push_holds_on_the_command_and_the_arm(runs):
+    r = runs("moving_wall")
+    s, log = r.summary, r.log
+    assert s["max_commanded_bound_excess_m"] <= 1e-9
+    assert s["max_tcp_bound_excess_m"] < 1e-3
+    assert s["qp_not_solved"] == 0
+    # The push holds the command on the wall, and the command follows it in (the wall moved 40 mm).
+    t, wall, p_c = log["t"], log["wall_level"][:, 0], log["p_c"][:, 0]
+    held = (t > 6.0) & (t < 7.5)
+    assert np.all(wall[held] - p_c[held] < 1e-4)
+    assert wall[held].max() < log["origin"][0] - 0.029
+    # The clamped IC keeps its command inside too, but the arm it drives overshoots the wall by far more.
+    clamped = runs("moving_wall", "clamped_impedance").summary
+    assert clamped["max_tcp_bound_excess_m"] > 10 * s["max_tcp_bound_excess_m"]
+
+
+def test_a_wall_without_a_preview_is_reported_and_followed_within_the_limits():
+    scenario = load_scenario("moving_wall", quick=True)
+    scenario.walls[0].preview = False
+    r = run(scenario, "mpic")
+    log = r.log
+    assert r.summary["qp_not_solved"] == 0
+    # The wall starts in at 0.1 m/s from rest at once: a command told only its level now falls behind while it
+    # accelerates, by the least the acceleration limit along x allows (a_x = offset · 10 m/s²: v² / (2 a_x)) and a
+    # period's travel; the status says so (recovering).
+    recovering = log["status"].astype(int) == int(mpic.ControllerStatus.recovering.value)
+    assert recovering.any()
+    a_x = mpic.NormPolytope(14).offset * 10.0
+    least = 0.1**2 / (2 * a_x) + 0.1 * 0.002
+    assert least / 2 < r.summary["max_commanded_bound_excess_m"] <= 1.05 * least
+    assert np.linalg.norm(log["a_c"], axis=1).max() <= 10.0 * (1 + 1e-9)
+
+
+def test_pfl_holds_the_speed_toward_the_region_on_the_command_and_the_arm(runs):
+    p = runs("pfl_fast").summary["pfl"]
+    assert p["max_command_over_limit"] <= 1.0 + 1e-9
+    assert p["max_tcp_over_limit"] <= 1.1
+    assert p["max_command_over_limit"] > 0.95, "the limit must bind in this run"
+    # The limit is the Annex's formula at the model's m_R (chest: 280 N, 25 N/mm, 40 kg).
+    log = runs("pfl_fast").log
+    m = log["effective_mass"]
+    mu = 1.0 / (1.0 / 40.0 + 1.0 / m)
+    np.testing.assert_allclose(log["pfl_speed_limit"], 280.0 / np.sqrt(mu * 25e3), rtol=1e-12)
+
+
+def test_pfl_on_the_hri_run_keeps_its_limit(runs):
+    p = runs("rectangle_hri", "mpic", "controller.pfl.enabled=true", "controller.pfl.region=chest",
+             "controller.pfl.direction=[1, 0, 0]").summary["pfl"]
+    assert p["max_command_over_limit"] <= 1.0 + 1e-9
+    assert p["max_tcp_over_limit"] <= 1.1
+
+
+def test_ssm_stops_the_arm_while_a_person_stands_close_and_lets_it_go_on(runs):
+    r = runs("ssm_walk")
+    log, s = r.log, r.summary["ssm"]
+    t = log["t"]
+    assert s["min_speed_limit_mps"] <= 1e-4
+    assert s["min_command_clearance_m"] >= 0.0
+    standing = (t > 2.5) & (t < 4.5)
+    assert np.linalg.norm(log["v"][standing], axis=1).max() < 5e-3
+    assert np.linalg.norm(log["v_c"][(t > 4.8) & (t < 6.5)], axis=1).max() > 0.1, "it goes on once they leave"
+    # The limit is 5.5.4's at the measured separation (v_h = 1.6 m/s, T_r 0.3 s, a = 2 m/s², C 0.2 m, Z 0.02 m).
+    ssm = mpic.SsmParameters()
+    ssm.reaction_time, ssm.intrusion, ssm.uncertainty = 0.3, 0.2, 0.02
+    k = np.searchsorted(t, 1.2)
+    assert log["ssm_speed_limit"][k] == pytest.approx(ssm.speed_limit(log["separation"][k], 1.6, 2.0), rel=1e-12)
+
+
+def test_a_softened_impedance_yields_and_the_stiff_one_comes_back_without_a_jump(runs):
+    r = runs("variable_impedance")
+    log = r.log
+    t, y = log["t"], log["p_c"][:, 1] - log["p_d"][:, 1]
+    assert np.abs(y[(t > 7.0) & (t < 8.5)]).max() > 0.1, "K = 50 N/m under 10 N: ~0.2 m"
+    assert np.abs(y[(t > 12.6)]).max() < 2e-3
+    ch = r.summary["impedance_changes"]
+    for c in ch["changes"]:
+        assert c["max_velocity_step_mps"] <= ch["velocity_step_allowed_mps"] * (1 + 1e-9)
+        assert c["max_jerk_mps3"] <= max(1.5 * c["max_jerk_before_mps3"], 150.0)
+
+
+def test_limits_through_the_python_api():
+    p = mpic.MpicParameters()
+    p.constraints.position_upper = [0.01, math.inf, math.inf]
+    m = mpic.Mpic(p)
+    m.reset(np.zeros(3))
+    inp, out = m.make_input(), m.make_output()
+    inp.limits.assign(p.constraints, p.Np)
+    levels = inp.limits.position_upper.copy()
+    levels[0, :] = 0.004
+    inp.limits.position_upper = levels
+    inp.f_ext = np.array([30.0, 0.0, 0.0])
+    for _ in range(500):
+        m.update(inp, out)
+    assert out.command.p[0] == pytest.approx(0.004, abs=1e-9)
+    assert m.constraints_at(1).position_upper[0] == 0.004
+    levels[0, 3] = math.nan
+    inp.limits.position_upper = levels
+    assert m.update(inp, out) == mpic.Status.invalid_input
+    with pytest.raises(mpic.MpicError, match="impedance.K"):
+        bad = mpic.ImpedanceParameters()
+        bad.K = [-1.0, 1.0, 1.0]
+        m.set_impedance(bad, 0.2)
+    assert mpic.iso_body_region_limits(mpic.BodyRegion.hand) == (280.0, 75e3, 0.6)
+    assert mpic.pfl_speed_limit(280.0, 75e3, 0.6, 10.0) == pytest.approx(1.359, abs=1e-3)
+
+
+def test_limits_errors_name_the_field():
+    base = load_scenario("moving_wall")
+    data = {"name": "x", "bounds": {"position_upper": [0.01, math.inf, math.inf]},
+            "walls": [{"bound": "position_lower", "points": [[0, 0.0]]}]}
+    with pytest.raises(mpic.MpicError, match=r"walls\[0\].bound"):
+        scenario_from_dict(data)
+    with pytest.raises(mpic.MpicError, match=r"walls\[0\].bound"):
+        scenario_from_dict({"walls": [{"bound": "speed", "points": [[0, 0.0]]}]})
+    with pytest.raises(mpic.MpicError, match=r"people\[0\].points"):
+        scenario_from_dict({"people": [{"points": [[0, 1.0]]}]})
+    with pytest.raises(mpic.MpicError, match="controller.ssm.points"):
+        scenario_from_dict({"people": [{"points": [[0, 1.0, 0, 0]]}], "controller": {"ssm": {"points": 2}}})
+    with pytest.raises(mpic.MpicError, match=r"impedance_changes\[0\].K"):
+        scenario_from_dict({"impedance_changes": [{"time": 1.0, "K": [1, -1, 1]}]})
+    with pytest.raises(mpic.MpicError, match="controller.pfl.region"):
+        scenario_from_dict({"controller": {"pfl": {"region": "elbow"}}})
+    assert base.walls and base.walls[0].preview
