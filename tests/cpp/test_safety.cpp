@@ -74,18 +74,19 @@ TEST(NormLimits, ASpeedLimitLoweredInTheInputIsReachedWithinTheAccelerationLimit
       EXPECT_NEAR(out.command.v.norm(), v_max, 0.05 * v_max) << above;  // the polytope: within 4 % of the ball
       EXPECT_LE(out.command.v.norm(), v_max + 1e-9) << above;
     }
-    for (double lower : {0.1, 0.0, -1.0}) {  // below 0: 0
+    for (double lower : {0.1, 0.0, -1.0}) {  // below 0.1 mm/s (0 and below included): 0.1 mm/s, a standstill
+      const double floor = std::max(lower, 1e-4);
       V3 v_prev = out.command.v;
       in.speed_limit = lower;
       // The braking plan scales v_0 at the polytope's inscribed acceleration (>= a_max / √3 for any facets).
       const int n_brake =
-          static_cast<int>(std::ceil((v_prev.norm() - std::max(lower, 0.0)) / (a_max / std::sqrt(3.0) * Ts)));
+          static_cast<int>(std::ceil((v_prev.norm() - floor) / (a_max / std::sqrt(3.0) * Ts)));
       for (int k = 0; k < 200; ++k) {
         const mpic::Status st = step();
         ASSERT_TRUE(st == mpic::Status::Solved || st == mpic::Status::SolvedUnconstrained) << lower << " " << k;
         ASSERT_LE(((out.command.v - v_prev) / Ts).norm(), a_max + 1e-6) << k;
         ASSERT_LE(out.command.v.norm(), v_prev.norm() + 1e-9) << k;  // it only slows down
-        if (k >= n_brake) ASSERT_LE(out.command.v.norm(), std::max(lower, 0.0) + 1e-9) << lower << " " << k;
+        if (k >= n_brake) ASSERT_LE(out.command.v.norm(), floor + 1e-9) << lower << " " << k;
         v_prev = out.command.v;
       }
     }

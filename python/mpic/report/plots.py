@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-KINDS = ("path", "velocity", "joints", "eso", "force")
+KINDS = ("path", "velocity", "joints", "eso", "force", "wall", "pfl", "ssm", "impedance")
 STYLE = {"mpic": ("MPIC", "tab:blue", "-"), "impedance": ("IC", "tab:red", "--"),
          "clamped_impedance": ("IC, clamped", "tab:orange", ":")}
 
@@ -185,7 +185,8 @@ def plot_impedance(logs: dict, title: str, out: Path) -> None:
     _finish(fig, axes[0], title, out, legend_axes=axes)
 
 
-PLOTTERS = {"wall": plot_wall, "pfl": plot_pfl, "ssm": plot_ssm, "impedance": plot_impedance, "path": plot_path, "velocity": plot_velocity, "joints": plot_joints, "eso": plot_eso, "force": plot_force}
+PLOTTERS = {"path": plot_path, "velocity": plot_velocity, "joints": plot_joints, "eso": plot_eso, "force": plot_force,
+            "wall": plot_wall, "pfl": plot_pfl, "ssm": plot_ssm, "impedance": plot_impedance}
 
 
 def figures_for(scenario, logs: dict, out_dir: Path) -> list[Path]:

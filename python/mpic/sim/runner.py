@@ -412,12 +412,13 @@ def _limits_summary(log: dict, scenario: Scenario, params) -> dict:
     if scenario.people:
         points = log["human_points"].reshape(len(log["t"]), -1, 3)
         d_c = np.linalg.norm(log["p_c"][:, None, :] - points, axis=2).min(axis=1)
+        limit = log["applied_speed_limit"]
         out["ssm"] = {
             "min_separation_m": float(log["separation"].min()),
             "min_command_clearance_m": float(d_c.min() - params.ssm.keep_out),
             "min_speed_limit_mps": float(log["ssm_speed_limit"].min()),
-            "max_command_over_limit_mps": float((np.linalg.norm(log["v_c"], axis=1) - log["applied_speed_limit"]).max()),
-            "max_tcp_over_limit_mps": float((np.linalg.norm(log["v"], axis=1) - log["applied_speed_limit"]).max()),
+            "max_command_over_limit_mps": float((np.linalg.norm(log["v_c"], axis=1) - limit).max()),
+            "max_tcp_over_limit_mps": float((np.linalg.norm(log["v"], axis=1) - limit).max()),
         }
     if scenario.impedance_changes:
         # Each change: the command's largest jerk and velocity step while it ramps (and 0.1 s after), against the
