@@ -24,6 +24,7 @@ from mpic._core import CartesianLaw, ControllerOutput, MpicError
 from mpic.api import Controller
 from mpic.sim.runner import (
     TOOL_DOWN,
+    MovingLimits,
     RunResult,
     Trace,
     _inverse_kinematics,
@@ -100,6 +101,7 @@ class Session:
         self.out = ControllerOutput()
         self.reference = self.controller.make_reference()
         self.reference.R_d = TOOL_DOWN
+        self.moving = MovingLimits(scenario, self.controller)  # the scenario's walls, people, impedance changes
         self.events: list[str] = []
         self.columns: dict[str, list] = {k: [] for k in ("rows", "q", "qd", "qdd", "q_meas", "p", "v", "f_true",
                                                          "human", "p_d", "v_d", "law")}
@@ -179,6 +181,7 @@ class Session:
         p_w, v_w, a_w = self._window(k)
         self.reference.p_d[:], self.reference.v_d[:], self.reference.a_d[:] = p_w, v_w, a_w
         wrench = plant.read_wrench()
+        self.moving.apply(k, self.controller, self.reference)
         self.controller.update(k * self.period, q, qd, wrench, self.reference, self.out)
         tool = plant.tool_body
         if extra_force is not None and np.any(extra_force):
@@ -207,7 +210,7 @@ class Session:
         c = {k: np.asarray(v) for k, v in self.columns.items()}
         n = len(c["q"])
         trace = Trace(c["rows"], c["q"], c["qd"], c["qdd"], c["q_meas"], c["p"], c["v"], c["f_true"], c["human"],
-                      wall)
+                      wall, *self.moving.record(n))
         played = SimpleNamespace(t=np.arange(n) * self.period, p=c["p_d"], v=c["v_d"])
         log = decode(trace, self.controller, self.scenario, played)
         log["law_index"] = c["law"].astype(float)  # LAWS order: mpic, impedance, clamped_impedance

@@ -79,8 +79,7 @@ TEST(NormLimits, ASpeedLimitLoweredInTheInputIsReachedWithinTheAccelerationLimit
       V3 v_prev = out.command.v;
       in.speed_limit = lower;
       // The braking plan scales v_0 at the polytope's inscribed acceleration (>= a_max / √3 for any facets).
-      const int n_brake =
-          static_cast<int>(std::ceil((v_prev.norm() - floor) / (a_max / std::sqrt(3.0) * Ts)));
+      const int n_brake = static_cast<int>(std::ceil((v_prev.norm() - floor) / (a_max / std::sqrt(3.0) * Ts)));
       for (int k = 0; k < 200; ++k) {
         const mpic::Status st = step();
         ASSERT_TRUE(st == mpic::Status::Solved || st == mpic::Status::SolvedUnconstrained) << lower << " " << k;

@@ -211,6 +211,62 @@ class Trace:
     human_points: np.ndarray  # (n, 3 people) tracked points, base frame [m]
 
 
+class MovingLimits:
+    """A scenario's limits that move, fed to the controller cycle by cycle: the walls' levels (over the horizon
+    when they have a preview) into reference.limits, the people's points (and velocities) into
+    reference.human_points, the impedance changes at their cycle. Records what it fed."""
+
+    def __init__(self, scenario: Scenario, controller: Controller):
+        self.scenario, self.period, self.horizon = scenario, controller.period, controller.horizon
+        self.origin = np.asarray(scenario.task.origin, dtype=float)
+        c = controller.parameters.mpic.constraints
+        # The fields the walls move, as configured (base frame), (3, Np); each cycle overwrites the walls' rows.
+        self.fields = {w.bound: np.ascontiguousarray(np.tile(np.asarray(getattr(c, w.bound))[:, None],
+                                                             (1, self.horizon))) for w in scenario.walls}
+        self.changes: dict[int, list] = {}
+        imp = copy.copy(controller.parameters.mpic.impedance)
+        for ch in sorted(scenario.impedance_changes, key=lambda c: c.time):
+            imp = copy.copy(imp)
+            for name in ("M", "D", "K"):
+                if getattr(ch, name) is not None:
+                    setattr(imp, name, np.asarray(getattr(ch, name), dtype=float))
+            self.changes.setdefault(int(round(ch.time / self.period)), []).append((imp, ch.ramp))
+        self.levels, self.now, self.points = [], [], []
+
+    def apply(self, k: int, controller: Controller, reference) -> None:
+        s, Ts = self.scenario, self.period
+        if s.walls:
+            steps = (k + np.arange(1, self.horizon + 1)) * Ts
+            level_step1, level_now = [], []
+            for w in s.walls:
+                lv = w.level(steps) + self.origin[w.axis]
+                now = float(w.level(np.array([k * Ts]))[0] + self.origin[w.axis])
+                self.fields[w.bound][w.axis, :] = lv if w.preview else now
+                level_step1.append(lv[0])
+                level_now.append(now)
+            for name, value in self.fields.items():
+                setattr(reference.limits, name, value)
+            self.levels.append(level_step1)
+            self.now.append(level_now)
+        if s.people:
+            t = np.array([k * Ts])
+            pts = np.stack([pp.position(t)[0] + self.origin for pp in s.people], axis=1)
+            reference.human_points = np.ascontiguousarray(pts)
+            if s.people[0].tracked_velocity:
+                reference.human_velocities = np.ascontiguousarray(
+                    np.stack([pp.velocity(t)[0] for pp in s.people], axis=1))
+            self.points.append(pts.T.reshape(-1))
+        for imp, ramp in self.changes.get(k, ()):
+            controller.set_impedance(imp, ramp)
+
+    def record(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(wall levels at step 1, wall levels now, people's points) for the first n cycles."""
+        def arr(rows, width):
+            return np.asarray(rows[:n], dtype=float).reshape(n, width) if width else np.zeros((n, 0))
+        walls, people = len(self.scenario.walls), 3 * len(self.scenario.people)
+        return arr(self.levels, walls), arr(self.now, walls), arr(self.points, people)
+
+
 def simulate(scenario: Scenario, controller: Controller, plant: MujocoPlant, ref: Reference,
              progress=None) -> Trace:
     """The closed loop: read the plant (faults injected), one controller update, apply the torque and the
@@ -231,28 +287,7 @@ def simulate(scenario: Scenario, controller: Controller, plant: MujocoPlant, ref
     noise = plant.sensor_noise(n)  # drawn up front: the same samples whatever the loop costs
     ref_p, ref_v, ref_a = reference.p_d, reference.v_d, reference.a_d  # views onto the C++ reference
     pushing = np.any(human != 0.0, axis=1)
-    origin = np.asarray(scenario.task.origin, dtype=float)
-    t_all = np.arange(n + horizon + 1) * period
-    # Moving walls: the level at every cycle (and a horizon beyond), base frame; each cycle's preview.
-    walls = scenario.walls
-    levels = np.stack([w.level(t_all) + origin[w.axis] for w in walls], axis=1) if walls else np.zeros((0, 0))
-    wall_fields = {}
-    if walls:
-        c = controller.parameters.mpic.constraints
-        for w in walls:
-            wall_fields.setdefault(w.bound, np.ascontiguousarray(np.tile(np.asarray(getattr(c, w.bound))[:, None],
-                                                                           (1, horizon))))
-    people = scenario.people
-    human_pos = np.stack([pp.position(t_all) + origin for pp in people], axis=1) if people else np.zeros((0, 0, 3))
-    human_vel = np.stack([pp.velocity(t_all) for pp in people], axis=1) if people else np.zeros((0, 0, 3))
-    changes = {}
-    imp = copy.copy(controller.parameters.mpic.impedance)
-    for ch in sorted(scenario.impedance_changes, key=lambda c: c.time):
-        imp = copy.copy(imp)
-        for name in ("M", "D", "K"):
-            if getattr(ch, name) is not None:
-                setattr(imp, name, np.asarray(getattr(ch, name), dtype=float))
-        changes.setdefault(int(round(ch.time / period)), []).append((imp, ch.ramp))
+    moving = MovingLimits(scenario, controller)
     update = controller.update
     wall = time.perf_counter()
     for k in range(n):
@@ -263,17 +298,7 @@ def simulate(scenario: Scenario, controller: Controller, plant: MujocoPlant, ref
         ref_p[:], ref_v[:], ref_a[:] = ref.P[:, k:k + horizon], ref.V[:, k:k + horizon], ref.A[:, k:k + horizon]
         q_in, qd_in, w_in = faults.apply(k, q, qd, plant.read_wrench(noise[k]))
         q_meas[k] = q_in
-        if walls:
-            for j, w in enumerate(walls):
-                wall_fields[w.bound][w.axis, :] = levels[k + 1:k + 1 + horizon, j] if w.preview else levels[k, j]
-            for name, value in wall_fields.items():
-                setattr(reference.limits, name, value)
-        if people:
-            reference.human_points = np.ascontiguousarray(human_pos[k].T)
-            if people[0].tracked_velocity:
-                reference.human_velocities = np.ascontiguousarray(human_vel[k].T)
-        for imp_k, ramp in changes.get(k, ()):
-            controller.set_impedance(imp_k, ramp)
+        moving.apply(k, controller, reference)
         update(k * period, q_in, qd_in, w_in, reference, out)
         rows[k] = out.log_row()
         if data.ncon:
@@ -286,11 +311,8 @@ def simulate(scenario: Scenario, controller: Controller, plant: MujocoPlant, ref
         if progress is not None and k % 500 == 0:
             progress(k, n)
     wall = time.perf_counter() - wall
-    wall_levels = levels[1:n + 1] if walls else np.zeros((n, 0))
-    wall_now = levels[:n] if walls else np.zeros((n, 0))
-    points = human_pos[:n].reshape(n, -1) if people else np.zeros((n, 0))
-    return Trace(rows, q_log, qd_log, qdd_log, q_meas, p_log, v_log, f_true + human, human, wall, wall_levels,
-                 wall_now, points)
+    return Trace(rows, q_log, qd_log, qdd_log, q_meas, p_log, v_log, f_true + human, human, wall,
+                 *moving.record(n))
 
 
 def decode(trace: Trace, controller: Controller, scenario: Scenario, ref: Reference) -> dict[str, np.ndarray]:
