@@ -43,9 +43,10 @@ def mpic_case(case: str, Np: int, cycles: int) -> np.ndarray:
     for k in range(cycles):
         t = k * m.period
         stream_input(inp, t)
-        if case == "wall":  # the x bound breathing ±5 mm at 0.5 Hz, its next Np levels known
+        if case == "wall":  # the x bound breathing ±1 mm at 0.5 Hz (3.1 mm/s, under the stream's 5 mm/s cap on
+            # v_x, so the arm can follow it), its next Np levels known
             steps = t + m.period * np.arange(1, Np + 1)
-            upper[0, :] = 0.01 + 0.005 * np.sin(np.pi * steps)
+            upper[0, :] = 0.01 + 0.001 * np.sin(np.pi * steps)
             inp.limits.position_upper = upper
         if case == "turning":
             th = 0.3 * np.sin(2.0 * t)
@@ -115,13 +116,15 @@ def main() -> None:
         b, d = _stats(before), _stats(during)
         print(f"  Np = {Np:3d}  before {b[0]:8.1f} / {b[1]:8.1f}   during {d[0]:8.1f} / {d[1]:8.1f}   "
               f"median {d[0] / b[0]:5.2f}x, p99 {d[1] / b[1]:5.2f}x")
-    print(f"Controller.update on rectangle_hri ({args.seconds:g} s, MuJoCo) [µs]: median / p99 / max")
+    print(f"Controller.update on rectangle_hri ({args.seconds:g} s, MuJoCo) [µs]: median / p99 / max; the three cases"
+          " interleaved, twice, p99 against the first 'as configured'")
     base = None
-    for case, label in (("fixed", "as configured"), ("wall", "bound passed every cycle (preview)"),
-                        ("pfl", "... and PFL along +x")):
-        med, p99, mx = _stats(controller_case(case, args.seconds))
-        base = base or p99
-        print(f"  {label:<36} {med:8.1f} / {p99:8.1f} / {mx:8.0f}   p99 {p99 / base:5.2f}x")
+    for rep in range(2):
+        for case, label in (("fixed", "as configured"), ("wall", "bound passed every cycle (preview)"),
+                            ("pfl", "... and PFL along +x")):
+            med, p99, mx = _stats(controller_case(case, args.seconds))
+            base = base or p99
+            print(f"  run {rep + 1}: {label:<36} {med:8.1f} / {p99:8.1f} / {mx:8.0f}   p99 {p99 / base:5.2f}x")
 
 
 if __name__ == "__main__":

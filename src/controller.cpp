@@ -803,6 +803,8 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
       else
         active = false;
     }
+    // The constraint values of the last cycle before the stop stay: a stopped arm is not moved by a wall (nor
+    // turned away from a person) while a sensor it would move by is in doubt.
     if (mpic_) {
       out.mpic_status = mpic_->brake(mpic_out_);
       out.cartesian = mpic_out_.command;

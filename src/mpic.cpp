@@ -138,15 +138,27 @@ bool ConstraintValues::applyTo(const ConstraintParameters& cs, int Np, Constrain
 bool Mpic::applyValues(const ConstraintValues& in) {
   const bool valid = in.applyTo(params_.constraints, params_.Np, steps_.data(), params_.Np);
   // The rows take their levels from their step; a half-space whose normal moved rewrites its rows of A.
+  // A terminal row w·(p_Np + c v_Np) (braking from the plan's end stays inside) is written relative to a bound
+  // that moves inward at the end of the preview: w·(p_Np − b) + c (w·v_Np − ḃ) <= 0, i.e. its level shifted by
+  // c ḃ with ḃ the preview's last rate, so braking to the wall's own speed stays behind it (recursive feasibility
+  // for a wall that goes on at that speed). A bound moving outward is not followed beyond the horizon.
+  const int Np = params_.Np;
+  const double Ts = model_.period();
+  const auto tighten = [&](double level, double previous, double cv, bool upper) {
+    if (cv == 0.0 || Np < 2 || !std::isfinite(level) || !std::isfinite(previous)) return level;
+    const double rate = (level - previous) / Ts;
+    return upper ? level + cv * std::min(rate, 0.0) : level + cv * std::max(rate, 0.0);
+  };
   bool matrix_changed = false;
   for (int r = 0; r < m_; ++r) {
     Row& row = rows_[r];
     const ConstraintParameters& s = steps_[row.step - 1];
+    const ConstraintParameters& before = steps_[std::max(row.step - 2, 0)];
     const HalfSpace* h = nullptr;
     switch (row.origin) {
       case Origin::AxisPosition:
-        row.lo = s.position_lower[row.index];
-        row.hi = s.position_upper[row.index];
+        row.lo = tighten(s.position_lower[row.index], before.position_lower[row.index], row.cv, false);
+        row.hi = tighten(s.position_upper[row.index], before.position_upper[row.index], row.cv, true);
         break;
       case Origin::AxisVelocity:
         row.lo = s.velocity_lower[row.index];
@@ -157,7 +169,9 @@ bool Mpic::applyValues(const ConstraintValues& in) {
       default: break;
     }
     if (!h) continue;
-    row.hi = h->d;
+    row.hi = row.origin == Origin::HalfSpace
+                 ? tighten(h->d, before.halfspaces[row.index].d, row.cv, true)
+                 : h->d;
     if (h->n != row.w) {
       row.w = h->n;
       setMatrixRow(r);
@@ -405,7 +419,7 @@ void Mpic::correct(const Eigen::Vector3d& p_c, const Eigen::Vector3d& v_c) {
   plan_valid_steps_ = 0;
 }
 
-Status Mpic::brake(MpicOutput& out) {
+Status Mpic::brake(MpicOutput& out, const ConstraintValues* limits) {
   MpicInput& in = brake_in_;
   in.f_ext.setZero();
   CartesianCommand x = state_;
@@ -415,9 +429,11 @@ Status Mpic::brake(MpicOutput& out) {
     in.a_d.col(k) = model_.brakingInput(x.v, brake_accel_);
     model_.integrate(x.p, x.v, in.a_d.col(k));
   }
-  braking_ = true;  // the stop keeps the constraint values of the last update
-  const Status status = update(in, out);
+  const bool limits_ok = !limits || m_ == 0 || applyValues(*limits);
+  braking_ = true;  // the values are applied above (or kept), not from the stop's own input
+  Status status = update(in, out);
   braking_ = false;
+  if (!limits_ok && isSolved(status)) status = out.status = Status::InvalidInput;
   return status;
 }
 

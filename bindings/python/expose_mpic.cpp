@@ -68,7 +68,8 @@ void exposeMpic(nb::module_& m) {
            "start from a commanded state, normally the measured TCP; returns its excess over the bounds (0 inside)")
       .def("update", &Mpic::update, "input"_a, "output"_a, "one real-time cycle into a preallocated output")
       .def("correct", &Mpic::correct, "p_c"_a, "v_c"_a, "replace the commanded state (joint-layer feedback)")
-      .def("brake", &Mpic::brake, "output"_a, "one cycle of the controlled stop within the acceleration limit")
+      .def("brake", &Mpic::brake, "output"_a, "limits"_a.none() = nb::none(),
+           "one cycle of the controlled stop within the acceleration limit (limits: this cycle's values)")
       .def("set_impedance",
            nb::overload_cast<const ImpedanceParameters&, const Eigen::Matrix3d&, double>(&Mpic::setImpedance),
            "impedance"_a, "R"_a, "ramp_time"_a = 0.0,

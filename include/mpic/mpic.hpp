@@ -115,8 +115,8 @@ class Mpic {
   void correct(const Eigen::Vector3d& p_c, const Eigen::Vector3d& v_c);
   /// One cycle of the controlled stop: the MPIC with no force and, as reference, braking along −v_c at the
   /// acceleration limit; so it brakes that hard where the bounds allow, and never across one. At rest it holds.
-  /// The constraint values of the last update stay. Real-time safe.
-  Status brake(MpicOutput& out);
+  /// `limits`: this cycle's constraint values (nullptr: those of the last update stay). Real-time safe.
+  Status brake(MpicOutput& out, const ConstraintValues* limits = nullptr);
   /// New impedance gains M, D, K and residual weight R, reached linearly over `ramp_time` [s] (0: from the next
   /// update). The command's state p_c, v_c carries over, so nothing jumps; a_c stays within the acceleration
   /// limit. The Hessian, its factor and the residual map are rebuilt in place in each update of the ramp

@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pyarrow.parquet as pq
 import pytest
 from mpic._core import MpicError
@@ -33,7 +34,7 @@ def _short(**extra) -> dict:
 
 
 def test_builtin_specs_load_and_draw():
-    for name in ("safety", "push_sweep", "stiffness_sweep"):
+    for name in ("safety", "push_sweep", "stiffness_sweep", "moving_wall"):
         spec = load_spec(name)
         draw = draw_episode(spec, 5)
         assert draw["laws"] == [spec.law] and draw["task.duration"] == spec.duration
@@ -42,6 +43,32 @@ def test_builtin_specs_load_and_draw():
     assert 100 <= k[0] <= 2000 and 100 <= k[1] <= 2000 and k[2] == 50  # one element drawn, the rest as written
     # A scenario name is the safety spec on it.
     assert load_spec("rectangle_free").scenario == "rectangle_free"
+
+
+def test_a_drawn_wall_closes_in_within_its_speed_and_acceleration_and_opens_again():
+    spec = parse_spec(_short(bound={"axes": [0, 1], "offset": {"uniform": [0.0, 0.05]}},
+                             wall={"travel": {"uniform": [0.01, 0.04]}, "speed": {"uniform": [0.05, 0.15]},
+                                   "accel": {"uniform": [1.0, 5.0]}}))
+    walls = 0
+    for i in range(20):
+        draw = draw_episode(spec, i)
+        assert draw == draw_episode(spec, i)  # reproducible
+        for w in draw["walls"]:
+            walls += 1
+            pts = np.asarray(w["points"])
+            t, level = pts[:, 0], pts[:, 1]
+            assert np.all(np.diff(t) >= 0) and w["axis"] in (0, 1) and w["preview"]
+            start = draw[f"bounds.{w['bound']}"][w["axis"]]
+            inward = -1 if w["bound"] == "position_upper" else 1
+            closed = inward * (level - start)
+            assert closed.min() >= -1e-12 and 0.01 - 1e-9 <= closed.max() <= 0.04 + 1e-9
+            assert abs(closed[-1]) < 1e-9, "it opens again"
+            dt = np.diff(t)
+            v = np.diff(level)[dt > 0] / dt[dt > 0]
+            assert np.abs(v).max() <= 0.15 + 1e-9
+            dv = np.diff(v)
+            assert np.abs(dv).max() <= 5.0 * 0.01 * 2 + 1e-9  # a 10 ms sampling of a trapezoid of speed
+    assert walls >= 15
 
 
 def test_each_field_draws_from_its_own_seed():
@@ -72,6 +99,9 @@ def test_each_field_draws_from_its_own_seed():
     (_short(episodes=0), "episodes = 0"),
     (_short(laws="mpic"), "spec.laws: unknown key"),
     (_short(set={"human": []}), "set.human: drawn by the campaign"),
+    ({**_short(wall={}), "bound": None}, "wall = {}: needs a bound"),
+    (_short(wall={"speed": {"uniform": [-1, 0.1]}}), "wall.speed"),
+    (_short(wall={"preview_probability": 2}), "wall.preview_probability"),
 ])
 def test_spec_errors_name_the_field(data, message):
     with pytest.raises(MpicError, match=None) as e:

@@ -35,6 +35,8 @@ def draw_episode(spec: CampaignSpec, i: int) -> dict:
         start = build_path(scenario.task.path).sample(scenario.period, scenario.task.lead_in,
                                                       scenario.task.tail).p[0]
         draw.update(spec.bound.draw(rng_for(spec.seed, i, "bound"), start))
+        if spec.wall is not None:
+            draw["walls"] = spec.wall.draw(rng_for(spec.seed, i, "wall"), draw, start, duration)
     for key, dist in spec.fields.items():
         m = _INDEX.match(key)
         name = m.group("key") if m else key

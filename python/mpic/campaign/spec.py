@@ -15,6 +15,7 @@ YAML, every key optional except `scenario`:
       controller.mpic.impedance.K[2]: {log_uniform: [10, 1000]}
     pushes: {...}                    # random pushes by the person (PushDraw)
     bound: {...}                     # a random position bound (BoundDraw)
+    wall: {...}                      # that bound moving as a wall (WallDraw; needs bound)
     faults: {...}                    # a random sensor fault (FaultDraw)
     record: [max_tcp_speed_mps, ...] # the summary fields kept per episode (default: all)
 
@@ -289,6 +290,80 @@ class FaultDraw:
         return [fault]
 
 
+@dataclass
+class WallDraw:
+    """With `probability`, the drawn bound (x or y; a z bound stays put) moves as a wall: from `start` it closes in
+    by `travel` [m] at up to `speed` [m/s], accelerating and braking at `accel` [m/s²] (a trapezoid of speed, sampled
+    every 10 ms), holds for `hold` [s] and opens again the same way. With `preview_probability` the controller is
+    told its motion over the horizon. Where the arm starts outside the bound, it stays put."""
+
+    probability: float = 1.0
+    start: Dist = field(default_factory=lambda: Dist("uniform", [0.3, -1.5]))
+    travel: Dist = field(default_factory=lambda: Dist("uniform", [0.0, 0.04]))
+    speed: Dist = field(default_factory=lambda: Dist("uniform", [0.01, 0.15]))
+    accel: Dist = field(default_factory=lambda: Dist("uniform", [0.5, 5.0]))
+    hold: Dist = field(default_factory=lambda: Dist("uniform", [0.0, 1.0]))
+    preview_probability: float = 1.0
+
+    KEYS = ("probability", "start", "travel", "speed", "accel", "hold", "preview_probability")
+
+    @classmethod
+    def parse(cls, where: str, data: Any) -> WallDraw:
+        data = _keys(where, data, cls.KEYS)
+        out = cls()
+        out.probability = _probability(f"{where}.probability", data.get("probability"), out.probability)
+        out.preview_probability = _probability(f"{where}.preview_probability", data.get("preview_probability"),
+                                               out.preview_probability)
+        for key in ("start", "travel", "speed", "accel", "hold"):
+            if key in data:
+                setattr(out, key, parse_dist(f"{where}.{key}", data[key], positive=key != "start",
+                                             time=key == "start"))
+        return out
+
+    @staticmethod
+    def _closing(travel: float, speed: float, accel: float) -> list[tuple[float, float]]:
+        """(t, distance closed) of a trapezoid of speed over `travel`, every 10 ms, ending at rest."""
+        speed = min(speed, math.sqrt(travel * accel)) if travel > 0 else 0.0
+        t_acc = speed / accel if accel > 0 else 0.0
+        d_acc = 0.5 * accel * t_acc**2
+        t_total = (2 * t_acc + (travel - 2 * d_acc) / speed) if speed > 0 else 0.0
+
+        def dist(t: float) -> float:
+            if t <= t_acc:
+                return 0.5 * accel * t * t
+            if t >= t_total - t_acc:
+                r = max(t_total - t, 0.0)
+                return travel - 0.5 * accel * r * r
+            return d_acc + speed * (t - t_acc)
+
+        ts = list(np.arange(0.0, t_total, 0.01)) + [t_total]
+        return [(float(t), float(dist(t))) for t in ts]
+
+    def draw(self, rng: np.random.Generator, bound: dict, start_pose: np.ndarray, duration: float) -> list[dict]:
+        if rng.random() >= self.probability:
+            return []
+        upper = np.asarray(bound["bounds.position_upper"], dtype=float)
+        lower = np.asarray(bound["bounds.position_lower"], dtype=float)
+        side = "position_upper" if np.isfinite(upper).any() else "position_lower"
+        levels = upper if side == "position_upper" else lower
+        axis = int(np.flatnonzero(np.isfinite(levels))[0])
+        start, travel = draw_time(self.start, rng, duration), float(self.travel.draw(rng))
+        speed, accel, hold = float(self.speed.draw(rng)), float(self.accel.draw(rng)), float(self.hold.draw(rng))
+        preview = bool(rng.random() < self.preview_probability)
+        inward = -1.0 if side == "position_upper" else 1.0
+        level0 = float(levels[axis])
+        if axis == 2:  # toward or away from the surface the tool rests on: not a wall the arm can follow
+            return []
+        if inward * (start_pose[axis] - level0) < 0.0:  # the arm starts outside: the bound stays put
+            return []
+        closing = self._closing(travel, speed, accel)
+        t_close = closing[-1][0]
+        points = [[start + t, level0 + inward * d] for t, d in closing]
+        reopen = start + t_close + hold
+        points += [[reopen + t, level0 + inward * (travel - d)] for t, d in closing[1:]]
+        return [{"bound": side, "axis": axis, "points": points, "preview": preview}]
+
+
 def _time(t: float, duration: float) -> float:
     """A time as written: negative counts back from the episode's end."""
     return t + duration if t < 0 else t
@@ -324,12 +399,13 @@ class CampaignSpec:
     fields: dict = field(default_factory=dict)  # dotted name -> Dist
     pushes: PushDraw | None = None
     bound: BoundDraw | None = None
+    wall: WallDraw | None = None
     faults: FaultDraw | None = None
     record: list | None = None
     source: dict = field(default_factory=dict)  # the YAML as read (written next to the results)
 
     KEYS = ("name", "description", "scenario", "seed", "episodes", "duration", "law", "set", "fields", "pushes",
-            "bound", "faults", "record")
+            "bound", "wall", "faults", "record")
 
     def overrides(self) -> list[str]:
         return [f"{k}={_yaml(v)}" for k, v in self.set.items()]
@@ -396,6 +472,10 @@ def parse_spec(data: Any, source: str = "spec") -> CampaignSpec:
         spec.pushes = PushDraw.parse("pushes", data["pushes"])
     if data.get("bound") is not None:
         spec.bound = BoundDraw.parse("bound", data["bound"])
+    if data.get("wall") is not None:
+        if spec.bound is None:
+            raise _fail("wall", data["wall"], "needs a bound to move (set bound too)")
+        spec.wall = WallDraw.parse("wall", data["wall"])
     if data.get("faults") is not None:
         spec.faults = FaultDraw.parse("faults", data["faults"])
     if data.get("record") is not None:
@@ -414,7 +494,7 @@ def _check_against_scenario(spec: CampaignSpec) -> None:
     except MpicError as e:
         raise MpicError(f"set: {e}") from None
     owned = {"human": spec.pushes, "faults": spec.faults, "bounds.position_lower": spec.bound,
-             "bounds.position_upper": spec.bound, "task.duration": True, "laws": True}
+             "bounds.position_upper": spec.bound, "walls": spec.wall, "task.duration": True, "laws": True}
     for key in spec.set:
         if owned.get(key) is not None:
             raise MpicError(f"set.{key}: drawn by the campaign itself (pushes, bound, faults, duration, law)")
