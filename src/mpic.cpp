@@ -169,9 +169,7 @@ bool Mpic::applyValues(const ConstraintValues& in) {
       default: break;
     }
     if (!h) continue;
-    row.hi = row.origin == Origin::HalfSpace
-                 ? tighten(h->d, before.halfspaces[row.index].d, row.cv, true)
-                 : h->d;
+    row.hi = row.origin == Origin::HalfSpace ? tighten(h->d, before.halfspaces[row.index].d, row.cv, true) : h->d;
     if (h->n != row.w) {
       row.w = h->n;
       setMatrixRow(r);
