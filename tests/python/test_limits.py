@@ -146,3 +146,15 @@ def test_limits_errors_name_the_field():
     with pytest.raises(mpic.MpicError, match="controller.pfl.region"):
         scenario_from_dict({"controller": {"pfl": {"region": "elbow"}}})
     assert base.walls and base.walls[0].preview
+
+
+def test_mpic_play_feeds_the_limits_that_move():
+    from mpic.play import Session
+
+    session = Session(load_scenario("ssm_walk"), "mpic")
+    for _ in range(200):
+        session.step()
+    r = session.result(1.0)
+    assert r.log["human_points"].shape == (200, 3)
+    assert r.summary["ssm"]["min_separation_m"] == pytest.approx(r.log["separation"].min())
+    assert np.isfinite(r.log["ssm_speed_limit"]).all()
