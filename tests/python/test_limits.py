@@ -6,6 +6,8 @@ import math
 import mpic
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from mpic.sim.runner import run
 from mpic.sim.scenario import load_scenario, scenario_from_dict
 
@@ -158,3 +160,86 @@ def test_mpic_play_feeds_the_limits_that_move():
     assert r.log["human_points"].shape == (200, 3)
     assert r.summary["ssm"]["min_separation_m"] == pytest.approx(r.log["separation"].min())
     assert np.isfinite(r.log["ssm_speed_limit"]).all()
+
+
+# ---- property test: whatever arrives in the limits, the torque is finite and limited and the status says so ----
+
+_BAD = [math.nan, math.inf, -math.inf, 1e300, -1e12, 0.0, -0.5]
+
+
+@st.composite
+def _hostile_limits(draw):
+    n = draw(st.integers(20, 80))
+    events = draw(st.lists(st.tuples(
+        st.integers(0, n - 1), st.sampled_from(["upper", "normal", "offset", "speed", "human", "human_v", "shape",
+                                                "impedance"]),
+        st.integers(0, 2), st.sampled_from(_BAD), st.integers(1, 20)), max_size=5))
+    return n, events
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_hostile_limits(), st.booleans())
+def test_property_hostile_limits(stream, pfl_every_direction):
+    n, events = stream
+    robot = mpic.load_robot("ur5")
+    robot.set_tool_offset([0.0, 0.0, 0.15])
+    q0 = np.array([0.0, -1.2, 1.4, -1.77, -1.57, 0.0])
+    p0 = robot.forward_kinematics(q0)[0]
+    p = mpic.ControllerParameters()
+    p.mpic.constraints.position_upper = [p0[0] + 0.01, math.inf, math.inf]
+    p.mpic.constraints.halfspaces = [mpic.HalfSpace([0.0, 1.0, 0.0], float(p0[1] + 0.02))]
+    p.pfl.enabled = True
+    p.pfl.direction = [0.0, 0.0, 0.0] if pfl_every_direction else [1.0, 0.0, 0.0]
+    p.ssm.points = 1
+    c = mpic.Controller(robot, p)
+    c.reset(0.0, q0)
+    ref, out = c.make_reference(), c.make_output()
+    Np = c.horizon
+    good_upper = np.tile(np.array(p.mpic.constraints.position_upper)[:, None], (1, Np))
+    for k in range(1, n):
+        ref.limits.position_upper = good_upper
+        ref.limits.halfspace_normals = np.array([[0.0], [1.0], [0.0]])
+        ref.limits.halfspace_offsets = np.full((1, Np), p0[1] + 0.02)
+        ref.speed_limit = math.inf
+        ref.human_points = np.array([[p0[0] + 1.0], [p0[1]], [p0[2]]])
+        ref.human_velocities = np.zeros((3, 1))
+        bad_input = False
+        for (start, what, ch, value, length) in events:
+            if not start <= k < start + length:
+                continue
+            bad_input = bad_input or math.isnan(value) or (abs(value) > 1e6 and math.isfinite(value))
+            if what == "upper":
+                u = good_upper.copy()
+                u[ch, k % Np] = value
+                ref.limits.position_upper = u
+            elif what == "normal":
+                nrm = np.array([[0.0], [1.0], [0.0]])
+                nrm[ch, 0] = value
+                ref.limits.halfspace_normals = nrm
+                bad_input = bad_input or not math.isfinite(value) or np.linalg.norm(nrm) == 0
+            elif what == "offset":
+                ref.limits.halfspace_offsets = np.full((1, Np), value)
+            elif what == "speed":
+                ref.speed_limit = value
+            elif what == "human":
+                h = np.array(ref.human_points)
+                h[ch, 0] = value
+                ref.human_points = h
+            elif what == "human_v":
+                hv = np.zeros((3, 1))
+                hv[ch, 0] = value
+                ref.human_velocities = hv
+                bad_input = bad_input or not math.isfinite(value)
+            elif what == "shape":
+                ref.limits.position_upper = np.zeros((3, 2))  # neither 1 nor Np columns
+                bad_input = True
+            elif what == "impedance" and math.isfinite(value) and value > 0:
+                imp = mpic.ImpedanceParameters()
+                imp.K = [value * 100, 500, 50]
+                c.set_impedance(imp, 0.05)
+        status = c.update(k * c.period, q0, np.zeros(6), np.array([20.0, 0, 0, 0, 0, 0]), ref, out)
+        assert np.all(np.isfinite(out.tau)) and np.all(np.abs(out.tau) <= c.torque_limit + 1e-12)
+        assert np.all(np.isfinite(out.cartesian.p)) and np.all(np.isfinite(out.cartesian.v))
+        assert np.linalg.norm(out.cartesian.v) <= p.mpic.constraints.speed_limit + 1e-9
+        if bad_input and status != mpic.ControllerStatus.fault:
+            assert status == mpic.ControllerStatus.invalid_input, (status, events)
