@@ -333,10 +333,27 @@ unsigned Controller::prepareLimits(const ControllerReference& ref, const Matrix6
   // it, and the arm, not only the command, keeps it (in steady state at v = v_max (1 + g θ) / (1 + g), 97.6 % with
   // the defaults). Only where slowing the command slows the arm: an arm so far over that the limit would drop
   // below zero is being pushed, not catching up (pullLead keeps the command at it), and keeps the limit.
+  // Nor does the feedback lower it below what following a moving bound takes: the fastest inward rate in the
+  // preview of the user's levels and half-spaces, over the polytope's offset (else the wall gains on a command the
+  // feedback slowed, while a push makes the arm overshoot).
+  double follow = 0.0;  // [m/s]
+  for (int k = 1; k < Np; ++k) {
+    const auto rate = [&](double before, double now) {
+      return std::isfinite(before) && std::isfinite(now) ? (now - before) / period() : 0.0;
+    };
+    for (int i = 0; i < 3; ++i) {
+      follow = std::max(follow, -rate(v.position_upper(i, k - 1), v.position_upper(i, k)));
+      follow = std::max(follow, rate(v.position_lower(i, k - 1), v.position_lower(i, k)));
+    }
+    for (int h = 0; h < user_halfspaces_; ++h)
+      follow = std::max(
+          follow, -rate(v.halfspace_offsets(h, k - 1), v.halfspace_offsets(h, k)) / v.halfspace_normals.col(h).norm());
+  }
   out.speed_limit = limit;
   const double over = v_tcp.norm() - sp.speed_feedback_threshold * limit;
   const double lowered = limit - sp.speed_feedback * over;
-  const double applied = over > 0.0 && lowered >= 0.0 ? lowered : limit;
+  const double applied =
+      std::max(over > 0.0 && lowered >= 0.0 ? lowered : limit, std::min(limit, follow / polytope_offset_));
   mpic_in_.speed_limit = applied < configured ? applied : kInf;
   v.applyTo(constraints_, Np, &current_, 1);
   current_.speed_limit = std::min(configured, limit);
