@@ -122,6 +122,7 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
   const SafetyParameters& sp = params.safety;
   // The MPIC's constraints: the user's, and the reach sphere of the model as an inscribed polytope.
   ConstraintParameters constraints = params.mpic.constraints;
+  const NormPolytope poly(constraints.norm_facets);  // the reach sphere's, the keep-outs' and the speed rows' facets
   if (sp.reach_margin >= 0.0) {
     Eigen::Vector3d center;
     double radius = 0.0;
@@ -130,13 +131,11 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
     if (!(r > 0.0))
       fail("safety.reach_margin", sp.reach_margin,
            "must be below the arm's reach " + detail::formatNumber(radius) + " m (< 0: off)");
-    const NormPolytope poly(constraints.norm_facets);
     for (const auto& n : poly.normals) constraints.halfspaces.push_back({n, n.dot(center) + r * poly.offset});
   }
   // Rows whose values are set every cycle: the PFL speed along its direction, one keep-out per tracked point.
   if (params.pfl.enabled && params.pfl.direction.norm() > 0.0)
     constraints.velocity_halfspaces.push_back({params.pfl.direction.normalized(), kFarOffset});
-  const NormPolytope poly(constraints.norm_facets);
   for (int j = 0; j < params.ssm.points; ++j)
     for (const auto& n : poly.normals) constraints.halfspaces.push_back({-n, kFarOffset});
   MpicParameters mpic_params = params.mpic;

@@ -108,14 +108,26 @@ def _position_excess(constraints, p: np.ndarray) -> np.ndarray:
     return np.array([constraints.position_excess(x) for x in p])
 
 
+def impedance_targets(scenario: Scenario, params) -> list:
+    """(change, the impedance it sets) for each of the scenario's impedance changes in time order: a field a change
+    leaves out keeps the previous change's value (or the configured one)."""
+    out = []
+    imp = copy.copy(params.mpic.impedance)
+    for ch in sorted(scenario.impedance_changes, key=lambda c: c.time):
+        imp = copy.copy(imp)
+        for name in ("M", "D", "K"):
+            if getattr(ch, name) is not None:
+                setattr(imp, name, np.asarray(getattr(ch, name), dtype=float))
+        out.append((ch, imp))
+    return out
+
+
 def _stiffness_schedule(scenario: Scenario, params, t: np.ndarray) -> np.ndarray:
     """(N, 3) K over time as the scenario's impedance changes set it (linear over each ramp)."""
     K = np.tile(np.asarray(params.mpic.impedance.K, dtype=float), (len(t), 1))
     current = K[0].copy()
-    for ch in sorted(scenario.impedance_changes, key=lambda c: c.time):
-        if ch.K is None:
-            continue
-        target = np.asarray(ch.K, dtype=float)
+    for ch, imp in impedance_targets(scenario, params):
+        target = np.asarray(imp.K, dtype=float)
         s = np.clip((t - ch.time) / ch.ramp, 0.0, 1.0) if ch.ramp > 0 else (t >= ch.time).astype(float)
         K = np.where((t >= ch.time)[:, None], current + s[:, None] * (target - current), K)
         current = target
@@ -224,12 +236,7 @@ class MovingLimits:
         self.fields = {w.bound: np.ascontiguousarray(np.tile(np.asarray(getattr(c, w.bound))[:, None],
                                                              (1, self.horizon))) for w in scenario.walls}
         self.changes: dict[int, list] = {}
-        imp = copy.copy(controller.parameters.mpic.impedance)
-        for ch in sorted(scenario.impedance_changes, key=lambda c: c.time):
-            imp = copy.copy(imp)
-            for name in ("M", "D", "K"):
-                if getattr(ch, name) is not None:
-                    setattr(imp, name, np.asarray(getattr(ch, name), dtype=float))
+        for ch, imp in impedance_targets(scenario, controller.parameters):
             self.changes.setdefault(int(round(ch.time / self.period)), []).append((imp, ch.ramp))
         self.levels, self.now, self.points = [], [], []
 
