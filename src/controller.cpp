@@ -203,21 +203,21 @@ unsigned Controller::prepareLimits(const ControllerReference& ref, const Matrix6
   const ConstraintParameters& user = params_.mpic.constraints;
   ConstraintValues& v = mpic_in_.limits;
   // The user's rows: empty fields take the configured values, rejected ones keep the last.
-  const auto levels = [&](const Eigen::Matrix3Xd& in, const Eigen::Vector3d& conf, Eigen::Matrix3Xd& to) {
-    const int shape = detail::constraintFieldShape(in, 3, Np);
+  const auto levels = [&](const Eigen::Matrix3Xd& in, const Eigen::Vector3d& conf, Eigen::Matrix3Xd& to, bool upper) {
+    const int shape = detail::constraintFieldShape(in, 3, Np, upper);
     if (shape < 0) flags |= kInputLimits;
     if (shape == 0) to.colwise() = conf;
     if (shape == 1)
       for (int k = 0; k < Np; ++k) to.col(k) = in.col(std::min<Eigen::Index>(k, in.cols() - 1));
   };
-  levels(ref.limits.position_lower, user.position_lower, v.position_lower);
-  levels(ref.limits.position_upper, user.position_upper, v.position_upper);
-  levels(ref.limits.velocity_lower, user.velocity_lower, v.velocity_lower);
-  levels(ref.limits.velocity_upper, user.velocity_upper, v.velocity_upper);
+  levels(ref.limits.position_lower, user.position_lower, v.position_lower, false);
+  levels(ref.limits.position_upper, user.position_upper, v.position_upper, true);
+  levels(ref.limits.velocity_lower, user.velocity_lower, v.velocity_lower, false);
+  levels(ref.limits.velocity_upper, user.velocity_upper, v.velocity_upper, true);
   const auto half = [&](const Eigen::Matrix3Xd& n_in, const Eigen::MatrixXd& d_in, const std::vector<HalfSpace>& conf,
                         Eigen::Matrix3Xd& n_to, Eigen::MatrixXd& d_to) {
     const int count = static_cast<int>(conf.size());
-    const int sn = detail::normalsShape(n_in, count), so = detail::constraintFieldShape(d_in, count, Np);
+    const int sn = detail::normalsShape(n_in, count), so = detail::constraintFieldShape(d_in, count, Np, true);
     if (sn < 0 || so < 0) flags |= kInputLimits;
     for (int h = 0; h < count; ++h) {
       if (sn >= 0) n_to.col(h) = sn == 0 ? conf[h].n : Eigen::Vector3d(n_in.col(h));

@@ -82,13 +82,14 @@ Mpic::Mpic(const MpicParameters& params, double period)
 }
 
 namespace detail {
-int constraintFieldShape(const Eigen::Ref<const Eigen::MatrixXd>& m, int rows, int Np) {
+int constraintFieldShape(const Eigen::Ref<const Eigen::MatrixXd>& m, int rows, int Np, bool upper) {
   if (m.cols() == 0) return 0;
   if (m.rows() != rows || (m.cols() != 1 && m.cols() != Np)) return -1;
   for (Eigen::Index j = 0; j < m.cols(); ++j)
     for (Eigen::Index i = 0; i < m.rows(); ++i) {
       const double x = m(i, j);
       if (std::isnan(x) || (std::isfinite(x) && std::abs(x) > kInputSanityLimit)) return -1;
+      if (std::isinf(x) && (x > 0) != upper) return -1;  // an upper level of −inf (lower of +inf) admits nothing
     }
   return 1;
 }
@@ -104,21 +105,21 @@ int normalsShape(const Eigen::Ref<const Eigen::MatrixXd>& n, int count) {
 
 bool ConstraintValues::applyTo(const ConstraintParameters& cs, int Np, ConstraintParameters* steps, int count) const {
   bool valid = true;
-  const auto axis = [&](const Eigen::Matrix3Xd& m, Eigen::Vector3d ConstraintParameters::*field) {
-    const int shape = detail::constraintFieldShape(m, 3, Np);
+  const auto axis = [&](const Eigen::Matrix3Xd& m, Eigen::Vector3d ConstraintParameters::*field, bool upper) {
+    const int shape = detail::constraintFieldShape(m, 3, Np, upper);
     if (shape < 0) valid = false;
     for (int k = 0; k < count && shape >= 0; ++k)
       steps[k].*field = shape == 0 ? cs.*field : Eigen::Vector3d(m.col(std::min<Eigen::Index>(k, m.cols() - 1)));
   };
-  axis(position_lower, &ConstraintParameters::position_lower);
-  axis(position_upper, &ConstraintParameters::position_upper);
-  axis(velocity_lower, &ConstraintParameters::velocity_lower);
-  axis(velocity_upper, &ConstraintParameters::velocity_upper);
+  axis(position_lower, &ConstraintParameters::position_lower, false);
+  axis(position_upper, &ConstraintParameters::position_upper, true);
+  axis(velocity_lower, &ConstraintParameters::velocity_lower, false);
+  axis(velocity_upper, &ConstraintParameters::velocity_upper, true);
   const auto half = [&](const Eigen::Matrix3Xd& normals, const Eigen::MatrixXd& offsets,
                         std::vector<HalfSpace> ConstraintParameters::*field) {
     const std::vector<HalfSpace>& conf = cs.*field;
     const int n = static_cast<int>(conf.size());
-    const int sn = detail::normalsShape(normals, n), so = detail::constraintFieldShape(offsets, n, Np);
+    const int sn = detail::normalsShape(normals, n), so = detail::constraintFieldShape(offsets, n, Np, true);
     if (sn < 0 || so < 0) valid = false;
     for (int k = 0; k < count; ++k) {
       std::vector<HalfSpace>& hs = steps[k].*field;
@@ -437,8 +438,11 @@ Status Mpic::brake(MpicOutput& out, const ConstraintValues* limits) {
 
 void Mpic::setImpedance(const ImpedanceParameters& impedance, const Eigen::Matrix3d& R, double ramp_time) {
   // Checked without allocating when valid (the field validators build their names as strings).
-  const auto positive = [](const Eigen::Vector3d& x) { return x.allFinite() && x.minCoeff() > 0.0; };
-  if (!(positive(impedance.M) && positive(impedance.D) && positive(impedance.K))) impedance.validate("impedance");
+  const auto within = [](const Eigen::Vector3d& x, double lo, double hi) {
+    return x.allFinite() && x.minCoeff() >= lo && x.maxCoeff() <= hi;
+  };
+  if (!(within(impedance.M, 1e-3, 1e6) && within(impedance.D, 1e-300, 1e6) && within(impedance.K, 1e-300, 1e6)))
+    impedance.validate("impedance");  // the field ranges (parameters.hpp): throws naming the field
   if (impedance.discretization != params_.impedance.discretization)
     detail::fail("impedance.discretization", toString(impedance.discretization),
                  std::string("must stay ") + toString(params_.impedance.discretization) +

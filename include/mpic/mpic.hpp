@@ -43,9 +43,9 @@ struct ConstraintValues {
 };
 
 namespace detail {
-/// Shape of a per-cycle constraint field: 0 empty, 1 usable ((rows, 1 or Np), no NaN, finite entries sane; ±inf
-/// allowed), −1 rejected.
-int constraintFieldShape(const Eigen::Ref<const Eigen::MatrixXd>& m, int rows, int Np);
+/// Shape of a per-cycle constraint field: 0 empty, 1 usable ((rows, 1 or Np), no NaN, finite entries sane; the
+/// infinity that frees the side allowed, +inf for an upper level and −inf for a lower one), −1 rejected.
+int constraintFieldShape(const Eigen::Ref<const Eigen::MatrixXd>& m, int rows, int Np, bool upper);
 /// Shape of half-space normals: 0 empty, 1 usable ((3, count), finite, sane, none zero), −1 rejected.
 int normalsShape(const Eigen::Ref<const Eigen::MatrixXd>& n, int count);
 }  // namespace detail

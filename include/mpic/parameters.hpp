@@ -30,13 +30,17 @@ MPIC_ENUM(Discretization, MPIC_DISCRETIZATION)
   E(ProxQP, "proxqp", "proxsuite dense proximal augmented Lagrangian, warm-started")
 MPIC_ENUM(QpBackend, MPIC_QP_BACKEND)
 
-/// Translational impedance M (a_c - a_d) + D (v_c - v_d) + K (p_c - p_d) = f_ext (Eq. 5), diagonal.
+/// Translational impedance M (a_c - a_d) + D (v_c - v_d) + K (p_c - p_d) = f_ext (Eq. 5), diagonal. The ranges keep
+/// K/M and D/M below 1e9: beyond them the condensed problem overflows (a stiffness of 1e302 N/m, set at run time,
+/// gave a non-finite command).
 struct ImpedanceParameters {
-#define MPIC_IMPEDANCE_FIELDS(F)                                                                                     \
-  F(Eigen::Vector3d, M, (Eigen::Vector3d(5.0, 5.0, 5.0)), Range::above(0), "kg", "desired inertia per axis")         \
-  F(Eigen::Vector3d, D, (Eigen::Vector3d(100.0, 100.0, 31.6)), Range::above(0), "N s/m", "desired damping per axis") \
-  F(Eigen::Vector3d, K, (Eigen::Vector3d(500.0, 500.0, 50.0)), Range::above(0), "N/m", "desired stiffness per axis") \
-  F(Discretization, discretization, Discretization::ZeroOrderHold, Range{}, "",                                      \
+#define MPIC_IMPEDANCE_FIELDS(F)                                                                                      \
+  F(Eigen::Vector3d, M, (Eigen::Vector3d(5.0, 5.0, 5.0)), Range::closed(1e-3, 1e6), "kg", "desired inertia per axis") \
+  F(Eigen::Vector3d, D, (Eigen::Vector3d(100.0, 100.0, 31.6)), Range::openClosed(0, 1e6), "N s/m",                    \
+    "desired damping per axis")                                                                                       \
+  F(Eigen::Vector3d, K, (Eigen::Vector3d(500.0, 500.0, 50.0)), Range::openClosed(0, 1e6), "N/m",                      \
+    "desired stiffness per axis")                                                                                     \
+  F(Discretization, discretization, Discretization::ZeroOrderHold, Range{}, "",                                       \
     "the model that predicts and integrates")
   MPIC_FIELDS(ImpedanceParameters, MPIC_IMPEDANCE_FIELDS)
   static constexpr const char* kDoc = "M (a_c - a_d) + D (v_c - v_d) + K (p_c - p_d) = f_ext, diagonal (Eq. 5).";

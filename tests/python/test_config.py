@@ -41,7 +41,8 @@ solver: {backend: eiquadprog, soft_constraints: false}
 
 
 INVALID = [
-    ({"impedance": {"M": [0, 5, 5]}}, r"impedance\.M\[0\] = 0: must be finite and > 0"),
+    ({"impedance": {"M": [0, 5, 5]}}, r"impedance\.M\[0\] = 0: must be finite and in \[0\.001, 1000000\] \[kg\]"),
+    ({"impedance": {"K": [1e7, 5, 5]}}, r"impedance\.K\[0\] = 10000000: must be finite and in \(0, 1000000\]"),
     ({"impedance": {"D": [1, -2, 1]}}, r"impedance\.D\[1\] = -2"),
     ({"impedance": {"K": [1, 1, -50]}}, r"impedance\.K\[2\] = -50"),
     ({"impedance": {"Ts": 0.01}}, r"impedance\.Ts: unknown field; moved to the period argument of Mpic"),

@@ -203,20 +203,18 @@ def test_property_hostile_limits(stream, pfl_every_direction):
         ref.speed_limit = math.inf
         ref.human_points = np.array([[p0[0] + 1.0], [p0[1]], [p0[2]]])
         ref.human_velocities = np.zeros((3, 1))
-        bad_input = False
-        for (start, what, ch, value, length) in events:
+        for (start, what, ch, value, length) in events:  # the events of one cycle add up
             if not start <= k < start + length:
                 continue
-            bad_input = bad_input or math.isnan(value) or (abs(value) > 1e6 and math.isfinite(value))
             if what == "upper":
-                u = good_upper.copy()
+                u = np.array(ref.limits.position_upper)
+                u = u if u.shape == good_upper.shape else good_upper.copy()
                 u[ch, k % Np] = value
                 ref.limits.position_upper = u
             elif what == "normal":
-                nrm = np.array([[0.0], [1.0], [0.0]])
+                nrm = np.array(ref.limits.halfspace_normals)
                 nrm[ch, 0] = value
                 ref.limits.halfspace_normals = nrm
-                bad_input = bad_input or not math.isfinite(value) or np.linalg.norm(nrm) == 0
             elif what == "offset":
                 ref.limits.halfspace_offsets = np.full((1, Np), value)
             elif what == "speed":
@@ -226,17 +224,33 @@ def test_property_hostile_limits(stream, pfl_every_direction):
                 h[ch, 0] = value
                 ref.human_points = h
             elif what == "human_v":
-                hv = np.zeros((3, 1))
+                hv = np.array(ref.human_velocities)
                 hv[ch, 0] = value
                 ref.human_velocities = hv
-                bad_input = bad_input or not math.isfinite(value)
             elif what == "shape":
                 ref.limits.position_upper = np.zeros((3, 2))  # neither 1 nor Np columns
-                bad_input = True
-            elif what == "impedance" and math.isfinite(value) and value > 0:
+            elif what == "impedance":  # a stiffness of 100 × value: out of range is an error naming it, at once
                 imp = mpic.ImpedanceParameters()
                 imp.K = [value * 100, 500, 50]
-                c.set_impedance(imp, 0.05)
+                if math.isfinite(value) and 0 < value * 100 <= 1e6:
+                    c.set_impedance(imp, 0.05)
+                else:
+                    with pytest.raises(mpic.MpicError, match="impedance.K"):
+                        c.set_impedance(imp, 0.05)
+
+        # What was fed, as it stands after the events: NaN, an absurd finite value, an upper level of −inf, a zero or
+        # non-finite normal, a wrong shape are rejected; inf where it frees a side, or marks nobody, is not.
+        def absurd(x):
+            x = np.asarray(x, dtype=float)
+            return bool(np.isnan(x).any() or (np.isfinite(x) & (np.abs(x) > 1e6)).any())
+
+        u, nrm = np.asarray(ref.limits.position_upper), np.asarray(ref.limits.halfspace_normals)
+        bad_input = (u.shape != good_upper.shape or absurd(u) or bool((u == -math.inf).any())
+                     or absurd(nrm) or not np.isfinite(nrm).all() or np.linalg.norm(nrm) == 0
+                     or absurd(ref.limits.halfspace_offsets) or bool((np.asarray(ref.limits.halfspace_offsets)
+                                                                       == -math.inf).any())
+                     or math.isnan(ref.speed_limit) or absurd(ref.human_points)
+                     or absurd(ref.human_velocities) or not np.isfinite(ref.human_velocities).all())
         status = c.update(k * c.period, q0, np.zeros(6), np.array([20.0, 0, 0, 0, 0, 0]), ref, out)
         assert np.all(np.isfinite(out.tau)) and np.all(np.abs(out.tau) <= c.torque_limit + 1e-12)
         assert np.all(np.isfinite(out.cartesian.p)) and np.all(np.isfinite(out.cartesian.v))
