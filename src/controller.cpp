@@ -82,9 +82,7 @@ void ControllerParameters::validate(const std::string& prefix) const {
     fail(join(prefix, "safety.hold_damping"), safety.hold_damping,
          "must be < 0.5 / period = " + detail::formatNumber(0.5 / period) +
              " (discrete damping 2 ωd period < 1) [rad/s]");
-  if (torque_limit.size() != 0 && torque_limit.size() != 6)
-    fail(join(prefix, "torque_limit"), static_cast<double>(torque_limit.size()),
-         "must have 6 entries or none (URDF limits)");
+
 }
 
 ControllerReference::ControllerReference(int Np)
@@ -112,8 +110,10 @@ Controller::Controller(const RobotModel& model, const ControllerParameters& para
 void Controller::configure(const RobotModel& model, const ControllerParameters& params) {
   params.validate();
   auto robot = std::make_unique<RobotModel>(model);
-  Vector6d limit = params.torque_limit.size() == 6 ? Vector6d(params.torque_limit) : robot->effortLimit();
-  for (int i = 0; i < 6; ++i)
+  const int n = robot->dof();
+  VectorJ limit = params.torque_limit.size() != 0 ? detail::perJoint(params.torque_limit, n, "torque_limit")
+                                                   : robot->effortLimit();
+  for (int i = 0; i < n; ++i)
     if (!(std::isfinite(limit[i]) && limit[i] > 0.0))
       fail("torque_limit[" + std::to_string(i) + "]", limit[i],
            "must be finite and > 0 [N m] (the URDF gives none for this joint: set torque_limit)");
@@ -147,13 +147,13 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
   else
     ic = std::make_unique<ImpedanceController>(params.mpic.impedance, period);
   auto joint_map = std::make_unique<JointMap>(*robot, params.joint_map, period);
-  const Vector6d q_lo = robot->positionLower(), q_hi = robot->positionUpper();
-  Vector6d qd_max = robot->velocityLimit();
-  for (int i = 0; i < 6; ++i)
+  const VectorJ q_lo = robot->positionLower(), q_hi = robot->positionUpper();
+  VectorJ qd_max = robot->velocityLimit();
+  for (int i = 0; i < n; ++i)
     if (!(std::isfinite(qd_max[i]) && qd_max[i] > 0.0)) qd_max[i] = kInf;
   {
-    Vector6d lo = q_lo.array() + sp.joint_position_margin, hi = q_hi.array() - sp.joint_position_margin;
-    for (int i = 0; i < 6; ++i)
+    VectorJ lo = q_lo.array() + sp.joint_position_margin, hi = q_hi.array() - sp.joint_position_margin;
+    for (int i = 0; i < n; ++i)
       if (lo[i] > hi[i]) lo[i] = hi[i] = 0.5 * (q_lo[i] + q_hi[i]);
     joint_map->setLimits(lo, hi, sp.joint_velocity_scale * qd_max);
   }
@@ -197,7 +197,7 @@ void Controller::setImpedance(const ImpedanceParameters& impedance, const Eigen:
   if (ic_) ic_->setImpedance(impedance);
 }
 
-unsigned Controller::prepareLimits(const ControllerReference& ref, const Matrix6d& J, ControllerOutput& out) {
+unsigned Controller::prepareLimits(const ControllerReference& ref, const Matrix6J& J, ControllerOutput& out) {
   unsigned flags = 0;
   const int Np = params_.mpic.Np;
   const ConstraintParameters& user = params_.mpic.constraints;
@@ -254,8 +254,9 @@ unsigned Controller::prepareLimits(const ControllerReference& ref, const Matrix6
   const PflParameters& pfl = params_.pfl;
   if (pfl.enabled) {
     // m_R(u) = 1 / (uᵀ J_v M⁻¹ J_vᵀ u): the arm's mass felt at the TCP along u.
-    const Eigen::LLT<Matrix6d> llt(model_->massMatrix(last_q_));
-    const Eigen::Matrix<double, 6, 3> X = llt.solve(J.topRows<3>().transpose());
+    const Eigen::LLT<MatrixJ> llt(model_->massMatrix(last_q_));
+    const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::ColMajor, kMaxJoints, 3> X =
+        llt.solve(J.topRows<3>().transpose());
     const Eigen::Matrix3d Lambda_inv = J.topRows<3>() * X;
     const bool every = !(pfl.direction.norm() > 0.0);
     const Eigen::Vector3d u = every ? Eigen::Vector3d::UnitX() : Eigen::Vector3d(pfl.direction.normalized());
@@ -367,14 +368,18 @@ ControllerReference Controller::makeReference() const {
   return ref;
 }
 
-void Controller::resetCommon(double t, const Vector6d& q, const Vector6d& qd) {
+void Controller::resetCommon(double t, const VectorJ& q, const VectorJ& qd) {
   if (!configured()) fail("controller", "not configured", "call configure(model, parameters) before reset");
   if (!std::isfinite(t)) fail("t", t, "must be finite [s]");
-  for (int i = 0; i < 6; ++i) {
+  const int n = model_->dof();
+  if (q.size() != n) fail("q", std::to_string(q.size()) + " values", "must have one per joint (" + std::to_string(n) + ")");
+  if (qd.size() != n)
+    fail("qd", std::to_string(qd.size()) + " values", "must have one per joint (" + std::to_string(n) + ")");
+  for (int i = 0; i < n; ++i) {
     if (!std::isfinite(q[i])) fail("q[" + std::to_string(i) + "]", q[i], "must be finite [rad]");
     if (!std::isfinite(qd[i])) fail("qd[" + std::to_string(i) + "]", qd[i], "must be finite [rad/s]");
   }
-  Matrix6d J;
+  Matrix6J J;
   model_->kinematics(q, p_meas_, R_meas_, J);
   const Eigen::Vector3d v0 = J.topRows<3>() * qd;
   reset_excess_ = constraints_.excess(p_meas_, v0);
@@ -389,7 +394,7 @@ void Controller::resetCommon(double t, const Vector6d& q, const Vector6d& qd) {
   last_q_ = q;
   last_qd_ = qd;
   pred_qd_ = qd;
-  push_tau_.setZero();
+  push_tau_.setZero(n);
   hold_offset_.setZero();
   hold_rate_.setZero();
   raw_q_ = q;
@@ -410,14 +415,17 @@ void Controller::resetCommon(double t, const Vector6d& q, const Vector6d& qd) {
   reset_ = true;
 }
 
-void Controller::reset(double t, const Vector6d& q, const Vector6d& qd) {
+void Controller::reset(double t, const VectorJ& q, const VectorJ& qd) {
   resetCommon(t, q, qd);
   if (adrc_) adrc_->reset(q, qd);
   last_tau_ = model_->gravity(q);
 }
 
-void Controller::reset(double t, const Vector6d& q, const Vector6d& qd, const Vector6d& tau_applied) {
-  for (int i = 0; i < 6; ++i)
+void Controller::reset(double t, const VectorJ& q, const VectorJ& qd, const VectorJ& tau_applied) {
+  if (configured() && tau_applied.size() != model_->dof())
+    fail("tau_applied", std::to_string(tau_applied.size()) + " values",
+         "must have one per joint (" + std::to_string(model_->dof()) + ")");
+  for (Eigen::Index i = 0; i < tau_applied.size(); ++i)
     if (!std::isfinite(tau_applied[i]))
       fail("tau_applied[" + std::to_string(i) + "]", tau_applied[i], "must be finite [N m]");
   resetCommon(t, q, qd);
@@ -483,16 +491,17 @@ void Controller::clampToBounds(CartesianCommand& c) const {
   clampNorm(c.v, b.speed_limit);
 }
 
-unsigned Controller::validateJoints(const Vector6d& q, const Vector6d& qd) {
+unsigned Controller::validateJoints(const VectorJ& q, const VectorJ& qd) {
   const SafetyParameters& sp = params_.safety;
   const double Ts = period();
   unsigned flags = 0;
   bool q_ok = q.allFinite();
   // The velocity the prediction moves with: none while the readings are accepted (the sample is compared with
   // the last one), else the live q̇ if it is trusted, else the model's dead reckoning.
-  Vector6d qd_pred = Vector6d::Zero();
+  const int n = model_->dof();
+  VectorJ qd_pred = VectorJ::Zero(n);
   if (stale_q_ > 0) qd_pred = qd.allFinite() && stale_qd_ == 0 ? last_qd_ : pred_qd_;
-  for (int i = 0; i < 6 && q_ok; ++i) {
+  for (int i = 0; i < n && q_ok; ++i) {
     q_ok = q[i] >= q_lower_[i] - sp.joint_input_margin && q[i] <= q_upper_[i] + sp.joint_input_margin;
     // A step from the prediction (the last accepted q, or, while samples are rejected, q integrated from the
     // trusted q̇ or the model's) that the velocity limit cannot explain. The allowance does not grow while
@@ -506,7 +515,7 @@ unsigned Controller::validateJoints(const Vector6d& q, const Vector6d& qd) {
   }
   bool qd_ok = qd.allFinite();
   // Once faulted, an over-speed arm is what the hold's damping must act on: a finite live q̇ is taken as it is.
-  for (int i = 0; i < 6 && qd_ok; ++i) qd_ok = faulted() || std::abs(qd[i]) <= sp.joint_velocity_factor * qd_max_[i];
+  for (int i = 0; i < n && qd_ok; ++i) qd_ok = faulted() || std::abs(qd[i]) <= sp.joint_velocity_factor * qd_max_[i];
   // A frozen sensor repeats itself to the bit, velocity included (an all-zero q̇ is an idealised caller at rest).
   if (q == raw_q_ && qd == raw_qd_ && qd.cwiseAbs().maxCoeff() > 0.0) {
     flags |= kInputFrozen;
@@ -618,7 +627,7 @@ void Controller::pullLead(CartesianCommand& command) {
   if (lead.norm() > e_max) pullCommand(command, p_meas_ + e_max / lead.norm() * lead, Eigen::Vector3d::Zero());
 }
 
-Vector6d Controller::feedforwardTorque(const Matrix6d& J, const ControllerOutput& out) const {
+VectorJ Controller::feedforwardTorque(const Matrix6J& J, const ControllerOutput& out) const {
   Vector6d w;
   w << out.f_ext, out.m_ext;
   const double f_max = params_.wrench.feedforward_limit;
@@ -627,7 +636,7 @@ Vector6d Controller::feedforwardTorque(const Matrix6d& J, const ControllerOutput
   return J.transpose() * w;
 }
 
-bool Controller::track(const Matrix6d& J, double feedforward, double damping, ControllerOutput& out) {
+bool Controller::track(const Matrix6J& J, double feedforward, double damping, ControllerOutput& out) {
   tracker_in_.q = last_q_;
   tracker_in_.qd = last_qd_;
   tracker_in_.q_c = out.joint.q;
@@ -635,7 +644,7 @@ bool Controller::track(const Matrix6d& J, double feedforward, double damping, Co
   if (feedforward > 0.0)
     tracker_in_.tau_ext = feedforward * feedforwardTorque(J, out);
   else
-    tracker_in_.tau_ext.setZero();
+    tracker_in_.tau_ext.setZero(model_->dof());
   if (damping > 0.0) tracker_in_.tau_ext.noalias() += (2.0 * damping) * (model_->massMatrix(last_q_) * last_qd_);
   if (adrc_)
     adrc_->update(tracker_in_, out.tracker);
@@ -646,7 +655,7 @@ bool Controller::track(const Matrix6d& J, double feedforward, double damping, Co
   return true;
 }
 
-void Controller::anchorHold(const Matrix6d& J) {
+void Controller::anchorHold(const Matrix6J& J) {
   // The joint readings are trusted after a passive hold: the stop restarts from where the arm is, as far as
   // the bounds allow, so the tracker holds it there.
   CartesianCommand c = last_command_;
@@ -672,7 +681,7 @@ void Controller::anchorHold(const Matrix6d& J) {
   if (ct_) ct_->reset(last_q_, last_qd_);
 }
 
-void Controller::holdTorque(const Matrix6d& J, ControllerOutput& out) {
+void Controller::holdTorque(const Matrix6J& J, ControllerOutput& out) {
   // Category-2-like stop, passive: gravity compensation and joint damping on a live q̇ (while its readings are
   // rejected, on q̇ dead-reckoned from the model, so a push on a blind arm is still damped), and a weak spring with a
   // capped error toward the braked, then held, joint command while the joint readings are trusted (a wrong q
@@ -680,19 +689,19 @@ void Controller::holdTorque(const Matrix6d& J, ControllerOutput& out) {
   // comes back slowly when the push ends.
   const SafetyParameters& sp = params_.safety;
   const bool joints_bad = fault_ == FaultReason::JointPosition || fault_ == FaultReason::JointVelocity;
-  const Vector6d& qd = stale_qd_ > 0 ? pred_qd_ : last_qd_;
-  Vector6d eta = -2.0 * sp.hold_damping * qd;
+  const VectorJ& qd = stale_qd_ > 0 ? pred_qd_ : last_qd_;
+  VectorJ eta = -2.0 * sp.hold_damping * qd;
   if (!joints_bad) {
-    const Vector6d e = (out.joint.q - last_q_).cwiseMax(-sp.hold_error_limit).cwiseMin(sp.hold_error_limit);
+    const VectorJ e = (out.joint.q - last_q_).cwiseMax(-sp.hold_error_limit).cwiseMin(sp.hold_error_limit);
     eta += sp.hold_stiffness * sp.hold_stiffness * e;
   }
-  if (!eta.allFinite()) eta.setZero();
+  if (!eta.allFinite()) eta.setZero(qd.size());
   out.tracker.tau_unsaturated = model_->massMatrix(last_q_) * eta + model_->gravity(last_q_);
   // While the wrench is trusted, a share hold_feedforward of it is cancelled (clamped as in operation): a push
   // that goes on when the joint readings fail is still resisted, and one that ends lets go at once.
   if (params_.wrench.joint_feedforward && fault_ != FaultReason::Wrench && fault_ != FaultReason::Internal &&
       stale_w_ == 0) {
-    const Vector6d tau_ff = sp.hold_feedforward * feedforwardTorque(J, out);
+    const VectorJ tau_ff = sp.hold_feedforward * feedforwardTorque(J, out);
     if (tau_ff.allFinite()) out.tracker.tau_unsaturated -= tau_ff;
   }
   out.tracker.saturated = detail::saturate(out.tracker.tau_unsaturated, limit_, out.tracker.tau);
@@ -714,12 +723,12 @@ bool acceptReference(const In& in, Last& last) {
 
 }  // namespace
 
-ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d& qd, const Vector6d& wrench,
+ControllerStatus Controller::update(double t, const VectorJ& q_in, const VectorJ& qd_in, const Vector6d& wrench,
                                     const ControllerReference& ref, ControllerOutput& out) {
   const auto start = std::chrono::steady_clock::now();
   out.rejected_inputs = 0;
   if (!reset_) {
-    out.tau.setZero();
+    out.tau.setZero(configured() ? model_->dof() : 0);
     out.status = ControllerStatus::NotReset;
     out.mpic_status = Status::NotReset;
     return out.status;
@@ -736,6 +745,11 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
   else
     flags |= kInputTime;
   raw_t_ = t;
+  // A reading of the wrong length is as unusable as a NaN: rejected, never indexed.
+  const int n = model_->dof();
+  const VectorJ nan = VectorJ::Constant(n, std::numeric_limits<double>::quiet_NaN());
+  const VectorJ& q = q_in.size() == n ? q_in : nan;
+  const VectorJ& qd = qd_in.size() == n ? qd_in : nan;
   flags |= validateJoints(q, qd);
   live_cycles_ = stale_q_ == 0 && stale_qd_ == 0 ? std::min(live_cycles_ + 1, 1 << 30) : 0;
   flags |= validateWrench(wrench);
@@ -766,7 +780,7 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
   }
 
   // Measured TCP (for frames and logs), then the sensor path.
-  Matrix6d J;
+  Matrix6J J;
   model_->kinematics(last_q_, p_meas_, R_meas_, J);
   out.tcp_position = p_meas_;
   processWrench(last_wrench_, out);
@@ -874,7 +888,7 @@ ControllerStatus Controller::update(double t, const Vector6d& q, const Vector6d&
   // Last guard: whatever happened upstream, a finite torque within the limits leaves.
   bool saturated = out.tracker.saturated;
   if (!out.tau.allFinite()) saturated = detail::saturate(model_->gravity(last_q_), limit_, out.tau) || saturated;
-  if (!out.tau.allFinite()) out.tau.setZero();
+  if (!out.tau.allFinite()) out.tau.setZero(n);
   last_tau_ = out.tau;
   last_command_ = out.cartesian;
   if (fault_ != FaultReason::Wrench && stale_w_ == 0) {

@@ -7,9 +7,11 @@ namespace mpic {
 namespace {
 
 template <class T>
-constexpr int widthOf() {
+constexpr int widthOf(int joints) {
   if constexpr (std::is_arithmetic_v<T> || std::is_enum_v<T>)
     return 1;
+  else if constexpr (T::SizeAtCompileTime == Eigen::Dynamic)
+    return joints;  // a joint-space vector
   else
     return T::SizeAtCompileTime;
 }
@@ -28,25 +30,20 @@ void put(const T& v, Eigen::Ref<Eigen::VectorXd>& row, int& i) {
 
 }  // namespace
 
-const std::vector<LogField>& logLayout() {
-  static const std::vector<LogField> layout = [] {
-    std::vector<LogField> l;
-    const ControllerOutput o;  // the accessors are expressions of `o`
-#define MPIC_LOG_ADD(name, expr, unit, doc) l.push_back({#name, widthOf<std::decay_t<decltype(expr)>>(), unit, doc});
-    MPIC_LOG_FIELDS(MPIC_LOG_ADD)
+std::vector<LogField> logLayout(int joints) {
+  std::vector<LogField> l;
+  const ControllerOutput o;  // the accessors are expressions of `o`
+#define MPIC_LOG_ADD(name, expr, unit, doc) \
+  l.push_back({#name, widthOf<std::decay_t<decltype(expr)>>(joints), unit, doc});
+  MPIC_LOG_FIELDS(MPIC_LOG_ADD)
 #undef MPIC_LOG_ADD
-    return l;
-  }();
-  return layout;
+  return l;
 }
 
-int logWidth() {
-  static const int width = [] {
-    int w = 0;
-    for (const auto& f : logLayout()) w += f.width;
-    return w;
-  }();
-  return width;
+int logWidth(int joints) {
+  int w = 0;
+  for (const auto& f : logLayout(joints)) w += f.width;
+  return w;
 }
 
 void logRow(const ControllerOutput& o, Eigen::Ref<Eigen::VectorXd> row) {

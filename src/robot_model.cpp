@@ -5,11 +5,14 @@
 #include <cctype>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/algorithm/model.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/parsers/urdf.hpp>
@@ -18,6 +21,33 @@
 #include "mpic/errors.hpp"
 
 namespace mpic {
+
+namespace {
+
+bool namedLikeGripper(std::string name) {
+  std::transform(name.begin(), name.end(), name.begin(), [](unsigned char c) { return std::tolower(c); });
+  return name.find("gripper") != std::string::npos || name.find("finger") != std::string::npos ||
+         name.find("jaw") != std::string::npos;
+}
+
+/// The frame named `name`: its link (BODY) where a joint or fixed joint has the same name, as in the z1's URDF.
+pinocchio::FrameIndex frameByName(const pinocchio::Model& model, const std::string& name) {
+  pinocchio::FrameIndex found = model.frames.size();
+  for (pinocchio::FrameIndex i = 0; i < model.frames.size(); ++i) {
+    if (model.frames[i].name != name) continue;
+    if (model.frames[i].type == pinocchio::BODY) return i;
+    if (found == model.frames.size()) found = i;
+  }
+  return found;
+}
+
+std::string joinNames(const std::vector<std::string>& names) {
+  std::string out;
+  for (const auto& n : names) out += (out.empty() ? "'" : ", '") + n + "'";
+  return out.empty() ? "none" : out;
+}
+
+}  // namespace
 
 struct RobotModel::Impl {
   std::string urdf_path;
@@ -28,68 +58,100 @@ struct RobotModel::Impl {
   std::unique_ptr<pinocchio::Data> data;
   pinocchio::FrameIndex tool_id = 0;    // the TCP: the URDF frame, or a frame added by setToolOffset
   pinocchio::FrameIndex flange_id = 0;  // the URDF's tool frame
+  int n = 0;
+  std::vector<std::string> joint_names, locked;
+  Eigen::VectorXd locked_q;
+  // Per joint: its first configuration entry, and whether it is continuous (a cos/sin pair in Pinocchio's q).
+  std::vector<int> idx_q;
+  std::vector<bool> continuous;
+  bool any_continuous = false;
   Eigen::Vector3d offset_p = Eigen::Vector3d::Zero();
   Eigen::Matrix3d offset_R = Eigen::Matrix3d::Identity();
-  Matrix6d M = Matrix6d::Zero();
-  Matrix6d J = Matrix6d::Zero();
-  Vector6d nle = Vector6d::Zero();
-  Vector6d g = Vector6d::Zero();
-  Vector6d qdd = Vector6d::Zero();
-  Eigen::VectorXd qx, vx, tx;  // dynamic-size views Pinocchio's API takes, sized once
+  MatrixJ M;
+  Matrix6J J;
+  VectorJ nle, g, qdd;
+  Eigen::VectorXd qx, vx, tx;  // dynamic-size vectors Pinocchio's API takes, sized once
 
-  Impl(const std::string& path, const std::string& frame) : urdf_path(path), tool_frame(frame) {
+  Impl(const std::string& path, const std::string& frame, const std::vector<std::string>& lock_names)
+      : urdf_path(path), tool_frame(frame) {
     if (!std::ifstream(path).good()) detail::fail("urdf_path", "'" + path + "'", "must name a readable URDF file");
+    pinocchio::Model full;
     try {
-      pinocchio::urdf::buildModel(path, model);
+      pinocchio::urdf::buildModel(path, full);
     } catch (const std::exception& e) {
       detail::fail("urdf_path", "'" + path + "'", std::string("must be a valid URDF (") + e.what() + ")");
     }
-    if (model.nq != kDof || model.nv != kDof)
-      detail::fail("urdf_path", "'" + path + "'",
-                   "must describe 6 revolute or prismatic joints (has nq = " + std::to_string(model.nq) +
-                       ", nv = " + std::to_string(model.nv) + ")");
-    if (!model.existFrame(frame)) {
+    if (!full.existFrame(frame)) {
       std::string names;
-      for (const auto& f : model.frames)
+      for (const auto& f : full.frames)
         if (f.type == pinocchio::BODY || f.type == pinocchio::FIXED_JOINT || f.type == pinocchio::OP_FRAME)
           names += (names.empty() ? "" : ", ") + f.name;
       detail::fail("tool_frame", "'" + frame + "'", "must be a frame of the URDF: one of " + names);
     }
-    tool_id = model.getFrameId(frame);
-    // Every joint must move the tool: a joint off the chain to it (a gripper jaw) would be taken for an arm
-    // joint, and the arm would then have fewer than 6 that position the tool.
-    const auto& chain = model.supports[model.frames[tool_id].parentJoint];
-    const int on_chain = static_cast<int>(chain.size()) - 1;  // without the universe
-    if (on_chain != kDof) {
-      std::string off;
-      for (pinocchio::JointIndex j = 1; j < static_cast<pinocchio::JointIndex>(model.njoints); ++j)
-        if (std::find(chain.begin(), chain.end(), j) == chain.end()) off += (off.empty() ? "" : ", ") + model.names[j];
-      detail::fail("urdf_path", "'" + path + "'",
-                   "must have 6 joints on the chain from the base to tool_frame '" + frame + "' (has " +
-                       std::to_string(on_chain) + (off.empty() ? "" : "; not on it: " + off) +
-                       "); fewer than 6 actuated joints cannot hold a pose, and extra joints (a gripper) "
-                       "must be locked in the URDF");
-    }
-    std::string grippers;  // joints that move a gripper, by name: on the chain to a jaw, but not arm joints
-    int arm_joints = kDof;
-    for (pinocchio::JointIndex j = 1; j < static_cast<pinocchio::JointIndex>(model.njoints); ++j) {
-      std::string name = model.names[j];
-      std::transform(name.begin(), name.end(), name.begin(), [](unsigned char c) { return std::tolower(c); });
-      if (name.find("gripper") != std::string::npos || name.find("finger") != std::string::npos ||
-          name.find("jaw") != std::string::npos) {
-        grippers += (grippers.empty() ? "'" : ", '") + model.names[j] + "'";
-        --arm_joints;
+    for (const auto& name : lock_names)
+      if (!full.existJointName(name)) {
+        std::vector<std::string> all(full.names.begin() + 1, full.names.end());
+        detail::fail("locked_joints", "'" + name + "'", "must be a joint of the URDF: one of " + joinNames(all));
+      }
+    // Lock what cannot serve the tool: joints off the chain from the base to the tool frame (they do not move
+    // it), gripper joints on it (a tool frame on a jaw), and the joints the user names.
+    const auto& chain = full.supports[full.frames[frameByName(full, frame)].parentJoint];
+    std::vector<pinocchio::JointIndex> lock;
+    Eigen::VectorXd reference = pinocchio::neutral(full);
+    for (pinocchio::JointIndex j = 1; j < static_cast<pinocchio::JointIndex>(full.njoints); ++j) {
+      const std::string& name = full.names[j];
+      const bool on_chain = std::find(chain.begin(), chain.end(), j) != chain.end();
+      const bool named = std::find(lock_names.begin(), lock_names.end(), name) != lock_names.end();
+      if (on_chain && !named && !namedLikeGripper(name)) continue;
+      lock.push_back(j);
+      locked.push_back(name);
+      const auto& jm = full.joints[j];
+      if (jm.nq() == 1 && jm.nv() == 1) {
+        const double lo = full.lowerPositionLimit[jm.idx_q()], hi = full.upperPositionLimit[jm.idx_q()];
+        reference[jm.idx_q()] = lo <= hi ? std::min(std::max(0.0, lo), hi) : 0.0;
       }
     }
-    if (!grippers.empty())
+    locked_q.resize(static_cast<Eigen::Index>(lock.size()));
+    for (std::size_t i = 0; i < lock.size(); ++i) {
+      const auto& jm = full.joints[lock[i]];
+      locked_q[static_cast<Eigen::Index>(i)] = jm.nq() == 1 ? reference[jm.idx_q()] : 0.0;
+    }
+    model = lock.empty() ? full : pinocchio::buildReducedModel(full, lock, reference);
+    n = model.nv;
+    std::vector<std::string> names(model.names.begin() + 1, model.names.end());
+    if (n < 6)
       detail::fail("urdf_path", "'" + path + "'",
-                   "joint " + grippers + " moves a gripper, not the arm: the arm has " + std::to_string(arm_joints) +
-                       " joints, and 6 are needed to hold a pose (lock the gripper in the URDF)");
+                   "has " + std::to_string(n) + " joints that move tool_frame '" + frame + "' (" + joinNames(names) +
+                       "; locked: " + joinNames(locked) +
+                       "): 6 are needed to hold a pose (3 for position, 3 for orientation); choose a tool frame "
+                       "past 6 joints or an arm that has them");
+    if (n > kMaxJoints)
+      detail::fail("urdf_path", "'" + path + "'",
+                   "has " + std::to_string(n) + " joints that move tool_frame '" + frame + "': at most " +
+                       std::to_string(kMaxJoints) + " are supported; lock the others (locked_joints)");
+    for (pinocchio::JointIndex j = 1; j < static_cast<pinocchio::JointIndex>(model.njoints); ++j) {
+      const auto& jm = model.joints[j];
+      const bool cont = jm.nq() == 2 && jm.nv() == 1;
+      if (jm.nv() != 1 || (jm.nq() != 1 && !cont))
+        detail::fail("urdf_path", "'" + path + "'",
+                     "joint '" + model.names[j] + "' (" + jm.shortname() +
+                         ") is not revolute, continuous or prismatic: only 1-DOF joints are supported");
+      joint_names.push_back(model.names[j]);
+      idx_q.push_back(jm.idx_q());
+      continuous.push_back(cont);
+      any_continuous = any_continuous || cont;
+    }
+    tool_id = frameByName(model, frame);
     flange_id = tool_id;
     data = std::make_unique<pinocchio::Data>(model);
-    qx.setZero(kDof);
-    vx.setZero(kDof);
-    tx.setZero(kDof);
+    M.setZero(n, n);
+    J.setZero(6, n);
+    nle.setZero(n);
+    g.setZero(n);
+    qdd.setZero(n);
+    qx = pinocchio::neutral(model);
+    vx.setZero(n);
+    tx.setZero(n);
   }
   /// A copy of the model with a fresh workspace (the outputs are ours, the workspace holds nothing to keep).
   Impl(const Impl& o)
@@ -99,6 +161,13 @@ struct RobotModel::Impl {
         data(std::make_unique<pinocchio::Data>(o.model)),
         tool_id(o.tool_id),
         flange_id(o.flange_id),
+        n(o.n),
+        joint_names(o.joint_names),
+        locked(o.locked),
+        locked_q(o.locked_q),
+        idx_q(o.idx_q),
+        continuous(o.continuous),
+        any_continuous(o.any_continuous),
         offset_p(o.offset_p),
         offset_R(o.offset_R),
         M(o.M),
@@ -109,10 +178,27 @@ struct RobotModel::Impl {
         qx(o.qx),
         vx(o.vx),
         tx(o.tx) {}
+
+  /// Pinocchio's configuration from the joint angles: the same numbers, except a cos/sin pair per continuous joint.
+  void setConfiguration(const VectorJ& q) {
+    if (!any_continuous) {
+      qx = q;
+      return;
+    }
+    for (int i = 0; i < n; ++i) {
+      if (continuous[static_cast<std::size_t>(i)]) {
+        qx[idx_q[static_cast<std::size_t>(i)]] = std::cos(q[i]);
+        qx[idx_q[static_cast<std::size_t>(i)] + 1] = std::sin(q[i]);
+      } else {
+        qx[idx_q[static_cast<std::size_t>(i)]] = q[i];
+      }
+    }
+  }
 };
 
-RobotModel::RobotModel(const std::string& urdf_path, const std::string& tool_frame)
-    : impl_(std::make_unique<Impl>(urdf_path, tool_frame)) {}
+RobotModel::RobotModel(const std::string& urdf_path, const std::string& tool_frame,
+                       const std::vector<std::string>& locked_joints)
+    : impl_(std::make_unique<Impl>(urdf_path, tool_frame, locked_joints)) {}
 RobotModel::~RobotModel() = default;
 RobotModel::RobotModel(const RobotModel& other) : impl_(std::make_unique<Impl>(*other.impl_)) {}
 
@@ -122,16 +208,41 @@ const std::string& RobotModel::urdfPath() const {
 const std::string& RobotModel::toolFrame() const {
   return impl_->tool_frame;
 }
-Vector6d RobotModel::positionLower() const {
-  return impl_->model.lowerPositionLimit;
+int RobotModel::dof() const {
+  return impl_->n;
 }
-Vector6d RobotModel::positionUpper() const {
-  return impl_->model.upperPositionLimit;
+const std::vector<std::string>& RobotModel::jointNames() const {
+  return impl_->joint_names;
 }
-Vector6d RobotModel::effortLimit() const {
+const std::vector<std::string>& RobotModel::lockedJoints() const {
+  return impl_->locked;
+}
+const Eigen::VectorXd& RobotModel::lockedPositions() const {
+  return impl_->locked_q;
+}
+std::vector<bool> RobotModel::continuousJoints() const {
+  return impl_->continuous;
+}
+VectorJ RobotModel::positionLower() const {
+  VectorJ out(impl_->n);
+  for (int i = 0; i < impl_->n; ++i)
+    out[i] = impl_->continuous[static_cast<std::size_t>(i)]
+                 ? -std::numeric_limits<double>::infinity()
+                 : impl_->model.lowerPositionLimit[impl_->idx_q[static_cast<std::size_t>(i)]];
+  return out;
+}
+VectorJ RobotModel::positionUpper() const {
+  VectorJ out(impl_->n);
+  for (int i = 0; i < impl_->n; ++i)
+    out[i] = impl_->continuous[static_cast<std::size_t>(i)]
+                 ? std::numeric_limits<double>::infinity()
+                 : impl_->model.upperPositionLimit[impl_->idx_q[static_cast<std::size_t>(i)]];
+  return out;
+}
+VectorJ RobotModel::effortLimit() const {
   return impl_->model.effortLimit;
 }
-Vector6d RobotModel::velocityLimit() const {
+VectorJ RobotModel::velocityLimit() const {
   return impl_->model.velocityLimit;
 }
 
@@ -175,45 +286,45 @@ const Eigen::Matrix3d& RobotModel::toolOffsetRotation() const {
   return impl_->offset_R;
 }
 
-void RobotModel::kinematics(const Vector6d& q, Eigen::Vector3d& position, Eigen::Matrix3d& rotation,
-                            Matrix6d& jacobian) {
+void RobotModel::kinematics(const VectorJ& q, Eigen::Vector3d& position, Eigen::Matrix3d& rotation,
+                            Matrix6J& jacobian) {
   auto& s = *impl_;
-  s.qx = q;
+  s.setConfiguration(q);
+  jacobian.setZero(6, s.n);
   pinocchio::computeJointJacobians(s.model, *s.data, s.qx);
   pinocchio::updateFramePlacements(s.model, *s.data);
-  jacobian.setZero();
   pinocchio::getFrameJacobian(s.model, *s.data, s.tool_id, pinocchio::LOCAL_WORLD_ALIGNED, jacobian);
   const auto& placement = s.data->oMf[s.tool_id];
   position = placement.translation();
   rotation = placement.rotation();
 }
 
-const Matrix6d& RobotModel::massMatrix(const Vector6d& q) {
+const MatrixJ& RobotModel::massMatrix(const VectorJ& q) {
   auto& s = *impl_;
-  s.qx = q;
+  s.setConfiguration(q);
   pinocchio::crba(s.model, *s.data, s.qx);
   s.M = s.data->M.selfadjointView<Eigen::Upper>();
   return s.M;
 }
 
-const Vector6d& RobotModel::nonlinearEffects(const Vector6d& q, const Vector6d& v) {
+const VectorJ& RobotModel::nonlinearEffects(const VectorJ& q, const VectorJ& v) {
   auto& s = *impl_;
-  s.qx = q;
+  s.setConfiguration(q);
   s.vx = v;
   s.nle = pinocchio::nonLinearEffects(s.model, *s.data, s.qx, s.vx);
   return s.nle;
 }
 
-const Vector6d& RobotModel::gravity(const Vector6d& q) {
+const VectorJ& RobotModel::gravity(const VectorJ& q) {
   auto& s = *impl_;
-  s.qx = q;
+  s.setConfiguration(q);
   s.g = pinocchio::computeGeneralizedGravity(s.model, *s.data, s.qx);
   return s.g;
 }
 
-const Matrix6d& RobotModel::jacobian(const Vector6d& q) {
+const Matrix6J& RobotModel::jacobian(const VectorJ& q) {
   auto& s = *impl_;
-  s.qx = q;
+  s.setConfiguration(q);
   pinocchio::computeJointJacobians(s.model, *s.data, s.qx);
   pinocchio::updateFramePlacements(s.model, *s.data);
   s.J.setZero();  // getFrameJacobian only writes the columns of the supporting joints
@@ -221,18 +332,18 @@ const Matrix6d& RobotModel::jacobian(const Vector6d& q) {
   return s.J;
 }
 
-void RobotModel::forwardKinematics(const Vector6d& q, Eigen::Vector3d& position, Eigen::Matrix3d& rotation) {
+void RobotModel::forwardKinematics(const VectorJ& q, Eigen::Vector3d& position, Eigen::Matrix3d& rotation) {
   auto& s = *impl_;
-  s.qx = q;
+  s.setConfiguration(q);
   pinocchio::framesForwardKinematics(s.model, *s.data, s.qx);
   const auto& placement = s.data->oMf[s.tool_id];
   position = placement.translation();
   rotation = placement.rotation();
 }
 
-const Vector6d& RobotModel::forwardDynamics(const Vector6d& q, const Vector6d& v, const Vector6d& tau) {
+const VectorJ& RobotModel::forwardDynamics(const VectorJ& q, const VectorJ& v, const VectorJ& tau) {
   auto& s = *impl_;
-  s.qx = q;
+  s.setConfiguration(q);
   s.vx = v;
   s.tx = tau;
   s.qdd = pinocchio::aba(s.model, *s.data, s.qx, s.vx, s.tx);
@@ -245,10 +356,10 @@ namespace mpic {
 
 void RobotModel::reachSphere(Eigen::Vector3d& center, double& radius) {
   auto& s = *impl_;
-  const Eigen::VectorXd q0 = Eigen::VectorXd::Zero(kDof);
-  pinocchio::computeJointJacobians(s.model, *s.data, q0);
+  s.setConfiguration(VectorJ::Zero(s.n));
+  pinocchio::computeJointJacobians(s.model, *s.data, s.qx);
   pinocchio::updateFramePlacements(s.model, *s.data);
-  Eigen::Matrix<double, 6, Eigen::Dynamic> J2 = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, kDof);
+  Eigen::Matrix<double, 6, Eigen::Dynamic> J2 = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, s.n);
   pinocchio::getJointJacobian(s.model, *s.data, 2, pinocchio::LOCAL_WORLD_ALIGNED, J2);
   const Eigen::Vector3d a = s.data->oMi[1].translation();
   Eigen::Vector3d axis = J2.block<3, 1>(3, 0);
@@ -256,14 +367,15 @@ void RobotModel::reachSphere(Eigen::Vector3d& center, double& radius) {
   center = axis.norm() > 0.5 ? Eigen::Vector3d(a + axis.normalized().dot(p2 - a) * axis.normalized()) : a;
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
-  Vector6d q;
+  VectorJ q(s.n);
   Eigen::Vector3d p;
   Eigen::Matrix3d R;
   radius = 0.0;
+  const VectorJ q_lo = positionLower(), q_hi = positionUpper();
   for (int n = 0; n < 20000; ++n) {
-    for (int i = 0; i < kDof; ++i) {
-      const double lo = std::isfinite(s.model.lowerPositionLimit[i]) ? s.model.lowerPositionLimit[i] : -M_PI;
-      const double hi = std::isfinite(s.model.upperPositionLimit[i]) ? s.model.upperPositionLimit[i] : M_PI;
+    for (int i = 0; i < s.n; ++i) {
+      const double lo = std::isfinite(q_lo[i]) ? q_lo[i] : -M_PI;
+      const double hi = std::isfinite(q_hi[i]) ? q_hi[i] : M_PI;
       q[i] = lo + (std::min(hi, lo + 2.0 * M_PI) - lo) * unit(rng);
     }
     forwardKinematics(q, p, R);

@@ -90,19 +90,21 @@ void exposeController(nb::module_& m) {
       .def(
           "log_row",
           [](const ControllerOutput& o) {
-            Eigen::VectorXd row(logWidth());
+            Eigen::VectorXd row(logWidth(static_cast<int>(o.tau.size())));
             logRow(o, row);
             return row;
           },
-          "every field as one flat float row; layout in ControllerOutput.LOG_LAYOUT")
-      .def_prop_ro_static(
-          "LOG_LAYOUT",
-          [](nb::handle) {
+          "every field as one flat float row; layout in ControllerOutput.log_layout(n)")
+      .def_static(
+          "log_layout",
+          [](int joints) {
             nb::list out;
-            for (const auto& f : logLayout()) out.append(nb::make_tuple(f.name, f.width, f.unit, f.doc));
+            for (const auto& f : logLayout(joints)) out.append(nb::make_tuple(f.name, f.width, f.unit, f.doc));
             return out;
           },
-          "[(name, width, unit, doc), ...], the columns of log_row in order");
+          "joints"_a,
+          "[(name, width, unit, doc), ...], the columns of log_row in order for an arm of `joints` joints (-1: "
+          "joint-space widths -1, for documentation)");
 
   nb::class_<Controller>(m, "Controller", nb::dynamic_attr(),
                          "wrench → MPIC (or IC) → joint map → ADRC (or computed torque) → τ. Lifecycle: configure → "
@@ -111,9 +113,9 @@ void exposeController(nb::module_& m) {
       .def(nb::init<const RobotModel&, const ControllerParameters&>(), "model"_a, "params"_a)
       .def("configure", &Controller::configure, "model"_a, "params"_a)
       .def_prop_ro("configured", &Controller::configured)
-      .def("reset", nb::overload_cast<double, const Vector6d&, const Vector6d&>(&Controller::reset), "t"_a, "q"_a,
+      .def("reset", nb::overload_cast<double, const VectorJ&, const VectorJ&>(&Controller::reset), "t"_a, "q"_a,
            "qd"_a)
-      .def("reset", nb::overload_cast<double, const Vector6d&, const Vector6d&, const Vector6d&>(&Controller::reset),
+      .def("reset", nb::overload_cast<double, const VectorJ&, const VectorJ&, const VectorJ&>(&Controller::reset),
            "t"_a, "q"_a, "qd"_a, "tau_applied"_a)
       .def("update", &Controller::update, "t"_a, "q"_a, "qd"_a, "wrench"_a, "reference"_a, "output"_a,
            "one real-time cycle into a preallocated output")
@@ -130,7 +132,7 @@ void exposeController(nb::module_& m) {
       .def_prop_ro("reset_excess", &Controller::resetExcess, "excess of the start over the bounds [m or m/s]")
       .def_prop_ro("faulted", &Controller::faulted)
       .def_prop_ro("fault_reason", &Controller::faultReason)
-      .def_prop_ro("torque_limit", [](const Controller& c) { return Vector6d(c.torqueLimit()); })
+      .def_prop_ro("torque_limit", [](const Controller& c) { return c.torqueLimit(); })
       .def_prop_ro("period", &Controller::period, "the control period [s]")
       .def_prop_ro("horizon", &Controller::horizon)
       .def_prop_ro(

@@ -1,6 +1,7 @@
 #include <nanobind/eigen/dense.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
+#include <nanobind/stl/vector.h>
 
 #include <mpic/robot_model.hpp>
 
@@ -13,16 +14,22 @@ namespace mpic::python {
 
 void exposeRobotModel(nb::module_& m) {
   nb::class_<RobotModel>(m, "RobotModel",
-                         "The controller's rigid-body model of a 6-DOF arm (Pinocchio): M(q), C(q,q̇)q̇, G(q), "
-                         "tool-frame Jacobian in the base frame, forward kinematics.")
-      .def(nb::init<const std::string&, const std::string&>(), "urdf_path"_a, "tool_frame"_a)
+                         "The controller's rigid-body model of a serial arm with 6 to 8 joints (Pinocchio): M(q), "
+                         "C(q,q̇)q̇, G(q), tool-frame Jacobian in the base frame, forward kinematics. Joints that do "
+                         "not move the tool frame, gripper joints and locked_joints are locked out (reduced model).")
+      .def(nb::init<const std::string&, const std::string&, const std::vector<std::string>&>(), "urdf_path"_a,
+           "tool_frame"_a, "locked_joints"_a = std::vector<std::string>{})
       .def_prop_ro("urdf_path", &RobotModel::urdfPath)
       .def_prop_ro("tool_frame", &RobotModel::toolFrame)
-      .def_prop_ro("dof", &RobotModel::dof)
-      .def_prop_ro("position_lower", &RobotModel::positionLower, "joint limits (6,) [rad]")
-      .def_prop_ro("position_upper", &RobotModel::positionUpper, "joint limits (6,) [rad]")
-      .def_prop_ro("effort_limit", &RobotModel::effortLimit, "torque limits (6,) [N m]")
-      .def_prop_ro("velocity_limit", &RobotModel::velocityLimit, "(6,) [rad/s]")
+      .def_prop_ro("dof", &RobotModel::dof, "n, the joints the controller drives")
+      .def_prop_ro("joint_names", &RobotModel::jointNames, "their URDF names, base to tip")
+      .def_prop_ro("locked_joints", &RobotModel::lockedJoints, "URDF joints locked out of the model")
+      .def_prop_ro("locked_positions", &RobotModel::lockedPositions, "where each is locked [rad or m]")
+      .def_prop_ro("continuous_joints", &RobotModel::continuousJoints, "per joint: unlimited revolute")
+      .def_prop_ro("position_lower", &RobotModel::positionLower, "joint limits (n,) [rad]")
+      .def_prop_ro("position_upper", &RobotModel::positionUpper, "joint limits (n,) [rad]")
+      .def_prop_ro("effort_limit", &RobotModel::effortLimit, "torque limits (n,) [N m]")
+      .def_prop_ro("velocity_limit", &RobotModel::velocityLimit, "(n,) [rad/s]")
       .def("add_tool_payload", &RobotModel::addToolPayload, "mass"_a, "com"_a,
            "Adds a point mass [kg] at com [m] in the flange frame (the URDF tool frame).")
       .def("set_tool_offset", &RobotModel::setToolOffset, "position"_a, "rotation"_a = Eigen::Matrix3d::Identity(),
@@ -30,20 +37,20 @@ void exposeRobotModel(nb::module_& m) {
       .def_prop_ro("tool_offset_position", &RobotModel::toolOffsetPosition, "TCP in the flange frame (3,) [m]")
       .def_prop_ro("tool_offset_rotation", &RobotModel::toolOffsetRotation, "TCP axes in the flange frame (3, 3)")
       .def(
-          "mass_matrix", [](RobotModel& r, const Vector6d& q) { return Matrix6d(r.massMatrix(q)); }, "q"_a,
-          "M(q) (6, 6) [kg m²]")
+          "mass_matrix", [](RobotModel& r, const VectorJ& q) { return MatrixJ(r.massMatrix(q)); }, "q"_a,
+          "M(q) (n, n) [kg m²]")
       .def(
           "nonlinear_effects",
-          [](RobotModel& r, const Vector6d& q, const Vector6d& v) { return Vector6d(r.nonlinearEffects(q, v)); }, "q"_a,
-          "v"_a, "C(q, q̇) q̇ + G(q) (6,) [N m]")
+          [](RobotModel& r, const VectorJ& q, const VectorJ& v) { return VectorJ(r.nonlinearEffects(q, v)); }, "q"_a,
+          "v"_a, "C(q, q̇) q̇ + G(q) (n,) [N m]")
       .def(
-          "gravity", [](RobotModel& r, const Vector6d& q) { return Vector6d(r.gravity(q)); }, "q"_a, "G(q) (6,) [N m]")
+          "gravity", [](RobotModel& r, const VectorJ& q) { return VectorJ(r.gravity(q)); }, "q"_a, "G(q) (n,) [N m]")
       .def(
-          "jacobian", [](RobotModel& r, const Vector6d& q) { return Matrix6d(r.jacobian(q)); }, "q"_a,
-          "tool-frame Jacobian (6, 6), rows [linear; angular], base-frame axes")
+          "jacobian", [](RobotModel& r, const VectorJ& q) { return Matrix6J(r.jacobian(q)); }, "q"_a,
+          "tool-frame Jacobian (6, n), rows [linear; angular], base-frame axes")
       .def(
           "forward_kinematics",
-          [](RobotModel& r, const Vector6d& q) {
+          [](RobotModel& r, const VectorJ& q) {
             Eigen::Vector3d p;
             Eigen::Matrix3d R;
             r.forwardKinematics(q, p, R);
@@ -52,10 +59,10 @@ void exposeRobotModel(nb::module_& m) {
           "q"_a, "tool position (3,) [m] and rotation (3, 3) in the base frame")
       .def(
           "forward_dynamics",
-          [](RobotModel& r, const Vector6d& q, const Vector6d& v, const Vector6d& tau) {
-            return Vector6d(r.forwardDynamics(q, v, tau));
+          [](RobotModel& r, const VectorJ& q, const VectorJ& v, const VectorJ& tau) {
+            return VectorJ(r.forwardDynamics(q, v, tau));
           },
-          "q"_a, "v"_a, "tau"_a, "q̈ (6,) [rad/s²]");
+          "q"_a, "v"_a, "tau"_a, "q̈ (n,) [rad/s²]");
 }
 
 }  // namespace mpic::python

@@ -9,6 +9,7 @@
 #include <nanobind/nanobind.h>
 
 #include <Eigen/Core>
+#include <mpic/robot_model.hpp>
 
 namespace nanobind::detail {
 
@@ -60,6 +61,42 @@ struct sequence_eigen_caster {
   }
 };
 
+/// The joint-space types hold at most kMaxJoints entries in place: a longer array must be refused before it is
+/// copied (nanobind's own caster would copy it past the storage). Converted through the dynamic-size caster above.
+template <class T, class Plain>
+struct bounded_eigen_caster {
+  using Scalar = typename T::Scalar;
+  using Base = make_caster<Plain>;
+  NB_TYPE_CASTER(T, Base::Name)
+
+  bool from_python(handle src, uint32_t flags, cleanup_list* cleanup) noexcept {
+    Base base;
+    if (!base.from_python(src, flags, cleanup)) return false;
+    const Plain& v = base.value;
+    if (v.rows() > T::MaxRowsAtCompileTime || v.cols() > T::MaxColsAtCompileTime) return false;
+    if (T::RowsAtCompileTime != Eigen::Dynamic && v.rows() != T::RowsAtCompileTime) return false;
+    value = v;
+    return true;
+  }
+
+  template <typename T2>
+  static handle from_cpp(T2&& v, rv_policy policy, cleanup_list* cleanup) noexcept {
+    policy = infer_policy<T2>(policy);
+    const T* p;
+    if constexpr (std::is_pointer_v<std::remove_reference_t<T2>>)
+      p = v;
+    else
+      p = &v;
+    if (!p) return none().release();
+    if (policy == rv_policy::reference || policy == rv_policy::reference_internal ||
+        policy == rv_policy::automatic_reference) {  // a view onto the C++ object, writable
+      const Eigen::Map<Plain> view(const_cast<Scalar*>(p->data()), p->rows(), p->cols());
+      return make_caster<Eigen::Map<Plain>>::from_cpp(view, policy, cleanup);
+    }
+    return Base::from_cpp(Plain(*p), rv_policy::move, cleanup);  // a copy
+  }
+};
+
 template <>
 struct type_caster<Eigen::Vector3d> : sequence_eigen_caster<Eigen::Vector3d> {};
 template <>
@@ -74,5 +111,14 @@ template <>
 struct type_caster<Eigen::Matrix3Xd> : sequence_eigen_caster<Eigen::Matrix3Xd> {};
 template <>
 struct type_caster<Eigen::MatrixXd> : sequence_eigen_caster<Eigen::MatrixXd> {};
+template <>
+struct type_caster<Eigen::Matrix<double, 6, Eigen::Dynamic>>
+    : sequence_eigen_caster<Eigen::Matrix<double, 6, Eigen::Dynamic>> {};
+template <>
+struct type_caster<mpic::VectorJ> : bounded_eigen_caster<mpic::VectorJ, Eigen::VectorXd> {};
+template <>
+struct type_caster<mpic::MatrixJ> : bounded_eigen_caster<mpic::MatrixJ, Eigen::MatrixXd> {};
+template <>
+struct type_caster<mpic::Matrix6J> : bounded_eigen_caster<mpic::Matrix6J, Eigen::Matrix<double, 6, Eigen::Dynamic>> {};
 
 }  // namespace nanobind::detail

@@ -21,11 +21,14 @@ double fhan(double x1, double x2, double r, double h);
 /// and the TD's acceleration is fed forward in η, so the observer is left with the true disturbance only.
 struct AdrcParameters {
 #define MPIC_ADRC_FIELDS(F)                                                                                           \
-  F(Vector6d, r0, Vector6d::Constant(20.0), Range::above(0), "rad/s²", "TD acceleration bound")                       \
+  F(Eigen::VectorXd, r0, Eigen::VectorXd::Constant(1, 20.0), Range::above(0), "rad/s²",                              \
+    "TD acceleration bound (one value for every joint, or one per joint)")                                            \
   F(double, h0, 0.1, Range::openClosed(0, 10), "s", "TD filter factor (linear-zone time constant)")                   \
   F(bool, td_velocity_feedforward, true, Range{}, "", "TD on (R1 − q_c, R2 − q̇_c): removes its 2 h0 q̇ lag")           \
-  F(Vector6d, omega0, Vector6d::Constant(90.0), Range::above(0), "rad/s", "ESO bandwidth ω0: β = 3ω0, 3ω0², ω0³")     \
-  F(Vector6d, omega_c, Vector6d::Constant(30.0), Range::above(0), "rad/s", "tracking bandwidth: kp = ωc², kd = 2 ωc") \
+  F(Eigen::VectorXd, omega0, Eigen::VectorXd::Constant(1, 90.0), Range::above(0), "rad/s",                           \
+    "ESO bandwidth ω0: β = 3ω0, 3ω0², ω0³ (one value, or one per joint)")                                             \
+  F(Eigen::VectorXd, omega_c, Eigen::VectorXd::Constant(1, 30.0), Range::above(0), "rad/s",                          \
+    "tracking bandwidth: kp = ωc², kd = 2 ωc (one value, or one per joint)")                                          \
   F(bool, acceleration_feedforward, true, Range{}, "", "add the TD's R̈1 to η (Eq. 12 has none: false)")               \
   F(bool, observer_bumpless_start, true, Range{}, "",                                                                 \
     "reset with the applied torque starts x̂3 so the first torque equals it (false: x̂3 = 0, the paper's start)")
@@ -41,7 +44,8 @@ struct AdrcParameters {
 /// Computed torque τ = M̂ (q̈_ref + kp e + kd ė) + Ĉ q̇ + Ĝ (Eq. 2-3), the comparison baseline.
 struct ComputedTorqueParameters {
 #define MPIC_COMPUTED_TORQUE_FIELDS(F) \
-  F(Vector6d, omega_c, Vector6d::Constant(30.0), Range::above(0), "rad/s", "bandwidth: kp = ωc², kd = 2 ωc")
+  F(Eigen::VectorXd, omega_c, Eigen::VectorXd::Constant(1, 30.0), Range::above(0), "rad/s", \
+    "bandwidth: kp = ωc², kd = 2 ωc (one value, or one per joint)")
   MPIC_FIELDS(ComputedTorqueParameters, MPIC_COMPUTED_TORQUE_FIELDS)
   static constexpr const char* kDoc = "Computed torque (Eq. 2-3).";
   void validate(const std::string& prefix = "") const {
@@ -49,78 +53,78 @@ struct ComputedTorqueParameters {
   }
 };
 
-/// What a joint tracker sees each cycle.
+/// What a joint tracker sees each cycle: n values each (q̇, q̇_c and τ_ext may be left empty: zero).
 struct JointTrackerInput {
-  Vector6d q = Vector6d::Zero();        //!< measured joint position [rad]
-  Vector6d qd = Vector6d::Zero();       //!< measured joint velocity [rad/s]
-  Vector6d q_c = Vector6d::Zero();      //!< commanded joint position [rad]
-  Vector6d qd_c = Vector6d::Zero();     //!< commanded joint velocity [rad/s]
-  Vector6d tau_ext = Vector6d::Zero();  //!< known external joint torque, e.g. Jᵀ w from the F/T sensor [N m]
+  VectorJ q{};        //!< measured joint position [rad]
+  VectorJ qd{};       //!< measured joint velocity [rad/s]
+  VectorJ q_c{};      //!< commanded joint position [rad]
+  VectorJ qd_c{};     //!< commanded joint velocity [rad/s]
+  VectorJ tau_ext{};  //!< known external joint torque, e.g. Jᵀ w from the F/T sensor [N m]
 };
 
 struct JointTrackerOutput {
-  Vector6d tau = Vector6d::Zero();                     //!< applied torque, within the limits [N m]
-  Vector6d tau_unsaturated = Vector6d::Zero();         //!< the law's torque before saturation [N m]
-  Vector6d td_position = Vector6d::Zero();             //!< TD R1 (or q_c for computed torque) [rad]
-  Vector6d td_velocity = Vector6d::Zero();             //!< TD R2 [rad/s]
-  Vector6d td_acceleration = Vector6d::Zero();         //!< TD R̈1 [rad/s²]
-  Vector6d eso_position = Vector6d::Zero();            //!< x̂1 [rad]
-  Vector6d eso_velocity = Vector6d::Zero();            //!< x̂2 [rad/s]
-  Vector6d eso_disturbance = Vector6d::Zero();         //!< x̂3, total disturbance as an acceleration [rad/s²]
-  Vector6d eso_disturbance_torque = Vector6d::Zero();  //!< M̂ x̂3: the disturbance as a joint torque [N m]
+  VectorJ tau{};                     //!< applied torque, within the limits [N m]
+  VectorJ tau_unsaturated{};         //!< the law's torque before saturation [N m]
+  VectorJ td_position{};             //!< TD R1 (or q_c for computed torque) [rad]
+  VectorJ td_velocity{};             //!< TD R2 [rad/s]
+  VectorJ td_acceleration{};         //!< TD R̈1 [rad/s²]
+  VectorJ eso_position{};            //!< x̂1 [rad]
+  VectorJ eso_velocity{};            //!< x̂2 [rad/s]
+  VectorJ eso_disturbance{};         //!< x̂3, total disturbance as an acceleration [rad/s²]
+  VectorJ eso_disturbance_torque{};  //!< M̂ x̂3: the disturbance as a joint torque [N m]
   bool saturated = false;                              //!< some joint hit its torque limit
 };
 
 /// Han's tracking differentiator, per joint (Eq. 10).
 class TrackingDifferentiator {
  public:
-  TrackingDifferentiator(const Vector6d& r0, double h0, double period, bool velocity_feedforward);
-  void reset(const Vector6d& R1, const Vector6d& R2);
+  TrackingDifferentiator(const VectorJ& r0, double h0, double period, bool velocity_feedforward);
+  void reset(const VectorJ& R1, const VectorJ& R2);
   /// One period: advances (R1, R2) to now from the previous sample of q_c (and q̇_c with velocity
   /// feed-forward), then remembers this sample; returns R̈1 over the period. A step in q_c thus shows in
   /// R1 one period later, and a ramp q_c = v t is followed with the lag 2 h0 v + period · v without feed-forward.
-  const Vector6d& update(const Vector6d& q_c, const Vector6d& qd_c);
-  const Vector6d& position() const { return R1_; }
-  const Vector6d& velocity() const { return R2_; }
-  const Vector6d& acceleration() const { return acc_; }
+  const VectorJ& update(const VectorJ& q_c, const VectorJ& qd_c);
+  const VectorJ& position() const { return R1_; }
+  const VectorJ& velocity() const { return R2_; }
+  const VectorJ& acceleration() const { return acc_; }
 
  private:
-  Vector6d r0_;
+  VectorJ r0_;
   double h0_, period_;
   bool ff_;
-  Vector6d R1_, R2_, acc_, q_c_prev_, qd_c_prev_;
+  VectorJ R1_, R2_, acc_, q_c_prev_, qd_c_prev_;
   bool have_prev_ = false;
 };
 
 /// Linear extended state observer per joint (Eq. 11): x̂1 ≈ q, x̂2 ≈ q̇, x̂3 ≈ d (total disturbance).
 class ExtendedStateObserver {
  public:
-  ExtendedStateObserver(const Vector6d& omega0, double period);
-  void reset(const Vector6d& x1, const Vector6d& x2, const Vector6d& x3 = Vector6d::Zero());
+  ExtendedStateObserver(const VectorJ& omega0, double period);
+  void reset(const VectorJ& x1, const VectorJ& x2, const VectorJ& x3);
   /// One Euler step with the measurement q and the model acceleration f + b τ of the applied τ [rad/s²].
-  void update(const Vector6d& q, const Vector6d& model_acceleration);
-  const Vector6d& position() const { return x1_; }
-  const Vector6d& velocity() const { return x2_; }
-  const Vector6d& disturbance() const { return x3_; }
+  void update(const VectorJ& q, const VectorJ& model_acceleration);
+  const VectorJ& position() const { return x1_; }
+  const VectorJ& velocity() const { return x2_; }
+  const VectorJ& disturbance() const { return x3_; }
   /// Spectral radius of the discrete estimation-error dynamics of joint i (< 1: stable).
   double spectralRadius(int joint) const;
 
  private:
-  Vector6d b1_, b2_, b3_;
+  VectorJ b1_, b2_, b3_;
   double period_;
-  Vector6d x1_, x2_, x3_;
+  VectorJ x1_, x2_, x3_;
 };
 
 /// ADRC per joint (Eq. 10-13) on the controller's rigid-body model.
 class Adrc {
  public:
   /// `model` must outlive the tracker. `torque_limit` [N m] per joint (> 0).
-  Adrc(RobotModel& model, const AdrcParameters& params, double period, const Vector6d& torque_limit);
+  Adrc(RobotModel& model, const AdrcParameters& params, double period, const VectorJ& torque_limit);
   /// From the measured state: TD at (q, q̇), ESO at (q, q̇). With `tau_applied` (the torque the arm gets now)
   /// x̂3 is set so the first torque equals it; without, x̂3 = 0 and the first torque is Ĝ + Ĉ q̇ (no bump
   /// for an arm under gravity compensation).
-  void reset(const Vector6d& q, const Vector6d& qd);
-  void reset(const Vector6d& q, const Vector6d& qd, const Vector6d& tau_applied);
+  void reset(const VectorJ& q, const VectorJ& qd);
+  void reset(const VectorJ& q, const VectorJ& qd, const VectorJ& tau_applied);
   void update(const JointTrackerInput& in, JointTrackerOutput& out);
   const AdrcParameters& parameters() const { return params_; }
   const TrackingDifferentiator& td() const { return td_; }
@@ -130,32 +134,32 @@ class Adrc {
   RobotModel& model_;
   AdrcParameters params_;
   double period_;
-  Vector6d limit_, kp_, kd_;
+  VectorJ limit_, kp_, kd_;
   TrackingDifferentiator td_;
   ExtendedStateObserver eso_;
-  Matrix6d M_;
-  Vector6d n_, eta_, tau_;
+  MatrixJ M_;
+  VectorJ n_, eta_, tau_;
 };
 
 /// Computed-torque control (Eq. 2-3) behind the same interface as Adrc; q̈_ref is the difference of q̇_c.
 class ComputedTorque {
  public:
   ComputedTorque(RobotModel& model, const ComputedTorqueParameters& params, double period,
-                 const Vector6d& torque_limit);
-  void reset(const Vector6d& q, const Vector6d& qd);
+                 const VectorJ& torque_limit);
+  void reset(const VectorJ& q, const VectorJ& qd);
   void update(const JointTrackerInput& in, JointTrackerOutput& out);
 
  private:
   RobotModel& model_;
   ComputedTorqueParameters params_;
   double period_;
-  Vector6d limit_, kp_, kd_, qd_c_prev_;
+  VectorJ limit_, kp_, kd_, qd_c_prev_;
   bool have_prev_ = false;
 };
 
 namespace detail {
 /// Clamps each entry to ±limit; NaN becomes 0. Returns true when anything was clamped.
-bool saturate(const Vector6d& in, const Vector6d& limit, Vector6d& out);
+bool saturate(const VectorJ& in, const VectorJ& limit, VectorJ& out);
 }  // namespace detail
 
 }  // namespace mpic

@@ -199,7 +199,7 @@ struct ControllerParameters {
   F(SafetyParameters, safety, {}, Range{}, "", "limits below the command, sensor model, faults")                \
   F(PflParameters, pfl, {}, Range{}, "", "ISO/TS 15066 power and force limiting")                               \
   F(SsmParameters, ssm, {}, Range{}, "", "ISO/TS 15066 speed and separation monitoring")                        \
-  F(Eigen::VectorXd, torque_limit, {}, Range::above(0), "N m", "per joint; empty: the URDF's effort limits")    \
+  F(Eigen::VectorXd, torque_limit, {}, Range::above(0), "N m", "one per joint, or one for every joint; empty: the URDF's effort limits")    \
   F(double, torque_limit_scale, 1.0, Range::openClosed(0, 1), "", "applied to the torque limits")
   MPIC_FIELDS(ControllerParameters, MPIC_CONTROLLER_FIELDS)
   static constexpr const char* kDoc = "Everything a Controller is configured from.";
@@ -264,7 +264,7 @@ MPIC_ENUM(FaultReason, MPIC_FAULT_REASON)
 MPIC_ENUM(ControllerStatus, MPIC_CONTROLLER_STATUS)
 
 struct ControllerOutput {
-  Vector6d tau = Vector6d::Zero();  //!< joint torque to apply, within the limits [N m]
+  VectorJ tau;  //!< joint torque to apply, within the limits [N m]
   ControllerStatus status = ControllerStatus::NotReset;
   unsigned rejected_inputs = 0;                            //!< InputFlag bits
   FaultReason fault_reason = FaultReason::None;            //!< set while status is Fault
@@ -301,11 +301,11 @@ class Controller {
   /// Bumpless start from the measured joint state: the command starts at FK(q), the trackers at (q, q̇).
   /// Clears a latched fault. A start outside the bounds is accepted and reported (resetExcess(), status
   /// recovering until the command is inside).
-  void reset(double t, const Vector6d& q, const Vector6d& qd);
+  void reset(double t, const VectorJ& q, const VectorJ& qd);
   /// As above, with the torque applied now, so the first output equals it.
-  void reset(double t, const Vector6d& q, const Vector6d& qd, const Vector6d& tau_applied);
+  void reset(double t, const VectorJ& q, const VectorJ& qd, const VectorJ& tau_applied);
   /// One control cycle. wrench: [f; m] from the F/T sensor (see WrenchParameters) [N, N m].
-  ControllerStatus update(double t, const Vector6d& q, const Vector6d& qd, const Vector6d& wrench,
+  ControllerStatus update(double t, const VectorJ& q, const VectorJ& qd, const Vector6d& wrench,
                           const ControllerReference& reference, ControllerOutput& out);
 
   /// New impedance gains (and residual weight R), reached over `ramp_time` [s] without a jump in the command
@@ -328,7 +328,7 @@ class Controller {
   double resetExcess() const { return reset_excess_; }
   bool faulted() const { return fault_ != FaultReason::None; }
   FaultReason faultReason() const { return fault_; }
-  const Vector6d& torqueLimit() const { return limit_; }
+  const VectorJ& torqueLimit() const { return limit_; }
   double period() const { return params_.period; }
   int horizon() const { return params_.mpic.Np; }
   RobotModel& model() { return *model_; }
@@ -336,10 +336,10 @@ class Controller {
  private:
   void processWrench(const Vector6d& raw, ControllerOutput& out);
   /// This cycle's constraint values for the MPIC: the user's, the PFL and SSM rows; the speed limit of all sources.
-  unsigned prepareLimits(const ControllerReference& ref, const Matrix6d& J, ControllerOutput& out);
+  unsigned prepareLimits(const ControllerReference& ref, const Matrix6J& J, ControllerOutput& out);
   void clampToBounds(CartesianCommand& c) const;
-  void resetCommon(double t, const Vector6d& q, const Vector6d& qd);
-  unsigned validateJoints(const Vector6d& q, const Vector6d& qd);
+  void resetCommon(double t, const VectorJ& q, const VectorJ& qd);
+  unsigned validateJoints(const VectorJ& q, const VectorJ& qd);
   unsigned validateWrench(const Vector6d& wrench);
   /// Moves the Cartesian command `current` (and the law's state) toward (p, v) as far as its position excess
   /// does not grow.
@@ -350,16 +350,16 @@ class Controller {
   /// speed limit allows and as far as the bounds do (the law's state is left as it is).
   void yieldHold(CartesianCommand& c, const Eigen::Vector3d& f_ext);
   /// Fault hold without the tracker: gravity, damping on a live q̇, a PD on q_c while q is trusted.
-  void holdTorque(const Matrix6d& J, ControllerOutput& out);
+  void holdTorque(const Matrix6J& J, ControllerOutput& out);
   /// Jᵀw of the filtered wrench, its force clamped to wrench.feedforward_limit, its moment to 0.1 m times that.
-  Vector6d feedforwardTorque(const Matrix6d& J, const ControllerOutput& out) const;
+  VectorJ feedforwardTorque(const Matrix6J& J, const ControllerOutput& out) const;
   /// A command that leads the TCP by more than safety.max_tracking_error is pulled toward it.
   void pullLead(CartesianCommand& command);
   /// The joint tracker toward out.joint; false (out.tau untouched) if its torque is not finite.
-  bool track(const Matrix6d& J, double feedforward, double damping, ControllerOutput& out);
+  bool track(const Matrix6J& J, double feedforward, double damping, ControllerOutput& out);
   /// Restarts the controlled stop from the measured state (the trackers, the joint map, the command, as far
   /// as the bounds allow).
-  void anchorHold(const Matrix6d& J);
+  void anchorHold(const Matrix6J& J);
 
   ControllerParameters params_;
   std::unique_ptr<RobotModel> model_;
@@ -371,15 +371,17 @@ class Controller {
   MpicInput mpic_in_;
   MpicOutput mpic_out_;
   JointTrackerInput tracker_in_;
-  Vector6d limit_ = Vector6d::Zero();
-  Vector6d last_q_, last_qd_, last_wrench_, last_tau_;
-  Vector6d raw_q_, raw_qd_, raw_wrench_;  // the previous readings as received (frozen-sensor check)
+  VectorJ limit_;
+  VectorJ last_q_, last_qd_, last_tau_;
+  Vector6d last_wrench_;
+  VectorJ raw_q_, raw_qd_;
+  Vector6d raw_wrench_;  // the previous readings as received (frozen-sensor check)
   // q̇ dead-reckoned from the model while its readings are rejected, and the joint torque of the last trusted
   // wrench that drives it.
-  Vector6d pred_qd_, push_tau_;
+  VectorJ pred_qd_, push_tau_;
   Eigen::Vector3d hold_offset_ = Eigen::Vector3d::Zero();  // how far the active hold has given way to the force
   Eigen::Vector3d hold_rate_ = Eigen::Vector3d::Zero();    // and how fast it does
-  Vector6d q_lower_, q_upper_, qd_max_;                    // URDF limits
+  VectorJ q_lower_, q_upper_, qd_max_;                     // URDF limits
   ConstraintParameters constraints_, current_;
   int user_halfspaces_ = 0, user_velocity_halfspaces_ = 0;  // the user's rows come first
   double polytope_offset_ = 1.0;                            // of the norm-limit polytopes

@@ -48,16 +48,17 @@ namespace mpic {
 
 struct LogField {
   const char* name;
-  int width;  //!< columns in the row
+  int width;  //!< columns in the row (-1: one per joint, in logLayout(-1))
   const char* unit;
   const char* doc;
 };
 
-/// The columns of logRow, in order.
-const std::vector<LogField>& logLayout();
+/// The columns of logRow for an arm of `joints` joints, in order (joint-space fields are `joints` wide; with
+/// joints = -1, the width of those is -1: "n", for documentation). Configuration time.
+std::vector<LogField> logLayout(int joints);
 /// Sum of the widths.
-int logWidth();
-/// Every field of `o` into `row` (size logWidth()); allocation-free.
+int logWidth(int joints);
+/// Every field of `o` into `row` (size logWidth(n) for the n of `o`'s arm); allocation-free.
 void logRow(const ControllerOutput& o, Eigen::Ref<Eigen::VectorXd> row);
 
 }  // namespace mpic

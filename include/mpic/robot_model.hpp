@@ -4,33 +4,53 @@
 #include <Eigen/Core>
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace mpic {
 
-using Vector6d = Eigen::Matrix<double, 6, 1>;
+using Vector6d = Eigen::Matrix<double, 6, 1>;  // twists and wrenches [linear; angular]
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
 
-/// The controller's model of a 6-DOF arm: M(q), C(q,q̇)q̇, G(q), the tool-frame Jacobian in the base
-/// frame and forward kinematics (Eq. 1). Sizes are fixed; the per-cycle calls allocate nothing.
+/// The most joints an arm may have. Joint-space vectors and matrices hold their entries in place (no heap), sized
+/// n at configuration: every per-cycle computation, temporaries included, allocates nothing whatever n is.
+constexpr int kMaxJoints = 8;
+using VectorJ = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, kMaxJoints, 1>;  //!< n joint values
+using MatrixJ = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, kMaxJoints, kMaxJoints>;
+using Matrix6J = Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::ColMajor, 6, kMaxJoints>;  //!< a 6 × n Jacobian
+
+namespace detail {
+/// A per-joint parameter for n joints: one value (every joint) or n; otherwise MpicError naming `field`.
+VectorJ perJoint(const Eigen::VectorXd& value, int n, const std::string& field);
+}  // namespace detail
+
+/// The controller's model of a serial arm with n = 6 .. kMaxJoints joints: M(q), C(q,q̇)q̇, G(q), the tool-frame
+/// Jacobian in the base frame and forward kinematics (Eq. 1). The joint coordinates are one angle (or length) per
+/// joint, also for continuous joints (Pinocchio's cos/sin pair is internal). Sizes are fixed at construction; the
+/// per-cycle calls allocate nothing.
 class RobotModel {
  public:
-  static constexpr int kDof = 6;
-
-  /// Loads `urdf_path` and locates `tool_frame`. `package_dirs` (':'-separated) resolve package:// paths
-  /// for meshes; dynamics never need them. Throws MpicError for a missing file or frame, or a model
-  /// whose DOF count is not 6 revolute/prismatic joints.
-  RobotModel(const std::string& urdf_path, const std::string& tool_frame);
+  /// Loads `urdf_path` and locates `tool_frame`. Joints that do not move the tool frame (a gripper's jaws, a
+  /// second arm), joints on its chain named like a gripper ("gripper", "finger", "jaw") and the joints named in
+  /// `locked_joints` are locked (Pinocchio's reduced model) at 0, or at the limit nearest 0 where 0 is outside
+  /// them. Throws MpicError for a missing file, frame or locked joint, for fewer than 6 or more than kMaxJoints
+  /// joints left, and for a joint with more than one DOF.
+  RobotModel(const std::string& urdf_path, const std::string& tool_frame,
+             const std::vector<std::string>& locked_joints = {});
   ~RobotModel();
   RobotModel(const RobotModel&);
   RobotModel& operator=(const RobotModel&) = delete;
 
   const std::string& urdfPath() const;
   const std::string& toolFrame() const;
-  int dof() const { return kDof; }
-  Vector6d positionLower() const;  //!< joint position limits from the URDF [rad]
-  Vector6d positionUpper() const;  //!< [rad]
-  Vector6d effortLimit() const;    //!< joint torque limits from the URDF [N m]
-  Vector6d velocityLimit() const;  //!< [rad/s]
+  int dof() const;                                   //!< n, the joints the controller drives
+  const std::vector<std::string>& jointNames() const;  //!< their URDF names, base to tip
+  const std::vector<std::string>& lockedJoints() const;  //!< the URDF joints locked out of the model
+  const Eigen::VectorXd& lockedPositions() const;        //!< where each is locked [rad or m]
+  std::vector<bool> continuousJoints() const;            //!< per joint: unlimited revolute
+  VectorJ positionLower() const;  //!< joint position limits from the URDF [rad]; −inf for continuous joints
+  VectorJ positionUpper() const;  //!< [rad]; +inf for continuous joints
+  VectorJ effortLimit() const;    //!< joint torque limits from the URDF [N m]
+  VectorJ velocityLimit() const;  //!< [rad/s]
 
   /// Adds a point mass [kg] at `com` [m] (flange frame: the URDF's `tool_frame`) to the link carrying the
   /// tool, e.g. a welding rod. Configuration time only.
@@ -43,21 +63,22 @@ class RobotModel {
   const Eigen::Matrix3d& toolOffsetRotation() const;  //!< TCP axes in the flange frame
 
   // Real-time queries. Each computes into internal storage and returns a reference to it.
-  const Matrix6d& massMatrix(const Vector6d& q);                           //!< M(q) [kg m²]
-  const Vector6d& nonlinearEffects(const Vector6d& q, const Vector6d& v);  //!< C(q,q̇)q̇ + G(q) [N m]
-  const Vector6d& gravity(const Vector6d& q);                              //!< G(q) [N m]
-  /// 6×6 Jacobian of the tool frame, rows [linear; angular] in base-frame axes (LOCAL_WORLD_ALIGNED).
-  const Matrix6d& jacobian(const Vector6d& q);
+  // A q or v of the wrong size is a programming error (Eigen asserts in debug builds).
+  const MatrixJ& massMatrix(const VectorJ& q);                          //!< M(q) [kg m²]
+  const VectorJ& nonlinearEffects(const VectorJ& q, const VectorJ& v);  //!< C(q,q̇)q̇ + G(q) [N m]
+  const VectorJ& gravity(const VectorJ& q);                             //!< G(q) [N m]
+  /// 6 × n Jacobian of the tool frame, rows [linear; angular] in base-frame axes (LOCAL_WORLD_ALIGNED).
+  const Matrix6J& jacobian(const VectorJ& q);
   /// Tool frame pose in the base frame: position [m] and rotation.
-  void forwardKinematics(const Vector6d& q, Eigen::Vector3d& position, Eigen::Matrix3d& rotation);
+  void forwardKinematics(const VectorJ& q, Eigen::Vector3d& position, Eigen::Matrix3d& rotation);
   /// FK and the Jacobian of the TCP in one pass (cheaper than the two calls).
-  void kinematics(const Vector6d& q, Eigen::Vector3d& position, Eigen::Matrix3d& rotation, Matrix6d& jacobian);
+  void kinematics(const VectorJ& q, Eigen::Vector3d& position, Eigen::Matrix3d& rotation, Matrix6J& jacobian);
   /// A sphere holding every TCP position the arm reaches: centre on the first joint's axis level with the second
   /// joint (q = 0), radius the largest TCP distance from it over 20 000 seeded random configurations within the
   /// limits (deterministic; a sampled reach, so slightly inside the true one). Configuration time only.
   void reachSphere(Eigen::Vector3d& center, double& radius);
   /// Forward dynamics q̈ = M⁻¹(τ − C q̇ − G), for simulation and tests [rad/s²].
-  const Vector6d& forwardDynamics(const Vector6d& q, const Vector6d& v, const Vector6d& tau);
+  const VectorJ& forwardDynamics(const VectorJ& q, const VectorJ& v, const VectorJ& tau);
 
  private:
   struct Impl;

@@ -48,7 +48,7 @@ class Controller(_core.Controller):
     def reset(self, t, q, qd=None, tau_applied=None, R_d=None) -> None:
         """Bumpless start from the measured state (qd defaults to zero; with tau_applied the first torque
         equals it); the reference used by step() holds the pose at this reset (R_d: another orientation)."""
-        qd = np.zeros(6) if qd is None else qd
+        qd = np.zeros(len(q)) if qd is None else qd
         if tau_applied is None:
             super().reset(float(t), q, qd)
         else:

@@ -86,10 +86,14 @@ def _array(path: str, value: Any, shape: tuple) -> np.ndarray:
                                                         for r in rows):
             raise MpicError(f"{path} = {value!r}: must be a {shape[0]}x{shape[1]} matrix (a list of lists)")
         return np.array([[_number(f"{path}[{i}][{j}]", x) for j, x in enumerate(r)] for i, r in enumerate(rows)])
-    n = shape[0] if shape[0] >= 0 else 6  # a variable-length field (torque_limit) is per joint
-    if value is None or (shape[0] < 0 and isinstance(value, list | tuple) and len(value) == 0):
-        if shape[0] < 0:
+    if shape[0] < 0:  # a per-joint field (torque_limit, adrc.omega0): one number, or one per joint (checked later)
+        if value is None or (isinstance(value, list | tuple) and len(value) == 0):
             return np.zeros(0)
+        if not isinstance(value, list | tuple | np.ndarray):
+            return np.array([_number(path, value)])
+        return np.array([_number(f"{path}[{i}]", v) for i, v in enumerate(value)])
+    n = shape[0]
+    if value is None:
         raise MpicError(f"{path} = {value!r}: must be a list of {n} numbers")
     per_joint = n == 6
     if per_joint and not isinstance(value, list | tuple | np.ndarray):

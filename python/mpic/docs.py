@@ -79,7 +79,7 @@ def log_table() -> str:
     from mpic.sim.runner import CONTROLLER_LOG_FIELDS, PLANT_LOG_FIELDS, RUN_LOG_FIELDS
 
     out = ["| name | columns | unit | meaning | from |", "|---|---|---|---|---|"]
-    for source, table in (("controller (`ControllerOutput.LOG_LAYOUT`)", CONTROLLER_LOG_FIELDS),
+    for source, table in (("controller (`ControllerOutput.log_layout(n)`)", CONTROLLER_LOG_FIELDS),
                           ("plant / reference", PLANT_LOG_FIELDS), ("per run", RUN_LOG_FIELDS)):
         for name, (width, unit, doc) in table.items():
             out.append(f"| `{name}` | {width} | {unit} | {doc} | {source} |")

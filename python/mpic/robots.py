@@ -1,16 +1,56 @@
-"""Robot models shipped by the ``example-robot-data`` wheel."""
+"""Robot models shipped by the ``example-robot-data`` wheel, with each arm's defaults for the simulated runs."""
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from mpic._core import MpicError, RobotModel
 
-# name -> (URDF path inside example-robot-data's robots/ folder, default tool frame)
-EXAMPLE_ROBOTS: dict[str, tuple[str, str]] = {
-    "ur3": ("ur_description/urdf/ur3_robot.urdf", "tool0"),
-    "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0"),
-    "ur10": ("ur_description/urdf/ur10_robot.urdf", "tool0"),
+
+@dataclass(frozen=True)
+class Arm:
+    """A built-in arm: its URDF inside example-robot-data's robots/ folder and what a scenario takes from it
+    unless the scenario sets it (robot.tool_frame, robot.q_seed, plant friction and rotor inertia)."""
+
+    urdf: str
+    tool_frame: str  # the flange: the F/T sensor sits here, the tool hangs from it
+    q_seed: tuple[float, ...]  # IK start for the first pose [rad]: elbow up, tool down, in front of the base
+    note: str = ""
+    # Joint friction and rotor inertia of the simulated arm (what the controller's model lacks). None: scaled
+    # from the URDF's effort limits, as the UR5's are (viscous 0.0133, Coulomb 0.01, armature 0.001 per N m).
+    viscous: tuple[float, ...] | None = None
+    coulomb: tuple[float, ...] | None = None
+    armature: tuple[float, ...] | None = None
+    locked: tuple[str, ...] = field(default_factory=tuple)
+    # The tool frame in the flange frame (rotation vector [rad]): the rod along the last joint's axis.
+    tool_mount: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+# The UR5's plant values are the project's original ones (every published run uses them); the UR3 and UR10 keep
+# them too, so that their runs compare with the UR5's on the same plant (see the report's per-arm section).
+_UR_PLANT = dict(viscous=(2.0, 2.0, 1.5, 0.5, 0.5, 0.5), coulomb=(1.5, 1.5, 1.0, 0.3, 0.3, 0.3),
+                 armature=(0.15, 0.15, 0.08, 0.02, 0.02, 0.02))
+_UR_SEED = (0.0, -1.57, 1.57, -1.57, -1.57, 0.0)
+# The Kinova's and the Z1's flange frames have the last joint's axis along x: their rod is mounted along it (a
+# quarter turn about flange y; for the Z1 also a half turn about the rod, which keeps its wrist off its limit).
+_QUARTER = math.pi / 2.0
+
+EXAMPLE_ROBOTS: dict[str, Arm] = {
+    "ur3": Arm("ur_description/urdf/ur3_robot.urdf", "tool0", _UR_SEED, **_UR_PLANT),
+    "ur5": Arm("ur_description/urdf/ur5_robot.urdf", "tool0", _UR_SEED, **_UR_PLANT),
+    "ur10": Arm("ur_description/urdf/ur10_robot.urdf", "tool0", _UR_SEED, **_UR_PLANT),
+    "panda": Arm("panda_description/urdf/panda.urdf", "panda_hand_tcp", (0.0, 0.3, 0.0, -2.2, 0.0, 2.5, 0.785),
+                 "7 joints; the fingers are locked closed"),
+    "xarm7": Arm("xarm_description/urdf/xarm7.urdf", "link_eef", (0.0, 0.3, 0.0, 1.2, 0.0, 0.9, 0.0),
+                 "7 joints"),
+    "kinova": Arm("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector",
+                  (-1.447, 3.533, 1.301, 3.142, 2.231, 0.124), "Jaco 2, 6 joints, three of them continuous",
+                  tool_mount=(0.0, _QUARTER, 0.0)),
+    "z1": Arm("z1_description/urdf/z1.urdf", "gripperStator", (-0.1, 2.108, -1.702, 1.164, 0.0, -0.1),
+              "Unitree Z1, 6 joints; the gripper is locked",
+              tool_mount=(_QUARTER * math.sqrt(2.0), 0.0, _QUARTER * math.sqrt(2.0))),
 }
 
 
@@ -28,14 +68,31 @@ def example_robot_urdf(name: str = "ur5") -> Path:
     """Path of a URDF from example-robot-data; ``name`` is one of ``EXAMPLE_ROBOTS``."""
     if name not in EXAMPLE_ROBOTS:
         raise MpicError(f"robot = {name!r}: must be one of {', '.join(sorted(EXAMPLE_ROBOTS))}")
-    return example_robot_data_dir() / "robots" / EXAMPLE_ROBOTS[name][0]
+    return example_robot_data_dir() / "robots" / EXAMPLE_ROBOTS[name].urdf
 
 
-def load_robot(name_or_urdf: str = "ur5", tool_frame: str | None = None) -> RobotModel:
-    """A RobotModel from an example-robot-data name (``"ur5"``) or a URDF path plus tool frame."""
+def load_robot(name_or_urdf: str = "ur5", tool_frame: str | None = None,
+               locked_joints: list[str] | tuple[str, ...] = ()) -> RobotModel:
+    """A RobotModel from an example-robot-data name (``"ur5"``) or a URDF path plus tool frame. Joints that do not
+    move the tool frame (grippers) are locked automatically; ``locked_joints`` locks more by name."""
     if name_or_urdf in EXAMPLE_ROBOTS:
-        return RobotModel(str(example_robot_urdf(name_or_urdf)), tool_frame or EXAMPLE_ROBOTS[name_or_urdf][1])
+        arm = EXAMPLE_ROBOTS[name_or_urdf]
+        return RobotModel(str(example_robot_urdf(name_or_urdf)), tool_frame or arm.tool_frame,
+                          list(arm.locked) + list(locked_joints))
     if tool_frame is None:
         known = ", ".join(sorted(EXAMPLE_ROBOTS))
         raise MpicError(f"robot = {name_or_urdf!r}: not a built-in arm ({known}); a URDF path needs its tool_frame")
-    return RobotModel(str(name_or_urdf), tool_frame)
+    return RobotModel(str(name_or_urdf), tool_frame, list(locked_joints))
+
+
+def plant_defaults(name: str, effort) -> dict[str, tuple[float, ...]]:
+    """The simulated arm's joint friction and rotor inertia for a built-in arm (``name``) or any other
+    (``effort``: its joints' effort limits [N m]): the arm's own where it has them, else scaled from effort."""
+    arm = EXAMPLE_ROBOTS.get(name)
+    scaled = {"viscous": 0.0133, "coulomb": 0.01, "armature": 0.001}
+    out = {}
+    for key, per_newton_metre in scaled.items():
+        preset = getattr(arm, key) if arm is not None else None
+        out[key] = tuple(preset) if preset is not None else tuple(round(per_newton_metre * float(e), 4)
+                                                                  for e in effort)
+    return out

@@ -1,4 +1,6 @@
 find_package(GTest REQUIRED)
+# Every arm of example-robot-data, for the tests of other arms than the UR5.
+get_filename_component(MPIC_ROBOTS_DIR "${MPIC_UR5_URDF}/../../.." ABSOLUTE)
 add_executable(mpic_tests
   test_parameters.cpp
   test_impedance.cpp
@@ -9,9 +11,10 @@ add_executable(mpic_tests
   test_controller.cpp
   test_safety.cpp
   test_solver_budget.cpp
-  test_limits.cpp)
+  test_limits.cpp
+  test_arms.cpp)
 target_link_libraries(mpic_tests PRIVATE mpic_core GTest::gtest_main)
-target_compile_definitions(mpic_tests PRIVATE MPIC_UR5_URDF="${MPIC_UR5_URDF}")
+target_compile_definitions(mpic_tests PRIVATE MPIC_UR5_URDF="${MPIC_UR5_URDF}" MPIC_ROBOTS_DIR="${MPIC_ROBOTS_DIR}")
 set_target_properties(mpic_tests PROPERTIES BUILD_RPATH "${MPIC_DEP_LIBDIR}")
 include(GoogleTest)
 gtest_discover_tests(mpic_tests DISCOVERY_TIMEOUT 60)
@@ -23,7 +26,7 @@ target_compile_definitions(mpic_core_checked PUBLIC EIGEN_RUNTIME_NO_MALLOC)
 target_compile_options(mpic_core_checked PUBLIC -UNDEBUG)
 add_executable(mpic_no_malloc_tests test_no_malloc.cpp)
 target_link_libraries(mpic_no_malloc_tests PRIVATE mpic_core_checked GTest::gtest_main)
-target_compile_definitions(mpic_no_malloc_tests PRIVATE MPIC_UR5_URDF="${MPIC_UR5_URDF}")
+target_compile_definitions(mpic_no_malloc_tests PRIVATE MPIC_UR5_URDF="${MPIC_UR5_URDF}" MPIC_ROBOTS_DIR="${MPIC_ROBOTS_DIR}")
 set_target_properties(mpic_no_malloc_tests PROPERTIES BUILD_RPATH "${MPIC_DEP_LIBDIR}")
 gtest_discover_tests(mpic_no_malloc_tests DISCOVERY_TIMEOUT 60)
 
@@ -42,9 +45,9 @@ if(MPIC_SANITIZE)
   add_executable(mpic_sanitized_tests test_parameters.cpp test_impedance.cpp test_mpic.cpp test_robot_model.cpp
                                       test_joint_map.cpp
                                       test_adrc.cpp test_controller.cpp test_safety.cpp test_solver_budget.cpp
-                                      test_limits.cpp)
+                                      test_limits.cpp test_arms.cpp)
   target_link_libraries(mpic_sanitized_tests PRIVATE mpic_core_sanitized GTest::gtest_main)
-  target_compile_definitions(mpic_sanitized_tests PRIVATE MPIC_UR5_URDF="${MPIC_UR5_URDF}")
+  target_compile_definitions(mpic_sanitized_tests PRIVATE MPIC_UR5_URDF="${MPIC_UR5_URDF}" MPIC_ROBOTS_DIR="${MPIC_ROBOTS_DIR}")
   set_target_properties(mpic_sanitized_tests PROPERTIES BUILD_RPATH "${MPIC_DEP_LIBDIR}")
   # One ctest entry for the whole sanitized suite (the plain build lists the cases one by one).
   add_test(NAME sanitized_suite COMMAND mpic_sanitized_tests)

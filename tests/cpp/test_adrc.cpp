@@ -112,6 +112,7 @@ TEST(ExtendedStateObserver, DiscreteStableForPaperValues) {
   mpic::ExtendedStateObserver too_fast(Vector6d::Constant(1100.0), 0.002);
   EXPECT_GT(too_fast.spectralRadius(0), 1.0);
   mpic::AdrcParameters p;
+  p.omega0 = Eigen::VectorXd::Constant(6, 90.0);
   p.omega0[3] = 1100.0;
   EXPECT_NO_THROW(p.validate());  // a valid bandwidth on its own, unstable at this period
   EXPECT_THROW(p.validatePeriod(0.002), mpic::MpicError);

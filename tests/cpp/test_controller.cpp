@@ -28,7 +28,7 @@ TEST(Controller, UpdateBeforeResetGivesZeroTorque) {
   mpic::ControllerReference ref;
   EXPECT_EQ(c.update(0.0, Vector6d::Zero(), Vector6d::Zero(), Vector6d::Zero(), ref, out),
             mpic::ControllerStatus::NotReset);
-  EXPECT_EQ(out.tau, Vector6d::Zero());
+  EXPECT_EQ(out.tau.size(), 0);  // no arm configured: no torque at all
   EXPECT_THROW(c.reset(0.0, Vector6d::Zero(), Vector6d::Zero()), mpic::MpicError);
   c.configure(ur5(), mpic::ControllerParameters{});
   EXPECT_EQ(c.update(0.0, workConfig(), Vector6d::Zero(), Vector6d::Zero(), c.makeReference(), out),
@@ -262,13 +262,15 @@ TEST(Controller, InvalidParameters) {
   p.adrc.h0 = 0.0;
   expectError(p, "adrc.h0");
   p = {};
+  p.adrc.r0 = Eigen::VectorXd::Constant(6, 20.0);  // one value per joint
   p.adrc.r0[4] = std::nan("");
   expectError(p, "adrc.r0[4]");
   p = {};
+  p.adrc.omega_c = Eigen::VectorXd::Constant(6, 30.0);
   p.adrc.omega_c[1] = 600.0;
   expectError(p, "adrc.omega_c[1]");
   p = {};
-  p.computed_torque.omega_c[0] = -1.0;
+  p.computed_torque.omega_c[0] = -1.0;  // the one value for every joint
   expectError(p, "computed_torque.omega_c[0]");
   p = {};
   p.wrench.tool_mass = -0.1;

@@ -110,7 +110,7 @@ TEST(JointMap, DampedNearSingularityAndFinite) {
   // Wrist singularity of the UR5: q5 = 0 aligns the axes of joints 4 and 6.
   Vector6d q = workConfig();
   q[4] = 1e-7;
-  Vector6d x;
+  mpic::VectorJ x;
   double w = 0.0;
   const double lambda = map.solve(model.jacobian(q), Vector6d::Constant(0.1), x, w);
   EXPECT_LT(w, 1e-3);

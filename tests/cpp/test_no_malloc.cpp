@@ -10,6 +10,8 @@
 #include <mpic/mpic.hpp>
 #include <mpic/robot_model.hpp>
 #include <new>
+#include <string>
+#include <vector>
 
 // Eigen's guard sees only Eigen's own allocations. Every C++ `new` in the process (qpOASES' included, which it
 // uses for its matrices and workspaces) comes through this replacement, which counts while `g_counting` is set.
@@ -279,5 +281,62 @@ TEST(ControllerLimitsNoMalloc, UpdateAllocatesNothing) {
     EXPECT_EQ(ok, 1499) << variant;
   }
 }
+
+}  // namespace
+
+namespace {
+
+// The whole cycle allocates nothing for every n the arms give: 6 (UR5), 7 (Panda, fingers locked; the posture task
+// in the null space) and 6 with continuous joints (Kinova).
+struct ArmCase {
+  const char* name;
+  const char* urdf;
+  const char* tool;
+  std::vector<double> q;
+};
+
+class ArmNoMalloc : public ::testing::TestWithParam<ArmCase> {};
+
+TEST_P(ArmNoMalloc, UpdateAllocatesNothing) {
+  const ArmCase& arm = GetParam();
+  mpic::RobotModel model(std::string(MPIC_ROBOTS_DIR) + "/" + arm.urdf, arm.tool);
+  model.setToolOffset(Eigen::Vector3d(0.0, 0.0, 0.15));
+  const int n = model.dof();
+  mpic::VectorJ q0(n);
+  for (int i = 0; i < n; ++i) q0[i] = arm.q[static_cast<std::size_t>(i)];
+  mpic::ControllerParameters p;
+  p.safety.reach_margin = -1.0;
+  mpic::Controller c(model, p);
+  Eigen::Vector3d p0;
+  Eigen::Matrix3d R0;
+  model.forwardKinematics(q0, p0, R0);
+  auto ref = c.makeReference();
+  ref.holdReference(p0, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+  ref.R_d = R0;
+  auto out = c.makeOutput();
+  c.reset(0.0, q0, mpic::VectorJ::Zero(n));
+  mpic::Vector6d w = mpic::Vector6d::Zero();
+  int ok = 0;
+  {
+    NoMalloc guard;
+    for (int k = 1; k < 800; ++k) {
+      w[1] = k < 200 ? 0.0 : 20.0;
+      mpic::VectorJ q = q0;
+      q[1] += 1e-5 * k;
+      c.update(k * 0.002, q, mpic::VectorJ::Zero(n), w, ref, out);
+      ok += out.tau.allFinite() && out.tau.size() == n;
+    }
+  }
+  EXPECT_EQ(ok, 799);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Arms, ArmNoMalloc,
+    ::testing::Values(ArmCase{"ur5", "ur_description/urdf/ur5_robot.urdf", "tool0", {0.3, -1.2, 1.6, -1.9, -1.57, 0.0}},
+                      ArmCase{"panda", "panda_description/urdf/panda.urdf", "panda_hand_tcp",
+                              {0.0, 0.3, 0.0, -2.2, 0.0, 2.5, 0.785}},
+                      ArmCase{"kinova", "kinova_description/robots/kinova.urdf", "j2s6s200_end_effector",
+                              {-1.216, 4.461, 0.8, 0.576, 0.692, -2.678}}),
+    [](const auto& info) { return std::string(info.param.name); });
 
 }  // namespace

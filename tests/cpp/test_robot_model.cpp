@@ -87,7 +87,8 @@ TEST(RobotModel, WrongDofCountIsAClearError) {
     mpic::RobotModel robot(path, "b");
     FAIL();
   } catch (const mpic::MpicError& e) {
-    EXPECT_NE(std::string(e.what()).find("nq = 1"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("has 1 joints that move tool_frame 'b'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("6 are needed to hold a pose"), std::string::npos) << e.what();
   }
   std::remove(path.c_str());
 }

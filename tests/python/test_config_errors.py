@@ -14,6 +14,7 @@ from mpic.sim.scenario import load_scenario
 from typer.testing import CliRunner
 
 SO100 = example_robot_data_dir() / "robots" / "so_arm_description" / "urdf" / "so100.urdf"
+UR5_COPY = example_robot_data_dir() / "robots" / "ur_description" / "urdf" / "ur5_robot.urdf"  # a path, not a name
 
 
 def _cli(tmp_path, *args):
@@ -29,7 +30,7 @@ CASES = {
     "mass_factor_negative": (["--set", "model_error.tool_mass_factor=-2"],
                              "model_error.tool_mass_factor = -2: must be finite and >= 0"),
     "config_missing": (["--config", "/nonexistent/mine.yaml"], "--config = '/nonexistent/mine.yaml': no such file"),
-    "robot_unsupported": (["--set", "robot.urdf=panda"], "robot.urdf = 'panda': neither a file nor a built-in arm"),
+    "robot_unsupported": (["--set", "robot.urdf=fanuc"], "robot.urdf = 'fanuc': neither a file nor a built-in arm"),
     "plant_step_does_not_divide": (["--set", "plant.timestep=0.005"],
                                    "plant.timestep = 0.005: must divide the control period controller.period = 0.002"),
     "duration_negative": (["--set", "task.duration=-3"], "task.duration = -3"),
@@ -43,7 +44,14 @@ CASES = {
     "old_period_name": (["--set", "controller.mpic.impedance.Ts=0.002"],
                         "controller.mpic.impedance.Ts: unknown field; moved to period"),
     "five_dof_arm_with_a_jaw": (["--set", f"robot.urdf={SO100}", "--set", "robot.tool_frame=jaw"],
-                                "moves a gripper, not the arm: the arm has 5 joints"),
+                                "has 5 joints that move tool_frame 'jaw'"),
+    "own_urdf_without_seed": (["--set", f"robot.urdf={UR5_COPY}", "--set", "robot.tool_frame=tool0"],
+                              "robot.q_seed = None: a URDF of your own"),
+    "seed_of_wrong_length": (["--set", "robot.urdf=panda", "--set", "robot.q_seed=[0, 0, 0, 0, 0, 0]"],
+                             "robot.q_seed = [0, 0, 0, 0, 0, 0]: must be a list of 7 numbers, one per joint of panda"),
+    "adrc_gains_of_wrong_length": (["--set", "robot.urdf=panda", "--set", "controller.adrc.omega0=[90, 90, 90, 90, 90, 90]"],
+                                   "adrc.omega0 = 6 values: must have 1 (every joint) or 7"),
+    "locked_joint_unknown": (["--set", "robot.locked_joints=[elbow]"], "locked_joints = 'elbow': must be a joint"),
     "halfspace_without_offset": (["--set", "bounds.halfspaces=[{n: [1, 0, 0]}]"],
                                  "bounds.halfspaces[0] = {'n': [1, 0, 0]}: must be a mapping with the keys n, d"),
     "set_without_value": (["--set", "controller.period"], "--set 'controller.period': must be dotted.key=value"),
@@ -77,9 +85,9 @@ def test_yaml_1_1_numbers_and_task_frame_halfspaces_are_accepted():
 
 
 def test_load_robot_without_tool_frame_says_what_is_missing():
-    with pytest.raises(mpic.MpicError, match=r"robot = 'z1': not a built-in arm \(ur10, ur3, ur5\); a URDF path "
-                                             r"needs its tool_frame"):
-        mpic.load_robot("z1")
+    with pytest.raises(mpic.MpicError, match=r"robot = 'fanuc': not a built-in arm \(kinova, panda, ur10, ur3, ur5, "
+                                             r"xarm7, z1\); a URDF path needs its tool_frame"):
+        mpic.load_robot("fanuc")
 
 
 # ---- zero silent overrides ----------------------------------------------------------------------------------

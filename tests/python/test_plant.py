@@ -4,14 +4,14 @@ wrist sensor and the controller's sensor path agree on frames and signs; frictio
 import mpic
 import mujoco
 import numpy as np
-from mpic.robots import example_robot_data_dir, example_robot_urdf
+from mpic.robots import example_robot_data_dir, example_robot_urdf, plant_defaults
 from mpic.sim.plant import MujocoPlant, PlantSpec, SensorSpec, SurfaceSpec, ToolSpec
 
 Q = np.array([0.3, -1.2, 1.6, -1.9, -1.57, 0.0])
 
 
 def make_plant(**kw):
-    spec = PlantSpec(**kw)
+    spec = PlantSpec(**{**plant_defaults("ur5", []), **kw})
     return MujocoPlant(example_robot_urdf("ur5"), "tool0", spec, [example_robot_data_dir().parent])
 
 

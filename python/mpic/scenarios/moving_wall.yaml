@@ -4,7 +4,7 @@ description: >-
   first, a person pushing the tool into it (20 N along +x from 2 s), the wall closing in to -0.03 m at 0.1 m/s from
   5 s, holding, and opening again at 0.05 m/s from 8 s. The controller is told the wall's motion over its horizon.
 figures: {"wall": wall}
-robot: {urdf: ur5, tool_frame: tool0}
+robot: {urdf: ur5}  # tool frame, IK seed and plant friction: the arm's (mpic.robots)
 task:
   origin: [0.45, 0.0, 0.05]
   path: {type: rectangle, corner: [-0.05, -0.04], length: 0.15, width: 0.08, v_max: 0.01, a_max: 0.05, j_max: 0.5}

@@ -5,7 +5,7 @@ description: >-
   effective mass along x from the model every cycle; a 4 kg part in the gripper raises that mass. The configured
   speed limit is 1 m/s, so PFL is the limit that binds.
 figures: {"pfl": pfl}
-robot: {urdf: ur5, tool_frame: tool0}
+robot: {urdf: ur5}  # tool frame, IK seed and plant friction: the arm's (mpic.robots)
 task:
   origin: [0.45, 0.0, 0.15]
   path: {type: rectangle, corner: [-0.1, -0.06], length: 0.25, width: 0.12, v_max: 0.9, a_max: 6.0, j_max: 60.0}

@@ -1,7 +1,7 @@
 name: semicircle_free
 description: Closed semicircle in free space, no constraint (paper Sec. 4, Fig. 3a); simulation parameters, Ts = 10 ms.
 figures: {"03a": path}
-robot: {urdf: ur5, tool_frame: tool0}
+robot: {urdf: ur5}  # tool frame, IK seed and plant friction: the arm's (mpic.robots)
 task:
   origin: [0.38, -0.46, 0.05]
   path: {type: semicircle, center: [0.0675, 0.46], radius: 0.0825, v_max: 0.02, a_max: 0.05, j_max: 0.5}

@@ -6,7 +6,7 @@ description: >-
   uncertainty) sets the speed limit, which falls to zero as the person comes close: the arm stops and waits, then
   resumes as they leave. A keep-out half-space holds the command 0.1 m from them.
 figures: {"ssm": ssm}
-robot: {urdf: ur5, tool_frame: tool0}
+robot: {urdf: ur5}  # tool frame, IK seed and plant friction: the arm's (mpic.robots)
 task:
   origin: [0.45, 0.0, 0.15]
   path: {type: rectangle, corner: [-0.1, -0.06], length: 0.2, width: 0.12, v_max: 0.2, a_max: 1.0, j_max: 10.0}

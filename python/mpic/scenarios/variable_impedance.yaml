@@ -4,7 +4,7 @@ description: >-
   N/m, D = 60 N s/m from 4 s, ramped over 0.3 s; a 10 N pull along +y for 4 s), stiff again from 12 s, once the
   arm has come back (ramped over 0.5 s). The gains change without a jump in the command (Controller.set_impedance).
 figures: {"impedance": impedance}
-robot: {urdf: ur5, tool_frame: tool0}
+robot: {urdf: ur5}  # tool frame, IK seed and plant friction: the arm's (mpic.robots)
 task:
   origin: [0.45, 0.0, 0.05]
   path: {type: rectangle, corner: [-0.05, -0.04], length: 0.15, width: 0.08, v_max: 0.01, a_max: 0.05, j_max: 0.5}

@@ -18,13 +18,27 @@ from mpic.config import fmt
 
 @dataclass
 class ToolSpec:
-    """A welding rod on the flange, along the flange z axis; the TCP is its tip."""
+    """A welding rod on the flange, along the tool frame's z axis; the TCP is its tip. The tool frame is the flange
+    turned by `mount` (the flange's own axes on the URs, Panda and xArm, whose last joint turns about flange z; a
+    quarter turn on arms whose flange frame has that axis along x, the Kinova and the Z1)."""
 
     length: float = 0.15  # flange to tip [m]
     radius: float = 0.006  # [m]
     mass: float = 0.6  # true mass [kg]
-    com: tuple[float, float, float] = (0.0, 0.0, 0.05)  # true centre of mass, flange frame [m]
-    inertia: tuple[float, float, float] | None = None  # about the COM, flange axes [kg m²]; None: a slender rod
+    com: tuple[float, float, float] = (0.0, 0.0, 0.05)  # true centre of mass, tool frame [m]
+    inertia: tuple[float, float, float] | None = None  # about the COM, tool axes [kg m²]; None: a slender rod
+    mount: tuple[float, float, float] | None = None  # tool frame in the flange frame, a rotation vector [rad]; None:
+    # the arm's (mpic.robots)
+
+    def rotation(self) -> np.ndarray:
+        """The mount as a rotation matrix (tool axes in flange axes)."""
+        w = np.asarray(self.mount if self.mount is not None else (0.0, 0.0, 0.0), dtype=float)
+        R = np.zeros(9)
+        quat = np.zeros(4)
+        angle = float(np.linalg.norm(w))
+        mujoco.mju_axisAngle2Quat(quat, w / angle if angle > 0 else np.array([0.0, 0.0, 1.0]), angle)
+        mujoco.mju_quat2Mat(R, quat)
+        return R.reshape(3, 3)
 
     def validate(self, where: str) -> None:
         for name in ("length", "radius", "mass"):
@@ -32,6 +46,8 @@ class ToolSpec:
         if self.radius >= self.length:
             raise MpicError(f"{where}.radius = {fmt(self.radius)}: must be below {where}.length = {fmt(self.length)}")
         _finite(f"{where}.com", self.com)
+        if self.mount is not None:
+            _finite(f"{where}.mount", self.mount, 3)
         if self.inertia is not None:
             for i, x in enumerate(self.inertia):
                 _positive(f"{where}.inertia[{i}]", x)
@@ -67,9 +83,11 @@ class SensorSpec:
 @dataclass
 class PlantSpec:
     timestep: float = 0.001  # physics step [s]
-    viscous: tuple[float, ...] = (2.0, 2.0, 1.5, 0.5, 0.5, 0.5)  # joint damping [N m s/rad]
-    coulomb: tuple[float, ...] = (1.5, 1.5, 1.0, 0.3, 0.3, 0.3)  # joint friction loss [N m]
-    armature: tuple[float, ...] = (0.15, 0.15, 0.08, 0.02, 0.02, 0.02)  # rotor inertia [kg m²]
+    # Per joint; None: the arm's own (mpic.robots.plant_defaults; the URs': 2, 2, 1.5, 0.5, 0.5, 0.5 / 1.5, 1.5, 1,
+    # 0.3, 0.3, 0.3 / 0.15, 0.15, 0.08, 0.02, 0.02, 0.02), filled in when the scenario is loaded.
+    viscous: tuple[float, ...] | None = None  # joint damping [N m s/rad]
+    coulomb: tuple[float, ...] | None = None  # joint friction loss [N m]
+    armature: tuple[float, ...] | None = None  # rotor inertia [kg m²]
     tool: ToolSpec = field(default_factory=ToolSpec)
     surface: SurfaceSpec = field(default_factory=SurfaceSpec)
     sensor: SensorSpec = field(default_factory=SensorSpec)
@@ -79,9 +97,15 @@ class PlantSpec:
         _positive(f"{where}.timestep", self.timestep)
         for name in ("viscous", "coulomb", "armature"):
             values = getattr(self, name)
-            _finite(f"{where}.{name}", values, 6)
-            for i, x in enumerate(values):
-                _non_negative(f"{where}.{name}[{i}]", x)
+            if values is not None:
+                _finite(f"{where}.{name}", values)
+                for i, x in enumerate(values):
+                    _non_negative(f"{where}.{name}[{i}]", x)
+
+    @staticmethod
+    def check_joints(where: str, values, n: int) -> None:
+        """`values` has one entry per joint of an n-joint arm."""
+        _finite(where, values, n)
 
 
 def _finite(where: str, values, n: int | None = None) -> None:
@@ -135,10 +159,40 @@ def urdf_for_mujoco(urdf: Path, package_dirs: list[Path]) -> str:
                   r'discardvisual="false" balanceinertia="true"/></mujoco>', text, count=1)
 
 
+def _weld(spec: mujoco.MjSpec, joint, value: float) -> None:
+    """Removes `joint` from `spec`, its child link fixed where the joint at `value` [rad or m] puts it."""
+    body = joint.parent
+    if value != 0.0:
+        axis = np.asarray(joint.axis, dtype=float)
+        axis /= np.linalg.norm(axis)
+        quat = np.asarray(body.quat, dtype=float)
+        if joint.type == mujoco.mjtJoint.mjJNT_SLIDE:
+            shift = axis * value
+            new_quat = quat
+        else:
+            turn = np.zeros(4)
+            mujoco.mju_axisAngle2Quat(turn, axis, value)
+            anchor = np.asarray(joint.pos, dtype=float)
+            moved = np.zeros(3)
+            mujoco.mju_rotVecQuat(moved, anchor, turn)
+            shift = anchor - moved  # rotating about the joint's anchor, not the body's origin
+            new_quat = np.zeros(4)
+            mujoco.mju_mulQuat(new_quat, quat, turn)
+        offset = np.zeros(3)
+        mujoco.mju_rotVecQuat(offset, shift, quat)
+        body.pos = np.asarray(body.pos, dtype=float) + offset
+        body.quat = new_quat
+    spec.delete(joint)
+
+
 class MujocoPlant:
     """The arm, torque-actuated within its URDF effort limits; state and sensors through properties."""
 
-    def __init__(self, urdf: Path, flange_frame: str, spec: PlantSpec, package_dirs: list[Path] | None = None):
+    def __init__(self, urdf: Path, flange_frame: str, spec: PlantSpec, package_dirs: list[Path] | None = None,
+                 joint_names: list[str] | None = None, locked: dict[str, float] | None = None):
+        """`joint_names`: the joints the controller drives (its RobotModel.joint_names), in its order; None: every
+        hinge. `locked`: the joints its model locks, with their positions; they are welded there (MuJoCo loses
+        the joint, the link stays where the lock puts it)."""
         self.spec = spec
         dirs = [Path(p) for p in (package_dirs or [])]
         robot_spec = mujoco.MjSpec.from_string(urdf_for_mujoco(urdf, dirs + [Path(urdf).parent.parent.parent]))
@@ -147,14 +201,33 @@ class MujocoPlant:
             raise MpicError(f"robot.tool_frame = {flange_frame!r}: not a body of the MuJoCo model of {urdf}")
         for geom in robot_spec.geoms:  # arm meshes: drawn, never in contact
             geom.contype, geom.conaffinity, geom.group = 0, 0, 1
-        joints = [j for j in robot_spec.joints if j.type == mujoco.mjtJoint.mjJNT_HINGE]
-        if len(joints) != 6:
-            raise MpicError(f"robot.urdf = {urdf}: MuJoCo sees {len(joints)} hinge joints, need 6")
+        movable = (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
+        by_name = {j.name: j for j in robot_spec.joints if j.type in movable}
+        if joint_names is None:
+            joint_names = [j.name for j in robot_spec.joints if j.type == mujoco.mjtJoint.mjJNT_HINGE]
+        missing = [n for n in joint_names if n not in by_name]
+        if missing:
+            raise MpicError(f"robot.urdf = {urdf}: MuJoCo's model has no joint {', '.join(missing)}")
+        welded = [name for name in by_name if name not in joint_names]
+        for eq in list(robot_spec.equalities):  # a mimic joint's coupling goes with the joints it couples
+            if eq.name1 in welded or eq.name2 in welded:
+                robot_spec.delete(eq)
+        for name in welded:
+            _weld(robot_spec, by_name[name], (locked or {}).get(name, 0.0))
+        joints = [by_name[n] for n in joint_names]
+        n = len(joints)
+        for key in ("viscous", "coulomb", "armature"):
+            if getattr(spec, key) is None:
+                raise MpicError(f"plant.{key} = None: must be set, one per joint (mpic.robots.plant_defaults)")
+            PlantSpec.check_joints(f"plant.{key}", getattr(spec, key), n)
         for i, j in enumerate(joints):
             j.damping = [spec.viscous[i], 0.0, 0.0]  # linear viscous term only
             j.frictionloss, j.armature = spec.coulomb[i], spec.armature[i]
         tool = spec.tool
         body = flange.add_body(name="mpic_tool")
+        mount = np.zeros(4)
+        mujoco.mju_mat2Quat(mount, tool.rotation().reshape(-1))
+        body.quat = mount
         body.explicitinertial = True
         body.mass = tool.mass
         body.ipos = list(tool.com)
@@ -163,7 +236,9 @@ class MujocoPlant:
         body.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0.01, 0, 0, tool.length - tool.radius],
                       size=[tool.radius, 0, 0], contype=1, conaffinity=1, condim=3, rgba=[0.8, 0.5, 0.1, 1],
                       friction=[spec.surface.friction, 0.005, 0.0001], mass=0.0)
-        body.add_site(name="mpic_ft", pos=[0, 0, 0])
+        sensor_axes = np.zeros(4)  # the F/T sensor keeps the flange's axes, as the controller takes them
+        mujoco.mju_negQuat(sensor_axes, mount)
+        body.add_site(name="mpic_ft", pos=[0, 0, 0], quat=sensor_axes)
         body.add_site(name="mpic_tcp", pos=[0, 0, tool.length])
         if spec.surface.enabled:
             robot_spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, name="mpic_surface",
@@ -177,7 +252,7 @@ class MujocoPlant:
         robot_spec.add_sensor(type=mujoco.mjtSensor.mjSENS_FRAMELINVEL, objtype=mujoco.mjtObj.mjOBJ_SITE,
                               objname="mpic_tcp")
         self.joint_names = [j.name for j in joints]
-        self._effort = np.zeros(6)
+        self._effort = np.zeros(n)
         for j in joints:
             act = robot_spec.add_actuator(name=f"motor_{j.name}", target=j.name,
                                           trntype=mujoco.mjtTrn.mjTRN_JOINT)
@@ -213,7 +288,7 @@ class MujocoPlant:
 
     def hold(self) -> np.ndarray:
         """Holds the arm still where it is (as its brakes would): sets the torque that gives zero joint
-        acceleration at zero velocity and returns it (6,) [N m]."""
+        acceleration at zero velocity and returns it (n,) [N m]."""
         d = self.data
         d.qvel[:] = 0.0
         d.qacc[:] = 0.0

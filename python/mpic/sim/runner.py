@@ -32,7 +32,7 @@ from mpic.sim.trajectory import build_path
 
 TOOL_DOWN = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])  # tool z toward −z of the base
 
-# What log.npz holds per cycle besides the controller's own columns (ControllerOutput.LOG_LAYOUT, under their
+# What log.npz holds per cycle besides the controller's own columns (ControllerOutput.log_layout(n), under their
 # C++ names): the plant's truth, the reference and what the controller was fed. name: (columns, unit, meaning).
 PLANT_LOG_FIELDS = {
     "t": (1, "s", "time"),
@@ -42,10 +42,10 @@ PLANT_LOG_FIELDS = {
     "v": (3, "m/s", "actual TCP velocity (plant)"),
     "f_true": (3, "N", "true external force on the tool: human + surface"),
     "f_human": (3, "N", "the human's force"),
-    "q": (6, "rad", "joint positions (plant)"),
-    "qd": (6, "rad/s", "joint velocities (plant)"),
-    "q_meas": (6, "rad", "joint positions as the controller read them (faults injected)"),
-    "true_disturbance_torque": (6, "N m", "what the controller's model misses: M̂ q̈ + Ĉq̇ + Ĝ − τ − Jᵀw"),
+    "q": ("n", "rad", "joint positions (plant), one column per joint"),
+    "qd": ("n", "rad/s", "joint velocities (plant)"),
+    "q_meas": ("n", "rad", "joint positions as the controller read them (faults injected)"),
+    "true_disturbance_torque": ("n", "N m", "what the controller's model misses: M̂ q̈ + Ĉq̇ + Ĝ − τ − Jᵀw"),
     "position_excess_c": (1, "m", "p_c's excess over every position bound the controller enforces"),
     "position_excess_tcp": (1, "m", "the TCP's excess over the same bounds"),
     "wall_level": ("1 per wall", "m", "each moving wall's level the command had to keep (step 1), base frame"),
@@ -61,10 +61,11 @@ RUN_LOG_FIELDS = {
     "velocity_upper": (3, "m/s", ""),
     "speed_limit": (1, "m/s", "the commanded-speed limit"),
     "pfl_direction": (3, "-", "controller.pfl.direction (0: every direction)"),
-    "q_lower": (6, "rad", "URDF joint position limits"),
-    "q_upper": (6, "rad", ""),
+    "q_lower": ("n", "rad", "URDF joint position limits"),
+    "q_upper": ("n", "rad", ""),
 }
-CONTROLLER_LOG_FIELDS = {name: (width, unit, doc) for name, width, unit, doc in ControllerOutput.LOG_LAYOUT}
+CONTROLLER_LOG_FIELDS = {name: (width if width >= 0 else "n", unit, doc)
+                         for name, width, unit, doc in ControllerOutput.log_layout(-1)}
 LOG_FIELDS = {**PLANT_LOG_FIELDS, **CONTROLLER_LOG_FIELDS}
 
 
@@ -93,6 +94,7 @@ def _inverse_kinematics(robot, q_seed, p, R, period) -> np.ndarray:
     params.orientation.compliant = False
     params.correction_iterations = 10
     jm = JointMap(robot, params, period)
+    jm.set_limits(robot.position_lower, robot.position_upper, np.full(robot.dof, 1e3))  # a pose the arm can take
     jm.reset(np.asarray(q_seed, dtype=float))
     for _ in range(30):
         cmd = jm.update(p, np.zeros(3), R, np.zeros(3), np.zeros(3))
@@ -183,8 +185,9 @@ def build_controller_model(scenario: Scenario, params) -> RobotModel:
     """The controller's robot model: the scenario's URDF, TCP at the rod tip, the tool as the controller
     believes it to be (controller.wrench.tool_mass / tool_com, from model_error)."""
     urdf, _ = _robot_path(scenario.robot)
-    robot = load_robot(str(urdf), scenario.robot.tool_frame)
-    robot.set_tool_offset([0.0, 0.0, scenario.plant.tool.length])
+    robot = load_robot(str(urdf), scenario.robot.tool_frame, scenario.robot.locked_joints)
+    mount = scenario.plant.tool.rotation()
+    robot.set_tool_offset(mount @ [0.0, 0.0, scenario.plant.tool.length], mount)
     robot.add_tool_payload(params.wrench.tool_mass, params.wrench.tool_com)
     return robot
 
@@ -194,13 +197,16 @@ def build_plant(scenario: Scenario) -> MujocoPlant:
     urdf, package_dirs = _robot_path(scenario.robot)
     spec = copy.deepcopy(scenario.plant)
     spec.surface.height = float(scenario.task.origin[2])
-    return MujocoPlant(urdf, scenario.robot.tool_frame, spec, package_dirs)
+    model = load_robot(str(urdf), scenario.robot.tool_frame, scenario.robot.locked_joints)
+    locked = dict(zip(model.locked_joints, np.asarray(model.locked_positions).tolist(), strict=True))
+    return MujocoPlant(urdf, scenario.robot.tool_frame, spec, package_dirs, list(model.joint_names), locked)
 
 
 def tare(plant: MujocoPlant, params, samples: int = 500) -> np.ndarray:
     """The sensor bias as a tare at the current pose, arm held still, with the believed tool weight removed."""
     raw = np.mean([plant.read_wrench() for _ in range(samples)], axis=0)
-    w_s = plant.tcp()[1].T @ (params.wrench.tool_mass * np.asarray(params.wrench.gravity))
+    R_sensor = plant.data.site_xmat[plant.ft_site].reshape(3, 3)
+    w_s = R_sensor.T @ (params.wrench.tool_mass * np.asarray(params.wrench.gravity))
     return raw - np.concatenate([w_s, np.cross(params.wrench.tool_com, w_s)])
 
 
@@ -283,10 +289,11 @@ def simulate(scenario: Scenario, controller: Controller, plant: MujocoPlant, ref
     reference.R_d = TOOL_DOWN
     substeps = int(round(period / scenario.plant.timestep))
     human = force_profile(scenario.human, ref.t)
-    rows = np.zeros((n, sum(width for _, width, _, _ in ControllerOutput.LOG_LAYOUT)))
-    q_meas = np.zeros((n, 6))
+    dof = controller.model.dof
+    rows = np.zeros((n, sum(width for _, width, _, _ in ControllerOutput.log_layout(dof))))
+    q_meas = np.zeros((n, dof))
     faults = FaultInjector(scenario.faults, ref.t)
-    q_log, qd_log, qdd_log = np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, 6))
+    q_log, qd_log, qdd_log = np.zeros((n, dof)), np.zeros((n, dof)), np.zeros((n, dof))
     p_log, v_log = np.zeros((n, 3)), np.zeros((n, 3))
     f_true = np.zeros((n, 3))
     data, model, tcp_site = plant.data, plant.model, plant.tcp_site
@@ -326,7 +333,7 @@ def decode(trace: Trace, controller: Controller, scenario: Scenario, ref: Refere
     """log.npz: every controller column under its C++ name, the plant's truth, the bounds enforced."""
     log: dict[str, np.ndarray] = {}
     i = 0
-    for name, width, _, _ in ControllerOutput.LOG_LAYOUT:
+    for name, width, _, _ in ControllerOutput.log_layout(controller.model.dof):
         log[name] = trace.rows[:, i] if width == 1 else trace.rows[:, i:i + width]
         i += width
     # What the controller's model misses, from the plant's motion (post hoc: not part of the timed loop).

@@ -28,10 +28,11 @@ LAWS = ("mpic", "impedance", "clamped_impedance")
 
 @dataclass
 class RobotSpec:
-    urdf: str = "ur5"  # an example-robot-data name (ur3, ur5, ur10) or a URDF path
-    tool_frame: str = "tool0"  # the flange frame: the F/T sensor sits here, the tool hangs from it
+    urdf: str = "ur5"  # a built-in arm (mpic.robots.EXAMPLE_ROBOTS: ur3, ur5, ur10, panda, xarm7, kinova, z1) or a path
+    tool_frame: str | None = None  # the flange frame: the F/T sensor sits here, the tool hangs from it; None: the arm's
     package_dirs: list[str] = field(default_factory=list)  # for package:// mesh paths of other URDFs
-    q_seed: tuple[float, ...] = (0.0, -1.57, 1.57, -1.57, -1.57, 0.0)  # IK start for the first pose [rad]
+    q_seed: tuple[float, ...] | None = None  # IK start for the first pose, one per joint [rad]; None: the arm's
+    locked_joints: list[str] = field(default_factory=list)  # more joints to lock (grippers are locked anyway)
 
 
 @dataclass
@@ -244,7 +245,8 @@ class Scenario:
         params.mpic.constraints = constraints
         tool = self.plant.tool
         params.wrench.tool_mass = tool.mass * self.model_error.tool_mass_factor
-        params.wrench.tool_com = np.asarray(tool.com) + np.asarray(self.model_error.tool_com_offset)
+        # In the sensor's (flange) axes, as the controller takes it.
+        params.wrench.tool_com = tool.rotation() @ np.asarray(tool.com) + np.asarray(self.model_error.tool_com_offset)
         params.validate("controller")
         return params
 
@@ -369,15 +371,35 @@ def _check_plant(scenario: Scenario, period: float) -> None:
 
 
 def _check_robot(scenario: Scenario) -> None:
-    from mpic.robots import EXAMPLE_ROBOTS, load_robot
+    from mpic.robots import EXAMPLE_ROBOTS, load_robot, plant_defaults
 
-    urdf = scenario.robot.urdf
+    spec = scenario.robot
+    urdf = spec.urdf
     if urdf not in EXAMPLE_ROBOTS and not Path(urdf).is_file():
         raise MpicError(f"robot.urdf = {urdf!r}: neither a file nor a built-in arm ({', '.join(EXAMPLE_ROBOTS)})")
+    own = "a URDF of your own ({}) needs it (the built-in arms have theirs)".format(urdf)
+    if urdf not in EXAMPLE_ROBOTS and spec.tool_frame is None:
+        raise MpicError(f"robot.tool_frame = None: {own}")
     try:
-        load_robot(urdf, scenario.robot.tool_frame)
+        robot = load_robot(urdf, spec.tool_frame, spec.locked_joints)
     except MpicError as e:
         raise MpicError(f"robot: {e}") from None
+    if urdf not in EXAMPLE_ROBOTS and spec.q_seed is None:
+        raise MpicError(f"robot.q_seed = None: {own}")
+    if spec.tool_frame is None:
+        spec.tool_frame = EXAMPLE_ROBOTS[urdf].tool_frame
+    if spec.q_seed is None:
+        spec.q_seed = EXAMPLE_ROBOTS[urdf].q_seed
+    if len(spec.q_seed) != robot.dof:
+        raise MpicError(f"robot.q_seed = {fmt(list(spec.q_seed))}: must be a list of {robot.dof} numbers, one per "
+                        f"joint of {urdf} ({', '.join(robot.joint_names)})")
+    plant = scenario.plant
+    if plant.tool.mount is None:
+        plant.tool.mount = EXAMPLE_ROBOTS[urdf].tool_mount if urdf in EXAMPLE_ROBOTS else (0.0, 0.0, 0.0)
+    for key, value in plant_defaults(urdf, robot.effort_limit).items():
+        if getattr(plant, key) is None:
+            setattr(plant, key, value)
+        plant.check_joints(f"plant.{key}", getattr(plant, key), robot.dof)
 
 
 def builtin_dir() -> Path:

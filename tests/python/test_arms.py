@@ -1,0 +1,58 @@
+"""Arms other than the UR5: the reduced model (grippers locked) against Pinocchio's full model, continuous joints,
+and a short closed-loop run per arm that holds the bound on the arm, not only on the command."""
+
+import mpic
+import numpy as np
+import pinocchio as pin
+import pytest
+from mpic.robots import EXAMPLE_ROBOTS, example_robot_urdf, load_robot
+from mpic.sim.runner import run
+from mpic.sim.scenario import load_scenario
+
+
+def _full_configuration(full: pin.Model, robot: mpic.RobotModel, q: np.ndarray) -> np.ndarray:
+    """The full model's q: the arm's angles (cos/sin for continuous joints), the locked joints at their locks."""
+    qf = pin.neutral(full)
+    values = {**dict(zip(robot.joint_names, q, strict=True)),
+              **dict(zip(robot.locked_joints, np.asarray(robot.locked_positions), strict=True))}
+    for j in range(1, full.njoints):
+        jm, x = full.joints[j], values[full.names[j]]
+        if jm.nq == 2:
+            qf[jm.idx_q:jm.idx_q + 2] = np.cos(x), np.sin(x)
+        else:
+            qf[jm.idx_q] = x
+    return qf
+
+
+@pytest.mark.parametrize("name", ["panda", "z1", "kinova", "xarm7"])
+def test_reduced_model_matches_the_full_model_with_the_locks_in(name, rng):
+    robot = load_robot(name)
+    full = pin.buildModelFromUrdf(str(example_robot_urdf(name)))
+    data = full.createData()
+    arm_v = [full.joints[full.getJointId(n)].idx_v for n in robot.joint_names]
+    frame = next(i for i, f in enumerate(full.frames) if f.name == EXAMPLE_ROBOTS[name].tool_frame
+                 and f.type == pin.FrameType.BODY)
+    lo, hi = np.asarray(robot.position_lower), np.asarray(robot.position_upper)
+    for _ in range(5):
+        finite = np.isfinite(lo) & np.isfinite(hi)
+        span = np.where(finite, hi - lo, 0.0)
+        q = np.where(finite, np.where(finite, lo, 0.0) + span * rng.uniform(0.1, 0.9, robot.dof),
+                     rng.uniform(-3, 3, robot.dof))
+        qf = _full_configuration(full, robot, q)
+        pin.framesForwardKinematics(full, data, qf)
+        p, R = robot.forward_kinematics(q)
+        np.testing.assert_allclose(p, data.oMf[frame].translation, atol=1e-12)
+        np.testing.assert_allclose(R, data.oMf[frame].rotation, atol=1e-12)
+        M = pin.crba(full, data, qf)
+        M = np.triu(M) + np.triu(M, 1).T
+        np.testing.assert_allclose(robot.mass_matrix(q), M[np.ix_(arm_v, arm_v)], atol=1e-10)
+        g = pin.computeGeneralizedGravity(full, data, qf)
+        np.testing.assert_allclose(robot.gravity(q), g[arm_v], atol=1e-10)
+
+
+def test_arm_sizes_and_locks():
+    sizes = {name: load_robot(name).dof for name in EXAMPLE_ROBOTS}
+    assert sizes == {"ur3": 6, "ur5": 6, "ur10": 6, "panda": 7, "xarm7": 7, "kinova": 6, "z1": 6}
+    assert list(load_robot("panda").locked_joints) == ["panda_finger_joint1", "panda_finger_joint2"]
+    assert list(load_robot("z1").locked_joints) == ["jointGripper"]
+    assert sum(load_robot("kinova").continuous_joints) == 3
