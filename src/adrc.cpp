@@ -18,7 +18,8 @@ double sign(double x) {
 
 void checkLimit(const VectorJ& limit, int n) {
   if (limit.size() != n)
-    fail("torque_limit", std::to_string(limit.size()) + " values", "must have one per joint (" + std::to_string(n) + ")");
+    fail("torque_limit", std::to_string(limit.size()) + " values",
+         "must have one per joint (" + std::to_string(n) + ")");
   detail::requirePositive("torque_limit", limit, "[N m]");
 }
 

@@ -82,7 +82,6 @@ void ControllerParameters::validate(const std::string& prefix) const {
     fail(join(prefix, "safety.hold_damping"), safety.hold_damping,
          "must be < 0.5 / period = " + detail::formatNumber(0.5 / period) +
              " (discrete damping 2 ωd period < 1) [rad/s]");
-
 }
 
 ControllerReference::ControllerReference(int Np)
@@ -111,8 +110,8 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
   params.validate();
   auto robot = std::make_unique<RobotModel>(model);
   const int n = robot->dof();
-  VectorJ limit = params.torque_limit.size() != 0 ? detail::perJoint(params.torque_limit, n, "torque_limit")
-                                                   : robot->effortLimit();
+  VectorJ limit =
+      params.torque_limit.size() != 0 ? detail::perJoint(params.torque_limit, n, "torque_limit") : robot->effortLimit();
   for (int i = 0; i < n; ++i)
     if (!(std::isfinite(limit[i]) && limit[i] > 0.0))
       fail("torque_limit[" + std::to_string(i) + "]", limit[i],
@@ -372,7 +371,8 @@ void Controller::resetCommon(double t, const VectorJ& q, const VectorJ& qd) {
   if (!configured()) fail("controller", "not configured", "call configure(model, parameters) before reset");
   if (!std::isfinite(t)) fail("t", t, "must be finite [s]");
   const int n = model_->dof();
-  if (q.size() != n) fail("q", std::to_string(q.size()) + " values", "must have one per joint (" + std::to_string(n) + ")");
+  if (q.size() != n)
+    fail("q", std::to_string(q.size()) + " values", "must have one per joint (" + std::to_string(n) + ")");
   if (qd.size() != n)
     fail("qd", std::to_string(qd.size()) + " values", "must have one per joint (" + std::to_string(n) + ")");
   for (int i = 0; i < n; ++i) {

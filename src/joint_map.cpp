@@ -48,8 +48,8 @@ JointMap::JointMap(RobotModel& model, const JointMapParameters& params, double p
 
 void JointMap::setLimits(const VectorJ& q_lower, const VectorJ& q_upper, const VectorJ& qd_max) {
   if (q_lower.size() != n_ || q_upper.size() != n_ || qd_max.size() != n_)
-    fail("joint limits", std::to_string(q_lower.size()) + " values", "must have one per joint (" +
-                                                                  std::to_string(n_) + ")");
+    fail("joint limits", std::to_string(q_lower.size()) + " values",
+         "must have one per joint (" + std::to_string(n_) + ")");
   for (int i = 0; i < n_; ++i) {
     if (std::isnan(q_lower[i]) || std::isnan(q_upper[i]) || !(q_lower[i] <= q_upper[i]))
       fail("joint position limits[" + std::to_string(i) + "]", q_lower[i], "must be <= the upper limit");

@@ -116,9 +116,13 @@ struct RobotModel::Impl {
       const auto& jm = full.joints[lock[i]];
       locked_q[static_cast<Eigen::Index>(i)] = jm.nq() == 1 ? reference[jm.idx_q()] : 0.0;
     }
-    model = lock.empty() ? full : pinocchio::buildReducedModel(full, lock, reference);
-    n = model.nv;
-    std::vector<std::string> names(model.names.begin() + 1, model.names.end());
+    std::vector<std::string> names;  // the joints left, base to tip
+    n = 0;
+    for (pinocchio::JointIndex j = 1; j < static_cast<pinocchio::JointIndex>(full.njoints); ++j)
+      if (std::find(lock.begin(), lock.end(), j) == lock.end()) {
+        names.push_back(full.names[j]);
+        n += full.joints[j].nv();
+      }
     if (n < 6)
       detail::fail("urdf_path", "'" + path + "'",
                    "has " + std::to_string(n) + " joints that move tool_frame '" + frame + "' (" + joinNames(names) +
@@ -129,6 +133,12 @@ struct RobotModel::Impl {
       detail::fail("urdf_path", "'" + path + "'",
                    "has " + std::to_string(n) + " joints that move tool_frame '" + frame + "': at most " +
                        std::to_string(kMaxJoints) + " are supported; lock the others (locked_joints)");
+    try {
+      model = lock.empty() ? full : pinocchio::buildReducedModel(full, lock, reference);
+    } catch (const std::exception& e) {
+      detail::fail("urdf_path", "'" + path + "'",
+                   std::string("cannot be reduced to the joints that move the tool (Pinocchio: ") + e.what() + ")");
+    }
     for (pinocchio::JointIndex j = 1; j < static_cast<pinocchio::JointIndex>(model.njoints); ++j) {
       const auto& jm = model.joints[j];
       const bool cont = jm.nq() == 2 && jm.nv() == 1;

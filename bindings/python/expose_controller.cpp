@@ -113,8 +113,7 @@ void exposeController(nb::module_& m) {
       .def(nb::init<const RobotModel&, const ControllerParameters&>(), "model"_a, "params"_a)
       .def("configure", &Controller::configure, "model"_a, "params"_a)
       .def_prop_ro("configured", &Controller::configured)
-      .def("reset", nb::overload_cast<double, const VectorJ&, const VectorJ&>(&Controller::reset), "t"_a, "q"_a,
-           "qd"_a)
+      .def("reset", nb::overload_cast<double, const VectorJ&, const VectorJ&>(&Controller::reset), "t"_a, "q"_a, "qd"_a)
       .def("reset", nb::overload_cast<double, const VectorJ&, const VectorJ&, const VectorJ&>(&Controller::reset),
            "t"_a, "q"_a, "qd"_a, "tau_applied"_a)
       .def("update", &Controller::update, "t"_a, "q"_a, "qd"_a, "wrench"_a, "reference"_a, "output"_a,

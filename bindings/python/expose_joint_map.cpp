@@ -1,6 +1,6 @@
 #include <nanobind/eigen/dense.h>
-#include <nanobind/stl/string.h>
 #include <nanobind/stl/optional.h>
+#include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
 
 #include <mpic/joint_map.hpp>

@@ -20,17 +20,17 @@ double fhan(double x1, double x2, double r, double h);
 /// gets q̇_c fed forward (without it, it lags a ramp by 2 h0 q̇ — 0.2 s of motion with h0 = 0.1, spec §7),
 /// and the TD's acceleration is fed forward in η, so the observer is left with the true disturbance only.
 struct AdrcParameters {
-#define MPIC_ADRC_FIELDS(F)                                                                                           \
-  F(Eigen::VectorXd, r0, Eigen::VectorXd::Constant(1, 20.0), Range::above(0), "rad/s²",                              \
-    "TD acceleration bound (one value for every joint, or one per joint)")                                            \
-  F(double, h0, 0.1, Range::openClosed(0, 10), "s", "TD filter factor (linear-zone time constant)")                   \
-  F(bool, td_velocity_feedforward, true, Range{}, "", "TD on (R1 − q_c, R2 − q̇_c): removes its 2 h0 q̇ lag")           \
-  F(Eigen::VectorXd, omega0, Eigen::VectorXd::Constant(1, 90.0), Range::above(0), "rad/s",                           \
-    "ESO bandwidth ω0: β = 3ω0, 3ω0², ω0³ (one value, or one per joint)")                                             \
-  F(Eigen::VectorXd, omega_c, Eigen::VectorXd::Constant(1, 30.0), Range::above(0), "rad/s",                          \
-    "tracking bandwidth: kp = ωc², kd = 2 ωc (one value, or one per joint)")                                          \
-  F(bool, acceleration_feedforward, true, Range{}, "", "add the TD's R̈1 to η (Eq. 12 has none: false)")               \
-  F(bool, observer_bumpless_start, true, Range{}, "",                                                                 \
+#define MPIC_ADRC_FIELDS(F)                                                                                 \
+  F(Eigen::VectorXd, r0, Eigen::VectorXd::Constant(1, 20.0), Range::above(0), "rad/s²",                     \
+    "TD acceleration bound (one value for every joint, or one per joint)")                                  \
+  F(double, h0, 0.1, Range::openClosed(0, 10), "s", "TD filter factor (linear-zone time constant)")         \
+  F(bool, td_velocity_feedforward, true, Range{}, "", "TD on (R1 − q_c, R2 − q̇_c): removes its 2 h0 q̇ lag") \
+  F(Eigen::VectorXd, omega0, Eigen::VectorXd::Constant(1, 90.0), Range::above(0), "rad/s",                  \
+    "ESO bandwidth ω0: β = 3ω0, 3ω0², ω0³ (one value, or one per joint)")                                   \
+  F(Eigen::VectorXd, omega_c, Eigen::VectorXd::Constant(1, 30.0), Range::above(0), "rad/s",                 \
+    "tracking bandwidth: kp = ωc², kd = 2 ωc (one value, or one per joint)")                                \
+  F(bool, acceleration_feedforward, true, Range{}, "", "add the TD's R̈1 to η (Eq. 12 has none: false)")     \
+  F(bool, observer_bumpless_start, true, Range{}, "",                                                       \
     "reset with the applied torque starts x̂3 so the first torque equals it (false: x̂3 = 0, the paper's start)")
   MPIC_FIELDS(AdrcParameters, MPIC_ADRC_FIELDS)
   static constexpr const char* kDoc = "ADRC per joint (Eq. 10-13); defaults: the paper's r0, h0, ω0.";
@@ -43,7 +43,7 @@ struct AdrcParameters {
 
 /// Computed torque τ = M̂ (q̈_ref + kp e + kd ė) + Ĉ q̇ + Ĝ (Eq. 2-3), the comparison baseline.
 struct ComputedTorqueParameters {
-#define MPIC_COMPUTED_TORQUE_FIELDS(F) \
+#define MPIC_COMPUTED_TORQUE_FIELDS(F)                                                      \
   F(Eigen::VectorXd, omega_c, Eigen::VectorXd::Constant(1, 30.0), Range::above(0), "rad/s", \
     "bandwidth: kp = ωc², kd = 2 ωc (one value, or one per joint)")
   MPIC_FIELDS(ComputedTorqueParameters, MPIC_COMPUTED_TORQUE_FIELDS)
@@ -72,7 +72,7 @@ struct JointTrackerOutput {
   VectorJ eso_velocity{};            //!< x̂2 [rad/s]
   VectorJ eso_disturbance{};         //!< x̂3, total disturbance as an acceleration [rad/s²]
   VectorJ eso_disturbance_torque{};  //!< M̂ x̂3: the disturbance as a joint torque [N m]
-  bool saturated = false;                              //!< some joint hit its torque limit
+  bool saturated = false;            //!< some joint hit its torque limit
 };
 
 /// Han's tracking differentiator, per joint (Eq. 10).
@@ -144,8 +144,7 @@ class Adrc {
 /// Computed-torque control (Eq. 2-3) behind the same interface as Adrc; q̈_ref is the difference of q̇_c.
 class ComputedTorque {
  public:
-  ComputedTorque(RobotModel& model, const ComputedTorqueParameters& params, double period,
-                 const VectorJ& torque_limit);
+  ComputedTorque(RobotModel& model, const ComputedTorqueParameters& params, double period, const VectorJ& torque_limit);
   void reset(const VectorJ& q, const VectorJ& qd);
   void update(const JointTrackerInput& in, JointTrackerOutput& out);
 

@@ -199,7 +199,8 @@ struct ControllerParameters {
   F(SafetyParameters, safety, {}, Range{}, "", "limits below the command, sensor model, faults")                \
   F(PflParameters, pfl, {}, Range{}, "", "ISO/TS 15066 power and force limiting")                               \
   F(SsmParameters, ssm, {}, Range{}, "", "ISO/TS 15066 speed and separation monitoring")                        \
-  F(Eigen::VectorXd, torque_limit, {}, Range::above(0), "N m", "one per joint, or one for every joint; empty: the URDF's effort limits")    \
+  F(Eigen::VectorXd, torque_limit, {}, Range::above(0), "N m",                                                  \
+    "one per joint, or one for every joint; empty: the URDF's effort limits")                                   \
   F(double, torque_limit_scale, 1.0, Range::openClosed(0, 1), "", "applied to the torque limits")
   MPIC_FIELDS(ControllerParameters, MPIC_CONTROLLER_FIELDS)
   static constexpr const char* kDoc = "Everything a Controller is configured from.";

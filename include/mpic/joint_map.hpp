@@ -33,14 +33,14 @@ struct OrientationParameters {
 /// posture, with a push out of the joint limits' margins, realised in the dynamically consistent null space of
 /// the tool task (inertia-weighted pseudo-inverse), so it never moves the TCP. Unused for n = 6.
 struct PostureParameters {
-#define MPIC_POSTURE_FIELDS(F)                                                                                      \
+#define MPIC_POSTURE_FIELDS(F)                                                                                        \
   F(Eigen::VectorXd, rest, {}, Range::finite(), "rad", "rest posture, one value per joint; empty: the pose at reset") \
-  F(Eigen::VectorXd, stiffness, Eigen::VectorXd::Constant(1, 10.0), Range::atLeast(0), "N m/rad",                   \
-    "K_n toward the rest posture (one value, or one per joint); 0: no posture task")                                \
-  F(Eigen::VectorXd, damping, Eigen::VectorXd::Constant(1, 5.0), Range::above(0), "N m s/rad",                      \
-    "D_n (one value, or one per joint): the posture converges at the rate K_n / D_n")                               \
-  F(double, limit_margin, 0.15, Range::atLeast(0), "rad", "joint-limit avoidance acts this close to a limit")       \
-  F(double, limit_gain, 2.0, Range::atLeast(0), "1/s", "rate at which it pushes a joint out of that margin")        \
+  F(Eigen::VectorXd, stiffness, Eigen::VectorXd::Constant(1, 10.0), Range::atLeast(0), "N m/rad",                     \
+    "K_n toward the rest posture (one value, or one per joint); 0: no posture task")                                  \
+  F(Eigen::VectorXd, damping, Eigen::VectorXd::Constant(1, 5.0), Range::above(0), "N m s/rad",                        \
+    "D_n (one value, or one per joint): the posture converges at the rate K_n / D_n")                                 \
+  F(double, limit_margin, 0.15, Range::atLeast(0), "rad", "joint-limit avoidance acts this close to a limit")         \
+  F(double, limit_gain, 2.0, Range::atLeast(0), "1/s", "rate at which it pushes a joint out of that margin")          \
   F(double, max_velocity, 0.5, Range::above(0), "rad/s", "bound on each joint's null-space velocity")
   MPIC_FIELDS(PostureParameters, MPIC_POSTURE_FIELDS)
   static constexpr const char* kDoc = "Null-space posture of a redundant arm (n > 6).";
@@ -50,12 +50,12 @@ struct PostureParameters {
 };
 
 struct JointMapParameters {
-#define MPIC_JOINT_MAP_FIELDS(F)                                                                               \
-  F(OrientationParameters, orientation, {}, Range{}, "", "the orientation task")                               \
-  F(PostureParameters, posture, {}, Range{}, "", "null-space posture (arms with more than 6 joints)")           \
-  F(double, damping_max, 0.05, Range::closed(0, 1), "m", "DLS damping λ reached at w = 0 (twist units)")       \
-  F(double, manipulability_threshold, 1e-3, Range::atLeast(0), "m³",                                           \
-    "w = |det J| (√det J Jᵀ for n > 6) below which damping starts")                                             \
+#define MPIC_JOINT_MAP_FIELDS(F)                                                                         \
+  F(OrientationParameters, orientation, {}, Range{}, "", "the orientation task")                         \
+  F(PostureParameters, posture, {}, Range{}, "", "null-space posture (arms with more than 6 joints)")    \
+  F(double, damping_max, 0.05, Range::closed(0, 1), "m", "DLS damping λ reached at w = 0 (twist units)") \
+  F(double, manipulability_threshold, 1e-3, Range::atLeast(0), "m³",                                     \
+    "w = |det J| (√det J Jᵀ for n > 6) below which damping starts")                                      \
   F(int, correction_iterations, 1, Range::closed(0, 10), "", "Newton steps of FK(q_c) onto (p_c, R_c) per cycle")
   MPIC_FIELDS(JointMapParameters, MPIC_JOINT_MAP_FIELDS)
   static constexpr const char* kDoc = "Cartesian → joint map (Eq. 9) settings.";

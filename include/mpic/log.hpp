@@ -31,9 +31,11 @@ namespace mpic {
   F(iterations, o.mpic_info.iterations, "-", "QP iterations")                                             \
   F(solve_time_us, o.mpic_info.solve_time_us, "µs", "MPIC update time")                                   \
   F(update_time_us, o.update_time_us, "µs", "whole controller update time")                               \
-  F(manipulability, o.joint.info.manipulability, "m³", "|det J(q_c)|")                                    \
+  F(manipulability, o.joint.info.manipulability, "m³", "|det J(q_c)| (√det J Jᵀ for n > 6)")              \
   F(damping, o.joint.info.damping, "m", "DLS damping applied")                                            \
   F(joint_map_error, o.joint.info.position_error, "m", "‖p_c − FK_p(q_c)‖ after the correction")          \
+  F(posture_error, o.joint.info.posture_error, "rad", "‖q_c − q_rest‖ of the null-space posture (n > 6)") \
+  F(nullspace_speed, o.joint.info.nullspace_speed, "rad/s", "joint speed the posture task adds (n > 6)")  \
   F(rejected_inputs, o.rejected_inputs, "-", "InputFlag bits of the inputs rejected this cycle")          \
   F(saturated, o.tracker.saturated, "-", "1 where some joint torque was at its limit")                    \
   F(command_excess, o.mpic_info.command_excess, "m or m/s", "the command's excess over its bounds")       \

@@ -42,8 +42,8 @@ class RobotModel {
 
   const std::string& urdfPath() const;
   const std::string& toolFrame() const;
-  int dof() const;                                   //!< n, the joints the controller drives
-  const std::vector<std::string>& jointNames() const;  //!< their URDF names, base to tip
+  int dof() const;                                       //!< n, the joints the controller drives
+  const std::vector<std::string>& jointNames() const;    //!< their URDF names, base to tip
   const std::vector<std::string>& lockedJoints() const;  //!< the URDF joints locked out of the model
   const Eigen::VectorXd& lockedPositions() const;        //!< where each is locked [rad or m]
   std::vector<bool> continuousJoints() const;            //!< per joint: unlimited revolute

@@ -88,9 +88,16 @@ def run(
 def reproduce(
     out: Path = typer.Option(..., "--out", help="folder for REPORT.md, figures and logs"),
     quick: bool = typer.Option(False, "--quick", help="short versions of every scenario (minutes → seconds)"),
+    robot: str = typer.Option(None, "--robot", help="the arm of every run, a built-in one (ur3, ur5, ur10, panda, "
+                              "xarm7, kinova, z1; a URDF of your own: mpic run --set robot.urdf=...); default: the "
+                              "UR5, with a section on the other arms"),
 ) -> None:
     """Every scenario with MPIC, IC and clamped IC; one figure per paper figure; REPORT.md."""
     from mpic.report.reproduce import reproduce as go
+    from mpic.robots import EXAMPLE_ROBOTS
+
+    if robot is not None and robot not in EXAMPLE_ROBOTS:
+        raise MpicError(f"--robot = {robot!r}: must be a built-in arm ({', '.join(EXAMPLE_ROBOTS)})")
 
     with _progress() as bar:
         tasks = {}
@@ -101,7 +108,7 @@ def reproduce(
                 tasks[key] = bar.add_task(f"{name} / {lw}", total=n)
             bar.update(tasks[key], completed=min(n, k + 500))
 
-        report = go(out, quick, progress=tick)
+        report = go(out, quick, progress=tick, robot=robot)
     console.print(f"report: {report}")
 
 

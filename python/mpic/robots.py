@@ -26,31 +26,47 @@ class Arm:
     locked: tuple[str, ...] = field(default_factory=tuple)
     # The tool frame in the flange frame (rotation vector [rad]): the rod along the last joint's axis.
     tool_mount: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    # The task frame's origin in the base frame where a scenario leaves it to the arm [m].
+    task_origin: tuple[float, float, float] = (0.45, 0.0, 0.05)
+    # Factor on the scenario's joint-tracking bandwidths: a lighter arm feels the same push as a larger joint
+    # acceleration (M⁻¹ Jᵀ f), so its joints need the stiffer loop to keep the TCP within 1 mm of the bound.
+    bandwidth_scale: float = 1.0
+    # The joints' torque limits where the URDF's are wrong [N m] (controller.torque_limit, the plant's actuators).
+    effort: tuple[float, ...] | None = None
 
 
-# The UR5's plant values are the project's original ones (every published run uses them); the UR3 and UR10 keep
-# them too, so that their runs compare with the UR5's on the same plant (see the report's per-arm section).
-_UR_PLANT = dict(viscous=(2.0, 2.0, 1.5, 0.5, 0.5, 0.5), coulomb=(1.5, 1.5, 1.0, 0.3, 0.3, 0.3),
-                 armature=(0.15, 0.15, 0.08, 0.02, 0.02, 0.02))
+# The UR5's plant values are the project's original ones (every published run uses them); the other arms' are
+# scaled from their effort limits in the same proportion (on the UR3 the UR5's own friction was 4.7 times too strong
+# for its joints: see the report's "Other arms"), except the UR10's.
+_UR5_PLANT = dict(viscous=(2.0, 2.0, 1.5, 0.5, 0.5, 0.5), coulomb=(1.5, 1.5, 1.0, 0.3, 0.3, 0.3),
+                  armature=(0.15, 0.15, 0.08, 0.02, 0.02, 0.02))
+_LIGHT = 5.0 / 3.0  # ADRC ω0 90 → 150 rad/s, ωc 30 → 50 rad/s in the paper's scenarios
 _UR_SEED = (0.0, -1.57, 1.57, -1.57, -1.57, 0.0)
 # The Kinova's and the Z1's flange frames have the last joint's axis along x: their rod is mounted along it (a
 # quarter turn about flange y; for the Z1 also a half turn about the rod, which keeps its wrist off its limit).
 _QUARTER = math.pi / 2.0
 
 EXAMPLE_ROBOTS: dict[str, Arm] = {
-    "ur3": Arm("ur_description/urdf/ur3_robot.urdf", "tool0", _UR_SEED, **_UR_PLANT),
-    "ur5": Arm("ur_description/urdf/ur5_robot.urdf", "tool0", _UR_SEED, **_UR_PLANT),
-    "ur10": Arm("ur_description/urdf/ur10_robot.urdf", "tool0", _UR_SEED, **_UR_PLANT),
+    # example-robot-data's UR3 URDF carries the UR10's effort limits (330, 330, 150, 54, 54, 54 N m); the UR3's own
+    # are 56, 56, 28, 12, 12, 12 N m (Universal Robots, UR3 technical specifications).
+    "ur3": Arm("ur_description/urdf/ur3_robot.urdf", "tool0", _UR_SEED,
+               "its reach is 0.5 m: the task frame nearer the base", task_origin=(0.30, 0.0, 0.05),
+               bandwidth_scale=_LIGHT, effort=(56.0, 56.0, 28.0, 12.0, 12.0, 12.0)),
+    "ur5": Arm("ur_description/urdf/ur5_robot.urdf", "tool0", _UR_SEED, **_UR5_PLANT),
+    # The UR10 keeps the UR5's friction: scaled to its effort limits (2.2 times the UR5's) its free run misses the
+    # x target (0.26 mm; 0.15 mm with the bandwidths ×5/3), see the report's "Other arms".
+    "ur10": Arm("ur_description/urdf/ur10_robot.urdf", "tool0", _UR_SEED, **_UR5_PLANT),
     "panda": Arm("panda_description/urdf/panda.urdf", "panda_hand_tcp", (0.0, 0.3, 0.0, -2.2, 0.0, 2.5, 0.785),
                  "7 joints; the fingers are locked closed"),
     "xarm7": Arm("xarm_description/urdf/xarm7.urdf", "link_eef", (0.0, 0.3, 0.0, 1.2, 0.0, 0.9, 0.0),
-                 "7 joints"),
+                 "7 joints", bandwidth_scale=_LIGHT),
     "kinova": Arm("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector",
                   (-1.447, 3.533, 1.301, 3.142, 2.231, 0.124), "Jaco 2, 6 joints, three of them continuous",
-                  tool_mount=(0.0, _QUARTER, 0.0)),
+                  tool_mount=(0.0, _QUARTER, 0.0), bandwidth_scale=_LIGHT),
     "z1": Arm("z1_description/urdf/z1.urdf", "gripperStator", (-0.1, 2.108, -1.702, 1.164, 0.0, -0.1),
               "Unitree Z1, 6 joints; the gripper is locked",
-              tool_mount=(_QUARTER * math.sqrt(2.0), 0.0, _QUARTER * math.sqrt(2.0))),
+              tool_mount=(_QUARTER * math.sqrt(2.0), 0.0, _QUARTER * math.sqrt(2.0)), task_origin=(0.35, 0.0, 0.05),
+              bandwidth_scale=_LIGHT),
 }
 
 
@@ -89,7 +105,9 @@ def plant_defaults(name: str, effort) -> dict[str, tuple[float, ...]]:
     """The simulated arm's joint friction and rotor inertia for a built-in arm (``name``) or any other
     (``effort``: its joints' effort limits [N m]): the arm's own where it has them, else scaled from effort."""
     arm = EXAMPLE_ROBOTS.get(name)
-    scaled = {"viscous": 0.0133, "coulomb": 0.01, "armature": 0.001}
+    if arm is not None and arm.effort is not None:
+        effort = arm.effort
+    scaled = {"viscous": 0.0133, "coulomb": 0.01, "armature": 0.001}  # the UR5's set per N m of effort, rounded
     out = {}
     for key, per_newton_metre in scaled.items():
         preset = getattr(arm, key) if arm is not None else None

@@ -45,8 +45,9 @@ TEST(Arms, GrippersAreLockedIntoAReducedModel) {
   // Locked by name: a panda used as a 6-joint arm.
   mpic::RobotModel six(kPanda, "panda_hand_tcp", {"panda_joint7"});
   EXPECT_EQ(six.dof(), 6);
-  EXPECT_NE(errorOf([] { mpic::RobotModel(kPanda, "panda_hand_tcp", {"elbow"}); })
-                .find("locked_joints = 'elbow': must be a joint of the URDF"),
+  EXPECT_NE(errorOf([] {
+              mpic::RobotModel(kPanda, "panda_hand_tcp", {"elbow"});
+            }).find("locked_joints = 'elbow': must be a joint of the URDF"),
             std::string::npos);
 }
 
@@ -101,8 +102,8 @@ TEST(Arms, NullSpaceMotionDoesNotMoveTheTcp) {
   double w = 0.0;
   map.solve(J, mpic::Vector6d::Zero(), x0, x, w);
   EXPECT_GT(w, 1e-3);
-  EXPECT_GT(x.norm(), 0.05);           // the posture moves the joints ...
-  EXPECT_LT((J * x).norm(), 1e-12);    // ... and not the tool
+  EXPECT_GT(x.norm(), 0.05);         // the posture moves the joints ...
+  EXPECT_LT((J * x).norm(), 1e-12);  // ... and not the tool
   // With a task: J x = b exactly, whatever x0.
   const mpic::Vector6d b = (mpic::Vector6d() << 0.05, -0.02, 0.01, 0.1, 0.0, -0.1).finished();
   map.solve(J, b, x0, x, w);

@@ -332,11 +332,13 @@ TEST_P(ArmNoMalloc, UpdateAllocatesNothing) {
 
 INSTANTIATE_TEST_SUITE_P(
     Arms, ArmNoMalloc,
-    ::testing::Values(ArmCase{"ur5", "ur_description/urdf/ur5_robot.urdf", "tool0", {0.3, -1.2, 1.6, -1.9, -1.57, 0.0}},
-                      ArmCase{"panda", "panda_description/urdf/panda.urdf", "panda_hand_tcp",
-                              {0.0, 0.3, 0.0, -2.2, 0.0, 2.5, 0.785}},
-                      ArmCase{"kinova", "kinova_description/robots/kinova.urdf", "j2s6s200_end_effector",
-                              {-1.216, 4.461, 0.8, 0.576, 0.692, -2.678}}),
+    ::testing::Values(
+        ArmCase{"ur5", "ur_description/urdf/ur5_robot.urdf", "tool0", {0.3, -1.2, 1.6, -1.9, -1.57, 0.0}},
+        ArmCase{"panda", "panda_description/urdf/panda.urdf", "panda_hand_tcp", {0.0, 0.3, 0.0, -2.2, 0.0, 2.5, 0.785}},
+        ArmCase{"kinova",
+                "kinova_description/robots/kinova.urdf",
+                "j2s6s200_end_effector",
+                {-1.216, 4.461, 0.8, 0.576, 0.692, -2.678}}),
     [](const auto& info) { return std::string(info.param.name); });
 
 }  // namespace

@@ -6,8 +6,6 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from mpic.robots import EXAMPLE_ROBOTS, example_robot_urdf, load_robot
-from mpic.sim.runner import run
-from mpic.sim.scenario import load_scenario
 
 
 def _full_configuration(full: pin.Model, robot: mpic.RobotModel, q: np.ndarray) -> np.ndarray:

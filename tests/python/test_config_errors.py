@@ -49,8 +49,8 @@ CASES = {
                               "robot.q_seed = None: a URDF of your own"),
     "seed_of_wrong_length": (["--set", "robot.urdf=panda", "--set", "robot.q_seed=[0, 0, 0, 0, 0, 0]"],
                              "robot.q_seed = [0, 0, 0, 0, 0, 0]: must be a list of 7 numbers, one per joint of panda"),
-    "adrc_gains_of_wrong_length": (["--set", "robot.urdf=panda", "--set", "controller.adrc.omega0=[90, 90, 90, 90, 90, 90]"],
-                                   "adrc.omega0 = 6 values: must have 1 (every joint) or 7"),
+    "adrc_gains_of_wrong_length": (["--set", "robot.urdf=panda", "--set", "controller.adrc.omega0=[90, 90, 90, 90, 90, "
+                                    "90]"], "adrc.omega0 = 6 values: must have 1 (every joint) or 7"),
     "locked_joint_unknown": (["--set", "robot.locked_joints=[elbow]"], "locked_joints = 'elbow': must be a joint"),
     "halfspace_without_offset": (["--set", "bounds.halfspaces=[{n: [1, 0, 0]}]"],
                                  "bounds.halfspaces[0] = {'n': [1, 0, 0]}: must be a mapping with the keys n, d"),

@@ -144,7 +144,7 @@ torque_limit: [100, 100, 100, 20, 20, 20]
     )
     p = mpic.load_controller_parameters(tmp_path / "c.yaml")
     assert p.mpic.Np == 8 and p.cartesian_law == mpic.CartesianLaw.clamped_impedance
-    np.testing.assert_array_equal(p.adrc.r0, np.full(6, 30.0))
+    np.testing.assert_array_equal(p.adrc.r0, [30.0])  # one value: every joint
     assert p.joint_map.orientation.compliant is False and p.wrench.tool_mass == 0.6
     again = mpic.controller_parameters_from_dict(mpic.controller_parameters_to_dict(p))
     assert mpic.controller_parameters_to_dict(again) == mpic.controller_parameters_to_dict(p)
@@ -157,7 +157,6 @@ INVALID = [
     ({"adrc": {"r0": [1, 1, 1, -1, 1, 1]}}, r"adrc\.r0\[3\] = -1"),
     ({"adrc": {"omega0": 1200}}, r"adrc\.omega0\[0\] = 1200: must be < 2 / period = 1000"),
     ({"adrc": {"omega_o": 90}}, r"adrc\.omega_o: unknown field; moved to adrc\.omega0"),
-    ({"adrc": {"omega_c": [30, 30, 30]}}, r"adrc\.omega_c = \[30, 30, 30\]: must be a list of 6 numbers"),
     ({"computed_torque": {"omega_c": 0}}, r"computed_torque\.omega_c\[0\] = 0"),
     ({"joint_map": {"damping_max": -0.1}}, r"joint_map\.damping_max = -0\.1"),
     ({"joint_map": {"correction_iterations": 99}}, r"joint_map\.correction_iterations = 99"),
@@ -181,6 +180,16 @@ INVALID = [
 def test_invalid_controller_parameter_is_a_clear_error(data, message):
     with pytest.raises(mpic.MpicError, match=message):
         mpic.controller_parameters_from_dict(data)
+
+
+def test_per_joint_parameters_take_one_value_or_one_per_joint():
+    robot = make_robot()
+    p = mpic.controller_parameters_from_dict({"adrc": {"omega_c": [30, 30, 30]}})  # the arm is not known yet
+    with pytest.raises(mpic.MpicError, match=r"adrc\.omega_c = 3 values: must have 1 \(every joint\) or 6"):
+        mpic.Controller(robot, p)
+    p = mpic.controller_parameters_from_dict({"adrc": {"omega_c": 25}, "torque_limit": [50]})
+    c = mpic.Controller(robot, p)
+    np.testing.assert_array_equal(c.torque_limit, np.full(6, 50.0))
 
 
 def test_not_reset_and_reset_errors():

@@ -89,7 +89,7 @@ def test_log_and_summary_have_the_documented_fields(quick_runs, tmp_path):
     n = len(r.log["t"])
     # Per-scenario widths (one column per moving wall, three per person: none here); columns documented as
     # "inf: off" (or none) are inf in a run without that limit, never NaN.
-    widths = {"wall_level": 0, "human_points": 0}
+    widths = {"wall_level": 0, "human_points": 0, **{k: 6 for k, (w, _, _) in LOG_FIELDS.items() if w == "n"}}
     for name, (width, _, doc) in LOG_FIELDS.items():
         arr = np.asarray(r.log[name])
         assert arr.shape[0] == n, name

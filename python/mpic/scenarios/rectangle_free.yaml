@@ -3,7 +3,6 @@ description: Rectangle on a rigid plane, no constraint (paper Sec. 5.1, Fig. 7-1
 figures: {"07": path, "08": velocity, "09": joints, "10": eso}
 robot: {urdf: ur5}  # tool frame, IK seed and plant friction: the arm's (mpic.robots)
 task:
-  origin: [0.45, 0.0, 0.05]
   path: {type: rectangle, corner: [-0.05, -0.04], length: 0.15, width: 0.08, v_max: 0.01, a_max: 0.05, j_max: 0.5}
   press_depth: 0.002
 controller:

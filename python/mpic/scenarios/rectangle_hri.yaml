@@ -5,7 +5,6 @@ description: >-
 figures: {"15": path, "16": force, "17": joints, "18": eso}
 robot: {urdf: ur5}  # tool frame, IK seed and plant friction: the arm's (mpic.robots)
 task:
-  origin: [0.45, 0.0, 0.05]
   path: {type: rectangle, corner: [-0.05, -0.04], length: 0.15, width: 0.08, v_max: 0.01, a_max: 0.05, j_max: 0.5}
   press_depth: 0.002
 controller:

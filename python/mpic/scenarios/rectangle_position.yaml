@@ -3,7 +3,6 @@ description: Rectangle, position constraint p_c,x <= 0.01 m in the task frame (p
 figures: {"11": path, "12": velocity, "13": joints, "14": eso}
 robot: {urdf: ur5}  # tool frame, IK seed and plant friction: the arm's (mpic.robots)
 task:
-  origin: [0.45, 0.0, 0.05]
   path: {type: rectangle, corner: [-0.05, -0.04], length: 0.15, width: 0.08, v_max: 0.01, a_max: 0.05, j_max: 0.5}
   press_depth: 0.002
 controller:

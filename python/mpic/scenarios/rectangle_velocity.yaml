@@ -3,7 +3,6 @@ description: Rectangle, velocity constraint v_x <= 0.005 m/s against a 0.01 m/s 
 figures: {"19": path, "20": velocity}
 robot: {urdf: ur5}  # tool frame, IK seed and plant friction: the arm's (mpic.robots)
 task:
-  origin: [0.45, 0.0, 0.05]
   path: {type: rectangle, corner: [-0.05, -0.04], length: 0.15, width: 0.08, v_max: 0.01, a_max: 0.05, j_max: 0.5}
   press_depth: 0.002
 controller:

@@ -83,7 +83,7 @@ class SensorSpec:
 @dataclass
 class PlantSpec:
     timestep: float = 0.001  # physics step [s]
-    # Per joint; None: the arm's own (mpic.robots.plant_defaults; the URs': 2, 2, 1.5, 0.5, 0.5, 0.5 / 1.5, 1.5, 1,
+    # Per joint; None: the arm's own (mpic.robots.plant_defaults; the UR5's: 2, 2, 1.5, 0.5, 0.5, 0.5 / 1.5, 1.5, 1,
     # 0.3, 0.3, 0.3 / 0.15, 0.15, 0.08, 0.02, 0.02, 0.02), filled in when the scenario is loaded.
     viscous: tuple[float, ...] | None = None  # joint damping [N m s/rad]
     coulomb: tuple[float, ...] | None = None  # joint friction loss [N m]

@@ -33,11 +33,16 @@ class RobotSpec:
     package_dirs: list[str] = field(default_factory=list)  # for package:// mesh paths of other URDFs
     q_seed: tuple[float, ...] | None = None  # IK start for the first pose, one per joint [rad]; None: the arm's
     locked_joints: list[str] = field(default_factory=list)  # more joints to lock (grippers are locked anyway)
+    # Factor on the joint trackers' bandwidths (adrc.omega0, adrc.omega_c, computed_torque.omega_c) the scenario
+    # sets; None: the arm's (5/3 for the light arms, 1 for the UR5, UR10 and Panda: mpic.robots).
+    bandwidth_scale: float | None = None
 
 
 @dataclass
 class TaskSpec:
-    origin: tuple[float, float, float] = (0.45, 0.0, 0.05)  # task frame origin in the base frame [m]
+    # Task frame origin in the base frame [m]; None: the arm's (mpic.robots: 0.45, 0, 0.05 for the UR5, nearer the
+    # base for the small arms), filled in when the scenario is loaded.
+    origin: tuple[float, float, float] | None = None
     path: dict = field(default_factory=lambda: {"type": "rectangle"})  # see mpic.sim.trajectory.build_path
     press_depth: float = 0.002  # the reference runs this far below the surface, to keep contact [m]
     lead_in: float = 1.0  # hold the start before the path [s]
@@ -50,7 +55,7 @@ class TaskSpec:
             if not (math.isfinite(value) and value >= 0.0):
                 extra = " (0: the whole path)" if name == "duration" else ""
                 raise MpicError(f"{where}.{name} = {fmt(value)}: must be finite and >= 0{extra} [s or m]")
-        if not all(math.isfinite(x) for x in self.origin):
+        if self.origin is not None and not all(math.isfinite(x) for x in self.origin):
             raise MpicError(f"{where}.origin = {fmt(list(self.origin))}: must be finite [m]")
 
 
@@ -247,6 +252,16 @@ class Scenario:
         params.wrench.tool_mass = tool.mass * self.model_error.tool_mass_factor
         # In the sensor's (flange) axes, as the controller takes it.
         params.wrench.tool_com = tool.rotation() @ np.asarray(tool.com) + np.asarray(self.model_error.tool_com_offset)
+        from mpic.robots import EXAMPLE_ROBOTS
+
+        arm = EXAMPLE_ROBOTS.get(self.robot.urdf)
+        if len(params.torque_limit) == 0 and arm is not None and arm.effort is not None:
+            params.torque_limit = np.asarray(arm.effort, dtype=float)  # the URDF's are wrong (mpic.robots)
+        scale = self.robot.bandwidth_scale if self.robot.bandwidth_scale is not None else 1.0
+        if scale != 1.0:  # the arm's joint-tracking bandwidths, relative to the scenario's
+            params.adrc.omega0 = scale * np.asarray(params.adrc.omega0)
+            params.adrc.omega_c = scale * np.asarray(params.adrc.omega_c)
+            params.computed_torque.omega_c = scale * np.asarray(params.computed_torque.omega_c)
         params.validate("controller")
         return params
 
@@ -354,6 +369,7 @@ def scenario_from_dict(data: dict, overrides: list[str] | None = None, quick: bo
         if law not in LAWS:
             raise MpicError(f"laws: {law!r}: must be one of {', '.join(LAWS)}")
     build_path(scenario.task.path)  # validates task.path
+    _arm_defaults(scenario)
     params = scenario.controller_parameters()  # validates the controller section now, with its field names
     _check_plant(scenario, params.period)
     _check_robot(scenario)
@@ -370,6 +386,21 @@ def _check_plant(scenario: Scenario, period: float) -> None:
                         f"(the plant steps a whole number of times per control cycle)")
 
 
+def _arm_defaults(scenario: Scenario) -> None:
+    """What the scenario leaves to the arm (None): tool frame, IK seed, task origin, tool mount (mpic.robots)."""
+    from mpic.robots import EXAMPLE_ROBOTS
+
+    arm = EXAMPLE_ROBOTS.get(scenario.robot.urdf)
+    if scenario.task.origin is None:
+        scenario.task.origin = arm.task_origin if arm is not None else (0.45, 0.0, 0.05)
+    if scenario.plant.tool.mount is None:
+        scenario.plant.tool.mount = arm.tool_mount if arm is not None else (0.0, 0.0, 0.0)
+    if scenario.robot.bandwidth_scale is None:
+        scenario.robot.bandwidth_scale = arm.bandwidth_scale if arm is not None else 1.0
+    if not (math.isfinite(scenario.robot.bandwidth_scale) and scenario.robot.bandwidth_scale > 0):
+        raise MpicError(f"robot.bandwidth_scale = {fmt(scenario.robot.bandwidth_scale)}: must be finite and > 0")
+
+
 def _check_robot(scenario: Scenario) -> None:
     from mpic.robots import EXAMPLE_ROBOTS, load_robot, plant_defaults
 
@@ -377,7 +408,7 @@ def _check_robot(scenario: Scenario) -> None:
     urdf = spec.urdf
     if urdf not in EXAMPLE_ROBOTS and not Path(urdf).is_file():
         raise MpicError(f"robot.urdf = {urdf!r}: neither a file nor a built-in arm ({', '.join(EXAMPLE_ROBOTS)})")
-    own = "a URDF of your own ({}) needs it (the built-in arms have theirs)".format(urdf)
+    own = f"a URDF of your own ({urdf}) needs it (the built-in arms have theirs)"
     if urdf not in EXAMPLE_ROBOTS and spec.tool_frame is None:
         raise MpicError(f"robot.tool_frame = None: {own}")
     try:
@@ -394,8 +425,6 @@ def _check_robot(scenario: Scenario) -> None:
         raise MpicError(f"robot.q_seed = {fmt(list(spec.q_seed))}: must be a list of {robot.dof} numbers, one per "
                         f"joint of {urdf} ({', '.join(robot.joint_names)})")
     plant = scenario.plant
-    if plant.tool.mount is None:
-        plant.tool.mount = EXAMPLE_ROBOTS[urdf].tool_mount if urdf in EXAMPLE_ROBOTS else (0.0, 0.0, 0.0)
     for key, value in plant_defaults(urdf, robot.effort_limit).items():
         if getattr(plant, key) is None:
             setattr(plant, key, value)
