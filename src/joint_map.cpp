@@ -33,6 +33,7 @@ JointMap::JointMap(RobotModel& model, const JointMapParameters& params, double p
   posture_rate_ = detail::perJoint(pp.stiffness, n_, "joint_map.posture.stiffness")
                       .cwiseQuotient(detail::perJoint(pp.damping, n_, "joint_map.posture.damping"));
   rest_.setZero(n_);
+  posture_qd_.setZero(n_);
   for (int i = 0; i < n_ && pp.rest.size() == n_; ++i) rest_[i] = pp.rest[i];
   J_.setZero(6, n_);
   W_.setIdentity(n_, n_);
@@ -66,6 +67,7 @@ void JointMap::reset(const VectorJ& q) {
   cmd_.q = q;
   cmd_.qd.setZero(n_);
   if (params_.posture.rest.size() == 0) rest_ = q;
+  posture_qd_.setZero(n_);
   model_.kinematics(q, p_, R_, J_);
   cmd_.R_c = R_;
   W_.setIdentity(n_, n_);
@@ -242,7 +244,11 @@ const JointCommand& JointMap::update(const Eigen::Vector3d& p_c, const Eigen::Ve
     const VectorJ lo = ((q_lower_ - cmd_.q) / Ts_).cwiseMax(-qd_max_).cwiseMin(qd_max_);
     const VectorJ hi = ((q_upper_ - cmd_.q) / Ts_).cwiseMin(qd_max_).cwiseMax(lo);
     if (redundant_) {
-      const VectorJ qd0 = postureVelocity(cmd_.q);
+      // The posture's velocity, its change per cycle bounded: it starts and stops smoothly.
+      const double dv = params_.posture.max_acceleration * Ts_;
+      posture_qd_ += (postureVelocity(cmd_.q) - posture_qd_).cwiseMax(-dv).cwiseMin(dv);
+      if (!posture_qd_.allFinite()) posture_qd_.setZero(n_);
+      const VectorJ& qd0 = posture_qd_;
       VectorJ qd_task(n_);
       double w_task = 0.0;
       solve(J_, cmd_.twist, zero, qd_task, w_task);

@@ -41,7 +41,9 @@ struct PostureParameters {
     "D_n (one value, or one per joint): the posture converges at the rate K_n / D_n")                                 \
   F(double, limit_margin, 0.15, Range::atLeast(0), "rad", "joint-limit avoidance acts this close to a limit")         \
   F(double, limit_gain, 2.0, Range::atLeast(0), "1/s", "rate at which it pushes a joint out of that margin")          \
-  F(double, max_velocity, 0.5, Range::above(0), "rad/s", "bound on each joint's null-space velocity")
+  F(double, max_velocity, 0.3, Range::above(0), "rad/s", "bound on each joint's null-space velocity")                 \
+  F(double, max_acceleration, 1.0, Range::above(0), "rad/s²",                                                         \
+    "bound on its rate of change: the posture starts and stops smoothly, so the joints follow it closely")
   MPIC_FIELDS(PostureParameters, MPIC_POSTURE_FIELDS)
   static constexpr const char* kDoc = "Null-space posture of a redundant arm (n > 6).";
   void validate(const std::string& prefix = "") const {
@@ -120,7 +122,8 @@ class JointMap {
                       VectorJ& x, double& manipulability, bool& active) const;
   /// The metric W of the redundant solve (n > 6): M(q) / mean(diag M); identity before the first update.
   const MatrixJ& metric() const { return W_; }
-  /// The posture task's joint velocity q̇_0 at q (before its projection into the null space) [rad/s].
+  /// The posture task's joint velocity q̇_0 at q (before its projection into the null space, and before the
+  /// acceleration bound the update applies) [rad/s].
   VectorJ postureVelocity(const VectorJ& q) const;
   const VectorJ& restPosture() const { return rest_; }
   const JointCommand& command() const { return cmd_; }
@@ -136,7 +139,7 @@ class JointMap {
   Matrix6J J_;
   MatrixJ W_;
   Eigen::LLT<MatrixJ> W_llt_;
-  VectorJ q_lower_, q_upper_, qd_max_, rest_, posture_rate_;
+  VectorJ q_lower_, q_upper_, qd_max_, rest_, posture_rate_, posture_qd_;
   bool has_limits_ = false;
   Eigen::Vector3d p_;
   Eigen::Matrix3d R_;

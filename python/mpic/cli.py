@@ -97,7 +97,7 @@ def reproduce(
     from mpic.robots import EXAMPLE_ROBOTS
 
     if robot is not None and robot not in EXAMPLE_ROBOTS:
-        raise MpicError(f"--robot = {robot!r}: must be a built-in arm ({', '.join(EXAMPLE_ROBOTS)})")
+        raise _fail(MpicError(f"--robot = {robot!r}: must be a built-in arm ({', '.join(EXAMPLE_ROBOTS)})"))
 
     with _progress() as bar:
         tasks = {}

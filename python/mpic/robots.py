@@ -36,7 +36,7 @@ class Arm:
 
 
 # The UR5's plant values are the project's original ones (every published run uses them); the other arms' are
-# scaled from their effort limits in the same proportion (on the UR3 the UR5's own friction was 4.7 times too strong
+# scaled from their effort limits in the same proportion (on the UR3 the UR5's own friction was 2.3-2.7 times too strong
 # for its joints: see the report's "Other arms"), except the UR10's.
 _UR5_PLANT = dict(viscous=(2.0, 2.0, 1.5, 0.5, 0.5, 0.5), coulomb=(1.5, 1.5, 1.0, 0.3, 0.3, 0.3),
                   armature=(0.15, 0.15, 0.08, 0.02, 0.02, 0.02))

@@ -6,6 +6,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from mpic.robots import EXAMPLE_ROBOTS, example_robot_urdf, load_robot
+from mpic.sim.runner import run
+from mpic.sim.scenario import load_scenario
 
 
 def _full_configuration(full: pin.Model, robot: mpic.RobotModel, q: np.ndarray) -> np.ndarray:
@@ -54,3 +56,35 @@ def test_arm_sizes_and_locks():
     assert list(load_robot("panda").locked_joints) == ["panda_finger_joint1", "panda_finger_joint2"]
     assert list(load_robot("z1").locked_joints) == ["jointGripper"]
     assert sum(load_robot("kinova").continuous_joints) == 3
+
+
+@pytest.mark.parametrize("arm", [a for a in EXAMPLE_ROBOTS if a != "ur5"])
+def test_each_arm_holds_the_bound_on_the_arm_and_tracks(arm):
+    """The quick HRI run (a person pushing at the bound) and the quick free run on every built-in arm."""
+    hri = run(load_scenario("rectangle_hri", quick=True, overrides=[f"robot.urdf={arm}"]), "mpic")
+    assert hri.summary["max_commanded_bound_excess_m"] <= 1e-9
+    assert hri.summary["max_tcp_bound_excess_m"] < 1e-3
+    assert hri.log["tau"].shape[1] == load_robot(arm).dof
+    free = run(load_scenario("rectangle_free", quick=True, overrides=[f"robot.urdf={arm}"]), "mpic").summary
+    e = free["mean_abs_tracking_error_mm"]
+    assert e["x"] <= 0.14 and e["y"] <= 0.34, e
+
+
+def test_reproduce_for_another_arm(tmp_path):
+    from mpic.report.reproduce import reproduce
+
+    report = reproduce(tmp_path, quick=True, names=["rectangle_hri"], robot="panda")
+    text = report.read_text()
+    assert "`mpic reproduce --quick --robot panda`" in text and "Plant: MuJoCo (panda" in text
+    assert "## Other arms" not in text  # that section belongs to the UR5's report
+    log = np.load(tmp_path / "rectangle_hri" / "mpic" / "log.npz")
+    assert log["q"].shape[1] == 7 and log["posture_error"].shape == log["t"].shape
+
+
+def test_cli_reproduce_rejects_an_unknown_arm(tmp_path):
+    from mpic.cli import app
+    from typer.testing import CliRunner
+
+    res = CliRunner().invoke(app, ["reproduce", "--quick", "--robot", "fanuc", "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "--robot = 'fanuc': must be a built-in arm" in res.output, res.output
+    assert "Traceback" not in res.output

@@ -61,5 +61,6 @@ def test_missing_frame_lists_choices():
 
 
 def test_unknown_example_robot():
-    with pytest.raises(mpic.MpicError, match=r"robot = 'ur42': must be one of kinova, panda, ur10, ur3, ur5, xarm7, z1"):
+    with pytest.raises(mpic.MpicError,
+                       match=r"robot = 'ur42': must be one of kinova, panda, ur10, ur3, ur5, xarm7, z1"):
         mpic.example_robot_urdf("ur42")

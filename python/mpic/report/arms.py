@@ -34,12 +34,13 @@ def run_arms(out: Path, quick: bool, progress=None, arms: list[str] | None = Non
     return results
 
 
-def posture_runs(out: Path, quick: bool, arm: str = "panda", progress=None) -> dict[str, RunResult]:
+def posture_runs(out: Path, quick: bool, arm: str = "panda", progress=None,
+                 extra: tuple[str, ...] = ()) -> dict[str, RunResult]:
     """The arm holds its start pose (no contact) with a rest posture POSTURE_OFFSET away along the null space, and
     again with the rest posture at the start: what the posture's convergence does to the TCP is their difference."""
     hold = 3.0 if quick else 6.0
     overrides = [f"robot.urdf={arm}", f"task.lead_in={hold}", f"task.duration={hold}", "plant.surface.enabled=false",
-                 "human=[]"]
+                 "human=[]", *extra]
     base = load_scenario("rectangle_free", overrides=overrides)
     params = base.controller_parameters()
     robot = build_controller_model(base, params)
@@ -130,21 +131,24 @@ def arms_section(results: dict[str, dict[str, RunResult]], posture: dict[str, fl
     return lines
 
 
-UR3_NOTE = """**Why the UR3 did worse than the UR5.** Measured with `mpic run rectangle_hri|rectangle_free --set
-robot.urdf=ur3` and one change at a time (the earlier UR3 runs used the UR5's plant and the UR5's task origin):
+UR3_NOTE = """**Why the UR3 did 11× worse than the UR5 at the bound** (issue 11 measured 1.96 mm; 2.62 mm on
+this plant's full HRI run). Measured with `mpic run rectangle_hri|rectangle_free --set robot.urdf=ur3`, one change at a
+time:
 
 | UR3 run | HRI TCP excess [mm] | free error x / y [mm] |
 |---|---|---|
-| UR5's friction and rotor inertia, task origin 0.45 m (before) | 2.62 | 4.13 / 0.32 |
-| ADRC bandwidths ×1.67 (ω0 = 150, ωc = 50) | 1.02 | 3.94 / 0.26 |
-| friction and rotor inertia scaled to the UR3's effort limits | 0.84 | 3.87 / 0.29 |
+| the UR5's friction and rotor inertia, task origin 0.45 m, the paper's ADRC bandwidths (before) | 2.62 | 4.13 / 0.32 |
+| ADRC bandwidths ×5/3 (ω0 = 150, ωc = 50 rad/s) | 1.02 | 3.94 / 0.26 |
+| friction and rotor inertia scaled to the UR3's torque limits | 0.84 | 3.87 / 0.29 |
 | task origin 0.30 m | 3.33 | 0.44 / 0.21 |
-| scaled friction, origin 0.30 m | see the table above | |
+| scaled friction, origin 0.30 m | 1.07 | 0.17 / 0.08 |
+| scaled friction, origin 0.30 m, bandwidths ×5/3 (the UR3's defaults now) | see the table above | |
 
-Two causes, neither the controller's gains. (1) The free run's far corner (x = 0.55 m) is at the edge of the UR3's reach
-(0.5 m from the shoulder): the arm is stretched, the joint map runs damped least squares on 7 473 of 24 601
-cycles (manipulability down to 0), and the TCP lags the path by 4 mm. The UR3's task origin is therefore 0.30 m.
-(2) At the bound the push is resisted by the joints; the UR5's Coulomb friction (1.5 N m on the shoulder, 0.3 N m on
-the wrists) is 2.7 % of a UR3's shoulder effort limit and 2.5 % of its wrists' (UR5: 1 % and 1.1 %), so stick-slip
-under the push moved the TCP by 2.6 mm. With friction in proportion to the UR3's joints the excess is 0.84 mm. Raising
-the ADRC bandwidths also helps (1.02 mm) but is not needed."""
+Three causes. (1) The free run's far corner (x = 0.55 m) is at the edge of the UR3's reach: the arm is stretched, the
+joint map runs damped least squares on 7 473 of 24 601 cycles (manipulability down to 0) and the TCP lags the path
+by 4 mm; the UR3's task origin is 0.30 m. (2) The UR5's Coulomb friction (1.5 N m on the shoulder, 0.3 N m on the
+wrists) is 2.7 % of a UR3's shoulder torque limit and 2.5 % of its wrists' (the UR5's own: 1.0 % and 1.1 %): stick-slip
+under the push. (3) The UR3's joint inertias are 5–7 times smaller (shoulder and elbow; 30 times on wrist 1), so the
+same push is a 5–7 times larger joint acceleration for the observer to reject: the bandwidths ×5/3. Found on the way:
+example-robot-data's UR3 URDF gives the UR10's torque limits (330, 330, 150, 54, 54, 54 N m); the UR3's are 56, 56, 28,
+12, 12, 12 N m, which its runs now use (no run saturates either way)."""

@@ -258,10 +258,17 @@ class Scenario:
         if len(params.torque_limit) == 0 and arm is not None and arm.effort is not None:
             params.torque_limit = np.asarray(arm.effort, dtype=float)  # the URDF's are wrong (mpic.robots)
         scale = self.robot.bandwidth_scale if self.robot.bandwidth_scale is not None else 1.0
-        if scale != 1.0:  # the arm's joint-tracking bandwidths, relative to the scenario's
-            params.adrc.omega0 = scale * np.asarray(params.adrc.omega0)
-            params.adrc.omega_c = scale * np.asarray(params.adrc.omega_c)
-            params.computed_torque.omega_c = scale * np.asarray(params.computed_torque.omega_c)
+        if scale != 1.0:
+            # The arm's joint-tracking bandwidths, relative to the scenario's, within what the discrete loops take
+            # on this plant: period ω0 <= 0.5 and period ωc <= 0.15 (the 10 ms scenarios' own values; beyond, the
+            # light arms' loops ring), never below the scenario's.
+            def scaled(omega, cap):
+                omega = np.asarray(omega, dtype=float)
+                return np.maximum(omega, np.minimum(scale * omega, cap / params.period))
+
+            params.adrc.omega0 = scaled(params.adrc.omega0, 0.5)
+            params.adrc.omega_c = scaled(params.adrc.omega_c, 0.15)
+            params.computed_torque.omega_c = scaled(params.computed_torque.omega_c, 0.15)
         params.validate("controller")
         return params
 
