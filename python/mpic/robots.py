@@ -57,7 +57,7 @@ EXAMPLE_ROBOTS: dict[str, Arm] = {
     # x target (0.26 mm; 0.15 mm with the bandwidths ×5/3), see the report's "Other arms".
     "ur10": Arm("ur_description/urdf/ur10_robot.urdf", "tool0", _UR_SEED, **_UR5_PLANT),
     "panda": Arm("panda_description/urdf/panda.urdf", "panda_hand_tcp", (0.0, 0.3, 0.0, -2.2, 0.0, 2.5, 0.785),
-                 "7 joints; the fingers are locked closed"),
+                 "7 joints; the fingers are locked closed", bandwidth_scale=_LIGHT),
     "xarm7": Arm("xarm_description/urdf/xarm7.urdf", "link_eef", (0.0, 0.3, 0.0, 1.2, 0.0, 0.9, 0.0),
                  "7 joints", bandwidth_scale=_LIGHT),
     "kinova": Arm("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector",

@@ -149,6 +149,32 @@ TEST(Arms, PostureConvergesInTheNullSpaceWithTheTcpHeld) {
   EXPECT_LT(worst, 5e-5);  // the TCP held to 0.05 mm while the elbow moved 0.4 rad
 }
 
+TEST(Arms, PostureAvoidsJointLimitsInTheNullSpace) {
+  mpic::RobotModel panda(kPanda, "panda_hand_tcp");
+  mpic::JointMapParameters params;
+  params.posture.stiffness = Eigen::VectorXd::Zero(1);  // the limits' push alone
+  mpic::JointMap map(panda, params, 0.002);
+  map.setLimits(panda.positionLower(), panda.positionUpper(), panda.velocityLimit());
+  mpic::VectorJ q = pandaPose();
+  q[2] = panda.positionUpper()[2] - 0.05;  // the upper-arm roll 0.05 rad from its limit, inside the 0.15 rad margin
+  map.reset(q);
+  const mpic::VectorJ v = map.postureVelocity(q);
+  EXPECT_NEAR(v[2], -2.0 * 0.10, 1e-12);  // limit_gain (2 /s) times the depth into the margin, away from it
+  // Held at the pose, the joint leaves the margin through the null space (the elbow swivels) while the TCP stays.
+  Eigen::Vector3d p0, p;
+  Eigen::Matrix3d R0, R;
+  panda.forwardKinematics(q, p0, R0);
+  double worst = 0.0;
+  mpic::VectorJ q_end;
+  for (int k = 0; k < 2500; ++k) {
+    q_end = map.update(p0, Eigen::Vector3d::Zero(), R0, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()).q;
+    panda.forwardKinematics(q_end, p, R);
+    worst = std::max(worst, (p - p0).norm());
+  }
+  EXPECT_GT(panda.positionUpper()[2] - q_end[2], 0.14) << q_end.transpose();
+  EXPECT_LT(worst, 5e-5);
+}
+
 TEST(Arms, ControllerDrivesSevenJoints) {
   mpic::RobotModel panda(kPanda, "panda_hand_tcp");
   panda.setToolOffset(Eigen::Vector3d(0, 0, 0.1));

@@ -123,3 +123,17 @@ def test_play_keys_switch_bumplessly_without_a_viewer():
     assert s.paused
     result = s.result(wall=1.0)
     assert set(result.log["law_index"]) == {0.0, 1.0, 2.0} and result.summary["played"]["events"]
+
+
+def test_play_session_runs_a_seven_joint_arm():
+    from mpic.play import Session
+    from mpic.sim.scenario import load_scenario
+
+    s = Session(load_scenario("rectangle_hri", overrides=["human=[]", "robot.urdf=panda"]), "mpic", hold=True)
+    for _ in range(200):
+        s.step()
+    s.key(266)  # the stiffness step rebuilds the controller for the 7 joints
+    for _ in range(100):
+        s.step()
+    assert s.out.tau.shape == (7,) and np.isfinite(s.out.tau).all()
+    assert s.result(wall=1.0).log["q"].shape[1] == 7

@@ -94,17 +94,19 @@ def plot_posture(runs: dict[str, RunResult], path: Path, arm: str = "panda") -> 
     plt.close(fig)
     e = moved["posture_error"]
     return {"start": float(e[0]), "end": float(e[-1]), "tcp_shift_mm": float(shift.max()),
-            "held_drift_mm": float(drift.max())}
+            "held_drift_mm": float(drift.max()), "command_error_m": float(moved["joint_map_error"].max())}
 
 
 def arms_section(results: dict[str, dict[str, RunResult]], posture: dict[str, float] | None) -> list[str]:
     lines = ["", "## Other arms", "",
              "The free run (rectangle_free) and the HRI run (rectangle_hri, a person pushing at p_c,x <= 0.01 m) "
              "with MPIC on every built-in arm (`--set robot.urdf=NAME`; `mpic reproduce --robot NAME` gives the "
-             "whole report for one). One set of controller gains serves every arm (the scenarios' own); what "
-             "differs per arm is in `mpic.robots`: tool frame, IK seed, task origin, tool mount and the plant's "
-             "joint friction and rotor inertia (the UR5's measured set on the URs, scaled from the effort limits on "
-             "the others). Targets: commanded excess <= 1e-9 m, TCP excess < 1 mm, free-run tracking error <= "
+             "whole report for one). What differs per arm is in `mpic.robots`: tool frame, IK seed, task origin, "
+             "tool mount, the plant's joint friction and rotor inertia (the UR5's set on the UR5 and the UR10, "
+             "scaled from the torque limits on the others) and the joint-tracking bandwidths: the scenarios' on the "
+             "UR5 and the UR10, ×5/3 on the others, lighter arms whose joints feel the same push as a larger "
+             "acceleration (M⁻¹Jᵀf; with the paper's bandwidths the UR3, xArm7, Kinova and Z1 gave 1.0–1.5 mm "
+             "at the bound). Targets: commanded excess <= 1e-9 m, TCP excess < 1 mm, free-run tracking error <= "
              "0.14 mm (x) / 0.34 mm (y) against p_d (the paper's).", "",
              "| arm | joints (locked) | task origin [m] | HRI: cmd / TCP excess [mm] | free: error x / y [mm] | "
              "targets |", "|---|---|---|---|---|---|"]
@@ -123,9 +125,12 @@ def arms_section(results: dict[str, dict[str, RunResult]], posture: dict[str, fl
     if posture:
         lines += ["", f"**Null-space posture** (panda, TCP held, no contact): the rest posture lies "
                   f"{POSTURE_OFFSET} rad from the start along the null space; ‖q_c − q_rest‖ goes from "
-                  f"{posture['start']:.3f} to {posture['end']:.4f} rad. The TCP of the plant differs from the same run "
-                  f"without the posture motion by at most {posture['tcp_shift_mm']:.4f} mm (target 0.05 mm); the held "
-                  f"run itself drifts by {posture['held_drift_mm']:.4f} mm.", "",
+                  f"{posture['start']:.3f} to {posture['end']:.4f} rad, while FK(q_c) stays on p_c to "
+                  f"{posture['command_error_m']:.1e} m. The TCP of the plant differs from the same run without the "
+                  f"posture motion by at most {posture['tcp_shift_mm']:.3f} mm (target 0.05 mm: "
+                  f"{'met' if posture['tcp_shift_mm'] <= 0.05 else '**not met**'}; the joints' tracking error under "
+                  f"friction while they start to move); the held run itself moves by {posture['held_drift_mm']:.3f} "
+                  f"mm (the impedance yielding to sensor noise).", "",
                   "![posture](figures/arms_posture.png)"]
     lines += ["", UR3_NOTE]
     return lines
