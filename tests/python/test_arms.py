@@ -88,3 +88,15 @@ def test_cli_reproduce_rejects_an_unknown_arm(tmp_path):
     res = CliRunner().invoke(app, ["reproduce", "--quick", "--robot", "fanuc", "--out", str(tmp_path)])
     assert res.exit_code == 2 and "--robot = 'fanuc': must be a built-in arm" in res.output, res.output
     assert "Traceback" not in res.output
+
+
+def test_report_section_on_the_other_arms(tmp_path):
+    from mpic.report.arms import arms_section, plot_posture, posture_runs, run_arms
+
+    results = run_arms(tmp_path, quick=True, arms=["ur5", "panda"])
+    posture = plot_posture(posture_runs(tmp_path, quick=True), tmp_path / "figures" / "arms_posture.png")
+    assert posture["end"] < 0.3 * posture["start"]  # converging (3 s here)
+    assert posture["command_error_m"] < 1e-9  # on the command the posture never moves the TCP
+    text = "\n".join(arms_section(results, posture))
+    assert "| ur5 | 6 |" in text and "| panda | 7 (panda_finger_joint1, panda_finger_joint2) |" in text
+    assert "Why the UR3" in text and (tmp_path / "figures" / "arms_posture.png").is_file()
