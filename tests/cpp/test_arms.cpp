@@ -9,6 +9,8 @@
 #include <mpic/robot_model.hpp>
 #include <string>
 
+#include "chain_urdf.hpp"
+
 namespace {
 
 const std::string kRobots = MPIC_ROBOTS_DIR;
@@ -205,6 +207,31 @@ TEST(Arms, ControllerDrivesSevenJoints) {
   p.adrc.omega0 = Eigen::VectorXd::Constant(6, 90.0);
   EXPECT_NE(errorOf([&] { c.configure(panda, p); }).find("adrc.omega0 = 6 values: must have 1 (every joint) or 7"),
             std::string::npos);
+}
+
+TEST(Arms, EightJointsAreTheMostAndNineAClearError) {
+  const std::string path8 = mpic_test::chainUrdf(::testing::TempDir() + "/chain8.urdf", 8);
+  mpic::RobotModel chain(path8, "tool");
+  ASSERT_EQ(chain.dof(), 8);
+  mpic::VectorJ q(8);
+  q << 0.1, 0.6, -0.2, 0.9, 0.3, 0.7, -0.4, 0.5;
+  mpic::Controller c(chain, mpic::ControllerParameters{});
+  c.reset(0.0, q, mpic::VectorJ::Zero(8));
+  auto ref = c.makeReference();
+  auto out = c.makeOutput();
+  Eigen::Vector3d p0;
+  Eigen::Matrix3d R0;
+  chain.forwardKinematics(q, p0, R0);
+  ref.holdReference(p0, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+  ref.R_d = R0;
+  mpic::Vector6d w = mpic::Vector6d::Zero();
+  w[0] = 5.0;
+  for (int k = 1; k <= 200; ++k) c.update(0.002 * k, q, mpic::VectorJ::Zero(8), w, ref, out);
+  EXPECT_EQ(out.tau.size(), 8);
+  EXPECT_TRUE(out.tau.allFinite());
+  const std::string path9 = mpic_test::chainUrdf(::testing::TempDir() + "/chain9.urdf", 9);
+  const std::string e = errorOf([&] { mpic::RobotModel(path9, "tool"); });
+  EXPECT_NE(e.find("has 9 joints that move tool_frame 'tool': at most 8 are supported"), std::string::npos) << e;
 }
 
 }  // namespace

@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "chain_urdf.hpp"
+
 // Eigen's guard sees only Eigen's own allocations. Every C++ `new` in the process (qpOASES' included, which it
 // uses for its matrices and workspaces) comes through this replacement, which counts while `g_counting` is set.
 namespace {
@@ -328,6 +330,34 @@ TEST_P(ArmNoMalloc, UpdateAllocatesNothing) {
     }
   }
   EXPECT_EQ(ok, 799);
+}
+
+// n = kMaxJoints = 8, the largest arm: a synthetic chain (no URDF of example-robot-data has 8 joints).
+TEST(ChainNoMalloc, EightJointsAllocateNothing) {
+  mpic::RobotModel model(mpic_test::chainUrdf(::testing::TempDir() + "/chain8.urdf", 8), "tool");
+  mpic::VectorJ q0(8);
+  q0 << 0.1, 0.6, -0.2, 0.9, 0.3, 0.7, -0.4, 0.5;
+  mpic::ControllerParameters p;
+  mpic::Controller c(model, p);
+  Eigen::Vector3d p0;
+  Eigen::Matrix3d R0;
+  model.forwardKinematics(q0, p0, R0);
+  auto ref = c.makeReference();
+  ref.holdReference(p0, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+  ref.R_d = R0;
+  auto out = c.makeOutput();
+  c.reset(0.0, q0, mpic::VectorJ::Zero(8));
+  mpic::Vector6d w = mpic::Vector6d::Zero();
+  int ok = 0;
+  {
+    NoMalloc guard;
+    for (int k = 1; k < 500; ++k) {
+      w[1] = k < 100 ? 0.0 : 5.0;
+      c.update(k * 0.002, q0, mpic::VectorJ::Zero(8), w, ref, out);
+      ok += out.tau.allFinite() && out.tau.size() == 8;
+    }
+  }
+  EXPECT_EQ(ok, 499);
 }
 
 INSTANTIATE_TEST_SUITE_P(
