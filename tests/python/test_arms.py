@@ -100,3 +100,24 @@ def test_report_section_on_the_other_arms(tmp_path):
     text = "\n".join(arms_section(results, posture))
     assert "| ur5 | 6 |" in text and "| panda | 7 (panda_finger_joint1, panda_finger_joint2) |" in text
     assert "Why the UR3" in text and (tmp_path / "figures" / "arms_posture.png").is_file()
+
+
+def test_plant_welds_a_joint_locked_away_from_zero_where_the_model_locks_it():
+    """The panda's elbow (limits -3.07 .. -0.07 rad) locked by name sits at -0.07 rad in the model and the plant."""
+    from mpic.robots import example_robot_data_dir, plant_defaults
+    from mpic.sim.plant import MujocoPlant, PlantSpec
+
+    robot = load_robot("panda", locked_joints=["panda_joint4"])
+    locked = dict(zip(robot.locked_joints, np.asarray(robot.locked_positions), strict=True))
+    assert robot.dof == 6 and locked["panda_joint4"] == pytest.approx(-0.0698, abs=1e-4)
+    spec = PlantSpec(**plant_defaults("panda", robot.effort_limit))
+    spec.surface.enabled = False
+    plant = MujocoPlant(example_robot_urdf("panda"), "panda_hand_tcp", spec, [example_robot_data_dir().parent],
+                        list(robot.joint_names), locked)
+    robot.set_tool_offset([0.0, 0.0, spec.tool.length])
+    q = np.array([0.2, 0.3, -0.1, 0.1, 1.2, 0.4])
+    plant.reset(q)
+    p_plant, R_plant = plant.tcp()
+    p, R = robot.forward_kinematics(q)
+    np.testing.assert_allclose(p_plant, p, atol=1e-9)
+    np.testing.assert_allclose(R_plant, R, atol=1e-9)
