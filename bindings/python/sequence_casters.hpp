@@ -10,8 +10,28 @@
 
 #include <Eigen/Core>
 #include <mpic/robot_model.hpp>
+#include <utility>
 
 namespace nanobind::detail {
+
+/// from_cpp of the casters below: returns by reference are writable views (View) onto the C++ object, as
+/// nanobind's own; returns by value are copies, converted to Copy and handed to the Base caster.
+template <class T, class View, class Copy, class Base, typename T2>
+handle eigenFromCpp(T2&& v, rv_policy policy, cleanup_list* cleanup) noexcept {
+  policy = infer_policy<T2>(policy);
+  const T* p;
+  if constexpr (std::is_pointer_v<std::remove_reference_t<T2>>)
+    p = v;
+  else
+    p = &v;
+  if (!p) return none().release();
+  if (policy == rv_policy::reference || policy == rv_policy::reference_internal ||
+      policy == rv_policy::automatic_reference) {
+    const View view(const_cast<typename T::Scalar*>(p->data()), p->rows(), p->cols());
+    return make_caster<View>::from_cpp(view, policy, cleanup);
+  }
+  return Base::from_cpp(Copy(*p), rv_policy::move, cleanup);
+}
 
 template <class T>
 struct sequence_eigen_caster {
@@ -45,19 +65,7 @@ struct sequence_eigen_caster {
 
   template <typename T2>
   static handle from_cpp(T2&& v, rv_policy policy, cleanup_list* cleanup) noexcept {
-    policy = infer_policy<T2>(policy);
-    const T* p;
-    if constexpr (std::is_pointer_v<std::remove_reference_t<T2>>)
-      p = v;
-    else
-      p = &v;
-    if (!p) return none().release();
-    if (policy == rv_policy::reference || policy == rv_policy::reference_internal ||
-        policy == rv_policy::automatic_reference) {  // a view onto the C++ object, writable as nanobind's own
-      const View view(const_cast<Scalar*>(p->data()), p->rows(), p->cols());
-      return make_caster<View>::from_cpp(view, policy, cleanup);
-    }
-    return Base::from_cpp(Unaligned(*p), rv_policy::move, cleanup);  // a copy
+    return eigenFromCpp<T, View, Unaligned, Base>(std::forward<T2>(v), policy, cleanup);
   }
 };
 
@@ -81,19 +89,7 @@ struct bounded_eigen_caster {
 
   template <typename T2>
   static handle from_cpp(T2&& v, rv_policy policy, cleanup_list* cleanup) noexcept {
-    policy = infer_policy<T2>(policy);
-    const T* p;
-    if constexpr (std::is_pointer_v<std::remove_reference_t<T2>>)
-      p = v;
-    else
-      p = &v;
-    if (!p) return none().release();
-    if (policy == rv_policy::reference || policy == rv_policy::reference_internal ||
-        policy == rv_policy::automatic_reference) {  // a view onto the C++ object, writable
-      const Eigen::Map<Plain> view(const_cast<Scalar*>(p->data()), p->rows(), p->cols());
-      return make_caster<Eigen::Map<Plain>>::from_cpp(view, policy, cleanup);
-    }
-    return Base::from_cpp(Plain(*p), rv_policy::move, cleanup);  // a copy
+    return eigenFromCpp<T, Eigen::Map<Plain>, Plain, Base>(std::forward<T2>(v), policy, cleanup);
   }
 };
 
