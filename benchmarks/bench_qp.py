@@ -8,8 +8,10 @@ and acceleration (10 m/s²) limits as inscribed polytopes; a 30 N push switching
 on y) drives an Mpic per backend. Times are each solver's own: SolverInfo.solve_time_us for the MPIC (the
 whole update: linear terms, solve, plan, no Python), the solvers' internal solve times for OSQP (warm,
 eps 1e-6), DAQP (cold) and ProxQP dense (warm), on the condensed QPs the qpOASES MPIC solved (status
-solved), captured from it. Printed: median / p99 / p99.9 / max in µs and the peers' medians as ratios to
-the MPIC's, measured in the same run. With --budget-us the qpOASES MPIC also runs with that time budget.
+solved), captured from it. Printed: median / p99 / p99.9 / max in µs, and the medians of qpOASES and of the
+peers as ratios to the median of the dual MPIC (the project's own backend, the baseline of every ratio), all
+measured in the same run. With --budget-us the dual and qpOASES MPICs also run with that time budget. Then the
+whole Controller.update (sensor path, MPIC, joint map, ADRC) on the recorded HRI run, per backend.
 """
 
 from __future__ import annotations
@@ -113,12 +115,13 @@ def stats(t: np.ndarray) -> str:
     return f"{np.median(t):.1f} / {np.percentile(t, 99):.1f} / {np.percentile(t, 99.9):.0f} / {t.max():.0f}"
 
 
-def controller_update(Np: int) -> dict:
+def controller_update(Np: int, backend: str) -> dict:
     """Controller.update times (whole cycle) on the recorded HRI run, short version."""
     from mpic.sim.runner import run
     from mpic.sim.scenario import load_scenario
 
-    s = load_scenario("rectangle_hri", quick=True, overrides=[f"controller.mpic.Np={Np}", "task.duration=10"])
+    s = load_scenario("rectangle_hri", quick=True, overrides=[f"controller.mpic.Np={Np}", "task.duration=10",
+                                                              f"controller.mpic.solver.backend={backend}"])
     return run(s, "mpic").summary["controller_update_time_us"]
 
 
@@ -133,21 +136,26 @@ def main() -> None:
     global NORM_LIMITS
     NORM_LIMITS = not args.no_norm_limits
     print(f"# {platform.machine()} / {platform.python_implementation()} {platform.python_version()}; times in µs "
-          f"(median / p99 / p99.9 / max); peers' medians as ratios to the qpOASES MPIC's, same run; "
-          f"speed and acceleration limits {'on' if NORM_LIMITS else 'off'}; budget {args.budget_us:g} µs")
-    print("| Np | QP rows | mpic qpoases | qpoases, budget | eiquadprog | proxqp | OSQP warm | DAQP cold "
-          "| ProxQP dense |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          f"(median / p99 / p99.9 / max); medians of the others as ratios to the dual MPIC's (solved cycles), same "
+          f"run; speed and acceleration limits {'on' if NORM_LIMITS else 'off'}; budget {args.budget_us:g} µs")
+    print("| Np | QP rows | mpic dual | dual, budget | mpic qpoases | qpoases, budget | eiquadprog | proxqp "
+          "| OSQP warm | DAQP cold | ProxQP dense |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for Np in args.horizons:
         cycles = max(50, int(CYCLES.get(Np, 200) * args.scale))
         t_qp, st, (H, A, qps) = run_stream(Np, mpic.QpBackend.qpoases, cycles, PEER_PROBLEMS.get(Np, 50))
-        t_budget, st_budget, _ = run_stream(Np, mpic.QpBackend.qpoases, cycles, budget_us=args.budget_us)
-        over = sum(s == mpic.Status.over_budget for s in st_budget)
+        t_dual, st_dual, _ = run_stream(Np, mpic.QpBackend.dual, cycles)
+        budgeted = []
+        for backend in (mpic.QpBackend.dual, mpic.QpBackend.qpoases):
+            t_b, st_b, _ = run_stream(Np, backend, cycles, budget_us=args.budget_us)
+            budgeted.append(f"{stats(t_b)}, {sum(s == mpic.Status.over_budget for s in st_b)} over")
         slow = max(10, int(SLOW_CYCLES.get(Np, 20) * args.scale))
         t_eq, _, _ = run_stream(Np, mpic.QpBackend.eiquadprog, slow)
         t_px, _, _ = run_stream(Np, mpic.QpBackend.proxqp, slow)
-        solved = np.array([s == mpic.Status.solved for s in st])
-        med = np.median(t_qp[solved]) if solved.any() else np.nan
+        solved = np.array([s == mpic.Status.solved for s in st_dual])
+        med = np.median(t_dual[solved]) if solved.any() else np.nan
+        qp_solved = np.array([s == mpic.Status.solved for s in st])
+        qp_med = np.median(t_qp[qp_solved]) if qp_solved.any() else np.nan
         peers = []
         for fn in (osqp_times, daqp_times, proxqp_times):
             try:
@@ -156,16 +164,18 @@ def main() -> None:
                 peers.append(f"{np.nanmedian(tp):.0f} ({np.nanmedian(tp) / med:.1f}×{note})")
             except ImportError as e:
                 peers.append(f"n/a ({e.name})")
-        print(f"| {Np} | {A.shape[0] if A is not None else 0} | {stats(t_qp)} | {stats(t_budget)}, {over} over | "
-              f"{stats(t_eq)} | {stats(t_px)} | {' | '.join(peers)} |", flush=True)
+        print(f"| {Np} | {A.shape[0] if A is not None else 0} | {stats(t_dual)} | {budgeted[0]} | "
+              f"{stats(t_qp)} ({qp_med / med:.1f}×) | {budgeted[1]} | {stats(t_eq)} | {stats(t_px)} | "
+              f"{' | '.join(peers)} |", flush=True)
     if args.no_controller:
         return
     print()
-    print("| Np | Controller.update on rectangle_hri (10 s): median / p99 / max [µs] |")
-    print("|---|---|")
+    print("| Np | backend | Controller.update on rectangle_hri (10 s): median / p99 / max [µs] |")
+    print("|---|---|---|")
     for Np in (10, 50):
-        u = controller_update(Np)
-        print(f"| {Np} | {u['median']:.1f} / {u['p99']:.1f} / {u['max']:.0f} |", flush=True)
+        for backend in ("dual", "qpoases"):
+            u = controller_update(Np, backend)
+            print(f"| {Np} | {backend} | {u['median']:.1f} / {u['p99']:.1f} / {u['max']:.0f} |", flush=True)
 
 
 if __name__ == "__main__":

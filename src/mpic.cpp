@@ -189,7 +189,38 @@ bool Mpic::applyValues(const ConstraintValues& in) {
   return valid;
 }
 
+class Mpic::RowOperator final : public RowProduct {
+ public:
+  explicit RowOperator(const Mpic& mpic) : mpic_(mpic) {}
+  void multiply(const Eigen::VectorXd& x, Eigen::VectorXd& Ax) const override { mpic_.multiplyRows(x, Ax); }
+
+ private:
+  const Mpic& mpic_;
+};
+
 Mpic::~Mpic() = default;
+
+void Mpic::multiplyRows(const Eigen::VectorXd& du, Eigen::VectorXd& out) const {
+  Eigen::Vector3d u = Eigen::Vector3d::Zero(), p = Eigen::Vector3d::Zero(), v = Eigen::Vector3d::Zero();
+  for (int k = 0; k < params_.Np; ++k) {
+    u += du.segment<3>(3 * k);
+    model_.integrate(p, v, u);
+    row_u_.col(k) = u;
+    row_p_.col(k) = p;
+    row_v_.col(k) = v;
+  }
+  for (int r = 0; r < m_; ++r) {
+    const Row& row = rows_[r];
+    const int j = row.step - 1;
+    double a = 0.0;
+    switch (row.kind) {
+      case RowKind::Position: a = row.w.dot(row_p_.col(j) + row.cv * row_v_.col(j)); break;
+      case RowKind::Velocity: a = row.w.dot(row_v_.col(j)); break;
+      case RowKind::Acceleration: a = row.w.dot(row_u_.col(j)); break;
+    }
+    out[r] = a * row.scale;
+  }
+}
 
 void Mpic::buildResidualMap() {
   const int Np = params_.Np;
@@ -336,7 +367,11 @@ void Mpic::buildCondensedProblem() {
 
   free_lb_.setConstant(n_, -kInf);
   free_ub_.setConstant(n_, kInf);
-  hard_ = makeQpSolver(H_, A_, free_lb_, free_ub_, lbA_, ubA_, params_.solver);
+  row_p_.setZero(3, Np);
+  row_v_.setZero(3, Np);
+  row_u_.setZero(3, Np);
+  row_operator_ = std::make_unique<RowOperator>(*this);
+  hard_ = makeQpSolver(H_, A_, free_lb_, free_ub_, lbA_, ubA_, params_.solver, row_operator_.get());
 
   if (params_.solver.soft_constraints) {
     // Velocity rows stay hard, relaxed only as far as braking at the acceleration limit needs (without an

@@ -109,10 +109,10 @@ void ConstraintParameters::validate(const std::string& prefix) const {
 
 void SolverParameters::validate(const std::string& prefix) const {
   validateFields(*this, prefix);
-  if (std::isfinite(time_budget_us) && backend != QpBackend::qpOASES)
+  if (std::isfinite(time_budget_us) && backend != QpBackend::qpOASES && backend != QpBackend::Dual)
     fail(detail::join(prefix, "time_budget_us"), time_budget_us,
          std::string("must be inf with backend ") + toString(backend) +
-             ": only qpoases can be interrupted (the others are bounded by max_iterations)");
+             ": only qpoases and dual can be interrupted (the others are bounded by max_iterations)");
 }
 
 void MpicParameters::validate(const std::string& prefix) const {

@@ -31,6 +31,14 @@ class QpSolver {
   virtual void updateMatrices(const Eigen::MatrixXd* H, const Eigen::MatrixXd* A) = 0;
 };
 
+/// A x for the caller's row matrix A, computed the way the caller knows best (the MPIC: from its prediction, O(m)
+/// instead of O(m n)). Must agree with A to rounding; allocates nothing.
+class RowProduct {
+ public:
+  virtual ~RowProduct() = default;
+  virtual void multiply(const Eigen::VectorXd& x, Eigen::VectorXd& Ax) const = 0;
+};
+
 /// Finite stand-in for ±inf where a backend wants one (qpOASES' INFTY).
 constexpr double kQpInfinity = 1e20;
 
@@ -43,14 +51,21 @@ std::unique_ptr<QpSolver> makeProxQp(const Eigen::MatrixXd& H, const Eigen::Matr
                                      const Eigen::VectorXd& ub, const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA,
                                      const SolverParameters& settings);
 
+/// The project's own dual active set (qp_dual.cpp); `rows` (may be null: A is used) must outlive the solver.
+std::unique_ptr<QpSolver> makeDualActiveSet(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A,
+                                            const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
+                                            const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA,
+                                            const SolverParameters& settings, const RowProduct* rows);
+
 inline std::unique_ptr<QpSolver> makeQpSolver(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A,
                                               const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
                                               const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA,
-                                              const SolverParameters& settings) {
+                                              const SolverParameters& settings, const RowProduct* rows = nullptr) {
   switch (settings.backend) {
     case QpBackend::qpOASES: return makeQpOases(H, A, settings);
     case QpBackend::Eiquadprog: return makeEiquadprog(H, A, lb, ub, lbA, ubA, settings);
     case QpBackend::ProxQP: return makeProxQp(H, A, lb, ub, lbA, ubA, settings);
+    case QpBackend::Dual: return makeDualActiveSet(H, A, lb, ub, lbA, ubA, settings, rows);
   }
   return nullptr;
 }

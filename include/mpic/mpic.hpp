@@ -180,6 +180,9 @@ class Mpic {
   double rowValue(const Row& row) const;  // of the last predict()
   /// Every row within `tolerance` [m, m/s or m/s²] of its bounds.
   bool planIsFeasible(const Eigen::VectorXd& du, double tolerance);
+  /// A du from the prediction of du alone (zero start), O(Np + m) instead of O(m n): the dual backend's rows.
+  void multiplyRows(const Eigen::VectorXd& du, Eigen::VectorXd& out) const;
+  class RowOperator;
 
   MpicParameters params_;
   ImpedanceModel model_;
@@ -201,6 +204,8 @@ class Mpic {
   Eigen::Matrix3Xd plan_u_;  // applied plan of absolute inputs, for the fallback
   int plan_valid_steps_ = 0;
 
+  mutable Eigen::Matrix3Xd row_p_, row_v_, row_u_;  // multiplyRows' prediction
+  std::unique_ptr<RowOperator> row_operator_;
   std::unique_ptr<QpSolver> hard_, soft_;
   MpicInput brake_in_;  // the stop's reference, sized once
 

@@ -24,10 +24,13 @@ constexpr int kDefaultHorizon = 10;
 MPIC_ENUM(Discretization, MPIC_DISCRETIZATION)
 
 /// QP solvers the MPIC can use; all solve the same condensed problem.
-#define MPIC_QP_BACKEND(E)                                                                              \
-  E(qpOASES, "qpoases", "online active set, hot-started with the constant Hessian kept factored")       \
-  E(Eiquadprog, "eiquadprog", "Goldfarb-Idnani dual active set, inverse Cholesky factor supplied once") \
-  E(ProxQP, "proxqp", "proxsuite dense proximal augmented Lagrangian, warm-started")
+#define MPIC_QP_BACKEND(E)                                                                               \
+  E(qpOASES, "qpoases", "online active set, hot-started with the constant Hessian kept factored")        \
+  E(Eiquadprog, "eiquadprog", "Goldfarb-Idnani dual active set, inverse Cholesky factor supplied once")  \
+  E(ProxQP, "proxqp", "proxsuite dense proximal augmented Lagrangian, warm-started")                     \
+  E(Dual, "dual",                                                                                        \
+    "the project's own dual active set: factors kept, hot-started from the last active set, structured " \
+    "row products, interruptible")
 MPIC_ENUM(QpBackend, MPIC_QP_BACKEND)
 
 /// Translational impedance M (a_c - a_d) + D (v_c - v_d) + K (p_c - p_d) = f_ext (Eq. 5), diagonal. The ranges keep
@@ -103,17 +106,17 @@ struct ConstraintParameters {
 };
 
 struct SolverParameters {
-#define MPIC_SOLVER_FIELDS(F)                                                                                 \
-  F(QpBackend, backend, QpBackend::qpOASES, Range{}, "", "which QP solver")                                   \
-  F(int, max_iterations, 1000, Range::atLeast(1), "",                                                         \
-    "iteration budget per solve: active-set changes, or ProxQP outer iterations")                             \
-  F(double, time_budget_us, kInf, Range::above(0).orInf(), "µs",                                              \
-    "wall-time budget of one update's solves (qpoases only: the others cannot be interrupted); when it runs " \
-    "out, the previous plan shifted and completed by braking (every hard bound holds), status over_budget")   \
-  F(double, tolerance, 1e-10, Range::open(0, 1), "", "ProxQP absolute tolerance on scaled rows")              \
-  F(bool, warm_start, true, Range{}, "", "start from the previous cycle's solution")                          \
-  F(bool, skip_when_inactive, true, Range{}, "", "skip the solver when the IC optimum violates nothing")      \
-  F(bool, soft_constraints, true, Range{}, "", "on an infeasible hard set, solve with exact-penalty slack")   \
+#define MPIC_SOLVER_FIELDS(F)                                                                                     \
+  F(QpBackend, backend, QpBackend::qpOASES, Range{}, "", "which QP solver")                                       \
+  F(int, max_iterations, 1000, Range::atLeast(1), "",                                                             \
+    "iteration budget per solve: active-set changes, or ProxQP outer iterations")                                 \
+  F(double, time_budget_us, kInf, Range::above(0).orInf(), "µs",                                                  \
+    "wall-time budget of one update's solves (qpoases and dual: the others cannot be interrupted); when it runs " \
+    "out, the previous plan shifted and completed by braking (every hard bound holds), status over_budget")       \
+  F(double, tolerance, 1e-10, Range::open(0, 1), "", "ProxQP absolute tolerance on scaled rows")                  \
+  F(bool, warm_start, true, Range{}, "", "start from the previous cycle's solution")                              \
+  F(bool, skip_when_inactive, true, Range{}, "", "skip the solver when the IC optimum violates nothing")          \
+  F(bool, soft_constraints, true, Range{}, "", "on an infeasible hard set, solve with exact-penalty slack")       \
   F(double, soft_penalty, 1e6, Range::above(0), "", "L1 slack weight, relative to the largest eigenvalue of R")
   MPIC_FIELDS(SolverParameters, MPIC_SOLVER_FIELDS)
   static constexpr const char* kDoc = "QP backend and its settings.";

@@ -113,7 +113,8 @@ TEST_P(MpicNoMalloc, UpdateAllocatesNothing) {
 // ProxQP is left out: proxsuite 0.8's dense update() copies the new vectors through a heap temporary
 // inside the library (seen under this guard), which mpic cannot avoid from outside.
 INSTANTIATE_TEST_SUITE_P(Backends, MpicNoMalloc,
-                         ::testing::Values(mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog),
+                         ::testing::Values(mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog,
+                                           mpic::QpBackend::Dual),
                          [](const auto& info) { return std::string(mpic::toString(info.param)); });
 
 TEST(RobotModelNoMalloc, QueriesAllocateNothing) {
@@ -237,7 +238,8 @@ TEST_P(MovingLimitsNoMalloc, UpdateAllocatesNothing) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, MovingLimitsNoMalloc,
-                         ::testing::Values(mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog),
+                         ::testing::Values(mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog,
+                                           mpic::QpBackend::Dual),
                          [](const auto& info) { return std::string(mpic::toString(info.param)); });
 
 // The controller with every per-cycle source on: the caller's moving wall, PFL along a direction and in every

@@ -9,7 +9,7 @@ import pytest
 # ProxQP (iterative) misses these exact-property checks on random instances (errors of ~1e-9 relative on
 # a_c, solutions a hair outside the bound reported as solved_soft): recorded as strict expected failures.
 PROXQP_INEXACT = pytest.mark.xfail(strict=True, reason="ProxQP is iterative: not exact to 1e-9 on random instances")
-BACKENDS = [mpic.QpBackend.qpoases, mpic.QpBackend.eiquadprog,
+BACKENDS = [mpic.QpBackend.qpoases, mpic.QpBackend.eiquadprog, mpic.QpBackend.dual,
             pytest.param(mpic.QpBackend.proxqp, marks=PROXQP_INEXACT)]
 DISCS = [mpic.Discretization.zoh, mpic.Discretization.forward_euler, mpic.Discretization.semi_implicit_euler]
 

@@ -1,0 +1,367 @@
+// The project's own QP backend: a dual active-set method (Goldfarb and Idnani, "A numerically stable dual method
+// for solving strictly convex quadratic programs", Math. Programming 27, 1983) written for the MPIC's condensed
+// problem, which has a constant Hessian and few active rows per cycle:
+//
+// - The Hessian is factored once, H = L Lᵀ; the method starts from the unconstrained optimum (for the MPIC, IC)
+//   and keeps J = L⁻ᵀ Q and the triangular R with Jᵀ N = [R; 0] for the active normals N.
+// - Hot start: J, R and the active set depend on H and A only, not on the cycle's linear term or bounds, so they
+//   are kept from the previous solve. The next one starts from the equality-constrained optimum on that set
+//   (one pair of triangular solves) and drops the rows whose multipliers came out negative; when the active set
+//   has not changed, that is the answer, checked in full.
+// - Row products A x go through the caller's structured operator when it has one (the MPIC's prediction: O(m),
+//   not O(m n)); single rows of A are read from the matrix.
+// - Every iteration checks the iteration and time budgets: out of either, the solve returns at once.
+//
+// Rows lbA <= A x <= ubA and variable bounds lb <= x <= ub become one-sided constraints sᵀ(a x) >= s·bound with
+// s = +1 for a lower side and -1 for an upper one. The solver allocates nothing after construction.
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "qp_solver.hpp"
+
+namespace mpic {
+namespace {
+
+constexpr double kPrimalTolerance = 1e-11;     // violation of a row (unit rows: [m/s²] of Δu) that counts
+constexpr double kDualTolerance = 1e-12;       // negative multiplier of a hot-started row that counts
+constexpr double kDependentTolerance = 1e-14;  // ‖z‖² / ‖n‖²: the new normal lies in the span of the active ones
+constexpr int kRefreshSolves = 1000;           // J and R rebuilt from the factor this often (rounding drift)
+constexpr int kPolishSteps = 2;                // exact steps on the final active set (then checked again)
+
+class DualActiveSet final : public QpSolver {
+ public:
+  DualActiveSet(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A, const Eigen::VectorXd& lb,
+                const Eigen::VectorXd& ub, const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA,
+                const SolverParameters& s, const RowProduct* rows)
+      : n_(static_cast<int>(H.rows())),
+        m_(static_cast<int>(A.rows())),
+        A_(A),
+        rows_(rows),
+        max_iterations_(s.max_iterations) {
+    (void)lb;
+    (void)ub;
+    (void)lbA;
+    (void)ubA;
+    const int c = m_ + n_;
+    lo_.setConstant(c, -kInf);
+    hi_.setConstant(c, kInf);
+    values_.setZero(c);
+    Ax_.setZero(m_);
+    J_.setZero(n_, n_);
+    J0_.setZero(n_, n_);
+    R_.setZero(n_, n_);
+    x_.setZero(n_);
+    grad_.setZero(n_);
+    d_.setZero(n_);
+    z_.setZero(n_);
+    r_.setZero(n_);
+    u_.setZero(n_);
+    v_.setZero(n_);
+    np_.setZero(n_);
+    active_.assign(n_, 0);
+    side_.assign(n_, 0);
+    saved_.assign(n_, 0);
+    saved_side_.assign(n_, 0);
+    is_active_.assign(c, 0);
+    factor(H);
+    J_ = J0_;
+  }
+
+  void updateMatrices(const Eigen::MatrixXd* H, const Eigen::MatrixXd* A) override {
+    if (H) factor(*H);
+    if (A) A_ = *A;
+    refresh();  // the kept factors belong to the old matrices; the active set carries over
+  }
+
+  QpResult solve(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
+                 const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x,
+                 double time_limit_s) override {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto out_of_time = [&] {
+      return std::isfinite(time_limit_s) &&
+             std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > time_limit_s;
+    };
+    const auto bound = [](double b) { return std::abs(b) >= kQpInfinity ? std::copysign(kInf, b) : b; };
+    for (int i = 0; i < m_; ++i) {
+      lo_[i] = bound(lbA[i]);
+      hi_[i] = bound(ubA[i]);
+    }
+    for (int j = 0; j < n_; ++j) {
+      lo_[m_ + j] = bound(lb[j]);
+      hi_[m_ + j] = bound(ub[j]);
+    }
+    if (++solves_ % kRefreshSolves == 0) refresh();
+
+    // Hot start: the equality-constrained optimum on the kept active set, reached in one exact step from the
+    // previous solution (a point of the right scale: no cancellation against a far unconstrained optimum). Rows
+    // freed this cycle and rows with a negative multiplier leave the set, most negative first, until every
+    // multiplier is >= 0. An empty set gives the unconstrained optimum −H⁻¹ g.
+    if (!x_.allFinite()) x_.setZero();
+    for (int k = q_ - 1; k >= 0; --k)
+      if (!std::isfinite(level(active_[k], side_[k]))) drop(k);
+    settle(g);
+
+    QpResult res;
+    int polished = 0;
+    for (;;) {
+      // The most violated constraint at x.
+      evaluate(x_);
+      int p = -1, sp = 0;
+      double worst = -kPrimalTolerance;
+      for (int i = 0; i < m_ + n_; ++i) {
+        if (is_active_[i]) continue;
+        if (lo_[i] - values_[i] > -worst) {
+          worst = values_[i] - lo_[i];
+          p = i;
+          sp = 1;
+        }
+        if (values_[i] - hi_[i] > -worst) {
+          worst = hi_[i] - values_[i];
+          p = i;
+          sp = -1;
+        }
+      }
+      if (p < 0 && res.iterations > 0 && polished < kPolishSteps) {
+        // Optimal up to the rounding of the updates: one more exact step on this active set, then check again
+        // (the hot start was such a step already: with no iteration after it, nothing to polish).
+        ++polished;
+        settle(g);
+        continue;
+      }
+      if (p < 0) {
+        x = x_;
+        res.outcome = QpOutcome::Solved;
+        return res;
+      }
+      double slack = worst;  // sp·(a_p x − b_p) < 0
+      double up = 0.0;       // the multiplier p builds up
+      normal(p, sp);
+      for (;;) {
+        if (res.iterations >= max_iterations_) {
+          res.outcome = QpOutcome::MaxIterations;
+          return res;
+        }
+        if (out_of_time()) {
+          res.outcome = QpOutcome::OverBudget;
+          return res;
+        }
+        ++res.iterations;
+        // Primal direction z = J₂ J₂ᵀ n_p, dual direction r = R⁻¹ J₁ᵀ n_p.
+        d_.noalias() = J_.transpose() * np_;
+        const int f = n_ - q_;
+        z_.noalias() = J_.rightCols(f) * d_.tail(f);
+        r_.head(q_) = d_.head(q_);
+        R_.topLeftCorner(q_, q_).triangularView<Eigen::Upper>().solveInPlace(r_.head(q_));
+        // Partial step: the first active multiplier to reach 0. Full step: p becomes active.
+        double t1 = kInf;
+        int l = -1;
+        for (int k = 0; k < q_; ++k)
+          if (r_[k] > 0.0 && u_[k] / r_[k] < t1) {
+            t1 = u_[k] / r_[k];
+            l = k;
+          }
+        const double zn = d_.tail(f).squaredNorm();  // zᵀ n_p
+        const bool dependent = zn <= kDependentTolerance * d_.squaredNorm();
+        const double t2 = dependent ? kInf : -slack / zn;
+        const double t = std::min(t1, t2);
+        if (!std::isfinite(t)) {
+          res.outcome = QpOutcome::Infeasible;  // n_p is a nonnegative combination of the active normals
+          return res;
+        }
+        u_.head(q_) -= t * r_.head(q_);
+        up += t;
+        if (!dependent) {
+          x_ += t * z_;
+          slack += t * zn;
+        }
+        if (t2 <= t1) {
+          add(p, sp, up);
+          break;
+        }
+        drop(l);
+      }
+    }
+  }
+
+ private:
+  void factor(const Eigen::MatrixXd& H) {
+    H_ = H;
+    llt_.compute(H);
+    J0_.setIdentity();
+    llt_.matrixU().solveInPlace(J0_);  // L⁻ᵀ
+  }
+
+  /// J and R rebuilt from L⁻ᵀ for the current active set, rows re-added in order (one that became dependent on
+  /// the others is left out).
+  void refresh() {
+    const int q = q_;
+    for (int k = 0; k < q; ++k) {
+      saved_[k] = active_[k];
+      saved_side_[k] = side_[k];
+      is_active_[active_[k]] = 0;
+    }
+    J_ = J0_;
+    q_ = 0;
+    for (int k = 0; k < q; ++k) {
+      normal(saved_[k], saved_side_[k]);
+      d_.noalias() = J_.transpose() * np_;
+      if (d_.tail(n_ - q_).squaredNorm() > kDependentTolerance * np_.squaredNorm()) add(saved_[k], saved_side_[k], 0.0);
+    }
+  }
+
+  /// Row values of every constraint at x: A x, then x itself for the variable bounds.
+  void evaluate(const Eigen::VectorXd& x) {
+    if (m_ > 0) {
+      if (rows_)
+        rows_->multiply(x, Ax_);
+      else
+        Ax_.noalias() = A_ * x;
+      values_.head(m_) = Ax_;
+    }
+    values_.tail(n_) = x;
+  }
+
+  double level(int i, int s) const { return s > 0 ? lo_[i] : hi_[i]; }
+
+  /// n_p = s · (row i of A, or the unit vector of variable i − m).
+  void normal(int i, int s) {
+    if (i < m_) {
+      np_ = s * A_.row(i).transpose();
+    } else {
+      np_.setZero();
+      np_[i - m_] = s;
+    }
+  }
+
+  /// x_ to the equality-constrained optimum on the active set, in one exact step from x_ itself; rows with a
+  /// negative multiplier there leave the set first (most negative first), so that every multiplier is >= 0.
+  void settle(const Eigen::VectorXd& g) {
+    base(g);
+    while (q_ > 0) {
+      multipliers();
+      int worst = -1;
+      double most = -kDualTolerance;
+      for (int k = 0; k < q_; ++k)
+        if (u_[k] < most) {
+          most = u_[k];
+          worst = k;
+        }
+      if (worst < 0) break;
+      drop(worst);
+      for (int k = 0; k < q_; ++k) v_[k] = side_[k] * (level(active_[k], side_[k]) - values_[active_[k]]);
+    }
+    for (int k = 0; k < q_; ++k) u_[k] = std::max(u_[k], 0.0);
+    step();
+  }
+
+  /// The base point of an exact step, x̄ = x_: its gradient H x̄ + g and v = b − Nᵀ x̄ over the active set.
+  void base(const Eigen::VectorXd& g) {
+    evaluate(x_);
+    grad_.noalias() = H_ * x_;
+    grad_ += g;
+    for (int k = 0; k < q_; ++k) v_[k] = side_[k] * (level(active_[k], side_[k]) - values_[active_[k]]);
+  }
+
+  /// Multipliers of the equality-constrained optimum on the active set from the base: u = R⁻¹ (J₁ᵀ ∇ + R⁻ᵀ v), with
+  /// w = R⁻ᵀ v kept in r_.
+  void multipliers() {
+    if (q_ == 0) return;
+    r_.head(q_) = v_.head(q_);
+    R_.topLeftCorner(q_, q_).transpose().triangularView<Eigen::Lower>().solveInPlace(r_.head(q_));
+    u_.head(q_).noalias() = J_.leftCols(q_).transpose() * grad_;
+    u_.head(q_) += r_.head(q_);
+    R_.topLeftCorner(q_, q_).triangularView<Eigen::Upper>().solveInPlace(u_.head(q_));
+  }
+
+  /// x_ moves to the equality-constrained optimum: x̄ + J₁ w − J₂ J₂ᵀ ∇ (multipliers() gave w).
+  void step() {
+    const int f = n_ - q_;
+    d_.tail(f).noalias() = J_.rightCols(f).transpose() * grad_;
+    z_.noalias() = -J_.rightCols(f) * d_.tail(f);
+    if (q_ > 0) z_.noalias() += J_.leftCols(q_) * r_.head(q_);
+    x_ += z_;
+  }
+
+  /// Adds constraint (i, s) with multiplier u, d_ = Jᵀ n_i: Givens rotations zero d below position q, applied to J.
+  void add(int i, int s, double u) {
+    for (int j = n_ - 1; j > q_; --j) {
+      const double a = d_[j - 1], b = d_[j];
+      if (b == 0.0) continue;
+      const double h = std::hypot(a, b), c = a / h, sn = b / h;
+      d_[j - 1] = h;
+      d_[j] = 0.0;
+      rotate(J_.col(j - 1), J_.col(j), c, sn);
+    }
+    R_.col(q_).head(q_ + 1) = d_.head(q_ + 1);
+    active_[q_] = i;
+    side_[q_] = static_cast<signed char>(s);
+    u_[q_] = u;
+    is_active_[i] = 1;
+    ++q_;
+  }
+
+  /// Removes the k-th active constraint: its column of R goes, and rotations of the rows (and of J's columns)
+  /// restore R's triangle.
+  void drop(int k) {
+    is_active_[active_[k]] = 0;
+    for (int j = k; j + 1 < q_; ++j) {
+      R_.col(j).head(j + 2) = R_.col(j + 1).head(j + 2);
+      active_[j] = active_[j + 1];
+      side_[j] = side_[j + 1];
+      u_[j] = u_[j + 1];
+    }
+    --q_;
+    R_.col(q_).setZero();
+    for (int j = k; j < q_; ++j) {
+      const double a = R_(j, j), b = R_(j + 1, j);
+      if (b == 0.0) continue;
+      const double h = std::hypot(a, b), c = a / h, sn = b / h;
+      R_(j, j) = h;
+      R_(j + 1, j) = 0.0;
+      for (int col = j + 1; col < q_; ++col) {
+        const double x = R_(j, col), y = R_(j + 1, col);
+        R_(j, col) = c * x + sn * y;
+        R_(j + 1, col) = -sn * x + c * y;
+      }
+      rotate(J_.col(j), J_.col(j + 1), c, sn);
+    }
+  }
+
+  template <typename Col>
+  static void rotate(Col&& a, Col&& b, double c, double s) {
+    for (Eigen::Index r = 0; r < a.size(); ++r) {
+      const double x = a[r], y = b[r];
+      a[r] = c * x + s * y;
+      b[r] = -s * x + c * y;
+    }
+  }
+
+  static constexpr double kInf = std::numeric_limits<double>::infinity();
+
+  int n_, m_;
+  Eigen::MatrixXd A_;
+  const RowProduct* rows_;
+  int max_iterations_;
+  Eigen::LLT<Eigen::MatrixXd> llt_;
+  Eigen::MatrixXd H_, J_, J0_, R_;
+  Eigen::VectorXd lo_, hi_, values_, Ax_, x_, grad_, d_, z_, r_, u_, v_, np_;
+  std::vector<int> active_, saved_;
+  std::vector<signed char> side_, saved_side_, is_active_;
+  int q_ = 0;
+  long solves_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<QpSolver> makeDualActiveSet(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A,
+                                            const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
+                                            const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA,
+                                            const SolverParameters& settings, const RowProduct* rows) {
+  return std::make_unique<DualActiveSet>(H, A, lb, ub, lbA, ubA, settings, rows);
+}
+
+}  // namespace mpic
