@@ -205,20 +205,19 @@ void Mpic::multiplyRows(const Eigen::VectorXd& du, Eigen::VectorXd& out) const {
   for (int k = 0; k < params_.Np; ++k) {
     u += du.segment<3>(3 * k);
     model_.integrate(p, v, u);
-    row_u_.col(k) = u;
-    row_p_.col(k) = p;
-    row_v_.col(k) = v;
+    row_z_.col(k) << p, v, u;
   }
-  for (int r = 0; r < m_; ++r) {
-    const Row& row = rows_[r];
-    const int j = row.step - 1;
-    double a = 0.0;
-    switch (row.kind) {
-      case RowKind::Position: a = row.w.dot(row_p_.col(j) + row.cv * row_v_.col(j)); break;
-      case RowKind::Velocity: a = row.w.dot(row_v_.col(j)); break;
-      case RowKind::Acceleration: a = row.w.dot(row_u_.col(j)); break;
-    }
-    out[r] = a * row.scale;
+  rowValues(row_z_, out);
+  out.array() *= scale_.array();
+}
+
+void Mpic::rowValues(const Eigen::Matrix<double, 9, Eigen::Dynamic>& z, Eigen::VectorXd& out) const {
+  for (int k = 0; k < params_.Np; ++k) {
+    const Eigen::Vector3d p = z.col(k).head<3>(), v = z.col(k).segment<3>(3), u = z.col(k).tail<3>();
+    const int* b = &step_begin_[3 * k];  // this step's position, velocity and acceleration rows, then the next step
+    for (int r = b[0]; r < b[1]; ++r) out[r] = dir_.row(r).dot(p) + cv_[r] * dir_.row(r).dot(v);
+    for (int r = b[1]; r < b[2]; ++r) out[r] = dir_.row(r).dot(v);
+    for (int r = b[2]; r < b[3]; ++r) out[r] = dir_.row(r).dot(u);
   }
 }
 
@@ -267,6 +266,9 @@ void Mpic::setMatrixRow(int r) {
   }
   row.scale = 1.0 / A_.row(r).norm();  // unit rows: conditioning, and one penalty scale for all
   A_.row(r) *= row.scale;
+  dir_.row(r) = row.w.transpose();  // the row's value from its step's prediction (rowValues)
+  cv_[r] = row.cv;
+  scale_[r] = row.scale;
 }
 
 void Mpic::buildCondensedProblem() {
@@ -343,12 +345,21 @@ void Mpic::buildCondensedProblem() {
   }
   m_ = static_cast<int>(rows_.size());
   A_.setZero(m_, n_);
+  dir_.setZero(m_, 3);
+  cv_.setZero(m_);
+  scale_.setZero(m_);
+  values_.setZero(m_);
+  // Rows are step-major and, within a step, position, velocity, acceleration rows: the first row of each group.
+  step_begin_.assign(3 * Np + 1, m_);
+  for (int r = m_ - 1; r >= 0; --r) step_begin_[3 * (rows_[r].step - 1) + static_cast<int>(rows_[r].kind)] = r;
+  for (int i = 3 * Np - 1; i >= 0; --i) step_begin_[i] = std::min(step_begin_[i], step_begin_[i + 1]);
   for (int r = 0; r < m_; ++r) setMatrixRow(r);
   steps_.assign(Np, cs);
   offset_.setZero(m_);
   pred_p_.setZero(3, Np);
   pred_v_.setZero(3, Np);
   pred_u_.setZero(3, Np);
+  pred_z_.setZero(9, Np);
 
   g_.setZero(n_);
   r0_.setZero(n_);
@@ -367,9 +378,7 @@ void Mpic::buildCondensedProblem() {
 
   free_lb_.setConstant(n_, -kInf);
   free_ub_.setConstant(n_, kInf);
-  row_p_.setZero(3, Np);
-  row_v_.setZero(3, Np);
-  row_u_.setZero(3, Np);
+  row_z_.setZero(9, Np);
   row_operator_ = std::make_unique<RowOperator>(*this);
   hard_ = makeQpSolver(H_, A_, free_lb_, free_ub_, lbA_, ubA_, params_.solver, row_operator_.get());
 
@@ -545,18 +554,14 @@ void Mpic::fillLinearTerms(double speed_limit) {
           w_[3 * k + i] * um[i] + kappa * (p0[i] + k * Ts * v0[i]) + delta * v0[i] - last_f_[i] / imp.M[i] - ref;
     }
   g_.noalias() = TtR_ * r0_;
+  // The rows' offsets: their values on the free response (Δu = 0) p_k = p0 + k Ts v0 + c_k u₋₁, v_k = v0 + k Ts u₋₁.
+  for (int k = 1; k <= params_.Np; ++k)
+    pred_z_.col(k - 1) << p0 + k * Ts * v0 + cp_u_[k - 1] * um, v0 + k * Ts * um, um;
+  rowValues(pred_z_, offset_);
   for (int r = 0; r < m_; ++r) {
     const Row& row = rows_[r];
     const int k = row.step;
-    double offset = 0.0;
-    switch (row.kind) {
-      case RowKind::Position:
-        offset = row.w.dot(p0 + k * Ts * v0 + cp_u_[k - 1] * um) + row.cv * row.w.dot(v0 + k * Ts * um);
-        break;
-      case RowKind::Velocity: offset = row.w.dot(v0 + k * Ts * um); break;
-      case RowKind::Acceleration: offset = row.w.dot(um); break;
-    }
-    offset_[r] = offset;
+    const double offset = offset_[r];
     if (row.origin == Origin::Speed) {
       const double lambda = v0_norm > 0.0 ? std::max(0.0, 1.0 - k * Ts * brake_accel_ / v0_norm) : 0.0;
       rows_[r].hi = std::min(speed_offset_ * v_max, std::max(target, lambda * m0));
@@ -574,24 +579,16 @@ void Mpic::predict(const Eigen::VectorXd& du) {
     pred_u_.col(k) = u;
     pred_p_.col(k) = p;
     pred_v_.col(k) = v;
+    pred_z_.col(k) << p, v, u;
   }
-}
-
-double Mpic::rowValue(const Row& row) const {
-  const int j = row.step - 1;
-  switch (row.kind) {
-    case RowKind::Position: return row.w.dot(pred_p_.col(j) + row.cv * pred_v_.col(j));
-    case RowKind::Velocity: return row.w.dot(pred_v_.col(j));
-    case RowKind::Acceleration: return row.w.dot(pred_u_.col(j));
-  }
-  return 0.0;
+  rowValues(pred_z_, values_);
 }
 
 bool Mpic::planIsFeasible(const Eigen::VectorXd& du, double tolerance) {
   predict(du);
-  for (const Row& row : rows_) {
-    const double a = rowValue(row);
-    if (a - row.hi > tolerance || row.lo - a > tolerance) return false;
+  for (int r = 0; r < m_; ++r) {
+    const double a = values_[r];
+    if (a - rows_[r].hi > tolerance || rows_[r].lo - a > tolerance) return false;
   }
   return true;
 }
@@ -614,8 +611,9 @@ void Mpic::applyPlan(const Eigen::VectorXd& du, MpicOutput& out) {
   resid_ += r0_;
   out.info.residual_norm = resid_.norm();
   int active = 0;
-  for (const Row& row : rows_) {
-    const double a = rowValue(row);
+  for (int r = 0; r < m_; ++r) {
+    const Row& row = rows_[r];
+    const double a = values_[r];
     if ((a - row.lo) * row.scale < kActiveTolerance || (row.hi - a) * row.scale < kActiveTolerance) ++active;
   }
   out.info.active_constraints = active;

@@ -258,9 +258,13 @@ class DualActiveSet final : public QpSolver {
     step();
   }
 
-  /// The base point of an exact step, x̄ = x_: its gradient H x̄ + g and v = b − Nᵀ x̄ over the active set.
+  /// The base point of an exact step, x̄ = x_: its gradient H x̄ + g and v = b − Nᵀ x̄ over the active set (values_
+  /// of the active rows set at x̄).
   void base(const Eigen::VectorXd& g) {
-    evaluate(x_);
+    for (int k = 0; k < q_; ++k) {  // the active rows' values only: q dot products instead of all m rows
+      const int i = active_[k];
+      values_[i] = i < m_ ? A_.row(i).dot(x_) : x_[i - m_];
+    }
     grad_.noalias() = H_ * x_;
     grad_ += g;
     for (int k = 0; k < q_; ++k) v_[k] = side_[k] * (level(active_[k], side_[k]) - values_[active_[k]]);

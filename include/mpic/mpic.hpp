@@ -175,9 +175,11 @@ class Mpic {
   void fillLinearTerms(double speed_limit);
   void fillSoftBounds();
   void applyPlan(const Eigen::VectorXd& du, MpicOutput& out);
-  /// Predicted p_k, v_k (k = 1…Np) and u_k (k = 0…Np−1) of a plan into pred_p_, pred_v_, pred_u_.
+  /// Predicted p_k, v_k (k = 1…Np) and u_k (k = 0…Np−1) of a plan into pred_p_, pred_v_, pred_u_ (and pred_z_),
+  /// and every row's value on it into values_.
   void predict(const Eigen::VectorXd& du);
-  double rowValue(const Row& row) const;  // of the last predict()
+  /// Every row's physical value from the predicted [p_k; v_k; u_{k−1}] of each step (column k−1 of z).
+  void rowValues(const Eigen::Matrix<double, 9, Eigen::Dynamic>& z, Eigen::VectorXd& out) const;
   /// Every row within `tolerance` [m, m/s or m/s²] of its bounds.
   bool planIsFeasible(const Eigen::VectorXd& du, double tolerance);
   /// A du from the prediction of du alone (zero start), O(Np + m) instead of O(m n): the dual backend's rows.
@@ -204,7 +206,13 @@ class Mpic {
   Eigen::Matrix3Xd plan_u_;  // applied plan of absolute inputs, for the fallback
   int plan_valid_steps_ = 0;
 
-  mutable Eigen::Matrix3Xd row_p_, row_v_, row_u_;  // multiplyRows' prediction
+  // Row r's physical value on its step's prediction: dir_(r)·(p + cv_(r) v), dir_(r)·v or dir_(r)·u by its kind (A's
+  // row is that times scale_(r)); step_begin_[3(k−1) + kind] is the first row of that kind at step k.
+  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> dir_;
+  Eigen::VectorXd cv_, scale_, values_;
+  std::vector<int> step_begin_;
+  Eigen::Matrix<double, 9, Eigen::Dynamic> pred_z_;
+  mutable Eigen::Matrix<double, 9, Eigen::Dynamic> row_z_;  // multiplyRows' prediction
   std::unique_ptr<RowOperator> row_operator_;
   std::unique_ptr<QpSolver> hard_, soft_;
   MpicInput brake_in_;  // the stop's reference, sized once
