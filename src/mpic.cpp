@@ -593,8 +593,8 @@ bool Mpic::planIsFeasible(const Eigen::VectorXd& du, double tolerance) {
   return true;
 }
 
-void Mpic::applyPlan(const Eigen::VectorXd& du, MpicOutput& out) {
-  predict(du);
+void Mpic::applyPlan(const Eigen::VectorXd& du, MpicOutput& out, bool predicted) {
+  if (!predicted) predict(du);
   plan_u_ = pred_u_;
   out.planned_a = pred_u_;
   out.planned_p = pred_p_;
@@ -702,7 +702,8 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
     applyPlan(du_, out);
     plan_valid_steps_ = std::max(keep, 0);
   } else {
-    applyPlan(du_, out);
+    // A solved or unconstrained plan was just checked by planIsFeasible(du_): its prediction is current.
+    applyPlan(du_, out, m_ > 0 && (status == Status::Solved || status == Status::SolvedUnconstrained));
   }
 
   // Forward Euler fixes p_1 by the current state, outside the QP: a p_1 beyond a bound means the hard set

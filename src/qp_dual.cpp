@@ -67,14 +67,17 @@ class DualActiveSet final : public QpSolver {
     saved_.assign(n_, 0);
     saved_side_.assign(n_, 0);
     is_active_.assign(c, 0);
-    factor(H);
+    H_ = H;
+    factor();
     J_ = J0_;
   }
 
   void updateMatrices(const Eigen::MatrixXd* H, const Eigen::MatrixXd* A) override {
-    if (H) factor(*H);
+    // Taken now, factored at the next solve: a problem that is rarely solved (the soft one) pays nothing while its
+    // matrices change every cycle (an impedance ramp). The kept active set carries over.
+    if (H) H_ = *H;
     if (A) A_ = *A;
-    refresh();  // the kept factors belong to the old matrices; the active set carries over
+    stale_ = true;
   }
 
   QpResult solve(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
@@ -90,11 +93,19 @@ class DualActiveSet final : public QpSolver {
       lo_[i] = bound(lbA[i]);
       hi_[i] = bound(ubA[i]);
     }
+    checked_ = m_;  // the variable bounds are checked only where one is finite (the MPIC's hard problem: none)
     for (int j = 0; j < n_; ++j) {
       lo_[m_ + j] = bound(lb[j]);
       hi_[m_ + j] = bound(ub[j]);
+      if (std::isfinite(lo_[m_ + j]) || std::isfinite(hi_[m_ + j])) checked_ = m_ + n_;
     }
-    if (++solves_ % kRefreshSolves == 0) refresh();
+    if (stale_) {
+      factor();
+      refresh();
+      stale_ = false;
+    } else if (++solves_ % kRefreshSolves == 0) {
+      refresh();
+    }
 
     // Hot start: the equality-constrained optimum on the kept active set, reached in one exact step from the
     // previous solution (a point of the right scale: no cancellation against a far unconstrained optimum). Rows
@@ -112,7 +123,7 @@ class DualActiveSet final : public QpSolver {
       evaluate(x_);
       int p = -1, sp = 0;
       double worst = -kPrimalTolerance;
-      for (int i = 0; i < m_ + n_; ++i) {
+      for (int i = 0; i < checked_; ++i) {
         if (is_active_[i]) continue;
         if (lo_[i] - values_[i] > -worst) {
           worst = values_[i] - lo_[i];
@@ -188,11 +199,24 @@ class DualActiveSet final : public QpSolver {
   }
 
  private:
-  void factor(const Eigen::MatrixXd& H) {
-    H_ = H;
-    llt_.compute(H);
-    J0_.setIdentity();
-    llt_.matrixU().solveInPlace(J0_);  // L⁻ᵀ
+  /// H = L Lᵀ and J0 = L⁻ᵀ from H_. A trailing diagonal block (the soft problem's slack weights) is factored as such
+  /// and only the leading block densely: O(lead³) instead of O(n³).
+  void factor() {
+    int lead = n_;
+    while (lead > 0 && H_.col(lead - 1).head(lead - 1).isZero(0.0) && H_.row(lead - 1).head(lead - 1).isZero(0.0) &&
+           H_.col(lead - 1).tail(n_ - lead).isZero(0.0))
+      --lead;
+    for (int j = lead; j < n_; ++j)
+      if (!(H_(j, j) > 0.0)) lead = n_;  // not positive: leave it to the dense factor (which reports it)
+    if (lead != lead_) {                 // a new structure (at construction; allocates)
+      lead_ = lead;
+      llt_ = Eigen::LLT<Eigen::MatrixXd>(lead_);
+    }
+    llt_.compute(H_.topLeftCorner(lead_, lead_));
+    J0_.setZero();
+    J0_.topLeftCorner(lead_, lead_).setIdentity();
+    llt_.matrixU().solveInPlace(J0_.topLeftCorner(lead_, lead_));  // L⁻ᵀ
+    for (int j = lead_; j < n_; ++j) J0_(j, j) = 1.0 / std::sqrt(H_(j, j));
   }
 
   /// J and R rebuilt from L⁻ᵀ for the current active set, rows re-added in order (one that became dependent on
@@ -222,7 +246,7 @@ class DualActiveSet final : public QpSolver {
         Ax_.noalias() = A_ * x;
       values_.head(m_) = Ax_;
     }
-    values_.tail(n_) = x;
+    if (checked_ > m_) values_.tail(n_) = x;
   }
 
   double level(int i, int s) const { return s > 0 ? lo_[i] : hi_[i]; }
@@ -356,6 +380,9 @@ class DualActiveSet final : public QpSolver {
   std::vector<int> active_, saved_;
   std::vector<signed char> side_, saved_side_, is_active_;
   int q_ = 0;
+  int lead_ = -1;       // size of H's leading dense block (the rest is diagonal)
+  bool stale_ = false;  // H_ or A_ replaced since the factors were made
+  int checked_ = 0;     // constraints 0…checked_−1 can be violated this solve
   long solves_ = 0;
 };
 

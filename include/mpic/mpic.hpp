@@ -174,7 +174,8 @@ class Mpic {
   void stepImpedanceRamp();
   void fillLinearTerms(double speed_limit);
   void fillSoftBounds();
-  void applyPlan(const Eigen::VectorXd& du, MpicOutput& out);
+  /// `predicted`: the last predict() was of du (planIsFeasible), so its prediction and row values are reused.
+  void applyPlan(const Eigen::VectorXd& du, MpicOutput& out, bool predicted = false);
   /// Predicted p_k, v_k (k = 1…Np) and u_k (k = 0…Np−1) of a plan into pred_p_, pred_v_, pred_u_ (and pred_z_),
   /// and every row's value on it into values_.
   void predict(const Eigen::VectorXd& du);

@@ -107,7 +107,7 @@ struct ConstraintParameters {
 
 struct SolverParameters {
 #define MPIC_SOLVER_FIELDS(F)                                                                                     \
-  F(QpBackend, backend, QpBackend::qpOASES, Range{}, "", "which QP solver")                                       \
+  F(QpBackend, backend, QpBackend::Dual, Range{}, "", "which QP solver")                                          \
   F(int, max_iterations, 1000, Range::atLeast(1), "",                                                             \
     "iteration budget per solve: active-set changes, or ProxQP outer iterations")                                 \
   F(double, time_budget_us, kInf, Range::above(0).orInf(), "µs",                                                  \

@@ -12,7 +12,7 @@ README's parameter tables walk that description; nothing here names a field.
     constraints:
       position_upper: [0.01, .inf, .inf]
       halfspaces: [{n: [1, 1, 0], d: 0.02}]
-    solver: {backend: qpoases, soft_constraints: true}
+    solver: {backend: dual, soft_constraints: true}
 
 ``ControllerParameters`` (the whole controller) nest the above under ``mpic``::
 

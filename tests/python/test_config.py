@@ -13,7 +13,7 @@ def test_defaults_are_the_paper_experiment():
     np.testing.assert_array_equal(p.impedance.M, [5, 5, 5])
     np.testing.assert_array_equal(p.impedance.D, [100, 100, 31.6])
     np.testing.assert_array_equal(p.impedance.K, [500, 500, 50])
-    assert p.solver.backend == mpic.QpBackend.qpoases
+    assert p.solver.backend == mpic.QpBackend.dual  # the project's own solver (BENCHMARKS.md)
 
 
 def test_yaml_round_trip(tmp_path):
