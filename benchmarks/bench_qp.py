@@ -132,6 +132,8 @@ def main() -> None:
     ap.add_argument("--budget-us", type=float, default=500.0, help="time budget of the budgeted qpOASES run")
     ap.add_argument("--no-norm-limits", action="store_true", help="without the speed and acceleration limits")
     ap.add_argument("--no-controller", action="store_true", help="skip the Controller.update runs")
+    ap.add_argument("--peers-up-to", type=int, default=100,
+                    help="longest horizon at which eiquadprog, ProxQP and the peers run (seconds per solve beyond)")
     args = ap.parse_args()
     global NORM_LIMITS
     NORM_LIMITS = not args.no_norm_limits
@@ -150,6 +152,10 @@ def main() -> None:
             t_b, st_b, _ = run_stream(Np, backend, cycles, budget_us=args.budget_us)
             budgeted.append(f"{stats(t_b)}, {sum(s == mpic.Status.over_budget for s in st_b)} over")
         slow = max(10, int(SLOW_CYCLES.get(Np, 20) * args.scale))
+        if Np > args.peers_up_to:
+            print(f"| {Np} | {A.shape[0] if A is not None else 0} | {stats(t_dual)} | {budgeted[0]} | {stats(t_qp)} | "
+                  f"{budgeted[1]} | - | - | - | - | - |", flush=True)
+            continue
         t_eq, _, _ = run_stream(Np, mpic.QpBackend.eiquadprog, slow)
         t_px, _, _ = run_stream(Np, mpic.QpBackend.proxqp, slow)
         solved = np.array([s == mpic.Status.solved for s in st_dual])

@@ -319,7 +319,7 @@ class DualActiveSet final : public QpSolver {
     for (int j = n_ - 1; j > q_; --j) {
       const double a = d_[j - 1], b = d_[j];
       if (b == 0.0) continue;
-      const double h = std::hypot(a, b), c = a / h, sn = b / h;
+      const double h = std::sqrt(a * a + b * b), c = a / h, sn = b / h;  // scaled rows: no overflow to guard
       d_[j - 1] = h;
       d_[j] = 0.0;
       rotate(J_.col(j - 1), J_.col(j), c, sn);
@@ -347,7 +347,7 @@ class DualActiveSet final : public QpSolver {
     for (int j = k; j < q_; ++j) {
       const double a = R_(j, j), b = R_(j + 1, j);
       if (b == 0.0) continue;
-      const double h = std::hypot(a, b), c = a / h, sn = b / h;
+      const double h = std::sqrt(a * a + b * b), c = a / h, sn = b / h;
       R_(j, j) = h;
       R_(j + 1, j) = 0.0;
       for (int col = j + 1; col < q_; ++col) {
@@ -371,7 +371,7 @@ class DualActiveSet final : public QpSolver {
   static constexpr double kInf = std::numeric_limits<double>::infinity();
 
   int n_, m_;
-  Eigen::MatrixXd A_;
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> A_;  // row-major: rows are read one by one
   const RowProduct* rows_;
   int max_iterations_;
   Eigen::LLT<Eigen::MatrixXd> llt_;
