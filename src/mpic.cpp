@@ -189,18 +189,31 @@ bool Mpic::applyValues(const ConstraintValues& in) {
   return valid;
 }
 
+// The rows of the hard problem (A Δu) or of the soft one ([A Δu − S s; A_soft Δu + s], z = [Δu; s]), from the
+// prediction.
 class Mpic::RowOperator final : public RowProduct {
  public:
-  explicit RowOperator(const Mpic& mpic) : mpic_(mpic) {}
-  void multiply(const Eigen::VectorXd& x, Eigen::VectorXd& Ax) const override { mpic_.multiplyRows(x, Ax); }
+  RowOperator(const Mpic& mpic, bool soft) : mpic_(mpic), soft_(soft) {}
+  void multiply(const Eigen::VectorXd& x, Eigen::VectorXd& Ax) const override {
+    if (!soft_) return mpic_.multiplyRows(x, Ax);
+    mpic_.multiplyRows(x.head(mpic_.n_), mpic_.soft_Ax_);
+    Ax.head(mpic_.m_) = mpic_.soft_Ax_;
+    for (std::size_t j = 0; j < mpic_.soft_rows_.size(); ++j) {
+      const int r = mpic_.soft_rows_[j];
+      const double s = x[mpic_.n_ + static_cast<int>(j)];
+      Ax[r] -= s;
+      Ax[mpic_.m_ + static_cast<int>(j)] = mpic_.soft_Ax_[r] + s;
+    }
+  }
 
  private:
   const Mpic& mpic_;
+  bool soft_;
 };
 
 Mpic::~Mpic() = default;
 
-void Mpic::multiplyRows(const Eigen::VectorXd& du, Eigen::VectorXd& out) const {
+void Mpic::multiplyRows(const Eigen::Ref<const Eigen::VectorXd>& du, Eigen::VectorXd& out) const {
   Eigen::Vector3d u = Eigen::Vector3d::Zero(), p = Eigen::Vector3d::Zero(), v = Eigen::Vector3d::Zero();
   for (int k = 0; k < params_.Np; ++k) {
     u += du.segment<3>(3 * k);
@@ -379,7 +392,7 @@ void Mpic::buildCondensedProblem() {
   free_lb_.setConstant(n_, -kInf);
   free_ub_.setConstant(n_, kInf);
   row_z_.setZero(9, Np);
-  row_operator_ = std::make_unique<RowOperator>(*this);
+  row_operator_ = std::make_unique<RowOperator>(*this, false);
   hard_ = makeQpSolver(H_, A_, free_lb_, free_ub_, lbA_, ubA_, params_.solver, row_operator_.get());
 
   if (params_.solver.soft_constraints) {
@@ -414,7 +427,9 @@ void Mpic::buildCondensedProblem() {
     soft_ubA_.setConstant(m_ + ms, kInf);
     fillSoftBounds();
     soft_x_.setZero(ns);
-    soft_ = makeQpSolver(Hs_, As_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, params_.solver);
+    soft_Ax_.setZero(m_);
+    soft_operator_ = std::make_unique<RowOperator>(*this, true);
+    soft_ = makeQpSolver(Hs_, As_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, params_.solver, soft_operator_.get());
   }
 }
 
@@ -646,10 +661,13 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
   bool use_plan = true;
   if (m_ > 0 && !(params_.solver.skip_when_inactive && planIsFeasible(du_, 0.0))) {
     if (!params_.solver.warm_start) du_.setZero();
-    // What is left of the time budget for a solve, from the start of this update [s].
+    // What is left of the time budget for a solve, from the start of this update [s]. The work after the solve
+    // (checking and applying the plan, or the fallback) costs about what the work before it did (the same row
+    // passes over the prediction), so that much is kept in reserve: the whole update stays within the budget.
     const double budget_s = params_.solver.time_budget_us * 1e-6;
+    const double reserve_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     auto remaining = [&] {
-      return budget_s - std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      return budget_s - reserve_s - std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     };
     auto failed = [](QpOutcome o) {
       return o == QpOutcome::OverBudget      ? Status::OverBudget

@@ -83,11 +83,8 @@ class DualActiveSet final : public QpSolver {
   QpResult solve(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
                  const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x,
                  double time_limit_s) override {
-    const auto t0 = std::chrono::steady_clock::now();
-    const auto out_of_time = [&] {
-      return std::isfinite(time_limit_s) &&
-             std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > time_limit_s;
-    };
+    start_ = std::chrono::steady_clock::now();
+    time_limit_s_ = time_limit_s;
     const auto bound = [](double b) { return std::abs(b) >= kQpInfinity ? std::copysign(kInf, b) : b; };
     for (int i = 0; i < m_; ++i) {
       lo_[i] = bound(lbA[i]);
@@ -111,12 +108,14 @@ class DualActiveSet final : public QpSolver {
     // previous solution (a point of the right scale: no cancellation against a far unconstrained optimum). Rows
     // freed this cycle and rows with a negative multiplier leave the set, most negative first, until every
     // multiplier is >= 0. An empty set gives the unconstrained optimum −H⁻¹ g.
+    QpResult res;
+    res.outcome = QpOutcome::OverBudget;  // what an early return says; the factors and the active set stay valid
+    if (outOfTime()) return res;
     if (!x_.allFinite()) x_.setZero();
     for (int k = q_ - 1; k >= 0; --k)
       if (!std::isfinite(level(active_[k], side_[k]))) drop(k);
-    settle(g);
+    if (!settle(g)) return res;
 
-    QpResult res;
     int polished = 0;
     for (;;) {
       // The most violated constraint at x.
@@ -140,7 +139,10 @@ class DualActiveSet final : public QpSolver {
         // Optimal up to the rounding of the updates: one more exact step on this active set, then check again
         // (the hot start was such a step already: with no iteration after it, nothing to polish).
         ++polished;
-        settle(g);
+        if (!settle(g)) {
+          res.outcome = QpOutcome::OverBudget;
+          return res;
+        }
         continue;
       }
       if (p < 0) {
@@ -156,7 +158,7 @@ class DualActiveSet final : public QpSolver {
           res.outcome = QpOutcome::MaxIterations;
           return res;
         }
-        if (out_of_time()) {
+        if (outOfTime()) {
           res.outcome = QpOutcome::OverBudget;
           return res;
         }
@@ -262,10 +264,12 @@ class DualActiveSet final : public QpSolver {
   }
 
   /// x_ to the equality-constrained optimum on the active set, in one exact step from x_ itself; rows with a
-  /// negative multiplier there leave the set first (most negative first), so that every multiplier is >= 0.
-  void settle(const Eigen::VectorXd& g) {
+  /// negative multiplier there leave the set first (most negative first), so that every multiplier is >= 0. False
+  /// when the time ran out first (x_ stays as it was).
+  bool settle(const Eigen::VectorXd& g) {
     base(g);
     while (q_ > 0) {
+      if (outOfTime()) return false;
       multipliers();
       int worst = -1;
       double most = -kDualTolerance;
@@ -280,6 +284,12 @@ class DualActiveSet final : public QpSolver {
     }
     for (int k = 0; k < q_; ++k) u_[k] = std::max(u_[k], 0.0);
     step();
+    return true;
+  }
+
+  bool outOfTime() const {
+    return std::isfinite(time_limit_s_) &&
+           std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count() > time_limit_s_;
   }
 
   /// The base point of an exact step, x̄ = x_: its gradient H x̄ + g and v = b − Nᵀ x̄ over the active set (values_
@@ -379,6 +389,8 @@ class DualActiveSet final : public QpSolver {
   Eigen::VectorXd lo_, hi_, values_, Ax_, x_, grad_, d_, z_, r_, u_, v_, np_;
   std::vector<int> active_, saved_;
   std::vector<signed char> side_, saved_side_, is_active_;
+  std::chrono::steady_clock::time_point start_;  // of this solve, and its time limit [s]
+  double time_limit_s_ = kInf;
   int q_ = 0;
   int lead_ = -1;       // size of H's leading dense block (the rest is diagonal)
   bool stale_ = false;  // H_ or A_ replaced since the factors were made

@@ -184,7 +184,7 @@ class Mpic {
   /// Every row within `tolerance` [m, m/s or m/s²] of its bounds.
   bool planIsFeasible(const Eigen::VectorXd& du, double tolerance);
   /// A du from the prediction of du alone (zero start), O(Np + m) instead of O(m n): the dual backend's rows.
-  void multiplyRows(const Eigen::VectorXd& du, Eigen::VectorXd& out) const;
+  void multiplyRows(const Eigen::Ref<const Eigen::VectorXd>& du, Eigen::VectorXd& out) const;
   class RowOperator;
 
   MpicParameters params_;
@@ -214,7 +214,8 @@ class Mpic {
   std::vector<int> step_begin_;
   Eigen::Matrix<double, 9, Eigen::Dynamic> pred_z_;
   mutable Eigen::Matrix<double, 9, Eigen::Dynamic> row_z_;  // multiplyRows' prediction
-  std::unique_ptr<RowOperator> row_operator_;
+  std::unique_ptr<RowOperator> row_operator_, soft_operator_;
+  mutable Eigen::VectorXd soft_Ax_;  // the soft operator's A Δu
   std::unique_ptr<QpSolver> hard_, soft_;
   MpicInput brake_in_;  // the stop's reference, sized once
 
