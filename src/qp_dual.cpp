@@ -210,10 +210,7 @@ class DualActiveSet final : public QpSolver {
       --lead;
     for (int j = lead; j < n_; ++j)
       if (!(H_(j, j) > 0.0)) lead = n_;  // not positive: leave it to the dense factor (which reports it)
-    if (lead != lead_) {                 // a new structure (at construction; allocates)
-      lead_ = lead;
-      llt_ = Eigen::LLT<Eigen::MatrixXd>(lead_);
-    }
+    lead_ = lead;  // fixed by the problem's structure: the factor's storage is sized once, at construction
     llt_.compute(H_.topLeftCorner(lead_, lead_));
     J0_.setZero();
     J0_.topLeftCorner(lead_, lead_).setIdentity();
@@ -392,7 +389,7 @@ class DualActiveSet final : public QpSolver {
   std::chrono::steady_clock::time_point start_;  // of this solve, and its time limit [s]
   double time_limit_s_ = kInf;
   int q_ = 0;
-  int lead_ = -1;       // size of H's leading dense block (the rest is diagonal)
+  int lead_ = 0;        // size of H's leading dense block (the rest is diagonal)
   bool stale_ = false;  // H_ or A_ replaced since the factors were made
   int checked_ = 0;     // constraints 0…checked_−1 can be violated this solve
   long solves_ = 0;

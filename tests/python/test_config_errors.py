@@ -93,7 +93,7 @@ def test_load_robot_without_tool_frame_says_what_is_missing():
 # ---- zero silent overrides ----------------------------------------------------------------------------------
 
 # Set by the scenario itself (an override is an error, tested above) or per run; a time budget needs the
-# default backend (qpoases), which the test changes: it is read back on its own below.
+# default backend (dual) or qpoases, and the test changes the backend: it is read back on its own below.
 SCENARIO_OWNED = {"wrench.tool_mass", "wrench.tool_com", "wrench.bias", "cartesian_law", "mpic.solver.time_budget_us"}
 
 
