@@ -110,6 +110,12 @@ def proxqp_times(H, A, qps) -> np.ndarray:
     return np.array(out)
 
 
+def solved_median(t: np.ndarray, statuses) -> float:
+    """Median update time over the cycles whose QP was solved (status solved)."""
+    solved = np.array([s == mpic.Status.solved for s in statuses])
+    return float(np.median(t[solved])) if solved.any() else np.nan
+
+
 def stats(t: np.ndarray) -> str:
     t = t[np.isfinite(t)]
     return f"{np.median(t):.1f} / {np.percentile(t, 99):.1f} / {np.percentile(t, 99.9):.0f} / {t.max():.0f}"
@@ -158,10 +164,7 @@ def main() -> None:
             continue
         t_eq, _, _ = run_stream(Np, mpic.QpBackend.eiquadprog, slow)
         t_px, _, _ = run_stream(Np, mpic.QpBackend.proxqp, slow)
-        solved = np.array([s == mpic.Status.solved for s in st_dual])
-        med = np.median(t_dual[solved]) if solved.any() else np.nan
-        qp_solved = np.array([s == mpic.Status.solved for s in st])
-        qp_med = np.median(t_qp[qp_solved]) if qp_solved.any() else np.nan
+        med, qp_med = solved_median(t_dual, st_dual), solved_median(t_qp, st)
         peers = []
         for fn in (osqp_times, daqp_times, proxqp_times):
             try:

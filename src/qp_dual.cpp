@@ -34,18 +34,12 @@ constexpr int kPolishSteps = 2;                // exact steps on the final activ
 
 class DualActiveSet final : public QpSolver {
  public:
-  DualActiveSet(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A, const Eigen::VectorXd& lb,
-                const Eigen::VectorXd& ub, const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA,
-                const SolverParameters& s, const RowProduct* rows)
+  DualActiveSet(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A, const SolverParameters& s, const RowProduct* rows)
       : n_(static_cast<int>(H.rows())),
         m_(static_cast<int>(A.rows())),
         A_(A),
         rows_(rows),
         max_iterations_(s.max_iterations) {
-    (void)lb;
-    (void)ub;
-    (void)lbA;
-    (void)ubA;
     const int c = m_ + n_;
     lo_.setConstant(c, -kInf);
     hi_.setConstant(c, kInf);
@@ -277,7 +271,7 @@ class DualActiveSet final : public QpSolver {
         }
       if (worst < 0) break;
       drop(worst);
-      for (int k = 0; k < q_; ++k) v_[k] = side_[k] * (level(active_[k], side_[k]) - values_[active_[k]]);
+      residuals();
     }
     for (int k = 0; k < q_; ++k) u_[k] = std::max(u_[k], 0.0);
     step();
@@ -298,6 +292,11 @@ class DualActiveSet final : public QpSolver {
     }
     grad_.noalias() = H_ * x_;
     grad_ += g;
+    residuals();
+  }
+
+  /// v = b − Nᵀ x̄ over the active set, from values_ at the base.
+  void residuals() {
     for (int k = 0; k < q_; ++k) v_[k] = side_[k] * (level(active_[k], side_[k]) - values_[active_[k]]);
   }
 
@@ -398,10 +397,8 @@ class DualActiveSet final : public QpSolver {
 }  // namespace
 
 std::unique_ptr<QpSolver> makeDualActiveSet(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A,
-                                            const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
-                                            const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA,
                                             const SolverParameters& settings, const RowProduct* rows) {
-  return std::make_unique<DualActiveSet>(H, A, lb, ub, lbA, ubA, settings, rows);
+  return std::make_unique<DualActiveSet>(H, A, settings, rows);
 }
 
 }  // namespace mpic

@@ -53,8 +53,6 @@ std::unique_ptr<QpSolver> makeProxQp(const Eigen::MatrixXd& H, const Eigen::Matr
 
 /// The project's own dual active set (qp_dual.cpp); `rows` (may be null: A is used) must outlive the solver.
 std::unique_ptr<QpSolver> makeDualActiveSet(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A,
-                                            const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
-                                            const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA,
                                             const SolverParameters& settings, const RowProduct* rows);
 
 inline std::unique_ptr<QpSolver> makeQpSolver(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A,
@@ -65,7 +63,7 @@ inline std::unique_ptr<QpSolver> makeQpSolver(const Eigen::MatrixXd& H, const Ei
     case QpBackend::qpOASES: return makeQpOases(H, A, settings);
     case QpBackend::Eiquadprog: return makeEiquadprog(H, A, lb, ub, lbA, ubA, settings);
     case QpBackend::ProxQP: return makeProxQp(H, A, lb, ub, lbA, ubA, settings);
-    case QpBackend::Dual: return makeDualActiveSet(H, A, lb, ub, lbA, ubA, settings, rows);
+    case QpBackend::Dual: return makeDualActiveSet(H, A, settings, rows);
   }
   return nullptr;
 }

@@ -7,27 +7,14 @@
 #include <mpic/mpic.hpp>
 #include <string>
 
+#include "stream.hpp"
+
 namespace {
 
 using V3 = Eigen::Vector3d;
 
-mpic::MpicParameters streamParameters(int Np, bool norm_limits) {
-  mpic::MpicParameters p;
-  p.Np = Np;
-  p.constraints.position_upper = V3(0.01, 0.01, mpic::kInf);
-  p.constraints.position_lower = V3(-0.01, -0.01, -mpic::kInf);
-  p.constraints.velocity_upper = V3(0.005, 0.05, 0.05);
-  p.constraints.velocity_lower = V3(-0.005, -0.05, -0.05);
-  if (!norm_limits) p.constraints.speed_limit = p.constraints.acceleration_limit = mpic::kInf;
-  return p;
-}
-
-void streamInput(int k, double period, mpic::MpicInput& in) {
-  const double t = k * period;
-  in.holdReference(V3(0.03 * std::sin(t), 0.02 * std::cos(t), 0.0), V3(0.03 * std::cos(t), -0.02 * std::sin(t), 0.0),
-                   V3::Zero());
-  in.f_ext = V3(30.0 * (std::sin(0.5 * t) >= 0.0 ? 1.0 : -1.0), 10.0, 0.0);
-}
+using mpic_test::streamInput;
+using mpic_test::streamParameters;
 
 // Two Mpics, qpOASES and dual, fed the same inputs; the dual one's command is copied into the reference one each
 // cycle (correct()), so both solve exactly the same problem and a difference cannot grow through the loop.
@@ -110,27 +97,9 @@ TEST(Dual, TurningHalfSpaceAndImpedanceRamp) {
 }
 
 // Infeasible sets: the hard solve reports it and the soft problem (solved by the same backend) gives the least
-// excess the velocity bounds allow, as qpOASES does (the case, then a stream started outside the bounds).
+// excess the velocity bounds allow, as qpOASES does, on a stream started outside the bounds (the single
+// case: test_solver_budget.cpp, with every backend).
 TEST(Dual, InfeasibleSetsGiveTheLeastExcess) {
-  mpic::MpicParameters p;
-  p.constraints.position_upper = V3(-1.3e-4, mpic::kInf, mpic::kInf);
-  p.constraints.velocity_upper = V3(0.0083, mpic::kInf, mpic::kInf);
-  p.constraints.velocity_lower = V3(-0.0083, -mpic::kInf, -mpic::kInf);
-  p.constraints.speed_limit = mpic::kInf;
-  p.constraints.acceleration_limit = mpic::kInf;
-  Pair pair(p);
-  pair.ref.reset(V3::Zero(), V3(0.047, 0, 0));
-  pair.dual.reset(V3::Zero(), V3(0.047, 0, 0));
-  mpic::MpicInput in = pair.ref.makeInput();
-  in.holdReference(V3::Zero(), V3::Zero(), V3::Zero());
-  in.f_ext = V3(39, 0, 0);
-  pair.ref.update(in, pair.ref_out);
-  pair.dual.update(in, pair.dual_out);
-  EXPECT_EQ(pair.dual_out.status, mpic::Status::SolvedSoft);
-  EXPECT_TRUE(pair.dual_out.info.used_soft);
-  EXPECT_NEAR(pair.dual_out.command.v.x(), -0.0083, 1e-9);
-  EXPECT_NEAR(pair.dual_out.info.command_excess, pair.ref_out.info.command_excess, 1e-9);
-
   mpic::MpicParameters q = streamParameters(10, true);
   q.constraints.position_upper = V3(-0.02, 0.01, mpic::kInf);  // the start is 2 cm outside
   q.constraints.position_lower = V3(-0.03, -0.01, -mpic::kInf);

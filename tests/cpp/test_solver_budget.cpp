@@ -7,28 +7,14 @@
 #include <mpic/errors.hpp>
 #include <mpic/mpic.hpp>
 
+#include "stream.hpp"
+
 namespace {
 
 using V3 = Eigen::Vector3d;
 
-// The stream of the issue: a reference circling ±3 cm / ±2 cm past box bounds, a speed cap, a push that
-// switches sign; many active rows at a long horizon.
-mpic::MpicParameters streamParameters(int Np) {
-  mpic::MpicParameters p;
-  p.Np = Np;
-  p.constraints.position_upper = V3(0.01, 0.01, mpic::kInf);
-  p.constraints.position_lower = V3(-0.01, -0.01, -mpic::kInf);
-  p.constraints.velocity_upper = V3(0.005, 0.05, 0.05);
-  p.constraints.velocity_lower = V3(-0.005, -0.05, -0.05);
-  return p;
-}
-
-void streamInput(int k, double period, mpic::MpicInput& in) {
-  const double t = k * period;
-  in.holdReference(V3(0.03 * std::sin(t), 0.02 * std::cos(t), 0.0), V3(0.03 * std::cos(t), -0.02 * std::sin(t), 0.0),
-                   V3::Zero());
-  in.f_ext = V3(30.0 * (std::sin(0.5 * t) >= 0.0 ? 1.0 : -1.0), 10.0, 0.0);
-}
+using mpic_test::streamInput;
+using mpic_test::streamParameters;
 
 TEST(SolverBudget, OutOfTimeFallsBackWithinEveryBound) {
   mpic::MpicParameters p = streamParameters(50);
@@ -84,9 +70,10 @@ TEST(SolverBudget, OnlyAnInterruptibleBackendTakesOne) {
 
 // The issue's case: the bound behind a start moving toward it at 0.047 m/s, |v_x| <= 0.0083 (norm limits off).
 TEST(SolverBudget, EveryBackendGivesTheSameLeastExcessOnAnInfeasibleSet) {
-  double excess[3], v[3];
+  double excess[4], v[4];
   int i = 0;
-  for (auto backend : {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::ProxQP}) {
+  for (auto backend :
+       {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::ProxQP, mpic::QpBackend::Dual}) {
     mpic::MpicParameters p;
     p.solver.backend = backend;
     p.constraints.position_upper = V3(-1.3e-4, mpic::kInf, mpic::kInf);
@@ -102,10 +89,11 @@ TEST(SolverBudget, EveryBackendGivesTheSameLeastExcessOnAnInfeasibleSet) {
     mpic::MpicOutput out = mpc.makeOutput();
     mpc.update(in, out);
     EXPECT_EQ(out.status, mpic::Status::SolvedSoft) << mpic::toString(backend);
+    EXPECT_TRUE(out.info.used_soft) << mpic::toString(backend);
     excess[i] = out.info.command_excess;
     v[i++] = out.command.v.x();
   }
-  for (int j = 0; j < 3; ++j) {
+  for (int j = 0; j < 4; ++j) {
     EXPECT_NEAR(v[j], -0.0083, 1e-9) << j;  // back at the velocity bound: the least excess it allows
     EXPECT_NEAR(excess[j], excess[0], 1e-9) << j;
   }
@@ -113,9 +101,10 @@ TEST(SolverBudget, EveryBackendGivesTheSameLeastExcessOnAnInfeasibleSet) {
 
 // The issue's Np = 3 soft case, where eiquadprog's solution was 7e-3 off in a_y (an ill-conditioned soft Hessian).
 TEST(SolverBudget, SoftSolutionsAgreeAcrossBackends) {
-  Eigen::Vector3d a[3];
+  Eigen::Vector3d a[4];
   int i = 0;
-  for (auto backend : {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::ProxQP}) {
+  for (auto backend :
+       {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::ProxQP, mpic::QpBackend::Dual}) {
     mpic::MpicParameters p;
     p.Np = 3;
     p.solver.backend = backend;
@@ -136,7 +125,7 @@ TEST(SolverBudget, SoftSolutionsAgreeAcrossBackends) {
     EXPECT_EQ(out.status, mpic::Status::SolvedSoft) << mpic::toString(backend);
     a[i++] = out.command.a;
   }
-  for (int j = 1; j < 3; ++j) EXPECT_LT((a[j] - a[0]).norm(), 1e-6 * a[0].norm()) << j << ": " << a[j].transpose();
+  for (int j = 1; j < 4; ++j) EXPECT_LT((a[j] - a[0]).norm(), 1e-6 * a[0].norm()) << j << ": " << a[j].transpose();
 }
 
 TEST(SolverBudget, TheUpdatePathPrintsNothing) {
