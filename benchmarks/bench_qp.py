@@ -11,7 +11,9 @@ eps 1e-6), DAQP (cold) and ProxQP dense (warm), on the condensed QPs the qpOASES
 solved), captured from it. Printed: median / p99 / p99.9 / max in µs, and the medians of qpOASES and of the
 peers as ratios to the median of the dual MPIC (the project's own backend, the baseline of every ratio), all
 measured in the same run. With --budget-us the dual and qpOASES MPICs also run with that time budget. Then the
-whole Controller.update (sensor path, MPIC, joint map, ADRC) on the recorded HRI run, per backend.
+recorded HRI run (rectangle_hri): every MPIC backend's update time on the cycles it solved a QP in, and the peers on
+QPs captured from the controller's MPIC in that run. Last, the whole Controller.update (sensor path, MPIC, joint
+map, ADRC) on the same run, per backend.
 """
 
 from __future__ import annotations
@@ -121,6 +123,39 @@ def stats(t: np.ndarray) -> str:
     return f"{np.median(t):.1f} / {np.percentile(t, 99):.1f} / {np.percentile(t, 99.9):.0f} / {t.max():.0f}"
 
 
+def run_hri(Np: int, backend: str, capture: int = 0, duration: float = 10.0):
+    """(MPIC update times [µs] of the cycles it solved a QP in, statuses of all cycles, captured QPs) of the
+    recorded HRI run (rectangle_hri: a person pushes the arm along a rectangle past its bounds) under `backend`.
+    The QPs are read from the controller's own MPIC (Controller.mpic) right after its update: the problems a real
+    closed loop posed, with its sensor path, joint map and ADRC in the loop."""
+    from mpic.sim import runner
+    from mpic.sim.scenario import load_scenario
+
+    s = load_scenario("rectangle_hri", quick=True, overrides=[f"controller.mpic.Np={Np}", f"task.duration={duration}",
+                                                              f"controller.mpic.solver.backend={backend}"])
+    qps: list = []
+    mats: list = []
+
+    class Capturing(runner.Controller):
+        def update(self, t, q, qd, wrench, reference, out):
+            status = super().update(t, q, qd, wrench, reference, out)
+            if capture and out.mpic_status == mpic.Status.solved and len(qps) < capture:
+                m = self.mpic
+                if not mats:
+                    mats.extend([np.array(m.hessian), np.array(m.constraint_matrix)])
+                qps.append((np.array(m.gradient), np.array(m.constraint_lower), np.array(m.constraint_upper), None))
+            return status
+
+    original, runner.Controller = runner.Controller, Capturing
+    try:
+        log = runner.run(s, "mpic").log
+    finally:
+        runner.Controller = original
+    statuses = log["mpic_status"].astype(int)
+    solved = statuses == int(mpic.Status.solved.value)
+    return log["solve_time_us"][solved], statuses, (*(mats or [None, None]), qps)
+
+
 def controller_update(Np: int, backend: str) -> dict:
     """Controller.update times (whole cycle) on the recorded HRI run, short version."""
     from mpic.sim.runner import run
@@ -176,6 +211,32 @@ def main() -> None:
         print(f"| {Np} | {A.shape[0] if A is not None else 0} | {stats(t_dual)} | {budgeted[0]} | "
               f"{stats(t_qp)} ({qp_med / med:.1f}×) | {budgeted[1]} | {stats(t_eq)} | {stats(t_px)} | "
               f"{' | '.join(peers)} |", flush=True)
+    print()
+    print("The recorded HRI run (rectangle_hri, 10 s, 5000 cycles): the MPIC's update time over the cycles it solved a "
+          "QP in (the rest are unconstrained), and the peers on QPs captured from the qpOASES run's controller.")
+    print()
+    print("| Np | QP rows | QP cycles | mpic dual | mpic qpoases | eiquadprog | proxqp | OSQP warm | DAQP cold "
+          "| ProxQP dense |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for Np in args.horizons:
+        t_qp, st, (H, A, qps) = run_hri(Np, "qpoases", PEER_PROBLEMS.get(Np, 50))
+        t_dual, _, _ = run_hri(Np, "dual")
+        med = float(np.median(t_dual)) if t_dual.size else np.nan
+        cells = [stats(t_dual), f"{stats(t_qp)} ({np.median(t_qp) / med:.1f}×)"]
+        if Np > args.peers_up_to or not qps:
+            cells += ["-"] * 5
+        else:
+            for backend in ("eiquadprog", "proxqp"):
+                t_b, _, _ = run_hri(Np, backend)
+                cells.append(f"{stats(t_b)} ({np.median(t_b) / med:.1f}×)")
+            for fn in (osqp_times, daqp_times, proxqp_times):
+                try:
+                    tp = fn(H, A, qps)
+                    note = f", {fn.unsolved} of {len(tp)} unsolved" if getattr(fn, "unsolved", 0) else ""
+                    cells.append(f"{np.nanmedian(tp):.0f} ({np.nanmedian(tp) / med:.1f}×{note})")
+                except ImportError as e:
+                    cells.append(f"n/a ({e.name})")
+        print(f"| {Np} | {A.shape[0] if A is not None else '-'} | {t_dual.size} | {' | '.join(cells)} |", flush=True)
     if args.no_controller:
         return
     print()

@@ -205,6 +205,14 @@ class Mpic::RowOperator final : public RowProduct {
       Ax[mpic_.m_ + static_cast<int>(j)] = mpic_.soft_Ax_[r] + s;
     }
   }
+  bool multiplyHessian(const Eigen::VectorXd& x, Eigen::VectorXd& Hx) const override {
+    // The soft problem's Hessian is [H 0; 0 w I] (the slack weights).
+    mpic_.hessianTimes(x.head(mpic_.n_), Hx);
+    if (soft_)
+      Hx.tail(x.size() - mpic_.n_) =
+          mpic_.Hs_.diagonal().tail(x.size() - mpic_.n_).cwiseProduct(x.tail(x.size() - mpic_.n_));
+    return true;
+  }
 
  private:
   const Mpic& mpic_;
@@ -228,10 +236,69 @@ void Mpic::rowValues(const Eigen::Matrix<double, 9, Eigen::Dynamic>& z, Eigen::V
   for (int k = 0; k < params_.Np; ++k) {
     const Eigen::Vector3d p = z.col(k).head<3>(), v = z.col(k).segment<3>(3), u = z.col(k).tail<3>();
     const int* b = &step_begin_[3 * k];  // this step's position, velocity and acceleration rows, then the next step
-    for (int r = b[0]; r < b[1]; ++r) out[r] = dir_.row(r).dot(p) + cv_[r] * dir_.row(r).dot(v);
-    for (int r = b[1]; r < b[2]; ++r) out[r] = dir_.row(r).dot(v);
-    for (int r = b[2]; r < b[3]; ++r) out[r] = dir_.row(r).dot(u);
+    // Column by column over each group (dir_ is column-major): coefficient-wise, vectorized across the group's
+    // rows, no temporary.
+    const auto dot = [&](int begin, int count, const Eigen::Vector3d& x) {
+      return dir_.col(0).segment(begin, count) * x[0] + dir_.col(1).segment(begin, count) * x[1] +
+             dir_.col(2).segment(begin, count) * x[2];
+    };
+    const int np = b[1] - b[0], nv = b[2] - b[1], na = b[3] - b[2];
+    out.segment(b[0], np) = dot(b[0], np, p) + cv_.segment(b[0], np).cwiseProduct(dot(b[0], np, v));
+    out.segment(b[1], nv) = dot(b[1], nv, v);
+    out.segment(b[2], na) = dot(b[2], na, u);
   }
+}
+
+// The residual map r = T Δu + r0 per axis is T = G Φ (Φ: the running sum u_k = Σ_{j<=k} Δu_j; G: r_k = u_k + κ p_k
+// + δ v_k on the prediction from a zero start, κ = K/M, δ = D/M). So T, T⁻¹ and Tᵀ act by one pass over the horizon,
+// O(Np) per axis instead of the dense O(Np²), and they equal the matrices T_, T_⁻¹ and T_ᵀ to rounding.
+template <typename In, typename Out>
+void Mpic::residualTimes(const In& du, Out&& out) const {
+  const double Ts = model_.period(), beta = model_.beta();
+  Eigen::Array3d u = Eigen::Array3d::Zero(), p = u, v = u;
+  for (int k = 0; k < params_.Np; ++k) {
+    u += du.template segment<3>(3 * k).array();
+    out.template segment<3>(3 * k) = u + kappa_ * p + delta_ * v;
+    p += Ts * v + beta * u;
+    v += Ts * u;
+  }
+}
+
+void Mpic::residualSolve(const Eigen::VectorXd& r, Eigen::VectorXd& du) const {
+  const double Ts = model_.period(), beta = model_.beta();
+  Eigen::Array3d prev = Eigen::Array3d::Zero(), p = prev, v = prev;
+  for (int k = 0; k < params_.Np; ++k) {
+    const Eigen::Array3d u = r.segment<3>(3 * k).array() - kappa_ * p - delta_ * v;
+    du.segment<3>(3 * k) = u - prev;
+    prev = u;
+    p += Ts * v + beta * u;
+    v += Ts * u;
+  }
+}
+
+template <typename Out>
+void Mpic::residualTransposeTimes(const Eigen::VectorXd& y, Out&& out) const {
+  // (Gᵀ y)_j = y_j + Σ_{k>j} (κ c(k, j) + δ Ts) y_k through the adjoint state (μp, μv) of the prediction, then Φᵀ:
+  // the running sum from the end.
+  const double Ts = model_.period(), beta = model_.beta();
+  Eigen::Array3d mp = Eigen::Array3d::Zero(), mv = mp, sum = mp;
+  for (int k = params_.Np - 1; k >= 0; --k) {
+    const Eigen::Array3d yk = y.segment<3>(3 * k).array();
+    sum += yk + beta * mp + Ts * mv;
+    out.template segment<3>(3 * k) = sum;
+    mv += delta_ * yk + Ts * mp;
+    mp += kappa_ * yk;
+  }
+}
+
+void Mpic::weightResidual(Eigen::VectorXd& r) const {
+  for (int k = 0; k < params_.Np; ++k) r.segment<3>(3 * k) = Rbar_.block<3, 3>(3 * k, 3 * k) * r.segment<3>(3 * k);
+}
+
+void Mpic::hessianTimes(const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::VectorXd& Hx) const {
+  residualTimes(x, hess_r_);
+  weightResidual(hess_r_);
+  residualTransposeTimes(hess_r_, Hx.head(n_));
 }
 
 void Mpic::buildResidualMap() {
@@ -262,6 +329,11 @@ void Mpic::buildResidualMap() {
   H_ *= 0.5;
   Tinv_.setIdentity();
   T_.triangularView<Eigen::Lower>().solveInPlace(Tinv_);
+  for (int i = 0; i < 3; ++i) {
+    kappa_[i] = imp.K[i] / imp.M[i];
+    delta_[i] = imp.D[i] / imp.M[i];
+  }
+  hess_r_.setZero(n_);
   lambda_max_R_ = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(params_.R).eigenvalues().maxCoeff();
 }
 
@@ -568,7 +640,9 @@ void Mpic::fillLinearTerms(double speed_limit) {
       r0_[3 * k + i] =
           w_[3 * k + i] * um[i] + kappa * (p0[i] + k * Ts * v0[i]) + delta * v0[i] - last_f_[i] / imp.M[i] - ref;
     }
-  g_.noalias() = TtR_ * r0_;
+  resid_ = r0_;  // g = Tᵀ R̄ r0
+  weightResidual(resid_);
+  residualTransposeTimes(resid_, g_);
   // The rows' offsets: their values on the free response (Δu = 0) p_k = p0 + k Ts v0 + c_k u₋₁, v_k = v0 + k Ts u₋₁.
   for (int k = 1; k <= params_.Np; ++k)
     pred_z_.col(k - 1) << p0 + k * Ts * v0 + cp_u_[k - 1] * um, v0 + k * Ts * um, um;
@@ -622,7 +696,7 @@ void Mpic::applyPlan(const Eigen::VectorXd& du, MpicOutput& out, bool predicted)
   out.command = state_;
   out.info.plan_excess = plan_excess;
   out.info.command_excess = steps_[0].excess(state_.p, state_.v);
-  resid_.noalias() = T_ * du;
+  residualTimes(du, resid_);
   resid_ += r0_;
   out.info.residual_norm = resid_.norm();
   int active = 0;
@@ -657,7 +731,8 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
   fillLinearTerms(in.speed_limit);
 
   Status status = Status::SolvedUnconstrained;
-  du_.noalias() = -Tinv_ * r0_;  // unconstrained optimum: every residual zero, i.e. IC (spec §4)
+  resid_ = -r0_;
+  residualSolve(resid_, du_);  // unconstrained optimum T Δu = −r0: every residual zero, i.e. IC (spec §4)
   bool use_plan = true;
   if (m_ > 0 && !(params_.solver.skip_when_inactive && planIsFeasible(du_, 0.0))) {
     if (!params_.solver.warm_start) du_.setZero();

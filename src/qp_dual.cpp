@@ -8,8 +8,8 @@
 //   are kept from the previous solve. The next one starts from the equality-constrained optimum on that set
 //   (one pair of triangular solves) and drops the rows whose multipliers came out negative; when the active set
 //   has not changed, that is the answer, checked in full.
-// - Row products A x go through the caller's structured operator when it has one (the MPIC's prediction: O(m),
-//   not O(m n)); single rows of A are read from the matrix.
+// - Row products A x and Hessian products H x go through the caller's structured operator when it has one (the
+//   MPIC's prediction: O(m) and O(n), not O(m n) and O(n²)); single rows of A are read from the matrix.
 // - Every iteration checks the iteration and time budgets: out of either, the solve returns at once.
 //
 // Rows lbA <= A x <= ubA and variable bounds lb <= x <= ub become one-sided constraints sᵀ(a x) >= s·bound with
@@ -61,6 +61,9 @@ class DualActiveSet final : public QpSolver {
     saved_.assign(n_, 0);
     saved_side_.assign(n_, 0);
     is_active_.assign(c, 0);
+    viol_.setZero(c);
+    support_.assign(m_, n_);
+    supports();
     H_ = H;
     factor();
     J_ = J0_;
@@ -70,7 +73,10 @@ class DualActiveSet final : public QpSolver {
     // Taken now, factored at the next solve: a problem that is rarely solved (the soft one) pays nothing while its
     // matrices change every cycle (an impedance ramp). The kept active set carries over.
     if (H) H_ = *H;
-    if (A) A_ = *A;
+    if (A) {
+      A_ = *A;
+      supports();
+    }
     stale_ = true;
   }
 
@@ -112,21 +118,20 @@ class DualActiveSet final : public QpSolver {
 
     int polished = 0;
     for (;;) {
-      // The most violated constraint at x.
+      // The most violated constraint at x (one vectorized pass; the active rows masked out).
       evaluate(x_);
       int p = -1, sp = 0;
       double worst = -kPrimalTolerance;
-      for (int i = 0; i < checked_; ++i) {
-        if (is_active_[i]) continue;
-        if (lo_[i] - values_[i] > -worst) {
-          worst = values_[i] - lo_[i];
-          p = i;
-          sp = 1;
-        }
-        if (values_[i] - hi_[i] > -worst) {
-          worst = hi_[i] - values_[i];
-          p = i;
-          sp = -1;
+      if (checked_ > 0) {
+        auto viol = viol_.head(checked_);
+        viol = (lo_.head(checked_) - values_.head(checked_)).cwiseMax(values_.head(checked_) - hi_.head(checked_));
+        for (int k = 0; k < q_; ++k)
+          if (active_[k] < checked_) viol[active_[k]] = -kInf;
+        Eigen::Index i = 0;
+        if (viol.maxCoeff(&i) > kPrimalTolerance) {
+          p = static_cast<int>(i);
+          worst = -viol[i];
+          sp = lo_[p] - values_[p] >= values_[p] - hi_[p] ? 1 : -1;
         }
       }
       if (p < 0 && res.iterations > 0 && polished < kPolishSteps) {
@@ -158,7 +163,7 @@ class DualActiveSet final : public QpSolver {
         }
         ++res.iterations;
         // Primal direction z = J₂ J₂ᵀ n_p, dual direction r = R⁻¹ J₁ᵀ n_p.
-        d_.noalias() = J_.transpose() * np_;
+        project(p);
         const int f = n_ - q_;
         z_.noalias() = J_.rightCols(f) * d_.tail(f);
         r_.head(q_) = d_.head(q_);
@@ -225,7 +230,7 @@ class DualActiveSet final : public QpSolver {
     q_ = 0;
     for (int k = 0; k < q; ++k) {
       normal(saved_[k], saved_side_[k]);
-      d_.noalias() = J_.transpose() * np_;
+      project(saved_[k]);
       if (d_.tail(n_ - q_).squaredNorm() > kDependentTolerance * np_.squaredNorm()) add(saved_[k], saved_side_[k], 0.0);
     }
   }
@@ -243,6 +248,26 @@ class DualActiveSet final : public QpSolver {
   }
 
   double level(int i, int s) const { return s > 0 ? lo_[i] : hi_[i]; }
+
+  /// Where each row of A ends: entries from support_[i] on are zero (the MPIC: a row of step k reads the inputs
+  /// of steps 0…k−1 only), so Jᵀ n reads that many rows of J.
+  void supports() {
+    for (int i = 0; i < m_; ++i) {
+      int s = n_;
+      while (s > 0 && A_(i, s - 1) == 0.0) --s;
+      support_[i] = s;
+    }
+  }
+
+  /// d_ = Jᵀ n_p for the normal of constraint i in np_.
+  void project(int i) {
+    if (i < m_) {
+      const int s = support_[i];
+      d_.noalias() = J_.topRows(s).transpose() * np_.head(s);
+    } else {
+      d_ = np_[i - m_] * J_.row(i - m_).transpose();
+    }
+  }
 
   /// n_p = s · (row i of A, or the unit vector of variable i − m).
   void normal(int i, int s) {
@@ -290,7 +315,7 @@ class DualActiveSet final : public QpSolver {
       const int i = active_[k];
       values_[i] = i < m_ ? A_.row(i).dot(x_) : x_[i - m_];
     }
-    grad_.noalias() = H_ * x_;
+    if (!rows_ || !rows_->multiplyHessian(x_, grad_)) grad_.noalias() = H_ * x_;
     grad_ += g;
     residuals();
   }
@@ -382,8 +407,8 @@ class DualActiveSet final : public QpSolver {
   int max_iterations_;
   Eigen::LLT<Eigen::MatrixXd> llt_;
   Eigen::MatrixXd H_, J_, J0_, R_;
-  Eigen::VectorXd lo_, hi_, values_, Ax_, x_, grad_, d_, z_, r_, u_, v_, np_;
-  std::vector<int> active_, saved_;
+  Eigen::VectorXd lo_, hi_, values_, viol_, Ax_, x_, grad_, d_, z_, r_, u_, v_, np_;
+  std::vector<int> active_, saved_, support_;
   std::vector<signed char> side_, saved_side_, is_active_;
   std::chrono::steady_clock::time_point start_;  // of this solve, and its time limit [s]
   double time_limit_s_ = kInf;

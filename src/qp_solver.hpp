@@ -37,6 +37,10 @@ class RowProduct {
  public:
   virtual ~RowProduct() = default;
   virtual void multiply(const Eigen::VectorXd& x, Eigen::VectorXd& Ax) const = 0;
+  /// H x the same way, where the caller has a structured product (the MPIC: Tᵀ R̄ T x by recursions over the
+  /// horizon, O(n) instead of O(n²)); false: the solver multiplies by its own copy of H. Must agree with the H the
+  /// solver was given to rounding.
+  virtual bool multiplyHessian(const Eigen::VectorXd& /*x*/, Eigen::VectorXd& /*Hx*/) const { return false; }
 };
 
 /// Finite stand-in for ±inf where a backend wants one (qpOASES' INFTY).

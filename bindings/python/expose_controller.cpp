@@ -136,7 +136,11 @@ void exposeController(nb::module_& m) {
       .def_prop_ro("horizon", &Controller::horizon)
       .def_prop_ro(
           "model", [](Controller& c) -> RobotModel& { return c.model(); }, nb::rv_policy::reference_internal,
-          "the controller's own copy of the robot model");
+          "the controller's own copy of the robot model")
+      .def_prop_ro(
+          "mpic", [](const Controller& c) { return c.cartesianMpic(); }, nb::rv_policy::reference_internal,
+          "the MPIC of the Cartesian stage (None under the plain impedance laws), read-only: its last condensed QP "
+          "(hessian, gradient, constraint_matrix, ...)");
 }
 
 }  // namespace mpic::python

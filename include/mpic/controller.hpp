@@ -333,6 +333,9 @@ class Controller {
   double period() const { return params_.period; }
   int horizon() const { return params_.mpic.Np; }
   RobotModel& model() { return *model_; }
+  /// The MPIC of the Cartesian stage (nullptr under the plain impedance laws), for inspection: its last condensed
+  /// QP (hessian(), gradient(), ...) and its parameters as configured.
+  const Mpic* cartesianMpic() const { return mpic_.get(); }
 
  private:
   void processWrench(const Vector6d& raw, ControllerOutput& out);

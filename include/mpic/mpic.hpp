@@ -185,6 +185,15 @@ class Mpic {
   bool planIsFeasible(const Eigen::VectorXd& du, double tolerance);
   /// A du from the prediction of du alone (zero start), O(Np + m) instead of O(m n): the dual backend's rows.
   void multiplyRows(const Eigen::Ref<const Eigen::VectorXd>& du, Eigen::VectorXd& out) const;
+  // The residual map's products by recursions over the horizon (O(n), equal to T_, T_⁻¹, T_ᵀ to rounding):
+  template <typename In, typename Out>
+  void residualTimes(const In& du, Out&& out) const;                        // out = T du
+  void residualSolve(const Eigen::VectorXd& r, Eigen::VectorXd& du) const;  // T du = r
+  template <typename Out>
+  void residualTransposeTimes(const Eigen::VectorXd& y, Out&& out) const;  // out = Tᵀ y
+  void weightResidual(Eigen::VectorXd& r) const;                           // r ← R̄ r
+  /// Hx.head(n) = H x = Tᵀ R̄ T x.
+  void hessianTimes(const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::VectorXd& Hx) const;
   class RowOperator;
 
   MpicParameters params_;
@@ -199,6 +208,8 @@ class Mpic {
   Eigen::MatrixXd Rbar_, Hs_, As_, Ht_;               // Rbar_: step weights; Hs_, As_: the soft problem
   Eigen::VectorXd cp_u_;                              // p_k offset coefficient on u_{-1}, per step (Np)
   Eigen::VectorXd w_;                                 // G 1: residual coefficient of u_{-1} per step (per axis, 3 Np)
+  Eigen::Array3d kappa_ = Eigen::Array3d::Zero(), delta_ = Eigen::Array3d::Zero();  // K/M, D/M per axis
+  mutable Eigen::VectorXd hess_r_;                                                  // hessianTimes' T x
   Eigen::VectorXd g_, r0_, lbA_, ubA_, du_, resid_, free_lb_, free_ub_, offset_;
   Eigen::Matrix3Xd pred_p_, pred_v_, pred_u_;
   double brake_accel_ = kInf;  // deceleration every acceleration row admits in any direction [m/s²]
@@ -209,7 +220,7 @@ class Mpic {
 
   // Row r's physical value on its step's prediction: dir_(r)·(p + cv_(r) v), dir_(r)·v or dir_(r)·u by its kind (A's
   // row is that times scale_(r)); step_begin_[3(k−1) + kind] is the first row of that kind at step k.
-  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> dir_;
+  Eigen::Matrix<double, Eigen::Dynamic, 3> dir_;
   Eigen::VectorXd cv_, scale_, values_;
   std::vector<int> step_begin_;
   Eigen::Matrix<double, 9, Eigen::Dynamic> pred_z_;

@@ -111,6 +111,46 @@ def test_documented_control_loop_holds_the_wall(law, holds):
     assert all(s in (mpic.ControllerStatus.ok, mpic.ControllerStatus.torque_saturated) for s in statuses)
 
 
+def test_controller_exposes_its_mpic_qp():
+    # Controller.mpic: the Cartesian stage's own MPIC, read-only, for capturing the QPs a closed loop poses
+    # (benchmarks/bench_qp.py); None under the plain impedance laws.
+    robot = make_robot()
+    q = Q0.copy()
+    p0, R0 = robot.forward_kinematics(q)
+    params = mpic.ControllerParameters()
+    params.mpic.constraints.position_upper = [p0[0] + 0.001, math.inf, math.inf]
+    c = mpic.Controller(robot, params)
+    c.reset(0.0, q, np.zeros(6))
+    m = c.mpic
+    assert m is not None and m.horizon == params.mpic.Np
+    ref, out = c.make_reference(), c.make_output()
+    ref.hold_reference(p0 + [0.01, 0.0, 0.0], np.zeros(3), np.zeros(3))  # pulled past the bound: the QP binds
+    ref.R_d = R0
+    a_prev = np.zeros(3)
+    for k in range(1, 200):  # the arm held still (q fixed): the command runs into the bound within a few cycles
+        c.update(0.002 * k, q, np.zeros(6), np.zeros(6), ref, out)
+        if out.mpic_status == mpic.Status.solved:
+            break
+        a_prev = np.array(out.cartesian.a)
+    assert out.mpic_status == mpic.Status.solved
+    n = 3 * params.mpic.Np
+    H, A, g = np.asarray(m.hessian), np.asarray(m.constraint_matrix), np.asarray(m.gradient)
+    lo, hi = np.asarray(m.constraint_lower), np.asarray(m.constraint_upper)
+    assert H.shape == (n, n) and A.shape[1] == n and g.shape == (n,)
+    # It is the QP this cycle solved: an independent solve of it gives the acceleration commanded.
+    x = np.linalg.solve(H, -g)  # unconstrained optimum (IC) breaks the bound, so rows bind: solve with them
+    assert np.any(A @ x > hi + 1e-9) or np.any(A @ x < lo - 1e-9)
+    import osqp
+    import scipy.sparse as sp
+    solver = osqp.OSQP()
+    solver.setup(P=sp.csc_matrix(np.triu(H)), q=g, A=sp.csc_matrix(A), l=np.maximum(lo, -1e20), u=np.minimum(hi, 1e20),
+                 eps_abs=1e-12, eps_rel=1e-12, max_iter=200000, polishing=True, verbose=False)
+    x = solver.solve().x
+    np.testing.assert_allclose(a_prev + x[:3], out.cartesian.a, rtol=1e-6, atol=1e-6)
+    params.cartesian_law = mpic.CartesianLaw.impedance
+    assert mpic.Controller(robot, params).mpic is None
+
+
 def test_hostile_inputs_through_python(rng):
     robot = make_robot()
     c = mpic.Controller(robot, mpic.ControllerParameters())

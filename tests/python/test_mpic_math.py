@@ -63,18 +63,37 @@ def test_unconstrained_mpic_equals_ic(rng, backend, disc):
             np.testing.assert_allclose(out.command.a, c.a, atol=1e-9, rtol=0)
 
 
-def test_residual_map_and_hessian(rng):
-    p = mpic.MpicParameters()
-    period = random_impedance(rng, p)
-    ctrl = mpic.Mpic(p, period)
-    ctrl.reset(rng.normal(size=3) * 0.01)
-    ctrl.update(random_input(rng, ctrl), ctrl.make_output())
-    T, H = np.asarray(ctrl.residual_matrix), np.asarray(ctrl.hessian)
-    Rbar = np.kron(np.eye(p.Np), np.asarray(p.R))
-    np.testing.assert_allclose(H, T.T @ Rbar @ T, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(np.diag(T), 1.0)  # identity diagonal blocks: H is positive definite
-    assert np.allclose(np.triu(T, 1), 0.0)
-    np.testing.assert_allclose(ctrl.gradient, T.T @ Rbar @ ctrl.residual_offset, rtol=1e-12, atol=1e-12)
+@pytest.mark.parametrize("disc", DISCS)
+def test_residual_map_and_hessian(rng, disc):
+    # The update computes g = Tᵀ R̄ r0, the IC plan T⁻¹ and the plan's residual T Δu + r0 by recursions over the
+    # horizon, not from the matrices: they must agree with the dense T it also builds.
+    for _ in range(4):
+        p = mpic.MpicParameters()
+        period = random_impedance(rng, p)
+        p.impedance.discretization = disc
+        p.residual_decay = float(rng.uniform(0.7, 1.0))
+        p.constraints.position_upper = [0.002, np.inf, np.inf]  # binds now and then: plans that are not IC
+        ctrl = mpic.Mpic(p, period)
+        a_prev = rng.normal(size=3)
+        ctrl.reset(rng.normal(size=3) * 0.001, rng.normal(size=3) * 0.01, a_prev)
+        out = ctrl.make_output()
+        for _ in range(3):
+            ctrl.update(random_input(rng, ctrl), out)
+            T, H = np.asarray(ctrl.residual_matrix), np.asarray(ctrl.hessian)
+            Rbar = np.kron(np.diag(p.residual_decay ** np.arange(p.Np)), np.asarray(p.R))
+            np.testing.assert_allclose(H, T.T @ Rbar @ T, rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(np.diag(T), 1.0)  # identity diagonal blocks: H is positive definite
+            assert np.allclose(np.triu(T, 1), 0.0)
+            r0 = np.asarray(ctrl.residual_offset)
+            g = T.T @ Rbar @ r0
+            np.testing.assert_allclose(ctrl.gradient, g, rtol=1e-12, atol=1e-12 * np.abs(g).max())
+            u = np.column_stack([a_prev, np.asarray(out.planned_a)])
+            du = np.diff(u, axis=1).T.reshape(-1)  # Δu_k = u_k − u_{k−1}, step-major like the QP
+            r = T @ du + r0
+            assert out.info.residual_norm == pytest.approx(np.linalg.norm(r), rel=1e-10, abs=1e-12)
+            if out.status == mpic.Status.solved_unconstrained:  # IC: T Δu = −r0 exactly
+                assert np.abs(r).max() <= 1e-9 * max(1.0, np.abs(r0).max())
+            a_prev = np.array(out.command.a)  # a copy: the output is rewritten in place by the next update
 
 
 def bounds_of(p):

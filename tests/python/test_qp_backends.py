@@ -25,7 +25,11 @@ def instance(rng, tight):
     p.impedance.K = rng.uniform(10.0, 1000.0, 3)
     p.impedance.D = rng.uniform(5.0, 150.0, 3)
     period = float(rng.choice([0.002, 0.005, 0.01]))
-    p.impedance.discretization = [mpic.Discretization.zoh, mpic.Discretization.forward_euler][int(rng.integers(2))]
+    p.impedance.discretization = [mpic.Discretization.zoh, mpic.Discretization.forward_euler,
+                                  mpic.Discretization.semi_implicit_euler][int(rng.integers(3))]
+    a = rng.normal(size=(3, 3))  # a full residual weight, decaying over the horizon: the Hessian couples the axes
+    p.R = a @ a.T + 0.5 * np.eye(3)
+    p.residual_decay = float(rng.uniform(0.8, 1.0))
     w = 0.001 if tight else 0.01
     p.constraints.position_upper = rng.uniform(0.5, 1.0, 3) * w
     p.constraints.position_lower = -rng.uniform(0.5, 1.0, 3) * w
