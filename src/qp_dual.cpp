@@ -10,12 +10,16 @@
 //   has not changed, that is the answer, checked in full.
 // - Row products A x and Hessian products H x go through the caller's structured operator when it has one (the
 //   MPIC's prediction: O(m) and O(n), not O(m n) and O(n²)); single rows of A are read from the matrix.
-// - Every iteration checks the iteration and time budgets: out of either, the solve returns at once.
+// - The iteration and time budgets: out of either, the solve returns at once. A step (an iteration, a drop, the
+//   exact step of a hot start) begins only when its estimated cost fits in the time left, so the solve ends within
+//   its limit and not one step after it: work counted in multiply-adds, times the largest rate measured over the
+//   last steps of that kind.
 //
 // Rows lbA <= A x <= ubA and variable bounds lb <= x <= ub become one-sided constraints sᵀ(a x) >= s·bound with
 // s = +1 for a lower side and -1 for an upper one. The solver allocates nothing after construction.
 #include <Eigen/Cholesky>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -31,6 +35,8 @@ constexpr double kDualTolerance = 1e-12;       // negative multiplier of a hot-s
 constexpr double kDependentTolerance = 1e-14;  // ‖z‖² / ‖n‖²: the new normal lies in the span of the active ones
 constexpr int kRefreshSolves = 1000;           // J and R rebuilt from the factor this often (rounding drift)
 constexpr int kPolishSteps = 2;                // exact steps on the final active set (then checked again)
+constexpr int kWindow = 32;                    // steps of a kind whose largest cost rate is the estimate
+constexpr double kMargin = 1.5;                // a step begins when this many times its estimated cost fits
 
 class DualActiveSet final : public QpSolver {
  public:
@@ -67,6 +73,7 @@ class DualActiveSet final : public QpSolver {
     H_ = H;
     factor();
     J_ = J0_;
+    calibrate();
   }
 
   void updateMatrices(const Eigen::MatrixXd* H, const Eigen::MatrixXd* A) override {
@@ -110,11 +117,10 @@ class DualActiveSet final : public QpSolver {
     // multiplier is >= 0. An empty set gives the unconstrained optimum −H⁻¹ g.
     QpResult res;
     res.outcome = QpOutcome::OverBudget;  // what an early return says; the factors and the active set stay valid
-    if (outOfTime()) return res;
     if (!x_.allFinite()) x_.setZero();
     for (int k = q_ - 1; k >= 0; --k)
       if (!std::isfinite(level(active_[k], side_[k]))) drop(k);
-    if (!settle(g)) return res;
+    if (!timedSettle(g)) return res;
 
     int polished = 0;
     for (;;) {
@@ -138,7 +144,7 @@ class DualActiveSet final : public QpSolver {
         // Optimal up to the rounding of the updates: one more exact step on this active set, then check again
         // (the hot start was such a step already: with no iteration after it, nothing to polish).
         ++polished;
-        if (!settle(g)) {
+        if (!timedSettle(g)) {
           res.outcome = QpOutcome::OverBudget;
           return res;
         }
@@ -157,7 +163,7 @@ class DualActiveSet final : public QpSolver {
           res.outcome = QpOutcome::MaxIterations;
           return res;
         }
-        if (outOfTime()) {
+        if (!affordable(iteration_cost_, res.iterations > 0, iterationWork())) {
           res.outcome = QpOutcome::OverBudget;
           return res;
         }
@@ -200,6 +206,23 @@ class DualActiveSet final : public QpSolver {
   }
 
  private:
+  /// First cost rates, before any step was measured: the best of a few products Jᵀ x, the fastest kernel of every
+  /// step, per multiply-add. Optimistic on purpose: a step it refuses would not have fitted either, and the first
+  /// measured steps replace it (the margin kMargin covers the first budgeted solve).
+  void calibrate() {
+    double best = kInf;
+    np_.setOnes();
+    for (int k = 0; k < 3; ++k) {
+      const auto t0 = std::chrono::steady_clock::now();
+      d_.noalias() = J_.transpose() * np_;
+      best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    }
+    const double rate = best / (static_cast<double>(n_) * n_ + 1.0);
+    for (StepCost* c : {&iteration_cost_, &drop_cost_, &settle_cost_}) c->fill(rate);
+    np_.setZero();
+    d_.setZero();
+  }
+
   /// H = L Lᵀ and J0 = L⁻ᵀ from H_. A trailing diagonal block (the soft problem's slack weights) is factored as such
   /// and only the leading block densely: O(lead³) instead of O(n³).
   void factor() {
@@ -284,8 +307,8 @@ class DualActiveSet final : public QpSolver {
   /// when the time ran out first (x_ stays as it was).
   bool settle(const Eigen::VectorXd& g) {
     base(g);
-    while (q_ > 0) {
-      if (outOfTime()) return false;
+    for (int drops = 0; q_ > 0; ++drops) {
+      if (!affordable(drop_cost_, drops > 0, dropWork())) return false;
       multipliers();
       int worst = -1;
       double most = -kDualTolerance;
@@ -303,9 +326,61 @@ class DualActiveSet final : public QpSolver {
     return true;
   }
 
-  bool outOfTime() const {
-    return std::isfinite(time_limit_s_) &&
-           std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count() > time_limit_s_;
+  /// The cost of a kind of step (an iteration, a drop in a settle, a whole settle) as a rate per unit of work, the
+  /// work of a step counted in multiply-adds from n, m and the active set's size q at its start (an add's rotations
+  /// grow with n − q, a drop's with q). The rate is the largest of the last kWindow steps of the kind (a preempted
+  /// step counts, and is forgotten after kWindow more); before any was measured, the calibration's (construction).
+  /// `work` and `begun` are those of the step under way.
+  struct StepCost {
+    std::array<double, kWindow> recent{};  // [s per multiply-add]
+    int next = 0;
+    double rate = 0.0;
+    double work = 0.0;
+    std::chrono::steady_clock::time_point begun;
+    void fill(double r) {
+      recent.fill(r);
+      rate = r;
+    }
+    void record(double r) {
+      recent[next] = r;
+      next = (next + 1) % kWindow;
+      rate = *std::max_element(recent.begin(), recent.end());
+    }
+    /// A step refused on this estimate: its largest rate gives way to the median of the window, so that one slow
+    /// (preempted) step does not keep a kind that is never run again refused for ever; an estimate made of similar
+    /// rates stays as it is.
+    void refused() {
+      std::array<double, kWindow> sorted = recent;
+      std::nth_element(sorted.begin(), sorted.begin() + kWindow / 2, sorted.end());
+      *std::max_element(recent.begin(), recent.end()) = sorted[kWindow / 2];
+      rate = *std::max_element(recent.begin(), recent.end());
+    }
+  };
+  double iterationWork() const { return n_ * (2.0 * n_ + 6.0 * std::max(n_ - q_, q_)) + 4.0 * m_; }
+  double dropWork() const { return n_ * (8.0 * q_ + 1.0) + 2.0 * q_ * q_; }
+  double settleWork() const { return n_ * (2.0 * n_ + 3.0 * q_) + q_ * q_ + m_; }
+
+  /// Whether the time left covers one more step of that kind, of work `work`, with the margin kMargin: a step is
+  /// begun only when it can end in time, so the solve returns within its limit, not one step after it. `measure`:
+  /// the previous step of the kind ended here and its cost enters the rate. Rates carry over from solve to solve.
+  bool affordable(StepCost& cost, bool measure, double work) {
+    const auto now = std::chrono::steady_clock::now();
+    if (measure && cost.work > 0.0) cost.record(std::chrono::duration<double>(now - cost.begun).count() / cost.work);
+    cost.begun = now;
+    cost.work = work;
+    if (!std::isfinite(time_limit_s_) ||
+        std::chrono::duration<double>(now - start_).count() + kMargin * cost.rate * work <= time_limit_s_)
+      return true;
+    cost.refused();
+    return false;
+  }
+
+  /// settle() when its estimated cost fits in the time left; its cost measured.
+  bool timedSettle(const Eigen::VectorXd& g) {
+    if (!affordable(settle_cost_, false, settleWork())) return false;
+    const bool done = settle(g);
+    if (done) affordable(settle_cost_, true, 0.0);
+    return done;
   }
 
   /// The base point of an exact step, x̄ = x_: its gradient H x̄ + g and v = b − Nᵀ x̄ over the active set (values_
@@ -412,6 +487,7 @@ class DualActiveSet final : public QpSolver {
   std::vector<signed char> side_, saved_side_, is_active_;
   std::chrono::steady_clock::time_point start_;  // of this solve, and its time limit [s]
   double time_limit_s_ = kInf;
+  StepCost iteration_cost_, drop_cost_, settle_cost_;  // of one iteration, one drop in a settle, a whole settle
   int q_ = 0;
   int lead_ = 0;        // size of H's leading dense block (the rest is diagonal)
   bool stale_ = false;  // H_ or A_ replaced since the factors were made
