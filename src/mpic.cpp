@@ -158,19 +158,19 @@ bool Mpic::applyValues(const ConstraintValues& in) {
     const HalfSpace* h = nullptr;
     switch (row.origin) {
       case Origin::AxisPosition:
-        row.lo = tighten(s.position_lower[row.index], before.position_lower[row.index], row.cv, false);
-        row.hi = tighten(s.position_upper[row.index], before.position_upper[row.index], row.cv, true);
+        row_lo_[r] = tighten(s.position_lower[row.index], before.position_lower[row.index], row.cv, false);
+        row_hi_[r] = tighten(s.position_upper[row.index], before.position_upper[row.index], row.cv, true);
         break;
       case Origin::AxisVelocity:
-        row.lo = s.velocity_lower[row.index];
-        row.hi = s.velocity_upper[row.index];
+        row_lo_[r] = s.velocity_lower[row.index];
+        row_hi_[r] = s.velocity_upper[row.index];
         break;
       case Origin::HalfSpace: h = &s.halfspaces[row.index]; break;
       case Origin::VelocityHalfSpace: h = &s.velocity_halfspaces[row.index]; break;
       default: break;
     }
     if (!h) continue;
-    row.hi = row.origin == Origin::HalfSpace ? tighten(h->d, before.halfspaces[row.index].d, row.cv, true) : h->d;
+    row_hi_[r] = row.origin == Origin::HalfSpace ? tighten(h->d, before.halfspaces[row.index].d, row.cv, true) : h->d;
     if (h->n != row.w) {
       row.w = h->n;
       setMatrixRow(r);
@@ -401,6 +401,12 @@ void Mpic::buildCondensedProblem() {
     return (Ap_.row(k - 1) + cv * Av_.row(k - 1)).cwiseAbs().maxCoeff() > 0.0;
   };
   rows_.clear();
+  std::vector<double> lo, hi;  // each row's physical limits, in row order
+  const auto add = [&](const Row& row, double l, double h) {
+    rows_.push_back(row);
+    lo.push_back(l);
+    hi.push_back(h);
+  };
   for (int k = 1; k <= Np; ++k) {
     const int n_terms = k == Np && c_term > 0.0 ? 2 : 1;
     for (int t = 0; t < n_terms; ++t) {
@@ -408,27 +414,31 @@ void Mpic::buildCondensedProblem() {
       if (!positionDecided(k, cv)) continue;
       for (int i = 0; i < 3; ++i)
         if (std::isfinite(cs.position_lower[i]) || std::isfinite(cs.position_upper[i]))
-          rows_.push_back({k, RowKind::Position, Eigen::Vector3d::Unit(i), cv, cs.position_lower[i],
-                           cs.position_upper[i], 1.0, Origin::AxisPosition, i});
+          add({k, RowKind::Position, Eigen::Vector3d::Unit(i), cv, 1.0, Origin::AxisPosition, i}, cs.position_lower[i],
+              cs.position_upper[i]);
       for (std::size_t h = 0; h < cs.halfspaces.size(); ++h)
-        rows_.push_back({k, RowKind::Position, cs.halfspaces[h].n, cv, -kInf, cs.halfspaces[h].d, 1.0,
-                         Origin::HalfSpace, static_cast<int>(h)});
+        add({k, RowKind::Position, cs.halfspaces[h].n, cv, 1.0, Origin::HalfSpace, static_cast<int>(h)}, -kInf,
+            cs.halfspaces[h].d);
     }
     for (int i = 0; i < 3; ++i)
       if (std::isfinite(cs.velocity_lower[i]) || std::isfinite(cs.velocity_upper[i]))
-        rows_.push_back({k, RowKind::Velocity, Eigen::Vector3d::Unit(i), 0.0, cs.velocity_lower[i],
-                         cs.velocity_upper[i], 1.0, Origin::AxisVelocity, i});
+        add({k, RowKind::Velocity, Eigen::Vector3d::Unit(i), 0.0, 1.0, Origin::AxisVelocity, i}, cs.velocity_lower[i],
+            cs.velocity_upper[i]);
     for (std::size_t h = 0; h < cs.velocity_halfspaces.size(); ++h)
-      rows_.push_back({k, RowKind::Velocity, cs.velocity_halfspaces[h].n, 0.0, -kInf, cs.velocity_halfspaces[h].d, 1.0,
-                       Origin::VelocityHalfSpace, static_cast<int>(h)});
+      add({k, RowKind::Velocity, cs.velocity_halfspaces[h].n, 0.0, 1.0, Origin::VelocityHalfSpace, static_cast<int>(h)},
+          -kInf, cs.velocity_halfspaces[h].d);
     if (speed)
-      for (const auto& n : poly.normals)
-        rows_.push_back({k, RowKind::Velocity, n, 0.0, -kInf, r_v, 1.0, Origin::Speed, 0});
+      for (const auto& n : poly.normals) add({k, RowKind::Velocity, n, 0.0, 1.0, Origin::Speed, 0}, -kInf, r_v);
     if (accel)
       for (const auto& n : poly.normals)
-        rows_.push_back({k, RowKind::Acceleration, n, 0.0, -kInf, r_a, 1.0, Origin::Acceleration, 0});
+        add({k, RowKind::Acceleration, n, 0.0, 1.0, Origin::Acceleration, 0}, -kInf, r_a);
   }
   m_ = static_cast<int>(rows_.size());
+  row_lo_ = Eigen::Map<const Eigen::VectorXd>(lo.data(), m_);
+  row_hi_ = Eigen::Map<const Eigen::VectorXd>(hi.data(), m_);
+  speed_rows_.clear();
+  for (int r = 0; r < m_; ++r)
+    if (rows_[r].origin == Origin::Speed) speed_rows_.push_back(r);
   A_.setZero(m_, n_);
   dir_.setZero(m_, 3);
   cv_.setZero(m_);
@@ -456,8 +466,8 @@ void Mpic::buildCondensedProblem() {
   // half-space or norm-limit row.
   for (int r = 0; r < m_; ++r) {
     const bool axis = rows_[r].origin == Origin::AxisPosition || rows_[r].origin == Origin::AxisVelocity;
-    lbA_[r] = axis || std::isfinite(rows_[r].lo) ? 0.0 : -kInf;
-    ubA_[r] = axis || std::isfinite(rows_[r].hi) ? 0.0 : kInf;
+    lbA_[r] = axis || std::isfinite(row_lo_[r]) ? 0.0 : -kInf;
+    ubA_[r] = axis || std::isfinite(row_hi_[r]) ? 0.0 : kInf;
   }
   if (m_ == 0) return;
 
@@ -520,8 +530,8 @@ void Mpic::fillSoftBounds() {
       const Row& row = rows_[r];
       if (row.kind != RowKind::Velocity) continue;
       const double vb = row.w.dot(pred_v_.col(row.step - 1));
-      if (std::isfinite(row.hi) && vb > row.hi) soft_ubA_[r] = (vb - offset_[r]) * row.scale;
-      if (std::isfinite(row.lo) && vb < row.lo) soft_lbA_[r] = (vb - offset_[r]) * row.scale;
+      if (std::isfinite(row_hi_[r]) && vb > row_hi_[r]) soft_ubA_[r] = (vb - offset_[r]) * row.scale;
+      if (std::isfinite(row_lo_[r]) && vb < row_lo_[r]) soft_lbA_[r] = (vb - offset_[r]) * row.scale;
     }
   }
   for (int j = 0; j < ms; ++j) {
@@ -631,8 +641,10 @@ void Mpic::fillLinearTerms(double speed_limit) {
       speed_offset_ * (speed_limit < v_max ? std::max(speed_limit, kStandstillSpeed) : v_max);  // NaN: v_max
   const double v0_norm = v0.norm();
   double m0 = 0.0;
-  for (const Row& row : rows_)
-    if (row.origin == Origin::Speed && row.step == 1) m0 = std::max(m0, row.w.dot(v0));
+  for (const int r : speed_rows_) {
+    if (rows_[r].step > 1) break;  // step-major: step 1's come first
+    m0 = std::max(m0, rows_[r].w.dot(v0));
+  }
   for (int k = 0; k < params_.Np; ++k)
     for (int i = 0; i < 3; ++i) {
       const double kappa = imp.K[i] / imp.M[i], delta = imp.D[i] / imp.M[i];
@@ -647,17 +659,13 @@ void Mpic::fillLinearTerms(double speed_limit) {
   for (int k = 1; k <= params_.Np; ++k)
     pred_z_.col(k - 1) << p0 + k * Ts * v0 + cp_u_[k - 1] * um, v0 + k * Ts * um, um;
   rowValues(pred_z_, offset_);
-  for (int r = 0; r < m_; ++r) {
-    const Row& row = rows_[r];
-    const int k = row.step;
-    const double offset = offset_[r];
-    if (row.origin == Origin::Speed) {
-      const double lambda = v0_norm > 0.0 ? std::max(0.0, 1.0 - k * Ts * brake_accel_ / v0_norm) : 0.0;
-      rows_[r].hi = std::min(speed_offset_ * v_max, std::max(target, lambda * m0));
-    }
-    lbA_[r] = std::isfinite(row.lo) ? (row.lo - offset) * row.scale : -kInf;
-    ubA_[r] = std::isfinite(row.hi) ? (row.hi - offset) * row.scale : kInf;
+  for (const int r : speed_rows_) {
+    const double lambda = v0_norm > 0.0 ? std::max(0.0, 1.0 - rows_[r].step * Ts * brake_accel_ / v0_norm) : 0.0;
+    row_hi_[r] = std::min(speed_offset_ * v_max, std::max(target, lambda * m0));
   }
+  // A missing side stays infinite: ±inf − offset times a positive scale.
+  lbA_ = (row_lo_ - offset_).cwiseProduct(scale_);
+  ubA_ = (row_hi_ - offset_).cwiseProduct(scale_);
 }
 
 void Mpic::predict(const Eigen::VectorXd& du) {
@@ -675,11 +683,10 @@ void Mpic::predict(const Eigen::VectorXd& du) {
 
 bool Mpic::planIsFeasible(const Eigen::VectorXd& du, double tolerance) {
   predict(du);
-  for (int r = 0; r < m_; ++r) {
-    const double a = values_[r];
-    if (a - rows_[r].hi > tolerance || rows_[r].lo - a > tolerance) return false;
-  }
-  return true;
+  if (m_ == 0) return true;
+  // A NaN value fails both comparisons: not feasible.
+  return (values_.array() <= row_hi_.array() + tolerance).all() &&
+         (values_.array() >= row_lo_.array() - tolerance).all();
 }
 
 void Mpic::applyPlan(const Eigen::VectorXd& du, MpicOutput& out, bool predicted) {
@@ -699,13 +706,11 @@ void Mpic::applyPlan(const Eigen::VectorXd& du, MpicOutput& out, bool predicted)
   residualTimes(du, resid_);
   resid_ += r0_;
   out.info.residual_norm = resid_.norm();
-  int active = 0;
-  for (int r = 0; r < m_; ++r) {
-    const Row& row = rows_[r];
-    const double a = values_[r];
-    if ((a - row.lo) * row.scale < kActiveTolerance || (row.hi - a) * row.scale < kActiveTolerance) ++active;
-  }
-  out.info.active_constraints = active;
+  out.info.active_constraints =
+      m_ == 0 ? 0
+              : static_cast<int>(((values_ - row_lo_).cwiseProduct(scale_).array() < kActiveTolerance ||
+                                  (row_hi_ - values_).cwiseProduct(scale_).array() < kActiveTolerance)
+                                     .count());
   plan_valid_steps_ = params_.Np;
 }
 

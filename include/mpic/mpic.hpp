@@ -157,7 +157,6 @@ class Mpic {
     RowKind kind;       // Position: w·(p_k + cv v_k); Velocity: w·v_k; Acceleration: w·u_{k−1}
     Eigen::Vector3d w;  // row direction
     double cv;          // velocity coefficient of a position row (terminal braking rows) [s]
-    double lo, hi;      // physical limits [m], [m/s] or [m/s²], ±inf allowed
     double scale;       // 1/‖row of A‖
     Origin origin;
     int index;  // axis or half-space number
@@ -222,6 +221,8 @@ class Mpic {
   // row is that times scale_(r)); step_begin_[3(k−1) + kind] is the first row of that kind at step k.
   Eigen::Matrix<double, Eigen::Dynamic, 3> dir_;
   Eigen::VectorXd cv_, scale_, values_;
+  Eigen::VectorXd row_lo_, row_hi_;  // each row's physical limits this cycle [m], [m/s] or [m/s²], ±inf allowed
+  std::vector<int> speed_rows_;      // the speed polytope's rows (their levels follow the speed limit), in order
   std::vector<int> step_begin_;
   Eigen::Matrix<double, 9, Eigen::Dynamic> pred_z_;
   mutable Eigen::Matrix<double, 9, Eigen::Dynamic> row_z_;  // multiplyRows' prediction
