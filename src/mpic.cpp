@@ -254,25 +254,21 @@ void Mpic::rowValues(const Eigen::Matrix<double, 9, Eigen::Dynamic>& z, Eigen::V
 // O(Np) per axis instead of the dense O(Np²), and they equal the matrices T_, T_⁻¹ and T_ᵀ to rounding.
 template <typename In, typename Out>
 void Mpic::residualTimes(const In& du, Out&& out) const {
-  const double Ts = model_.period(), beta = model_.beta();
-  Eigen::Array3d u = Eigen::Array3d::Zero(), p = u, v = u;
+  Eigen::Vector3d u = Eigen::Vector3d::Zero(), p = u, v = u;
   for (int k = 0; k < params_.Np; ++k) {
-    u += du.template segment<3>(3 * k).array();
-    out.template segment<3>(3 * k) = u + kappa_ * p + delta_ * v;
-    p += Ts * v + beta * u;
-    v += Ts * u;
+    u += du.template segment<3>(3 * k);
+    out.template segment<3>(3 * k) = u.array() + kappa_ * p.array() + delta_ * v.array();
+    model_.integrate(p, v, u);
   }
 }
 
 void Mpic::residualSolve(const Eigen::VectorXd& r, Eigen::VectorXd& du) const {
-  const double Ts = model_.period(), beta = model_.beta();
-  Eigen::Array3d prev = Eigen::Array3d::Zero(), p = prev, v = prev;
+  Eigen::Vector3d prev = Eigen::Vector3d::Zero(), p = prev, v = prev;
   for (int k = 0; k < params_.Np; ++k) {
-    const Eigen::Array3d u = r.segment<3>(3 * k).array() - kappa_ * p - delta_ * v;
+    const Eigen::Vector3d u = r.segment<3>(3 * k).array() - kappa_ * p.array() - delta_ * v.array();
     du.segment<3>(3 * k) = u - prev;
     prev = u;
-    p += Ts * v + beta * u;
-    v += Ts * u;
+    model_.integrate(p, v, u);
   }
 }
 
@@ -311,7 +307,11 @@ void Mpic::buildResidualMap() {
   // Residual r_k = u_k + Γ x_k − (a_d,k + Γ x_d,k), k = 0…Np−1 (Eq. 14-16), as T Δu + r0: r = G u + ... with G
   // lower triangular, G(k, j) = δ_kj + κ c(k, j) + δ Ts (j < k), and T = G Φ with Φ the cumulative sum (Eq. 23).
   for (int i = 0; i < 3; ++i) {
-    const double kappa = imp.K[i] / imp.M[i], delta = imp.D[i] / imp.M[i];
+    kappa_[i] = imp.K[i] / imp.M[i];
+    delta_[i] = imp.D[i] / imp.M[i];
+  }
+  for (int i = 0; i < 3; ++i) {
+    const double kappa = kappa_[i], delta = delta_[i];
     for (int k = 0; k < Np; ++k) {
       double acc = 0.0;
       for (int l = k; l >= 0; --l) {
@@ -329,10 +329,6 @@ void Mpic::buildResidualMap() {
   H_ *= 0.5;
   Tinv_.setIdentity();
   T_.triangularView<Eigen::Lower>().solveInPlace(Tinv_);
-  for (int i = 0; i < 3; ++i) {
-    kappa_[i] = imp.K[i] / imp.M[i];
-    delta_[i] = imp.D[i] / imp.M[i];
-  }
   hess_r_.setZero(n_);
   lambda_max_R_ = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(params_.R).eigenvalues().maxCoeff();
 }
@@ -647,7 +643,7 @@ void Mpic::fillLinearTerms(double speed_limit) {
   }
   for (int k = 0; k < params_.Np; ++k)
     for (int i = 0; i < 3; ++i) {
-      const double kappa = imp.K[i] / imp.M[i], delta = imp.D[i] / imp.M[i];
+      const double kappa = kappa_[i], delta = delta_[i];
       const double ref = last_ad_(i, k) + kappa * last_pd_(i, k) + delta * last_vd_(i, k);
       r0_[3 * k + i] =
           w_[3 * k + i] * um[i] + kappa * (p0[i] + k * Ts * v0[i]) + delta * v0[i] - last_f_[i] / imp.M[i] - ref;
