@@ -219,7 +219,134 @@ class Mpic::RowOperator final : public RowProduct {
   bool soft_;
 };
 
+// One axis' rows and Hessian block for its own QP (solver.split_axes), from the full problem's prediction.
+class Mpic::AxisOperator final : public RowProduct {
+ public:
+  AxisOperator(const Mpic& mpic, std::size_t slot) : mpic_(mpic), slot_(slot) {}
+  void multiply(const Eigen::VectorXd& x, Eigen::VectorXd& Ax) const override {
+    mpic_.multiplyAxisRows(mpic_.axes_[slot_], x, Ax);
+  }
+  bool multiplyHessian(const Eigen::VectorXd& x, Eigen::VectorXd& Hx) const override {
+    mpic_.axisHessianTimes(mpic_.axes_[slot_].axis, x, Hx);
+    return true;
+  }
+
+ private:
+  const Mpic& mpic_;
+  std::size_t slot_;  // in axes_ (the vector does not move after construction)
+};
+
+Mpic::AxisProblem::AxisProblem() = default;
+Mpic::AxisProblem::AxisProblem(AxisProblem&&) noexcept = default;
+Mpic::AxisProblem::~AxisProblem() = default;
+
 Mpic::~Mpic() = default;
+
+void Mpic::multiplyAxisRows(const AxisProblem& ax, const Eigen::VectorXd& x, Eigen::VectorXd& out) const {
+  const int i = ax.axis, nr = static_cast<int>(ax.rows.size());
+  Eigen::Vector3d u = Eigen::Vector3d::Zero(), p = u, v = u;  // lane i only
+  int j = 0;
+  for (int k = 0; k < params_.Np; ++k) {
+    u[i] += x[k];
+    model_.integrate(p, v, u);
+    for (; j < nr && rows_[ax.rows[j]].step == k + 1; ++j) {  // rows are step-major
+      const int r = ax.rows[j];
+      out[j] = (rows_[r].kind == RowKind::Position ? p[i] + cv_[r] * v[i] : v[i]) * scale_[r];
+    }
+  }
+}
+
+void Mpic::axisHessianTimes(int axis, const Eigen::VectorXd& x, Eigen::VectorXd& Hx) const {
+  axis_x_.setZero();
+  for (int k = 0; k < params_.Np; ++k) axis_x_[3 * k + axis] = x[k];
+  hessianTimes(axis_x_, axis_Hx_);
+  for (int k = 0; k < params_.Np; ++k) Hx[k] = axis_Hx_[3 * k + axis];
+}
+
+void Mpic::buildAxisProblems() {
+  const int Np = params_.Np;
+  axes_.clear();
+  ic_.setZero(n_);
+  axis_x_.setZero(n_);
+  axis_Hx_.setZero(n_);
+  if (!params_.solver.split_axes || m_ == 0) return;
+  // With M, D, K diagonal the residual map is per axis, so H = Tᵀ R̄ T is block diagonal by axis exactly when R
+  // is diagonal; the axis rows read one axis each. Their QPs are then a relaxation of the full one (the rows that
+  // couple the axes left out): a solution of theirs that meets the coupled rows is the full problem's optimum,
+  // and one of them infeasible makes the full problem infeasible.
+  axes_.reserve(3);
+  for (int i = 0; i < 3; ++i) {
+    AxisProblem ax;
+    ax.axis = i;
+    for (int r = 0; r < m_; ++r)
+      if ((rows_[r].origin == Origin::AxisPosition || rows_[r].origin == Origin::AxisVelocity) && rows_[r].index == i)
+        ax.rows.push_back(r);
+    if (ax.rows.empty()) continue;  // IC on this axis
+    const int nr = static_cast<int>(ax.rows.size());
+    ax.H.setZero(Np, Np);
+    ax.A.setZero(nr, Np);
+    for (int j = 0; j < nr; ++j)
+      for (int l = 0; l < Np; ++l) ax.A(j, l) = A_(ax.rows[j], 3 * l + i);
+    ax.g.setZero(Np);
+    ax.x.setZero(Np);
+    ax.lb.setConstant(Np, -kInf);
+    ax.ub.setConstant(Np, kInf);
+    ax.lbA.resize(nr);
+    ax.ubA.resize(nr);
+    for (int j = 0; j < nr; ++j) {
+      ax.lbA[j] = lbA_[ax.rows[j]];
+      ax.ubA[j] = ubA_[ax.rows[j]];
+    }
+    ax.Ax.setZero(nr);
+    axes_.push_back(std::move(ax));
+  }
+  updateAxisHessians();
+  for (std::size_t s = 0; s < axes_.size(); ++s) {
+    AxisProblem& ax = axes_[s];
+    ax.op = std::make_unique<AxisOperator>(*this, s);
+    ax.solver = makeQpSolver(ax.H, ax.A, ax.lb, ax.ub, ax.lbA, ax.ubA, params_.solver, ax.op.get());
+  }
+}
+
+void Mpic::updateAxisHessians() {
+  const Eigen::Matrix3d& R = params_.R;
+  separable_ = R(0, 1) == 0.0 && R(0, 2) == 0.0 && R(1, 0) == 0.0 && R(1, 2) == 0.0 && R(2, 0) == 0.0 && R(2, 1) == 0.0;
+  for (AxisProblem& ax : axes_)
+    for (int l = 0; l < params_.Np; ++l)
+      for (int k = 0; k < params_.Np; ++k) ax.H(k, l) = H_(3 * k + ax.axis, 3 * l + ax.axis);
+}
+
+template <typename TimeLeft>
+QpOutcome Mpic::solveAxes(const TimeLeft& time_left, int& iterations) {
+  // The axes share the hard problem's iteration budget: together they are one solve of it.
+  // du_ holds the start the coupled solve would get (IC, or zero without warm_start); each axis takes its lane.
+  for (AxisProblem& ax : axes_) {
+    const int i = ax.axis, nr = static_cast<int>(ax.rows.size());
+    for (int k = 0; k < params_.Np; ++k) {
+      ax.g[k] = g_[3 * k + i];
+      ax.x[k] = du_[3 * k + i];
+    }
+    for (int j = 0; j < nr; ++j) {
+      ax.lbA[j] = lbA_[ax.rows[j]];
+      ax.ubA[j] = ubA_[ax.rows[j]];
+    }
+    const int left = params_.solver.max_iterations - iterations;
+    if (left <= 0) return QpOutcome::MaxIterations;
+    const QpResult res = ax.solver->solve(ax.g, ax.lb, ax.ub, ax.lbA, ax.ubA, ax.x, time_left(), left);
+    iterations += res.iterations;
+    if (res.outcome != QpOutcome::Solved) return res.outcome;
+  }
+  du_ = ic_;  // an axis without rows: IC
+  for (const AxisProblem& ax : axes_)
+    for (int k = 0; k < params_.Np; ++k) du_[3 * k + ax.axis] = ax.x[k];
+  return QpOutcome::Solved;
+}
+
+bool Mpic::rowsHold(double tolerance) const {
+  // On values_ (the last predict), per unit row: −inf − x and x − inf stay below any tolerance; NaN fails.
+  return ((values_ - row_hi_).cwiseProduct(scale_).array() <= tolerance).all() &&
+         ((row_lo_ - values_).cwiseProduct(scale_).array() <= tolerance).all();
+}
 
 void Mpic::multiplyRows(const Eigen::Ref<const Eigen::VectorXd>& du, Eigen::VectorXd& out) const {
   Eigen::Vector3d u = Eigen::Vector3d::Zero(), p = Eigen::Vector3d::Zero(), v = Eigen::Vector3d::Zero();
@@ -465,6 +592,7 @@ void Mpic::buildCondensedProblem() {
     lbA_[r] = axis || std::isfinite(row_lo_[r]) ? 0.0 : -kInf;
     ubA_[r] = axis || std::isfinite(row_hi_[r]) ? 0.0 : kInf;
   }
+  ic_.setZero(n_);
   if (m_ == 0) return;
 
   free_lb_.setConstant(n_, -kInf);
@@ -472,6 +600,7 @@ void Mpic::buildCondensedProblem() {
   row_z_.setZero(9, Np);
   row_operator_ = std::make_unique<RowOperator>(*this, false);
   hard_ = makeQpSolver(H_, A_, free_lb_, free_ub_, lbA_, ubA_, params_.solver, row_operator_.get());
+  buildAxisProblems();
 
   if (params_.solver.soft_constraints) {
     // Velocity rows stay hard, relaxed only as far as braking at the acceleration limit needs (without an
@@ -614,6 +743,8 @@ void Mpic::stepImpedanceRamp() {
   buildResidualMap();
   if (m_ == 0) return;
   hard_->updateMatrices(&H_, nullptr);
+  updateAxisHessians();
+  for (AxisProblem& ax : axes_) ax.solver->updateMatrices(&ax.H, nullptr);
   if (soft_) {
     const int ms = static_cast<int>(soft_rows_.size());
     Hs_.topLeftCorner(n_, n_) = H_;
@@ -734,6 +865,7 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
   Status status = Status::SolvedUnconstrained;
   resid_ = -r0_;
   residualSolve(resid_, du_);  // unconstrained optimum T Δu = −r0: every residual zero, i.e. IC (spec §4)
+  ic_ = du_;
   bool use_plan = true;
   if (m_ > 0 && !(params_.solver.skip_when_inactive && planIsFeasible(du_, 0.0))) {
     if (!params_.solver.warm_start) du_.setZero();
@@ -750,18 +882,35 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
              : o == QpOutcome::MaxIterations ? Status::MaxIterations
                                              : Status::Infeasible;
     };
-    const QpResult res = hard_->solve(g_, free_lb_, free_ub_, lbA_, ubA_, du_, remaining());
-    out.info.iterations = res.iterations;
-    QpOutcome outcome = res.outcome;
-    if (outcome == QpOutcome::Solved && !(du_.allFinite() && planIsFeasible(du_, kFeasibleTolerance)))
-      outcome = QpOutcome::Failed;
+    // First the axes on their own where the problem separates (their answer is the full one when it meets the
+    // rows that couple the axes; one axis infeasible, the full problem is too), else or then the coupled QP.
+    QpOutcome outcome = QpOutcome::Failed;
+    if (separable_ && !axes_.empty()) {
+      outcome = solveAxes(remaining, out.info.iterations);
+      if (outcome == QpOutcome::Solved && du_.allFinite() && planIsFeasible(du_, kFeasibleTolerance) &&
+          rowsHold(kActiveTolerance))
+        out.info.split_axes = true;
+      else if (outcome == QpOutcome::Solved)
+        outcome = QpOutcome::Failed;  // a coupled row broken: the coupled QP decides
+    }
+    const int hard_left = params_.solver.max_iterations - out.info.iterations;  // shared with the axes
+    if (!out.info.split_axes && outcome != QpOutcome::OverBudget && outcome != QpOutcome::Infeasible &&
+        outcome != QpOutcome::MaxIterations) {
+      const QpResult res = hard_left > 0 ? hard_->solve(g_, free_lb_, free_ub_, lbA_, ubA_, du_, remaining(), hard_left)
+                                         : QpResult{QpOutcome::MaxIterations, 0};
+      out.info.iterations += res.iterations;
+      outcome = res.outcome;
+      if (outcome == QpOutcome::Solved && !(du_.allFinite() && planIsFeasible(du_, kFeasibleTolerance)))
+        outcome = QpOutcome::Failed;
+    }
     status = Status::Solved;
     if (outcome != QpOutcome::Solved) {
       // The soft problem is always feasible: try it whenever the hard one gave nothing and time is left.
       if (soft_ && outcome != QpOutcome::OverBudget && remaining() > 0.0) {
         fillSoftBounds();
         soft_g_.head(n_) = g_;
-        const QpResult sres = soft_->solve(soft_g_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, soft_x_, remaining());
+        const QpResult sres = soft_->solve(soft_g_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, soft_x_, remaining(),
+                                           params_.solver.max_iterations);
         out.info.iterations += sres.iterations;
         out.info.used_soft = true;
         if (sres.outcome == QpOutcome::Solved && soft_x_.allFinite()) {

@@ -40,12 +40,9 @@ constexpr double kMargin = 1.5;                // a step begins when this many t
 
 class DualActiveSet final : public QpSolver {
  public:
-  DualActiveSet(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A, const SolverParameters& s, const RowProduct* rows)
-      : n_(static_cast<int>(H.rows())),
-        m_(static_cast<int>(A.rows())),
-        A_(A),
-        rows_(rows),
-        max_iterations_(s.max_iterations) {
+  DualActiveSet(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A, const SolverParameters& /*s*/,
+                const RowProduct* rows)
+      : n_(static_cast<int>(H.rows())), m_(static_cast<int>(A.rows())), A_(A), rows_(rows) {
     const int c = m_ + n_;
     lo_.setConstant(c, -kInf);
     hi_.setConstant(c, kInf);
@@ -88,8 +85,8 @@ class DualActiveSet final : public QpSolver {
   }
 
   QpResult solve(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
-                 const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x,
-                 double time_limit_s) override {
+                 const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x, double time_limit_s,
+                 int max_iterations) override {
     start_ = std::chrono::steady_clock::now();
     time_limit_s_ = time_limit_s;
     const auto bound = [](double b) { return std::abs(b) >= kQpInfinity ? std::copysign(kInf, b) : b; };
@@ -159,7 +156,7 @@ class DualActiveSet final : public QpSolver {
       double up = 0.0;       // the multiplier p builds up
       normal(p, sp);
       for (;;) {
-        if (res.iterations >= max_iterations_) {
+        if (res.iterations >= max_iterations) {
           res.outcome = QpOutcome::MaxIterations;
           return res;
         }
@@ -479,7 +476,6 @@ class DualActiveSet final : public QpSolver {
   int n_, m_;
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> A_;  // row-major: rows are read one by one
   const RowProduct* rows_;
-  int max_iterations_;
   Eigen::LLT<Eigen::MatrixXd> llt_;
   Eigen::MatrixXd H_, J_, J0_, R_;
   Eigen::VectorXd lo_, hi_, values_, viol_, Ax_, x_, grad_, d_, z_, r_, u_, v_, np_;

@@ -52,7 +52,8 @@ class EiquadprogSolver final : public QpSolver {
 
   QpResult solve(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
                  const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x,
-                 double /*time_limit_s: not interruptible, bounded by max_iterations*/) override {
+                 double /*time_limit_s: not interruptible, bounded by max_iterations*/, int max_iterations) override {
+    qp_.setMaxIter(max_iterations);
     for (std::size_t j = 0; j < sides_.size(); ++j) {
       const Side& sd = sides_[j];
       const double bound =

@@ -42,7 +42,8 @@ class ProxQpSolver final : public QpSolver {
 
   QpResult solve(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
                  const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x,
-                 double /*time_limit_s: not interruptible, bounded by max_iterations*/) override {
+                 double /*time_limit_s: not interruptible, bounded by max_iterations*/, int max_iterations) override {
+    qp_.settings.max_iter = max_iterations;
     l_.head(m_) = lbA.cwiseMax(-kQpInfinity);
     u_.head(m_) = ubA.cwiseMin(kQpInfinity);
     for (std::size_t j = 0; j < bounded_.size(); ++j) {

@@ -32,7 +32,6 @@ class QpOasesSolver final : public QpSolver {
         Hm_(static_cast<int>(H.rows()), static_cast<int>(H.cols()), static_cast<int>(H.cols()), H_.data()),
         Am_(static_cast<int>(A.rows()), static_cast<int>(A.cols()), static_cast<int>(A.cols()), A_.data()),
         qp_(static_cast<int>(H.rows()), static_cast<int>(A.rows()), qpOASES::HST_POSDEF),
-        max_wsr_(s.max_iterations),
         warm_(s.warm_start) {
     // qpOASES keeps shallow copies of H and A: they live here. Its initial factor is computed once.
     const Eigen::LLT<Eigen::MatrixXd> llt(H);
@@ -50,14 +49,14 @@ class QpOasesSolver final : public QpSolver {
   }
 
   QpResult solve(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
-                 const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x,
-                 double time_limit_s) override {
+                 const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x, double time_limit_s,
+                 int max_iterations) override {
     quiet();
     finite(lb, lb_);
     finite(ub, ub_);
     finite(lbA, lbA_);
     finite(ubA, ubA_);
-    qpOASES::int_t nwsr = max_wsr_;
+    qpOASES::int_t nwsr = max_iterations;
     // In: the CPU time allowed; out: the time taken (qpOASES stops its homotopy when it runs out).
     qpOASES::real_t cputime = time_limit_s;
     qpOASES::real_t* limit = std::isfinite(time_limit_s) ? &cputime : nullptr;
@@ -84,7 +83,7 @@ class QpOasesSolver final : public QpSolver {
     if (rv == qpOASES::RET_MAX_NWSR_REACHED) {
       // Stopped part-way along the homotopy: the working set is that of an intermediate problem, a valid start
       // for the next hot start (starting cold instead would cost more than the budget every cycle).
-      res.outcome = limit && nwsr < max_wsr_ ? QpOutcome::OverBudget : QpOutcome::MaxIterations;
+      res.outcome = limit && nwsr < max_iterations ? QpOutcome::OverBudget : QpOutcome::MaxIterations;
       initialised_ = true;
       return res;
     }
@@ -111,7 +110,6 @@ class QpOasesSolver final : public QpSolver {
   qpOASES::SQProblem qp_;
   bool changed_ = false;       // H or A replaced since the last solve
   bool factor_stale_ = false;  // H replaced once: Rchol_ no longer its factor (a cold start factors it itself)
-  int max_wsr_;
   bool warm_;
   bool initialised_ = false;
   Eigen::VectorXd lb_, ub_, lbA_, ubA_, x_;

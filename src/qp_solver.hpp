@@ -23,9 +23,10 @@ class QpSolver {
  public:
   virtual ~QpSolver() = default;
   /// `time_limit_s`: wall time the solve may take (inf: none); only an interruptible backend honours it.
+  /// `max_iterations` (>= 1): the iterations it may take (active-set changes; ProxQP: outer iterations).
   virtual QpResult solve(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
                          const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x,
-                         double time_limit_s) = 0;
+                         double time_limit_s, int max_iterations) = 0;
   /// New values of H and/or A (nullptr: unchanged), same sizes; the next solve uses them, hot-started from the
   /// previous working set where the backend can. No allocation.
   virtual void updateMatrices(const Eigen::MatrixXd* H, const Eigen::MatrixXd* A) = 0;

@@ -13,6 +13,7 @@
 namespace mpic {
 
 class QpSolver;
+enum class QpOutcome;
 
 /// This cycle's values of the constraint rows configured in MpicParameters::constraints (spec §5). The rows
 /// themselves are fixed at configuration: an axis has a position (velocity) row where either configured bound
@@ -74,6 +75,7 @@ struct SolverInfo {
   double solve_time_us = 0.0;   //!< wall time of the whole update [µs]
   bool solver_skipped = false;  //!< IC optimum was feasible; no QP solved
   bool used_soft = false;       //!< the exact-penalty problem was solved
+  bool split_axes = false;      //!< solved as one QP per axis (the rows that couple the axes held); see split_axes
   int active_constraints = 0;   //!< rows at their bound in the applied plan (tolerance 1e-9)
   double command_excess = 0.0;  //!< largest bound excess of the command sent (p_c, v_c) [m or m/s]
   double plan_excess = 0.0;     //!< largest bound excess over the predicted plan, steps 1…Np
@@ -182,6 +184,8 @@ class Mpic {
   void rowValues(const Eigen::Matrix<double, 9, Eigen::Dynamic>& z, Eigen::VectorXd& out) const;
   /// Every row within `tolerance` [m, m/s or m/s²] of its bounds.
   bool planIsFeasible(const Eigen::VectorXd& du, double tolerance);
+  /// Every row of the last predict() within `tolerance` of its bounds per unit row (A's scale).
+  bool rowsHold(double tolerance) const;
   /// A du from the prediction of du alone (zero start), O(Np + m) instead of O(m n): the dual backend's rows.
   void multiplyRows(const Eigen::Ref<const Eigen::VectorXd>& du, Eigen::VectorXd& out) const;
   // The residual map's products by recursions over the horizon (O(n), equal to T_, T_⁻¹, T_ᵀ to rounding):
@@ -194,6 +198,30 @@ class Mpic {
   /// Hx.head(n) = H x = Tᵀ R̄ T x.
   void hessianTimes(const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::VectorXd& Hx) const;
   class RowOperator;
+  class AxisOperator;
+  /// One axis' own QP (solver.split_axes): its Np inputs and its axis rows, the sub-matrices of H and A.
+  struct AxisProblem {
+    int axis = 0;
+    std::vector<int> rows;  // its rows of the full problem, in order
+    Eigen::MatrixXd H, A;
+    Eigen::VectorXd g, lb, ub, lbA, ubA, x, Ax;
+    std::unique_ptr<AxisOperator> op;
+    std::unique_ptr<QpSolver> solver;
+    AxisProblem();
+    AxisProblem(AxisProblem&&) noexcept;
+    ~AxisProblem();
+  };
+  void buildAxisProblems();
+  /// The per-axis sub-Hessians from H_, and whether H is block diagonal by axis (R diagonal).
+  void updateAxisHessians();
+  /// Every axis' own QP, the solutions (IC on an axis without rows) into du_; the first outcome that is not
+  /// Solved, else Solved. `time_left` gives the seconds left each time it is called.
+  template <typename TimeLeft>
+  QpOutcome solveAxes(const TimeLeft& time_left, int& iterations);
+  /// Row values of axis i's rows for its inputs x (its lane of Δu), scaled as A's: O(Np + rows).
+  void multiplyAxisRows(const AxisProblem& ax, const Eigen::VectorXd& x, Eigen::VectorXd& out) const;
+  /// Axis i's block of H times x, by the structured product on the full lanes.
+  void axisHessianTimes(int axis, const Eigen::VectorXd& x, Eigen::VectorXd& Hx) const;
 
   MpicParameters params_;
   ImpedanceModel model_;
@@ -229,7 +257,11 @@ class Mpic {
   std::unique_ptr<RowOperator> row_operator_, soft_operator_;
   mutable Eigen::VectorXd soft_Ax_;  // the soft operator's A Δu
   std::unique_ptr<QpSolver> hard_, soft_;
-  MpicInput brake_in_;  // the stop's reference, sized once
+  std::vector<AxisProblem> axes_;             // solver.split_axes: the axes that have rows
+  bool separable_ = false;                    // H is block diagonal by axis now (R diagonal)
+  Eigen::VectorXd ic_;                        // this cycle's unconstrained optimum (IC)
+  mutable Eigen::VectorXd axis_x_, axis_Hx_;  // axisHessianTimes' full-size operands
+  MpicInput brake_in_;                        // the stop's reference, sized once
 
   CartesianCommand state_;
   Eigen::Vector3d last_f_;

@@ -109,13 +109,17 @@ struct SolverParameters {
 #define MPIC_SOLVER_FIELDS(F)                                                                                     \
   F(QpBackend, backend, QpBackend::Dual, Range{}, "", "which QP solver")                                          \
   F(int, max_iterations, 1000, Range::atLeast(1), "",                                                             \
-    "iteration budget per solve: active-set changes, or ProxQP outer iterations")                                 \
+    "iteration budget of the hard QP (its per-axis solves together) and of the soft one: active-set changes, "    \
+    "or ProxQP outer iterations")                                                                                 \
   F(double, time_budget_us, kInf, Range::above(0).orInf(), "µs",                                                  \
     "wall-time budget of one update's solves (qpoases and dual: the others cannot be interrupted); when it runs " \
     "out, the previous plan shifted and completed by braking (every hard bound holds), status over_budget")       \
   F(double, tolerance, 1e-10, Range::open(0, 1), "", "ProxQP absolute tolerance on scaled rows")                  \
   F(bool, warm_start, true, Range{}, "", "start from the previous cycle's solution")                              \
   F(bool, skip_when_inactive, true, Range{}, "", "skip the solver when the IC optimum violates nothing")          \
+  F(bool, split_axes, true, Range{}, "",                                                                          \
+    "with a diagonal R, solve one QP per axis on its own bounds first (the same answer, an active-set step "      \
+    "about 1/9 of the work); the coupled QP only when that plan breaks a half-space or norm-limit row")           \
   F(bool, soft_constraints, true, Range{}, "", "on an infeasible hard set, solve with exact-penalty slack")       \
   F(double, soft_penalty, 1e6, Range::above(0), "", "L1 slack weight, relative to the largest eigenvalue of R")
   MPIC_FIELDS(SolverParameters, MPIC_SOLVER_FIELDS)

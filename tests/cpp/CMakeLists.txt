@@ -12,6 +12,7 @@ add_executable(mpic_tests
   test_safety.cpp
   test_solver_budget.cpp
   test_dual.cpp
+  test_split.cpp
   test_limits.cpp
   test_arms.cpp)
 target_link_libraries(mpic_tests PRIVATE mpic_core GTest::gtest_main)
@@ -45,7 +46,7 @@ if(MPIC_SANITIZE)
   target_link_options(mpic_core_sanitized PUBLIC ${MPIC_SAN_FLAGS})
   add_executable(mpic_sanitized_tests test_parameters.cpp test_impedance.cpp test_mpic.cpp test_robot_model.cpp
                                       test_joint_map.cpp
-                                      test_adrc.cpp test_controller.cpp test_safety.cpp test_solver_budget.cpp test_dual.cpp
+                                      test_adrc.cpp test_controller.cpp test_safety.cpp test_solver_budget.cpp test_dual.cpp test_split.cpp
                                       test_limits.cpp test_arms.cpp)
   target_link_libraries(mpic_sanitized_tests PRIVATE mpic_core_sanitized GTest::gtest_main)
   target_compile_definitions(mpic_sanitized_tests PRIVATE MPIC_UR5_URDF="${MPIC_UR5_URDF}" MPIC_ROBOTS_DIR="${MPIC_ROBOTS_DIR}")

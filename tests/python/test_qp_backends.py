@@ -18,7 +18,7 @@ def osqp_solve(H, g, A, lo, hi):
     return res.x
 
 
-def instance(rng, tight):
+def instance(rng, tight, diagonal_R=False):
     p = mpic.MpicParameters()
     p.Np = int(rng.integers(2, 16))
     p.impedance.M = rng.uniform(1.0, 10.0, 3)
@@ -27,8 +27,11 @@ def instance(rng, tight):
     period = float(rng.choice([0.002, 0.005, 0.01]))
     p.impedance.discretization = [mpic.Discretization.zoh, mpic.Discretization.forward_euler,
                                   mpic.Discretization.semi_implicit_euler][int(rng.integers(3))]
-    a = rng.normal(size=(3, 3))  # a full residual weight, decaying over the horizon: the Hessian couples the axes
-    p.R = a @ a.T + 0.5 * np.eye(3)
+    if diagonal_R:  # the Hessian separates by axis: each axis' own QP first (solver.split_axes)
+        p.R = np.diag(rng.uniform(0.2, 5.0, 3))
+    else:  # a full residual weight, decaying over the horizon: the Hessian couples the axes
+        a = rng.normal(size=(3, 3))
+        p.R = a @ a.T + 0.5 * np.eye(3)
     p.residual_decay = float(rng.uniform(0.8, 1.0))
     w = 0.001 if tight else 0.01
     p.constraints.position_upper = rng.uniform(0.5, 1.0, 3) * w
@@ -39,12 +42,14 @@ def instance(rng, tight):
     return p, period
 
 
+@pytest.mark.parametrize("diagonal_R", [False, True], ids=["full_R", "diagonal_R"])
 @pytest.mark.parametrize("tight", [False, True], ids=["some_active", "many_active"])
-def test_backends_match_osqp(rng, tight):
+def test_backends_match_osqp(rng, tight, diagonal_R):
     checked = 0
     max_active = 0
+    split = {True: 0, False: 0}  # solves decided by the axes' own QPs, and by the coupled one
     for _ in range(25):
-        p, period = instance(rng, tight)
+        p, period = instance(rng, tight, diagonal_R)
         p0 = rng.uniform(-0.3, 0.3, 3) * np.asarray(p.constraints.position_upper)
         v0 = rng.uniform(-0.3, 0.3, 3) * np.asarray(p.constraints.velocity_upper)
         f = rng.uniform(-80, 80, 3)
@@ -67,7 +72,12 @@ def test_backends_match_osqp(rng, tight):
             np.testing.assert_allclose(plan, reference_plan, atol=1e-6 * (1 + np.abs(reference_plan).max()),
                                        rtol=0, err_msg=str(backend))
             max_active = max(max_active, out.info.active_constraints)
+            split[out.info.split_axes] += 1
             checked += 1
     assert checked >= 30
+    if diagonal_R:  # both paths: the half-space couples the axes and binds on some instances
+        assert split[True] > 0 and split[False] > 0, split
+    else:
+        assert split[True] == 0
     if tight:
         assert max_active >= 5
