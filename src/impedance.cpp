@@ -30,11 +30,6 @@ Eigen::Vector3d ImpedanceModel::acceleration(const Eigen::Vector3d& p_c, const E
              .matrix();
 }
 
-void ImpedanceModel::integrate(Eigen::Vector3d& p, Eigen::Vector3d& v, const Eigen::Vector3d& a) const {
-  p += period_ * v + beta_ * a;
-  v += period_ * a;
-}
-
 Eigen::Vector3d ImpedanceModel::brakingInput(const Eigen::Vector3d& v, double max_deceleration) const {
   const double speed = v.norm();
   if (!(speed > 0.0)) return Eigen::Vector3d::Zero();

@@ -137,6 +137,13 @@ bool ConstraintValues::applyTo(const ConstraintParameters& cs, int Np, Constrain
 }
 
 bool Mpic::applyValues(const ConstraintValues& in) {
+  // No value given this cycle nor the last: every step keeps the configured levels, and the rows theirs.
+  const bool none = in.position_lower.size() == 0 && in.position_upper.size() == 0 && in.velocity_lower.size() == 0 &&
+                    in.velocity_upper.size() == 0 && in.halfspace_normals.size() == 0 &&
+                    in.halfspace_offsets.size() == 0 && in.velocity_halfspace_normals.size() == 0 &&
+                    in.velocity_halfspace_offsets.size() == 0;
+  if (none && configured_levels_) return true;
+  configured_levels_ = none;
   const bool valid = in.applyTo(params_.constraints, params_.Np, steps_.data(), params_.Np);
   // The rows take their levels from their step; a half-space whose normal moved rewrites its rows of A.
   // A terminal row w·(p_Np + c v_Np) (braking from the plan's end stays inside) is written relative to a bound
@@ -875,6 +882,7 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
     const double budget_s = params_.solver.time_budget_us * 1e-6;
     const double reserve_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     auto remaining = [&] {
+      if (!std::isfinite(budget_s)) return kInf;  // no budget: no clock read
       return budget_s - reserve_s - std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     };
     auto failed = [](QpOutcome o) {

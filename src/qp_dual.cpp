@@ -361,13 +361,12 @@ class DualActiveSet final : public QpSolver {
   /// begun only when it can end in time, so the solve returns within its limit, not one step after it. `measure`:
   /// the previous step of the kind ended here and its cost enters the rate. Rates carry over from solve to solve.
   bool affordable(StepCost& cost, bool measure, double work) {
+    if (!std::isfinite(time_limit_s_)) return true;  // no limit this solve: nothing to estimate (no clock read)
     const auto now = std::chrono::steady_clock::now();
     if (measure && cost.work > 0.0) cost.record(std::chrono::duration<double>(now - cost.begun).count() / cost.work);
     cost.begun = now;
     cost.work = work;
-    if (!std::isfinite(time_limit_s_) ||
-        std::chrono::duration<double>(now - start_).count() + kMargin * cost.rate * work <= time_limit_s_)
-      return true;
+    if (std::chrono::duration<double>(now - start_).count() + kMargin * cost.rate * work <= time_limit_s_) return true;
     cost.refused();
     return false;
   }

@@ -34,8 +34,12 @@ class ImpedanceModel {
                                const Eigen::Vector3d& p_d, const Eigen::Vector3d& v_d,
                                const Eigen::Vector3d& a_d) const;
 
-  /// One step of the discrete model with input a (the same model the MPIC predicts with).
-  void integrate(Eigen::Vector3d& p, Eigen::Vector3d& v, const Eigen::Vector3d& a) const;
+  /// One step of the discrete model with input a (the same model the MPIC predicts with). Inline: the MPIC's
+  /// recursions over the horizon call it once per step.
+  void integrate(Eigen::Vector3d& p, Eigen::Vector3d& v, const Eigen::Vector3d& a) const {
+    p += period_ * v + beta_ * a;
+    v += period_ * a;
+  }
   /// The input that stops v fastest within `max_deceleration` [m/s²]: along −v̂, or to rest in one period.
   Eigen::Vector3d brakingInput(const Eigen::Vector3d& v, double max_deceleration) const;
   /// One period of the controlled stop on `state` (its a, p, v); a speed below 1e-12 m/s is rest.

@@ -272,7 +272,8 @@ class Mpic {
   ImpedanceParameters ramp_from_, ramp_to_;
   Eigen::Matrix3d ramp_R_from_, ramp_R_to_;
   int ramp_cycles_ = 0, ramp_done_ = 0;
-  bool braking_ = false;  // inside brake(): the constraint values stay as they are
+  bool braking_ = false;            // inside brake(): the constraint values stay as they are
+  bool configured_levels_ = false;  // steps_ and the rows hold the configured levels (no per-cycle value applied)
 };
 
 }  // namespace mpic

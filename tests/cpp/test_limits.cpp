@@ -245,6 +245,40 @@ TEST(MovingBounds, EmptyOrConfiguredValuesChangeNothingAndBadValuesAreRejected) 
   EXPECT_LE(ob.info.command_excess, kTol);
 }
 
+// Values given for a while and then no more: every step and row is back at the configured levels (and stays
+// there: an update without values after one without values leaves them as they are).
+TEST(MovingBounds, ClearedValuesRevertToTheConfiguredOnes) {
+  mpic::MpicParameters p;
+  p.constraints.position_upper = V3(0.01, 0.02, mpic::kInf);
+  p.constraints.halfspaces = {{V3(1, 1, 0), 0.02}};
+  mpic::Mpic a(p), b(p);
+  a.reset(V3::Zero());
+  b.reset(V3::Zero());
+  auto ia = a.makeInput(), ib = b.makeInput();
+  auto oa = a.makeOutput(), ob = b.makeOutput();
+  ib.limits.assign(p.constraints);
+  ib.limits.position_upper(0, 0) = 0.004;
+  ib.limits.halfspace_offsets(0, 0) = 0.006;
+  ia.f_ext = ib.f_ext = V3(40.0, 30.0, 0.0);
+  for (int k = 0; k < 100; ++k) b.update(ib, ob);
+  EXPECT_LE(ob.command.p.x(), 0.004 + kTol);
+  ib.limits.clear();
+  for (int k = 0; k < 300; ++k) {
+    if (k == 1) {  // from the same state: the same commands
+      a.reset(ob.command.p, ob.command.v, ob.command.a);
+      b.reset(ob.command.p, ob.command.v, ob.command.a);
+    }
+    a.update(ia, oa);
+    b.update(ib, ob);
+    if (k == 0) continue;
+    ASSERT_EQ(oa.status, ob.status) << k;
+    ASSERT_LT((oa.command.p - ob.command.p).norm(), 1e-12) << k;
+  }
+  EXPECT_EQ(b.constraintsAt(1).position_upper, p.constraints.position_upper);
+  EXPECT_EQ(b.constraintsAt(1).halfspaces[0].d, 0.02);
+  EXPECT_GT(ob.command.p.x(), 0.005);  // the configured bound, not the given one
+}
+
 // After an impedance change (no ramp) the MPIC computes exactly what one configured with the new gains does
 // from the same state: the rebuilt Hessian, residual map and factor are those of a fresh build.
 TEST(ImpedanceChange, ARebuiltProblemEqualsAFreshOne) {
