@@ -104,8 +104,11 @@ class DualActiveSet final : public QpSolver {
       factor();
       refresh();
       stale_ = false;
-    } else if (++solves_ % kRefreshSolves == 0) {
+    } else if (++solves_ >= kRefreshSolves && affordable(refresh_cost_, false, refreshWork())) {
+      // Due: rebuilt when it fits in the time left (else at a later solve; the drift it removes is slow).
       refresh();
+      affordable(refresh_cost_, true, 0.0);
+      solves_ = 0;
     }
 
     // Hot start: the equality-constrained optimum on the kept active set, reached in one exact step from the
@@ -215,7 +218,7 @@ class DualActiveSet final : public QpSolver {
       best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     }
     const double rate = best / (static_cast<double>(n_) * n_ + 1.0);
-    for (StepCost* c : {&iteration_cost_, &drop_cost_, &settle_cost_}) c->fill(rate);
+    for (StepCost* c : {&iteration_cost_, &drop_cost_, &settle_cost_, &refresh_cost_}) c->fill(rate);
     np_.setZero();
     d_.setZero();
   }
@@ -356,6 +359,7 @@ class DualActiveSet final : public QpSolver {
   double iterationWork() const { return n_ * (2.0 * n_ + 6.0 * std::max(n_ - q_, q_)) + 4.0 * m_; }
   double dropWork() const { return n_ * (8.0 * q_ + 1.0) + 2.0 * q_ * q_; }
   double settleWork() const { return n_ * (2.0 * n_ + 3.0 * q_) + q_ * q_ + m_; }
+  double refreshWork() const { return n_ * (n_ + q_ * (3.0 * n_ + 1.0)); }
 
   /// Whether the time left covers one more step of that kind, of work `work`, with the margin kMargin: a step is
   /// begun only when it can end in time, so the solve returns within its limit, not one step after it. `measure`:
@@ -483,6 +487,7 @@ class DualActiveSet final : public QpSolver {
   std::chrono::steady_clock::time_point start_;  // of this solve, and its time limit [s]
   double time_limit_s_ = kInf;
   StepCost iteration_cost_, drop_cost_, settle_cost_;  // of one iteration, one drop in a settle, a whole settle
+  StepCost refresh_cost_;                              // of J and R rebuilt for the active set
   int q_ = 0;
   int lead_ = 0;        // size of H's leading dense block (the rest is diagonal)
   bool stale_ = false;  // H_ or A_ replaced since the factors were made
