@@ -10,10 +10,11 @@ whole update: linear terms, solve, plan, no Python), the solvers' internal solve
 eps 1e-6), DAQP (cold) and ProxQP dense (warm), on the condensed QPs the qpOASES MPIC solved (status
 solved), captured from it. Printed: median / p99 / p99.9 / max in µs, and the medians of qpOASES and of the
 peers as ratios to the median of the dual MPIC (the project's own backend, the baseline of every ratio), all
-measured in the same run. With --budget-us the dual and qpOASES MPICs also run with that time budget. Then the
-recorded HRI run (rectangle_hri): every MPIC backend's update time on the cycles it solved a QP in, and the peers on
-QPs captured from the controller's MPIC in that run. Last, the whole Controller.update (sensor path, MPIC, joint
-map, ADRC) on the same run, per backend.
+measured in the same run. "dual coupled" is the same backend with solver.split_axes off (one QP over the
+three axes; ratio: its median to the split's). With --budget-us the dual and qpOASES MPICs also run with that
+time budget. Then the recorded HRI run (rectangle_hri): every MPIC backend's update time on the cycles it solved
+a QP in, and the peers on QPs captured from the controller's MPIC in that run. Last, the whole Controller.update
+(sensor path, MPIC, joint map, ADRC) on the same run, per backend.
 """
 
 from __future__ import annotations
@@ -33,8 +34,10 @@ PEER_PROBLEMS = {10: 300, 25: 150, 50: 60, 100: 20, 200: 8}  # captured problems
 NORM_LIMITS = True  # the default speed and acceleration limits; --no-norm-limits: the stream as first measured
 
 
-def stream_parameters(Np: int, backend: mpic.QpBackend, budget_us: float = np.inf) -> mpic.MpicParameters:
+def stream_parameters(Np: int, backend: mpic.QpBackend, budget_us: float = np.inf,
+                      split: bool = True) -> mpic.MpicParameters:
     p = mpic.MpicParameters()
+    p.solver.split_axes = split
     if not NORM_LIMITS:
         p.constraints.speed_limit = p.constraints.acceleration_limit = np.inf
     p.Np = Np
@@ -44,9 +47,10 @@ def stream_parameters(Np: int, backend: mpic.QpBackend, budget_us: float = np.in
     return p
 
 
-def run_stream(Np: int, backend: mpic.QpBackend, cycles: int, capture: int = 0, budget_us: float = np.inf):
+def run_stream(Np: int, backend: mpic.QpBackend, cycles: int, capture: int = 0, budget_us: float = np.inf,
+               split: bool = True):
     """(update times [µs], statuses, captured QPs) of one Mpic on the stream."""
-    ctrl = mpic.Mpic(stream_parameters(Np, backend, budget_us), period=0.002)
+    ctrl = mpic.Mpic(stream_parameters(Np, backend, budget_us, split), period=0.002)
     ctrl.reset(np.zeros(3))
     inp, out = ctrl.make_input(), ctrl.make_output()
     times, statuses, qps = np.empty(cycles), [], []
@@ -166,12 +170,27 @@ def controller_update(Np: int, backend: str) -> dict:
     return run(s, "mpic").summary["controller_update_time_us"]
 
 
+def peer_cells(H, A, qps, med: float) -> list[str]:
+    """OSQP, DAQP and ProxQP on the captured QPs: median [µs] and its ratio to `med`, with the unsolved count."""
+    cells = []
+    for fn in (osqp_times, daqp_times, proxqp_times):
+        try:
+            tp = fn(H, A, qps) if qps else np.array([np.nan])
+            note = f", {fn.unsolved} of {len(tp)} unsolved" if getattr(fn, "unsolved", 0) else ""
+            cells.append(f"{np.nanmedian(tp):.0f} ({np.nanmedian(tp) / med:.1f}×{note})")
+        except ImportError as e:
+            cells.append(f"n/a ({e.name})")
+    return cells
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scale", type=float, default=1.0, help="multiplies the number of cycles")
     ap.add_argument("--horizons", type=int, nargs="*", default=list(CYCLES))
     ap.add_argument("--budget-us", type=float, default=500.0, help="time budget of the budgeted qpOASES run")
     ap.add_argument("--no-norm-limits", action="store_true", help="without the speed and acceleration limits")
+    ap.add_argument("--hri-horizons", type=int, nargs="*", default=None,
+                    help="horizons of the recorded HRI run (default: --horizons; qpOASES: seconds per solve at 200)")
     ap.add_argument("--no-controller", action="store_true", help="skip the Controller.update runs")
     ap.add_argument("--peers-up-to", type=int, default=100,
                     help="longest horizon at which eiquadprog, ProxQP and the peers run (seconds per solve beyond)")
@@ -181,34 +200,30 @@ def main() -> None:
     print(f"# {platform.machine()} / {platform.python_implementation()} {platform.python_version()}; times in µs "
           f"(median / p99 / p99.9 / max); medians of the others as ratios to the dual MPIC's (solved cycles), same "
           f"run; speed and acceleration limits {'on' if NORM_LIMITS else 'off'}; budget {args.budget_us:g} µs")
-    print("| Np | QP rows | mpic dual | dual, budget | mpic qpoases | qpoases, budget | eiquadprog | proxqp "
-          "| OSQP warm | DAQP cold | ProxQP dense |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| Np | QP rows | mpic dual | dual, budget | dual coupled | mpic qpoases | qpoases, budget | eiquadprog "
+          "| proxqp | OSQP warm | DAQP cold | ProxQP dense |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for Np in args.horizons:
         cycles = max(50, int(CYCLES.get(Np, 200) * args.scale))
         t_qp, st, (H, A, qps) = run_stream(Np, mpic.QpBackend.qpoases, cycles, PEER_PROBLEMS.get(Np, 50))
         t_dual, st_dual, _ = run_stream(Np, mpic.QpBackend.dual, cycles)
+        t_coupled, st_coupled, _ = run_stream(Np, mpic.QpBackend.dual, cycles, split=False)
+        med = solved_median(t_dual, st_dual)
+        coupled = f"{stats(t_coupled)} ({solved_median(t_coupled, st_coupled) / med:.1f}×)"
         budgeted = []
         for backend in (mpic.QpBackend.dual, mpic.QpBackend.qpoases):
             t_b, st_b, _ = run_stream(Np, backend, cycles, budget_us=args.budget_us)
             budgeted.append(f"{stats(t_b)}, {sum(s == mpic.Status.over_budget for s in st_b)} over")
         slow = max(10, int(SLOW_CYCLES.get(Np, 20) * args.scale))
         if Np > args.peers_up_to:
-            print(f"| {Np} | {A.shape[0] if A is not None else 0} | {stats(t_dual)} | {budgeted[0]} | {stats(t_qp)} | "
-                  f"{budgeted[1]} | - | - | - | - | - |", flush=True)
+            print(f"| {Np} | {A.shape[0] if A is not None else 0} | {stats(t_dual)} | {budgeted[0]} | {coupled} | "
+                  f"{stats(t_qp)} | {budgeted[1]} | - | - | - | - | - |", flush=True)
             continue
         t_eq, _, _ = run_stream(Np, mpic.QpBackend.eiquadprog, slow)
         t_px, _, _ = run_stream(Np, mpic.QpBackend.proxqp, slow)
-        med, qp_med = solved_median(t_dual, st_dual), solved_median(t_qp, st)
-        peers = []
-        for fn in (osqp_times, daqp_times, proxqp_times):
-            try:
-                tp = fn(H, A, qps) if qps else np.array([np.nan])
-                note = f", {fn.unsolved} of {len(tp)} unsolved" if getattr(fn, "unsolved", 0) else ""
-                peers.append(f"{np.nanmedian(tp):.0f} ({np.nanmedian(tp) / med:.1f}×{note})")
-            except ImportError as e:
-                peers.append(f"n/a ({e.name})")
-        print(f"| {Np} | {A.shape[0] if A is not None else 0} | {stats(t_dual)} | {budgeted[0]} | "
+        qp_med = solved_median(t_qp, st)
+        peers = peer_cells(H, A, qps, med)
+        print(f"| {Np} | {A.shape[0] if A is not None else 0} | {stats(t_dual)} | {budgeted[0]} | {coupled} | "
               f"{stats(t_qp)} ({qp_med / med:.1f}×) | {budgeted[1]} | {stats(t_eq)} | {stats(t_px)} | "
               f"{' | '.join(peers)} |", flush=True)
     print()
@@ -218,7 +233,7 @@ def main() -> None:
     print("| Np | QP rows | QP cycles | mpic dual | mpic qpoases | eiquadprog | proxqp | OSQP warm | DAQP cold "
           "| ProxQP dense |")
     print("|---|---|---|---|---|---|---|---|---|---|")
-    for Np in args.horizons:
+    for Np in args.horizons if args.hri_horizons is None else args.hri_horizons:
         t_qp, st, (H, A, qps) = run_hri(Np, "qpoases", PEER_PROBLEMS.get(Np, 50))
         t_dual, _, _ = run_hri(Np, "dual")
         med = float(np.median(t_dual)) if t_dual.size else np.nan
@@ -229,13 +244,7 @@ def main() -> None:
             for backend in ("eiquadprog", "proxqp"):
                 t_b, _, _ = run_hri(Np, backend)
                 cells.append(f"{stats(t_b)} ({np.median(t_b) / med:.1f}×)")
-            for fn in (osqp_times, daqp_times, proxqp_times):
-                try:
-                    tp = fn(H, A, qps)
-                    note = f", {fn.unsolved} of {len(tp)} unsolved" if getattr(fn, "unsolved", 0) else ""
-                    cells.append(f"{np.nanmedian(tp):.0f} ({np.nanmedian(tp) / med:.1f}×{note})")
-                except ImportError as e:
-                    cells.append(f"n/a ({e.name})")
+            cells += peer_cells(H, A, qps, med)
         print(f"| {Np} | {A.shape[0] if A is not None else '-'} | {t_dual.size} | {' | '.join(cells)} |", flush=True)
     if args.no_controller:
         return
