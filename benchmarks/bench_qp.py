@@ -191,6 +191,7 @@ def main() -> None:
     ap.add_argument("--no-norm-limits", action="store_true", help="without the speed and acceleration limits")
     ap.add_argument("--hri-horizons", type=int, nargs="*", default=None,
                     help="horizons of the recorded HRI run (default: --horizons; qpOASES: seconds per solve at 200)")
+    ap.add_argument("--no-stream", action="store_true", help="skip the stream's table")
     ap.add_argument("--no-controller", action="store_true", help="skip the Controller.update runs")
     ap.add_argument("--peers-up-to", type=int, default=100,
                     help="longest horizon at which eiquadprog, ProxQP and the peers run (seconds per solve beyond)")
@@ -203,7 +204,7 @@ def main() -> None:
     print("| Np | QP rows | mpic dual | dual, budget | dual coupled | mpic qpoases | qpoases, budget | eiquadprog "
           "| proxqp | OSQP warm | DAQP cold | ProxQP dense |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for Np in args.horizons:
+    for Np in [] if args.no_stream else args.horizons:
         cycles = max(50, int(CYCLES.get(Np, 200) * args.scale))
         t_qp, st, (H, A, qps) = run_stream(Np, mpic.QpBackend.qpoases, cycles, PEER_PROBLEMS.get(Np, 50))
         t_dual, st_dual, _ = run_stream(Np, mpic.QpBackend.dual, cycles)

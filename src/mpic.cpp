@@ -304,7 +304,6 @@ void Mpic::buildAxisProblems() {
       ax.lbA[j] = lbA_[ax.rows[j]];
       ax.ubA[j] = ubA_[ax.rows[j]];
     }
-    ax.Ax.setZero(nr);
     axes_.push_back(std::move(ax));
   }
   updateAxisHessians();

@@ -204,7 +204,7 @@ class Mpic {
     int axis = 0;
     std::vector<int> rows;  // its rows of the full problem, in order
     Eigen::MatrixXd H, A;
-    Eigen::VectorXd g, lb, ub, lbA, ubA, x, Ax;
+    Eigen::VectorXd g, lb, ub, lbA, ubA, x;
     std::unique_ptr<AxisOperator> op;
     std::unique_ptr<QpSolver> solver;
     AxisProblem();
