@@ -281,6 +281,9 @@ void Mpic::buildAxisProblems() {
   // is diagonal; the axis rows read one axis each. Their QPs are then a relaxation of the full one (the rows that
   // couple the axes left out): a solution of theirs that meets the coupled rows is the full problem's optimum,
   // and one of them infeasible makes the full problem infeasible.
+  coupled_rows_.clear();
+  for (int r = 0; r < m_; ++r)
+    if (rows_[r].origin != Origin::AxisPosition && rows_[r].origin != Origin::AxisVelocity) coupled_rows_.push_back(r);
   axes_.reserve(3);
   for (int i = 0; i < 3; ++i) {
     AxisProblem ax;
@@ -346,6 +349,14 @@ QpOutcome Mpic::solveAxes(const TimeLeft& time_left, int& iterations) {
   for (const AxisProblem& ax : axes_)
     for (int k = 0; k < params_.Np; ++k) du_[3 * k + ax.axis] = ax.x[k];
   return QpOutcome::Solved;
+}
+
+bool Mpic::coupledRowActive() const {
+  for (const int r : coupled_rows_)
+    if ((values_[r] - row_lo_[r]) * scale_[r] < kActiveTolerance ||
+        (row_hi_[r] - values_[r]) * scale_[r] < kActiveTolerance)
+      return true;
+  return false;
 }
 
 bool Mpic::rowsHold(double tolerance) const {
@@ -892,7 +903,7 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
     // First the axes on their own where the problem separates (their answer is the full one when it meets the
     // rows that couple the axes; one axis infeasible, the full problem is too), else or then the coupled QP.
     QpOutcome outcome = QpOutcome::Failed;
-    if (separable_ && !axes_.empty()) {
+    if (separable_ && !axes_.empty() && !skip_split_) {
       outcome = solveAxes(remaining, out.info.iterations);
       if (outcome == QpOutcome::Solved && du_.allFinite() && planIsFeasible(du_, kFeasibleTolerance) &&
           rowsHold(kActiveTolerance))
@@ -955,6 +966,10 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
     // A solved or unconstrained plan was just checked by planIsFeasible(du_): its prediction is current.
     applyPlan(du_, out, m_ > 0 && (status == Status::Solved || status == Status::SolvedUnconstrained));
   }
+
+  // The split is tried next cycle unless the coupled QP decided this one with a row that couples the axes active:
+  // that row would most likely bind again, and the axes' solves would be made for nothing.
+  skip_split_ = !out.info.split_axes && !out.info.solver_skipped && coupledRowActive();
 
   // Forward Euler fixes p_1 by the current state, outside the QP: a p_1 beyond a bound means the hard set
   // was infeasible after all, and the command carries the least excess the model allows.

@@ -184,6 +184,8 @@ class Mpic {
   void rowValues(const Eigen::Matrix<double, 9, Eigen::Dynamic>& z, Eigen::VectorXd& out) const;
   /// Every row within `tolerance` [m, m/s or m/s²] of its bounds.
   bool planIsFeasible(const Eigen::VectorXd& du, double tolerance);
+  /// Whether a row that couples the axes is active on the last predict() (kActiveTolerance per unit row).
+  bool coupledRowActive() const;
   /// Every row of the last predict() within `tolerance` of its bounds per unit row (A's scale).
   bool rowsHold(double tolerance) const;
   /// A du from the prediction of du alone (zero start), O(Np + m) instead of O(m n): the dual backend's rows.
@@ -259,6 +261,8 @@ class Mpic {
   std::unique_ptr<QpSolver> hard_, soft_;
   std::vector<AxisProblem> axes_;             // solver.split_axes: the axes that have rows
   bool separable_ = false;                    // H is block diagonal by axis now (R diagonal)
+  bool skip_split_ = false;                   // the last plan was the coupled QP's, a coupled row active
+  std::vector<int> coupled_rows_;             // the rows that are not axis rows (half-spaces, norm limits)
   Eigen::VectorXd ic_;                        // this cycle's unconstrained optimum (IC)
   mutable Eigen::VectorXd axis_x_, axis_Hx_;  // axisHessianTimes' full-size operands
   MpicInput brake_in_;                        // the stop's reference, sized once

@@ -119,7 +119,8 @@ struct SolverParameters {
   F(bool, skip_when_inactive, true, Range{}, "", "skip the solver when the IC optimum violates nothing")          \
   F(bool, split_axes, true, Range{}, "",                                                                          \
     "with a diagonal R, solve one QP per axis on its own bounds first (the same answer, an active-set step "      \
-    "about 1/9 of the work); the coupled QP only when that plan breaks a half-space or norm-limit row")           \
+    "about 1/9 of the work); the coupled QP when that plan breaks a half-space or norm-limit row, and at once "   \
+    "after a cycle it decided with such a row active")                                                            \
   F(bool, soft_constraints, true, Range{}, "", "on an infeasible hard set, solve with exact-penalty slack")       \
   F(double, soft_penalty, 1e6, Range::above(0), "", "L1 slack weight, relative to the largest eigenvalue of R")
   MPIC_FIELDS(SolverParameters, MPIC_SOLVER_FIELDS)
