@@ -471,8 +471,6 @@ void Mpic::buildResidualMap() {
   Ht_ = H_.transpose();
   H_ += Ht_;
   H_ *= 0.5;
-  Tinv_.setIdentity();
-  T_.triangularView<Eigen::Lower>().solveInPlace(Tinv_);
   hess_r_.setZero(n_);
   lambda_max_R_ = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(params_.R).eigenvalues().maxCoeff();
 }
@@ -508,7 +506,6 @@ void Mpic::buildCondensedProblem() {
   TtR_.setZero(n_, n_);
   H_.setZero(n_, n_);
   Ht_.setZero(n_, n_);
-  Tinv_.setZero(n_, n_);
   buildResidualMap();
 
   // Predicted p_k, v_k at steps k = 1…Np as functions of Δu (Eq. 25), the same for every axis.

@@ -165,7 +165,7 @@ class Mpic {
   };
 
   void buildCondensedProblem();
-  /// T, w, TtR, H and T⁻¹ of the current impedance and R, in place (no allocation after the first call).
+  /// T, w, TtR and H of the current impedance and R, in place (no allocation after the first call).
   void buildResidualMap();
   /// Row r of A from its direction, scaled to unit norm.
   void setMatrixRow(int r);
@@ -231,12 +231,12 @@ class Mpic {
   int m_;  // constraint rows
 
   std::vector<Row> rows_;
-  std::vector<int> soft_rows_;               // rows that get a slack in the soft problem (position, half-space)
-  std::vector<ConstraintParameters> steps_;  // the levels and half-spaces of steps 1…Np this cycle
-  Eigen::MatrixXd T_, Tinv_, TtR_, H_, A_, Ap_, Av_;  // Ap_, Av_: p_k, v_k of Δu per axis (Np, Np)
-  Eigen::MatrixXd Rbar_, Hs_, As_, Ht_;               // Rbar_: step weights; Hs_, As_: the soft problem
-  Eigen::VectorXd cp_u_;                              // p_k offset coefficient on u_{-1}, per step (Np)
-  Eigen::VectorXd w_;                                 // G 1: residual coefficient of u_{-1} per step (per axis, 3 Np)
+  std::vector<int> soft_rows_;                 // rows that get a slack in the soft problem (position, half-space)
+  std::vector<ConstraintParameters> steps_;    // the levels and half-spaces of steps 1…Np this cycle
+  Eigen::MatrixXd T_, TtR_, H_, A_, Ap_, Av_;  // Ap_, Av_: p_k, v_k of Δu per axis (Np, Np)
+  Eigen::MatrixXd Rbar_, Hs_, As_, Ht_;        // Rbar_: step weights; Hs_, As_: the soft problem
+  Eigen::VectorXd cp_u_;                       // p_k offset coefficient on u_{-1}, per step (Np)
+  Eigen::VectorXd w_;                          // G 1: residual coefficient of u_{-1} per step (per axis, 3 Np)
   Eigen::Array3d kappa_ = Eigen::Array3d::Zero(), delta_ = Eigen::Array3d::Zero();  // K/M, D/M per axis
   mutable Eigen::VectorXd hess_r_;                                                  // hessianTimes' T x
   Eigen::VectorXd g_, r0_, lbA_, ubA_, du_, resid_, free_lb_, free_ub_, offset_;
