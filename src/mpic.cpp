@@ -249,33 +249,51 @@ Mpic::AxisProblem::~AxisProblem() = default;
 
 Mpic::~Mpic() = default;
 
+// The per-axis products are the recursions of multiplyRows and hessianTimes on one lane (scalars, the same
+// arithmetic: the discretization p += Ts v + β u, v += Ts u of ImpedanceModel::integrate).
 void Mpic::multiplyAxisRows(const AxisProblem& ax, const Eigen::VectorXd& x, Eigen::VectorXd& out) const {
-  const int i = ax.axis, nr = static_cast<int>(ax.rows.size());
-  Eigen::Vector3d u = Eigen::Vector3d::Zero(), p = u, v = u;  // lane i only
+  const int nr = static_cast<int>(ax.rows.size());
+  const double Ts = model_.period(), beta = model_.beta();
+  double u = 0.0, p = 0.0, v = 0.0;
   int j = 0;
   for (int k = 0; k < params_.Np; ++k) {
-    u[i] += x[k];
-    model_.integrate(p, v, u);
+    u += x[k];
+    p += Ts * v + beta * u;
+    v += Ts * u;
     for (; j < nr && rows_[ax.rows[j]].step == k + 1; ++j) {  // rows are step-major
       const int r = ax.rows[j];
-      out[j] = (rows_[r].kind == RowKind::Position ? p[i] + cv_[r] * v[i] : v[i]) * scale_[r];
+      out[j] = (rows_[r].kind == RowKind::Position ? p + cv_[r] * v : v) * scale_[r];
     }
   }
 }
 
 void Mpic::axisHessianTimes(int axis, const Eigen::VectorXd& x, Eigen::VectorXd& Hx) const {
-  axis_x_.setZero();
-  for (int k = 0; k < params_.Np; ++k) axis_x_[3 * k + axis] = x[k];
-  hessianTimes(axis_x_, axis_Hx_);
-  for (int k = 0; k < params_.Np; ++k) Hx[k] = axis_Hx_[3 * k + axis];
+  // T x on the lane, weighted by R̄'s diagonal (R is diagonal when the axes are split), then Tᵀ by the adjoint
+  // pass of residualTransposeTimes.
+  const int Np = params_.Np;
+  const double Ts = model_.period(), beta = model_.beta(), kappa = kappa_[axis], delta = delta_[axis];
+  double u = 0.0, p = 0.0, v = 0.0;
+  for (int k = 0; k < Np; ++k) {
+    u += x[k];
+    axis_r_[k] = Rbar_(3 * k + axis, 3 * k + axis) * (u + kappa * p + delta * v);
+    p += Ts * v + beta * u;
+    v += Ts * u;
+  }
+  double mp = 0.0, mv = 0.0, sum = 0.0;
+  for (int k = Np - 1; k >= 0; --k) {
+    const double yk = axis_r_[k];
+    sum += yk + beta * mp + Ts * mv;
+    Hx[k] = sum;
+    mv += delta * yk + Ts * mp;
+    mp += kappa * yk;
+  }
 }
 
 void Mpic::buildAxisProblems() {
   const int Np = params_.Np;
   axes_.clear();
   ic_.setZero(n_);
-  axis_x_.setZero(n_);
-  axis_Hx_.setZero(n_);
+  axis_r_.setZero(Np);
   if (!params_.solver.split_axes || m_ == 0) return;
   // With M, D, K diagonal the residual map is per axis, so H = Tᵀ R̄ T is block diagonal by axis exactly when R
   // is diagonal; the axis rows read one axis each. Their QPs are then a relaxation of the full one (the rows that
@@ -326,15 +344,22 @@ void Mpic::updateAxisHessians() {
 }
 
 template <typename TimeLeft>
-QpOutcome Mpic::solveAxes(const TimeLeft& time_left, int& iterations) {
+QpOutcome Mpic::solveAxes(const TimeLeft& time_left, int& iterations, bool ic_values) {
   // The axes share the hard problem's iteration budget: together they are one solve of it.
   // du_ holds the start the coupled solve would get (IC, or zero without warm_start); each axis takes its lane.
+  for (AxisProblem& ax : axes_)
+    for (int k = 0; k < params_.Np; ++k) ax.x[k] = du_[3 * k + ax.axis];
+  du_ = ic_;
   for (AxisProblem& ax : axes_) {
     const int i = ax.axis, nr = static_cast<int>(ax.rows.size());
-    for (int k = 0; k < params_.Np; ++k) {
-      ax.g[k] = g_[3 * k + i];
-      ax.x[k] = du_[3 * k + i];
+    // values_ of the IC plan (the skip check's): an axis whose rows it meets has IC as its own optimum.
+    bool ic_holds = ic_values;
+    for (int j = 0; j < nr && ic_holds; ++j) {
+      const int r = ax.rows[j];
+      ic_holds = values_[r] >= row_lo_[r] && values_[r] <= row_hi_[r];
     }
+    if (ic_holds) continue;
+    for (int k = 0; k < params_.Np; ++k) ax.g[k] = g_[3 * k + i];
     for (int j = 0; j < nr; ++j) {
       ax.lbA[j] = lbA_[ax.rows[j]];
       ax.ubA[j] = ubA_[ax.rows[j]];
@@ -344,11 +369,9 @@ QpOutcome Mpic::solveAxes(const TimeLeft& time_left, int& iterations) {
     const QpResult res = ax.solver->solve(ax.g, ax.lb, ax.ub, ax.lbA, ax.ubA, ax.x, time_left(), left);
     iterations += res.iterations;
     if (res.outcome != QpOutcome::Solved) return res.outcome;
+    for (int k = 0; k < params_.Np; ++k) du_[3 * k + i] = ax.x[k];
   }
-  du_ = ic_;  // an axis without rows: IC
-  for (const AxisProblem& ax : axes_)
-    for (int k = 0; k < params_.Np; ++k) du_[3 * k + ax.axis] = ax.x[k];
-  return QpOutcome::Solved;
+  return QpOutcome::Solved;  // an axis without rows, or whose rows IC meets: IC
 }
 
 bool Mpic::coupledRowActive() const {
@@ -901,7 +924,7 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
     // rows that couple the axes; one axis infeasible, the full problem is too), else or then the coupled QP.
     QpOutcome outcome = QpOutcome::Failed;
     if (separable_ && !axes_.empty() && !skip_split_) {
-      outcome = solveAxes(remaining, out.info.iterations);
+      outcome = solveAxes(remaining, out.info.iterations, params_.solver.skip_when_inactive);
       if (outcome == QpOutcome::Solved && du_.allFinite() && planIsFeasible(du_, kFeasibleTolerance) &&
           rowsHold(kActiveTolerance))
         out.info.split_axes = true;

@@ -218,8 +218,10 @@ class Mpic {
   void updateAxisHessians();
   /// Every axis' own QP, the solutions (IC on an axis without rows) into du_; the first outcome that is not
   /// Solved, else Solved. `time_left` gives the seconds left each time it is called.
+  /// `ic_values`: values_ hold the IC plan's rows (the skip check ran), so an axis whose rows IC meets is not
+  /// solved.
   template <typename TimeLeft>
-  QpOutcome solveAxes(const TimeLeft& time_left, int& iterations);
+  QpOutcome solveAxes(const TimeLeft& time_left, int& iterations, bool ic_values);
   /// Row values of axis i's rows for its inputs x (its lane of Δu), scaled as A's: O(Np + rows).
   void multiplyAxisRows(const AxisProblem& ax, const Eigen::VectorXd& x, Eigen::VectorXd& out) const;
   /// Axis i's block of H times x, by the structured product on the full lanes.
@@ -259,13 +261,13 @@ class Mpic {
   std::unique_ptr<RowOperator> row_operator_, soft_operator_;
   mutable Eigen::VectorXd soft_Ax_;  // the soft operator's A Δu
   std::unique_ptr<QpSolver> hard_, soft_;
-  std::vector<AxisProblem> axes_;             // solver.split_axes: the axes that have rows
-  bool separable_ = false;                    // H is block diagonal by axis now (R diagonal)
-  bool skip_split_ = false;                   // the last plan was the coupled QP's, a coupled row active
-  std::vector<int> coupled_rows_;             // the rows that are not axis rows (half-spaces, norm limits)
-  Eigen::VectorXd ic_;                        // this cycle's unconstrained optimum (IC)
-  mutable Eigen::VectorXd axis_x_, axis_Hx_;  // axisHessianTimes' full-size operands
-  MpicInput brake_in_;                        // the stop's reference, sized once
+  std::vector<AxisProblem> axes_;   // solver.split_axes: the axes that have rows
+  bool separable_ = false;          // H is block diagonal by axis now (R diagonal)
+  bool skip_split_ = false;         // the last plan was the coupled QP's, a coupled row active
+  std::vector<int> coupled_rows_;   // the rows that are not axis rows (half-spaces, norm limits)
+  Eigen::VectorXd ic_;              // this cycle's unconstrained optimum (IC)
+  mutable Eigen::VectorXd axis_r_;  // axisHessianTimes' weighted residual (Np)
+  MpicInput brake_in_;              // the stop's reference, sized once
 
   CartesianCommand state_;
   Eigen::Vector3d last_f_;
