@@ -249,17 +249,14 @@ Mpic::AxisProblem::~AxisProblem() = default;
 
 Mpic::~Mpic() = default;
 
-// The per-axis products are the recursions of multiplyRows and hessianTimes on one lane (scalars, the same
-// arithmetic: the discretization p += Ts v + β u, v += Ts u of ImpedanceModel::integrate).
+// The per-axis products are the recursions of multiplyRows and hessianTimes on one lane, in scalars.
 void Mpic::multiplyAxisRows(const AxisProblem& ax, const Eigen::VectorXd& x, Eigen::VectorXd& out) const {
   const int nr = static_cast<int>(ax.rows.size());
-  const double Ts = model_.period(), beta = model_.beta();
   double u = 0.0, p = 0.0, v = 0.0;
   int j = 0;
   for (int k = 0; k < params_.Np; ++k) {
     u += x[k];
-    p += Ts * v + beta * u;
-    v += Ts * u;
+    model_.integrate(p, v, u);
     for (; j < nr && rows_[ax.rows[j]].step == k + 1; ++j) {  // rows are step-major
       const int r = ax.rows[j];
       out[j] = (rows_[r].kind == RowKind::Position ? p + cv_[r] * v : v) * scale_[r];
@@ -276,8 +273,7 @@ void Mpic::axisHessianTimes(int axis, const Eigen::VectorXd& x, Eigen::VectorXd&
   for (int k = 0; k < Np; ++k) {
     u += x[k];
     axis_r_[k] = Rbar_(3 * k + axis, 3 * k + axis) * (u + kappa * p + delta * v);
-    p += Ts * v + beta * u;
-    v += Ts * u;
+    model_.integrate(p, v, u);
   }
   double mp = 0.0, mv = 0.0, sum = 0.0;
   for (int k = Np - 1; k >= 0; --k) {
@@ -292,7 +288,6 @@ void Mpic::axisHessianTimes(int axis, const Eigen::VectorXd& x, Eigen::VectorXd&
 void Mpic::buildAxisProblems() {
   const int Np = params_.Np;
   axes_.clear();
-  ic_.setZero(n_);
   axis_r_.setZero(Np);
   if (!params_.solver.split_axes || m_ == 0) return;
   // With M, D, K diagonal the residual map is per axis, so H = Tᵀ R̄ T is block diagonal by axis exactly when R
@@ -301,14 +296,13 @@ void Mpic::buildAxisProblems() {
   // and one of them infeasible makes the full problem infeasible.
   coupled_rows_.clear();
   for (int r = 0; r < m_; ++r)
-    if (rows_[r].origin != Origin::AxisPosition && rows_[r].origin != Origin::AxisVelocity) coupled_rows_.push_back(r);
+    if (!rows_[r].onAxis()) coupled_rows_.push_back(r);
   axes_.reserve(3);
   for (int i = 0; i < 3; ++i) {
     AxisProblem ax;
     ax.axis = i;
     for (int r = 0; r < m_; ++r)
-      if ((rows_[r].origin == Origin::AxisPosition || rows_[r].origin == Origin::AxisVelocity) && rows_[r].index == i)
-        ax.rows.push_back(r);
+      if (rows_[r].onAxis() && rows_[r].index == i) ax.rows.push_back(r);
     if (ax.rows.empty()) continue;  // IC on this axis
     const int nr = static_cast<int>(ax.rows.size());
     ax.H.setZero(Np, Np);
@@ -625,7 +619,7 @@ void Mpic::buildCondensedProblem() {
   // The sides that exist: both of an axis row (a per-cycle value may set or free either), the upper of a
   // half-space or norm-limit row.
   for (int r = 0; r < m_; ++r) {
-    const bool axis = rows_[r].origin == Origin::AxisPosition || rows_[r].origin == Origin::AxisVelocity;
+    const bool axis = rows_[r].onAxis();
     lbA_[r] = axis || std::isfinite(row_lo_[r]) ? 0.0 : -kInf;
     ubA_[r] = axis || std::isfinite(row_hi_[r]) ? 0.0 : kInf;
   }
@@ -931,9 +925,9 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
       else if (outcome == QpOutcome::Solved)
         outcome = QpOutcome::Failed;  // a coupled row broken: the coupled QP decides
     }
-    const int hard_left = params_.solver.max_iterations - out.info.iterations;  // shared with the axes
     if (!out.info.split_axes && outcome != QpOutcome::OverBudget && outcome != QpOutcome::Infeasible &&
         outcome != QpOutcome::MaxIterations) {
+      const int hard_left = params_.solver.max_iterations - out.info.iterations;  // shared with the axes
       const QpResult res = hard_left > 0 ? hard_->solve(g_, free_lb_, free_ub_, lbA_, ubA_, du_, remaining(), hard_left)
                                          : QpResult{QpOutcome::MaxIterations, 0};
       out.info.iterations += res.iterations;

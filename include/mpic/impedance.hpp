@@ -34,9 +34,10 @@ class ImpedanceModel {
                                const Eigen::Vector3d& p_d, const Eigen::Vector3d& v_d,
                                const Eigen::Vector3d& a_d) const;
 
-  /// One step of the discrete model with input a (the same model the MPIC predicts with). Inline: the MPIC's
-  /// recursions over the horizon call it once per step.
-  void integrate(Eigen::Vector3d& p, Eigen::Vector3d& v, const Eigen::Vector3d& a) const {
+  /// One step of the discrete model with input a (the same model the MPIC predicts with), on 3-vectors or on one
+  /// axis' scalars. Inline: the MPIC's recursions over the horizon call it once per step.
+  template <typename State, typename Input>
+  void integrate(State& p, State& v, const Input& a) const {
     p += period_ * v + beta_ * a;
     v += period_ * a;
   }

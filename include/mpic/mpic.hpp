@@ -162,6 +162,7 @@ class Mpic {
     double scale;       // 1/‖row of A‖
     Origin origin;
     int index;  // axis or half-space number
+    bool onAxis() const { return origin == Origin::AxisPosition || origin == Origin::AxisVelocity; }  // one axis
   };
 
   void buildCondensedProblem();
