@@ -150,6 +150,15 @@ class DualActiveSet final : public QpSolver {
         }
         continue;
       }
+      if (p < 0 && !x_.allFinite()) {
+        // Broken by rounding (no violation is found at a NaN): the factors are rebuilt, the solve reports failure.
+        q_ = 0;
+        J_ = J0_;
+        std::fill(is_active_.begin(), is_active_.end(), 0);
+        x_.setZero();
+        res.outcome = QpOutcome::Failed;
+        return res;
+      }
       if (p < 0) {
         x = x_;
         res.outcome = QpOutcome::Solved;
@@ -425,7 +434,7 @@ class DualActiveSet final : public QpSolver {
     for (int j = n_ - 1; j > q_; --j) {
       const double a = d_[j - 1], b = d_[j];
       if (b == 0.0) continue;
-      const double h = std::sqrt(a * a + b * b), c = a / h, sn = b / h;  // scaled rows: no overflow to guard
+      const double h = length(a, b), c = a / h, sn = b / h;
       d_[j - 1] = h;
       d_[j] = 0.0;
       rotate(J_.col(j - 1), J_.col(j), c, sn);
@@ -453,7 +462,7 @@ class DualActiveSet final : public QpSolver {
     for (int j = k; j < q_; ++j) {
       const double a = R_(j, j), b = R_(j + 1, j);
       if (b == 0.0) continue;
-      const double h = std::sqrt(a * a + b * b), c = a / h, sn = b / h;
+      const double h = length(a, b), c = a / h, sn = b / h;
       R_(j, j) = h;
       R_(j + 1, j) = 0.0;
       for (int col = j + 1; col < q_; ++col) {
@@ -463,6 +472,13 @@ class DualActiveSet final : public QpSolver {
       }
       rotate(J_.col(j), J_.col(j + 1), c, sn);
     }
+  }
+
+  /// √(a² + b²) for a Givens rotation, b != 0: the plain formula, and where a² + b² under- or overflowed (entries
+  /// of 1e-170 arise in a nearly dependent active set, 174 rows at Np = 200: 0/0 had turned J into NaN) the scaled one.
+  static double length(double a, double b) {
+    const double h = std::sqrt(a * a + b * b);
+    return h > 0.0 && h < kInf ? h : std::hypot(a, b);
   }
 
   template <typename Col>
