@@ -45,6 +45,7 @@ set(MPIC_CORE_SOURCES_REL
   src/log.cpp
   src/qp_qpoases.cpp
   src/qp_dual.cpp
+  src/axis_ipm.cpp
   src/qp_eiquadprog.cpp
   src/qp_proxsuite.cpp)
 list(TRANSFORM MPIC_CORE_SOURCES_REL PREPEND "${CMAKE_CURRENT_SOURCE_DIR}/" OUTPUT_VARIABLE MPIC_CORE_SOURCES)

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "axis_ipm.hpp"
 #include "mpic/errors.hpp"
 #include "qp_solver.hpp"
 
@@ -61,9 +62,10 @@ MpicOutput::MpicOutput(int Np) : planned_p(3, Np), planned_v(3, Np), planned_a(3
 }
 
 namespace {
-constexpr double kActiveTolerance = 1e-9;    // normalised rows: [m/s²] of Δu along the row
-constexpr double kFeasibleTolerance = 1e-9;  // physical excess a solved plan may show [m, m/s]
-constexpr double kSoftSlackWeight = 1e-4;    // quadratic slack weight, relative to λmax(R)
+constexpr double kActiveTolerance = 1e-9;     // normalised rows: [m/s²] of Δu along the row
+constexpr double kFeasibleTolerance = 1e-9;   // physical excess a solved plan may show [m, m/s]
+constexpr double kSoftSlackWeight = 1e-4;     // quadratic slack weight, relative to λmax(R)
+constexpr int kInteriorPointIterations = 60;  // of one axis' interior point before the backend takes the axis
 // The least speed limit a cycle may ask for [m/s]: at exactly 0 every facet of the speed polytope passes through
 // the origin, all are active at once at every step and the active set degenerates (solves of 1.7 ms measured
 // with a person standing next to the arm); 0.1 mm/s is a standstill for any arm.
@@ -319,6 +321,15 @@ void Mpic::buildAxisProblems() {
       ax.lbA[j] = lbA_[ax.rows[j]];
       ax.ubA[j] = ubA_[ax.rows[j]];
     }
+    ax.r0.setZero(Np);
+    if (params_.solver.interior_point_horizon > 0 && Np >= params_.solver.interior_point_horizon) {
+      std::vector<AxisInteriorPoint::Row> rows;  // the row values p + cv v or v, times the row's scale
+      for (const int r : ax.rows)
+        rows.push_back(rows_[r].kind == RowKind::Position
+                           ? AxisInteriorPoint::Row{rows_[r].step, scale_[r], cv_[r] * scale_[r]}
+                           : AxisInteriorPoint::Row{rows_[r].step, 0.0, scale_[r]});
+      ax.ipm = std::make_unique<AxisInteriorPoint>(Np, rows);
+    }
     axes_.push_back(std::move(ax));
   }
   updateAxisHessians();
@@ -332,13 +343,18 @@ void Mpic::buildAxisProblems() {
 void Mpic::updateAxisHessians() {
   const Eigen::Matrix3d& R = params_.R;
   separable_ = R(0, 1) == 0.0 && R(0, 2) == 0.0 && R(1, 0) == 0.0 && R(1, 2) == 0.0 && R(2, 0) == 0.0 && R(2, 1) == 0.0;
-  for (AxisProblem& ax : axes_)
+  for (AxisProblem& ax : axes_) {
     for (int l = 0; l < params_.Np; ++l)
       for (int k = 0; k < params_.Np; ++k) ax.H(k, l) = H_(3 * k + ax.axis, 3 * l + ax.axis);
+    if (ax.ipm) {
+      for (int k = 0; k < params_.Np; ++k) ax.r0[k] = Rbar_(3 * k + ax.axis, 3 * k + ax.axis);  // the weights
+      ax.ipm->setModel(model_.period(), model_.beta(), kappa_[ax.axis], delta_[ax.axis], ax.r0);
+    }
+  }
 }
 
 template <typename TimeLeft>
-QpOutcome Mpic::solveAxes(const TimeLeft& time_left, int& iterations, bool ic_values) {
+QpOutcome Mpic::solveAxes(const TimeLeft& time_left, int& iterations, int& interior_point_axes, bool ic_values) {
   // The axes share the hard problem's iteration budget: together they are one solve of it.
   // du_ holds the start the coupled solve would get (IC, or zero without warm_start); each axis takes its lane.
   for (AxisProblem& ax : axes_)
@@ -360,9 +376,34 @@ QpOutcome Mpic::solveAxes(const TimeLeft& time_left, int& iterations, bool ic_va
     }
     const int left = params_.solver.max_iterations - iterations;
     if (left <= 0) return QpOutcome::MaxIterations;
-    const QpResult res = ax.solver->solve(ax.g, ax.lb, ax.ub, ax.lbA, ax.ubA, ax.x, time_left(), left);
+    // With the interior point: the backend (hot-started, usually done in an iteration or two) gets
+    // interior_point_after iterations, then the interior point takes the axis; an axis the interior point does not
+    // solve (an infeasible one) goes back to the backend, which decides it exactly.
+    QpResult res{QpOutcome::Failed, 0};
+    const int after = params_.solver.interior_point_after;
+    if (!ax.ipm || after > 0) {
+      const bool capped = ax.ipm && after < left;
+      res = ax.solver->solve(ax.g, ax.lb, ax.ub, ax.lbA, ax.ubA, ax.x, time_left(), capped ? after : left);
+      iterations += res.iterations;
+      if (!(capped && res.outcome == QpOutcome::MaxIterations)) {
+        if (res.outcome != QpOutcome::Solved) return res.outcome;
+        for (int k = 0; k < params_.Np; ++k) du_[3 * k + i] = ax.x[k];
+        continue;
+      }
+    }
+    for (int k = 0; k < params_.Np; ++k) ax.r0[k] = r0_[3 * k + i];
+    res = ax.ipm->solve(ax.r0, ax.lbA, ax.ubA, ax.x, time_left(),
+                        std::min(params_.solver.max_iterations - iterations, kInteriorPointIterations));
     iterations += res.iterations;
-    if (res.outcome != QpOutcome::Solved) return res.outcome;
+    interior_point_axes += res.outcome == QpOutcome::Solved;
+    if (res.outcome == QpOutcome::OverBudget) return res.outcome;
+    if (res.outcome != QpOutcome::Solved) {
+      const int rest = params_.solver.max_iterations - iterations;
+      if (rest <= 0) return QpOutcome::MaxIterations;
+      res = ax.solver->solve(ax.g, ax.lb, ax.ub, ax.lbA, ax.ubA, ax.x, time_left(), rest);
+      iterations += res.iterations;
+      if (res.outcome != QpOutcome::Solved) return res.outcome;
+    }
     for (int k = 0; k < params_.Np; ++k) du_[3 * k + i] = ax.x[k];
   }
   return QpOutcome::Solved;  // an axis without rows, or whose rows IC meets: IC
@@ -918,12 +959,14 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
     // rows that couple the axes; one axis infeasible, the full problem is too), else or then the coupled QP.
     QpOutcome outcome = QpOutcome::Failed;
     if (separable_ && !axes_.empty() && !skip_split_) {
-      outcome = solveAxes(remaining, out.info.iterations, params_.solver.skip_when_inactive);
+      outcome =
+          solveAxes(remaining, out.info.iterations, out.info.interior_point_axes, params_.solver.skip_when_inactive);
       if (outcome == QpOutcome::Solved && du_.allFinite() && planIsFeasible(du_, kFeasibleTolerance) &&
           rowsHold(kActiveTolerance))
         out.info.split_axes = true;
       else if (outcome == QpOutcome::Solved)
         outcome = QpOutcome::Failed;  // a coupled row broken: the coupled QP decides
+      if (!out.info.split_axes) out.info.interior_point_axes = 0;
     }
     if (!out.info.split_axes && outcome != QpOutcome::OverBudget && outcome != QpOutcome::Infeasible &&
         outcome != QpOutcome::MaxIterations) {

@@ -477,8 +477,8 @@ class DualActiveSet final : public QpSolver {
   /// √(a² + b²) for a Givens rotation, b != 0: the plain formula, and where a² + b² under- or overflowed (entries
   /// of 1e-170 arise in a nearly dependent active set, 174 rows at Np = 200: 0/0 had turned J into NaN) the scaled one.
   static double length(double a, double b) {
-    const double h = std::sqrt(a * a + b * b);
-    return h > 0.0 && h < kInf ? h : std::hypot(a, b);
+    const double h2 = a * a + b * b;
+    return h2 >= std::numeric_limits<double>::min() && h2 < kInf ? std::sqrt(h2) : std::hypot(a, b);
   }
 
   template <typename Col>

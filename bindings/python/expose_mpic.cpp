@@ -46,6 +46,8 @@ void exposeMpic(nb::module_& m) {
       .def_ro("solver_skipped", &SolverInfo::solver_skipped)
       .def_ro("used_soft", &SolverInfo::used_soft)
       .def_ro("split_axes", &SolverInfo::split_axes, "solved as one QP per axis (solver.split_axes)")
+      .def_ro("interior_point_axes", &SolverInfo::interior_point_axes,
+              "axes of the split solved by the structured interior point (solver.interior_point_horizon)")
       .def_ro("active_constraints", &SolverInfo::active_constraints)
       .def_ro("command_excess", &SolverInfo::command_excess, "largest bound excess of the command [m or m/s]")
       .def_ro("plan_excess", &SolverInfo::plan_excess, "largest bound excess over steps 1…Np")

@@ -12,6 +12,8 @@
 
 namespace mpic {
 
+class AxisInteriorPoint;
+
 class QpSolver;
 enum class QpOutcome;
 
@@ -76,6 +78,7 @@ struct SolverInfo {
   bool solver_skipped = false;  //!< IC optimum was feasible; no QP solved
   bool used_soft = false;       //!< the exact-penalty problem was solved
   bool split_axes = false;      //!< solved as one QP per axis (the rows that couple the axes held); see split_axes
+  int interior_point_axes = 0;  //!< axes of the split solved by the structured interior point (interior_point_horizon)
   int active_constraints = 0;   //!< rows at their bound in the applied plan (tolerance 1e-9)
   double command_excess = 0.0;  //!< largest bound excess of the command sent (p_c, v_c) [m or m/s]
   double plan_excess = 0.0;     //!< largest bound excess over the predicted plan, steps 1…Np
@@ -210,6 +213,8 @@ class Mpic {
     Eigen::VectorXd g, lb, ub, lbA, ubA, x;
     std::unique_ptr<AxisOperator> op;
     std::unique_ptr<QpSolver> solver;
+    Eigen::VectorXd r0;                      // its lane of the residual offsets (the interior point's input)
+    std::unique_ptr<AxisInteriorPoint> ipm;  // solver.interior_point_horizon reached
     AxisProblem();
     AxisProblem(AxisProblem&&) noexcept;
     ~AxisProblem();
@@ -218,11 +223,12 @@ class Mpic {
   /// The per-axis sub-Hessians from H_, and whether H is block diagonal by axis (R diagonal).
   void updateAxisHessians();
   /// Every axis' own QP, the solutions (IC on an axis without rows) into du_; the first outcome that is not
-  /// Solved, else Solved. `time_left` gives the seconds left each time it is called.
+  /// Solved, else Solved. `time_left` gives the seconds left each time it is called; `interior_point_axes` counts
+  /// the axes the interior point solved.
   /// `ic_values`: values_ hold the IC plan's rows (the skip check ran), so an axis whose rows IC meets is not
   /// solved.
   template <typename TimeLeft>
-  QpOutcome solveAxes(const TimeLeft& time_left, int& iterations, bool ic_values);
+  QpOutcome solveAxes(const TimeLeft& time_left, int& iterations, int& interior_point_axes, bool ic_values);
   /// Row values of axis i's rows for its inputs x (its lane of Δu), scaled as A's: O(Np + rows).
   void multiplyAxisRows(const AxisProblem& ax, const Eigen::VectorXd& x, Eigen::VectorXd& out) const;
   /// Axis i's block of H times x, by the structured product on the full lanes.

@@ -121,6 +121,12 @@ struct SolverParameters {
     "with a diagonal R, solve one QP per axis on its own bounds first (the same answer, an active-set step "      \
     "about 1/9 of the work); the coupled QP when that plan breaks a half-space or norm-limit row, and at once "   \
     "after a cycle it decided with such a row active")                                                            \
+  F(int, interior_point_horizon, 100, Range::atLeast(0), "steps",                                                 \
+    "from this Np on, the split axes are solved by the structured interior point (O(Np) per iteration, a nearly " \
+    "constant iteration count: the worst case near the median) after interior_point_after backend iterations; "   \
+    "an axis it does not solve (an infeasible one) goes to the backend; 0: never")                                \
+  F(int, interior_point_after, 0, Range::atLeast(0), "",                                                          \
+    "the backend's iterations on an axis before the interior point takes it over (0: the interior point first)")  \
   F(bool, soft_constraints, true, Range{}, "", "on an infeasible hard set, solve with exact-penalty slack")       \
   F(double, soft_penalty, 1e6, Range::above(0), "", "L1 slack weight, relative to the largest eigenvalue of R")
   MPIC_FIELDS(SolverParameters, MPIC_SOLVER_FIELDS)

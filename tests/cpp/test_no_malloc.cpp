@@ -110,6 +110,42 @@ TEST_P(MpicNoMalloc, UpdateAllocatesNothing) {
   EXPECT_EQ(out.status, mpic::Status::SolvedSoft);
 }
 
+// The split axes' structured interior point, first and after two backend iterations, on the same push (and its
+// infeasible jump, which goes back to the backend).
+TEST(MpicNoMalloc, InteriorPointAllocatesNothing) {
+  for (const int after : {0, 2}) {
+    mpic::MpicParameters p;
+    p.solver.interior_point_horizon = 1;
+    p.solver.interior_point_after = after;
+    p.constraints.position_upper.x() = 0.005;
+    p.constraints.velocity_upper = Eigen::Vector3d::Constant(0.02);
+    p.constraints.velocity_lower = Eigen::Vector3d::Constant(-0.02);
+    mpic::Mpic mpc(p);
+    mpc.reset(Eigen::Vector3d::Zero());
+    auto in = mpc.makeInput();
+    auto out = mpc.makeOutput();
+    in.holdReference(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+    int interior = 0;
+    long news = -1;
+    {
+      NoMalloc guard;
+      CountNew counter;
+      for (int k = 0; k < 1500; ++k) {
+        in.f_ext = Eigen::Vector3d(k < 300 ? 0.0 : (k < 1000 ? 40.0 : -40.0), 0.0, 0.0);
+        mpc.update(in, out);
+        interior += out.info.interior_point_axes;
+      }
+      mpc.reset(Eigen::Vector3d(0.02, 0, 0));
+      in.f_ext.setZero();
+      mpc.update(in, out);
+      news = counter.count();
+    }
+    EXPECT_EQ(news, 0) << after;
+    EXPECT_GT(interior, after == 0 ? 100 : 10) << after;  // after two iterations: the hard cycles only
+    EXPECT_EQ(out.status, mpic::Status::SolvedSoft) << after;
+  }
+}
+
 // ProxQP is left out: proxsuite 0.8's dense update() copies the new vectors through a heap temporary
 // inside the library (seen under this guard), which mpic cannot avoid from outside.
 INSTANTIATE_TEST_SUITE_P(Backends, MpicNoMalloc,

@@ -1,0 +1,282 @@
+// The axis interior point (axis_ipm.hpp): Mehrotra's predictor-corrector (S. Mehrotra, "On the implementation of a
+// primal-dual interior point method", SIAM J. Optim. 2, 1992) with the Newton systems solved as linear-quadratic
+// problems by a Riccati recursion (C. V. Rao, S. J. Wright, J. B. Rawlings, "Application of interior-point methods
+// to model predictive control", J. Optim. Theory Appl. 99, 1998).
+//
+// Each finite side of a row is d_i = a_iᵀ s_{k_i} − b_i >= 0 with slack t_i >= 0 (d_i − t_i = 0 at the solution)
+// and multiplier z_i >= 0. With Δt and Δz eliminated, the Newton step minimizes
+//   Σ_k ½ w_k Δr_k² + w_k r_k Δr_k + Σ_i ½ (z_i/t_i) (a_iᵀ Δs)² − γ_i a_iᵀ Δs,   γ_i = z_i + (rc_i − z_i (d_i −
+//   t_i))/t_i,
+// over the linear dynamics Δs_{k+1} = Ā Δs_k + b Δr_k, Δs_0 = 0, where rc is the complementarity target
+// (−t z, or Mehrotra's corrected one).
+#include "axis_ipm.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace mpic {
+namespace {
+constexpr double kNone = std::numeric_limits<double>::infinity();
+constexpr double kPrimalTolerance = 1e-10;  // |d − t| of every side: rows met to this [A's unit rows]
+constexpr double kDualTolerance = 1e-9;     // stationarity, relative to its largest term (and 1): its rounding
+                                            // floor was measured at 1e-10 to 9e-10 on a hard random case
+constexpr double kGapTolerance = 1e-13;     // mean t z, relative to 1 + max |w r0|
+constexpr double kBoundary = 0.995;         // fraction of the step to the boundary of t, z >= 0
+constexpr double kMargin = 1.5;             // an iteration begins when this many times its estimate fits
+}  // namespace
+
+AxisInteriorPoint::AxisInteriorPoint(int Np, const std::vector<Row>& rows) : N_(Np), rows_(rows) {
+  w_.setOnes(N_);
+  r0_.setZero(N_);
+  r_.setZero(N_);
+  dr_.setZero(N_);
+  S_.setOnes(N_);
+  qr_.setZero(N_);
+  s_.setZero(2, N_ + 1);
+  ds_.setZero(2, N_ + 1);
+  G_.setZero(2, N_);
+  const int c = 2 * static_cast<int>(rows_.size());
+  side_a_.setZero(2, c);
+  side_step_.assign(c, 0);
+  side_begin_.assign(N_ + 2, 0);
+  for (auto* v : {&side_b_, &d_, &t_, &z_, &inv_t_, &rp_, &gamma_, &dt_, &dz_, &rc_}) v->setZero(c);
+  // The first estimate of an iteration's cost: one factorization and two directions on an empty row set.
+  const auto t0 = std::chrono::steady_clock::now();
+  factor();
+  direction(rc_);
+  direction(rc_);
+  recent_.fill(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+}
+
+void AxisInteriorPoint::setModel(double Ts, double beta, double kappa, double delta,
+                                 const Eigen::Ref<const Eigen::VectorXd>& weights) {
+  // u = r − r0 − κ p − δ v into p⁺ = p + Ts v + β u, v⁺ = v + Ts u.
+  Ts_ = Ts;
+  beta_ = beta;
+  a00_ = 1.0 - beta * kappa;
+  a01_ = Ts - beta * delta;
+  a10_ = -Ts * kappa;
+  a11_ = 1.0 - Ts * delta;
+  b0_ = beta;
+  b1_ = Ts;
+  w_ = weights;
+  kappa_ = kappa;
+  delta_ = delta;
+}
+
+void AxisInteriorPoint::simulate() {
+  s_.col(0).setZero();
+  for (int k = 0; k < N_; ++k) {
+    const double p = s_(0, k), v = s_(1, k), e = r_[k] - r0_[k];
+    s_(0, k + 1) = a00_ * p + a01_ * v + b0_ * e;
+    s_(1, k + 1) = a10_ * p + a11_ * v + b1_ * e;
+  }
+}
+
+void AxisInteriorPoint::factor() {
+  // P_N = Q_N; backwards S_k = w_k + bᵀ P b, G_k = bᵀ P Ā, P_k = Q_k + Āᵀ P Ā − G_kᵀ G_k / S_k (Q_k = Σ z/t a aᵀ).
+  double P00 = 0.0, P01 = 0.0, P11 = 0.0;
+  const auto addBarrier = [&](int k) {
+    for (int i = side_begin_[k]; i < side_begin_[k + 1]; ++i) {
+      const double h = z_[i] * inv_t_[i], x = side_a_(0, i), y = side_a_(1, i);
+      P00 += h * x * x;
+      P01 += h * x * y;
+      P11 += h * y * y;
+    }
+  };
+  addBarrier(N_);
+  for (int k = N_ - 1; k >= 0; --k) {
+    const double Pb0 = P00 * b0_ + P01 * b1_, Pb1 = P01 * b0_ + P11 * b1_;
+    const double S = w_[k] + b0_ * Pb0 + b1_ * Pb1;
+    const double g0 = Pb0 * a00_ + Pb1 * a10_, g1 = Pb0 * a01_ + Pb1 * a11_;
+    const double inv = 1.0 / S;  // the stage's one division; the directions multiply by it
+    S_[k] = inv;
+    G_(0, k) = g0 * inv;  // the gain K_k = G_k / S_k
+    G_(1, k) = g1 * inv;
+    if (k == 0) break;
+    const double M00 = P00 * a00_ + P01 * a10_, M01 = P00 * a01_ + P01 * a11_;
+    const double M10 = P01 * a00_ + P11 * a10_, M11 = P01 * a01_ + P11 * a11_;
+    P00 = a00_ * M00 + a10_ * M10 - g0 * G_(0, k);
+    P01 = a00_ * M01 + a10_ * M11 - g0 * G_(1, k);
+    P11 = a01_ * M01 + a11_ * M11 - g1 * G_(1, k);
+    addBarrier(k);
+  }
+}
+
+void AxisInteriorPoint::direction(const Eigen::VectorXd& rc) {
+  // The linear terms backwards (q_k = −Σ γ_i a_i), then the states and inputs forwards.
+  const int n = sides_;
+  gamma_.head(n) =
+      z_.head(n).array() + (rc.head(n).array() - z_.head(n).array() * rp_.head(n).array()) * inv_t_.head(n).array();
+  double p0 = 0.0, p1 = 0.0;
+  const auto addLinear = [&](int k) {
+    for (int i = side_begin_[k]; i < side_begin_[k + 1]; ++i) {
+      p0 -= gamma_[i] * side_a_(0, i);
+      p1 -= gamma_[i] * side_a_(1, i);
+    }
+  };
+  addLinear(N_);
+  for (int k = N_ - 1; k >= 0; --k) {
+    const double q = w_[k] * r_[k] + b0_ * p0 + b1_ * p1;
+    qr_[k] = q;
+    if (k == 0) break;
+    const double n0 = a00_ * p0 + a10_ * p1 - G_(0, k) * q;
+    const double n1 = a01_ * p0 + a11_ * p1 - G_(1, k) * q;
+    p0 = n0;
+    p1 = n1;
+    addLinear(k);
+  }
+  ds_.col(0).setZero();
+  for (int k = 0; k < N_; ++k) {
+    const double x = ds_(0, k), y = ds_(1, k);
+    const double dr = -(G_(0, k) * x + G_(1, k) * y + qr_[k] * S_[k]);
+    dr_[k] = dr;
+    const double nx = a00_ * x + a01_ * y + b0_ * dr, ny = a10_ * x + a11_ * y + b1_ * dr;
+    ds_(0, k + 1) = nx;
+    ds_(1, k + 1) = ny;
+    for (int i = side_begin_[k + 1]; i < side_begin_[k + 2]; ++i) {  // off the recursion's chain: overlapped
+      dt_[i] = rp_[i] + side_a_(0, i) * nx + side_a_(1, i) * ny;
+      dz_[i] = (rc[i] - z_[i] * dt_[i]) * inv_t_[i];
+    }
+  }
+}
+
+double AxisInteriorPoint::stepLength(double tau) const {
+  // The most negative ratio dx / x (x > 0) gives α = −tau / ratio. A side is compared without a division (dx <
+  // ratio·x) and divides only when it sets a new minimum, in four independent lanes (no one serial chain).
+  std::array<double, 4> most{0.0, 0.0, 0.0, 0.0};
+  const auto lanes = [&](const Eigen::VectorXd& x, const Eigen::VectorXd& dx) {
+    int i = 0;
+    for (; i + 4 <= sides_; i += 4)
+      for (int l = 0; l < 4; ++l)
+        if (dx[i + l] < most[l] * x[i + l]) most[l] = dx[i + l] / x[i + l];
+    for (; i < sides_; ++i)
+      if (dx[i] < most[0] * x[i]) most[0] = dx[i] / x[i];
+  };
+  lanes(t_, dt_);
+  lanes(z_, dz_);
+  const double worst = std::min(std::min(most[0], most[1]), std::min(most[2], most[3]));
+  return worst < 0.0 ? std::min(1.0, -tau / worst) : 1.0;
+}
+
+double AxisInteriorPoint::stationarity() {
+  // w_k r_k − bᵀ λ_{k+1}, λ_k = Σ_{i at k} z_i a_i + Āᵀ λ_{k+1} (the adjoint of the dynamics).
+  // Relative to the size of its terms (their rounding is what is left of it at the end).
+  double l0 = 0.0, l1 = 0.0, worst = 0.0, size = 1.0;
+  for (int k = N_; k >= 1; --k) {
+    for (int i = side_begin_[k]; i < side_begin_[k + 1]; ++i) {
+      l0 += z_[i] * side_a_(0, i);
+      l1 += z_[i] * side_a_(1, i);
+    }
+    const double cost = w_[k - 1] * r_[k - 1], rows = b0_ * l0 + b1_ * l1;
+    worst = std::max(worst, std::abs(cost - rows));
+    size = std::max({size, std::abs(cost), std::abs(b0_ * l0), std::abs(b1_ * l1)});
+    const double n0 = a00_ * l0 + a10_ * l1, n1 = a01_ * l0 + a11_ * l1;
+    l0 = n0;
+    l1 = n1;
+  }
+  return worst / size;
+}
+
+QpResult AxisInteriorPoint::solve(const Eigen::Ref<const Eigen::VectorXd>& r0, const Eigen::VectorXd& lo,
+                                  const Eigen::VectorXd& hi, Eigen::Ref<Eigen::VectorXd> du, double time_limit_s,
+                                  int max_iterations) {
+  const auto start = std::chrono::steady_clock::now();
+  QpResult res;
+  res.outcome = QpOutcome::Failed;
+  r0_ = r0;
+  // The finite sides, in step order (rows are step-major).
+  sides_ = 0;
+  int row = 0;
+  const int nr = static_cast<int>(rows_.size());
+  for (int k = 0; k <= N_ + 1; ++k) {
+    side_begin_[std::min(k, N_ + 1)] = sides_;
+    if (k == 0 || k > N_) continue;
+    for (; row < nr && rows_[row].step == k; ++row) {
+      const Row& rw = rows_[row];
+      for (const int sign : {1, -1}) {
+        const double level = sign > 0 ? lo[row] : hi[row];
+        if (!(std::abs(level) < kQpInfinity)) continue;  // ±inf, ±kQpInfinity: no side
+        side_a_(0, sides_) = sign * rw.cp;
+        side_a_(1, sides_) = sign * rw.cv;
+        side_b_[sides_] = sign * level;
+        side_step_[sides_] = k;
+        ++sides_;
+      }
+    }
+  }
+  side_begin_[N_ + 1] = sides_;
+
+  r_.setZero();  // IC, the unconstrained optimum
+  simulate();
+  double scale = 1.0;
+  for (int k = 0; k < N_; ++k) scale = std::max(scale, 1.0 + std::abs(w_[k] * r0_[k]));
+  for (int i = 0; i < sides_; ++i) {
+    const int k = side_step_[i];
+    d_[i] = side_a_(0, i) * s_(0, k) + side_a_(1, i) * s_(1, k) - side_b_[i];
+    t_[i] = std::max(d_[i], 1.0);
+    z_[i] = 1.0;
+  }
+  const auto finish = [&] {
+    double up = 0.0, p = 0.0, v = 0.0;
+    for (int k = 0; k < N_; ++k) {
+      const double u = r_[k] - r0_[k] - kappa_ * p - delta_ * v;
+      du[k] = u - up;
+      up = u;
+      p += Ts_ * v + beta_ * u;
+      v += Ts_ * u;
+    }
+    res.outcome = QpOutcome::Solved;
+  };
+  if (sides_ == 0) {
+    finish();
+    return res;
+  }
+
+  const double m = static_cast<double>(sides_);
+  for (;;) {
+    const int n = sides_;
+    const double mu = t_.head(n).dot(z_.head(n)) / m;
+    rp_.head(n) = d_.head(n) - t_.head(n);
+    const double primal = rp_.head(n).cwiseAbs().maxCoeff();
+    if (primal <= kPrimalTolerance && mu <= kGapTolerance * scale && stationarity() <= kDualTolerance) {
+      finish();
+      return res;
+    }
+    if (res.iterations >= max_iterations) return res;  // Failed
+    const auto now = std::chrono::steady_clock::now();
+    if (std::isfinite(time_limit_s) && std::chrono::duration<double>(now - start).count() +
+                                               kMargin * *std::max_element(recent_.begin(), recent_.end()) >
+                                           time_limit_s) {
+      res.outcome = QpOutcome::OverBudget;
+      return res;
+    }
+    ++res.iterations;
+    inv_t_.head(n) = t_.head(n).cwiseInverse();
+    factor();
+    // Predictor: the affine direction (target t z = 0).
+    rc_.head(n) = -t_.head(n).cwiseProduct(z_.head(n));
+    direction(rc_);
+    const double a_aff = stepLength(1.0);
+    const double mu_aff =
+        ((t_.head(n) + a_aff * dt_.head(n)).array() * (z_.head(n) + a_aff * dz_.head(n)).array()).sum() / m;
+    const double ratio = mu_aff / mu, sigma = ratio * ratio * ratio;
+    // Corrector: centred, with the affine step's second-order term.
+    rc_.head(n).array() -= dt_.head(n).array() * dz_.head(n).array() - sigma * mu;
+    direction(rc_);
+    const double alpha = stepLength(kBoundary);
+    r_ += alpha * dr_;
+    s_ += alpha * ds_;
+    t_.head(n) += alpha * dt_.head(n);
+    z_.head(n) += alpha * dz_.head(n);
+    for (int i = 0; i < n; ++i) {
+      const int k = side_step_[i];
+      d_[i] = side_a_(0, i) * s_(0, k) + side_a_(1, i) * s_(1, k) - side_b_[i];
+    }
+    recent_[next_] = std::chrono::duration<double>(std::chrono::steady_clock::now() - now).count();
+    next_ = (next_ + 1) % static_cast<int>(recent_.size());
+  }
+}
+
+}  // namespace mpic

@@ -1,0 +1,71 @@
+// Internal: one axis' QP of the MPIC (solver.split_axes) by a primal-dual interior point that works on the
+// problem's own structure. In residual coordinates the axis QP is
+//
+//   min ½ Σ_k w_k r_k²   s.t.  s_{k+1} = Ā s_k + b (r_k − r0_k),  s_0 = 0,  lo_j <= c_jᵀ s_{k_j} <= hi_j,
+//
+// s = (p, v) the axis' prediction from a zero start (the rows' offsets are in their bounds), r_k the impedance
+// residual of step k, Ā = A − b Γ the impedance law's own closed loop (u_k = r_k − r0_k − κ p_k − δ v_k). Each
+// Newton step is a linear-quadratic problem in (Δr, Δs), solved by one Riccati recursion over the horizon: O(Np)
+// per iteration with 2×2 matrices, where an active-set method on the condensed problem pays O(Np²) per change
+// of its active set, and a long horizon makes many such changes. Mehrotra's predictor-corrector; the dynamics are
+// met exactly (the states are a linear function of the residuals), so the only infeasibility is in the rows,
+// and it falls by the step length each iteration (to zero after a full step).
+//
+// The iteration count is nearly the same from cycle to cycle: its worst case is what it is for. It allocates
+// nothing after construction.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <chrono>
+#include <vector>
+
+#include "qp_solver.hpp"
+
+namespace mpic {
+
+class AxisInteriorPoint {
+ public:
+  /// A row's value on the prediction: cp p_step + cv v_step, step = 1…Np (rows step-major).
+  struct Row {
+    int step;
+    double cp, cv;
+  };
+  AxisInteriorPoint(int Np, const std::vector<Row>& rows);
+
+  /// The axis' model: period Ts, β (p⁺ = p + Ts v + β u), κ = K/M, δ = D/M and the residual weights w_k (Np).
+  void setModel(double Ts, double beta, double kappa, double delta, const Eigen::Ref<const Eigen::VectorXd>& weights);
+
+  /// Solves with the residual offsets r0 (Np: the residuals of Δu = 0) and the rows' bounds lo, hi (±inf or
+  /// ±kQpInfinity: none); du (Np) gets the input increments. Solved: every row within 1e-10 of its bounds and
+  /// the optimum to the tolerances below. Failed: no convergence in `max_iterations` (an infeasible set does
+  /// that: the caller's exact method decides). OverBudget: the next iteration would not end within
+  /// `time_limit_s`. du is written only when Solved.
+  QpResult solve(const Eigen::Ref<const Eigen::VectorXd>& r0, const Eigen::VectorXd& lo, const Eigen::VectorXd& hi,
+                 Eigen::Ref<Eigen::VectorXd> du, double time_limit_s, int max_iterations);
+
+ private:
+  void simulate();                            // s_ from r_
+  void factor();                              // Riccati: S_, G_ from the barrier's Hessian z/t
+  void direction(const Eigen::VectorXd& rc);  // dr_, ds_, dt_, dz_ for the complementarity target rc
+  double stepLength(double tau) const;        // the largest step in (0, 1] that keeps t, z >= (1 − tau) t, z
+  double stationarity();                      // max |w r − ∂(zᵀd)/∂r| (the dual residual)
+
+  int N_;
+  std::vector<Row> rows_;
+  double Ts_ = 0.0, beta_ = 0.0, kappa_ = 0.0, delta_ = 0.0;
+  double a00_ = 1.0, a01_ = 0.0, a10_ = 0.0, a11_ = 1.0, b0_ = 0.0, b1_ = 0.0;  // Ā and b
+  Eigen::VectorXd w_, r0_, r_, dr_, S_, qr_;  // S_: 1 / (w + bᵀ P b) per step; G_ below: the gains K_k
+  Eigen::Matrix2Xd s_, ds_, G_;               // states at steps 0…N; gains Q_rs of steps 0…N−1
+  // The finite sides this solve: value a·s_step − side_b >= 0 (a = ±(cp, cv)), in step order, side_begin_[k]
+  // the first side of step k (k = 1…N, then N + 1 past the end).
+  Eigen::Matrix2Xd side_a_;
+  std::vector<int> side_step_, side_begin_;
+  Eigen::VectorXd side_b_, d_, t_, z_, inv_t_, rp_, gamma_, dt_, dz_, rc_;
+  int sides_ = 0;
+  // The time an iteration takes: the largest of the last ones (the budget's estimate).
+  std::array<double, 16> recent_{};
+  int next_ = 0;
+};
+
+}  // namespace mpic

@@ -1,0 +1,264 @@
+// The structured interior point of the split axes (src/axis_ipm.cpp): on random axis problems against the dual
+// active set on the same condensed QP built densely here; in the MPIC against the dual backend cycle by cycle on
+// the stream; on infeasible sets (the backend decides); under a time budget. And the dual's Givens rotations on
+// rows small enough that a² + b² underflows.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <mpic/mpic.hpp>
+#include <random>
+#include <vector>
+
+#include "axis_ipm.hpp"
+#include "qp_solver.hpp"
+#include "stream.hpp"
+
+namespace {
+
+using V3 = Eigen::Vector3d;
+using mpic_test::streamInput;
+using mpic_test::streamParameters;
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// One random axis problem, as the interior point takes it (model, rows, r0, bounds) and as a dense condensed QP
+// in Δu (H = Tᵀ W T, g = Tᵀ W r0, A Δu = the rows on the zero-start prediction), built here from the model alone.
+struct AxisCase {
+  int N = 0;
+  double Ts = 0.0, beta = 0.0, kappa = 0.0, delta = 0.0;
+  Eigen::VectorXd w, r0, lo, hi;
+  std::vector<mpic::AxisInteriorPoint::Row> rows;
+  Eigen::MatrixXd H, A;
+  Eigen::VectorXd g;
+
+  // Residuals ρ (zero-start) and row values of a Δu.
+  void evaluate(const Eigen::VectorXd& du, Eigen::VectorXd& rho, Eigen::VectorXd& values) const {
+    double u = 0.0, p = 0.0, v = 0.0;
+    rho.resize(N);
+    values.resize(static_cast<int>(rows.size()));
+    std::size_t j = 0;
+    for (int k = 0; k < N; ++k) {
+      u += du[k];
+      rho[k] = u + kappa * p + delta * v;
+      p += Ts * v + beta * u;
+      v += Ts * u;
+      for (; j < rows.size() && rows[j].step == k + 1; ++j)
+        values[static_cast<int>(j)] = rows[j].cp * p + rows[j].cv * v;
+    }
+  }
+  double cost(const Eigen::VectorXd& du) const {  // ½ Σ w (ρ + r0)²
+    Eigen::VectorXd rho, values;
+    evaluate(du, rho, values);
+    return 0.5 * (rho + r0).cwiseAbs2().dot(w);
+  }
+  double violation(const Eigen::VectorXd& du) const {
+    Eigen::VectorXd rho, values;
+    evaluate(du, rho, values);
+    return std::max((lo - values).maxCoeff(), (values - hi).maxCoeff());
+  }
+  void build() {
+    const int m = static_cast<int>(rows.size());
+    Eigen::MatrixXd T(N, N);
+    A.resize(m, N);
+    Eigen::VectorXd e = Eigen::VectorXd::Zero(N), rho, values;
+    for (int l = 0; l < N; ++l) {
+      e.setZero();
+      e[l] = 1.0;
+      evaluate(e, rho, values);
+      T.col(l) = rho;
+      A.col(l) = values;
+    }
+    H = T.transpose() * w.asDiagonal() * T;
+    g = T.transpose() * w.asDiagonal() * r0;
+  }
+};
+
+AxisCase randomCase(std::mt19937& rng) {
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  AxisCase c;
+  c.N = 2 + static_cast<int>(U(rng) * 58);
+  c.Ts = std::vector<double>{0.002, 0.005, 0.01}[static_cast<int>(U(rng) * 3)];
+  c.beta = std::vector<double>{c.Ts * c.Ts / 2, 0.0, c.Ts * c.Ts}[static_cast<int>(U(rng) * 3)];  // zoh, Euler, semi
+  const double M = 1.0 + 9.0 * U(rng);
+  c.kappa = (10.0 + 990.0 * U(rng)) / M;
+  c.delta = (5.0 + 145.0 * U(rng)) / M;
+  const double decay = 0.8 + 0.2 * U(rng), R = 0.2 + 4.8 * U(rng);
+  c.w.resize(c.N);
+  for (int k = 0; k < c.N; ++k) c.w[k] = R * std::pow(decay, k);
+  c.r0 = Eigen::VectorXd::NullaryExpr(c.N, [&] { return -40.0 + 80.0 * U(rng); });
+  const double wp = U(rng) < 0.5 ? 1e-3 : 1e-2;
+  for (int k = 1; k <= c.N; ++k) {
+    c.rows.push_back({k, 1.0, U(rng) < 0.2 ? 0.05 * U(rng) : 0.0});  // position (with a braking term at times)
+    c.rows.push_back({k, 0.0, 1.0});                                 // velocity
+  }
+  const int m = static_cast<int>(c.rows.size());
+  c.lo.resize(m);
+  c.hi.resize(m);
+  for (int j = 0; j < m; ++j) {
+    const double width = c.rows[j].cp != 0.0 ? wp : 2.0 * wp;
+    c.lo[j] = U(rng) < 0.1 ? -kInf : -width * (0.5 + 0.5 * U(rng));
+    c.hi[j] = U(rng) < 0.1 ? kInf : width * (0.5 + 0.5 * U(rng));
+  }
+  if (U(rng) < 0.25) {  // infeasible: the position must rise by wp/2 from step 2 on at a speed of at most 1 µm/s
+    for (int j = 0; j < m; ++j) {
+      if (c.rows[j].step < 2) continue;
+      if (c.rows[j].cp != 0.0)
+        c.lo[j] = 0.5 * wp, c.hi[j] = kInf;
+      else
+        c.hi[j] = 1e-6;
+    }
+  }
+  c.build();
+  return c;
+}
+
+// The interior point's solution against the dual's on the same QP: the first input to 1e-6 relative (the
+// issue's criterion for u0), the cost to 1e-9 relative, every row within 1e-9; an infeasible set never solved.
+TEST(AxisInteriorPoint, MatchesTheDualActiveSetOnRandomAxisProblems) {
+  std::mt19937 rng(7);
+  int solved = 0, infeasible = 0, active = 0;
+  std::vector<int> iterations;
+  for (int trial = 0; trial < 300; ++trial) {
+    const AxisCase c = randomCase(rng);
+    mpic::AxisInteriorPoint ip(c.N, c.rows);
+    ip.setModel(c.Ts, c.beta, c.kappa, c.delta, c.w);
+    mpic::SolverParameters settings;
+    const Eigen::VectorXd free_lo = Eigen::VectorXd::Constant(c.N, -kInf), free_hi = -free_lo;
+    auto dual = mpic::makeDualActiveSet(c.H, c.A, settings, nullptr);
+    Eigen::VectorXd x_dual = Eigen::VectorXd::Zero(c.N), x_ip = Eigen::VectorXd::Zero(c.N);
+    const mpic::QpResult d = dual->solve(c.g, free_lo, free_hi, c.lo, c.hi, x_dual, kInf, 10000);
+    const mpic::QpResult r = ip.solve(c.r0, c.lo, c.hi, x_ip, kInf, 60);
+    if (d.outcome == mpic::QpOutcome::Infeasible) {
+      ++infeasible;
+      EXPECT_NE(r.outcome, mpic::QpOutcome::Solved) << trial;
+      continue;
+    }
+    ASSERT_EQ(d.outcome, mpic::QpOutcome::Solved) << trial;
+    ASSERT_EQ(r.outcome, mpic::QpOutcome::Solved) << trial;
+    ++solved;
+    active += d.iterations > 0;
+    EXPECT_LE(c.violation(x_ip), 1e-9) << trial;
+    const double u0 = x_dual[0];
+    EXPECT_NEAR(x_ip[0], u0, 1e-6 * (1.0 + std::abs(u0))) << trial;
+    EXPECT_NEAR(c.cost(x_ip), c.cost(x_dual), 1e-9 * (1.0 + c.cost(x_dual))) << trial;
+    iterations.push_back(r.iterations);
+  }
+  // Nearly constant work: the median solve takes at most 25 iterations (the hardest here: 48, where the dual
+  // made 108 active-set changes).
+  std::nth_element(iterations.begin(), iterations.begin() + iterations.size() / 2, iterations.end());
+  EXPECT_LE(iterations[iterations.size() / 2], 25);
+  EXPECT_GT(solved, 100);
+  EXPECT_GT(infeasible, 10);
+  EXPECT_GT(active, 100);
+}
+
+// In the MPIC: the interior point (from Np = 1 on) and the dual backend alone, fed the same inputs and the same
+// state every cycle (correct()), give the same status, the same first input to 1e-6 relative and commands within
+// every bound.
+class InteriorPointStream : public ::testing::TestWithParam<int> {};
+
+TEST_P(InteriorPointStream, SameCommandsAsTheDualEveryCycle) {
+  const int Np = GetParam();
+  mpic::MpicParameters p = streamParameters(Np, true);
+  p.solver.interior_point_horizon = 1;
+  mpic::Mpic ip(p);
+  p.solver.interior_point_horizon = 0;
+  mpic::Mpic dual(p);
+  ip.reset(V3::Zero());
+  dual.reset(V3::Zero());
+  mpic::MpicInput in = ip.makeInput();
+  mpic::MpicOutput ip_out = ip.makeOutput(), dual_out = dual.makeOutput();
+  int used = 0;
+  for (int k = 0; k < 1500; ++k) {
+    streamInput(k, ip.period(), in);
+    ip.update(in, ip_out);
+    dual.update(in, dual_out);
+    ASSERT_EQ(ip_out.status, dual_out.status) << k;
+    ASSERT_LE(ip_out.info.command_excess, 1e-9) << k;
+    ASSERT_LE(ip_out.info.plan_excess, 1e-9) << k;
+    const V3 a = dual_out.command.a;
+    ASSERT_LT((ip_out.command.a - a).cwiseAbs().maxCoeff(), 1e-6 * (1.0 + a.cwiseAbs().maxCoeff())) << k;
+    ASSERT_EQ(dual_out.info.interior_point_axes, 0) << k;
+    if (ip_out.info.interior_point_axes > 0) {
+      ASSERT_TRUE(ip_out.info.split_axes) << k;
+      ++used;
+    }
+    ip.correct(dual_out.command.p, dual_out.command.v);
+    dual.correct(dual_out.command.p, dual_out.command.v);
+  }
+  EXPECT_GT(used, 500);
+}
+
+INSTANTIATE_TEST_SUITE_P(Horizons, InteriorPointStream, ::testing::Values(10, 60),
+                         [](const auto& info) { return "Np" + std::to_string(info.param); });
+
+// Started 2 cm outside the x bounds: the interior point cannot solve the axis, the backend finds it infeasible
+// and the soft problem gives the same least excess as the dual alone.
+TEST(InteriorPoint, InfeasibleAxisGoesToTheBackend) {
+  mpic::MpicParameters p = streamParameters(10, true);
+  p.constraints.position_upper = V3(-0.02, 0.01, mpic::kInf);
+  p.constraints.position_lower = V3(-0.03, -0.01, -mpic::kInf);
+  p.solver.interior_point_horizon = 1;
+  mpic::Mpic ip(p);
+  p.solver.interior_point_horizon = 0;
+  mpic::Mpic dual(p);
+  ip.reset(V3::Zero(), V3(0.1, 0, 0));
+  dual.reset(V3::Zero(), V3(0.1, 0, 0));
+  mpic::MpicInput in = ip.makeInput();
+  mpic::MpicOutput ip_out = ip.makeOutput(), dual_out = dual.makeOutput();
+  int soft = 0;
+  for (int k = 0; k < 400; ++k) {
+    streamInput(k, ip.period(), in);
+    ip.update(in, ip_out);
+    dual.update(in, dual_out);
+    ASSERT_EQ(ip_out.status, dual_out.status) << k;
+    ASSERT_NEAR(ip_out.info.command_excess, dual_out.info.command_excess, 1e-9) << k;
+    soft += ip_out.status == mpic::Status::SolvedSoft;
+    ip.correct(dual_out.command.p, dual_out.command.v);
+    dual.correct(dual_out.command.p, dual_out.command.v);
+  }
+  EXPECT_GT(soft, 10);
+}
+
+// A budget far below one interior-point solve at Np = 200: the update stops it and sends the shifted previous
+// plan, within every bound, status over_budget; never a non-finite command.
+TEST(InteriorPoint, TimeBudgetStopsItWithinTheBounds) {
+  mpic::MpicParameters p = streamParameters(200, true);
+  p.solver.time_budget_us = 20.0;
+  mpic::Mpic mpc(p);
+  mpc.reset(V3::Zero());
+  mpic::MpicInput in = mpc.makeInput();
+  mpic::MpicOutput out = mpc.makeOutput();
+  int over = 0;
+  for (int k = 0; k < 300; ++k) {
+    streamInput(k, mpc.period(), in);
+    mpc.update(in, out);
+    ASSERT_TRUE(out.command.a.allFinite() && out.command.p.allFinite()) << k;
+    ASSERT_LE(out.info.command_excess, 1e-9) << k;
+    over += out.status == mpic::Status::OverBudget;
+  }
+  EXPECT_GT(over, 0);
+}
+
+// Np = 200 with the dual capped at 4 iterations per axis before the interior point: its kept active set grows
+// to ~175 of 200 rows, nearly dependent, and the Givens rotations of its factor updates meet entries of 1e-170,
+// where a² + b² underflows. That had turned J into NaN at cycle 1949 (a NaN plan reported as solved on every later
+// cycle, each then sent to the coupled QP); now every cycle is decided by the split, with finite plans.
+TEST(Dual, NearlyDependentActiveSetStaysFinite) {
+  mpic::MpicParameters p = streamParameters(200, true);
+  p.solver.interior_point_after = 4;
+  mpic::Mpic mpc(p);
+  mpc.reset(V3::Zero());
+  mpic::MpicInput in = mpc.makeInput();
+  mpic::MpicOutput out = mpc.makeOutput();
+  for (int k = 0; k < 2100; ++k) {
+    streamInput(k, mpc.period(), in);
+    mpc.update(in, out);
+    ASSERT_TRUE(out.planned_a.allFinite()) << k;
+    ASSERT_TRUE(out.info.solver_skipped || out.info.split_axes) << k;
+    ASSERT_LE(out.info.command_excess, 1e-9) << k;
+  }
+}
+
+}  // namespace
