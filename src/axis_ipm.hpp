@@ -63,6 +63,8 @@ class AxisInteriorPoint {
   std::vector<int> side_step_, side_begin_;
   Eigen::VectorXd side_b_, d_, t_, z_, inv_t_, rp_, gamma_, dt_, dz_, rc_;
   int sides_ = 0;
+  bool solved_ = false;  // the last solve was solved (its r_, z_ start the next one), with solved_sides_ sides
+  int solved_sides_ = -1;
   // The time an iteration takes: the largest of the last ones (the budget's estimate).
   std::array<double, 16> recent_{};
   int next_ = 0;
