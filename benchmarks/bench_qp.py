@@ -11,8 +11,9 @@ eps 1e-6), DAQP (cold) and ProxQP dense (warm), on the condensed QPs the qpOASES
 solved), captured from it. Printed: median / p99 / p99.9 / max in µs, and the medians of qpOASES and of the
 peers as ratios to the median of the dual MPIC (the project's own backend, the baseline of every ratio), all
 measured in the same run. "dual coupled" is the same backend with solver.split_axes off (one QP over the
-three axes; ratio: its median to the split's). With --budget-us the dual and qpOASES MPICs also run with that
-time budget. Then the recorded HRI run (rectangle_hri): every MPIC backend's update time on the cycles it solved
+three axes); "active set only" and "interior point first" set solver.interior_point_horizon to 0 and 1 (the
+default, 100, solves the split axes by the interior point from Np = 100 on); their ratios are medians to the
+default dual's. With --budget-us the dual and qpOASES MPICs also run with that time budget. Then the recorded HRI run (rectangle_hri): every MPIC backend's update time on the cycles it solved
 a QP in, and the peers on QPs captured from the controller's MPIC in that run. Last, the whole Controller.update
 (sensor path, MPIC, joint map, ADRC) on the same run, per backend.
 """
@@ -35,9 +36,11 @@ NORM_LIMITS = True  # the default speed and acceleration limits; --no-norm-limit
 
 
 def stream_parameters(Np: int, backend: mpic.QpBackend, budget_us: float = np.inf,
-                      split: bool = True) -> mpic.MpicParameters:
+                      split: bool = True, interior_point: int | None = None) -> mpic.MpicParameters:
     p = mpic.MpicParameters()
     p.solver.split_axes = split
+    if interior_point is not None:  # solver.interior_point_horizon: 1 = the interior point first, 0 = never
+        p.solver.interior_point_horizon = interior_point
     if not NORM_LIMITS:
         p.constraints.speed_limit = p.constraints.acceleration_limit = np.inf
     p.Np = Np
@@ -48,9 +51,9 @@ def stream_parameters(Np: int, backend: mpic.QpBackend, budget_us: float = np.in
 
 
 def run_stream(Np: int, backend: mpic.QpBackend, cycles: int, capture: int = 0, budget_us: float = np.inf,
-               split: bool = True):
+               split: bool = True, interior_point: int | None = None):
     """(update times [µs], statuses, captured QPs) of one Mpic on the stream."""
-    ctrl = mpic.Mpic(stream_parameters(Np, backend, budget_us, split), period=0.002)
+    ctrl = mpic.Mpic(stream_parameters(Np, backend, budget_us, split, interior_point), period=0.002)
     ctrl.reset(np.zeros(3))
     inp, out = ctrl.make_input(), ctrl.make_output()
     times, statuses, qps = np.empty(cycles), [], []
@@ -201,9 +204,10 @@ def main() -> None:
     print(f"# {platform.machine()} / {platform.python_implementation()} {platform.python_version()}; times in µs "
           f"(median / p99 / p99.9 / max); medians of the others as ratios to the dual MPIC's (solved cycles), same "
           f"run; speed and acceleration limits {'on' if NORM_LIMITS else 'off'}; budget {args.budget_us:g} µs")
-    print("| Np | QP rows | mpic dual | dual, budget | dual coupled | mpic qpoases | qpoases, budget | eiquadprog "
-          "| proxqp | OSQP warm | DAQP cold | ProxQP dense |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| Np | QP rows | mpic dual | dual, budget | dual, active set only | dual, interior point first "
+          "| dual coupled | mpic qpoases | qpoases, budget | eiquadprog | proxqp | OSQP warm | DAQP cold "
+          "| ProxQP dense |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for Np in [] if args.no_stream else args.horizons:
         cycles = max(50, int(CYCLES.get(Np, 200) * args.scale))
         t_qp, st, (H, A, qps) = run_stream(Np, mpic.QpBackend.qpoases, cycles, PEER_PROBLEMS.get(Np, 50))
@@ -211,6 +215,11 @@ def main() -> None:
         t_coupled, st_coupled, _ = run_stream(Np, mpic.QpBackend.dual, cycles, split=False)
         med = solved_median(t_dual, st_dual)
         coupled = f"{stats(t_coupled)} ({solved_median(t_coupled, st_coupled) / med:.1f}×)"
+        methods = []  # the split axes by the backend alone, and by the interior point from the first iteration
+        for ipm in (0, 1):
+            t_m, st_m, _ = run_stream(Np, mpic.QpBackend.dual, cycles, interior_point=ipm)
+            methods.append(f"{stats(t_m)} ({solved_median(t_m, st_m) / med:.1f}×)")
+        coupled = f"{' | '.join(methods)} | {coupled}"
         budgeted = []
         for backend in (mpic.QpBackend.dual, mpic.QpBackend.qpoases):
             t_b, st_b, _ = run_stream(Np, backend, cycles, budget_us=args.budget_us)

@@ -5,8 +5,8 @@
 //
 // Each finite side of a row is d_i = a_iᵀ s_{k_i} − b_i >= 0 with slack t_i >= 0 (d_i − t_i = 0 at the solution)
 // and multiplier z_i >= 0. With Δt and Δz eliminated, the Newton step minimizes
-//   Σ_k ½ w_k Δr_k² + w_k r_k Δr_k + Σ_i ½ (z_i/t_i) (a_iᵀ Δs)² − γ_i a_iᵀ Δs,   γ_i = z_i + (rc_i − z_i (d_i −
-//   t_i))/t_i,
+//   Σ_k ½ w_k Δr_k² + w_k r_k Δr_k + Σ_i ½ (z_i/t_i) (a_iᵀ Δs)² − γ_i a_iᵀ Δs,
+//   γ_i = z_i + (rc_i − z_i (d_i − t_i)) / t_i,
 // over the linear dynamics Δs_{k+1} = Ā Δs_k + b Δr_k, Δs_0 = 0, where rc is the complementarity target
 // (−t z, or Mehrotra's corrected one).
 #include "axis_ipm.hpp"
@@ -44,9 +44,8 @@ AxisInteriorPoint::AxisInteriorPoint(int Np, const std::vector<Row>& rows) : N_(
   for (auto* v : {&side_b_, &d_, &t_, &z_, &inv_t_, &rp_, &gamma_, &dt_, &dz_, &rc_}) v->setZero(c);
   // The first estimate of an iteration's cost: one factorization and two directions on an empty row set.
   const auto t0 = std::chrono::steady_clock::now();
-  factor();
-  direction(rc_);
-  direction(rc_);
+  direction(rc_, true);
+  direction(rc_, false);
   recent_.fill(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
 }
 
@@ -75,50 +74,45 @@ void AxisInteriorPoint::simulate() {
   }
 }
 
-void AxisInteriorPoint::factor() {
-  // P_N = Q_N; backwards S_k = w_k + bᵀ P b, G_k = bᵀ P Ā, P_k = Q_k + Āᵀ P Ā − G_kᵀ G_k / S_k (Q_k = Σ z/t a aᵀ).
-  double P00 = 0.0, P01 = 0.0, P11 = 0.0;
-  const auto addBarrier = [&](int k) {
-    for (int i = side_begin_[k]; i < side_begin_[k + 1]; ++i) {
-      const double h = z_[i] * inv_t_[i], x = side_a_(0, i), y = side_a_(1, i);
-      P00 += h * x * x;
-      P01 += h * x * y;
-      P11 += h * y * y;
-    }
-  };
-  addBarrier(N_);
-  for (int k = N_ - 1; k >= 0; --k) {
-    const double Pb0 = P00 * b0_ + P01 * b1_, Pb1 = P01 * b0_ + P11 * b1_;
-    const double S = w_[k] + b0_ * Pb0 + b1_ * Pb1;
-    const double g0 = Pb0 * a00_ + Pb1 * a10_, g1 = Pb0 * a01_ + Pb1 * a11_;
-    const double inv = 1.0 / S;  // the stage's one division; the directions multiply by it
-    S_[k] = inv;
-    G_(0, k) = g0 * inv;  // the gain K_k = G_k / S_k
-    G_(1, k) = g1 * inv;
-    if (k == 0) break;
-    const double M00 = P00 * a00_ + P01 * a10_, M01 = P00 * a01_ + P01 * a11_;
-    const double M10 = P01 * a00_ + P11 * a10_, M11 = P01 * a01_ + P11 * a11_;
-    P00 = a00_ * M00 + a10_ * M10 - g0 * G_(0, k);
-    P01 = a00_ * M01 + a10_ * M11 - g0 * G_(1, k);
-    P11 = a01_ * M01 + a11_ * M11 - g1 * G_(1, k);
-    addBarrier(k);
-  }
-}
-
-void AxisInteriorPoint::direction(const Eigen::VectorXd& rc) {
-  // The linear terms backwards (q_k = −Σ γ_i a_i), then the states and inputs forwards.
+void AxisInteriorPoint::direction(const Eigen::VectorXd& rc, bool factor) {
+  // Backwards: with `factor`, the Riccati recursion P_N = Q_N, S_k = w_k + bᵀ P b, G_k = bᵀ P Ā,
+  // P_k = Q_k + Āᵀ P Ā − G_kᵀ G_k / S_k (Q_k = Σ z/t a aᵀ), kept as 1/S_k and the gains K_k = G_k / S_k; and the
+  // linear terms p_k (q_k = −Σ γ_i a_i) in the same pass, their chain independent of P's (the two overlap).
+  // Forwards: the states and inputs, each side's Δt and Δz, and the most negative Δt/t and Δz/z (the step length).
   const int n = sides_;
   gamma_.head(n) =
       z_.head(n).array() + (rc.head(n).array() - z_.head(n).array() * rp_.head(n).array()) * inv_t_.head(n).array();
-  double p0 = 0.0, p1 = 0.0;
-  const auto addLinear = [&](int k) {
+  double P00 = 0.0, P01 = 0.0, P11 = 0.0, p0 = 0.0, p1 = 0.0;
+  const auto addStage = [&](int k) {
     for (int i = side_begin_[k]; i < side_begin_[k + 1]; ++i) {
-      p0 -= gamma_[i] * side_a_(0, i);
-      p1 -= gamma_[i] * side_a_(1, i);
+      const double x = side_a_(0, i), y = side_a_(1, i);
+      p0 -= gamma_[i] * x;
+      p1 -= gamma_[i] * y;
+      if (factor) {
+        const double h = z_[i] * inv_t_[i];
+        P00 += h * x * x;
+        P01 += h * x * y;
+        P11 += h * y * y;
+      }
     }
   };
-  addLinear(N_);
+  addStage(N_);
   for (int k = N_ - 1; k >= 0; --k) {
+    if (factor) {
+      const double Pb0 = P00 * b0_ + P01 * b1_, Pb1 = P01 * b0_ + P11 * b1_;
+      const double inv = 1.0 / (w_[k] + b0_ * Pb0 + b1_ * Pb1);  // the stage's one division
+      const double g0 = Pb0 * a00_ + Pb1 * a10_, g1 = Pb0 * a01_ + Pb1 * a11_;
+      S_[k] = inv;
+      G_(0, k) = g0 * inv;
+      G_(1, k) = g1 * inv;
+      if (k > 0) {
+        const double M00 = P00 * a00_ + P01 * a10_, M01 = P00 * a01_ + P01 * a11_;
+        const double M10 = P01 * a00_ + P11 * a10_, M11 = P01 * a01_ + P11 * a11_;
+        P00 = a00_ * M00 + a10_ * M10 - g0 * G_(0, k);
+        P01 = a00_ * M01 + a10_ * M11 - g0 * G_(1, k);
+        P11 = a01_ * M01 + a11_ * M11 - g1 * G_(1, k);
+      }
+    }
     const double q = w_[k] * r_[k] + b0_ * p0 + b1_ * p1;
     qr_[k] = q;
     if (k == 0) break;
@@ -126,8 +120,9 @@ void AxisInteriorPoint::direction(const Eigen::VectorXd& rc) {
     const double n1 = a01_ * p0 + a11_ * p1 - G_(1, k) * q;
     p0 = n0;
     p1 = n1;
-    addLinear(k);
+    addStage(k);
   }
+  double most_t = 0.0, most_z = 0.0;
   ds_.col(0).setZero();
   for (int k = 0; k < N_; ++k) {
     const double x = ds_(0, k), y = ds_(1, k);
@@ -137,28 +132,22 @@ void AxisInteriorPoint::direction(const Eigen::VectorXd& rc) {
     ds_(0, k + 1) = nx;
     ds_(1, k + 1) = ny;
     for (int i = side_begin_[k + 1]; i < side_begin_[k + 2]; ++i) {  // off the recursion's chain: overlapped
-      dt_[i] = rp_[i] + side_a_(0, i) * nx + side_a_(1, i) * ny;
-      dz_[i] = (rc[i] - z_[i] * dt_[i]) * inv_t_[i];
+      const double dt = rp_[i] + side_a_(0, i) * nx + side_a_(1, i) * ny;
+      const double dz = (rc[i] - z_[i] * dt) * inv_t_[i];
+      dt_[i] = dt;
+      dz_[i] = dz;
+      // dt/t < most_t without a division (t > 0); the division only for a new minimum.
+      if (dt < most_t * t_[i]) most_t = dt * inv_t_[i];
+      if (dz < most_z * z_[i]) most_z = dz / z_[i];
     }
   }
+  most_ = std::min(most_t, most_z);
 }
 
 double AxisInteriorPoint::stepLength(double tau) const {
-  // The most negative ratio dx / x (x > 0) gives α = −tau / ratio. A side is compared without a division (dx <
-  // ratio·x) and divides only when it sets a new minimum, in four independent lanes (no one serial chain).
-  std::array<double, 4> most{0.0, 0.0, 0.0, 0.0};
-  const auto lanes = [&](const Eigen::VectorXd& x, const Eigen::VectorXd& dx) {
-    int i = 0;
-    for (; i + 4 <= sides_; i += 4)
-      for (int l = 0; l < 4; ++l)
-        if (dx[i + l] < most[l] * x[i + l]) most[l] = dx[i + l] / x[i + l];
-    for (; i < sides_; ++i)
-      if (dx[i] < most[0] * x[i]) most[0] = dx[i] / x[i];
-  };
-  lanes(t_, dt_);
-  lanes(z_, dz_);
-  const double worst = std::min(std::min(most[0], most[1]), std::min(most[2], most[3]));
-  return worst < 0.0 ? std::min(1.0, -tau / worst) : 1.0;
+  // The largest α <= 1 with t + α Δt >= (1 − tau) t and z + α Δz >= (1 − tau) z, from the last direction's
+  // most negative ratio.
+  return most_ < 0.0 ? std::min(1.0, -tau / most_) : 1.0;
 }
 
 double AxisInteriorPoint::stationarity() {
@@ -209,7 +198,8 @@ QpResult AxisInteriorPoint::solve(const Eigen::Ref<const Eigen::VectorXd>& r0, c
   }
   side_begin_[N_ + 1] = sides_;
 
-  // Warm start from the last solution when it was solved on the same sides: the receding horizon moves it one
+  // Warm start from the last solution (or the iterate a budget interrupted) on the same sides: the receding
+  // horizon moves it one
   // step (r_k ← r_{k+1}, a step's multipliers ← the next step's), the last step kept; the slacks follow from the
   // residuals, floored at kWarmFloor like the multipliers (an iterate on the boundary cannot move). The stream at
   // Np = 50…200: 13-16 iterations for the two axes together instead of 27 from IC.
@@ -275,21 +265,22 @@ QpResult AxisInteriorPoint::solve(const Eigen::Ref<const Eigen::VectorXd>& r0, c
                                                kMargin * *std::max_element(recent_.begin(), recent_.end()) >
                                            time_limit_s) {
       res.outcome = QpOutcome::OverBudget;
+      solved_ = true;  // the iterate so far starts the next solve
+      solved_sides_ = sides_;
       return res;
     }
     ++res.iterations;
     inv_t_.head(n) = t_.head(n).cwiseInverse();
-    factor();
-    // Predictor: the affine direction (target t z = 0).
+    // Predictor: the affine direction (target t z = 0), with the factorization of this iteration.
     rc_.head(n) = -t_.head(n).cwiseProduct(z_.head(n));
-    direction(rc_);
+    direction(rc_, true);
     const double a_aff = stepLength(1.0);
     const double mu_aff =
         ((t_.head(n) + a_aff * dt_.head(n)).array() * (z_.head(n) + a_aff * dz_.head(n)).array()).sum() / m;
     const double ratio = mu_aff / mu, sigma = ratio * ratio * ratio;
     // Corrector: centred, with the affine step's second-order term.
     rc_.head(n).array() -= dt_.head(n).array() * dz_.head(n).array() - sigma * mu;
-    direction(rc_);
+    direction(rc_, false);
     const double alpha = stepLength(kBoundary);
     r_ += alpha * dr_;
     s_ += alpha * ds_;

@@ -45,11 +45,12 @@ class AxisInteriorPoint {
                  Eigen::Ref<Eigen::VectorXd> du, double time_limit_s, int max_iterations);
 
  private:
-  void simulate();                            // s_ from r_
-  void factor();                              // Riccati: S_, G_ from the barrier's Hessian z/t
-  void direction(const Eigen::VectorXd& rc);  // dr_, ds_, dt_, dz_ for the complementarity target rc
-  double stepLength(double tau) const;        // the largest step in (0, 1] that keeps t, z >= (1 − tau) t, z
-  double stationarity();                      // max |w r − ∂(zᵀd)/∂r| (the dual residual)
+  void simulate();  // s_ from r_
+  /// dr_, ds_, dt_, dz_ for the complementarity target rc; `factor`: first the Riccati factors S_, G_ of the
+  /// barrier's Hessian z/t (once per iteration, in the same backward pass).
+  void direction(const Eigen::VectorXd& rc, bool factor);
+  double stepLength(double tau) const;  // the largest step in (0, 1] that keeps t, z >= (1 − tau) t, z
+  double stationarity();                // max |w r − ∂(zᵀd)/∂r| (the dual residual), relative
 
   int N_;
   std::vector<Row> rows_;
@@ -63,8 +64,9 @@ class AxisInteriorPoint {
   std::vector<int> side_step_, side_begin_;
   Eigen::VectorXd side_b_, d_, t_, z_, inv_t_, rp_, gamma_, dt_, dz_, rc_;
   int sides_ = 0;
-  bool solved_ = false;  // the last solve was solved (its r_, z_ start the next one), with solved_sides_ sides
-  int solved_sides_ = -1;
+  double most_ = 0.0;      // the last direction's most negative Δt/t or Δz/z
+  bool solved_ = false;    // the last solve was solved or interrupted (its r_, z_ start the next one), on
+  int solved_sides_ = -1;  // this many sides
   // The time an iteration takes: the largest of the last ones (the budget's estimate).
   std::array<double, 16> recent_{};
   int next_ = 0;

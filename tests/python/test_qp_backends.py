@@ -81,3 +81,35 @@ def test_backends_match_osqp(rng, tight, diagonal_R):
         assert split[True] == 0
     if tight:
         assert max_active >= 5
+
+
+@pytest.mark.parametrize("tight", [False, True], ids=["some_active", "many_active"])
+def test_interior_point_matches_osqp(rng, tight):
+    """The split axes' structured interior point (solver.interior_point_horizon = 1) against OSQP on random
+    diagonal-R instances: the command's input u0 to 1e-6 relative (the issue's criterion: interior iterates end
+    within sqrt(gap) of a degenerate face, so the far plan is compared looser), every bound held to 1e-9."""
+    checked = interior = 0
+    for _ in range(40):
+        p, period = instance(rng, tight, diagonal_R=True)
+        p.solver.backend = mpic.QpBackend.dual
+        p.solver.interior_point_horizon = 1
+        p0 = rng.uniform(-0.3, 0.3, 3) * np.asarray(p.constraints.position_upper)
+        v0 = rng.uniform(-0.3, 0.3, 3) * np.asarray(p.constraints.velocity_upper)
+        ctrl = mpic.Mpic(p, period)
+        ctrl.reset(p0, v0)
+        out = ctrl.step(rng.uniform(-80, 80, 3), rng.uniform(-0.05, 0.05, 3))
+        if out.status == mpic.Status.solved_unconstrained:
+            continue
+        assert out.status == mpic.Status.solved, out.status
+        x = osqp_solve(np.asarray(ctrl.hessian), np.asarray(ctrl.gradient), np.asarray(ctrl.constraint_matrix),
+                       np.asarray(ctrl.constraint_lower), np.asarray(ctrl.constraint_upper))
+        reference_plan = np.cumsum(x.reshape(-1, 3), axis=0)
+        plan = np.asarray(out.planned_a).T
+        np.testing.assert_allclose(plan[0], reference_plan[0], atol=1e-6 * (1 + np.abs(reference_plan[0]).max()),
+                                   rtol=0)
+        np.testing.assert_allclose(plan, reference_plan, atol=1e-4 * (1 + np.abs(reference_plan).max()), rtol=0)
+        assert out.info.plan_excess <= 1e-9
+        interior += out.info.interior_point_axes > 0
+        checked += 1
+    assert checked >= 20
+    assert interior >= 10  # the rest: the half-space broken by the axes' plan, the coupled QP decided
