@@ -121,7 +121,7 @@ struct SolverParameters {
     "with a diagonal R, solve one QP per axis on its own bounds first (the same answer, an active-set step "      \
     "about 1/9 of the work); the coupled QP when that plan breaks a half-space or norm-limit row, and at once "   \
     "after a cycle it decided with such a row active")                                                            \
-  F(int, interior_point_horizon, 100, Range::atLeast(0), "steps",                                                 \
+  F(int, interior_point_horizon, 50, Range::atLeast(0), "steps",                                                  \
     "from this Np on, the split axes are solved by the structured interior point (O(Np) per iteration, a nearly " \
     "constant iteration count: the worst case near the median) after interior_point_after backend iterations; "   \
     "an axis it does not solve (an infeasible one) goes to the backend; 0: never")                                \

@@ -141,6 +141,7 @@ TEST(SplitAxesBudget, TheAxesShareTheHardProblemsIterations) {
   mpic::MpicParameters p = streamParameters(50, true);
   p.solver.backend = mpic::QpBackend::Dual;
   p.solver.max_iterations = 4;
+  p.solver.interior_point_horizon = 0;  // the backend's own iterations (the interior point's: below)
   mpic::Mpic mpc(p);
   mpc.reset(V3::Zero());
   mpic::MpicInput in = mpc.makeInput();
@@ -157,6 +158,17 @@ TEST(SplitAxesBudget, TheAxesShareTheHardProblemsIterations) {
   }
   EXPECT_GT(out_of_iterations, 0);
   EXPECT_GT(split, 0);
+  // The interior point's iterations count too: it needs more than 4 here, so the budget ends the hard problem
+  // (the backend gets none left) and the soft one gets its own.
+  p.solver.interior_point_horizon = 1;
+  mpic::Mpic ip(p);
+  ip.reset(V3::Zero());
+  for (int k = 0; k < 300; ++k) {
+    streamInput(k, ip.period(), in);
+    ip.update(in, out);
+    ASSERT_LE(out.info.iterations, 8) << k;
+    ASSERT_LE(out.info.command_excess, 1e-9) << k;
+  }
 }
 
 }  // namespace
