@@ -171,7 +171,7 @@ double AxisInteriorPoint::stationarity() {
 
 QpResult AxisInteriorPoint::solve(const Eigen::Ref<const Eigen::VectorXd>& r0, const Eigen::VectorXd& lo,
                                   const Eigen::VectorXd& hi, Eigen::Ref<Eigen::VectorXd> du, double time_limit_s,
-                                  int max_iterations) {
+                                  int max_iterations, bool warm_start) {
   const auto start = std::chrono::steady_clock::now();
   QpResult res;
   res.outcome = QpOutcome::Failed;
@@ -203,7 +203,7 @@ QpResult AxisInteriorPoint::solve(const Eigen::Ref<const Eigen::VectorXd>& r0, c
   // step (r_k ← r_{k+1}, a step's multipliers ← the next step's), the last step kept; the slacks follow from the
   // residuals, floored at kWarmFloor like the multipliers (an iterate on the boundary cannot move). The stream at
   // Np = 50…200: 13-16 iterations for the two axes together instead of 27 from IC.
-  const bool warm = solved_ && solved_sides_ == sides_;
+  const bool warm = warm_start && solved_ && solved_sides_ == sides_;
   if (warm) {
     for (int k = 0; k + 1 < N_; ++k) r_[k] = r_[k + 1];
     for (int k = 1; k < N_; ++k) {

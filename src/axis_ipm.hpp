@@ -38,11 +38,12 @@ class AxisInteriorPoint {
 
   /// Solves with the residual offsets r0 (Np: the residuals of Δu = 0) and the rows' bounds lo, hi (±inf or
   /// ±kQpInfinity: none); du (Np) gets the input increments. Solved: every row within 1e-10 of its bounds and
-  /// the optimum to the tolerances below. Failed: no convergence in `max_iterations` (an infeasible set does
+  /// the optimum to the tolerances of axis_ipm.cpp. Failed: no convergence in `max_iterations` (an infeasible set does
   /// that: the caller's exact method decides). OverBudget: the next iteration would not end within
-  /// `time_limit_s`. du is written only when Solved.
+  /// `time_limit_s`. du is written only when Solved. `warm_start`: from the last solve's iterate moved one step
+  /// (else from IC).
   QpResult solve(const Eigen::Ref<const Eigen::VectorXd>& r0, const Eigen::VectorXd& lo, const Eigen::VectorXd& hi,
-                 Eigen::Ref<Eigen::VectorXd> du, double time_limit_s, int max_iterations);
+                 Eigen::Ref<Eigen::VectorXd> du, double time_limit_s, int max_iterations, bool warm_start = true);
 
  private:
   void simulate();  // s_ from r_

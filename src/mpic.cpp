@@ -393,7 +393,8 @@ QpOutcome Mpic::solveAxes(const TimeLeft& time_left, int& iterations, int& inter
     }
     for (int k = 0; k < params_.Np; ++k) ax.r0[k] = r0_[3 * k + i];
     res = ax.ipm->solve(ax.r0, ax.lbA, ax.ubA, ax.x, time_left(),
-                        std::min(params_.solver.max_iterations - iterations, kInteriorPointIterations));
+                        std::min(params_.solver.max_iterations - iterations, kInteriorPointIterations),
+                        params_.solver.warm_start);
     iterations += res.iterations;
     interior_point_axes += res.outcome == QpOutcome::Solved;
     if (res.outcome == QpOutcome::OverBudget) return res.outcome;

@@ -9,11 +9,13 @@ import scipy.sparse as sp
 BACKENDS = [mpic.QpBackend.qpoases, mpic.QpBackend.eiquadprog, mpic.QpBackend.proxqp, mpic.QpBackend.dual]
 
 
-def osqp_solve(H, g, A, lo, hi):
+def osqp_solve(H, g, A, lo, hi, required=True):
     solver = osqp.OSQP()
     solver.setup(P=sp.csc_matrix(np.triu(H)), q=g, A=sp.csc_matrix(A), l=lo, u=hi, eps_abs=1e-12,
                  eps_rel=1e-12, max_iter=200000, polish=True, verbose=False, scaling=10)
     res = solver.solve()
+    if not required and res.info.status != "solved":
+        return None
     assert res.info.status == "solved", res.info.status
     return res.x
 
@@ -88,22 +90,30 @@ def test_interior_point_matches_osqp(rng, tight):
     """The split axes' structured interior point (solver.interior_point_horizon = 1) against OSQP on random
     diagonal-R instances: the command's input u0 to 1e-6 relative (the issue's criterion: interior iterates end
     within sqrt(gap) of a degenerate face, so the far plan is compared looser), every bound held to 1e-9."""
-    checked = interior = 0
+    checked = interior = by_dual = 0
     for _ in range(40):
         p, period = instance(rng, tight, diagonal_R=True)
         p.solver.backend = mpic.QpBackend.dual
         p.solver.interior_point_horizon = 1
         p0 = rng.uniform(-0.3, 0.3, 3) * np.asarray(p.constraints.position_upper)
         v0 = rng.uniform(-0.3, 0.3, 3) * np.asarray(p.constraints.velocity_upper)
+        f, ref = rng.uniform(-80, 80, 3), rng.uniform(-0.05, 0.05, 3)
         ctrl = mpic.Mpic(p, period)
         ctrl.reset(p0, v0)
-        out = ctrl.step(rng.uniform(-80, 80, 3), rng.uniform(-0.05, 0.05, 3))
+        out = ctrl.step(f, ref)
         if out.status == mpic.Status.solved_unconstrained:
             continue
         assert out.status == mpic.Status.solved, out.status
         x = osqp_solve(np.asarray(ctrl.hessian), np.asarray(ctrl.gradient), np.asarray(ctrl.constraint_matrix),
-                       np.asarray(ctrl.constraint_lower), np.asarray(ctrl.constraint_upper))
-        reference_plan = np.cumsum(x.reshape(-1, 3), axis=0)
+                       np.asarray(ctrl.constraint_lower), np.asarray(ctrl.constraint_upper), required=False)
+        if x is None:  # OSQP did not converge: the dual active set (KKT-exact, checked against OSQP above) instead
+            p.solver.interior_point_horizon = 0
+            exact = mpic.Mpic(p, period)
+            exact.reset(p0, v0)
+            reference_plan = np.asarray(exact.step(f, ref).planned_a).T
+            by_dual += 1
+        else:
+            reference_plan = np.cumsum(x.reshape(-1, 3), axis=0)
         plan = np.asarray(out.planned_a).T
         np.testing.assert_allclose(plan[0], reference_plan[0], atol=1e-6 * (1 + np.abs(reference_plan[0]).max()),
                                    rtol=0)
@@ -112,4 +122,5 @@ def test_interior_point_matches_osqp(rng, tight):
         interior += out.info.interior_point_axes > 0
         checked += 1
     assert checked >= 20
+    assert by_dual <= 3, by_dual  # OSQP is the reference on nearly every instance
     assert interior >= 10  # the rest: the half-space broken by the axes' plan, the coupled QP decided
