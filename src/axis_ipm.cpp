@@ -13,11 +13,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 
 namespace mpic {
 namespace {
-constexpr double kNone = std::numeric_limits<double>::infinity();
 constexpr double kPrimalTolerance = 1e-10;  // |d − t| of every side: rows met to this [A's unit rows]
 constexpr double kDualTolerance = 1e-9;     // stationarity, relative to its largest term (and 1): its rounding
                                             // floor was measured at 1e-10 to 9e-10 on a hard random case

@@ -70,12 +70,18 @@ TEST(NoMalloc, GuardIsActive) {
 
 class MpicNoMalloc : public ::testing::TestWithParam<mpic::QpBackend> {};
 
-TEST_P(MpicNoMalloc, UpdateAllocatesNothing) {
+// The bounds the pushes below run into: x <= 5 mm, |v| <= 0.02 m/s.
+mpic::MpicParameters pushedIntoBounds() {
   mpic::MpicParameters p;
-  p.solver.backend = GetParam();
   p.constraints.position_upper.x() = 0.005;
   p.constraints.velocity_upper = Eigen::Vector3d::Constant(0.02);
   p.constraints.velocity_lower = Eigen::Vector3d::Constant(-0.02);
+  return p;
+}
+
+TEST_P(MpicNoMalloc, UpdateAllocatesNothing) {
+  mpic::MpicParameters p = pushedIntoBounds();
+  p.solver.backend = GetParam();
   mpic::Mpic mpc(p);
   mpc.reset(Eigen::Vector3d::Zero());
   auto in = mpc.makeInput();
@@ -114,12 +120,9 @@ TEST_P(MpicNoMalloc, UpdateAllocatesNothing) {
 // infeasible jump, which goes back to the backend).
 TEST(MpicNoMalloc, InteriorPointAllocatesNothing) {
   for (const int after : {0, 2}) {
-    mpic::MpicParameters p;
+    mpic::MpicParameters p = pushedIntoBounds();
     p.solver.interior_point_horizon = 1;
     p.solver.interior_point_after = after;
-    p.constraints.position_upper.x() = 0.005;
-    p.constraints.velocity_upper = Eigen::Vector3d::Constant(0.02);
-    p.constraints.velocity_lower = Eigen::Vector3d::Constant(-0.02);
     mpic::Mpic mpc(p);
     mpc.reset(Eigen::Vector3d::Zero());
     auto in = mpc.makeInput();
