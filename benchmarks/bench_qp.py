@@ -13,7 +13,8 @@ peers as ratios to the median of the dual MPIC (the project's own backend, the b
 measured in the same run. "dual coupled" is the same backend with solver.split_axes off (one QP over the
 three axes); "active set only" and "interior point first" set solver.interior_point_horizon to 0 and 1 (the
 default, 50, solves the split axes by the interior point from Np = 50 on); their ratios are medians to the
-default dual's. With --budget-us the dual and qpOASES MPICs also run with that time budget. Then the
+default dual's. With --budget-us the dual and qpOASES MPICs also run with that time budget ("over": cycles
+with status over_budget; "late": cycles whose update took longer than the budget). Then the
 recorded HRI run (rectangle_hri): every MPIC backend's update time on the cycles it solved
 a QP in, and the peers on QPs captured from the controller's MPIC in that run. Last, the whole Controller.update
 (sensor path, MPIC, joint map, ADRC) on the same run, per backend.
@@ -224,7 +225,8 @@ def main() -> None:
         budgeted = []
         for backend in (mpic.QpBackend.dual, mpic.QpBackend.qpoases):
             t_b, st_b, _ = run_stream(Np, backend, cycles, budget_us=args.budget_us)
-            budgeted.append(f"{stats(t_b)}, {sum(s == mpic.Status.over_budget for s in st_b)} over")
+            late = int(np.sum(t_b > args.budget_us))
+            budgeted.append(f"{stats(t_b)}, {sum(s == mpic.Status.over_budget for s in st_b)} over, {late} late")
         slow = max(10, int(SLOW_CYCLES.get(Np, 20) * args.scale))
         if Np > args.peers_up_to:
             print(f"| {Np} | {A.shape[0] if A is not None else 0} | {stats(t_dual)} | {budgeted[0]} | {coupled} | "

@@ -22,7 +22,6 @@ constexpr double kDualTolerance = 1e-9;     // stationarity, relative to its lar
 constexpr double kGapTolerance = 1e-13;     // mean t z, relative to 1 + max |w r0|
 constexpr double kBoundary = 0.995;         // fraction of the step to the boundary of t, z >= 0
 constexpr double kWarmFloor = 1e-3;         // least slack and multiplier of a warm start
-constexpr double kMargin = 1.5;             // an iteration begins when this many times its estimate fits
 }  // namespace
 
 AxisInteriorPoint::AxisInteriorPoint(int Np, const std::vector<Row>& rows) : N_(Np), rows_(rows) {
@@ -40,11 +39,11 @@ AxisInteriorPoint::AxisInteriorPoint(int Np, const std::vector<Row>& rows) : N_(
   side_step_.assign(c, 0);
   side_begin_.assign(N_ + 2, 0);
   for (auto* v : {&side_b_, &d_, &t_, &z_, &inv_t_, &rp_, &gamma_, &dt_, &dz_, &rc_}) v->setZero(c);
-  // The first estimate of an iteration's cost: one factorization and two directions on an empty row set.
+  // The first estimate of an iteration's cost: one factorization and two directions on an empty row set (work N).
   const auto t0 = std::chrono::steady_clock::now();
   direction(rc_, true);
   direction(rc_, false);
-  recent_.fill(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  iteration_cost_.fill(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / N_);
 }
 
 void AxisInteriorPoint::setModel(double Ts, double beta, double kappa, double delta,
@@ -242,7 +241,7 @@ QpResult AxisInteriorPoint::solve(const Eigen::Ref<const Eigen::VectorXd>& r0, c
     return res;
   }
 
-  const double m = static_cast<double>(sides_);
+  const double m = static_cast<double>(sides_), work = N_ + m;  // an iteration's work: stages and sides
   for (;;) {
     const int n = sides_;
     const double mu = t_.head(n).dot(z_.head(n)) / m;
@@ -258,14 +257,19 @@ QpResult AxisInteriorPoint::solve(const Eigen::Ref<const Eigen::VectorXd>& r0, c
       solved_ = false;  // the next solve starts from IC
       return res;       // Failed
     }
-    const auto now = std::chrono::steady_clock::now();
-    if (std::isfinite(time_limit_s) && std::chrono::duration<double>(now - start).count() +
-                                               kMargin * *std::max_element(recent_.begin(), recent_.end()) >
-                                           time_limit_s) {
-      res.outcome = QpOutcome::OverBudget;
-      solved_ = true;  // the iterate so far starts the next solve
-      solved_sides_ = sides_;
-      return res;
+    // Under a time limit an iteration begins only when it can end in time (its estimate, with the margin).
+    const bool timed = std::isfinite(time_limit_s);
+    if (timed) {
+      const auto now = std::chrono::steady_clock::now();
+      if (std::chrono::duration<double>(now - start).count() + kStepMargin * iteration_cost_.rate * work >
+          time_limit_s) {
+        iteration_cost_.refused();
+        res.outcome = QpOutcome::OverBudget;
+        solved_ = true;  // the iterate so far starts the next solve
+        solved_sides_ = sides_;
+        return res;
+      }
+      iteration_cost_.begun = now;
     }
     ++res.iterations;
     inv_t_.head(n) = t_.head(n).cwiseInverse();
@@ -288,8 +292,9 @@ QpResult AxisInteriorPoint::solve(const Eigen::Ref<const Eigen::VectorXd>& r0, c
       const int k = side_step_[i];
       d_[i] = side_a_(0, i) * s_(0, k) + side_a_(1, i) * s_(1, k) - side_b_[i];
     }
-    recent_[next_] = std::chrono::duration<double>(std::chrono::steady_clock::now() - now).count();
-    next_ = (next_ + 1) % static_cast<int>(recent_.size());
+    if (timed)
+      iteration_cost_.record(
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - iteration_cost_.begun).count() / work);
   }
 }
 

@@ -16,11 +16,11 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <array>
 #include <chrono>
 #include <vector>
 
 #include "qp_solver.hpp"
+#include "step_cost.hpp"
 
 namespace mpic {
 
@@ -45,6 +45,9 @@ class AxisInteriorPoint {
   QpResult solve(const Eigen::Ref<const Eigen::VectorXd>& r0, const Eigen::VectorXd& lo, const Eigen::VectorXd& hi,
                  Eigen::Ref<Eigen::VectorXd> du, double time_limit_s, int max_iterations, bool warm_start = true);
 
+  /// The estimate of an iteration's cost under a time limit (tests reach it to stand in for a preempted iteration).
+  StepCost& iterationCost() { return iteration_cost_; }
+
  private:
   void simulate();  // s_ from r_
   /// dr_, ds_, dt_, dz_ for the complementarity target rc; `factor`: first the Riccati factors S_, G_ of the
@@ -68,9 +71,8 @@ class AxisInteriorPoint {
   double most_ = 0.0;      // the last direction's most negative Δt/t or Δz/z
   bool solved_ = false;    // the last solve was solved or interrupted (its r_, z_ start the next one), on
   int solved_sides_ = -1;  // this many sides
-  // The time an iteration takes: the largest of the last ones (the budget's estimate).
-  std::array<double, 16> recent_{};
-  int next_ = 0;
+  // The time an iteration takes, per unit of its work N + sides (the budget's estimate).
+  StepCost iteration_cost_;
 };
 
 }  // namespace mpic

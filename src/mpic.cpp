@@ -5,10 +5,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
 
 #include "axis_ipm.hpp"
 #include "mpic/errors.hpp"
 #include "qp_solver.hpp"
+#include "step_cost.hpp"
 
 namespace mpic {
 
@@ -74,6 +76,7 @@ constexpr double kStandstillSpeed = 1e-4;
 
 Mpic::Mpic(const MpicParameters& params, double period)
     : params_((params.validate(), params)), model_(params.impedance, period), n_(3 * params.Np), m_(0) {
+  tail_cost_ = std::make_unique<StepCost>();
   buildCondensedProblem();
   last_f_.setZero();
   last_pd_.setZero(3, params_.Np);
@@ -940,16 +943,23 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
   residualSolve(resid_, du_);  // unconstrained optimum T Δu = −r0: every residual zero, i.e. IC (spec §4)
   ic_ = du_;
   bool use_plan = true;
+  std::optional<std::chrono::steady_clock::time_point> tail_begun;  // when the last solve returned (under a budget)
   if (m_ > 0 && !(params_.solver.skip_when_inactive && planIsFeasible(du_, 0.0))) {
     if (!params_.solver.warm_start) du_.setZero();
     // What is left of the time budget for a solve, from the start of this update [s]. The work after the solve
     // (checking and applying the plan, or the fallback) costs about what the work before it did (the same row
     // passes over the prediction), so that much is kept in reserve: the whole update stays within the budget.
+    // The work after the last solve is also measured (tail_cost_: the largest of the last cycles'), and the reserve is
+    // the larger of the two, with the solvers' margin on the measured tail.
     const double budget_s = params_.solver.time_budget_us * 1e-6;
-    const double reserve_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double reserve_s = std::max(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+                                      kStepMargin * tail_cost_->rate);
     auto remaining = [&] {
       if (!std::isfinite(budget_s)) return kInf;  // no budget: no clock read
       return budget_s - reserve_s - std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    };
+    const auto solved = [&] {  // a solve returned: the tail begins
+      if (std::isfinite(budget_s)) tail_begun = std::chrono::steady_clock::now();
     };
     auto failed = [](QpOutcome o) {
       return o == QpOutcome::OverBudget      ? Status::OverBudget
@@ -962,6 +972,7 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
     if (separable_ && !axes_.empty() && !skip_split_) {
       outcome =
           solveAxes(remaining, out.info.iterations, out.info.interior_point_axes, params_.solver.skip_when_inactive);
+      solved();
       if (outcome == QpOutcome::Solved && du_.allFinite() && planIsFeasible(du_, kFeasibleTolerance) &&
           rowsHold(kActiveTolerance))
         out.info.split_axes = true;
@@ -974,6 +985,7 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
       const int hard_left = params_.solver.max_iterations - out.info.iterations;  // shared with the axes
       const QpResult res = hard_left > 0 ? hard_->solve(g_, free_lb_, free_ub_, lbA_, ubA_, du_, remaining(), hard_left)
                                          : QpResult{QpOutcome::MaxIterations, 0};
+      solved();
       out.info.iterations += res.iterations;
       outcome = res.outcome;
       if (outcome == QpOutcome::Solved && !(du_.allFinite() && planIsFeasible(du_, kFeasibleTolerance)))
@@ -987,6 +999,7 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
         soft_g_.head(n_) = g_;
         const QpResult sres = soft_->solve(soft_g_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, soft_x_, remaining(),
                                            params_.solver.max_iterations);
+        solved();
         out.info.iterations += sres.iterations;
         out.info.used_soft = true;
         if (sres.outcome == QpOutcome::Solved && soft_x_.allFinite()) {
@@ -1035,7 +1048,9 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
     status = Status::SolvedSoft;
   if (!valid && isSolved(status)) status = Status::InvalidInput;
   out.status = status;
-  out.info.solve_time_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+  const auto end = std::chrono::steady_clock::now();
+  if (tail_begun) tail_cost_->record(std::chrono::duration<double>(end - *tail_begun).count());
+  out.info.solve_time_us = std::chrono::duration<double, std::micro>(end - t0).count();
   return status;
 }
 

@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "qp_solver.hpp"
+#include "step_cost.hpp"
 
 namespace mpic {
 namespace {
@@ -35,8 +36,6 @@ constexpr double kDualTolerance = 1e-12;       // negative multiplier of a hot-s
 constexpr double kDependentTolerance = 1e-14;  // ‖z‖² / ‖n‖²: the new normal lies in the span of the active ones
 constexpr int kRefreshSolves = 1000;           // J and R rebuilt from the factor this often (rounding drift)
 constexpr int kPolishSteps = 2;                // exact steps on the final active set (then checked again)
-constexpr int kWindow = 32;                    // steps of a kind whose largest cost rate is the estimate
-constexpr double kMargin = 1.5;                // a step begins when this many times its estimated cost fits
 
 class DualActiveSet final : public QpSolver {
  public:
@@ -217,7 +216,7 @@ class DualActiveSet final : public QpSolver {
  private:
   /// First cost rates, before any step was measured: the best of a few products Jᵀ x, the fastest kernel of every
   /// step, per multiply-add. Optimistic on purpose: a step it refuses would not have fitted either, and the first
-  /// measured steps replace it (the margin kMargin covers the first budgeted solve).
+  /// measured steps replace it (the margin kStepMargin covers the first budgeted solve).
   void calibrate() {
     double best = kInf;
     np_.setOnes();
@@ -335,42 +334,15 @@ class DualActiveSet final : public QpSolver {
     return true;
   }
 
-  /// The cost of a kind of step (an iteration, a drop in a settle, a whole settle) as a rate per unit of work, the
-  /// work of a step counted in multiply-adds from n, m and the active set's size q at its start (an add's rotations
-  /// grow with n − q, a drop's with q). The rate is the largest of the last kWindow steps of the kind (a preempted
-  /// step counts, and is forgotten after kWindow more); before any was measured, the calibration's (construction).
-  /// `work` and `begun` are those of the step under way.
-  struct StepCost {
-    std::array<double, kWindow> recent{};  // [s per multiply-add]
-    int next = 0;
-    double rate = 0.0;
-    double work = 0.0;
-    std::chrono::steady_clock::time_point begun;
-    void fill(double r) {
-      recent.fill(r);
-      rate = r;
-    }
-    void record(double r) {
-      recent[next] = r;
-      next = (next + 1) % kWindow;
-      rate = *std::max_element(recent.begin(), recent.end());
-    }
-    /// A step refused on this estimate: its largest rate gives way to the median of the window, so that one slow
-    /// (preempted) step does not keep a kind that is never run again refused for ever; an estimate made of similar
-    /// rates stays as it is.
-    void refused() {
-      std::array<double, kWindow> sorted = recent;
-      std::nth_element(sorted.begin(), sorted.begin() + kWindow / 2, sorted.end());
-      *std::max_element(recent.begin(), recent.end()) = sorted[kWindow / 2];
-      rate = *std::max_element(recent.begin(), recent.end());
-    }
-  };
+  /// The work of a kind of step (an iteration, a drop in a settle, a whole settle; its cost a StepCost), counted in
+  /// multiply-adds from n, m and the active set's size q at its start (an add's rotations grow with n − q, a drop's
+  /// with q). Before any step of a kind was measured, its rate is the calibration's (construction).
   double iterationWork() const { return n_ * (2.0 * n_ + 6.0 * std::max(n_ - q_, q_)) + 4.0 * m_; }
   double dropWork() const { return n_ * (8.0 * q_ + 1.0) + 2.0 * q_ * q_; }
   double settleWork() const { return n_ * (2.0 * n_ + 3.0 * q_) + q_ * q_ + m_; }
   double refreshWork() const { return n_ * (n_ + q_ * (3.0 * n_ + 1.0)); }
 
-  /// Whether the time left covers one more step of that kind, of work `work`, with the margin kMargin: a step is
+  /// Whether the time left covers one more step of that kind, of work `work`, with the margin kStepMargin: a step is
   /// begun only when it can end in time, so the solve returns within its limit, not one step after it. `measure`:
   /// the previous step of the kind ended here and its cost enters the rate. Rates carry over from solve to solve.
   bool affordable(StepCost& cost, bool measure, double work) {
@@ -379,7 +351,8 @@ class DualActiveSet final : public QpSolver {
     if (measure && cost.work > 0.0) cost.record(std::chrono::duration<double>(now - cost.begun).count() / cost.work);
     cost.begun = now;
     cost.work = work;
-    if (std::chrono::duration<double>(now - start_).count() + kMargin * cost.rate * work <= time_limit_s_) return true;
+    if (std::chrono::duration<double>(now - start_).count() + kStepMargin * cost.rate * work <= time_limit_s_)
+      return true;
     cost.refused();
     return false;
   }

@@ -13,6 +13,7 @@
 namespace mpic {
 
 class AxisInteriorPoint;
+struct StepCost;
 
 class QpSolver;
 enum class QpOutcome;
@@ -268,13 +269,14 @@ class Mpic {
   std::unique_ptr<RowOperator> row_operator_, soft_operator_;
   mutable Eigen::VectorXd soft_Ax_;  // the soft operator's A Δu
   std::unique_ptr<QpSolver> hard_, soft_;
-  std::vector<AxisProblem> axes_;   // solver.split_axes: the axes that have rows
-  bool separable_ = false;          // H is block diagonal by axis now (R diagonal)
-  bool skip_split_ = false;         // the last plan was the coupled QP's, a coupled row active
-  std::vector<int> coupled_rows_;   // the rows that are not axis rows (half-spaces, norm limits)
-  Eigen::VectorXd ic_;              // this cycle's unconstrained optimum (IC)
-  mutable Eigen::VectorXd axis_r_;  // axisHessianTimes' weighted residual (Np)
-  MpicInput brake_in_;              // the stop's reference, sized once
+  std::vector<AxisProblem> axes_;        // solver.split_axes: the axes that have rows
+  bool separable_ = false;               // H is block diagonal by axis now (R diagonal)
+  bool skip_split_ = false;              // the last plan was the coupled QP's, a coupled row active
+  std::vector<int> coupled_rows_;        // the rows that are not axis rows (half-spaces, norm limits)
+  Eigen::VectorXd ic_;                   // this cycle's unconstrained optimum (IC)
+  mutable Eigen::VectorXd axis_r_;       // axisHessianTimes' weighted residual (Np)
+  MpicInput brake_in_;                   // the stop's reference, sized once
+  std::unique_ptr<StepCost> tail_cost_;  // the update's work after its last solve (time budget's reserve)
 
   CartesianCommand state_;
   Eigen::Vector3d last_f_;

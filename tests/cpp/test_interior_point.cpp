@@ -12,6 +12,7 @@
 
 #include "axis_ipm.hpp"
 #include "qp_solver.hpp"
+#include "step_cost.hpp"
 #include "stream.hpp"
 
 namespace {
@@ -151,6 +152,71 @@ TEST(AxisInteriorPoint, MatchesTheDualActiveSetOnRandomAxisProblems) {
   EXPECT_GT(solved, 100);
   EXPECT_GT(infeasible, 10);
   EXPECT_GT(active, 100);
+}
+
+// Under a time limit: one too short for any iteration stops the solve before its first (over_budget, du left as it
+// was); the next solve, with time enough, starts from that iterate and solves the same problem as an untimed one.
+// And a preempted iteration does not keep it refused.
+TEST(AxisInteriorPoint, ResumesAfterALimitTooShortForAnIteration) {
+  std::mt19937 rng(11);
+  AxisCase c = randomCase(rng);
+  while (true) {  // a feasible case with active rows
+    mpic::AxisInteriorPoint probe(c.N, c.rows);
+    probe.setModel(c.Ts, c.beta, c.kappa, c.delta, c.w);
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(c.N);
+    const mpic::QpResult r = probe.solve(c.r0, c.lo, c.hi, x, kInf, 60);
+    if (r.outcome == mpic::QpOutcome::Solved && r.iterations > 3) break;
+    c = randomCase(rng);
+  }
+  mpic::AxisInteriorPoint ip(c.N, c.rows), untimed(c.N, c.rows);
+  ip.setModel(c.Ts, c.beta, c.kappa, c.delta, c.w);
+  untimed.setModel(c.Ts, c.beta, c.kappa, c.delta, c.w);
+  Eigen::VectorXd x = Eigen::VectorXd::Constant(c.N, 7.0), reference = Eigen::VectorXd::Zero(c.N);
+  const mpic::QpResult stopped = ip.solve(c.r0, c.lo, c.hi, x, 1e-12, 60);
+  EXPECT_EQ(stopped.outcome, mpic::QpOutcome::OverBudget);
+  EXPECT_EQ(stopped.iterations, 0);
+  EXPECT_EQ(x, Eigen::VectorXd::Constant(c.N, 7.0));
+  ASSERT_EQ(untimed.solve(c.r0, c.lo, c.hi, reference, kInf, 60).outcome, mpic::QpOutcome::Solved);
+  const mpic::QpResult resumed = ip.solve(c.r0, c.lo, c.hi, x, 1.0, 60);
+  ASSERT_EQ(resumed.outcome, mpic::QpOutcome::Solved);
+  EXPECT_NEAR(x[0], reference[0], 1e-6 * (1.0 + std::abs(reference[0])));
+  EXPECT_LE(c.violation(x), 1e-9);
+
+  // One preempted iteration (a second per unit of work, recorded as the last one measured): the next iteration
+  // is refused on it once, and the solve after that runs again. Before the refusal replaced the outlier, every
+  // later solve was refused, for ever: a refused iteration is never run, so nothing new was measured.
+  ip.iterationCost().record(1.0);
+  EXPECT_EQ(ip.solve(c.r0, c.lo, c.hi, x, 1.0, 60).outcome, mpic::QpOutcome::OverBudget);
+  EXPECT_EQ(ip.solve(c.r0, c.lo, c.hi, x, 1.0, 60).outcome, mpic::QpOutcome::Solved);
+}
+
+// The budget's estimate of a step (step_cost.hpp, the dual's and the interior point's): the largest rate of the
+// last steps, so one preempted step raises it; a step refused on it puts the window's median in the largest's
+// place. Before that, one preempted interior-point iteration at Np = 200 under a 500 µs budget refused every later
+// iteration (none ran to be measured): 2870 of 4000 stream cycles over budget with no iteration at all.
+TEST(StepCost, OnePreemptedStepDoesNotRefuseEveryLaterStep) {
+  mpic::StepCost c;
+  c.fill(1e-8);
+  for (int i = 0; i < 40; ++i) c.record(1e-8 * (1.0 + 0.05 * (i % 3)));
+  EXPECT_DOUBLE_EQ(c.rate, 1.1e-8);
+  c.record(1e-5);  // preempted: 1000 times the others
+  EXPECT_DOUBLE_EQ(c.rate, 1e-5);
+  c.refused();
+  EXPECT_DOUBLE_EQ(c.rate, 1.1e-8);  // the next largest: the preempted step forgotten
+  // A window of similar rates: refusal keeps it near them (the median in the largest's place).
+  mpic::StepCost d;
+  d.fill(2e-8);
+  d.record(3e-8);
+  d.refused();
+  EXPECT_DOUBLE_EQ(d.rate, 2e-8);
+  // Forgotten after a window of steps without a refusal too.
+  mpic::StepCost e;
+  e.fill(1e-8);
+  e.record(1e-5);
+  for (int i = 0; i < mpic::kStepWindow - 1; ++i) e.record(1e-8);
+  EXPECT_DOUBLE_EQ(e.rate, 1e-5);
+  e.record(1e-8);
+  EXPECT_DOUBLE_EQ(e.rate, 1e-8);
 }
 
 // In the MPIC: the interior point (from Np = 1 on) and the dual backend alone, fed the same inputs and the same

@@ -1,0 +1,44 @@
+// Internal: the time-budget estimate of a kind of step of a QP solver (qp_dual.cpp, axis_ipm.cpp). A step begins
+// only when kStepMargin times its estimated cost fits in the time left, so a solve returns within its limit, not one
+// step after it.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+
+namespace mpic {
+
+constexpr int kStepWindow = 32;      // steps of a kind whose largest cost rate is the estimate
+constexpr double kStepMargin = 1.5;  // a step begins when this many times its estimated cost fits
+
+/// The cost of a kind of step as a rate per unit of its work (the work counted by the solver from its sizes). The
+/// rate is the largest of the last kStepWindow steps of the kind (a preempted step counts, and is forgotten after
+/// kStepWindow more); before any was measured, the calibration's (fill()).
+struct StepCost {
+  std::array<double, kStepWindow> recent{};  // [s per unit of work]
+  int next = 0;
+  double rate = 0.0;
+  double work = 0.0;  // of the step under way, and when it began
+  std::chrono::steady_clock::time_point begun;
+  void fill(double r) {
+    recent.fill(r);
+    rate = r;
+  }
+  void record(double r) {
+    recent[next] = r;
+    next = (next + 1) % kStepWindow;
+    rate = *std::max_element(recent.begin(), recent.end());
+  }
+  /// A step refused on this estimate: its largest rate gives way to the median of the window, so that one slow
+  /// (preempted) step does not keep a kind refused for ever (a refused step is not run, so nothing new is measured);
+  /// an estimate made of similar rates stays as it is.
+  void refused() {
+    std::array<double, kStepWindow> sorted = recent;
+    std::nth_element(sorted.begin(), sorted.begin() + kStepWindow / 2, sorted.end());
+    *std::max_element(recent.begin(), recent.end()) = sorted[kStepWindow / 2];
+    rate = *std::max_element(recent.begin(), recent.end());
+  }
+};
+
+}  // namespace mpic
