@@ -35,6 +35,7 @@ PEER_PROBLEMS = {10: 300, 25: 150, 50: 60, 100: 20, 200: 8}  # captured problems
 
 
 NORM_LIMITS = True  # the default speed and acceleration limits; --no-norm-limits: the stream as first measured
+SPEED_LIMIT = None  # --speed-limit: a speed limit of the stream's own [m/s] (below 0.05 it binds: coupled cycles)
 
 
 def stream_parameters(Np: int, backend: mpic.QpBackend, budget_us: float = np.inf,
@@ -45,6 +46,8 @@ def stream_parameters(Np: int, backend: mpic.QpBackend, budget_us: float = np.in
         p.solver.interior_point_horizon = interior_point
     if not NORM_LIMITS:
         p.constraints.speed_limit = p.constraints.acceleration_limit = np.inf
+    if SPEED_LIMIT is not None:
+        p.constraints.speed_limit = SPEED_LIMIT
     p.Np = Np
     p.solver.backend = backend
     p.solver.time_budget_us = budget_us
@@ -194,6 +197,9 @@ def main() -> None:
     ap.add_argument("--horizons", type=int, nargs="*", default=list(CYCLES))
     ap.add_argument("--budget-us", type=float, default=500.0, help="time budget of the budgeted qpOASES run")
     ap.add_argument("--no-norm-limits", action="store_true", help="without the speed and acceleration limits")
+    ap.add_argument("--speed-limit", type=float, default=None,
+                    help="the stream's speed limit [m/s]; below 0.05 the speed polytope binds (rows that couple the "
+                         "axes: the coupled QP decides those cycles)")
     ap.add_argument("--hri-horizons", type=int, nargs="*", default=None,
                     help="horizons of the recorded HRI run (default: --horizons; qpOASES: seconds per solve at 200)")
     ap.add_argument("--no-stream", action="store_true", help="skip the stream's table")
@@ -201,11 +207,13 @@ def main() -> None:
     ap.add_argument("--peers-up-to", type=int, default=100,
                     help="longest horizon at which eiquadprog, ProxQP and the peers run (seconds per solve beyond)")
     args = ap.parse_args()
-    global NORM_LIMITS
+    global NORM_LIMITS, SPEED_LIMIT
     NORM_LIMITS = not args.no_norm_limits
+    SPEED_LIMIT = args.speed_limit
     print(f"# {platform.machine()} / {platform.python_implementation()} {platform.python_version()}; times in µs "
           f"(median / p99 / p99.9 / max); medians of the others as ratios to the dual MPIC's (solved cycles), same "
-          f"run; speed and acceleration limits {'on' if NORM_LIMITS else 'off'}; budget {args.budget_us:g} µs")
+          f"run; speed and acceleration limits {'on' if NORM_LIMITS else 'off'}"
+          f"{f', speed limit {SPEED_LIMIT:g} m/s' if SPEED_LIMIT is not None else ''}; budget {args.budget_us:g} µs")
     print("| Np | QP rows | mpic dual | dual, budget | dual, active set only | dual, interior point first "
           "| dual coupled | mpic qpoases | qpoases, budget | eiquadprog | proxqp | OSQP warm | DAQP cold "
           "| ProxQP dense |")
