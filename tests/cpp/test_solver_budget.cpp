@@ -38,6 +38,39 @@ TEST(SolverBudget, OutOfTimeFallsBackWithinEveryBound) {
   EXPECT_GT(over, 0);
 }
 
+// A speed limit that binds (the stream's y velocity reaches 0.05 m/s): the speed polytope's rows couple the axes, and
+// on the cycles where they begin to bind the coupled QP needs some hundred active-set changes (milliseconds at
+// Np = 50). Without a budget those cycles are the coupled QP's; with one, out of time there, the fallback keeps every
+// bound, the speed limit and the acceleration limit.
+TEST(SolverBudget, OutOfTimeOnTheCoupledQpKeepsTheSpeedLimit) {
+  for (const double budget : {mpic::kInf, 400.0}) {
+    mpic::MpicParameters p = streamParameters(50);
+    p.constraints.speed_limit = 0.045;
+    p.solver.time_budget_us = budget;
+    mpic::Mpic mpc(p);
+    mpc.reset(V3::Zero());
+    mpic::MpicInput in = mpc.makeInput();
+    mpic::MpicOutput out = mpc.makeOutput();
+    int over = 0, coupled = 0;
+    for (int k = 0; k < 1500; ++k) {
+      streamInput(k, mpc.period(), in);
+      mpc.update(in, out);
+      ASSERT_TRUE(out.command.p.allFinite() && out.command.v.allFinite() && out.command.a.allFinite()) << k;
+      ASSERT_LE(out.info.command_excess, 1e-9) << k;
+      ASSERT_LE(out.command.v.norm(), p.constraints.speed_limit + 1e-9) << k;
+      ASSERT_LE(out.command.a.norm(), p.constraints.acceleration_limit + 1e-9) << k;
+      over += out.status == mpic::Status::OverBudget;
+      coupled += out.status == mpic::Status::Solved && !out.info.split_axes && !out.info.solver_skipped;
+    }
+    if (std::isfinite(budget)) {
+      EXPECT_GT(over, 0);  // the coupled transitions take several times the budget
+    } else {
+      EXPECT_EQ(over, 0);
+      EXPECT_GT(coupled, 20);  // the premise: the coupled QP decides cycles of this stream
+    }
+  }
+}
+
 TEST(SolverBudget, GenerousBudgetChangesNothing) {
   for (double budget : {mpic::kInf, 1e6}) {
     mpic::MpicParameters p = streamParameters(10);
