@@ -946,11 +946,11 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
   std::optional<std::chrono::steady_clock::time_point> tail_begun;  // when the last solve returned (under a budget)
   if (m_ > 0 && !(params_.solver.skip_when_inactive && planIsFeasible(du_, 0.0))) {
     if (!params_.solver.warm_start) du_.setZero();
-    // What is left of the time budget for a solve, from the start of this update [s]. The work after the solve
-    // (checking and applying the plan, or the fallback) costs about what the work before it did (the same row
-    // passes over the prediction), so that much is kept in reserve: the whole update stays within the budget.
-    // The work after the last solve is also measured (tail_cost_: the largest of the last cycles'), and the reserve is
-    // the larger of the two, with the solvers' margin on the measured tail.
+    // What is left of the time budget for a solve, from the start of this update [s]. A reserve is kept for the work
+    // after the last solve (checking and applying the plan, or the fallback), so that the whole update stays within
+    // the budget: the larger of the work before the solve (the same row passes over the prediction) and the
+    // measured tails of the last cycles (tail_cost_, their largest, with the solvers' margin; a preempted tail is
+    // forgotten after kStepWindow cycles).
     const double budget_s = params_.solver.time_budget_us * 1e-6;
     const double reserve_s = std::max(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
                                       kStepMargin * tail_cost_->rate);

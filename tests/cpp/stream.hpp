@@ -29,4 +29,26 @@ inline void streamInput(int k, double period, mpic::MpicInput& in) {
   in.f_ext = V3(30.0 * (std::sin(0.5 * t) >= 0.0 ? 1.0 : -1.0), 10.0, 0.0);
 }
 
+/// Two MPICs fed the same inputs and, after every cycle, the same state (follow()): each cycle they solve exactly the
+/// same problem, so their answers can be compared cycle by cycle.
+struct Lockstep {
+  Lockstep(const mpic::MpicParameters& pa, const mpic::MpicParameters& pb)
+      : a(pa), b(pb), a_out(a.makeOutput()), b_out(b.makeOutput()) {}
+  void reset(const Eigen::Vector3d& p, const Eigen::Vector3d& v = Eigen::Vector3d::Zero()) {
+    a.reset(p, v);
+    b.reset(p, v);
+  }
+  void update(const mpic::MpicInput& in) {
+    a.update(in, a_out);
+    b.update(in, b_out);
+  }
+  /// Both go on from the command of `out` (a_out or b_out).
+  void follow(const mpic::MpicOutput& out) {
+    a.correct(out.command.p, out.command.v);
+    b.correct(out.command.p, out.command.v);
+  }
+  mpic::Mpic a, b;
+  mpic::MpicOutput a_out, b_out;
+};
+
 }  // namespace mpic_test

@@ -18,33 +18,29 @@ using mpic_test::streamParameters;
 
 // Two Mpics, qpOASES and dual, fed the same inputs; the dual one's command is copied into the reference one each
 // cycle (correct()), so both solve exactly the same problem and a difference cannot grow through the loop.
-struct Pair {
+// qpOASES (a) and the dual (b) in lockstep, both going on from the dual's command.
+struct Pair : mpic_test::Lockstep {
   explicit Pair(mpic::MpicParameters p)
-      : ref(withBackend(p, mpic::QpBackend::qpOASES)), dual(withBackend(p, mpic::QpBackend::Dual)) {
-    ref_out = ref.makeOutput();
-    dual_out = dual.makeOutput();
-  }
+      : Lockstep(withBackend(p, mpic::QpBackend::qpOASES), withBackend(p, mpic::QpBackend::Dual)) {}
   static mpic::MpicParameters withBackend(mpic::MpicParameters p, mpic::QpBackend b) {
     p.solver.backend = b;
     return p;
   }
   // Returns the plans' largest difference relative to the reference plan's size (0 where nothing was solved).
   double step(const mpic::MpicInput& in) {
-    ref.update(in, ref_out);
-    dual.update(in, dual_out);
+    update(in);
     EXPECT_EQ(ref_out.status, dual_out.status);
     if (!dual_out.info.used_soft) EXPECT_LE(dual_out.info.command_excess, 1e-9);
     EXPECT_NEAR(dual_out.info.command_excess, ref_out.info.command_excess, 1e-9);
     const double scale = 1.0 + ref_out.planned_a.cwiseAbs().maxCoeff();
     const double diff = (ref_out.planned_a - dual_out.planned_a).cwiseAbs().maxCoeff() / scale;
-    ref.correct(dual_out.command.p, dual_out.command.v);
-    dual.correct(dual_out.command.p, dual_out.command.v);
+    follow(dual_out);
     ++cycles;
     solved += dual_out.status == mpic::Status::Solved || dual_out.status == mpic::Status::SolvedSoft;
     return diff;
   }
-  mpic::Mpic ref, dual;
-  mpic::MpicOutput ref_out, dual_out;
+  mpic::Mpic &ref = a, &dual = b;
+  mpic::MpicOutput &ref_out = a_out, &dual_out = b_out;
   int cycles = 0, solved = 0;
 };
 
@@ -53,8 +49,7 @@ class DualStream : public ::testing::TestWithParam<std::tuple<int, bool>> {};
 TEST_P(DualStream, SameAnswersAsQpOasesEveryCycle) {
   const auto [Np, norm_limits] = GetParam();
   Pair pair(streamParameters(Np, norm_limits));
-  pair.ref.reset(V3::Zero());
-  pair.dual.reset(V3::Zero());
+  pair.reset(V3::Zero());
   mpic::MpicInput in = pair.ref.makeInput();
   double worst = 0.0;
   const int cycles = Np <= 10 ? 4000 : 1000;
@@ -75,8 +70,7 @@ TEST(Dual, TurningHalfSpaceAndImpedanceRamp) {
   mpic::MpicParameters p = streamParameters(10, true);
   p.constraints.halfspaces = {mpic::HalfSpace{V3(1, 0, 0), 0.006}};
   Pair pair(p);
-  pair.ref.reset(V3::Zero());
-  pair.dual.reset(V3::Zero());
+  pair.reset(V3::Zero());
   mpic::MpicInput in = pair.ref.makeInput();
   in.limits.assign(p.constraints);
   double worst = 0.0;
@@ -104,22 +98,19 @@ TEST(Dual, InfeasibleSetsGiveTheLeastExcess) {
   q.constraints.position_upper = V3(-0.02, 0.01, mpic::kInf);  // the start is 2 cm outside
   q.constraints.position_lower = V3(-0.03, -0.01, -mpic::kInf);
   Pair outside(q);
-  outside.ref.reset(V3::Zero(), V3(0.1, 0, 0));
-  outside.dual.reset(V3::Zero(), V3(0.1, 0, 0));
+  outside.reset(V3::Zero(), V3(0.1, 0, 0));
   mpic::MpicInput in2 = outside.ref.makeInput();
   int soft = 0;
   for (int k = 0; k < 400; ++k) {
     streamInput(k, outside.ref.period(), in2);
-    outside.ref.update(in2, outside.ref_out);
-    outside.dual.update(in2, outside.dual_out);
+    outside.update(in2);
     ASSERT_EQ(outside.ref_out.status, outside.dual_out.status) << k;
     soft += outside.dual_out.status == mpic::Status::SolvedSoft;
     ASSERT_NEAR(outside.dual_out.info.command_excess, outside.ref_out.info.command_excess, 1e-9) << k;
     ASSERT_LT((outside.dual_out.command.a - outside.ref_out.command.a).norm(),
               1e-6 * (1.0 + outside.ref_out.command.a.norm()))
         << k;
-    outside.ref.correct(outside.dual_out.command.p, outside.dual_out.command.v);
-    outside.dual.correct(outside.dual_out.command.p, outside.dual_out.command.v);
+    outside.follow(outside.dual_out);
   }
   EXPECT_GT(soft, 10);
 }

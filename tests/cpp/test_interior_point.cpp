@@ -18,6 +18,7 @@
 namespace {
 
 using V3 = Eigen::Vector3d;
+using mpic_test::Lockstep;
 using mpic_test::streamInput;
 using mpic_test::streamParameters;
 
@@ -224,22 +225,23 @@ TEST(StepCost, OnePreemptedStepDoesNotRefuseEveryLaterStep) {
 // every bound.
 class InteriorPointStream : public ::testing::TestWithParam<int> {};
 
-TEST_P(InteriorPointStream, SameCommandsAsTheDualEveryCycle) {
-  const int Np = GetParam();
-  mpic::MpicParameters p = streamParameters(Np, true);
-  p.solver.interior_point_horizon = 1;
-  mpic::Mpic ip(p);
+// The interior point from Np = 1 on (a) and the dual backend alone (b), in lockstep.
+Lockstep interiorPointAndDual(mpic::MpicParameters p) {
+  mpic::MpicParameters ip = p;
+  ip.solver.interior_point_horizon = 1;
   p.solver.interior_point_horizon = 0;
-  mpic::Mpic dual(p);
-  ip.reset(V3::Zero());
-  dual.reset(V3::Zero());
-  mpic::MpicInput in = ip.makeInput();
-  mpic::MpicOutput ip_out = ip.makeOutput(), dual_out = dual.makeOutput();
+  return Lockstep(ip, p);
+}
+
+TEST_P(InteriorPointStream, SameCommandsAsTheDualEveryCycle) {
+  Lockstep run = interiorPointAndDual(streamParameters(GetParam(), true));
+  const mpic::MpicOutput &ip_out = run.a_out, &dual_out = run.b_out;
+  run.reset(V3::Zero());
+  mpic::MpicInput in = run.a.makeInput();
   int used = 0;
   for (int k = 0; k < 1500; ++k) {
-    streamInput(k, ip.period(), in);
-    ip.update(in, ip_out);
-    dual.update(in, dual_out);
+    streamInput(k, run.a.period(), in);
+    run.update(in);
     ASSERT_EQ(ip_out.status, dual_out.status) << k;
     ASSERT_LE(ip_out.info.command_excess, 1e-9) << k;
     ASSERT_LE(ip_out.info.plan_excess, 1e-9) << k;
@@ -250,8 +252,7 @@ TEST_P(InteriorPointStream, SameCommandsAsTheDualEveryCycle) {
       ASSERT_TRUE(ip_out.info.split_axes) << k;
       ++used;
     }
-    ip.correct(dual_out.command.p, dual_out.command.v);
-    dual.correct(dual_out.command.p, dual_out.command.v);
+    run.follow(dual_out);
   }
   EXPECT_GT(used, 500);
 }
@@ -265,24 +266,18 @@ TEST(InteriorPoint, InfeasibleAxisGoesToTheBackend) {
   mpic::MpicParameters p = streamParameters(10, true);
   p.constraints.position_upper = V3(-0.02, 0.01, mpic::kInf);
   p.constraints.position_lower = V3(-0.03, -0.01, -mpic::kInf);
-  p.solver.interior_point_horizon = 1;
-  mpic::Mpic ip(p);
-  p.solver.interior_point_horizon = 0;
-  mpic::Mpic dual(p);
-  ip.reset(V3::Zero(), V3(0.1, 0, 0));
-  dual.reset(V3::Zero(), V3(0.1, 0, 0));
-  mpic::MpicInput in = ip.makeInput();
-  mpic::MpicOutput ip_out = ip.makeOutput(), dual_out = dual.makeOutput();
+  Lockstep run = interiorPointAndDual(p);
+  const mpic::MpicOutput &ip_out = run.a_out, &dual_out = run.b_out;
+  run.reset(V3::Zero(), V3(0.1, 0, 0));
+  mpic::MpicInput in = run.a.makeInput();
   int soft = 0;
   for (int k = 0; k < 400; ++k) {
-    streamInput(k, ip.period(), in);
-    ip.update(in, ip_out);
-    dual.update(in, dual_out);
+    streamInput(k, run.a.period(), in);
+    run.update(in);
     ASSERT_EQ(ip_out.status, dual_out.status) << k;
     ASSERT_NEAR(ip_out.info.command_excess, dual_out.info.command_excess, 1e-9) << k;
     soft += ip_out.status == mpic::Status::SolvedSoft;
-    ip.correct(dual_out.command.p, dual_out.command.v);
-    dual.correct(dual_out.command.p, dual_out.command.v);
+    run.follow(dual_out);
   }
   EXPECT_GT(soft, 10);
 }

@@ -26,24 +26,16 @@ struct Backends {
 // into it every cycle, so both solve exactly the same problem. The reference is the same backend, except for
 // eiquadprog: its coupled solve is itself off by up to 7.6e-5 on the speed-limited stream (where the split and
 // the dual agree to 1e-12), so it is compared with the dual's, on the cycles the split decided.
-struct Pair {
+struct Pair : mpic_test::Lockstep {
   Pair(mpic::MpicParameters p, Backends b)
-      : coupled(with(p, b.reference, false)), split(with(p, b.split, true)), own_fallback(b.split != b.reference) {
-    coupled_out = coupled.makeOutput();
-    split_out = split.makeOutput();
-  }
+      : Lockstep(with(p, b.reference, false), with(p, b.split, true)), own_fallback(b.split != b.reference) {}
   static mpic::MpicParameters with(mpic::MpicParameters p, mpic::QpBackend backend, bool split) {
     p.solver.backend = backend;
     p.solver.split_axes = split;
     return p;
   }
-  void reset(const V3& p, const V3& v = V3::Zero()) {
-    coupled.reset(p, v);
-    split.reset(p, v);
-  }
   void step(const mpic::MpicInput& in, int k) {
-    coupled.update(in, coupled_out);
-    split.update(in, split_out);
+    update(in);
     ASSERT_EQ(coupled_out.status, split_out.status) << k;
     ASSERT_FALSE(coupled_out.info.split_axes) << k;
     ASSERT_NEAR(split_out.info.command_excess, coupled_out.info.command_excess, 1e-9) << k;
@@ -53,11 +45,10 @@ struct Pair {
     used += split_out.info.split_axes;
     fell_back += !split_out.info.split_axes && !split_out.info.solver_skipped;
     soft += split_out.status == mpic::Status::SolvedSoft;
-    coupled.correct(split_out.command.p, split_out.command.v);
-    split.correct(split_out.command.p, split_out.command.v);
+    follow(split_out);
   }
-  mpic::Mpic coupled, split;
-  mpic::MpicOutput coupled_out, split_out;
+  mpic::Mpic &coupled = a, &split = b;
+  mpic::MpicOutput &coupled_out = a_out, &split_out = b_out;
   bool own_fallback;
   int used = 0, fell_back = 0, soft = 0;
 };
