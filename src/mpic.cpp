@@ -64,9 +64,10 @@ MpicOutput::MpicOutput(int Np) : planned_p(3, Np), planned_v(3, Np), planned_a(3
 }
 
 namespace {
-constexpr double kActiveTolerance = 1e-9;     // normalised rows: [m/s²] of Δu along the row
-constexpr double kFeasibleTolerance = 1e-9;   // physical excess a solved plan may show [m, m/s]
-constexpr double kSoftSlackWeight = 1e-4;     // quadratic slack weight, relative to λmax(R)
+constexpr double kActiveTolerance = 1e-9;    // normalised rows: [m/s²] of Δu along the row
+constexpr double kFeasibleTolerance = 1e-9;  // physical excess a solved plan may show [m, m/s]
+constexpr double kSoftSlackWeight = 1e-4;    // quadratic slack weight, relative to λmax(R)
+constexpr double kTailCap = 4.0;  // a measured tail of the update counts as at most this many times their median
 constexpr int kInteriorPointIterations = 60;  // of one axis' interior point before the backend takes the axis
 // The least speed limit a cycle may ask for [m/s]: at exactly 0 every facet of the speed polytope passes through
 // the origin, all are active at once at every step and the active set degenerates (solves of 1.7 ms measured
@@ -949,8 +950,8 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
     // What is left of the time budget for a solve, from the start of this update [s]. A reserve is kept for the work
     // after the last solve (checking and applying the plan, or the fallback), so that the whole update stays within
     // the budget: the larger of the work before the solve (the same row passes over the prediction) and the
-    // measured tails of the last cycles (tail_cost_, their largest, with the solvers' margin; a preempted tail is
-    // forgotten after kStepWindow cycles).
+    // measured tails of the last cycles (tail_cost_: their largest, with the solvers' margin; a preempted tail
+    // counts as kTailCap times their median at most, so it cannot take the whole budget for kStepWindow cycles).
     const double budget_s = params_.solver.time_budget_us * 1e-6;
     const double reserve_s = std::max(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
                                       kStepMargin * tail_cost_->rate);
@@ -1049,7 +1050,7 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
   if (!valid && isSolved(status)) status = Status::InvalidInput;
   out.status = status;
   const auto end = std::chrono::steady_clock::now();
-  if (tail_begun) tail_cost_->record(std::chrono::duration<double>(end - *tail_begun).count());
+  if (tail_begun) tail_cost_->recordCapped(std::chrono::duration<double>(end - *tail_begun).count(), kTailCap);
   out.info.solve_time_us = std::chrono::duration<double, std::micro>(end - t0).count();
   return status;
 }

@@ -21,14 +21,25 @@ struct StepCost {
   double rate = 0.0;
   double work = 0.0;  // of the step under way, and when it began
   std::chrono::steady_clock::time_point begun;
+  bool filled = false;  // fill() was called (a calibration, or the first recordCapped())
   void fill(double r) {
     recent.fill(r);
     rate = r;
+    filled = true;
   }
   void record(double r) {
     recent[next] = r;
     next = (next + 1) % kStepWindow;
     rate = *std::max_element(recent.begin(), recent.end());
+  }
+  /// A measurement that may be an outlier, for a cost that nothing refuses (and so nothing would ever make forget
+  /// a preempted one but the window): taken at most `cap` times the window's median, so that one preempted
+  /// measurement raises the estimate by that much at most; the first one fills the window.
+  void recordCapped(double r, double cap) {
+    if (!filled) return fill(r);
+    std::array<double, kStepWindow> sorted = recent;
+    std::nth_element(sorted.begin(), sorted.begin() + kStepWindow / 2, sorted.end());
+    record(std::min(r, cap * sorted[kStepWindow / 2]));
   }
   /// A step refused on this estimate: its largest rate gives way to the median of the window, so that one slow
   /// (preempted) step does not keep a kind refused for ever (a refused step is not run, so nothing new is measured);

@@ -193,8 +193,9 @@ TEST(AxisInteriorPoint, ResumesAfterALimitTooShortForAnIteration) {
 
 // The budget's estimate of a step (step_cost.hpp, the dual's and the interior point's): the largest rate of the
 // last steps, so one preempted step raises it; a step refused on it puts the window's median in the largest's
-// place. Before that, one preempted interior-point iteration at Np = 200 under a 500 µs budget refused every later
-// iteration (none ran to be measured): 2870 of 4000 stream cycles over budget with no iteration at all.
+// place. And the update's tail, which nothing refuses: a preempted one is capped. Before that, one preempted
+// interior-point iteration at Np = 200 under a 500 µs budget refused every later iteration (none ran to be measured):
+// 2870 of 4000 stream cycles over budget with no iteration at all.
 TEST(StepCost, OnePreemptedStepDoesNotRefuseEveryLaterStep) {
   mpic::StepCost c;
   c.fill(1e-8);
@@ -218,6 +219,19 @@ TEST(StepCost, OnePreemptedStepDoesNotRefuseEveryLaterStep) {
   EXPECT_DOUBLE_EQ(e.rate, 1e-5);
   e.record(1e-8);
   EXPECT_DOUBLE_EQ(e.rate, 1e-8);
+  // A cost nothing refuses (the update's tail after its solves): the first measurement fills the window, and a
+  // preempted one counts as at most `cap` times the median.
+  mpic::StepCost tail;
+  tail.recordCapped(2e-6, 4.0);
+  EXPECT_DOUBLE_EQ(tail.rate, 2e-6);
+  for (int i = 0; i < 10; ++i) tail.recordCapped(3e-6, 4.0);
+  EXPECT_DOUBLE_EQ(tail.rate, 3e-6);
+  tail.recordCapped(5e-3, 4.0);  // preempted
+  EXPECT_DOUBLE_EQ(tail.rate, 8e-6);
+  tail.recordCapped(6e-6, 4.0);  // a real change (twice the others) is taken as it is
+  EXPECT_DOUBLE_EQ(tail.rate, 8e-6);
+  for (int i = 0; i < mpic::kStepWindow; ++i) tail.recordCapped(6e-6, 4.0);
+  EXPECT_DOUBLE_EQ(tail.rate, 6e-6);
 }
 
 // In the MPIC: the interior point (from Np = 1 on) and the dual backend alone, fed the same inputs and the same
