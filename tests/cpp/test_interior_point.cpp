@@ -193,9 +193,9 @@ TEST(AxisInteriorPoint, ResumesAfterALimitTooShortForAnIteration) {
 
 // The budget's estimate of a step (step_cost.hpp, the dual's and the interior point's): the largest rate of the
 // last steps, so one preempted step raises it; a step refused on it puts the window's median in the largest's
-// place. And the update's tail, which nothing refuses: a preempted one is capped. Before that, one preempted
-// interior-point iteration at Np = 200 under a 500 µs budget refused every later iteration (none ran to be measured):
-// 2870 of 4000 stream cycles over budget with no iteration at all.
+// place. Before that, one preempted interior-point iteration at Np = 200 under a 500 µs budget refused every later
+// iteration (none ran to be measured): 2870 of 4000 stream cycles over budget with no iteration at all. And the
+// update's tail after its solves, which nothing refuses: a preempted one is capped.
 TEST(StepCost, OnePreemptedStepDoesNotRefuseEveryLaterStep) {
   mpic::StepCost c;
   c.fill(1e-8);
