@@ -261,9 +261,7 @@ QpResult AxisInteriorPoint::solve(const Eigen::Ref<const Eigen::VectorXd>& r0, c
     const bool timed = std::isfinite(time_limit_s);
     if (timed) {
       const auto now = std::chrono::steady_clock::now();
-      if (std::chrono::duration<double>(now - start).count() + kStepMargin * iteration_cost_.rate * work >
-          time_limit_s) {
-        iteration_cost_.refused();
+      if (!iteration_cost_.affords(std::chrono::duration<double>(now - start).count(), work, time_limit_s)) {
         res.outcome = QpOutcome::OverBudget;
         solved_ = true;  // the iterate so far starts the next solve
         solved_sides_ = sides_;

@@ -351,10 +351,7 @@ class DualActiveSet final : public QpSolver {
     if (measure && cost.work > 0.0) cost.record(std::chrono::duration<double>(now - cost.begun).count() / cost.work);
     cost.begun = now;
     cost.work = work;
-    if (std::chrono::duration<double>(now - start_).count() + kStepMargin * cost.rate * work <= time_limit_s_)
-      return true;
-    cost.refused();
-    return false;
+    return cost.affords(std::chrono::duration<double>(now - start_).count(), work, time_limit_s_);
   }
 
   /// settle() when its estimated cost fits in the time left; its cost measured.

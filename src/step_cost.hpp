@@ -37,18 +37,26 @@ struct StepCost {
   /// measurement raises the estimate by that much at most; the first one fills the window.
   void recordCapped(double r, double cap) {
     if (!filled) return fill(r);
-    std::array<double, kStepWindow> sorted = recent;
-    std::nth_element(sorted.begin(), sorted.begin() + kStepWindow / 2, sorted.end());
-    record(std::min(r, cap * sorted[kStepWindow / 2]));
+    record(std::min(r, cap * median()));
+  }
+  /// Whether a step of `work`, begun `elapsed_s` into a solve, ends within `limit_s` on this estimate with the
+  /// margin; refused() when not.
+  bool affords(double elapsed_s, double work_of_step, double limit_s) {
+    if (elapsed_s + kStepMargin * rate * work_of_step <= limit_s) return true;
+    refused();
+    return false;
   }
   /// A step refused on this estimate: its largest rate gives way to the median of the window, so that one slow
   /// (preempted) step does not keep a kind refused for ever (a refused step is not run, so nothing new is measured);
   /// an estimate made of similar rates stays as it is.
   void refused() {
+    *std::max_element(recent.begin(), recent.end()) = median();
+    rate = *std::max_element(recent.begin(), recent.end());
+  }
+  double median() const {
     std::array<double, kStepWindow> sorted = recent;
     std::nth_element(sorted.begin(), sorted.begin() + kStepWindow / 2, sorted.end());
-    *std::max_element(recent.begin(), recent.end()) = sorted[kStepWindow / 2];
-    rate = *std::max_element(recent.begin(), recent.end());
+    return sorted[kStepWindow / 2];
   }
 };
 
