@@ -122,7 +122,22 @@ class DualActiveSet final : public QpSolver {
     if (!timedSettle(g)) return res;
 
     int polished = 0;
+    bool restarted = false;
     for (;;) {
+      if (!x_.allFinite()) {
+        // Broken by rounding (a nearly dependent active set, built up over many hot starts: measured at Np = 200 with
+        // interior_point_after = 2, where the settle on the kept set gave ±inf). Its row values are ±inf or NaN, so
+        // nothing can be concluded from it, infeasibility least of all: once per solve the active set is emptied and
+        // the solve starts again from the unconstrained optimum; a second time, it reports failure.
+        restart();
+        if (restarted) {
+          res.outcome = QpOutcome::Failed;
+          return res;
+        }
+        restarted = true;
+        if (!timedSettle(g)) return res;
+        continue;
+      }
       // The most violated constraint at x (one vectorized pass; the active rows masked out).
       evaluate(x_);
       int p = -1, sp = 0;
@@ -149,15 +164,7 @@ class DualActiveSet final : public QpSolver {
         }
         continue;
       }
-      if (p < 0 && !x_.allFinite()) {
-        // Broken by rounding (no violation is found at a NaN): the factors are rebuilt, the solve reports failure.
-        q_ = 0;
-        J_ = J0_;
-        std::fill(is_active_.begin(), is_active_.end(), 0);
-        x_.setZero();
-        res.outcome = QpOutcome::Failed;
-        return res;
-      }
+      if (p < 0 && !x_.allFinite()) continue;  // a polish step broke it (no violation is found at a NaN)
       if (p < 0) {
         x = x_;
         res.outcome = QpOutcome::Solved;
@@ -264,6 +271,14 @@ class DualActiveSet final : public QpSolver {
       project(saved_[k]);
       if (d_.tail(n_ - q_).squaredNorm() > kDependentTolerance * np_.squaredNorm()) add(saved_[k], saved_side_[k], 0.0);
     }
+  }
+
+  /// An empty active set at x = 0, the factors from L⁻ᵀ: where a broken point leaves the solve.
+  void restart() {
+    q_ = 0;
+    J_ = J0_;
+    std::fill(is_active_.begin(), is_active_.end(), 0);
+    x_.setZero();
   }
 
   /// Row values of every constraint at x: A x, then x itself for the variable bounds.

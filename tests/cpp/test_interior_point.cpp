@@ -1,7 +1,7 @@
 // The structured interior point of the split axes (src/axis_ipm.cpp): on random axis problems against the dual
 // active set on the same condensed QP built densely here; in the MPIC against the dual backend cycle by cycle on
 // the stream; on infeasible sets (the backend decides); under a time budget. And the dual's Givens rotations on
-// rows small enough that a² + b² underflows.
+// rows small enough that a² + b² underflows, and on a hot start broken by rounding.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -333,6 +333,27 @@ TEST(Dual, NearlyDependentActiveSetStaysFinite) {
     ASSERT_TRUE(out.planned_a.allFinite()) << k;
     ASSERT_TRUE(out.info.solver_skipped || out.info.split_axes) << k;
     ASSERT_LE(out.info.command_excess, 1e-9) << k;
+  }
+}
+
+// Np = 200 without the norm limits and the dual capped at 2 iterations per axis: at cycle 1571 the settle on the kept
+// active set gave a point at ±inf, whose row values the dual took for a violation no step could fix and called the
+// axis infeasible. The update then sent the stream to the soft problem (1001 iterations, 0.7 s, max_iterations and
+// the fallback) and did so again at cycle 1804. A broken point now restarts the solve from the unconstrained
+// optimum: every cycle is decided by the split, solved.
+TEST(Dual, BrokenHotStartIsNotCalledInfeasible) {
+  mpic::MpicParameters p = streamParameters(200, false);
+  p.solver.interior_point_after = 2;
+  mpic::Mpic mpc(p);
+  mpc.reset(V3::Zero());
+  mpic::MpicInput in = mpc.makeInput();
+  mpic::MpicOutput out = mpc.makeOutput();
+  for (int k = 0; k < 1900; ++k) {
+    streamInput(k, mpc.period(), in);
+    mpc.update(in, out);
+    ASSERT_TRUE(out.info.solver_skipped || out.info.split_axes) << k << " " << mpic::toString(out.status);
+    ASSERT_TRUE(out.status == mpic::Status::Solved || out.status == mpic::Status::SolvedUnconstrained) << k;
+    ASSERT_LE(out.info.plan_excess, 1e-9) << k;
   }
 }
 
