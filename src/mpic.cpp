@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <optional>
+#include <stdexcept>
 
 #include "axis_ipm.hpp"
 #include "mpic/errors.hpp"
@@ -68,7 +69,10 @@ constexpr double kActiveTolerance = 1e-9;    // normalised rows: [m/s²] of Δu 
 constexpr double kFeasibleTolerance = 1e-9;  // physical excess a solved plan may show [m, m/s]
 constexpr double kSoftSlackWeight = 1e-4;    // quadratic slack weight, relative to λmax(R)
 constexpr double kTailCap = 4.0;  // a measured tail of the update counts as at most this many times their median
-constexpr int kInteriorPointIterations = 60;  // of one axis' interior point before the backend takes the axis
+constexpr int kInteriorPointIterations = 60;
+// A step's norm-polytope rows are clear (left uncomputed by the checks) when the norm is below their level by this
+// much per unit row: every facet then holds with that margin and none is active (kActiveTolerance).
+constexpr double kClearMargin = 1e-6;  // of one axis' interior point before the backend takes the axis
 // The least speed limit a cycle may ask for [m/s]: at exactly 0 every facet of the speed polytope passes through
 // the origin, all are active at once at every step and the active set degenerates (solves of 1.7 ms measured
 // with a person standing next to the arm); 0.1 mm/s is a standstill for any arm.
@@ -414,18 +418,31 @@ QpOutcome Mpic::solveAxes(const TimeLeft& time_left, int& iterations, int& inter
   return QpOutcome::Solved;  // an axis without rows, or whose rows IC meets: IC
 }
 
-bool Mpic::coupledRowActive() const {
-  for (const int r : coupled_rows_)
-    if ((values_[r] - row_lo_[r]) * scale_[r] < kActiveTolerance ||
-        (row_hi_[r] - values_[r]) * scale_[r] < kActiveTolerance)
-      return true;
-  return false;
-}
-
-bool Mpic::rowsHold(double tolerance) const {
-  // On values_ (the last predict), per unit row: −inf − x and x − inf stay below any tolerance; NaN fails.
-  return ((values_ - row_hi_).cwiseProduct(scale_).array() <= tolerance).all() &&
-         ((row_lo_ - values_).cwiseProduct(scale_).array() <= tolerance).all();
+void Mpic::checkRows(double tolerance) {
+  // One pass over the rows of the last predict(): whether every one is within `tolerance` [m, m/s or m/s²] of its
+  // bounds (a NaN fails) and within kActiveTolerance per unit row, how many are active (kActiveTolerance per unit
+  // row), and whether one that couples the axes is. The polytope rows of a clear step hold and are not active.
+  bool feasible = true, holds = true, coupled = false;
+  int active = 0;
+  const auto rows = [&](int begin, int end) {
+    for (int r = begin; r < end; ++r) {
+      const double v = values_[r], lo = row_lo_[r], hi = row_hi_[r], s = scale_[r];
+      feasible = feasible && v <= hi + tolerance && v >= lo - tolerance;
+      const double up = (hi - v) * s, down = (v - lo) * s;  // ±inf where a side is free
+      holds = holds && up >= -kActiveTolerance && down >= -kActiveTolerance;
+      if (up < kActiveTolerance || down < kActiveTolerance) {
+        ++active;
+        coupled = coupled || !rows_[r].onAxis();
+      }
+    }
+  };
+  const int S = speed_facets_;
+  for (int k = 0; k < params_.Np; ++k) {
+    const int* b = &step_begin_[3 * k];
+    rows(b[0], clear_[2 * k] ? b[2] - S : b[2]);
+    if (!clear_[2 * k + 1]) rows(b[2], b[3]);
+  }
+  check_ = {feasible, holds, coupled, active};
 }
 
 void Mpic::multiplyRows(const Eigen::Ref<const Eigen::VectorXd>& du, Eigen::VectorXd& out) const {
@@ -435,24 +452,40 @@ void Mpic::multiplyRows(const Eigen::Ref<const Eigen::VectorXd>& du, Eigen::Vect
     model_.integrate(p, v, u);
     row_z_.col(k) << p, v, u;
   }
-  rowValues(row_z_, out);
+  rowValues(row_z_, out, false);
   out.array() *= scale_.array();
 }
 
-void Mpic::rowValues(const Eigen::Matrix<double, 9, Eigen::Dynamic>& z, Eigen::VectorXd& out) const {
+void Mpic::rowValues(const Eigen::Matrix<double, 9, Eigen::Dynamic>& z, Eigen::VectorXd& out, bool skip_clear) const {
+  // Plain loops over each step's groups (dir_ is column-major: one array per coordinate), vectorized across a group's
+  // rows (the pointers do not alias): at a few rows per group a fraction of the cost of Eigen's segment expressions.
+  // With skip_clear, a step's norm-polytope rows are left as they are where ‖v_k‖ (‖u_k‖) is so far below their
+  // level that every facet holds and none is active (clear_, read by checkRows): the stream's usual case, and most of
+  // the rows.
+  const double* __restrict d0 = dir_.col(0).data();
+  const double* __restrict d1 = dir_.col(1).data();
+  const double* __restrict d2 = dir_.col(2).data();
+  const double* __restrict cv = cv_.data();
+  double* __restrict o = out.data();
+  const int S = speed_facets_;
   for (int k = 0; k < params_.Np; ++k) {
-    const Eigen::Vector3d p = z.col(k).head<3>(), v = z.col(k).segment<3>(3), u = z.col(k).tail<3>();
+    const double* x = z.col(k).data();   // p, v, u
     const int* b = &step_begin_[3 * k];  // this step's position, velocity and acceleration rows, then the next step
-    // Column by column over each group (dir_ is column-major): coefficient-wise, vectorized across the group's
-    // rows, no temporary.
-    const auto dot = [&](int begin, int count, const Eigen::Vector3d& x) {
-      return dir_.col(0).segment(begin, count) * x[0] + dir_.col(1).segment(begin, count) * x[1] +
-             dir_.col(2).segment(begin, count) * x[2];
-    };
-    const int np = b[1] - b[0], nv = b[2] - b[1], na = b[3] - b[2];
-    out.segment(b[0], np) = dot(b[0], np, p) + cv_.segment(b[0], np).cwiseProduct(dot(b[0], np, v));
-    out.segment(b[1], nv) = dot(b[1], nv, v);
-    out.segment(b[2], na) = dot(b[2], na, u);
+    const double p0 = x[0], p1 = x[1], p2 = x[2], v0 = x[3], v1 = x[4], v2 = x[5], u0 = x[6], u1 = x[7], u2 = x[8];
+    for (int r = b[0]; r < b[1]; ++r)
+      o[r] = d0[r] * p0 + d1[r] * p1 + d2[r] * p2 + cv[r] * (d0[r] * v0 + d1[r] * v1 + d2[r] * v2);
+    bool clear_v = false, clear_a = false;
+    if (skip_clear) {  // a NaN state is never clear
+      clear_v = S > 0 && (speed_level_[k] - std::sqrt(v0 * v0 + v1 * v1 + v2 * v2)) * speed_scale_[k] > kClearMargin;
+      clear_a =
+          accel_facets_ > 0 && (accel_level_ - std::sqrt(u0 * u0 + u1 * u1 + u2 * u2)) * accel_scale_[k] > kClearMargin;
+      clear_[2 * k] = clear_v;
+      clear_[2 * k + 1] = clear_a;
+    }
+    const int v_end = clear_v ? b[2] - S : b[2];  // the speed rows close the velocity group
+    for (int r = b[1]; r < v_end; ++r) o[r] = d0[r] * v0 + d1[r] * v1 + d2[r] * v2;
+    if (!clear_a)
+      for (int r = b[2]; r < b[3]; ++r) o[r] = d0[r] * u0 + d1[r] * u1 + d2[r] * u2;
   }
 }
 
@@ -649,6 +682,24 @@ void Mpic::buildCondensedProblem() {
   for (int r = m_ - 1; r >= 0; --r) step_begin_[3 * (rows_[r].step - 1) + static_cast<int>(rows_[r].kind)] = r;
   for (int i = 3 * Np - 1; i >= 0; --i) step_begin_[i] = std::min(step_begin_[i], step_begin_[i + 1]);
   for (int r = 0; r < m_; ++r) setMatrixRow(r);
+  // The norm polytopes' rows of each step: the last speed_facets_ of its velocity group and its whole acceleration
+  // group (checked here: rowValues, checkRows and fillLinearTerms rely on it), with the least scale of each block.
+  speed_facets_ = speed ? static_cast<int>(poly.normals.size()) : 0;
+  accel_facets_ = accel ? static_cast<int>(poly.normals.size()) : 0;
+  accel_level_ = r_a;
+  speed_level_.setConstant(Np, r_v);
+  speed_scale_.setConstant(Np, kInf);
+  accel_scale_.setConstant(Np, kInf);
+  clear_.assign(2 * Np, 0);
+  for (int k = 0; k < Np; ++k) {
+    const int* b = &step_begin_[3 * k];
+    for (int r = b[2] - speed_facets_; r < b[2]; ++r) {
+      if (rows_[r].origin != Origin::Speed) throw std::logic_error("Mpic: the speed rows are out of place");
+      speed_scale_[k] = std::min(speed_scale_[k], scale_[r]);
+    }
+    if (b[3] - b[2] != accel_facets_) throw std::logic_error("Mpic: the acceleration rows are out of place");
+    for (int r = b[2]; r < b[3]; ++r) accel_scale_[k] = std::min(accel_scale_[k], scale_[r]);
+  }
   steps_.assign(Np, cs);
   offset_.setZero(m_);
   pred_p_.setZero(3, Np);
@@ -862,10 +913,14 @@ void Mpic::fillLinearTerms(double speed_limit) {
   // The rows' offsets: their values on the free response (Δu = 0) p_k = p0 + k Ts v0 + c_k u₋₁, v_k = v0 + k Ts u₋₁.
   for (int k = 1; k <= params_.Np; ++k)
     pred_z_.col(k - 1) << p0 + k * Ts * v0 + cp_u_[k - 1] * um, v0 + k * Ts * um, um;
-  rowValues(pred_z_, offset_);
-  for (const int r : speed_rows_) {
-    const double lambda = v0_norm > 0.0 ? std::max(0.0, 1.0 - rows_[r].step * Ts * brake_accel_ / v0_norm) : 0.0;
-    row_hi_[r] = std::min(speed_offset_ * v_max, std::max(target, lambda * m0));
+  rowValues(pred_z_, offset_, false);
+  // Every speed row of step k has the level of λ_k: set per step.
+  const double per_step = v0_norm > 0.0 ? Ts * brake_accel_ / v0_norm : kInf;
+  for (int k = 1; k <= params_.Np && speed_facets_ > 0; ++k) {
+    const double lambda = v0_norm > 0.0 ? std::max(0.0, 1.0 - k * per_step) : 0.0;
+    speed_level_[k - 1] = std::min(speed_offset_ * v_max, std::max(target, lambda * m0));
+    const int end = step_begin_[3 * (k - 1) + 2];
+    for (int r = end - speed_facets_; r < end; ++r) row_hi_[r] = speed_level_[k - 1];
   }
   // A missing side stays infinite: ±inf − offset times a positive scale.
   lbA_ = (row_lo_ - offset_).cwiseProduct(scale_);
@@ -882,19 +937,20 @@ void Mpic::predict(const Eigen::VectorXd& du) {
     pred_v_.col(k) = v;
     pred_z_.col(k) << p, v, u;
   }
-  rowValues(pred_z_, values_);
+  rowValues(pred_z_, values_, true);
 }
 
 bool Mpic::planIsFeasible(const Eigen::VectorXd& du, double tolerance) {
   predict(du);
-  if (m_ == 0) return true;
-  // A NaN value fails both comparisons: not feasible.
-  return (values_.array() <= row_hi_.array() + tolerance).all() &&
-         (values_.array() >= row_lo_.array() - tolerance).all();
+  checkRows(tolerance);
+  return check_.feasible;
 }
 
 void Mpic::applyPlan(const Eigen::VectorXd& du, MpicOutput& out, bool predicted) {
-  if (!predicted) predict(du);
+  if (!predicted) {
+    predict(du);
+    checkRows(0.0);
+  }
   plan_u_ = pred_u_;
   out.planned_a = pred_u_;
   out.planned_p = pred_p_;
@@ -910,11 +966,7 @@ void Mpic::applyPlan(const Eigen::VectorXd& du, MpicOutput& out, bool predicted)
   residualTimes(du, resid_);
   resid_ += r0_;
   out.info.residual_norm = resid_.norm();
-  out.info.active_constraints =
-      m_ == 0 ? 0
-              : static_cast<int>(((values_ - row_lo_).cwiseProduct(scale_).array() < kActiveTolerance ||
-                                  (row_hi_ - values_).cwiseProduct(scale_).array() < kActiveTolerance)
-                                     .count());
+  out.info.active_constraints = check_.active;
   plan_valid_steps_ = params_.Np;
 }
 
@@ -974,8 +1026,7 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
       outcome =
           solveAxes(remaining, out.info.iterations, out.info.interior_point_axes, params_.solver.skip_when_inactive);
       solved();
-      if (outcome == QpOutcome::Solved && du_.allFinite() && planIsFeasible(du_, kFeasibleTolerance) &&
-          rowsHold(kActiveTolerance))
+      if (outcome == QpOutcome::Solved && du_.allFinite() && planIsFeasible(du_, kFeasibleTolerance) && check_.holds)
         out.info.split_axes = true;
       else if (outcome == QpOutcome::Solved)
         outcome = QpOutcome::Failed;  // a coupled row broken: the coupled QP decides
@@ -1041,7 +1092,7 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
 
   // The split is tried next cycle unless the coupled QP decided this one with a row that couples the axes active:
   // that row would most likely bind again, and the axes' solves would be made for nothing.
-  skip_split_ = !out.info.split_axes && !out.info.solver_skipped && coupledRowActive();
+  skip_split_ = !out.info.split_axes && !out.info.solver_skipped && check_.coupled_active;
 
   // Forward Euler fixes p_1 by the current state, outside the QP: a p_1 beyond a bound means the hard set
   // was infeasible after all, and the command carries the least excess the model allows.

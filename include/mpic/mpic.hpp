@@ -185,14 +185,13 @@ class Mpic {
   /// Predicted p_k, v_k (k = 1…Np) and u_k (k = 0…Np−1) of a plan into pred_p_, pred_v_, pred_u_ (and pred_z_),
   /// and every row's value on it into values_.
   void predict(const Eigen::VectorXd& du);
-  /// Every row's physical value from the predicted [p_k; v_k; u_{k−1}] of each step (column k−1 of z).
-  void rowValues(const Eigen::Matrix<double, 9, Eigen::Dynamic>& z, Eigen::VectorXd& out) const;
-  /// Every row within `tolerance` [m, m/s or m/s²] of its bounds.
+  /// Every row's physical value from the predicted [p_k; v_k; u_{k−1}] of each step (column k−1 of z); with
+  /// `skip_clear`, not the polytope rows of the steps it finds clear (clear_).
+  void rowValues(const Eigen::Matrix<double, 9, Eigen::Dynamic>& z, Eigen::VectorXd& out, bool skip_clear) const;
+  /// Every row within `tolerance` [m, m/s or m/s²] of its bounds (predict, then checkRows).
   bool planIsFeasible(const Eigen::VectorXd& du, double tolerance);
-  /// Whether a row that couples the axes is active on the last predict() (kActiveTolerance per unit row).
-  bool coupledRowActive() const;
-  /// Every row of the last predict() within `tolerance` of its bounds per unit row (A's scale).
-  bool rowsHold(double tolerance) const;
+  /// check_ of the last predict(): see RowCheck.
+  void checkRows(double tolerance);
   /// A du from the prediction of du alone (zero start), O(Np + m) instead of O(m n): the dual backend's rows.
   void multiplyRows(const Eigen::Ref<const Eigen::VectorXd>& du, Eigen::VectorXd& out) const;
   // The residual map's products by recursions over the horizon (O(n), equal to T_, T_⁻¹, T_ᵀ to rounding):
@@ -264,6 +263,20 @@ class Mpic {
   Eigen::VectorXd row_lo_, row_hi_;  // each row's physical limits this cycle [m], [m/s] or [m/s²], ±inf allowed
   std::vector<int> speed_rows_;      // the speed polytope's rows (their levels follow the speed limit), in order
   std::vector<int> step_begin_;
+  // The norm polytopes' rows of each step: speed_facets_ rows closing its velocity group, accel_facets_ its
+  // acceleration group (0 without that limit); their levels (speed per step, set each cycle) and least scale per
+  // step; clear_[2(k−1)], clear_[2(k−1) + 1]: the last predict() left step k's speed, acceleration rows uncomputed.
+  int speed_facets_ = 0, accel_facets_ = 0;
+  double accel_level_ = kInf;
+  Eigen::VectorXd speed_level_, speed_scale_, accel_scale_;
+  mutable std::vector<char> clear_;
+  /// What checkRows found on the last predict(): every row within its tolerance (feasible) and within
+  /// kActiveTolerance per unit row (holds), whether a row that couples the axes is active, how many rows are.
+  struct RowCheck {
+    bool feasible = true, holds = true, coupled_active = false;
+    int active = 0;
+  };
+  RowCheck check_;
   Eigen::Matrix<double, 9, Eigen::Dynamic> pred_z_;
   mutable Eigen::Matrix<double, 9, Eigen::Dynamic> row_z_;  // multiplyRows' prediction
   std::unique_ptr<RowOperator> row_operator_, soft_operator_;
