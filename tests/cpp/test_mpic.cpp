@@ -3,6 +3,8 @@
 #include <mpic/mpic.hpp>
 #include <random>
 
+#include "stream.hpp"
+
 namespace {
 
 using V3 = Eigen::Vector3d;
@@ -200,6 +202,42 @@ TEST(Mpic, UpdateBeforeResetCommandsNothing) {
   auto in = mpc.makeInput();
   auto out = mpc.makeOutput();
   EXPECT_EQ(mpc.update(in, out), mpic::Status::NotReset);
+}
+
+// The update checks its plan in one pass that skips a step's norm-polytope rows where the norm is far below their
+// level. Its active-row count must be the rows' own, recounted here on the condensed QP (A Δu against the bounds of
+// the same update), on the stream with a speed limit the y velocity reaches: the polytope rows then bind and the
+// coupled QP decides some cycles. A row within rounding of the threshold may go either way (the band).
+TEST(Mpic, ActiveRowsAreTheRowsOwnWhereThePolytopeBinds) {
+  for (const double speed : {0.045, 0.25}) {
+    mpic::MpicParameters p = mpic_test::streamParameters(10, true);
+    p.constraints.speed_limit = speed;
+    mpic::Mpic mpc(p);
+    mpc.reset(V3::Zero());
+    auto in = mpc.makeInput();
+    auto out = mpc.makeOutput();
+    int coupled = 0, with_active = 0;
+    for (int k = 0; k < 1500; ++k) {
+      mpic_test::streamInput(k, mpc.period(), in);
+      const V3 a_prev = mpc.command().a;
+      mpc.update(in, out);
+      ASSERT_TRUE(mpic::isSolved(out.status)) << k;
+      Eigen::VectorXd du(3 * mpc.horizon());
+      for (int j = 0; j < mpc.horizon(); ++j)
+        du.segment<3>(3 * j) = out.planned_a.col(j) - (j == 0 ? a_prev : V3(out.planned_a.col(j - 1)));
+      const Eigen::VectorXd Ax = mpc.constraintMatrix() * du;
+      const Eigen::ArrayXd gap =
+          (Ax - mpc.constraintLower()).cwiseMin(mpc.constraintUpper() - Ax).array();  // per unit row
+      const int surely = static_cast<int>((gap < 0.5e-9).count()), maybe = static_cast<int>((gap < 2e-9).count());
+      ASSERT_GE(out.info.active_constraints, surely) << k;
+      ASSERT_LE(out.info.active_constraints, maybe) << k;
+      ASSERT_GT(gap.minCoeff(), -1e-8) << k;  // the plan meets every row
+      coupled += !out.info.split_axes && !out.info.solver_skipped;
+      with_active += out.info.active_constraints > 0;
+    }
+    if (speed < 0.1) EXPECT_GT(coupled, 20) << speed;  // the polytope rows bound the plan
+    EXPECT_GT(with_active, 500) << speed;
+  }
 }
 
 }  // namespace
