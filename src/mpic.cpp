@@ -452,16 +452,16 @@ void Mpic::multiplyRows(const Eigen::Ref<const Eigen::VectorXd>& du, Eigen::Vect
     model_.integrate(p, v, u);
     row_z_.col(k) << p, v, u;
   }
-  rowValues(row_z_, out, false);
+  rowValues(row_z_, out, RowSet::All);
   out.array() *= scale_.array();
 }
 
-void Mpic::rowValues(const Eigen::Matrix<double, 9, Eigen::Dynamic>& z, Eigen::VectorXd& out, bool skip_clear) const {
+void Mpic::rowValues(const Eigen::Matrix<double, 9, Eigen::Dynamic>& z, Eigen::VectorXd& out, RowSet set) const {
   // Plain loops over each step's groups (dir_ is column-major: one array per coordinate), vectorized across a group's
   // rows (the pointers do not alias): at a few rows per group a fraction of the cost of Eigen's segment expressions.
-  // With skip_clear, a step's norm-polytope rows are left as they are where ‖v_k‖ (‖u_k‖) is so far below their
-  // level that every facet holds and none is active (clear_, read by checkRows): the stream's usual case, and most of
-  // the rows.
+  // RowSet::SkipClear leaves a step's norm-polytope rows as they are where ‖v_k‖ (‖u_k‖) is so far below their level
+  // that every facet holds and none is active (clear_, read by checkRows): the stream's usual case, and most of the
+  // rows. RowSet::NotPolytope leaves every polytope row as it is.
   const double* __restrict d0 = dir_.col(0).data();
   const double* __restrict d1 = dir_.col(1).data();
   const double* __restrict d2 = dir_.col(2).data();
@@ -474,8 +474,8 @@ void Mpic::rowValues(const Eigen::Matrix<double, 9, Eigen::Dynamic>& z, Eigen::V
     const double p0 = x[0], p1 = x[1], p2 = x[2], v0 = x[3], v1 = x[4], v2 = x[5], u0 = x[6], u1 = x[7], u2 = x[8];
     for (int r = b[0]; r < b[1]; ++r)
       o[r] = d0[r] * p0 + d1[r] * p1 + d2[r] * p2 + cv[r] * (d0[r] * v0 + d1[r] * v1 + d2[r] * v2);
-    bool clear_v = false, clear_a = false;
-    if (skip_clear) {  // a NaN state is never clear
+    bool clear_v = set == RowSet::NotPolytope, clear_a = clear_v;
+    if (set == RowSet::SkipClear) {  // a NaN state is never clear
       clear_v = S > 0 && (speed_level_[k] - std::sqrt(v0 * v0 + v1 * v1 + v2 * v2)) * speed_scale_[k] > kClearMargin;
       clear_a =
           accel_facets_ > 0 && (accel_level_ - std::sqrt(u0 * u0 + u1 * u1 + u2 * u2)) * accel_scale_[k] > kClearMargin;
@@ -706,6 +706,7 @@ void Mpic::buildCondensedProblem() {
   pred_v_.setZero(3, Np);
   pred_u_.setZero(3, Np);
   pred_z_.setZero(9, Np);
+  free_z_.setZero(9, Np);
 
   g_.setZero(n_);
   r0_.setZero(n_);
@@ -911,9 +912,10 @@ void Mpic::fillLinearTerms(double speed_limit) {
   weightResidual(resid_);
   residualTransposeTimes(resid_, g_);
   // The rows' offsets: their values on the free response (Δu = 0) p_k = p0 + k Ts v0 + c_k u₋₁, v_k = v0 + k Ts u₋₁.
+  // The polytope rows' (most of the rows) only when a solve needs them: completeOffsets().
   for (int k = 1; k <= params_.Np; ++k)
-    pred_z_.col(k - 1) << p0 + k * Ts * v0 + cp_u_[k - 1] * um, v0 + k * Ts * um, um;
-  rowValues(pred_z_, offset_, false);
+    free_z_.col(k - 1) << p0 + k * Ts * v0 + cp_u_[k - 1] * um, v0 + k * Ts * um, um;
+  rowValues(free_z_, offset_, RowSet::NotPolytope);
   // Every speed row of step k has the level of λ_k: set per step.
   const double per_step = v0_norm > 0.0 ? Ts * brake_accel_ / v0_norm : kInf;
   for (int k = 1; k <= params_.Np && speed_facets_ > 0; ++k) {
@@ -923,8 +925,34 @@ void Mpic::fillLinearTerms(double speed_limit) {
     for (int r = end - speed_facets_; r < end; ++r) row_hi_[r] = speed_level_[k - 1];
   }
   // A missing side stays infinite: ±inf − offset times a positive scale.
-  lbA_ = (row_lo_ - offset_).cwiseProduct(scale_);
-  ubA_ = (row_hi_ - offset_).cwiseProduct(scale_);
+  offsets_complete_ = speed_facets_ == 0 && accel_facets_ == 0;
+  if (offsets_complete_) {
+    lbA_ = (row_lo_ - offset_).cwiseProduct(scale_);
+    ubA_ = (row_hi_ - offset_).cwiseProduct(scale_);
+    return;
+  }
+  for (int k = 0; k < params_.Np; ++k) {
+    const int* b = &step_begin_[3 * k];
+    for (int r = b[0]; r < b[2] - speed_facets_; ++r) {
+      lbA_[r] = (row_lo_[r] - offset_[r]) * scale_[r];
+      ubA_[r] = (row_hi_[r] - offset_[r]) * scale_[r];
+    }
+  }
+}
+
+void Mpic::completeOffsets() const {
+  // The polytope rows' offsets and bounds of this cycle (fillLinearTerms left them): n·v and n·u on the free response.
+  if (offsets_complete_) return;
+  for (int k = 0; k < params_.Np; ++k) {
+    const int* b = &step_begin_[3 * k];
+    for (int r = b[2] - speed_facets_; r < b[2]; ++r) offset_[r] = dir_.row(r).dot(free_z_.col(k).segment<3>(3));
+    for (int r = b[2]; r < b[2] + accel_facets_; ++r) offset_[r] = dir_.row(r).dot(free_z_.col(k).tail<3>());
+    for (int r = b[2] - speed_facets_; r < b[2] + accel_facets_; ++r) {
+      lbA_[r] = (row_lo_[r] - offset_[r]) * scale_[r];
+      ubA_[r] = (row_hi_[r] - offset_[r]) * scale_[r];
+    }
+  }
+  offsets_complete_ = true;
 }
 
 void Mpic::predict(const Eigen::VectorXd& du) {
@@ -937,7 +965,7 @@ void Mpic::predict(const Eigen::VectorXd& du) {
     pred_v_.col(k) = v;
     pred_z_.col(k) << p, v, u;
   }
-  rowValues(pred_z_, values_, true);
+  rowValues(pred_z_, values_, RowSet::SkipClear);
 }
 
 bool Mpic::planIsFeasible(const Eigen::VectorXd& du, double tolerance) {
@@ -1035,6 +1063,7 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
     if (!out.info.split_axes && outcome != QpOutcome::OverBudget && outcome != QpOutcome::Infeasible &&
         outcome != QpOutcome::MaxIterations) {
       const int hard_left = params_.solver.max_iterations - out.info.iterations;  // shared with the axes
+      completeOffsets();
       const QpResult res = hard_left > 0 ? hard_->solve(g_, free_lb_, free_ub_, lbA_, ubA_, du_, remaining(), hard_left)
                                          : QpResult{QpOutcome::MaxIterations, 0};
       solved();
@@ -1047,6 +1076,7 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
     if (outcome != QpOutcome::Solved) {
       // The soft problem is always feasible: try it whenever the hard one gave nothing and time is left.
       if (soft_ && outcome != QpOutcome::OverBudget && remaining() > 0.0) {
+        completeOffsets();
         fillSoftBounds();
         soft_g_.head(n_) = g_;
         const QpResult sres = soft_->solve(soft_g_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, soft_x_, remaining(),

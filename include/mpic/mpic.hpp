@@ -147,8 +147,14 @@ class Mpic {
   const Eigen::MatrixXd& hessian() const { return H_; }
   const Eigen::VectorXd& gradient() const { return g_; }
   const Eigen::MatrixXd& constraintMatrix() const { return A_; }
-  const Eigen::VectorXd& constraintLower() const { return lbA_; }
-  const Eigen::VectorXd& constraintUpper() const { return ubA_; }
+  const Eigen::VectorXd& constraintLower() const {
+    completeOffsets();
+    return lbA_;
+  }
+  const Eigen::VectorXd& constraintUpper() const {
+    completeOffsets();
+    return ubA_;
+  }
   /// Residual map r = T Δu + r0 of the last update (Sec. 3.1).
   const Eigen::MatrixXd& residualMatrix() const { return T_; }
   const Eigen::VectorXd& residualOffset() const { return r0_; }
@@ -185,9 +191,14 @@ class Mpic {
   /// Predicted p_k, v_k (k = 1…Np) and u_k (k = 0…Np−1) of a plan into pred_p_, pred_v_, pred_u_ (and pred_z_),
   /// and every row's value on it into values_.
   void predict(const Eigen::VectorXd& du);
-  /// Every row's physical value from the predicted [p_k; v_k; u_{k−1}] of each step (column k−1 of z); with
-  /// `skip_clear`, not the polytope rows of the steps it finds clear (clear_).
-  void rowValues(const Eigen::Matrix<double, 9, Eigen::Dynamic>& z, Eigen::VectorXd& out, bool skip_clear) const;
+  /// Which rows rowValues computes: all; not the polytope rows of the steps it finds clear (clear_); none of the
+  /// polytope rows.
+  enum class RowSet { All, SkipClear, NotPolytope };
+  /// Every row's physical value from the predicted [p_k; v_k; u_{k−1}] of each step (column k−1 of z), of `set`.
+  void rowValues(const Eigen::Matrix<double, 9, Eigen::Dynamic>& z, Eigen::VectorXd& out, RowSet set) const;
+  /// The polytope rows' offsets, lbA_ and ubA_ of this cycle, which fillLinearTerms leaves to a solve that needs them
+  /// (the coupled and the soft problem, and the inspection accessors).
+  void completeOffsets() const;
   /// Every row within `tolerance` [m, m/s or m/s²] of its bounds (predict, then checkRows).
   bool planIsFeasible(const Eigen::VectorXd& du, double tolerance);
   /// check_ of the last predict(): see RowCheck.
@@ -248,7 +259,10 @@ class Mpic {
   Eigen::VectorXd w_;                          // G 1: residual coefficient of u_{-1} per step (per axis, 3 Np)
   Eigen::Array3d kappa_ = Eigen::Array3d::Zero(), delta_ = Eigen::Array3d::Zero();  // K/M, D/M per axis
   mutable Eigen::VectorXd hess_r_;                                                  // hessianTimes' T x
-  Eigen::VectorXd g_, r0_, lbA_, ubA_, du_, resid_, free_lb_, free_ub_, offset_;
+  Eigen::VectorXd g_, r0_, du_, resid_, free_lb_, free_ub_;
+  mutable Eigen::VectorXd lbA_, ubA_, offset_;  // the polytope rows' completed on demand (completeOffsets)
+  mutable bool offsets_complete_ = true;
+  Eigen::Matrix<double, 9, Eigen::Dynamic> free_z_;  // the free response (Δu = 0) of this cycle, as pred_z_
   Eigen::Matrix3Xd pred_p_, pred_v_, pred_u_;
   double brake_accel_ = kInf;  // deceleration every acceleration row admits in any direction [m/s²]
   double speed_offset_ = 1.0;  // facet distance of the speed polytope per m/s of limit
