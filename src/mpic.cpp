@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <optional>
@@ -153,8 +154,21 @@ bool Mpic::applyValues(const ConstraintValues& in) {
                     in.halfspace_offsets.size() == 0 && in.velocity_halfspace_normals.size() == 0 &&
                     in.velocity_halfspace_offsets.size() == 0;
   if (none && configured_levels_) return true;
+  // The same values as the last call (a controller passes every field every cycle, most often unchanged): the steps
+  // and the rows hold them already. Compared entry by entry; a NaN never equals itself, so it is rejected again.
+  const auto fields = [&](const auto& f) {  // f(i, field i): all true
+    return f(0, in.position_lower) && f(1, in.position_upper) && f(2, in.velocity_lower) && f(3, in.velocity_upper) &&
+           f(4, in.halfspace_normals) && f(5, in.halfspace_offsets) && f(6, in.velocity_halfspace_normals) &&
+           f(7, in.velocity_halfspace_offsets);
+  };
+  if (fields([&](int i, const auto& m) { return applied_[i].equals(m); })) return applied_valid_;
   configured_levels_ = none;
   const bool valid = in.applyTo(params_.constraints, params_.Np, steps_.data(), params_.Np);
+  fields([&](int i, const auto& m) {
+    applied_[i].keep(m);
+    return true;
+  });
+  applied_valid_ = valid;
   // The rows take their levels from their step; a half-space whose normal moved rewrites its rows of A.
   // A terminal row w·(p_Np + c v_Np) (braking from the plan's end stays inside) is written relative to a bound
   // that moves inward at the end of the preview: w·(p_Np − b) + c (w·v_Np − ḃ) <= 0, i.e. its level shifted by
@@ -701,6 +715,12 @@ void Mpic::buildCondensedProblem() {
     for (int r = b[2]; r < b[3]; ++r) accel_scale_[k] = std::min(accel_scale_[k], scale_[r]);
   }
   steps_.assign(Np, cs);
+  {  // applyValues' record of the last values: room for every field at Np columns
+    const Eigen::Index nh = static_cast<Eigen::Index>(cs.halfspaces.size()),
+                       nv = static_cast<Eigen::Index>(cs.velocity_halfspaces.size());
+    const std::array<Eigen::Index, 8> capacity{3 * Np, 3 * Np, 3 * Np, 3 * Np, 3 * nh, nh * Np, 3 * nv, nv * Np};
+    for (std::size_t i = 0; i < applied_.size(); ++i) applied_[i] = AppliedField{Eigen::VectorXd::Zero(capacity[i])};
+  }
   offset_.setZero(m_);
   pred_p_.setZero(3, Np);
   pred_v_.setZero(3, Np);

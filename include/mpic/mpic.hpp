@@ -3,6 +3,8 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
+#include <array>
 #include <memory>
 #include <vector>
 
@@ -314,8 +316,27 @@ class Mpic {
   ImpedanceParameters ramp_from_, ramp_to_;
   Eigen::Matrix3d ramp_R_from_, ramp_R_to_;
   int ramp_cycles_ = 0, ramp_done_ = 0;
-  bool braking_ = false;            // inside brake(): the constraint values stay as they are
-  bool configured_levels_ = false;  // steps_ and the rows hold the configured levels (no per-cycle value applied)
+  // One field of the constraint values applyValues applied last, in storage sized at construction for its largest
+  // shape (a field too large for it is not kept: the next call is applied in full).
+  struct AppliedField {
+    Eigen::VectorXd data;
+    Eigen::Index rows = -1, cols = -1;  // -1: nothing kept
+    template <typename M>
+    bool equals(const M& m) const {
+      return rows == m.rows() && cols == m.cols() && std::equal(m.data(), m.data() + m.size(), data.data());
+    }
+    template <typename M>
+    void keep(const M& m) {
+      const bool fits = m.size() <= data.size();
+      if (fits) std::copy(m.data(), m.data() + m.size(), data.data());
+      rows = fits ? m.rows() : -1;
+      cols = fits ? m.cols() : -1;
+    }
+  };
+  std::array<AppliedField, 8> applied_;  // ConstraintValues' fields in their order
+  bool applied_valid_ = true;            // what applyValues returned for them
+  bool braking_ = false;                 // inside brake(): the constraint values stay as they are
+  bool configured_levels_ = false;       // steps_ and the rows hold the configured levels (no per-cycle value applied)
 };
 
 }  // namespace mpic

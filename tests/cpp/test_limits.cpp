@@ -245,6 +245,50 @@ TEST(MovingBounds, EmptyOrConfiguredValuesChangeNothingAndBadValuesAreRejected) 
   EXPECT_LE(ob.info.command_excess, kTol);
 }
 
+// The update skips values equal to the last ones it applied (a controller passes every field every cycle). One entry
+// changed in place is applied, and so is the change back; a rejected value is rejected in every cycle it comes, and
+// the one accepted before it stays.
+TEST(MovingBounds, RepeatedValuesAreSkippedAndAnyChangeIsApplied) {
+  mpic::MpicParameters p;
+  p.constraints.position_upper = V3(0.01, 0.02, mpic::kInf);
+  p.constraints.halfspaces = {{V3(1, 1, 0), 0.02}};
+  mpic::Mpic mpc(p);
+  mpc.reset(V3::Zero());
+  auto in = mpc.makeInput();
+  auto out = mpc.makeOutput();
+  in.limits.assign(p.constraints, p.Np);
+  for (int k = 0; k < 5; ++k) mpc.update(in, out);
+  in.limits.position_upper(0, 3) = 0.008;
+  in.limits.halfspace_offsets(0, 6) = 0.015;
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_TRUE(mpic::isSolved(mpc.update(in, out)));
+    EXPECT_EQ(mpc.constraintsAt(4).position_upper.x(), 0.008);
+    EXPECT_EQ(mpc.constraintsAt(7).halfspaces[0].d, 0.015);
+    EXPECT_EQ(mpc.constraintsAt(5).position_upper.x(), 0.01);
+  }
+  in.limits.position_upper(0, 3) = 0.01;
+  EXPECT_TRUE(mpic::isSolved(mpc.update(in, out)));
+  EXPECT_EQ(mpc.constraintsAt(4).position_upper.x(), 0.01);
+  EXPECT_EQ(mpc.constraintsAt(7).halfspaces[0].d, 0.015);
+  in.limits.position_upper(1, 2) = std::nan("");
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(mpc.update(in, out), mpic::Status::InvalidInput) << k;
+    EXPECT_EQ(mpc.constraintsAt(3).position_upper.y(), 0.02);
+  }
+  in.limits.position_upper(1, 2) = 0.012;
+  EXPECT_TRUE(mpic::isSolved(mpc.update(in, out)));
+  EXPECT_NE(out.status, mpic::Status::InvalidInput);
+  EXPECT_EQ(mpc.constraintsAt(3).position_upper.y(), 0.012);
+  // One column for every step, then Np columns of the same values: the same steps either way.
+  in.limits.assign(p.constraints, 1);
+  in.limits.position_upper(0, 0) = 0.007;
+  mpc.update(in, out);
+  for (int k = 1; k <= p.Np; ++k) EXPECT_EQ(mpc.constraintsAt(k).position_upper.x(), 0.007) << k;
+  in.limits.assign(p.constraints, p.Np);
+  mpc.update(in, out);
+  for (int k = 1; k <= p.Np; ++k) EXPECT_EQ(mpc.constraintsAt(k).position_upper.x(), 0.01) << k;
+}
+
 // Values given for a while and then no more: every step and row is back at the configured levels (and stays
 // there: an update without values after one without values leaves them as they are).
 TEST(MovingBounds, ClearedValuesRevertToTheConfiguredOnes) {
