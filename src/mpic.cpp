@@ -96,13 +96,10 @@ namespace detail {
 int constraintFieldShape(const Eigen::Ref<const Eigen::MatrixXd>& m, int rows, int Np, bool upper) {
   if (m.cols() == 0) return 0;
   if (m.rows() != rows || (m.cols() != 1 && m.cols() != Np)) return -1;
-  for (Eigen::Index j = 0; j < m.cols(); ++j)
-    for (Eigen::Index i = 0; i < m.rows(); ++i) {
-      const double x = m(i, j);
-      if (std::isnan(x) || (std::isfinite(x) && std::abs(x) > kInputSanityLimit)) return -1;
-      if (std::isinf(x) && (x > 0) != upper) return -1;  // an upper level of −inf (lower of +inf) admits nothing
-    }
-  return 1;
+  // One pass: every entry within the sanity limit or the infinity that frees the side (+inf for an upper level, −inf
+  // for a lower one: the other admits nothing). A NaN fails both.
+  const double free_side = upper ? kInf : -kInf;
+  return (m.array().abs() <= kInputSanityLimit || m.array() == free_side).all() ? 1 : -1;
 }
 
 int normalsShape(const Eigen::Ref<const Eigen::MatrixXd>& n, int count) {
@@ -164,6 +161,7 @@ bool Mpic::applyValues(const ConstraintValues& in) {
   if (fields([&](int i, const auto& m) { return applied_[i].equals(m); })) return applied_valid_;
   configured_levels_ = none;
   const bool valid = in.applyTo(params_.constraints, params_.Np, steps_.data(), params_.Np);
+  updateInverseNorms();
   fields([&](int i, const auto& m) {
     applied_[i].keep(m);
     return true;
@@ -715,6 +713,9 @@ void Mpic::buildCondensedProblem() {
     for (int r = b[2]; r < b[3]; ++r) accel_scale_[k] = std::min(accel_scale_[k], scale_[r]);
   }
   steps_.assign(Np, cs);
+  inv_norm_p_.setZero(static_cast<Eigen::Index>(cs.halfspaces.size()), Np);
+  inv_norm_v_.setZero(static_cast<Eigen::Index>(cs.velocity_halfspaces.size()), Np);
+  updateInverseNorms();
   {  // applyValues' record of the last values: room for every field at Np columns
     const Eigen::Index nh = static_cast<Eigen::Index>(cs.halfspaces.size()),
                        nv = static_cast<Eigen::Index>(cs.velocity_halfspaces.size());
@@ -994,6 +995,33 @@ bool Mpic::planIsFeasible(const Eigen::VectorXd& du, double tolerance) {
   return check_.feasible;
 }
 
+void Mpic::updateInverseNorms() {
+  for (int k = 0; k < params_.Np; ++k) {
+    const ConstraintParameters& c = steps_[k];
+    for (std::size_t h = 0; h < c.halfspaces.size(); ++h)
+      inv_norm_p_(static_cast<Eigen::Index>(h), k) = 1.0 / c.halfspaces[h].n.norm();
+    for (std::size_t h = 0; h < c.velocity_halfspaces.size(); ++h)
+      inv_norm_v_(static_cast<Eigen::Index>(h), k) = 1.0 / c.velocity_halfspaces[h].n.norm();
+  }
+}
+
+double Mpic::stepExcess(int k) const {
+  // ConstraintParameters::excess of step k + 1's levels on the prediction, with the half-spaces' 1/|n| kept.
+  const ConstraintParameters& c = steps_[k];
+  const Eigen::Vector3d p = pred_p_.col(k), v = pred_v_.col(k);
+  double e = 0.0;
+  for (int i = 0; i < 3; ++i)
+    e = std::max({e, p[i] - c.position_upper[i], c.position_lower[i] - p[i], v[i] - c.velocity_upper[i],
+                  c.velocity_lower[i] - v[i]});
+  for (std::size_t h = 0; h < c.halfspaces.size(); ++h)
+    e = std::max(e, (c.halfspaces[h].n.dot(p) - c.halfspaces[h].d) * inv_norm_p_(static_cast<Eigen::Index>(h), k));
+  for (std::size_t h = 0; h < c.velocity_halfspaces.size(); ++h)
+    e = std::max(e, (c.velocity_halfspaces[h].n.dot(v) - c.velocity_halfspaces[h].d) *
+                        inv_norm_v_(static_cast<Eigen::Index>(h), k));
+  if (std::isfinite(c.speed_limit)) e = std::max(e, v.norm() - c.speed_limit);
+  return e;
+}
+
 void Mpic::applyPlan(const Eigen::VectorXd& du, MpicOutput& out, bool predicted) {
   if (!predicted) {
     predict(du);
@@ -1004,8 +1032,7 @@ void Mpic::applyPlan(const Eigen::VectorXd& du, MpicOutput& out, bool predicted)
   out.planned_p = pred_p_;
   out.planned_v = pred_v_;
   double plan_excess = 0.0;
-  for (int k = 0; k < params_.Np; ++k)
-    plan_excess = std::max(plan_excess, steps_[k].excess(pred_p_.col(k), pred_v_.col(k)));
+  for (int k = 0; k < params_.Np; ++k) plan_excess = std::max(plan_excess, stepExcess(k));
   state_.a = plan_u_.col(0);
   model_.integrate(state_.p, state_.v, state_.a);
   out.command = state_;

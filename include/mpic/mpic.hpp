@@ -190,6 +190,9 @@ class Mpic {
   void fillSoftBounds();
   /// `predicted`: the last predict() was of du (planIsFeasible), so its prediction and row values are reused.
   void applyPlan(const Eigen::VectorXd& du, MpicOutput& out, bool predicted = false);
+  /// steps_[k].excess() of the last prediction's step k + 1, with the half-spaces' 1/|n| of inv_norm_p_, inv_norm_v_.
+  double stepExcess(int k) const;
+  void updateInverseNorms();  // of steps_' half-spaces
   /// Predicted p_k, v_k (k = 1…Np) and u_k (k = 0…Np−1) of a plan into pred_p_, pred_v_, pred_u_ (and pred_z_),
   /// and every row's value on it into values_.
   void predict(const Eigen::VectorXd& du);
@@ -255,6 +258,7 @@ class Mpic {
   std::vector<Row> rows_;
   std::vector<int> soft_rows_;                 // rows that get a slack in the soft problem (position, half-space)
   std::vector<ConstraintParameters> steps_;    // the levels and half-spaces of steps 1…Np this cycle
+  Eigen::MatrixXd inv_norm_p_, inv_norm_v_;    // 1/|n| of their (velocity) half-spaces (count, Np)
   Eigen::MatrixXd T_, TtR_, H_, A_, Ap_, Av_;  // Ap_, Av_: p_k, v_k of Δu per axis (Np, Np)
   Eigen::MatrixXd Rbar_, Hs_, As_, Ht_;        // Rbar_: step weights; Hs_, As_: the soft problem
   Eigen::VectorXd cp_u_;                       // p_k offset coefficient on u_{-1}, per step (Np)
