@@ -70,10 +70,10 @@ constexpr double kActiveTolerance = 1e-9;    // normalised rows: [m/s²] of Δu 
 constexpr double kFeasibleTolerance = 1e-9;  // physical excess a solved plan may show [m, m/s]
 constexpr double kSoftSlackWeight = 1e-4;    // quadratic slack weight, relative to λmax(R)
 constexpr double kTailCap = 4.0;  // a measured tail of the update counts as at most this many times their median
-constexpr int kInteriorPointIterations = 60;
+constexpr int kInteriorPointIterations = 60;  // of one axis' interior point before the backend takes the axis
 // A step's norm-polytope rows are clear (left uncomputed by the checks) when the norm is below their level by this
 // much per unit row: every facet then holds with that margin and none is active (kActiveTolerance).
-constexpr double kClearMargin = 1e-6;  // of one axis' interior point before the backend takes the axis
+constexpr double kClearMargin = 1e-6;
 // The least speed limit a cycle may ask for [m/s]: at exactly 0 every facet of the speed polytope passes through
 // the origin, all are active at once at every step and the active set degenerates (solves of 1.7 ms measured
 // with a person standing next to the arm); 0.1 mm/s is a standstill for any arm.
@@ -316,9 +316,6 @@ void Mpic::buildAxisProblems() {
   // is diagonal; the axis rows read one axis each. Their QPs are then a relaxation of the full one (the rows that
   // couple the axes left out): a solution of theirs that meets the coupled rows is the full problem's optimum,
   // and one of them infeasible makes the full problem infeasible.
-  coupled_rows_.clear();
-  for (int r = 0; r < m_; ++r)
-    if (!rows_[r].onAxis()) coupled_rows_.push_back(r);
   axes_.reserve(3);
   for (int i = 0; i < 3; ++i) {
     AxisProblem ax;

@@ -305,7 +305,6 @@ class Mpic {
   std::vector<AxisProblem> axes_;        // solver.split_axes: the axes that have rows
   bool separable_ = false;               // H is block diagonal by axis now (R diagonal)
   bool skip_split_ = false;              // the last plan was the coupled QP's, a coupled row active
-  std::vector<int> coupled_rows_;        // the rows that are not axis rows (half-spaces, norm limits)
   Eigen::VectorXd ic_;                   // this cycle's unconstrained optimum (IC)
   mutable Eigen::VectorXd axis_r_;       // axisHessianTimes' weighted residual (Np)
   MpicInput brake_in_;                   // the stop's reference, sized once
