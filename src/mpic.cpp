@@ -1177,6 +1177,7 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
   const auto end = std::chrono::steady_clock::now();
   if (tail_begun) tail_cost_->recordCapped(std::chrono::duration<double>(end - *tail_begun).count(), kTailCap);
   out.info.solve_time_us = std::chrono::duration<double, std::micro>(end - t0).count();
+  out.info.over_time = out.info.solve_time_us > params_.solver.time_budget_us;  // never without a budget (inf)
   return status;
 }
 

@@ -43,6 +43,8 @@ void exposeMpic(nb::module_& m) {
   nb::class_<SolverInfo>(m, "SolverInfo", "Diagnostics of one update.")
       .def_ro("iterations", &SolverInfo::iterations)
       .def_ro("solve_time_us", &SolverInfo::solve_time_us, "wall time of the update [µs]")
+      .def_ro("over_time", &SolverInfo::over_time,
+              "the update took longer than solver.time_budget_us (its command sent late)")
       .def_ro("solver_skipped", &SolverInfo::solver_skipped)
       .def_ro("used_soft", &SolverInfo::used_soft)
       .def_ro("split_axes", &SolverInfo::split_axes, "solved as one QP per axis (solver.split_axes)")

@@ -76,8 +76,11 @@ struct MpicInput {
 
 /// Diagnostics of one update (proxsuite `Info`-like).
 struct SolverInfo {
-  int iterations = 0;           //!< solver iterations (active-set changes for qpOASES/eiquadprog)
-  double solve_time_us = 0.0;   //!< wall time of the whole update [µs]
+  int iterations = 0;          //!< solver iterations (active-set changes for qpOASES/eiquadprog)
+  double solve_time_us = 0.0;  //!< wall time of the whole update [µs]
+  /// The update took longer than solver.time_budget_us: its command is the one decided, sent late (a backend that
+  /// cannot be stopped within a step, qpOASES on a long coupled step, or a preempted process)
+  bool over_time = false;
   bool solver_skipped = false;  //!< IC optimum was feasible; no QP solved
   bool used_soft = false;       //!< the exact-penalty problem was solved
   bool split_axes = false;      //!< solved as one QP per axis (the rows that couple the axes held); see split_axes

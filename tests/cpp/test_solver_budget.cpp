@@ -87,6 +87,31 @@ TEST(SolverBudget, GenerousBudgetChangesNothing) {
   }
 }
 
+// over_time says that an update took longer than its budget, whatever the backend: never without a budget (nor
+// within a generous one), on every cycle of a budget of 0.01 µs (no update is that short: the solves are refused and
+// the fallback is sent, late), and exactly where the update's own time is over the budget.
+TEST(SolverBudget, AnUpdateLongerThanTheBudgetSaysSo) {
+  for (const mpic::QpBackend backend : {mpic::QpBackend::Dual, mpic::QpBackend::qpOASES})
+    for (const double budget : {mpic::kInf, 1e6, 0.01}) {
+      mpic::MpicParameters p = streamParameters(10);
+      p.solver.backend = backend;
+      p.solver.time_budget_us = budget;
+      mpic::Mpic mpc(p);
+      mpc.reset(V3::Zero());
+      mpic::MpicInput in = mpc.makeInput();
+      mpic::MpicOutput out = mpc.makeOutput();
+      int late = 0;
+      for (int k = 0; k < 300; ++k) {
+        streamInput(k, mpc.period(), in);
+        mpc.update(in, out);
+        ASSERT_EQ(out.info.over_time, out.info.solve_time_us > budget) << k;
+        ASSERT_LE(out.info.command_excess, 1e-9) << k;
+        late += out.info.over_time;
+      }
+      EXPECT_EQ(late, budget < 10.0 ? 300 : 0) << mpic::toString(backend) << " " << budget;
+    }
+}
+
 TEST(SolverBudget, OnlyAnInterruptibleBackendTakesOne) {
   mpic::MpicParameters p;
   p.solver.backend = mpic::QpBackend::Eiquadprog;

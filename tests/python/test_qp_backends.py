@@ -124,3 +124,20 @@ def test_interior_point_matches_osqp(rng, tight):
     assert checked >= 20
     assert by_dual <= 3, by_dual  # OSQP is the reference on nearly every instance
     assert interior >= 10  # the rest: the half-space broken by the axes' plan, the coupled QP decided
+
+
+@pytest.mark.parametrize("backend", [mpic.QpBackend.dual, mpic.QpBackend.qpoases])
+def test_an_update_over_its_budget_says_so(rng, backend):
+    """SolverInfo.over_time: an update longer than solver.time_budget_us says so (0.01 µs: every update is longer,
+    and its command still meets every bound); without a budget, never."""
+    for budget in (0.01, np.inf):
+        p, period = instance(rng, tight=True, diagonal_R=True)
+        p.solver.backend = backend
+        p.solver.time_budget_us = budget
+        ctrl = mpic.Mpic(p, period)
+        ctrl.reset(np.zeros(3))
+        for _ in range(20):
+            out = ctrl.step(rng.uniform(-80, 80, 3), rng.uniform(-0.05, 0.05, 3))
+            assert out.info.over_time == (out.info.solve_time_us > budget)
+            assert out.info.over_time == np.isfinite(budget)
+            assert out.info.command_excess <= 1e-9
