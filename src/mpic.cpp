@@ -485,9 +485,11 @@ void Mpic::rowValues(const Eigen::Matrix<double, 9, Eigen::Dynamic>& z, Eigen::V
       o[r] = d0[r] * p0 + d1[r] * p1 + d2[r] * p2 + cv[r] * (d0[r] * v0 + d1[r] * v1 + d2[r] * v2);
     bool clear_v = set == RowSet::NotPolytope, clear_a = clear_v;
     if (set == RowSet::SkipClear) {  // a NaN state is never clear
-      clear_v = S > 0 && (speed_level_[k] - std::sqrt(v0 * v0 + v1 * v1 + v2 * v2)) * speed_scale_[k] > kClearMargin;
-      clear_a =
-          accel_facets_ > 0 && (accel_level_ - std::sqrt(u0 * u0 + u1 * u1 + u2 * u2)) * accel_scale_[k] > kClearMargin;
+      // The level of a block: that of its first row (all of a step's speed rows share λ_k's; the acceleration rows
+      // theirs).
+      clear_v = S > 0 && (row_hi_[b[2] - S] - std::sqrt(v0 * v0 + v1 * v1 + v2 * v2)) * speed_scale_[k] > kClearMargin;
+      clear_a = accel_facets_ > 0 &&
+                (row_hi_[b[2]] - std::sqrt(u0 * u0 + u1 * u1 + u2 * u2)) * accel_scale_[k] > kClearMargin;
       clear_[2 * k] = clear_v;
       clear_[2 * k + 1] = clear_a;
     }
@@ -678,9 +680,6 @@ void Mpic::buildCondensedProblem() {
   m_ = static_cast<int>(rows_.size());
   row_lo_ = Eigen::Map<const Eigen::VectorXd>(lo.data(), m_);
   row_hi_ = Eigen::Map<const Eigen::VectorXd>(hi.data(), m_);
-  speed_rows_.clear();
-  for (int r = 0; r < m_; ++r)
-    if (rows_[r].origin == Origin::Speed) speed_rows_.push_back(r);
   A_.setZero(m_, n_);
   dir_.setZero(m_, 3);
   cv_.setZero(m_);
@@ -695,8 +694,6 @@ void Mpic::buildCondensedProblem() {
   // group (checked here: rowValues, checkRows and fillLinearTerms rely on it), with the least scale of each block.
   speed_facets_ = speed ? static_cast<int>(poly.normals.size()) : 0;
   accel_facets_ = accel ? static_cast<int>(poly.normals.size()) : 0;
-  accel_level_ = r_a;
-  speed_level_.setConstant(Np, r_v);
   speed_scale_.setConstant(Np, kInf);
   accel_scale_.setConstant(Np, kInf);
   clear_.assign(2 * Np, 0);
@@ -915,10 +912,7 @@ void Mpic::fillLinearTerms(double speed_limit) {
       speed_offset_ * (speed_limit < v_max ? std::max(speed_limit, kStandstillSpeed) : v_max);  // NaN: v_max
   const double v0_norm = v0.norm();
   double m0 = 0.0;
-  for (const int r : speed_rows_) {
-    if (rows_[r].step > 1) break;  // step-major: step 1's come first
-    m0 = std::max(m0, rows_[r].w.dot(v0));
-  }
+  for (int r = step_begin_[2] - speed_facets_; r < step_begin_[2]; ++r) m0 = std::max(m0, rows_[r].w.dot(v0));
   for (int k = 0; k < params_.Np; ++k)
     for (int i = 0; i < 3; ++i) {
       const double kappa = kappa_[i], delta = delta_[i];
@@ -938,9 +932,9 @@ void Mpic::fillLinearTerms(double speed_limit) {
   const double per_step = v0_norm > 0.0 ? Ts * brake_accel_ / v0_norm : kInf;
   for (int k = 1; k <= params_.Np && speed_facets_ > 0; ++k) {
     const double lambda = v0_norm > 0.0 ? std::max(0.0, 1.0 - k * per_step) : 0.0;
-    speed_level_[k - 1] = std::min(speed_offset_ * v_max, std::max(target, lambda * m0));
+    const double level = std::min(speed_offset_ * v_max, std::max(target, lambda * m0));
     const int end = step_begin_[3 * (k - 1) + 2];
-    for (int r = end - speed_facets_; r < end; ++r) row_hi_[r] = speed_level_[k - 1];
+    for (int r = end - speed_facets_; r < end; ++r) row_hi_[r] = level;
   }
   // A missing side stays infinite: ±inf − offset times a positive scale.
   offsets_complete_ = speed_facets_ == 0 && accel_facets_ == 0;
@@ -949,26 +943,24 @@ void Mpic::fillLinearTerms(double speed_limit) {
     ubA_ = (row_hi_ - offset_).cwiseProduct(scale_);
     return;
   }
-  for (int k = 0; k < params_.Np; ++k) {
-    const int* b = &step_begin_[3 * k];
-    for (int r = b[0]; r < b[2] - speed_facets_; ++r) {
-      lbA_[r] = (row_lo_[r] - offset_[r]) * scale_[r];
-      ubA_[r] = (row_hi_[r] - offset_[r]) * scale_[r];
-    }
+  for (int k = 0; k < params_.Np; ++k) rowBounds(step_begin_[3 * k], step_begin_[3 * k + 2] - speed_facets_);
+}
+
+void Mpic::rowBounds(int begin, int end) const {
+  for (int r = begin; r < end; ++r) {
+    lbA_[r] = (row_lo_[r] - offset_[r]) * scale_[r];
+    ubA_[r] = (row_hi_[r] - offset_[r]) * scale_[r];
   }
 }
 
 void Mpic::completeOffsets() const {
-  // The polytope rows' offsets and bounds of this cycle (fillLinearTerms left them): n·v and n·u on the free response.
+  // The polytope rows' offsets and bounds of this cycle (fillLinearTerms left them), on the free response; the
+  // other rows' offsets come out the same again.
   if (offsets_complete_) return;
+  rowValues(free_z_, offset_, RowSet::All);
   for (int k = 0; k < params_.Np; ++k) {
-    const int* b = &step_begin_[3 * k];
-    for (int r = b[2] - speed_facets_; r < b[2]; ++r) offset_[r] = dir_.row(r).dot(free_z_.col(k).segment<3>(3));
-    for (int r = b[2]; r < b[2] + accel_facets_; ++r) offset_[r] = dir_.row(r).dot(free_z_.col(k).tail<3>());
-    for (int r = b[2] - speed_facets_; r < b[2] + accel_facets_; ++r) {
-      lbA_[r] = (row_lo_[r] - offset_[r]) * scale_[r];
-      ubA_[r] = (row_hi_[r] - offset_[r]) * scale_[r];
-    }
+    const int b = step_begin_[3 * k + 2];
+    rowBounds(b - speed_facets_, b + accel_facets_);
   }
   offsets_complete_ = true;
 }
@@ -1002,23 +994,6 @@ void Mpic::updateInverseNorms() {
   }
 }
 
-double Mpic::stepExcess(int k) const {
-  // ConstraintParameters::excess of step k + 1's levels on the prediction, with the half-spaces' 1/|n| kept.
-  const ConstraintParameters& c = steps_[k];
-  const Eigen::Vector3d p = pred_p_.col(k), v = pred_v_.col(k);
-  double e = 0.0;
-  for (int i = 0; i < 3; ++i)
-    e = std::max({e, p[i] - c.position_upper[i], c.position_lower[i] - p[i], v[i] - c.velocity_upper[i],
-                  c.velocity_lower[i] - v[i]});
-  for (std::size_t h = 0; h < c.halfspaces.size(); ++h)
-    e = std::max(e, (c.halfspaces[h].n.dot(p) - c.halfspaces[h].d) * inv_norm_p_(static_cast<Eigen::Index>(h), k));
-  for (std::size_t h = 0; h < c.velocity_halfspaces.size(); ++h)
-    e = std::max(e, (c.velocity_halfspaces[h].n.dot(v) - c.velocity_halfspaces[h].d) *
-                        inv_norm_v_(static_cast<Eigen::Index>(h), k));
-  if (std::isfinite(c.speed_limit)) e = std::max(e, v.norm() - c.speed_limit);
-  return e;
-}
-
 void Mpic::applyPlan(const Eigen::VectorXd& du, MpicOutput& out, bool predicted) {
   if (!predicted) {
     predict(du);
@@ -1029,7 +1004,10 @@ void Mpic::applyPlan(const Eigen::VectorXd& du, MpicOutput& out, bool predicted)
   out.planned_p = pred_p_;
   out.planned_v = pred_v_;
   double plan_excess = 0.0;
-  for (int k = 0; k < params_.Np; ++k) plan_excess = std::max(plan_excess, stepExcess(k));
+  for (int k = 0; k < params_.Np; ++k)
+    plan_excess =
+        std::max(plan_excess, steps_[k].excessWithInverseNorms(pred_p_.col(k), pred_v_.col(k),
+                                                               inv_norm_p_.col(k).data(), inv_norm_v_.col(k).data()));
   state_.a = plan_u_.col(0);
   model_.integrate(state_.p, state_.v, state_.a);
   out.command = state_;

@@ -79,23 +79,48 @@ int ConstraintParameters::rowsPerStep() const {
   return rows;
 }
 
-double ConstraintParameters::positionExcess(const Eigen::Vector3d& p) const {
+namespace {
+// The largest excess over the position (velocity) bounds and half-spaces, with the half-spaces' 1/|n| from
+// `inverse_norms` where the caller keeps them (one per half-space), else |n| computed; 0 when inside.
+double positionExcessOf(const ConstraintParameters& c, const Eigen::Vector3d& p, const double* inverse_norms) {
   double e = 0.0;
-  for (int i = 0; i < 3; ++i) e = std::max({e, p[i] - position_upper[i], position_lower[i] - p[i]});
-  for (const auto& h : halfspaces) e = std::max(e, (h.n.dot(p) - h.d) / h.n.norm());
+  for (int i = 0; i < 3; ++i) e = std::max({e, p[i] - c.position_upper[i], c.position_lower[i] - p[i]});
+  for (std::size_t h = 0; h < c.halfspaces.size(); ++h) {
+    const HalfSpace& hs = c.halfspaces[h];
+    e = std::max(e, inverse_norms ? (hs.n.dot(p) - hs.d) * inverse_norms[h] : (hs.n.dot(p) - hs.d) / hs.n.norm());
+  }
   return e;
 }
 
-double ConstraintParameters::velocityExcess(const Eigen::Vector3d& v) const {
+double velocityExcessOf(const ConstraintParameters& c, const Eigen::Vector3d& v, const double* inverse_norms) {
   double e = 0.0;
-  for (int i = 0; i < 3; ++i) e = std::max({e, v[i] - velocity_upper[i], velocity_lower[i] - v[i]});
-  for (const auto& h : velocity_halfspaces) e = std::max(e, (h.n.dot(v) - h.d) / h.n.norm());
-  if (std::isfinite(speed_limit)) e = std::max(e, v.norm() - speed_limit);
+  for (int i = 0; i < 3; ++i) e = std::max({e, v[i] - c.velocity_upper[i], c.velocity_lower[i] - v[i]});
+  for (std::size_t h = 0; h < c.velocity_halfspaces.size(); ++h) {
+    const HalfSpace& hs = c.velocity_halfspaces[h];
+    e = std::max(e, inverse_norms ? (hs.n.dot(v) - hs.d) * inverse_norms[h] : (hs.n.dot(v) - hs.d) / hs.n.norm());
+  }
+  if (std::isfinite(c.speed_limit)) e = std::max(e, v.norm() - c.speed_limit);
   return e;
+}
+}  // namespace
+
+double ConstraintParameters::positionExcess(const Eigen::Vector3d& p) const {
+  return positionExcessOf(*this, p, nullptr);
+}
+
+double ConstraintParameters::velocityExcess(const Eigen::Vector3d& v) const {
+  return velocityExcessOf(*this, v, nullptr);
 }
 
 double ConstraintParameters::excess(const Eigen::Vector3d& p, const Eigen::Vector3d& v) const {
   return std::max(positionExcess(p), velocityExcess(v));
+}
+
+double ConstraintParameters::excessWithInverseNorms(const Eigen::Vector3d& p, const Eigen::Vector3d& v,
+                                                    const double* position_inverse_norms,
+                                                    const double* velocity_inverse_norms) const {
+  return std::max(positionExcessOf(*this, p, position_inverse_norms),
+                  velocityExcessOf(*this, v, velocity_inverse_norms));
 }
 
 void ConstraintParameters::validate(const std::string& prefix) const {

@@ -193,8 +193,6 @@ class Mpic {
   void fillSoftBounds();
   /// `predicted`: the last predict() was of du (planIsFeasible), so its prediction and row values are reused.
   void applyPlan(const Eigen::VectorXd& du, MpicOutput& out, bool predicted = false);
-  /// steps_[k].excess() of the last prediction's step k + 1, with the half-spaces' 1/|n| of inv_norm_p_, inv_norm_v_.
-  double stepExcess(int k) const;
   void updateInverseNorms();  // of steps_' half-spaces
   /// Predicted p_k, v_k (k = 1…Np) and u_k (k = 0…Np−1) of a plan into pred_p_, pred_v_, pred_u_ (and pred_z_),
   /// and every row's value on it into values_.
@@ -207,6 +205,8 @@ class Mpic {
   /// The polytope rows' offsets, lbA_ and ubA_ of this cycle, which fillLinearTerms leaves to a solve that needs them
   /// (the coupled and the soft problem, and the inspection accessors).
   void completeOffsets() const;
+  /// lbA_, ubA_ of rows begin…end−1 from their levels and offsets.
+  void rowBounds(int begin, int end) const;
   /// Every row within `tolerance` [m, m/s or m/s²] of its bounds (predict, then checkRows).
   bool planIsFeasible(const Eigen::VectorXd& du, double tolerance);
   /// check_ of the last predict(): see RowCheck.
@@ -284,14 +284,12 @@ class Mpic {
   Eigen::Matrix<double, Eigen::Dynamic, 3> dir_;
   Eigen::VectorXd cv_, scale_, values_;
   Eigen::VectorXd row_lo_, row_hi_;  // each row's physical limits this cycle [m], [m/s] or [m/s²], ±inf allowed
-  std::vector<int> speed_rows_;      // the speed polytope's rows (their levels follow the speed limit), in order
   std::vector<int> step_begin_;
   // The norm polytopes' rows of each step: speed_facets_ rows closing its velocity group, accel_facets_ its
-  // acceleration group (0 without that limit); their levels (speed per step, set each cycle) and least scale per
-  // step; clear_[2(k−1)], clear_[2(k−1) + 1]: the last predict() left step k's speed, acceleration rows uncomputed.
+  // acceleration group (0 without that limit); their least scale per step; clear_[2(k−1)], clear_[2(k−1) + 1]: the
+  // last predict() left step k's speed, acceleration rows uncomputed.
   int speed_facets_ = 0, accel_facets_ = 0;
-  double accel_level_ = kInf;
-  Eigen::VectorXd speed_level_, speed_scale_, accel_scale_;
+  Eigen::VectorXd speed_scale_, accel_scale_;
   mutable std::vector<char> clear_;
   /// What checkRows found on the last predict(): every row within its tolerance (feasible) and within
   /// kActiveTolerance per unit row (holds), whether a row that couples the axes is active, how many rows are.

@@ -98,6 +98,9 @@ struct ConstraintParameters {
   /// Largest excess of a commanded state over every position and velocity bound, the norm limit on v
   /// included (0 when inside) [m or m/s]. The one definition used by the MPIC, the clamped law and the logs.
   double excess(const Eigen::Vector3d& p, const Eigen::Vector3d& v) const;
+  /// excess() with the half-spaces' 1/|n| given (one per half-space, in order; for a caller that keeps them).
+  double excessWithInverseNorms(const Eigen::Vector3d& p, const Eigen::Vector3d& v,
+                                const double* position_inverse_norms, const double* velocity_inverse_norms) const;
   /// Largest excess of p over the position bounds and half-spaces alone [m].
   double positionExcess(const Eigen::Vector3d& p) const;
   /// Largest excess of v over the velocity bounds, velocity half-spaces and the speed limit [m/s].
