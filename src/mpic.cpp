@@ -294,7 +294,7 @@ void Mpic::axisHessianTimes(int axis, const Eigen::VectorXd& x, Eigen::VectorXd&
   double u = 0.0, p = 0.0, v = 0.0;
   for (int k = 0; k < Np; ++k) {
     u += x[k];
-    axis_r_[k] = Rbar_(3 * k + axis, 3 * k + axis) * (u + kappa * p + delta * v);
+    axis_r_[k] = Rblk_(axis, 3 * k + axis) * (u + kappa * p + delta * v);
     model_.integrate(p, v, u);
   }
   double mp = 0.0, mv = 0.0, sum = 0.0;
@@ -539,7 +539,7 @@ void Mpic::residualTransposeTimes(const Eigen::VectorXd& y, Out&& out) const {
 }
 
 void Mpic::weightResidual(Eigen::VectorXd& r) const {
-  for (int k = 0; k < params_.Np; ++k) r.segment<3>(3 * k) = Rbar_.block<3, 3>(3 * k, 3 * k) * r.segment<3>(3 * k);
+  for (int k = 0; k < params_.Np; ++k) r.segment<3>(3 * k) = Rblk_.middleCols<3>(3 * k) * r.segment<3>(3 * k);
 }
 
 void Mpic::hessianTimes(const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::VectorXd& Hx) const {
@@ -572,7 +572,10 @@ void Mpic::buildResidualMap() {
       w_[3 * k + i] = acc;  // G Φ applied to u_{-1}: Σ_j G(k, j)
     }
   }
-  for (int k = 0; k < Np; ++k) Rbar_.block<3, 3>(3 * k, 3 * k) = std::pow(params_.residual_decay, k) * params_.R;
+  for (int k = 0; k < Np; ++k) {
+    Rblk_.middleCols<3>(3 * k) = std::pow(params_.residual_decay, k) * params_.R;
+    Rbar_.block<3, 3>(3 * k, 3 * k) = Rblk_.middleCols<3>(3 * k);
+  }
   TtR_.noalias() = T_.transpose() * Rbar_;
   H_.noalias() = TtR_ * T_;  // (Eq. 28), strictly convex: T has an identity diagonal
   Ht_ = H_.transpose();
@@ -610,6 +613,7 @@ void Mpic::buildCondensedProblem() {
   T_.setZero(n_, n_);
   w_.setZero(n_);
   Rbar_.setZero(n_, n_);
+  Rblk_.setZero(3, n_);
   TtR_.setZero(n_, n_);
   H_.setZero(n_, n_);
   Ht_.setZero(n_, n_);

@@ -36,6 +36,7 @@ constexpr double kDualTolerance = 1e-12;       // negative multiplier of a hot-s
 constexpr double kDependentTolerance = 1e-14;  // ‖z‖² / ‖n‖²: the new normal lies in the span of the active ones
 constexpr int kRefreshSolves = 1000;           // J and R rebuilt from the factor this often (rounding drift)
 constexpr int kPolishSteps = 2;                // exact steps on the final active set (then checked again)
+constexpr int kSmallSize = 16;                 // variables up to which the kernels are plain loops (below)
 
 class DualActiveSet final : public QpSolver {
  public:
@@ -186,9 +187,9 @@ class DualActiveSet final : public QpSolver {
         // Primal direction z = J₂ J₂ᵀ n_p, dual direction r = R⁻¹ J₁ᵀ n_p.
         project(p);
         const int f = n_ - q_;
-        z_.noalias() = J_.rightCols(f) * d_.tail(f);
+        combine(q_, n_, d_, z_, false);  // z = J₂ d₂
         r_.head(q_) = d_.head(q_);
-        R_.topLeftCorner(q_, q_).triangularView<Eigen::Upper>().solveInPlace(r_.head(q_));
+        upperSolve(r_);
         // Partial step: the first active multiplier to reach 0. Full step: p becomes active.
         double t1 = kInf;
         int l = -1;
@@ -309,7 +310,7 @@ class DualActiveSet final : public QpSolver {
   void project(int i) {
     if (i < m_) {
       const int s = support_[i];
-      d_.noalias() = J_.topRows(s).transpose() * np_.head(s);
+      columnDots(0, n_, s, np_, d_, 1.0);
     } else {
       d_ = np_[i - m_] * J_.row(i - m_).transpose();
     }
@@ -399,19 +400,68 @@ class DualActiveSet final : public QpSolver {
   void multipliers() {
     if (q_ == 0) return;
     r_.head(q_) = v_.head(q_);
-    R_.topLeftCorner(q_, q_).transpose().triangularView<Eigen::Lower>().solveInPlace(r_.head(q_));
-    u_.head(q_).noalias() = J_.leftCols(q_).transpose() * grad_;
+    upperTransposeSolve(r_);
+    columnDots(0, q_, n_, grad_, u_, 1.0);
     u_.head(q_) += r_.head(q_);
-    R_.topLeftCorner(q_, q_).triangularView<Eigen::Upper>().solveInPlace(u_.head(q_));
+    upperSolve(u_);
   }
 
   /// x_ moves to the equality-constrained optimum: x̄ + J₁ w − J₂ J₂ᵀ ∇ (multipliers() gave w).
   void step() {
-    const int f = n_ - q_;
-    d_.tail(f).noalias() = J_.rightCols(f).transpose() * grad_;
-    z_.noalias() = -J_.rightCols(f) * d_.tail(f);
-    if (q_ > 0) z_.noalias() += J_.leftCols(q_) * r_.head(q_);
+    columnDots(q_, n_, n_, grad_, d_, -1.0);
+    combine(q_, n_, d_, z_, false);  // z = −J₂ J₂ᵀ ∇
+    combine(0, q_, r_, z_, true);    // + J₁ w
     x_ += z_;
+  }
+
+  // The dense kernels of an iteration. Up to kSmallSize variables as plain column loops (contiguous: J and R are
+  // column-major): at the split axes' sizes (n = Np) a fraction of the code and the instructions of the general
+  // BLAS-like kernels, which matters most when the solve runs with cold caches (a control loop between its
+  // cycles); beyond it those kernels, whose blocking wins (measured with the loops: +6 % instructions per update
+  // at Np = 25, +19 % at Np = 100).
+
+  /// out_j = sign · J_jᵀ x over J's first `rows` rows, j in [begin, end).
+  void columnDots(int begin, int end, int rows, const Eigen::VectorXd& x, Eigen::VectorXd& out, double sign) const {
+    if (n_ > kSmallSize) {
+      out.segment(begin, end - begin).noalias() =
+          sign * (J_.block(0, begin, rows, end - begin).transpose() * x.head(rows));
+      return;
+    }
+    for (int j = begin; j < end; ++j) out[j] = sign * J_.col(j).head(rows).dot(x.head(rows));
+  }
+
+  /// z = Σ_{j in [begin, end)} c_j J_j (add: z += that).
+  void combine(int begin, int end, const Eigen::VectorXd& c, Eigen::VectorXd& z, bool add) const {
+    if (n_ > kSmallSize) {
+      if (add)
+        z.noalias() += J_.middleCols(begin, end - begin) * c.segment(begin, end - begin);
+      else
+        z.noalias() = J_.middleCols(begin, end - begin) * c.segment(begin, end - begin);
+      return;
+    }
+    if (!add) z.setZero();
+    for (int j = begin; j < end; ++j) z += c[j] * J_.col(j);
+  }
+
+  /// b ← R⁻¹ b over the leading q_ entries (R upper triangular).
+  void upperSolve(Eigen::VectorXd& b) const {
+    if (n_ > kSmallSize) {
+      R_.topLeftCorner(q_, q_).triangularView<Eigen::Upper>().solveInPlace(b.head(q_));
+      return;
+    }
+    for (int j = q_ - 1; j >= 0; --j) {
+      b[j] /= R_(j, j);
+      b.head(j) -= b[j] * R_.col(j).head(j);
+    }
+  }
+
+  /// b ← R⁻ᵀ b over the leading q_ entries.
+  void upperTransposeSolve(Eigen::VectorXd& b) const {
+    if (n_ > kSmallSize) {
+      R_.topLeftCorner(q_, q_).transpose().triangularView<Eigen::Lower>().solveInPlace(b.head(q_));
+      return;
+    }
+    for (int i = 0; i < q_; ++i) b[i] = (b[i] - R_.col(i).head(i).dot(b.head(i))) / R_(i, i);
   }
 
   /// Adds constraint (i, s) with multiplier u, d_ = Jᵀ n_i: Givens rotations zero d below position q, applied to J.

@@ -264,8 +264,9 @@ class Mpic {
   Eigen::MatrixXd inv_norm_p_, inv_norm_v_;    // 1/|n| of their (velocity) half-spaces (count, Np)
   Eigen::MatrixXd T_, TtR_, H_, A_, Ap_, Av_;  // Ap_, Av_: p_k, v_k of Δu per axis (Np, Np)
   Eigen::MatrixXd Rbar_, Hs_, As_, Ht_;        // Rbar_: step weights; Hs_, As_: the soft problem
-  Eigen::VectorXd cp_u_;                       // p_k offset coefficient on u_{-1}, per step (Np)
-  Eigen::VectorXd w_;                          // G 1: residual coefficient of u_{-1} per step (per axis, 3 Np)
+  Eigen::Matrix3Xd Rblk_;  // R̄'s diagonal blocks side by side (3 × 3Np): what the per-cycle products read
+  Eigen::VectorXd cp_u_;   // p_k offset coefficient on u_{-1}, per step (Np)
+  Eigen::VectorXd w_;      // G 1: residual coefficient of u_{-1} per step (per axis, 3 Np)
   Eigen::Array3d kappa_ = Eigen::Array3d::Zero(), delta_ = Eigen::Array3d::Zero();  // K/M, D/M per axis
   mutable Eigen::VectorXd hess_r_;                                                  // hessianTimes' T x
   Eigen::VectorXd g_, r0_, du_, resid_, free_lb_, free_ub_;
