@@ -274,15 +274,15 @@ Mpic::~Mpic() = default;
 // The per-axis products are the recursions of multiplyRows and hessianTimes on one lane, in scalars.
 void Mpic::multiplyAxisRows(const AxisProblem& ax, const Eigen::VectorXd& x, Eigen::VectorXd& out) const {
   const int nr = static_cast<int>(ax.rows.size());
+  const int* step = ax.row_step.data();
+  const double* cp = ax.row_p.data();
+  const double* cv = ax.row_v.data();
   double u = 0.0, p = 0.0, v = 0.0;
   int j = 0;
-  for (int k = 0; k < params_.Np; ++k) {
-    u += x[k];
+  for (int k = 1; k <= params_.Np; ++k) {
+    u += x[k - 1];
     model_.integrate(p, v, u);
-    for (; j < nr && rows_[ax.rows[j]].step == k + 1; ++j) {  // rows are step-major
-      const int r = ax.rows[j];
-      out[j] = (rows_[r].kind == RowKind::Position ? p + cv_[r] * v : v) * scale_[r];
-    }
+    for (; j < nr && step[j] == k; ++j) out[j] = cp[j] * p + cv[j] * v;  // rows are step-major
   }
 }
 
@@ -339,14 +339,22 @@ void Mpic::buildAxisProblems() {
       ax.ubA[j] = ubA_[ax.rows[j]];
     }
     ax.r0.setZero(Np);
-    if (params_.solver.interior_point_horizon > 0 && Np >= params_.solver.interior_point_horizon) {
-      std::vector<AxisInteriorPoint::Row> rows;  // the row values p + cv v or v, times the row's scale
-      for (const int r : ax.rows)
-        rows.push_back(rows_[r].kind == RowKind::Position
-                           ? AxisInteriorPoint::Row{rows_[r].step, scale_[r], cv_[r] * scale_[r]}
-                           : AxisInteriorPoint::Row{rows_[r].step, 0.0, scale_[r]});
-      ax.ipm = std::make_unique<AxisInteriorPoint>(Np, rows);
+    // The row values (p + cv v or v, times the row's scale) as coefficients of the axis' p_k and v_k: fixed, since
+    // an axis row's direction is (a half-space's may move, but it is no axis row).
+    ax.row_step.resize(nr);
+    ax.row_p.resize(nr);
+    ax.row_v.resize(nr);
+    std::vector<AxisInteriorPoint::Row> rows;
+    for (int j = 0; j < nr; ++j) {
+      const int r = ax.rows[j];
+      const bool position = rows_[r].kind == RowKind::Position;
+      ax.row_step[j] = rows_[r].step;
+      ax.row_p[j] = position ? scale_[r] : 0.0;
+      ax.row_v[j] = position ? cv_[r] * scale_[r] : scale_[r];
+      rows.push_back(AxisInteriorPoint::Row{ax.row_step[j], ax.row_p[j], ax.row_v[j]});
     }
+    if (params_.solver.interior_point_horizon > 0 && Np >= params_.solver.interior_point_horizon)
+      ax.ipm = std::make_unique<AxisInteriorPoint>(Np, rows);
     axes_.push_back(std::move(ax));
   }
   updateAxisHessians();

@@ -38,6 +38,20 @@ constexpr int kRefreshSolves = 1000;           // J and R rebuilt from the facto
 constexpr int kPolishSteps = 2;                // exact steps on the final active set (then checked again)
 constexpr int kSmallSize = 16;                 // variables up to which the kernels are plain loops (below)
 
+/// a · b over n entries, a plain loop (the small kernels below).
+double dot(const double* a, const double* b, int n) {
+  double sum = 0.0;
+  for (int i = 0; i < n; ++i) sum += a[i] * b[i];
+  return sum;
+}
+
+/// Whether every entry is finite: x · 0 is 0 for a finite entry and NaN otherwise.
+bool finite(const Eigen::VectorXd& x) {
+  double sum = 0.0;
+  for (Eigen::Index i = 0; i < x.size(); ++i) sum += x[i] * 0.0;
+  return sum == 0.0;
+}
+
 class DualActiveSet final : public QpSolver {
  public:
   DualActiveSet(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A, const SolverParameters& /*s*/,
@@ -117,7 +131,7 @@ class DualActiveSet final : public QpSolver {
     // multiplier is >= 0. An empty set gives the unconstrained optimum −H⁻¹ g.
     QpResult res;
     res.outcome = QpOutcome::OverBudget;  // what an early return says; the factors and the active set stay valid
-    if (!x_.allFinite()) x_.setZero();
+    if (!finite(x_)) x_.setZero();
     for (int k = q_ - 1; k >= 0; --k)
       if (!std::isfinite(level(active_[k], side_[k]))) drop(k);
     if (!timedSettle(g)) return res;
@@ -125,7 +139,7 @@ class DualActiveSet final : public QpSolver {
     int polished = 0;
     bool restarted = false;
     for (;;) {
-      if (!x_.allFinite()) {
+      if (!finite(x_)) {
         // Broken by rounding (a nearly dependent active set, built up over many hot starts: measured at Np = 200 with
         // interior_point_after = 2, where the settle on the kept set gave ±inf). Its row values are ±inf or NaN, so
         // nothing can be concluded from it, infeasibility least of all: once per solve the active set is emptied and
@@ -165,7 +179,7 @@ class DualActiveSet final : public QpSolver {
         }
         continue;
       }
-      if (p < 0 && !x_.allFinite()) continue;  // a polish step broke it (no violation is found at a NaN)
+      if (p < 0 && !finite(x_)) continue;  // a polish step broke it (no violation is found at a NaN)
       if (p < 0) {
         x = x_;
         res.outcome = QpOutcome::Solved;
@@ -427,7 +441,7 @@ class DualActiveSet final : public QpSolver {
           sign * (J_.block(0, begin, rows, end - begin).transpose() * x.head(rows));
       return;
     }
-    for (int j = begin; j < end; ++j) out[j] = sign * J_.col(j).head(rows).dot(x.head(rows));
+    for (int j = begin; j < end; ++j) out[j] = sign * dot(J_.col(j).data(), x.data(), rows);
   }
 
   /// z = Σ_{j in [begin, end)} c_j J_j (add: z += that).
@@ -439,8 +453,13 @@ class DualActiveSet final : public QpSolver {
         z.noalias() = J_.middleCols(begin, end - begin) * c.segment(begin, end - begin);
       return;
     }
-    if (!add) z.setZero();
-    for (int j = begin; j < end; ++j) z += c[j] * J_.col(j);
+    double* __restrict out = z.data();
+    if (!add) std::fill(out, out + n_, 0.0);
+    for (int j = begin; j < end; ++j) {
+      const double* __restrict col = J_.col(j).data();
+      const double cj = c[j];
+      for (int r = 0; r < n_; ++r) out[r] += cj * col[r];
+    }
   }
 
   /// b ← R⁻¹ b over the leading q_ entries (R upper triangular).
@@ -449,9 +468,12 @@ class DualActiveSet final : public QpSolver {
       R_.topLeftCorner(q_, q_).triangularView<Eigen::Upper>().solveInPlace(b.head(q_));
       return;
     }
+    double* __restrict y = b.data();
     for (int j = q_ - 1; j >= 0; --j) {
-      b[j] /= R_(j, j);
-      b.head(j) -= b[j] * R_.col(j).head(j);
+      const double* __restrict col = R_.col(j).data();
+      const double yj = y[j] / col[j];
+      y[j] = yj;
+      for (int i = 0; i < j; ++i) y[i] -= yj * col[i];
     }
   }
 
@@ -461,7 +483,7 @@ class DualActiveSet final : public QpSolver {
       R_.topLeftCorner(q_, q_).transpose().triangularView<Eigen::Lower>().solveInPlace(b.head(q_));
       return;
     }
-    for (int i = 0; i < q_; ++i) b[i] = (b[i] - R_.col(i).head(i).dot(b.head(i))) / R_(i, i);
+    for (int i = 0; i < q_; ++i) b[i] = (b[i] - dot(R_.col(i).data(), b.data(), i)) / R_(i, i);
   }
 
   /// Adds constraint (i, s) with multiplier u, d_ = Jᵀ n_i: Givens rotations zero d below position q, applied to J.

@@ -227,7 +227,9 @@ class Mpic {
   /// One axis' own QP (solver.split_axes): its Np inputs and its axis rows, the sub-matrices of H and A.
   struct AxisProblem {
     int axis = 0;
-    std::vector<int> rows;  // its rows of the full problem, in order
+    std::vector<int> rows;         // its rows of the full problem, in order
+    std::vector<int> row_step;     // their steps k, and their values' coefficients of p_k and v_k
+    Eigen::VectorXd row_p, row_v;  // (multiplyAxisRows)
     Eigen::MatrixXd H, A;
     Eigen::VectorXd g, lb, ub, lbA, ubA, x;
     std::unique_ptr<AxisOperator> op;
