@@ -473,6 +473,24 @@ void Mpic::multiplyRows(const Eigen::Ref<const Eigen::VectorXd>& du, Eigen::Vect
   out.array() *= scale_.array();
 }
 
+namespace {
+/// f(r) for r in [begin, end). A step's group has a few rows (a box's, a few half-spaces'), where a vectorized loop's
+/// set-up costs more than its rows (measured: 65 instructions a group, for two or three rows): up to four are
+/// written out, more go through the loop.
+template <typename F>
+inline void forRows(int begin, int end, F&& f) {
+  switch (end - begin) {
+    case 4: f(begin + 3); [[fallthrough]];
+    case 3: f(begin + 2); [[fallthrough]];
+    case 2: f(begin + 1); [[fallthrough]];
+    case 1: f(begin); [[fallthrough]];
+    case 0: return;
+    default:
+      for (int r = begin; r < end; ++r) f(r);
+  }
+}
+}  // namespace
+
 void Mpic::rowValues(const Eigen::Matrix<double, 9, Eigen::Dynamic>& z, Eigen::VectorXd& out, RowSet set) const {
   // Plain loops over each step's groups (dir_ is column-major: one array per coordinate), vectorized across a group's
   // rows (the pointers do not alias): at a few rows per group a fraction of the cost of Eigen's segment expressions.
@@ -489,8 +507,9 @@ void Mpic::rowValues(const Eigen::Matrix<double, 9, Eigen::Dynamic>& z, Eigen::V
     const double* x = z.col(k).data();   // p, v, u
     const int* b = &step_begin_[3 * k];  // this step's position, velocity and acceleration rows, then the next step
     const double p0 = x[0], p1 = x[1], p2 = x[2], v0 = x[3], v1 = x[4], v2 = x[5], u0 = x[6], u1 = x[7], u2 = x[8];
-    for (int r = b[0]; r < b[1]; ++r)
+    forRows(b[0], b[1], [&](int r) {
       o[r] = d0[r] * p0 + d1[r] * p1 + d2[r] * p2 + cv[r] * (d0[r] * v0 + d1[r] * v1 + d2[r] * v2);
+    });
     bool clear_v = set == RowSet::NotPolytope, clear_a = clear_v;
     if (set == RowSet::SkipClear) {  // a NaN state is never clear
       // The level of a block: that of its first row (all of a step's speed rows share λ_k's; the acceleration rows
@@ -502,7 +521,7 @@ void Mpic::rowValues(const Eigen::Matrix<double, 9, Eigen::Dynamic>& z, Eigen::V
       clear_[2 * k + 1] = clear_a;
     }
     const int v_end = clear_v ? b[2] - S : b[2];  // the speed rows close the velocity group
-    for (int r = b[1]; r < v_end; ++r) o[r] = d0[r] * v0 + d1[r] * v1 + d2[r] * v2;
+    forRows(b[1], v_end, [&](int r) { o[r] = d0[r] * v0 + d1[r] * v1 + d2[r] * v2; });
     if (!clear_a)
       for (int r = b[2]; r < b[3]; ++r) o[r] = d0[r] * u0 + d1[r] * u1 + d2[r] * u2;
   }
