@@ -2,6 +2,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 
 #include "mpic/parameters.hpp"
 #include "mpic/status.hpp"
@@ -95,7 +96,11 @@ constexpr double kInputSanityLimit = 1e6;
 /// Copies `in` into `last` if every entry is finite and sane; returns false (keeping `last`) otherwise.
 template <typename Derived, typename Out>
 bool acceptSample(const Eigen::MatrixBase<Derived>& in, Eigen::MatrixBase<Out>& last) {
-  if (!in.allFinite() || in.cwiseAbs().maxCoeff() > kInputSanityLimit) return false;
+  // One pass without branches: |x| <= the limit is false for a NaN and for ±inf.
+  bool sane = true;
+  for (Eigen::Index j = 0; j < in.cols(); ++j)
+    for (Eigen::Index i = 0; i < in.rows(); ++i) sane &= std::abs(in(i, j)) <= kInputSanityLimit;
+  if (!sane) return false;
   last = in;
   return true;
 }
