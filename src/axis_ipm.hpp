@@ -45,6 +45,13 @@ class AxisInteriorPoint {
   QpResult solve(const Eigen::Ref<const Eigen::VectorXd>& r0, const Eigen::VectorXd& lo, const Eigen::VectorXd& hi,
                  Eigen::Ref<Eigen::VectorXd> du, double time_limit_s, int max_iterations, bool warm_start = true);
 
+  /// Sides of the last solution whose multiplier exceeds its slack (the active ones).
+  int activeSides() const {
+    int n = 0;
+    for (int i = 0; i < sides_; ++i) n += z_[i] > t_[i];
+    return n;
+  }
+
   /// The estimate of an iteration's cost under a time limit (tests reach it to stand in for a preempted iteration).
   StepCost& iterationCost() { return iteration_cost_; }
 

@@ -393,7 +393,13 @@ QpOutcome Mpic::solveAxes(const TimeLeft& time_left, int& iterations, int& inter
       const int r = ax.rows[j];
       ic_holds = values_[r] >= row_lo_[r] && values_[r] <= row_hi_[r];
     }
-    if (ic_holds) continue;
+    if (ic_holds) {
+      if (ax.held > 0) {  // an axis the interior point held is free of its rows: the backend's again, from scratch
+        ax.held = 0;
+        ax.solver->forgetWorkingSet();
+      }
+      continue;
+    }
     for (int k = 0; k < params_.Np; ++k) ax.g[k] = g_[3 * k + i];
     for (int j = 0; j < nr; ++j) {
       ax.lbA[j] = lbA_[ax.rows[j]];
@@ -401,18 +407,26 @@ QpOutcome Mpic::solveAxes(const TimeLeft& time_left, int& iterations, int& inter
     }
     const int left = params_.solver.max_iterations - iterations;
     if (left <= 0) return QpOutcome::MaxIterations;
-    // With the interior point: the backend (hot-started, usually done in an iteration or two) gets
-    // interior_point_after iterations, then the interior point takes the axis; an axis the interior point does not
-    // solve (an infeasible one) goes back to the backend, which decides it exactly.
+    // With the interior point (Np >= interior_point_horizon), below interior_point_first_horizon: the backend,
+    // hot-started (usually done in a change or two), gets interior_point_after active-set changes; out of them, the
+    // interior point takes the axis and holds it, the backend trying again every interior_point_probe cycles from
+    // its own working set (from an empty one once the interior point's solution has fewer active sides than that, or
+    // IC meets the axis' rows). A bound pressed for many cycles is then the interior point's, and an axis whose active
+    // set stands still (a vertex) the backend's, done in no change. From interior_point_first_horizon on the interior
+    // point first: a change costs O(Np²) there, too much to try. An axis the interior point does not solve (an
+    // infeasible one) goes back to the backend, which decides it exactly.
     QpResult res{QpOutcome::Failed, 0};
-    const int after = params_.solver.interior_point_after;
-    if (!ax.ipm || after > 0) {
+    const int after =
+        params_.Np < params_.solver.interior_point_first_horizon ? params_.solver.interior_point_after : 0;
+    const bool held = ax.held > 0, probe = held && ax.held % params_.solver.interior_point_probe == 0;
+    if (!ax.ipm || (after > 0 && (!held || probe))) {
       const bool capped = ax.ipm && after < left;
       res = ax.solver->solve(ax.g, ax.lb, ax.ub, ax.lbA, ax.ubA, ax.x, time_left(), capped ? after : left);
       iterations += res.iterations;
       if (!(capped && res.outcome == QpOutcome::MaxIterations)) {
         if (res.outcome != QpOutcome::Solved) return res.outcome;
         for (int k = 0; k < params_.Np; ++k) du_[3 * k + i] = ax.x[k];
+        ax.held = 0;
         continue;
       }
     }
@@ -422,6 +436,13 @@ QpOutcome Mpic::solveAxes(const TimeLeft& time_left, int& iterations, int& inter
                         params_.solver.warm_start);
     iterations += res.iterations;
     interior_point_axes += res.outcome == QpOutcome::Solved;
+    if (res.outcome == QpOutcome::Solved && after > 0) {
+      ++ax.held;
+      if (ax.ipm->activeSides() < after) {
+        ax.held = 0;
+        ax.solver->forgetWorkingSet();
+      }
+    }
     if (res.outcome == QpOutcome::OverBudget) return res.outcome;
     if (res.outcome != QpOutcome::Solved) {
       const int rest = params_.solver.max_iterations - iterations;
@@ -429,6 +450,7 @@ QpOutcome Mpic::solveAxes(const TimeLeft& time_left, int& iterations, int& inter
       res = ax.solver->solve(ax.g, ax.lb, ax.ub, ax.lbA, ax.ubA, ax.x, time_left(), rest);
       iterations += res.iterations;
       if (res.outcome != QpOutcome::Solved) return res.outcome;
+      ax.held = 0;
     }
     for (int k = 0; k < params_.Np; ++k) du_[3 * k + i] = ax.x[k];
   }

@@ -34,7 +34,7 @@ namespace {
 constexpr double kPrimalTolerance = 1e-11;     // violation of a row (unit rows: [m/s²] of Δu) that counts
 constexpr double kDualTolerance = 1e-12;       // negative multiplier of a hot-started row that counts
 constexpr double kDependentTolerance = 1e-14;  // ‖z‖² / ‖n‖²: the new normal lies in the span of the active ones
-constexpr int kRefreshSolves = 1000;           // J and R rebuilt from the factor this often (rounding drift)
+constexpr long kRefreshChanges = 20000;        // J and R rebuilt after this many active-set changes (rounding drift)
 constexpr int kPolishSteps = 2;                // exact steps on the final active set (then checked again)
 constexpr int kSmallSize = 16;                 // variables up to which the kernels are plain loops (below)
 
@@ -51,6 +51,9 @@ bool finite(const Eigen::VectorXd& x) {
   for (Eigen::Index i = 0; i < x.size(); ++i) sum += x[i] * 0.0;
   return sum == 0.0;
 }
+
+/// How a settle ended: at the optimum on its active set, out of time, or out of active-set changes.
+enum class Settled { Done, OutOfTime, OutOfChanges };
 
 class DualActiveSet final : public QpSolver {
  public:
@@ -98,6 +101,8 @@ class DualActiveSet final : public QpSolver {
     stale_ = true;
   }
 
+  void forgetWorkingSet() override { restart(); }
+
   QpResult solve(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
                  const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x, double time_limit_s,
                  int max_iterations) override {
@@ -117,12 +122,16 @@ class DualActiveSet final : public QpSolver {
     if (stale_) {
       factor();
       refresh();
+      changes_ = 0;
       stale_ = false;
-    } else if (++solves_ >= kRefreshSolves && affordable(refresh_cost_, false, refreshWork())) {
-      // Due: rebuilt when it fits in the time left (else at a later solve; the drift it removes is slow).
+    } else if (changes_ >= kRefreshChanges && (q_ <= n_ / 4 || changes_ >= 4 * kRefreshChanges) &&
+               affordable(refresh_cost_, false, refreshWork())) {
+      // Due: the drift comes from the rotations of adds and drops (a set that does not change does not drift), and
+      // it is slow. The rebuild costs O(q n²) (5 ms at Np = 200 with 175 rows active), so it waits for a small
+      // active set (or four times as many changes) and for the time left to cover it.
       refresh();
       affordable(refresh_cost_, true, 0.0);
-      solves_ = 0;
+      changes_ = 0;
     }
 
     // Hot start: the equality-constrained optimum on the kept active set, reached in one exact step from the
@@ -131,10 +140,17 @@ class DualActiveSet final : public QpSolver {
     // multiplier is >= 0. An empty set gives the unconstrained optimum −H⁻¹ g.
     QpResult res;
     res.outcome = QpOutcome::OverBudget;  // what an early return says; the factors and the active set stay valid
+    // max_iterations bounds the active-set changes: the iterations and the settles' drops (a kept set far from this
+    // cycle's can take as many drops as it has rows, each O(n q)).
+    changes_left_ = max_iterations;
+    const auto stopped = [&](Settled s) {
+      res.outcome = s == Settled::OutOfTime ? QpOutcome::OverBudget : QpOutcome::MaxIterations;
+      return res;
+    };
     if (!finite(x_)) x_.setZero();
     for (int k = q_ - 1; k >= 0; --k)
       if (!std::isfinite(level(active_[k], side_[k]))) drop(k);
-    if (!timedSettle(g)) return res;
+    if (const Settled s = timedSettle(g); s != Settled::Done) return stopped(s);
 
     int polished = 0;
     bool restarted = false;
@@ -150,7 +166,7 @@ class DualActiveSet final : public QpSolver {
           return res;
         }
         restarted = true;
-        if (!timedSettle(g)) return res;
+        if (const Settled s = timedSettle(g); s != Settled::Done) return stopped(s);
         continue;
       }
       // The most violated constraint at x (one vectorized pass; the active rows masked out).
@@ -173,10 +189,7 @@ class DualActiveSet final : public QpSolver {
         // Optimal up to the rounding of the updates: one more exact step on this active set, then check again
         // (the hot start was such a step already: with no iteration after it, nothing to polish).
         ++polished;
-        if (!timedSettle(g)) {
-          res.outcome = QpOutcome::OverBudget;
-          return res;
-        }
+        if (const Settled s = timedSettle(g); s != Settled::Done) return stopped(s);
         continue;
       }
       if (p < 0 && !finite(x_)) continue;  // a polish step broke it (no violation is found at a NaN)
@@ -189,7 +202,7 @@ class DualActiveSet final : public QpSolver {
       double up = 0.0;       // the multiplier p builds up
       normal(p, sp);
       for (;;) {
-        if (res.iterations >= max_iterations) {
+        if (changes_left_ <= 0) {
           res.outcome = QpOutcome::MaxIterations;
           return res;
         }
@@ -198,6 +211,7 @@ class DualActiveSet final : public QpSolver {
           return res;
         }
         ++res.iterations;
+        --changes_left_;
         // Primal direction z = J₂ J₂ᵀ n_p, dual direction r = R⁻¹ J₁ᵀ n_p.
         project(p);
         const int f = n_ - q_;
@@ -292,6 +306,7 @@ class DualActiveSet final : public QpSolver {
   void restart() {
     q_ = 0;
     J_ = J0_;
+    changes_ = 0;
     std::fill(is_active_.begin(), is_active_.end(), 0);
     x_.setZero();
   }
@@ -341,12 +356,13 @@ class DualActiveSet final : public QpSolver {
   }
 
   /// x_ to the equality-constrained optimum on the active set, in one exact step from x_ itself; rows with a
-  /// negative multiplier there leave the set first (most negative first), so that every multiplier is >= 0. False
-  /// when the time ran out first (x_ stays as it was).
-  bool settle(const Eigen::VectorXd& g) {
+  /// negative multiplier there leave the set first (most negative first), so that every multiplier is >= 0. Each
+  /// drop is one of the solve's active-set changes. Unless Done, x_ stays as it was (the set is valid: the next
+  /// solve goes on from it).
+  Settled settle(const Eigen::VectorXd& g) {
     base(g);
     for (int drops = 0; q_ > 0; ++drops) {
-      if (!affordable(drop_cost_, drops > 0, dropWork())) return false;
+      if (!affordable(drop_cost_, drops > 0, dropWork())) return Settled::OutOfTime;
       multipliers();
       int worst = -1;
       double most = -kDualTolerance;
@@ -356,12 +372,14 @@ class DualActiveSet final : public QpSolver {
           worst = k;
         }
       if (worst < 0) break;
+      if (changes_left_ <= 0) return Settled::OutOfChanges;
       drop(worst);
+      --changes_left_;
       residuals();
     }
     for (int k = 0; k < q_; ++k) u_[k] = std::max(u_[k], 0.0);
     step();
-    return true;
+    return Settled::Done;
   }
 
   /// The work of a kind of step (an iteration, a drop in a settle, a whole settle; its cost a StepCost), counted in
@@ -385,10 +403,10 @@ class DualActiveSet final : public QpSolver {
   }
 
   /// settle() when its estimated cost fits in the time left; its cost measured.
-  bool timedSettle(const Eigen::VectorXd& g) {
-    if (!affordable(settle_cost_, false, settleWork())) return false;
-    const bool done = settle(g);
-    if (done) affordable(settle_cost_, true, 0.0);
+  Settled timedSettle(const Eigen::VectorXd& g) {
+    if (!affordable(settle_cost_, false, settleWork())) return Settled::OutOfTime;
+    const Settled done = settle(g);
+    if (done == Settled::Done) affordable(settle_cost_, true, 0.0);
     return done;
   }
 
@@ -502,11 +520,13 @@ class DualActiveSet final : public QpSolver {
     u_[q_] = u;
     is_active_[i] = 1;
     ++q_;
+    ++changes_;
   }
 
   /// Removes the k-th active constraint: its column of R goes, and rotations of the rows (and of J's columns)
   /// restore R's triangle.
   void drop(int k) {
+    ++changes_;
     is_active_[active_[k]] = 0;
     for (int j = k; j + 1 < q_; ++j) {
       R_.col(j).head(j + 2) = R_.col(j + 1).head(j + 2);
@@ -562,10 +582,11 @@ class DualActiveSet final : public QpSolver {
   StepCost iteration_cost_, drop_cost_, settle_cost_;  // of one iteration, one drop in a settle, a whole settle
   StepCost refresh_cost_;                              // of J and R rebuilt for the active set
   int q_ = 0;
-  int lead_ = 0;        // size of H's leading dense block (the rest is diagonal)
-  bool stale_ = false;  // H_ or A_ replaced since the factors were made
-  int checked_ = 0;     // constraints 0…checked_−1 can be violated this solve
-  long solves_ = 0;
+  int lead_ = 0;          // size of H's leading dense block (the rest is diagonal)
+  bool stale_ = false;    // H_ or A_ replaced since the factors were made
+  int checked_ = 0;       // constraints 0…checked_−1 can be violated this solve
+  long changes_ = 0;      // active-set changes since J and R were last built from the factor
+  int changes_left_ = 0;  // of this solve's max_iterations
 };
 
 }  // namespace

@@ -30,6 +30,8 @@ class QpSolver {
   /// New values of H and/or A (nullptr: unchanged), same sizes; the next solve uses them, hot-started from the
   /// previous working set where the backend can. No allocation.
   virtual void updateMatrices(const Eigen::MatrixXd* H, const Eigen::MatrixXd* A) = 0;
+  /// Forgets the working set: the next solve starts from the unconstrained optimum. Default: nothing to forget.
+  virtual void forgetWorkingSet() {}
 };
 
 /// A x for the caller's row matrix A, computed the way the caller knows best (the MPIC: from its prediction, O(m)

@@ -236,6 +236,7 @@ class Mpic {
     std::unique_ptr<QpSolver> solver;
     Eigen::VectorXd r0;                      // its lane of the residual offsets (the interior point's input)
     std::unique_ptr<AxisInteriorPoint> ipm;  // solver.interior_point_horizon reached
+    int held = 0;  // cycles the interior point has held the axis (0: the backend's; solveAxes)
     AxisProblem();
     AxisProblem(AxisProblem&&) noexcept;
     ~AxisProblem();

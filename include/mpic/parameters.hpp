@@ -126,10 +126,15 @@ struct SolverParameters {
     "after a cycle it decided with such a row active")                                                            \
   F(int, interior_point_horizon, 50, Range::atLeast(0), "steps",                                                  \
     "from this Np on, the split axes are solved by the structured interior point (O(Np) per iteration, a nearly " \
-    "constant iteration count: the worst case near the median) after interior_point_after backend iterations; "   \
+    "constant iteration count: the worst case near the median) after interior_point_after backend changes; "      \
     "an axis it does not solve (an infeasible one) goes to the backend; 0: never")                                \
-  F(int, interior_point_after, 0, Range::atLeast(0), "",                                                          \
-    "the backend's iterations on an axis before the interior point takes it over (0: the interior point first)")  \
+  F(int, interior_point_after, 8, Range::atLeast(0), "",                                                          \
+    "the backend's active-set changes on an axis before the interior point takes it over and holds it (0: the "   \
+    "interior point first)")                                                                                      \
+  F(int, interior_point_probe, 4, Range::atLeast(1), "cycles",                                                    \
+    "how often the backend tries again (interior_point_after changes) on an axis the interior point holds")       \
+  F(int, interior_point_first_horizon, 150, Range::atLeast(0), "steps",                                           \
+    "from this Np on, the interior point first (interior_point_after unused: an active-set change costs O(Np²))") \
   F(bool, soft_constraints, true, Range{}, "", "on an infeasible hard set, solve with exact-penalty slack")       \
   F(double, soft_penalty, 1e6, Range::above(0), "", "L1 slack weight, relative to the largest eigenvalue of R")
   MPIC_FIELDS(SolverParameters, MPIC_SOLVER_FIELDS)

@@ -155,6 +155,38 @@ TEST(AxisInteriorPoint, MatchesTheDualActiveSetOnRandomAxisProblems) {
   EXPECT_GT(active, 100);
 }
 
+// max_iterations bounds the dual's active-set changes, the drops of its hot start included: a kept set that is all
+// wrong (here: every row freed by a linear term whose unconstrained optimum is strictly inside) is not dropped past
+// the limit, and the next solve goes on from where it stopped to the same answer as a fresh solver's.
+TEST(Dual, HotStartDropsCountAgainstMaxIterations) {
+  std::mt19937 rng(11);
+  int capped = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const AxisCase c = randomCase(rng);
+    if (!(c.lo.array() < 0.0).all() || !(c.hi.array() > 0.0).all()) continue;  // x = 0 strictly inside
+    mpic::SolverParameters settings;
+    const Eigen::VectorXd free_lo = Eigen::VectorXd::Constant(c.N, -kInf), free_hi = -free_lo;
+    const Eigen::VectorXd zero = Eigen::VectorXd::Zero(c.N);
+    auto dual = mpic::makeDualActiveSet(c.H, c.A, settings, nullptr);
+    Eigen::VectorXd x = zero;
+    const mpic::QpResult first = dual->solve(c.g, free_lo, free_hi, c.lo, c.hi, x, kInf, 10000);
+    if (first.outcome != mpic::QpOutcome::Solved || first.iterations < 2) continue;
+    const double tol = 1e-10 * (1.0 + x.cwiseAbs().maxCoeff());  // the exact step from x: its rounding
+    // g = 0: the optimum is x = 0, no row active; the kept set has rows to drop.
+    const mpic::QpResult one = dual->solve(zero, free_lo, free_hi, c.lo, c.hi, x, kInf, 1);
+    if (one.outcome == mpic::QpOutcome::Solved) {
+      EXPECT_LT(x.cwiseAbs().maxCoeff(), tol) << trial;  // at most one row was kept
+      continue;
+    }
+    ASSERT_EQ(one.outcome, mpic::QpOutcome::MaxIterations) << trial;
+    ++capped;
+    const mpic::QpResult rest = dual->solve(zero, free_lo, free_hi, c.lo, c.hi, x, kInf, 10000);
+    ASSERT_EQ(rest.outcome, mpic::QpOutcome::Solved) << trial;
+    EXPECT_LT(x.cwiseAbs().maxCoeff(), tol) << trial;
+  }
+  EXPECT_GT(capped, 20);
+}
+
 // Under a time limit: one too short for any iteration stops the solve before its first (over_budget, du left as it
 // was); the next solve, with time enough, starts from that iterate and solves the same problem as an untimed one.
 // And a preempted iteration does not keep it refused.
@@ -239,10 +271,11 @@ TEST(StepCost, OnePreemptedStepDoesNotRefuseEveryLaterStep) {
 // every bound.
 class InteriorPointStream : public ::testing::TestWithParam<int> {};
 
-// The interior point from Np = 1 on (a) and the dual backend alone (b), in lockstep.
+// The interior point from Np = 1 on, first on every axis (a), and the dual backend alone (b), in lockstep.
 Lockstep interiorPointAndDual(mpic::MpicParameters p) {
   mpic::MpicParameters ip = p;
   ip.solver.interior_point_horizon = 1;
+  ip.solver.interior_point_after = 0;
   p.solver.interior_point_horizon = 0;
   return Lockstep(ip, p);
 }
@@ -273,6 +306,38 @@ TEST_P(InteriorPointStream, SameCommandsAsTheDualEveryCycle) {
 
 INSTANTIATE_TEST_SUITE_P(Horizons, InteriorPointStream, ::testing::Values(10, 60),
                          [](const auto& info) { return "Np" + std::to_string(info.param); });
+
+// The defaults at Np = 100 (from interior_point_horizon on, below interior_point_first_horizon): the dual first on
+// each axis, the interior point taking over an axis the dual cannot settle in interior_point_after changes and
+// holding it. Against the dual alone in lockstep: the same status and first input every cycle, every bound kept;
+// and both ways of solving used: the x axis pressed into its bound by the interior point, cycles of the dual alone
+// (the y axis at its speed cap is a vertex the dual keeps in no change).
+TEST(InteriorPoint, HoldsAnAxisTheDualCannotSettle) {
+  mpic::MpicParameters p = streamParameters(100, false);
+  mpic::MpicParameters dual = p;
+  dual.solver.interior_point_horizon = 0;
+  Lockstep run(p, dual);
+  run.reset(V3::Zero());
+  mpic::MpicInput in = run.a.makeInput();
+  int held = 0, dual_only = 0;
+  for (int k = 0; k < 1500; ++k) {
+    streamInput(k, run.a.period(), in);
+    run.update(in);
+    ASSERT_EQ(run.a_out.status, run.b_out.status) << k;
+    ASSERT_LE(run.a_out.info.command_excess, 1e-9) << k;
+    ASSERT_LE(run.a_out.info.plan_excess, 1e-9) << k;
+    const V3 a = run.b_out.command.a;
+    ASSERT_LT((run.a_out.command.a - a).cwiseAbs().maxCoeff(), 1e-6 * (1.0 + a.cwiseAbs().maxCoeff())) << k;
+    if (run.a_out.status == mpic::Status::Solved) {
+      ASSERT_TRUE(run.a_out.info.split_axes) << k;
+      held += run.a_out.info.interior_point_axes > 0;
+      dual_only += run.a_out.info.interior_point_axes == 0;
+    }
+    run.follow(run.b_out);
+  }
+  EXPECT_GT(held, 200);
+  EXPECT_GT(dual_only, 200);
+}
 
 // Started 2 cm outside the x bounds: the interior point cannot solve the axis, the backend finds it infeasible
 // and the soft problem gives the same least excess as the dual alone.
@@ -323,6 +388,8 @@ TEST(InteriorPoint, TimeBudgetStopsItWithinTheBounds) {
 TEST(Dual, NearlyDependentActiveSetStaysFinite) {
   mpic::MpicParameters p = streamParameters(200, true);
   p.solver.interior_point_after = 4;
+  p.solver.interior_point_first_horizon = 1000;  // the dual tried on every axis every cycle, as when it was found
+  p.solver.interior_point_probe = 1;
   mpic::Mpic mpc(p);
   mpc.reset(V3::Zero());
   mpic::MpicInput in = mpc.makeInput();
@@ -344,6 +411,8 @@ TEST(Dual, NearlyDependentActiveSetStaysFinite) {
 TEST(Dual, BrokenHotStartIsNotCalledInfeasible) {
   mpic::MpicParameters p = streamParameters(200, false);
   p.solver.interior_point_after = 2;
+  p.solver.interior_point_first_horizon = 1000;  // as when it was found
+  p.solver.interior_point_probe = 1;
   mpic::Mpic mpc(p);
   mpc.reset(V3::Zero());
   mpic::MpicInput in = mpc.makeInput();
