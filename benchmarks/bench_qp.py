@@ -11,11 +11,12 @@ eps 1e-6), DAQP (cold) and ProxQP dense (warm), on the condensed QPs the qpOASES
 solved), captured from it. Printed: median / p99 / p99.9 / max in µs, and the medians of qpOASES and of the
 peers as ratios to the median of the dual MPIC (the project's own backend, the baseline of every ratio), all
 measured in the same run. "dual coupled" is the same backend with solver.split_axes off (one QP over the
-three axes); "active set only" and "interior point first" set solver.interior_point_horizon to 0 and 1 (the
-default, 50, solves the split axes by the interior point from Np = 50 on); their ratios are medians to the
-default dual's. With --budget-us the dual and qpOASES MPICs also run with that time budget ("over": cycles
-with status over_budget; "late": cycles whose update took longer than the budget). Then the
-recorded HRI run (rectangle_hri): every MPIC backend's update time on the cycles it solved
+three axes); "active set only" sets solver.interior_point_horizon to 0, "interior point first" sets it to 1 and
+solver.interior_point_after to 0 (the interior point on every axis, every cycle: the default before the dual
+first and the hold; by default the interior point is used from Np = 50 on, after the dual's first changes below
+Np = 150); their ratios are medians to the default dual's. With --budget-us the dual and qpOASES MPICs also run
+with that time budget ("over": cycles with status over_budget; "late": cycles whose update took longer than the
+budget). Then the recorded HRI run (rectangle_hri): every MPIC backend's update time on the cycles it solved
 a QP in, and the peers on QPs captured from the controller's MPIC in that run. Last, the whole Controller.update
 (sensor path, MPIC, joint map, ADRC) on the same run, per backend.
 """
@@ -44,6 +45,8 @@ def stream_parameters(Np: int, backend: mpic.QpBackend, budget_us: float = np.in
     p.solver.split_axes = split
     if interior_point is not None:  # solver.interior_point_horizon: 1 = the interior point first, 0 = never
         p.solver.interior_point_horizon = interior_point
+        if interior_point == 1:
+            p.solver.interior_point_after = 0  # first on every axis, every cycle
     if not NORM_LIMITS:
         p.constraints.speed_limit = p.constraints.acceleration_limit = np.inf
     if SPEED_LIMIT is not None:
