@@ -415,10 +415,14 @@ QpOutcome Mpic::solveAxes(const TimeLeft& time_left, int& iterations, int& inter
     // set stands still (a vertex) the backend's, done in no change. From interior_point_first_horizon on the interior
     // point first: a change costs O(Np²) there, too much to try. An axis the interior point does not solve (an
     // infeasible one) goes back to the backend, which decides it exactly.
+    // The other backends take the interior point first: their solves are not hot-started changes (eiquadprog
+    // solves cold, ProxQP counts outer iterations, qpOASES' capped hot starts measured slow).
     QpResult res{QpOutcome::Failed, 0};
     const int after =
-        params_.Np < params_.solver.interior_point_first_horizon ? params_.solver.interior_point_after : 0;
-    const bool held = ax.held > 0, probe = held && ax.held % params_.solver.interior_point_probe == 0;
+        params_.solver.backend == QpBackend::Dual && params_.Np < params_.solver.interior_point_first_horizon
+            ? params_.solver.interior_point_after
+            : 0;
+    const bool held = ax.held > 0, probe = held && ax.held >= params_.solver.interior_point_probe;
     if (!ax.ipm || (after > 0 && (!held || probe))) {
       const bool capped = ax.ipm && after < left;
       res = ax.solver->solve(ax.g, ax.lb, ax.ub, ax.lbA, ax.ubA, ax.x, time_left(), capped ? after : left);
@@ -437,7 +441,7 @@ QpOutcome Mpic::solveAxes(const TimeLeft& time_left, int& iterations, int& inter
     iterations += res.iterations;
     interior_point_axes += res.outcome == QpOutcome::Solved;
     if (res.outcome == QpOutcome::Solved && after > 0) {
-      ++ax.held;
+      ax.held = probe ? 1 : ax.held + 1;  // cycles since it took the axis or the backend last tried
       if (ax.ipm->activeSides() < after) {
         ax.held = 0;
         ax.solver->forgetWorkingSet();

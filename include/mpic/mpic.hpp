@@ -236,7 +236,7 @@ class Mpic {
     std::unique_ptr<QpSolver> solver;
     Eigen::VectorXd r0;                      // its lane of the residual offsets (the interior point's input)
     std::unique_ptr<AxisInteriorPoint> ipm;  // solver.interior_point_horizon reached
-    int held = 0;  // cycles the interior point has held the axis (0: the backend's; solveAxes)
+    int held = 0;  // cycles since the interior point took the axis or the backend last tried (0: the backend's)
     AxisProblem();
     AxisProblem(AxisProblem&&) noexcept;
     ~AxisProblem();

@@ -129,8 +129,8 @@ struct SolverParameters {
     "constant iteration count: the worst case near the median) after interior_point_after backend changes; "      \
     "an axis it does not solve (an infeasible one) goes to the backend; 0: never")                                \
   F(int, interior_point_after, 8, Range::atLeast(0), "",                                                          \
-    "the backend's active-set changes on an axis before the interior point takes it over and holds it (0: the "   \
-    "interior point first)")                                                                                      \
+    "the dual backend's active-set changes on an axis before the interior point takes it over and holds it (0: "  \
+    "the interior point first, as with the other backends)")                                                      \
   F(int, interior_point_probe, 4, Range::atLeast(1), "cycles",                                                    \
     "how often the backend tries again (interior_point_after changes) on an axis the interior point holds")       \
   F(int, interior_point_first_horizon, 150, Range::atLeast(0), "steps",                                           \
