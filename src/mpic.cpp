@@ -385,6 +385,13 @@ QpOutcome Mpic::solveAxes(const TimeLeft& time_left, int& iterations, int& inter
   for (AxisProblem& ax : axes_)
     for (int k = 0; k < params_.Np; ++k) ax.x[k] = du_[3 * k + ax.axis];
   du_ = ic_;
+  // The dual's changes on an axis before the interior point takes it (below): the other backends take the interior
+  // point first, their solves not being hot-started changes (eiquadprog solves cold, ProxQP counts outer iterations,
+  // qpOASES' capped hot starts measured slow); from interior_point_first_horizon on, so does the dual.
+  const int after =
+      params_.solver.backend == QpBackend::Dual && params_.Np < params_.solver.interior_point_first_horizon
+          ? params_.solver.interior_point_after
+          : 0;
   for (AxisProblem& ax : axes_) {
     const int i = ax.axis, nr = static_cast<int>(ax.rows.size());
     // values_ of the IC plan (the skip check's): an axis whose rows it meets has IC as its own optimum.
@@ -415,13 +422,7 @@ QpOutcome Mpic::solveAxes(const TimeLeft& time_left, int& iterations, int& inter
     // set stands still (a vertex) the backend's, done in no change. From interior_point_first_horizon on the interior
     // point first: a change costs O(Np²) there, too much to try. An axis the interior point does not solve (an
     // infeasible one) goes back to the backend, which decides it exactly.
-    // The other backends take the interior point first: their solves are not hot-started changes (eiquadprog
-    // solves cold, ProxQP counts outer iterations, qpOASES' capped hot starts measured slow).
     QpResult res{QpOutcome::Failed, 0};
-    const int after =
-        params_.solver.backend == QpBackend::Dual && params_.Np < params_.solver.interior_point_first_horizon
-            ? params_.solver.interior_point_after
-            : 0;
     const bool held = ax.held > 0, probe = held && ax.held >= params_.solver.interior_point_probe;
     if (!ax.ipm || (after > 0 && (!held || probe))) {
       const bool capped = ax.ipm && after < left;

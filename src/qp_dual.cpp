@@ -122,7 +122,6 @@ class DualActiveSet final : public QpSolver {
     if (stale_) {
       factor();
       refresh();
-      changes_ = 0;
       stale_ = false;
     } else if (changes_ >= kRefreshChanges && (q_ <= n_ / 4 || changes_ >= 4 * kRefreshChanges) &&
                affordable(refresh_cost_, false, refreshWork())) {
@@ -131,7 +130,6 @@ class DualActiveSet final : public QpSolver {
       // active set (or four times as many changes) and for the time left to cover it.
       refresh();
       affordable(refresh_cost_, true, 0.0);
-      changes_ = 0;
     }
 
     // Hot start: the equality-constrained optimum on the kept active set, reached in one exact step from the
@@ -300,6 +298,7 @@ class DualActiveSet final : public QpSolver {
       project(saved_[k]);
       if (d_.tail(n_ - q_).squaredNorm() > kDependentTolerance * np_.squaredNorm()) add(saved_[k], saved_side_[k], 0.0);
     }
+    changes_ = 0;  // built afresh: no drift
   }
 
   /// An empty active set at x = 0, the factors from L⁻ᵀ: where a broken point leaves the solve.
