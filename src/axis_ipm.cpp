@@ -28,6 +28,7 @@ AxisInteriorPoint::AxisInteriorPoint(int Np, const std::vector<Row>& rows) : N_(
   w_.setOnes(N_);
   r0_.setZero(N_);
   r_.setZero(N_);
+  r_start_.setZero(N_);
   dr_.setZero(N_);
   S_.setOnes(N_);
   qr_.setZero(N_);
@@ -37,7 +38,15 @@ AxisInteriorPoint::AxisInteriorPoint(int Np, const std::vector<Row>& rows) : N_(
   const int c = 2 * static_cast<int>(rows_.size());
   side_a_.setZero(2, c);
   side_step_.assign(c, 0);
+  side_key_.assign(c, 0);
   side_begin_.assign(N_ + 2, 0);
+  dropped_.reserve(c);
+  last_z_.setZero(c);
+  row_begin_.assign(N_ + 2, 0);
+  for (int k = 1, row = 0; k <= N_ + 1; ++k) {
+    row_begin_[k] = row;
+    while (row < static_cast<int>(rows_.size()) && rows_[row].step == k) ++row;
+  }
   for (auto* v : {&side_b_, &d_, &t_, &z_, &inv_t_, &rp_, &gamma_, &dt_, &dz_, &rc_}) v->setZero(c);
   // The first estimate of an iteration's cost: one factorization and two directions on an empty row set (work N).
   const auto t0 = std::chrono::steady_clock::now();
@@ -69,6 +78,52 @@ void AxisInteriorPoint::simulate() {
     s_(0, k + 1) = a00_ * p + a01_ * v + b0_ * e;
     s_(1, k + 1) = a10_ * p + a11_ * v + b1_ * e;
   }
+}
+
+void AxisInteriorPoint::buildSides(const Eigen::VectorXd& lo, const Eigen::VectorXd& hi, bool screen, Start start) {
+  sides_ = 0;
+  dropped_.clear();
+  side_begin_[0] = 0;
+  for (int k = 1; k <= N_; ++k) {
+    side_begin_[k] = sides_;
+    // The same row of the next step (rows of a step in the same order, where two steps have as many): its
+    // multiplier of the last solve starts this one (receding horizon); the last step keeps its own.
+    const int count = row_begin_[k + 1] - row_begin_[k];
+    const int shift = start == Start::Moved && k < N_ && row_begin_[k + 2] - row_begin_[k + 1] == count ? count : 0;
+    for (int row = row_begin_[k]; row < row_begin_[k + 1]; ++row) {
+      const Row& rw = rows_[row];
+      const bool has_lo = std::abs(lo[row]) < kQpInfinity, has_hi = std::abs(hi[row]) < kQpInfinity;
+      // A two-sided row's farther side is left out: the solution would have to move more than half the distance
+      // between them, from where the last solve (or IC) put it, to reach it (checked when solved).
+      const double value = rw.cp * s_(0, k) + rw.cv * s_(1, k), mid = 0.5 * (lo[row] + hi[row]);
+      for (const int upper : {0, 1}) {
+        if (!(upper ? has_hi : has_lo)) continue;  // ±inf, ±kQpInfinity: no side
+        const int key = 2 * row + upper;
+        if (screen && has_lo && has_hi && (upper ? value < mid : value > mid)) {
+          dropped_.push_back(key);
+          continue;
+        }
+        const double sign = upper ? -1.0 : 1.0;
+        side_a_(0, sides_) = sign * rw.cp;
+        side_a_(1, sides_) = sign * rw.cv;
+        side_b_[sides_] = sign * (upper ? hi[row] : lo[row]);
+        side_step_[sides_] = k;
+        side_key_[sides_] = key;
+        z_[sides_] = start == Start::Cold ? 1.0 : std::max(last_z_[key + 2 * shift], kWarmFloor);
+        ++sides_;
+      }
+    }
+  }
+  side_begin_[N_ + 1] = sides_;
+}
+
+bool AxisInteriorPoint::droppedHold(const Eigen::VectorXd& lo, const Eigen::VectorXd& hi) const {
+  for (const int key : dropped_) {
+    const Row& rw = rows_[key / 2];
+    const double value = rw.cp * s_(0, rw.step) + rw.cv * s_(1, rw.step);
+    if (key % 2 ? value > hi[key / 2] + kPrimalTolerance : value < lo[key / 2] - kPrimalTolerance) return false;
+  }
+  return true;
 }
 
 void AxisInteriorPoint::direction(const Eigen::VectorXd& rc, bool factor) {
@@ -173,74 +228,62 @@ QpResult AxisInteriorPoint::solve(const Eigen::Ref<const Eigen::VectorXd>& r0, c
   QpResult res;
   res.outcome = QpOutcome::Failed;
   r0_ = r0;
-  // The finite sides, in step order (rows are step-major).
-  sides_ = 0;
-  int row = 0;
-  const int nr = static_cast<int>(rows_.size());
-  for (int k = 0; k <= N_ + 1; ++k) {
-    side_begin_[std::min(k, N_ + 1)] = sides_;
-    if (k == 0 || k > N_) continue;
-    for (; row < nr && rows_[row].step == k; ++row) {
-      const Row& rw = rows_[row];
-      for (const int sign : {1, -1}) {
-        const double level = sign > 0 ? lo[row] : hi[row];
-        if (!(std::abs(level) < kQpInfinity)) continue;  // ±inf, ±kQpInfinity: no side
-        side_a_(0, sides_) = sign * rw.cp;
-        side_a_(1, sides_) = sign * rw.cv;
-        side_b_[sides_] = sign * level;
-        side_step_[sides_] = k;
-        ++sides_;
-      }
-    }
-  }
-  side_begin_[N_ + 1] = sides_;
-
-  // Warm start from the last solution (or the iterate a budget interrupted) on the same sides: the receding
-  // horizon moves it one
-  // step (r_k ← r_{k+1}, a step's multipliers ← the next step's), the last step kept; the slacks follow from the
-  // residuals, floored at kWarmFloor like the multipliers (an iterate on the boundary cannot move). The stream at
-  // Np = 50…200: 13-16 iterations for the two axes together instead of 27 from IC.
-  const bool warm = warm_start && solved_ && solved_sides_ == sides_;
-  if (warm) {
+  // Warm start from the last solution (or the iterate a budget interrupted): the receding horizon moves it one step
+  // (r_k ← r_{k+1}, a side's multiplier ← its row's at the next step), the last step kept; the slacks follow from
+  // the residuals, floored at kWarmFloor like the multipliers (an iterate on the boundary cannot move). The stream
+  // at Np = 50…200: 13-16 iterations for the two axes together instead of 27 from IC.
+  const bool warm = warm_start && solved_;
+  if (warm)
     for (int k = 0; k + 1 < N_; ++k) r_[k] = r_[k + 1];
-    for (int k = 1; k < N_; ++k) {
-      const int count = side_begin_[k + 1] - side_begin_[k];
-      if (count == side_begin_[k + 2] - side_begin_[k + 1])
-        for (int i = 0; i < count; ++i) z_[side_begin_[k] + i] = z_[side_begin_[k + 1] + i];
-    }
-  } else {
+  else
     r_.setZero();  // IC, the unconstrained optimum
-  }
-  simulate();
+  r_start_ = r_;
   double scale = 1.0;
   for (int k = 0; k < N_; ++k) scale = std::max(scale, 1.0 + std::abs(w_[k] * r0_[k]));
-  for (int i = 0; i < sides_; ++i) {
-    const int k = side_step_[i];
-    d_[i] = side_a_(0, i) * s_(0, k) + side_a_(1, i) * s_(1, k) - side_b_[i];
-    if (warm) {
-      t_[i] = std::max(d_[i], kWarmFloor);
-      z_[i] = std::max(z_[i], kWarmFloor);
-    } else {
-      t_[i] = std::max(d_[i], 1.0);
-      z_[i] = 1.0;
+  // Warm, screened first: a two-sided row's farther side from the moved solution is left out (fewer sides, and the
+  // same answer where the solution meets them: the screened problem relaxes the full one); where it does not, again
+  // from the same start with every side (on from the screened solution, an iterate on the boundary, measured slow).
+  // From IC (a poor guess of where the solution lies: most random cases broke a side left out) every side.
+  const Start from = warm ? Start::Moved : Start::Cold;
+  for (bool screen = warm;; screen = false) {
+    simulate();
+    buildSides(lo, hi, screen, from);
+    for (int i = 0; i < sides_; ++i) {
+      const int k = side_step_[i];
+      d_[i] = side_a_(0, i) * s_(0, k) + side_a_(1, i) * s_(1, k) - side_b_[i];
+      t_[i] = from == Start::Cold ? std::max(d_[i], 1.0) : std::max(d_[i], kWarmFloor);
     }
-  }
-  const auto finish = [&] {
-    double up = 0.0, p = 0.0, v = 0.0;
-    for (int k = 0; k < N_; ++k) {
-      const double u = r_[k] - r0_[k] - kappa_ * p - delta_ * v;
-      du[k] = u - up;
-      up = u;
-      p += Ts_ * v + beta_ * u;
-      v += Ts_ * u;
+    iterate(start, time_limit_s, max_iterations, scale, res);
+    if (res.outcome == QpOutcome::Failed) return res;
+    if (res.outcome == QpOutcome::Solved && screen && !droppedHold(lo, hi)) {
+      ++screen_misses_;
+      r_ = r_start_;
+      continue;
     }
-    res.outcome = QpOutcome::Solved;
-  };
-  if (sides_ == 0) {
-    finish();
-    return res;
+    last_z_.setZero();  // solved or interrupted: this iterate starts the next solve
+    for (int i = 0; i < sides_; ++i) last_z_[side_key_[i]] = z_[i];
+    if (res.outcome != QpOutcome::Solved) return res;
+    break;
   }
+  // The input increments of the solution.
+  double up = 0.0, p = 0.0, v = 0.0;
+  for (int k = 0; k < N_; ++k) {
+    const double u = r_[k] - r0_[k] - kappa_ * p - delta_ * v;
+    du[k] = u - up;
+    up = u;
+    p += Ts_ * v + beta_ * u;
+    v += Ts_ * u;
+  }
+  return res;
+}
 
+void AxisInteriorPoint::iterate(std::chrono::steady_clock::time_point start, double time_limit_s, int max_iterations,
+                                double scale, QpResult& res) {
+  if (sides_ == 0) {
+    res.outcome = QpOutcome::Solved;
+    solved_ = true;
+    return;
+  }
   const double m = static_cast<double>(sides_), work = N_ + m;  // an iteration's work: stages and sides
   for (;;) {
     const int n = sides_;
@@ -248,14 +291,14 @@ QpResult AxisInteriorPoint::solve(const Eigen::Ref<const Eigen::VectorXd>& r0, c
     rp_.head(n) = d_.head(n) - t_.head(n);
     const double primal = rp_.head(n).cwiseAbs().maxCoeff();
     if (primal <= kPrimalTolerance && mu <= kGapTolerance * scale && stationarity() <= kDualTolerance) {
-      finish();
+      res.outcome = QpOutcome::Solved;
       solved_ = true;
-      solved_sides_ = sides_;
-      return res;
+      return;
     }
     if (res.iterations >= max_iterations) {
       solved_ = false;  // the next solve starts from IC
-      return res;       // Failed
+      res.outcome = QpOutcome::Failed;
+      return;
     }
     // Under a time limit an iteration begins only when it can end in time (its estimate, with the margin).
     const bool timed = std::isfinite(time_limit_s);
@@ -264,8 +307,7 @@ QpResult AxisInteriorPoint::solve(const Eigen::Ref<const Eigen::VectorXd>& r0, c
       if (!iteration_cost_.affords(std::chrono::duration<double>(now - start).count(), work, time_limit_s)) {
         res.outcome = QpOutcome::OverBudget;
         solved_ = true;  // the iterate so far starts the next solve
-        solved_sides_ = sides_;
-        return res;
+        return;
       }
       iteration_cost_.begun = now;
     }

@@ -302,7 +302,8 @@ void RobotModel::kinematics(const VectorJ& q, Eigen::Vector3d& position, Eigen::
   s.setConfiguration(q);
   jacobian.setZero(6, s.n);
   pinocchio::computeJointJacobians(s.model, *s.data, s.qx);
-  pinocchio::updateFramePlacements(s.model, *s.data);
+  // The tool's frame only: every frame of the URDF (dozens for a UR arm) cost a third of the call.
+  pinocchio::updateFramePlacement(s.model, *s.data, s.tool_id);
   pinocchio::getFrameJacobian(s.model, *s.data, s.tool_id, pinocchio::LOCAL_WORLD_ALIGNED, jacobian);
   const auto& placement = s.data->oMf[s.tool_id];
   position = placement.translation();
@@ -336,7 +337,7 @@ const Matrix6J& RobotModel::jacobian(const VectorJ& q) {
   auto& s = *impl_;
   s.setConfiguration(q);
   pinocchio::computeJointJacobians(s.model, *s.data, s.qx);
-  pinocchio::updateFramePlacements(s.model, *s.data);
+  pinocchio::updateFramePlacement(s.model, *s.data, s.tool_id);
   s.J.setZero();  // getFrameJacobian only writes the columns of the supporting joints
   pinocchio::getFrameJacobian(s.model, *s.data, s.tool_id, pinocchio::LOCAL_WORLD_ALIGNED, s.J);
   return s.J;
@@ -345,8 +346,8 @@ const Matrix6J& RobotModel::jacobian(const VectorJ& q) {
 void RobotModel::forwardKinematics(const VectorJ& q, Eigen::Vector3d& position, Eigen::Matrix3d& rotation) {
   auto& s = *impl_;
   s.setConfiguration(q);
-  pinocchio::framesForwardKinematics(s.model, *s.data, s.qx);
-  const auto& placement = s.data->oMf[s.tool_id];
+  pinocchio::forwardKinematics(s.model, *s.data, s.qx);
+  const auto& placement = pinocchio::updateFramePlacement(s.model, *s.data, s.tool_id);
   position = placement.translation();
   rotation = placement.rotation();
 }

@@ -158,6 +158,48 @@ TEST(AxisInteriorPoint, MatchesTheDualActiveSetOnRandomAxisProblems) {
 // max_iterations bounds the dual's active-set changes, the drops of its hot start included: a kept set that is all
 // wrong (here: every row freed by a linear term whose unconstrained optimum is strictly inside) is not dropped past
 // the limit, and the next solve goes on from where it stopped to the same answer as a fresh solver's.
+// Warm solves screen out the farther side of each two-sided row (from the last solution moved one step). r0 moved
+// by up to ±60 each solve: the screened solution mostly breaks a side left out (219 of 264 solves), and the solve
+// goes again with every side. Every answer against the dual's on the same QP, as above; out of iterations (the
+// screened solve's and the full one's together over 60: the MPIC's backend then takes the axis) in 1.
+TEST(AxisInteriorPoint, WarmSolvesWithSidesScreenedOutMatchTheDual) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  int solved = 0, failed = 0, misses = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    AxisCase c = randomCase(rng);
+    mpic::AxisInteriorPoint ip(c.N, c.rows);
+    ip.setModel(c.Ts, c.beta, c.kappa, c.delta, c.w);
+    mpic::SolverParameters settings;
+    const Eigen::VectorXd free_lo = Eigen::VectorXd::Constant(c.N, -kInf), free_hi = -free_lo;
+    for (int solve = 0; solve < 8; ++solve) {
+      if (solve > 0) c.r0 += Eigen::VectorXd::NullaryExpr(c.N, [&] { return -60.0 + 120.0 * U(rng); });
+      c.build();
+      auto dual = mpic::makeDualActiveSet(c.H, c.A, settings, nullptr);
+      Eigen::VectorXd x_dual = Eigen::VectorXd::Zero(c.N), x_ip = Eigen::VectorXd::Zero(c.N);
+      const mpic::QpResult d = dual->solve(c.g, free_lo, free_hi, c.lo, c.hi, x_dual, kInf, 10000);
+      const mpic::QpResult r = ip.solve(c.r0, c.lo, c.hi, x_ip, kInf, 60);
+      if (d.outcome != mpic::QpOutcome::Solved) {
+        EXPECT_NE(r.outcome, mpic::QpOutcome::Solved) << trial << " " << solve;
+        continue;
+      }
+      if (r.outcome == mpic::QpOutcome::Failed) {  // out of iterations: in the MPIC the backend takes the axis
+        ++failed;
+        continue;
+      }
+      ASSERT_EQ(r.outcome, mpic::QpOutcome::Solved) << trial << " " << solve;
+      ++solved;
+      EXPECT_LE(c.violation(x_ip), 1e-9) << trial << " " << solve;
+      EXPECT_NEAR(x_ip[0], x_dual[0], 1e-6 * (1.0 + std::abs(x_dual[0]))) << trial << " " << solve;
+      EXPECT_NEAR(c.cost(x_ip), c.cost(x_dual), 1e-9 * (1.0 + c.cost(x_dual))) << trial << " " << solve;
+    }
+    misses += ip.screenMisses();
+  }
+  EXPECT_GT(solved, 150);
+  EXPECT_GT(misses, 20) << solved;
+  EXPECT_LT(failed, solved / 20) << misses;
+}
+
 TEST(Dual, HotStartDropsCountAgainstMaxIterations) {
   std::mt19937 rng(11);
   int capped = 0;
