@@ -16,9 +16,12 @@ solver.interior_point_after to 0 (the interior point on every axis, every cycle:
 first and the hold; by default the interior point is used from Np = 50 on, after the dual's first changes below
 Np = 150); their ratios are medians to the default dual's. With --budget-us the dual and qpOASES MPICs also run
 with that time budget ("over": cycles with status over_budget; "late": cycles whose update took longer than the
-budget). Then the recorded HRI run (rectangle_hri): every MPIC backend's update time on the cycles it solved
-a QP in, and the peers on QPs captured from the controller's MPIC in that run. Last, the whole Controller.update
-(sensor path, MPIC, joint map, ADRC) on the same run, per backend.
+budget). Cycles: the default dual, the dual with the budget and the interior point first run the issue's 4000 at
+every horizon; the others (slow at long horizons), and the qpOASES run the peers' problems are captured from, the
+first CYCLES[Np]; every ratio is to the default dual's median over the same first cycles. Then the recorded HRI
+run (rectangle_hri): every MPIC backend's update time on the cycles it solved a QP in, and the peers on QPs
+captured from the controller's MPIC in that run. Last, the whole Controller.update (sensor path, MPIC, joint map,
+ADRC) on the same run, per backend.
 """
 
 from __future__ import annotations
@@ -30,7 +33,8 @@ import mpic
 import numpy as np
 from bench_mpic import stream_bounds, stream_input  # the stream, defined once (run from benchmarks/)
 
-CYCLES = {10: 4000, 25: 2000, 50: 1000, 100: 300, 200: 120}  # per horizon; --scale multiplies
+FULL_CYCLES = 4000  # the issue's stream: the default dual, with the budget and with the interior point first
+CYCLES = {10: 4000, 25: 2000, 50: 1000, 100: 300, 200: 120}  # the others (slow at long horizons); --scale multiplies
 SLOW_CYCLES = {10: 4000, 25: 1000, 50: 200, 100: 40, 200: 15}  # eiquadprog and ProxQP MPICs (dense, cubic)
 PEER_PROBLEMS = {10: 300, 25: 150, 50: 60, 100: 20, 200: 8}  # captured problems given to the peers
 
@@ -127,8 +131,9 @@ def proxqp_times(H, A, qps) -> np.ndarray:
     return np.array(out)
 
 
-def solved_median(t: np.ndarray, statuses) -> float:
-    """Median update time over the cycles whose QP was solved (status solved)."""
+def solved_median(t: np.ndarray, statuses, cycles: int | None = None) -> float:
+    """Median update time over the cycles whose QP was solved (status solved), of the first `cycles` (all)."""
+    t, statuses = t[:cycles], statuses[:cycles]
     solved = np.array([s == mpic.Status.solved for s in statuses])
     return float(np.median(t[solved])) if solved.any() else np.nan
 
@@ -214,8 +219,10 @@ def main() -> None:
     NORM_LIMITS = not args.no_norm_limits
     SPEED_LIMIT = args.speed_limit
     print(f"# {platform.machine()} / {platform.python_implementation()} {platform.python_version()}; times in µs "
-          f"(median / p99 / p99.9 / max); medians of the others as ratios to the dual MPIC's (solved cycles), same "
-          f"run; speed and acceleration limits {'on' if NORM_LIMITS else 'off'}"
+          f"(median / p99 / p99.9 / max); medians of the others as ratios to the dual MPIC's (solved cycles, the same "
+          f"first cycles), same run; dual, dual with budget, interior point first: {int(FULL_CYCLES * args.scale)} "
+          f"cycles, the others {', '.join(f'{c} at Np = {n}' for n, c in CYCLES.items())} (× {args.scale:g}); "
+          f"speed and acceleration limits {'on' if NORM_LIMITS else 'off'}"
           f"{f', speed limit {SPEED_LIMIT:g} m/s' if SPEED_LIMIT is not None else ''}; budget {args.budget_us:g} µs")
     print("| Np | QP rows | mpic dual | dual, budget | dual, active set only | dual, interior point first "
           "| dual coupled | mpic qpoases | qpoases, budget | eiquadprog | proxqp | OSQP warm | DAQP cold "
@@ -223,19 +230,24 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for Np in [] if args.no_stream else args.horizons:
         cycles = max(50, int(CYCLES.get(Np, 200) * args.scale))
+        full = max(50, int(FULL_CYCLES * args.scale))
         t_qp, st, (H, A, qps) = run_stream(Np, mpic.QpBackend.qpoases, cycles, PEER_PROBLEMS.get(Np, 50))
-        t_dual, st_dual, _ = run_stream(Np, mpic.QpBackend.dual, cycles)
+        t_dual, st_dual, _ = run_stream(Np, mpic.QpBackend.dual, full)
         t_coupled, st_coupled, _ = run_stream(Np, mpic.QpBackend.dual, cycles, split=False)
         med = solved_median(t_dual, st_dual)
-        coupled = f"{stats(t_coupled)} ({solved_median(t_coupled, st_coupled) / med:.1f}×)"
+
+        def ratio(t, statuses, t_dual=t_dual, st_dual=st_dual):  # to the default dual's, the same first cycles
+            return solved_median(t, statuses) / solved_median(t_dual, st_dual, len(t))
+
+        coupled = f"{stats(t_coupled)} ({ratio(t_coupled, st_coupled):.1f}×)"
         methods = []  # the split axes by the backend alone, and by the interior point from the first iteration
-        for ipm in (0, 1):
-            t_m, st_m, _ = run_stream(Np, mpic.QpBackend.dual, cycles, interior_point=ipm)
-            methods.append(f"{stats(t_m)} ({solved_median(t_m, st_m) / med:.1f}×)")
+        for ipm, n in ((0, cycles), (1, full)):
+            t_m, st_m, _ = run_stream(Np, mpic.QpBackend.dual, n, interior_point=ipm)
+            methods.append(f"{stats(t_m)} ({ratio(t_m, st_m):.1f}×)")
         coupled = f"{' | '.join(methods)} | {coupled}"
         budgeted = []
-        for backend in (mpic.QpBackend.dual, mpic.QpBackend.qpoases):
-            t_b, st_b, _ = run_stream(Np, backend, cycles, budget_us=args.budget_us)
+        for backend, n in ((mpic.QpBackend.dual, full), (mpic.QpBackend.qpoases, cycles)):
+            t_b, st_b, _ = run_stream(Np, backend, n, budget_us=args.budget_us)
             late = int(np.sum(t_b > args.budget_us))
             budgeted.append(f"{stats(t_b)}, {sum(s == mpic.Status.over_budget for s in st_b)} over, {late} late")
         slow = max(10, int(SLOW_CYCLES.get(Np, 20) * args.scale))
@@ -245,10 +257,9 @@ def main() -> None:
             continue
         t_eq, _, _ = run_stream(Np, mpic.QpBackend.eiquadprog, slow)
         t_px, _, _ = run_stream(Np, mpic.QpBackend.proxqp, slow)
-        qp_med = solved_median(t_qp, st)
-        peers = peer_cells(H, A, qps, med)
+        peers = peer_cells(H, A, qps, solved_median(t_dual, st_dual, cycles))  # problems of the first `cycles`
         print(f"| {Np} | {A.shape[0] if A is not None else 0} | {stats(t_dual)} | {budgeted[0]} | {coupled} | "
-              f"{stats(t_qp)} ({qp_med / med:.1f}×) | {budgeted[1]} | {stats(t_eq)} | {stats(t_px)} | "
+              f"{stats(t_qp)} ({ratio(t_qp, st):.1f}×) | {budgeted[1]} | {stats(t_eq)} | {stats(t_px)} | "
               f"{' | '.join(peers)} |", flush=True)
     print()
     print("The recorded HRI run (rectangle_hri, 10 s, 5000 cycles): the MPIC's update time over the cycles it solved a "
