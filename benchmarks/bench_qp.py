@@ -2,26 +2,26 @@
 
     make bench-qp     (or: python benchmarks/bench_qp.py [--scale 1.0])
 
-One stream of problems (period 2 ms; a reference circling ±3 cm / ±2 cm pulled past box bounds
-|p_x|, |p_y| <= 0.01 m and a speed cap |v_x| <= 0.005 m/s, |v_y| <= 0.05 m/s, the default speed (0.25 m/s)
-and acceleration (10 m/s²) limits as inscribed polytopes; a 30 N push switching sign every ~6 s plus 10 N
-on y) drives an Mpic per backend. Times are each solver's own: SolverInfo.solve_time_us for the MPIC (the
-whole update: linear terms, solve, plan, no Python), the solvers' internal solve times for OSQP (warm,
-eps 1e-6), DAQP (cold) and ProxQP dense (warm), on the condensed QPs the qpOASES MPIC solved (status
-solved), captured from it. Printed: median / p99 / p99.9 / max in µs, and the medians of qpOASES and of the
-peers as ratios to the median of the dual MPIC (the project's own backend, the baseline of every ratio), all
-measured in the same run. "dual coupled" is the same backend with solver.split_axes off (one QP over the
-three axes); "active set only" sets solver.interior_point_horizon to 0, "interior point first" sets it to 1 and
-solver.interior_point_after to 0 (the interior point on every axis, every cycle: the default before the dual
-first and the hold; by default the interior point is used from Np = 50 on, after the dual's first changes below
-Np = 150); their ratios are medians to the default dual's. With --budget-us the dual and qpOASES MPICs also run
-with that time budget ("over": cycles with status over_budget; "late": cycles whose update took longer than the
-budget). Cycles: the default dual, the dual with the budget and the interior point first run the issue's 4000 at
-every horizon; the others (slow at long horizons), and the qpOASES run the peers' problems are captured from, the
-first CYCLES[Np]; every ratio is to the default dual's median over the same first cycles. Then the recorded HRI
-run (rectangle_hri): every MPIC backend's update time on the cycles it solved a QP in, and the peers on QPs
-captured from the controller's MPIC in that run. Last, the whole Controller.update (sensor path, MPIC, joint map,
-ADRC) on the same run, per backend.
+One stream of problems (period 2 ms; a reference circling ±3 cm / ±2 cm pulled past box bounds |p_x|, |p_y| <= 0.01
+m and a speed cap |v_x| <= 0.005 m/s, |v_y| <= 0.05 m/s, the default speed (0.25 m/s) and acceleration (10 m/s²)
+limits as inscribed polytopes; a 30 N push switching sign every ~6 s plus 10 N on y) drives an Mpic per backend.
+Times are each solver's own: SolverInfo.solve_time_us for the MPIC (the whole update: linear terms, solve, plan, no
+Python), the solvers' internal times for OSQP (warm, eps 1e-6), DAQP (cold: its setup and its solve, what a cold
+call costs, 19 + 3 µs at Np = 10, the issue's 21; its solve alone next to it, as if a loop kept the setup of the
+same H and A) and ProxQP dense (warm), on the condensed QPs the qpOASES MPIC solved (status solved), captured from
+it. Printed: median / p99 / p99.9 / max in µs, and the medians of qpOASES and of the peers as ratios to the median
+of the dual MPIC (the project's own backend, the baseline of every ratio), all measured in the same run. "dual
+coupled" is the same backend with solver.split_axes off (one QP over the three axes); "active set only" sets
+solver.interior_point_horizon to 0, "interior point first" sets it to 1 and solver.interior_point_after to 0 (the
+interior point on every axis, every cycle: the default before the dual first and the hold; by default the interior
+point is used from Np = 50 on, after the dual's first changes below Np = 150); their ratios are medians to the
+default dual's. With --budget-us the dual and qpOASES MPICs also run with that time budget ("over": cycles with
+status over_budget; "late": cycles whose update took longer than the budget). Cycles: the default dual, the dual
+with the budget and the interior point first run the issue's 4000 at every horizon; the others (slow at long
+horizons), and the qpOASES run the peers' problems are captured from, the first CYCLES[Np]; every ratio is to the
+default dual's median over the same first cycles. Then the recorded HRI run (rectangle_hri): every MPIC backend's
+update time on the cycles it solved a QP in, and the peers on QPs captured from the controller's MPIC in that run.
+Last, the whole Controller.update (sensor path, MPIC, joint map, ADRC) on the same run, per backend.
 """
 
 from __future__ import annotations
@@ -103,13 +103,17 @@ def osqp_times(H, A, qps) -> np.ndarray:
 
 
 def daqp_times(H, A, qps) -> np.ndarray:
+    """DAQP cold: its own setup (H's factorization, the constraints' transform) and solve, per problem, as a cold
+    call does them; the solve alone (a loop that kept the setup of the same H and A) in daqp_times.solve_only."""
     import daqp
 
-    out = []
+    out, solve_only = [], []
     sense = np.zeros(A.shape[0], dtype=np.int32)
     for g, lo, hi, _ in qps:
         _, _, flag, info = daqp.solve(H, g, A, np.minimum(hi, 1e30), np.maximum(lo, -1e30), sense)
-        out.append(info["solve_time"] * 1e6 if flag >= 1 else np.nan)
+        out.append((info["setup_time"] + info["solve_time"]) * 1e6 if flag >= 1 else np.nan)
+        solve_only.append(info["solve_time"] * 1e6 if flag >= 1 else np.nan)
+    daqp_times.solve_only = np.array(solve_only)
     return np.array(out)
 
 
@@ -193,6 +197,9 @@ def peer_cells(H, A, qps, med: float) -> list[str]:
         try:
             tp = fn(H, A, qps) if qps else np.array([np.nan])
             note = f", {fn.unsolved} of {len(tp)} unsolved" if getattr(fn, "unsolved", 0) else ""
+            if fn is daqp_times:
+                so = np.nanmedian(daqp_times.solve_only)
+                note += f"; solve alone {so:.1f}: {so / med:.1f}×"
             cells.append(f"{np.nanmedian(tp):.0f} ({np.nanmedian(tp) / med:.1f}×{note})")
         except ImportError as e:
             cells.append(f"n/a ({e.name})")
