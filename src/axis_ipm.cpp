@@ -94,7 +94,7 @@ void AxisInteriorPoint::buildSides(const Eigen::VectorXd& lo, const Eigen::Vecto
       const Row& rw = rows_[row];
       const bool has_lo = std::abs(lo[row]) < kQpInfinity, has_hi = std::abs(hi[row]) < kQpInfinity;
       // A two-sided row's farther side is left out: the solution would have to move more than half the distance
-      // between them, from where the last solve (or IC) put it, to reach it (checked when solved).
+      // between them, from where the last solve (moved one step) put it, to reach it (checked when solved).
       const double value = rw.cp * s_(0, k) + rw.cv * s_(1, k), mid = 0.5 * (lo[row] + hi[row]);
       for (const int upper : {0, 1}) {
         if (!(upper ? has_hi : has_lo)) continue;  // ±inf, ±kQpInfinity: no side

@@ -13,7 +13,7 @@
 //
 // A warm solve leaves out the farther side of each two-sided row (where the last solution, moved one step, lies
 // nearer the other): about half the sides, and the same answer wherever the solution meets them (the screened
-// problem relaxes the full one); where it does not, the solve goes on with every side.
+// problem relaxes the full one); where it does not, the solve goes again from the same start with every side.
 //
 // The iteration count is nearly the same from cycle to cycle: its worst case is what it is for. It allocates
 // nothing after construction.
@@ -64,8 +64,8 @@ class AxisInteriorPoint {
 
  private:
   void simulate();  // s_ from r_
-  /// Where a solve's multipliers start: 1 (from IC), last_z_ moved one step (the receding horizon), last_z_ as is.
-  enum class Start { Cold, Moved, Same };
+  /// Where a solve's multipliers start: at 1 (from IC), or from last_z_ moved one step (the receding horizon).
+  enum class Start { Cold, Moved };
   /// The sides of this solve from the rows' bounds, z_ of each as `start` says; `screen`: of a row's two sides,
   /// only the nearer on s_ (the rows' values halfway between them: both).
   void buildSides(const Eigen::VectorXd& lo, const Eigen::VectorXd& hi, bool screen, Start start);
