@@ -55,6 +55,7 @@ bench: install
 	$(PY) benchmarks/bench_mpic.py
 	$(PY) benchmarks/bench_sim.py
 	$(PY) benchmarks/bench_qp.py
+	$(PY) benchmarks/bench_replay.py
 
 clean:
 	rm -rf build .make build-cpp-configure.log
