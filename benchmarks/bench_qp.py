@@ -19,9 +19,11 @@ default dual's. With --budget-us the dual and qpOASES MPICs also run with that t
 status over_budget; "late": cycles whose update took longer than the budget). Cycles: the default dual, the dual
 with the budget and the interior point first run the issue's 4000 at every horizon; the others (slow at long
 horizons), and the qpOASES run the peers' problems are captured from, the first CYCLES[Np]; every ratio is to the
-default dual's median over the same first cycles. Then the recorded HRI run (rectangle_hri): every MPIC backend's
-update time on the cycles it solved a QP in, and the peers on QPs captured from the controller's MPIC in that run.
-Last, the whole Controller.update (sensor path, MPIC, joint map, ADRC) on the same run, per backend.
+default dual's median over the same first cycles. "dual, least of N": per cycle the least of N runs of the default
+dual on the same stream (the same work each time; the machine's interruptions mostly removed). Then the recorded HRI
+run (rectangle_hri): every MPIC backend's update time on the cycles it solved a QP in, and the peers on QPs captured
+from the controller's MPIC in that run. Last, the whole Controller.update (sensor path, MPIC, joint map, ADRC) on
+the same run, per backend.
 """
 
 from __future__ import annotations
@@ -218,10 +220,14 @@ def main() -> None:
     ap.add_argument("--hri-horizons", type=int, nargs="*", default=None,
                     help="horizons of the recorded HRI run (default: --horizons; qpOASES: seconds per solve at 200)")
     ap.add_argument("--no-stream", action="store_true", help="skip the stream's table")
+    ap.add_argument("--least-of", type=int, default=5,
+                    help="runs of the default dual whose per-cycle least is printed beside it (>= 1)")
     ap.add_argument("--no-controller", action="store_true", help="skip the Controller.update runs")
     ap.add_argument("--peers-up-to", type=int, default=100,
                     help="longest horizon at which eiquadprog, ProxQP and the peers run (seconds per solve beyond)")
     args = ap.parse_args()
+    if args.least_of < 1:
+        ap.error(f"--least-of = {args.least_of}: must be at least 1")
     global NORM_LIMITS, SPEED_LIMIT
     NORM_LIMITS = not args.no_norm_limits
     SPEED_LIMIT = args.speed_limit
@@ -231,15 +237,19 @@ def main() -> None:
           f"cycles, the others {', '.join(f'{c} at Np = {n}' for n, c in CYCLES.items())} (× {args.scale:g}); "
           f"speed and acceleration limits {'on' if NORM_LIMITS else 'off'}"
           f"{f', speed limit {SPEED_LIMIT:g} m/s' if SPEED_LIMIT is not None else ''}; budget {args.budget_us:g} µs")
-    print("| Np | QP rows | mpic dual | dual, budget | dual, active set only | dual, interior point first "
-          "| dual coupled | mpic qpoases | qpoases, budget | eiquadprog | proxqp | OSQP warm | DAQP cold "
-          "| ProxQP dense |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print(f"| Np | QP rows | mpic dual | dual, least of {args.least_of} | dual, budget | dual, active set only "
+          "| dual, interior point first | dual coupled | mpic qpoases | qpoases, budget | eiquadprog | proxqp "
+          "| OSQP warm | DAQP cold | ProxQP dense |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for Np in [] if args.no_stream else args.horizons:
         cycles = max(50, int(CYCLES.get(Np, 200) * args.scale))
         full = max(50, int(FULL_CYCLES * args.scale))
         t_qp, st, (H, A, qps) = run_stream(Np, mpic.QpBackend.qpoases, cycles, PEER_PROBLEMS.get(Np, 50))
         t_dual, st_dual, _ = run_stream(Np, mpic.QpBackend.dual, full)
+        # Per cycle the least of --least-of runs of the same stream: the same work, the machine's interruptions
+        # mostly removed (what the code costs in this loop, caches as they are).
+        least = np.min([t_dual] + [run_stream(Np, mpic.QpBackend.dual, full)[0] for _ in range(args.least_of - 1)],
+                       axis=0)
         t_coupled, st_coupled, _ = run_stream(Np, mpic.QpBackend.dual, cycles, split=False)
         med = solved_median(t_dual, st_dual)
 
@@ -259,13 +269,15 @@ def main() -> None:
             budgeted.append(f"{stats(t_b)}, {sum(s == mpic.Status.over_budget for s in st_b)} over, {late} late")
         slow = max(10, int(SLOW_CYCLES.get(Np, 20) * args.scale))
         if Np > args.peers_up_to:
-            print(f"| {Np} | {A.shape[0] if A is not None else 0} | {stats(t_dual)} | {budgeted[0]} | {coupled} | "
+            print(f"| {Np} | {A.shape[0] if A is not None else 0} | {stats(t_dual)} | {stats(least)} | {budgeted[0]} | "
+                  f"{coupled} | "
                   f"{stats(t_qp)} | {budgeted[1]} | - | - | - | - | - |", flush=True)
             continue
         t_eq, _, _ = run_stream(Np, mpic.QpBackend.eiquadprog, slow)
         t_px, _, _ = run_stream(Np, mpic.QpBackend.proxqp, slow)
         peers = peer_cells(H, A, qps, solved_median(t_dual, st_dual, cycles))  # problems of the first `cycles`
-        print(f"| {Np} | {A.shape[0] if A is not None else 0} | {stats(t_dual)} | {budgeted[0]} | {coupled} | "
+        print(f"| {Np} | {A.shape[0] if A is not None else 0} | {stats(t_dual)} | {stats(least)} | {budgeted[0]} | "
+              f"{coupled} | "
               f"{stats(t_qp)} ({ratio(t_qp, st):.1f}×) | {budgeted[1]} | {stats(t_eq)} | {stats(t_px)} | "
               f"{' | '.join(peers)} |", flush=True)
     print()
