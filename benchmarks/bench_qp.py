@@ -251,7 +251,6 @@ def main() -> None:
         least = np.min([t_dual] + [run_stream(Np, mpic.QpBackend.dual, full)[0] for _ in range(args.least_of - 1)],
                        axis=0)
         t_coupled, st_coupled, _ = run_stream(Np, mpic.QpBackend.dual, cycles, split=False)
-        med = solved_median(t_dual, st_dual)
 
         def ratio(t, statuses, t_dual=t_dual, st_dual=st_dual):  # to the default dual's, the same first cycles
             return solved_median(t, statuses) / solved_median(t_dual, st_dual, len(t))
