@@ -155,9 +155,6 @@ TEST(AxisInteriorPoint, MatchesTheDualActiveSetOnRandomAxisProblems) {
   EXPECT_GT(active, 100);
 }
 
-// max_iterations bounds the dual's active-set changes, the drops of its hot start included: a kept set that is all
-// wrong (here: every row freed by a linear term whose unconstrained optimum is strictly inside) is not dropped past
-// the limit, and the next solve goes on from where it stopped to the same answer as a fresh solver's.
 // Warm solves screen out the farther side of each two-sided row (from the last solution moved one step). r0 moved
 // by up to ±60 each solve: the screened solution mostly breaks a side left out (219 of 264 solves), and the solve
 // goes again with every side. Every answer against the dual's on the same QP, as above; out of iterations (the
@@ -200,6 +197,9 @@ TEST(AxisInteriorPoint, WarmSolvesWithSidesScreenedOutMatchTheDual) {
   EXPECT_LT(failed, solved / 20) << misses;
 }
 
+// max_iterations bounds the dual's active-set changes, the drops of its hot start included: a kept set that is all
+// wrong (here: every row freed by a linear term whose unconstrained optimum is strictly inside) is not dropped past
+// the limit, and the next solve goes on from where it stopped to the same answer as a fresh solver's.
 TEST(Dual, HotStartDropsCountAgainstMaxIterations) {
   std::mt19937 rng(11);
   int capped = 0;
