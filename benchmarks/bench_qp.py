@@ -23,7 +23,7 @@ default dual's median over the same first cycles. "dual, least of N": per cycle 
 dual on the same stream (the same work each time; the machine's interruptions mostly removed). Then the recorded HRI
 run (rectangle_hri): every MPIC backend's update time on the cycles it solved a QP in, and the peers on QPs captured
 from the controller's MPIC in that run. Last, the whole Controller.update (sensor path, MPIC, joint map, ADRC) on
-the same run, per backend.
+the same run, per backend, with plain impedance control's (the same path without the MPIC) as the baseline.
 """
 
 from __future__ import annotations
@@ -182,14 +182,15 @@ def run_hri(Np: int, backend: str, capture: int = 0, duration: float = 10.0):
     return log["solve_time_us"][solved], statuses, (*(mats or [None, None]), qps)
 
 
-def controller_update(Np: int, backend: str) -> dict:
-    """Controller.update times (whole cycle) on the recorded HRI run, short version."""
+def controller_update(Np: int, backend: str, controller: str = "mpic") -> dict:
+    """Controller.update times (whole cycle) on the recorded HRI run, short version; `controller` "impedance" is the
+    baseline: the same sensor path, joint map and ADRC without the MPIC."""
     from mpic.sim.runner import run
     from mpic.sim.scenario import load_scenario
 
     s = load_scenario("rectangle_hri", quick=True, overrides=[f"controller.mpic.Np={Np}", "task.duration=10",
                                                               f"controller.mpic.solver.backend={backend}"])
-    return run(s, "mpic").summary["controller_update_time_us"]
+    return run(s, controller).summary["controller_update_time_us"]
 
 
 def peer_cells(H, A, qps, med: float) -> list[str]:
@@ -302,12 +303,17 @@ def main() -> None:
     if args.no_controller:
         return
     print()
-    print("| Np | backend | Controller.update on rectangle_hri (10 s): median / p99 / max [µs] |")
-    print("|---|---|---|")
+    print("| Np | backend | Controller.update on rectangle_hri (10 s): median / p99 / max [µs] | ratios to the "
+          "baseline |")
+    print("|---|---|---|---|")
+    base = controller_update(10, "dual", "impedance")
+    print(f"| - | plain impedance control (baseline: no MPIC) | {base['median']:.1f} / {base['p99']:.1f} / "
+          f"{base['max']:.0f} | 1 |", flush=True)
     for Np in (10, 50):
         for backend in ("dual", "qpoases"):
             u = controller_update(Np, backend)
-            print(f"| {Np} | {backend} | {u['median']:.1f} / {u['p99']:.1f} / {u['max']:.0f} |", flush=True)
+            ratios = " / ".join(f"{u[k] / base[k]:.2f}" for k in ("median", "p99", "max"))
+            print(f"| {Np} | {backend} | {u['median']:.1f} / {u['p99']:.1f} / {u['max']:.0f} | {ratios} |", flush=True)
 
 
 if __name__ == "__main__":

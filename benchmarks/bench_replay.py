@@ -3,7 +3,10 @@ between the updates), then the same inputs replayed into fresh controllers in a 
 simulator between the updates: the same torques, bit for bit). Printed: median / p99 / max of each [µs]; how many
 updates of the first two replays took more than twice their median, and how many of those were the same cycles in
 both (a code path repeats, an interruption of the machine does not); and per cycle the least of the replays (what
-the code costs with most interruptions removed).
+the code costs with most interruptions removed). Beside them, the baseline: the same closed loop with plain
+impedance control (the same sensor path, joint map and ADRC, no QP), and the machine's own interruptions, measured
+by a loop that reads the clock and counts the gaps over 3 µs: an update of length T is hit with a chance of about
+T times their rate, and where that is over 1 %, the p99 is an update plus an interruption.
 
     python benchmarks/bench_replay.py [--scenario rectangle_hri] [--Np 10] [--backend dual] [--replays 5]
 """
@@ -11,6 +14,7 @@ the code costs with most interruptions removed).
 from __future__ import annotations
 
 import argparse
+import time
 
 import mpic
 import numpy as np
@@ -20,6 +24,19 @@ from mpic.sim.scenario import load_scenario
 
 def stats(u: np.ndarray) -> str:
     return f"{np.median(u):.1f} / {np.percentile(u, 99):.1f} / {u.max():.0f}"
+
+
+def interruptions(seconds: float = 1.0, threshold_us: float = 3.0) -> np.ndarray:
+    """Gaps over threshold_us [µs] in a loop that only reads the clock for `seconds`: the machine's interruptions."""
+    clock, threshold = time.perf_counter_ns, int(threshold_us * 1000)
+    end = clock() + int(seconds * 1e9)
+    gaps, last = [], clock()
+    while last < end:
+        now = clock()
+        if now - last > threshold:
+            gaps.append(now - last)
+        last = now
+    return np.array(gaps, dtype=float) / 1000.0
 
 
 def main() -> None:
@@ -57,6 +74,7 @@ def main() -> None:
         result = runner.run(scenario, "mpic")
     finally:
         runner.Controller = original
+    baseline = runner.run(scenario, "impedance").log["update_time_us"]
 
     def replay() -> tuple[np.ndarray, np.ndarray]:
         ctrl = runner.Controller(*built["args"])
@@ -75,13 +93,26 @@ def main() -> None:
     u1, u2 = runs[0][0], runs[1][0]
     print(f"{args.scenario}, Np = {args.Np}, {args.backend}: Controller.update [µs], median / p99 / max "
           f"({len(inputs)} cycles; the replays' last torque equal to the run's: {same})")
-    print(f"| closed loop | {stats(result.log['update_time_us'])} |")
+    closed = result.log["update_time_us"]
+    print(f"| closed loop | {stats(closed)} |")
+    print(f"| closed loop, plain impedance control (baseline) | {stats(baseline)} |")
+    print(f"| ratio MPIC / baseline | {np.median(closed) / np.median(baseline):.2f} / "
+          f"{np.percentile(closed, 99) / np.percentile(baseline, 99):.2f} / {closed.max() / baseline.max():.2f} |")
     for i, (u, _) in enumerate(runs):
         print(f"| replay {i + 1} | {stats(u)} |")
     print(f"| per cycle the least of the {len(runs)} replays | {stats(np.min([u for u, _ in runs], axis=0))} |")
     s1, s2 = set(np.nonzero(u1 > 2 * np.median(u1))[0]), set(np.nonzero(u2 > 2 * np.median(u2))[0])
     print(f"updates over twice the median in replays 1 and 2: {len(s1)} and {len(s2)}, {len(s1 & s2)} of them the "
           f"same cycles")
+    gaps = interruptions()
+    rate = gaps.size  # per second
+    for name, u in (("the closed loop's", closed), ("the baseline's", baseline)):
+        over = np.mean(u > np.median(u) + np.median(gaps)) * 100 if gaps.size else 0.0
+        print(f"{name} median update is hit with a chance of {rate * np.median(u) * 1e-6 * 100:.1f} %; "
+              f"{over:.1f} % of its updates took longer than the median plus a median interruption")
+    if gaps.size:
+        print(f"the machine: {rate} interruptions a second over 3 µs, median {np.median(gaps):.1f} µs, p90 "
+              f"{np.percentile(gaps, 90):.1f} µs, {gaps.sum() / 1e4:.2f} % of the time")
 
 
 if __name__ == "__main__":

@@ -93,13 +93,14 @@ Mpic::Mpic(const MpicParameters& params, double period)
 }
 
 namespace detail {
-int constraintFieldShape(const Eigen::Ref<const Eigen::MatrixXd>& m, int rows, int Np, bool upper) {
+int constraintFieldShape(const Eigen::Ref<const Eigen::MatrixXd>& m, int rows, int Np, bool upper, int columns) {
   if (m.cols() == 0) return 0;
   if (m.rows() != rows || (m.cols() != 1 && m.cols() != Np)) return -1;
   // One pass: every entry within the sanity limit or the infinity that frees the side (+inf for an upper level, −inf
   // for a lower one: the other admits nothing). A NaN fails both.
   const double free_side = upper ? kInf : -kInf;
-  return (m.array().abs() <= kInputSanityLimit || m.array() == free_side).all() ? 1 : -1;
+  const auto a = m.leftCols(std::min<Eigen::Index>(m.cols(), std::max(columns, 1))).array();
+  return (a.abs() <= kInputSanityLimit || a == free_side).all() ? 1 : -1;
 }
 
 int normalsShape(const Eigen::Ref<const Eigen::MatrixXd>& n, int count) {
@@ -114,7 +115,7 @@ int normalsShape(const Eigen::Ref<const Eigen::MatrixXd>& n, int count) {
 bool ConstraintValues::applyTo(const ConstraintParameters& cs, int Np, ConstraintParameters* steps, int count) const {
   bool valid = true;
   const auto axis = [&](const Eigen::Matrix3Xd& m, Eigen::Vector3d ConstraintParameters::*field, bool upper) {
-    const int shape = detail::constraintFieldShape(m, 3, Np, upper);
+    const int shape = detail::constraintFieldShape(m, 3, Np, upper, count);
     if (shape < 0) valid = false;
     for (int k = 0; k < count && shape >= 0; ++k)
       steps[k].*field = shape == 0 ? cs.*field : Eigen::Vector3d(m.col(std::min<Eigen::Index>(k, m.cols() - 1)));
@@ -127,7 +128,7 @@ bool ConstraintValues::applyTo(const ConstraintParameters& cs, int Np, Constrain
                         std::vector<HalfSpace> ConstraintParameters::*field) {
     const std::vector<HalfSpace>& conf = cs.*field;
     const int n = static_cast<int>(conf.size());
-    const int sn = detail::normalsShape(normals, n), so = detail::constraintFieldShape(offsets, n, Np, true);
+    const int sn = detail::normalsShape(normals, n), so = detail::constraintFieldShape(offsets, n, Np, true, count);
     if (sn < 0 || so < 0) valid = false;
     for (int k = 0; k < count; ++k) {
       std::vector<HalfSpace>& hs = steps[k].*field;

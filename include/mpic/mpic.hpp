@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <array>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -44,14 +45,17 @@ struct ConstraintValues {
   void clear();
   /// Writes the values of steps 1…count (count <= Np) into steps[0…count−1], starting from `configured` for the
   /// fields left empty; a rejected field leaves its entries of `steps` as they were and the result is false.
-  /// `steps` must have the configured number of half-spaces. No allocation.
+  /// `steps` must have the configured number of half-spaces. Only the columns that steps 1…count take are checked
+  /// (a controller's view of step 1 does not scan the whole preview). No allocation.
   bool applyTo(const ConstraintParameters& configured, int Np, ConstraintParameters* steps, int count) const;
 };
 
 namespace detail {
 /// Shape of a per-cycle constraint field: 0 empty, 1 usable ((rows, 1 or Np), no NaN, finite entries sane; the
-/// infinity that frees the side allowed, +inf for an upper level and −inf for a lower one), −1 rejected.
-int constraintFieldShape(const Eigen::Ref<const Eigen::MatrixXd>& m, int rows, int Np, bool upper);
+/// infinity that frees the side allowed, +inf for an upper level and −inf for a lower one), −1 rejected. The
+/// entries are checked in the first `columns` columns only (all by default).
+int constraintFieldShape(const Eigen::Ref<const Eigen::MatrixXd>& m, int rows, int Np, bool upper,
+                         int columns = std::numeric_limits<int>::max());
 /// Shape of half-space normals: 0 empty, 1 usable ((3, count), finite, sane, none zero), −1 rejected.
 int normalsShape(const Eigen::Ref<const Eigen::MatrixXd>& n, int count);
 }  // namespace detail

@@ -245,6 +245,39 @@ TEST(MovingBounds, EmptyOrConfiguredValuesChangeNothingAndBadValuesAreRejected) 
   EXPECT_LE(ob.info.command_excess, kTol);
 }
 
+// applyTo for the first steps only (a controller's view of step 1) takes and checks only their columns: a NaN
+// further down the preview leaves step 1 usable there, and is rejected for the whole preview.
+TEST(MovingBounds, ApplyingTheFirstStepsChecksOnlyTheirColumns) {
+  mpic::ConstraintParameters conf;
+  conf.position_upper = V3(0.01, 0.02, mpic::kInf);
+  conf.halfspaces = {{V3(1, 1, 0), 0.02}};
+  const int Np = 10;
+  mpic::ConstraintValues v;
+  v.assign(conf, Np);
+  for (int k = 0; k < Np; ++k) {
+    v.position_upper(0, k) = 0.001 * (k + 1);
+    v.halfspace_offsets(0, k) = 0.002 * (k + 1);
+  }
+  v.position_upper(1, 5) = std::nan("");
+  v.halfspace_offsets(0, 7) = -mpic::kInf;  // an upper level of −inf admits nothing
+  std::vector<mpic::ConstraintParameters> steps(Np, conf);
+  ASSERT_TRUE(v.applyTo(conf, Np, steps.data(), 1));
+  EXPECT_DOUBLE_EQ(steps[0].position_upper.x(), 0.001);
+  EXPECT_DOUBLE_EQ(steps[0].halfspaces[0].d, 0.002);
+  EXPECT_TRUE(v.applyTo(conf, Np, steps.data(), 5));
+  EXPECT_DOUBLE_EQ(steps[4].position_upper.x(), 0.005);
+  // Step 6 takes the NaN: the levels are rejected and keep what they had; so are the offsets once step 8 is taken.
+  EXPECT_FALSE(v.applyTo(conf, Np, steps.data(), 6));
+  EXPECT_EQ(steps[5].position_upper.x(), 0.01);
+  EXPECT_DOUBLE_EQ(steps[5].halfspaces[0].d, 0.012);
+  EXPECT_FALSE(v.applyTo(conf, Np, steps.data(), Np));
+  EXPECT_EQ(steps[7].halfspaces[0].d, 0.02);
+  // One column serves every step: it is checked whichever count.
+  v.position_upper.resize(3, 1);
+  v.position_upper.col(0) = V3(std::nan(""), 0.0, 0.0);
+  EXPECT_FALSE(v.applyTo(conf, Np, steps.data(), 1));
+}
+
 // The update skips values equal to the last ones it applied (a controller passes every field every cycle). One entry
 // changed in place is applied, and so is the change back; a rejected value is rejected in every cycle it comes, and
 // the one accepted before it stays.
