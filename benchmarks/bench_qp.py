@@ -15,8 +15,9 @@ coupled" is the same backend with solver.split_axes off (one QP over the three a
 solver.interior_point_horizon to 0, "interior point first" sets it to 1 and solver.interior_point_after to 0 (the
 interior point on every axis, every cycle: the default before the dual first and the hold; by default the interior
 point is used from Np = 50 on, after the dual's first changes below Np = 150); their ratios are medians to the
-default dual's. With --budget-us the dual and qpOASES MPICs also run with that time budget ("over": cycles with
-status over_budget; "late": cycles whose update took longer than the budget). Cycles: the default dual, the dual
+default dual's. With --budget-us the dual and qpOASES MPICs also run with that time budget, less
+--budget-margin-us kept back for the machine's interruptions ("over": cycles with status over_budget; "late":
+cycles whose update took longer than the budget). Cycles: the default dual, the dual
 with the budget and the interior point first run the issue's 4000 at every horizon; the others (slow at long
 horizons), and the qpOASES run the peers' problems are captured from, the first CYCLES[Np]; every ratio is to the
 default dual's median over the same first cycles. "dual, least of N": per cycle the least of N runs of the default
@@ -45,6 +46,9 @@ NORM_LIMITS = True  # the default speed and acceleration limits; --no-norm-limit
 SPEED_LIMIT = None  # --speed-limit: a speed limit of the stream's own [m/s] (below 0.05 it binds: coupled cycles)
 
 
+BUDGET_MARGIN_US = 25.0  # solver.time_budget_margin_us of the budgeted runs (--budget-margin-us)
+
+
 def stream_parameters(Np: int, backend: mpic.QpBackend, budget_us: float = np.inf,
                       split: bool = True, interior_point: int | None = None) -> mpic.MpicParameters:
     p = mpic.MpicParameters()
@@ -60,6 +64,8 @@ def stream_parameters(Np: int, backend: mpic.QpBackend, budget_us: float = np.in
     p.Np = Np
     p.solver.backend = backend
     p.solver.time_budget_us = budget_us
+    if np.isfinite(budget_us):
+        p.solver.time_budget_margin_us = BUDGET_MARGIN_US
     stream_bounds(p.constraints)
     return p
 
@@ -210,10 +216,14 @@ def peer_cells(H, A, qps, med: float) -> list[str]:
 
 
 def main() -> None:
+    global NORM_LIMITS, SPEED_LIMIT, BUDGET_MARGIN_US
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scale", type=float, default=1.0, help="multiplies the number of cycles")
     ap.add_argument("--horizons", type=int, nargs="*", default=list(CYCLES))
-    ap.add_argument("--budget-us", type=float, default=500.0, help="time budget of the budgeted qpOASES run")
+    ap.add_argument("--budget-us", type=float, default=500.0, help="time budget of the budgeted runs")
+    ap.add_argument("--budget-margin-us", type=float, default=BUDGET_MARGIN_US,
+                    help="solver.time_budget_margin_us of the budgeted runs: this machine's interruptions last about "
+                         "10-25 µs (bench_replay.py measures them)")
     ap.add_argument("--no-norm-limits", action="store_true", help="without the speed and acceleration limits")
     ap.add_argument("--speed-limit", type=float, default=None,
                     help="the stream's speed limit [m/s]; below 0.05 the speed polytope binds (rows that couple the "
@@ -229,15 +239,16 @@ def main() -> None:
     args = ap.parse_args()
     if args.least_of < 1:
         ap.error(f"--least-of = {args.least_of}: must be at least 1")
-    global NORM_LIMITS, SPEED_LIMIT
     NORM_LIMITS = not args.no_norm_limits
+    BUDGET_MARGIN_US = args.budget_margin_us
     SPEED_LIMIT = args.speed_limit
     print(f"# {platform.machine()} / {platform.python_implementation()} {platform.python_version()}; times in µs "
           f"(median / p99 / p99.9 / max); medians of the others as ratios to the dual MPIC's (solved cycles, the same "
           f"first cycles), same run; dual, dual with budget, interior point first: {int(FULL_CYCLES * args.scale)} "
           f"cycles, the others {', '.join(f'{c} at Np = {n}' for n, c in CYCLES.items())} (× {args.scale:g}); "
           f"speed and acceleration limits {'on' if NORM_LIMITS else 'off'}"
-          f"{f', speed limit {SPEED_LIMIT:g} m/s' if SPEED_LIMIT is not None else ''}; budget {args.budget_us:g} µs")
+          f"{f', speed limit {SPEED_LIMIT:g} m/s' if SPEED_LIMIT is not None else ''}; budget {args.budget_us:g} µs, "
+          f"margin {args.budget_margin_us:g} µs")
     print(f"| Np | QP rows | mpic dual | dual, least of {args.least_of} | dual, budget | dual, active set only "
           "| dual, interior point first | dual coupled | mpic qpoases | qpoases, budget | eiquadprog | proxqp "
           "| OSQP warm | DAQP cold | ProxQP dense |")

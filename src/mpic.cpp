@@ -1113,9 +1113,12 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
     // the budget: the larger of the work before the solve (the same row passes over the prediction) and the
     // measured tails of the last cycles (tail_cost_: their largest, with the solvers' margin; a preempted tail
     // counts as kTailCap times their median at most, so it cannot take the whole budget for kStepWindow cycles).
+    // The margin (solver.time_budget_margin_us) is kept back on top, for an interruption of the machine after the
+    // last check.
     const double budget_s = params_.solver.time_budget_us * 1e-6;
     const double reserve_s = std::max(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
-                                      kStepMargin * tail_cost_->rate);
+                                      kStepMargin * tail_cost_->rate) +
+                             params_.solver.time_budget_margin_us * 1e-6;
     auto remaining = [&] {
       if (!std::isfinite(budget_s)) return kInf;  // no budget: no clock read
       return budget_s - reserve_s - std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

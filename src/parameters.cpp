@@ -138,6 +138,9 @@ void SolverParameters::validate(const std::string& prefix) const {
     fail(detail::join(prefix, "time_budget_us"), time_budget_us,
          std::string("must be inf with backend ") + toString(backend) +
              ": only qpoases and dual can be interrupted (the others are bounded by max_iterations)");
+  if (std::isfinite(time_budget_us) && !(time_budget_margin_us < time_budget_us))
+    fail(detail::join(prefix, "time_budget_margin_us"), time_budget_margin_us,
+         "must be < time_budget_us (" + detail::formatNumber(time_budget_us) + " µs): the solve gets the difference");
 }
 
 void MpicParameters::validate(const std::string& prefix) const {

@@ -117,6 +117,9 @@ struct SolverParameters {
   F(double, time_budget_us, kInf, Range::above(0).orInf(), "µs",                                                  \
     "wall-time budget of one update's solves (qpoases and dual: the others cannot be interrupted); when it runs " \
     "out, the previous plan shifted and completed by braking (every hard bound holds), status over_budget")       \
+  F(double, time_budget_margin_us, 0.0, Range::atLeast(0), "µs",                                                  \
+    "time kept back from time_budget_us for the machine's interruptions: one that comes after the solve's last "  \
+    "check and lasts up to this long still leaves the update within the budget (0: none)")                        \
   F(double, tolerance, 1e-10, Range::open(0, 1), "", "ProxQP absolute tolerance on scaled rows")                  \
   F(bool, warm_start, true, Range{}, "", "start from the previous cycle's solution")                              \
   F(bool, skip_when_inactive, true, Range{}, "", "skip the solver when the IC optimum violates nothing")          \

@@ -112,6 +112,50 @@ TEST(SolverBudget, AnUpdateLongerThanTheBudgetSaysSo) {
     }
 }
 
+// The margin is kept back from the budget: the solves get the rest. A budget of 1 s less a margin of all but 0.01 µs
+// leaves them nothing (every cycle that needs a QP falls back, within every bound, and none is late: the update has
+// the whole second); without the margin the same budget changes nothing. A margin must be >= 0 and under the budget.
+TEST(SolverBudget, TheMarginIsKeptBackFromTheSolves) {
+  for (const mpic::QpBackend backend : {mpic::QpBackend::Dual, mpic::QpBackend::qpOASES})
+    for (const double margin : {0.0, 1e6 - 0.01}) {
+      mpic::MpicParameters p = streamParameters(50);
+      p.solver.backend = backend;
+      p.solver.time_budget_us = 1e6;
+      p.solver.time_budget_margin_us = margin;
+      mpic::Mpic mpc(p);
+      mpc.reset(V3::Zero());
+      mpic::MpicInput in = mpc.makeInput();
+      mpic::MpicOutput out = mpc.makeOutput();
+      int over = 0, needed = 0;
+      for (int k = 0; k < 600; ++k) {
+        streamInput(k, mpc.period(), in);
+        mpc.update(in, out);
+        ASSERT_LE(out.info.command_excess, 1e-9) << k;
+        ASSERT_FALSE(out.info.over_time) << k;
+        over += out.status == mpic::Status::OverBudget;
+        needed += !out.info.solver_skipped;
+      }
+      ASSERT_GT(needed, 50);  // the premise: the stream needs the QP
+      EXPECT_EQ(over, margin > 0.0 ? needed : 0) << mpic::toString(backend) << " " << margin;
+    }
+  for (const double margin : {-1.0, 500.0, 600.0}) {
+    mpic::MpicParameters p;
+    p.solver.time_budget_us = 500.0;
+    p.solver.time_budget_margin_us = margin;
+    try {
+      p.validate("mpic");
+      FAIL() << margin;
+    } catch (const mpic::MpicError& e) {
+      const std::string expected = margin < 0.0 ? "mpic.solver.time_budget_margin_us = -1: must be finite and >= 0"
+                                                : "must be < time_budget_us (500 µs)";
+      EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << e.what();
+    }
+  }
+  mpic::MpicParameters p;
+  p.solver.time_budget_margin_us = 25.0;  // without a budget: nothing to keep back from, and nothing wrong
+  EXPECT_NO_THROW(p.validate());
+}
+
 TEST(SolverBudget, OnlyAnInterruptibleBackendTakesOne) {
   mpic::MpicParameters p;
   p.solver.backend = mpic::QpBackend::Eiquadprog;
