@@ -112,20 +112,24 @@ int normalsShape(const Eigen::Ref<const Eigen::MatrixXd>& n, int count) {
 }
 }  // namespace detail
 
-bool ConstraintValues::applyTo(const ConstraintParameters& cs, int Np, ConstraintParameters* steps, int count) const {
+bool ConstraintValues::applyTo(const ConstraintParameters& cs, int Np, ConstraintParameters* steps, int count,
+                               unsigned groups) const {
   bool valid = true;
-  const auto axis = [&](const Eigen::Matrix3Xd& m, Eigen::Vector3d ConstraintParameters::*field, bool upper) {
+  const auto axis = [&](unsigned group, const Eigen::Matrix3Xd& m, Eigen::Vector3d ConstraintParameters::*field,
+                        bool upper) {
+    if (!(groups & group)) return;
     const int shape = detail::constraintFieldShape(m, 3, Np, upper, count);
     if (shape < 0) valid = false;
     for (int k = 0; k < count && shape >= 0; ++k)
       steps[k].*field = shape == 0 ? cs.*field : Eigen::Vector3d(m.col(std::min<Eigen::Index>(k, m.cols() - 1)));
   };
-  axis(position_lower, &ConstraintParameters::position_lower, false);
-  axis(position_upper, &ConstraintParameters::position_upper, true);
-  axis(velocity_lower, &ConstraintParameters::velocity_lower, false);
-  axis(velocity_upper, &ConstraintParameters::velocity_upper, true);
-  const auto half = [&](const Eigen::Matrix3Xd& normals, const Eigen::MatrixXd& offsets,
+  axis(kPositionLower, position_lower, &ConstraintParameters::position_lower, false);
+  axis(kPositionUpper, position_upper, &ConstraintParameters::position_upper, true);
+  axis(kVelocityLower, velocity_lower, &ConstraintParameters::velocity_lower, false);
+  axis(kVelocityUpper, velocity_upper, &ConstraintParameters::velocity_upper, true);
+  const auto half = [&](unsigned group, const Eigen::Matrix3Xd& normals, const Eigen::MatrixXd& offsets,
                         std::vector<HalfSpace> ConstraintParameters::*field) {
+    if (!(groups & group)) return;
     const std::vector<HalfSpace>& conf = cs.*field;
     const int n = static_cast<int>(conf.size());
     const int sn = detail::normalsShape(normals, n), so = detail::constraintFieldShape(offsets, n, Np, true, count);
@@ -140,8 +144,9 @@ bool ConstraintValues::applyTo(const ConstraintParameters& cs, int Np, Constrain
       }
     }
   };
-  half(halfspace_normals, halfspace_offsets, &ConstraintParameters::halfspaces);
-  half(velocity_halfspace_normals, velocity_halfspace_offsets, &ConstraintParameters::velocity_halfspaces);
+  half(kHalfSpaces, halfspace_normals, halfspace_offsets, &ConstraintParameters::halfspaces);
+  half(kVelocityHalfSpaces, velocity_halfspace_normals, velocity_halfspace_offsets,
+       &ConstraintParameters::velocity_halfspaces);
   return valid;
 }
 
@@ -152,22 +157,40 @@ bool Mpic::applyValues(const ConstraintValues& in) {
                     in.halfspace_offsets.size() == 0 && in.velocity_halfspace_normals.size() == 0 &&
                     in.velocity_halfspace_offsets.size() == 0;
   if (none && configured_levels_) return true;
-  // The same values as the last call (a controller passes every field every cycle, most often unchanged): the steps
-  // and the rows hold them already. Compared entry by entry; a NaN never equals itself, so it is rejected again.
-  const auto fields = [&](const auto& f) {  // f(i, field i): all true
-    return f(0, in.position_lower) && f(1, in.position_upper) && f(2, in.velocity_lower) && f(3, in.velocity_upper) &&
-           f(4, in.halfspace_normals) && f(5, in.halfspace_offsets) && f(6, in.velocity_halfspace_normals) &&
-           f(7, in.velocity_halfspace_offsets);
+  // Only the fields that differ from the last call's are applied again, and only the rows they set are rewritten:
+  // a controller passes every field every cycle, most often unchanged, or with a few that move (a keep-out's offsets,
+  // a wall). Compared entry by entry; a NaN never equals itself, so a rejected field is rejected again.
+  const auto fields = [&](const auto& f) {  // f(i, field i) for every field
+    f(0, in.position_lower);
+    f(1, in.position_upper);
+    f(2, in.velocity_lower);
+    f(3, in.velocity_upper);
+    f(4, in.halfspace_normals);
+    f(5, in.halfspace_offsets);
+    f(6, in.velocity_halfspace_normals);
+    f(7, in.velocity_halfspace_offsets);
   };
-  if (fields([&](int i, const auto& m) { return applied_[i].equals(m); })) return applied_valid_;
-  configured_levels_ = none;
-  const bool valid = in.applyTo(params_.constraints, params_.Np, steps_.data(), params_.Np);
-  updateInverseNorms();
+  static constexpr std::array<unsigned, 8> kGroupOf{
+      ConstraintValues::kPositionLower,      ConstraintValues::kPositionUpper,     ConstraintValues::kVelocityLower,
+      ConstraintValues::kVelocityUpper,      ConstraintValues::kHalfSpaces,        ConstraintValues::kHalfSpaces,
+      ConstraintValues::kVelocityHalfSpaces, ConstraintValues::kVelocityHalfSpaces};
+  unsigned changed = 0;  // groups
+  bool normals_changed = false;
   fields([&](int i, const auto& m) {
-    applied_[i].keep(m);
-    return true;
+    if (applied_[i].equals(m)) return;
+    changed |= kGroupOf[i];
+    normals_changed = normals_changed || i == 4 || i == 6;
   });
-  applied_valid_ = valid;
+  const auto allValid = [&] { return std::all_of(group_valid_.begin(), group_valid_.end(), [](bool v) { return v; }); };
+  if (changed == 0) return allValid();
+  configured_levels_ = none;
+  for (int g = 0; g < ConstraintValues::kGroups; ++g)
+    if (changed & (1u << g))
+      group_valid_[g] = in.applyTo(params_.constraints, params_.Np, steps_.data(), params_.Np, 1u << g);
+  if (normals_changed) updateInverseNorms();
+  fields([&](int i, const auto& m) {
+    if (changed & kGroupOf[i]) applied_[i].keep(m);
+  });
   // The rows take their levels from their step; a half-space whose normal moved rewrites its rows of A.
   // A terminal row w·(p_Np + c v_Np) (braking from the plan's end stays inside) is written relative to a bound
   // that moves inward at the end of the preview: w·(p_Np − b) + c (w·v_Np − ḃ) <= 0, i.e. its level shifted by
@@ -181,7 +204,7 @@ bool Mpic::applyValues(const ConstraintValues& in) {
     return upper ? level + cv * std::min(rate, 0.0) : level + cv * std::max(rate, 0.0);
   };
   bool matrix_changed = false;
-  for (int r = 0; r < m_; ++r) {
+  const auto rewrite = [&](int r) {
     Row& row = rows_[r];
     const ConstraintParameters& s = steps_[row.step - 1];
     const ConstraintParameters& before = steps_[std::max(row.step - 2, 0)];
@@ -199,14 +222,20 @@ bool Mpic::applyValues(const ConstraintValues& in) {
       case Origin::VelocityHalfSpace: h = &s.velocity_halfspaces[row.index]; break;
       default: break;
     }
-    if (!h) continue;
+    if (!h) return;
     row_hi_[r] = row.origin == Origin::HalfSpace ? tighten(h->d, before.halfspaces[row.index].d, row.cv, true) : h->d;
     if (h->n != row.w) {
       row.w = h->n;
       setMatrixRow(r);
       matrix_changed = true;
     }
-  }
+  };
+  const std::array<unsigned, 4> kRowGroups{ConstraintValues::kPositionLower | ConstraintValues::kPositionUpper,
+                                           ConstraintValues::kVelocityLower | ConstraintValues::kVelocityUpper,
+                                           ConstraintValues::kHalfSpaces, ConstraintValues::kVelocityHalfSpaces};
+  for (std::size_t g = 0; g < level_rows_.size(); ++g)
+    if (changed & kRowGroups[g])
+      for (const int r : level_rows_[g]) rewrite(r);
   if (matrix_changed) {
     hard_->updateMatrices(nullptr, &A_);
     if (soft_) {
@@ -216,7 +245,7 @@ bool Mpic::applyValues(const ConstraintValues& in) {
       soft_->updateMatrices(nullptr, &As_);
     }
   }
-  return valid;
+  return allValid();
 }
 
 // The rows of the hard problem (A Δu) or of the soft one ([A Δu − S s; A_soft Δu + s], z = [Δu; s]), from the
@@ -774,6 +803,17 @@ void Mpic::buildCondensedProblem() {
                        nv = static_cast<Eigen::Index>(cs.velocity_halfspaces.size());
     const std::array<Eigen::Index, 8> capacity{3 * Np, 3 * Np, 3 * Np, 3 * Np, 3 * nh, nh * Np, 3 * nv, nv * Np};
     for (std::size_t i = 0; i < applied_.size(); ++i) applied_[i] = AppliedField{Eigen::VectorXd::Zero(capacity[i])};
+    group_valid_.fill(true);
+    for (auto& rows : level_rows_) rows.clear();
+    for (int r = 0; r < m_; ++r) {
+      const Origin o = rows_[r].origin;
+      const int g = o == Origin::AxisPosition        ? 0
+                    : o == Origin::AxisVelocity      ? 1
+                    : o == Origin::HalfSpace         ? 2
+                    : o == Origin::VelocityHalfSpace ? 3
+                                                     : -1;
+      if (g >= 0) level_rows_[static_cast<std::size_t>(g)].push_back(r);
+    }
   }
   offset_.setZero(m_);
   pred_p_.setZero(3, Np);

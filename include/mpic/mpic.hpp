@@ -46,8 +46,14 @@ struct ConstraintValues {
   /// Writes the values of steps 1…count (count <= Np) into steps[0…count−1], starting from `configured` for the
   /// fields left empty; a rejected field leaves its entries of `steps` as they were and the result is false.
   /// `steps` must have the configured number of half-spaces. Only the columns that steps 1…count take are checked
-  /// (a controller's view of step 1 does not scan the whole preview). No allocation.
-  bool applyTo(const ConstraintParameters& configured, int Np, ConstraintParameters* steps, int count) const;
+  /// (a controller's view of step 1 does not scan the whole preview), and only the fields of `groups`. No allocation.
+  bool applyTo(const ConstraintParameters& configured, int Np, ConstraintParameters* steps, int count,
+               unsigned groups = kAllGroups) const;
+  /// The groups of fields applyTo can be limited to (bits): each level, and each kind of half-space (its normals
+  /// with its offsets).
+  static constexpr unsigned kPositionLower = 1u, kPositionUpper = 2u, kVelocityLower = 4u, kVelocityUpper = 8u,
+                            kHalfSpaces = 16u, kVelocityHalfSpaces = 32u, kAllGroups = 63u;
+  static constexpr int kGroups = 6;
 };
 
 namespace detail {
@@ -346,9 +352,13 @@ class Mpic {
     }
   };
   std::array<AppliedField, 8> applied_;  // ConstraintValues' fields in their order
-  bool applied_valid_ = true;            // what applyValues returned for them
-  bool braking_ = false;                 // inside brake(): the constraint values stay as they are
-  bool configured_levels_ = false;       // steps_ and the rows hold the configured levels (no per-cycle value applied)
+  // What applyTo returned for each group of fields (ConstraintValues::kPositionLower…) when it was last applied, and
+  // the rows each group sets: the axis position rows (both levels), the axis velocity rows, the half-spaces', the
+  // velocity half-spaces'.
+  std::array<bool, ConstraintValues::kGroups> group_valid_{};
+  std::array<std::vector<int>, 4> level_rows_;
+  bool braking_ = false;            // inside brake(): the constraint values stay as they are
+  bool configured_levels_ = false;  // steps_ and the rows hold the configured levels (no per-cycle value applied)
 };
 
 }  // namespace mpic

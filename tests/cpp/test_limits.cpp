@@ -278,6 +278,151 @@ TEST(MovingBounds, ApplyingTheFirstStepsChecksOnlyTheirColumns) {
   EXPECT_FALSE(v.applyTo(conf, Np, steps.data(), 1));
 }
 
+// Only the fields that changed are applied again, and only their rows rewritten. An Mpic given a random sequence of
+// values (fields changed, cleared or made NaN at random, the rest passed again as they were) poses, cycle by cycle,
+// (1) the same QP as a fresh Mpic started from its state and given, once, the values it should hold (each field's
+// last accepted one): the same bound levels at every step, the same rows and bounds, bit for bit; and (2) the same QP
+// and command as one given the same values whose every level and offset changes its form each cycle (empty and the
+// configured values, one column and Np equal columns: the same meaning), so that every field is applied again.
+TEST(MovingBounds, OnlyTheChangedFieldsAreAppliedAgain) {
+  mpic::MpicParameters p;
+  p.constraints.position_lower = V3(-0.02, -0.03, -mpic::kInf);
+  p.constraints.position_upper = V3(0.01, 0.02, mpic::kInf);
+  p.constraints.velocity_lower = V3(-0.2, -0.2, -0.2);
+  p.constraints.velocity_upper = V3(0.2, 0.2, 0.2);
+  p.constraints.halfspaces = {{V3(1, 1, 0), 0.02}, {V3(0, 1, 1), 0.03}};
+  p.constraints.velocity_halfspaces = {{V3(1, 0, 1), 0.1}};
+  const int Np = p.Np;
+  mpic::Mpic a(p), b(p);
+  a.reset(V3::Zero());
+  b.reset(V3::Zero());
+  auto ia = a.makeInput(), ib = b.makeInput();
+  auto oa = a.makeOutput(), ob = b.makeOutput();
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  mpic::ConstraintValues v;  // this cycle's values, in their plain form (a field empty, or one column)
+  v.clear();
+  const auto level = [&](double lo, double hi) {
+    return V3(lo + (hi - lo) * u(rng), lo + (hi - lo) * u(rng), lo + (hi - lo) * u(rng));
+  };
+  // The same meaning in the other form: an empty field as the configured values, one column as Np equal ones.
+  const auto other = [&](const Eigen::MatrixXd& m, const Eigen::MatrixXd& configured) -> Eigen::MatrixXd {
+    if (m.cols() == 0) return configured;
+    return m.replicate(1, Np);
+  };
+  Eigen::MatrixXd conf_hd(2, 1), conf_vd(1, 1), conf_hn(3, 2), conf_vn(3, 1);
+  conf_hd << 0.02, 0.03;
+  conf_vd << 0.1;
+  conf_hn << 1, 0, 1, 1, 0, 1;
+  conf_vn << 1, 0, 1;
+  mpic::ConstraintValues accepted;  // each field's last accepted value
+  accepted.clear();
+  int applied_changes = 0, rejected = 0, active = 0;
+  for (int k = 0; k < 600; ++k) {
+    const auto change = [&](auto& field, auto& kept, auto make) {
+      const double r = u(rng);
+      if (r < 0.05) {
+        field = make();
+        kept = field;
+        ++applied_changes;
+      } else if (r < 0.07) {
+        field.resize(field.rows(), 0);
+        kept = field;
+      } else if (r < 0.075 && field.size() > 0) {
+        field(0, 0) = std::nan("");
+        ++rejected;
+      }
+    };
+    // z has no position row (its configured bounds are infinite): its value stays so, as a fresh Mpic would have one.
+    change(v.position_lower, accepted.position_lower,
+           [&] { return Eigen::Matrix3Xd(level(-0.03, -0.005).cwiseProduct(V3(1, 1, mpic::kInf))); });
+    change(v.position_upper, accepted.position_upper,
+           [&] { return Eigen::Matrix3Xd(level(0.005, 0.03).cwiseProduct(V3(1, 1, mpic::kInf))); });
+    change(v.velocity_lower, accepted.velocity_lower, [&] { return Eigen::Matrix3Xd(level(-0.3, -0.05)); });
+    change(v.velocity_upper, accepted.velocity_upper, [&] { return Eigen::Matrix3Xd(level(0.05, 0.3)); });
+    change(v.halfspace_normals, accepted.halfspace_normals,
+           [&] { return Eigen::Matrix3Xd(Eigen::Matrix<double, 3, 2>::Random() + conf_hn); });
+    change(v.halfspace_offsets, accepted.halfspace_offsets,
+           [&] { return Eigen::MatrixXd(Eigen::Vector2d(0.01 + 0.02 * u(rng), 0.01 + 0.03 * u(rng))); });
+    change(v.velocity_halfspace_normals, accepted.velocity_halfspace_normals,
+           [&] { return Eigen::Matrix3Xd(Eigen::Vector3d::Random() + conf_vn); });
+    change(v.velocity_halfspace_offsets, accepted.velocity_halfspace_offsets,
+           [&] { return Eigen::MatrixXd(Eigen::Matrix<double, 1, 1>(0.05 + 0.1 * u(rng))); });
+    ia.limits = v;
+    ib.limits = v;
+    if (k % 2) {
+      ib.limits.position_lower = other(v.position_lower, p.constraints.position_lower);
+      ib.limits.position_upper = other(v.position_upper, p.constraints.position_upper);
+      ib.limits.velocity_lower = other(v.velocity_lower, p.constraints.velocity_lower);
+      ib.limits.velocity_upper = other(v.velocity_upper, p.constraints.velocity_upper);
+      ib.limits.halfspace_offsets = other(v.halfspace_offsets, conf_hd);
+      ib.limits.velocity_halfspace_offsets = other(v.velocity_halfspace_offsets, conf_vd);
+    }
+    ia.f_ext = ib.f_ext = V3(45.0 * std::sin(0.013 * k), 40.0 * std::cos(0.007 * k), 20.0 * std::sin(0.02 * k));
+    // The fresh Mpic holds the accepted values as its configuration (every value here is one column: the same at
+    // every step), so its rows are built from them, not applied.
+    mpic::MpicParameters pf = p;
+    mpic::ConstraintParameters& c = pf.constraints;
+    const auto take = [](const Eigen::Matrix3Xd& m, Eigen::Vector3d& to) {
+      if (m.cols()) to = m.col(0);
+    };
+    take(accepted.position_lower, c.position_lower);
+    take(accepted.position_upper, c.position_upper);
+    take(accepted.velocity_lower, c.velocity_lower);
+    take(accepted.velocity_upper, c.velocity_upper);
+    for (int h = 0; h < 2; ++h) {
+      if (accepted.halfspace_normals.cols()) c.halfspaces[h].n = accepted.halfspace_normals.col(h);
+      if (accepted.halfspace_offsets.cols()) c.halfspaces[h].d = accepted.halfspace_offsets(h, 0);
+    }
+    if (accepted.velocity_halfspace_normals.cols())
+      c.velocity_halfspaces[0].n = accepted.velocity_halfspace_normals.col(0);
+    if (accepted.velocity_halfspace_offsets.cols())
+      c.velocity_halfspaces[0].d = accepted.velocity_halfspace_offsets(0, 0);
+    mpic::Mpic fresh(pf);
+    fresh.reset(a.command().p, a.command().v, a.command().a);
+    auto in_fresh = ia;
+    in_fresh.limits.clear();
+    auto out_fresh = fresh.makeOutput();
+    fresh.update(in_fresh, out_fresh);
+    ASSERT_EQ(a.update(ia, oa), b.update(ib, ob)) << k;
+    ASSERT_EQ(a.constraintMatrix(), fresh.constraintMatrix()) << k;
+    ASSERT_EQ(a.constraintLower(), fresh.constraintLower()) << k;
+    ASSERT_EQ(a.constraintUpper(), fresh.constraintUpper()) << k;
+    // The same QP from another start (the fresh one is cold): the same command and plan excess, to rounding.
+    ASSERT_LE((oa.command.p - out_fresh.command.p).norm(), 1e-12) << k;
+    ASSERT_NEAR(oa.info.plan_excess, out_fresh.info.plan_excess, 1e-12) << k;
+    ASSERT_EQ(oa.command.p, ob.command.p) << k;
+    ASSERT_EQ(oa.command.v, ob.command.v) << k;
+    ASSERT_EQ(a.constraintMatrix(), b.constraintMatrix()) << k;
+    ASSERT_EQ(a.constraintLower(), b.constraintLower()) << k;
+    ASSERT_EQ(a.constraintUpper(), b.constraintUpper()) << k;
+    for (int s = 1; s <= Np; ++s) {
+      const auto &ca = a.constraintsAt(s), &cb = b.constraintsAt(s), &cf = fresh.constraintsAt(s);
+      ASSERT_TRUE(ca.position_lower == cf.position_lower && ca.position_upper == cf.position_upper &&
+                  ca.velocity_lower == cf.velocity_lower && ca.velocity_upper == cf.velocity_upper)
+          << k << " " << s;
+      for (std::size_t h = 0; h < 2; ++h)
+        ASSERT_TRUE(ca.halfspaces[h].n == cf.halfspaces[h].n && ca.halfspaces[h].d == cf.halfspaces[h].d) << k;
+      ASSERT_TRUE(ca.velocity_halfspaces[0].n == cf.velocity_halfspaces[0].n &&
+                  ca.velocity_halfspaces[0].d == cf.velocity_halfspaces[0].d)
+          << k;
+      ASSERT_TRUE(ca.position_lower == cb.position_lower && ca.position_upper == cb.position_upper &&
+                  ca.velocity_lower == cb.velocity_lower && ca.velocity_upper == cb.velocity_upper)
+          << k << " " << s;
+      for (std::size_t h = 0; h < 2; ++h)
+        ASSERT_TRUE(ca.halfspaces[h].n == cb.halfspaces[h].n && ca.halfspaces[h].d == cb.halfspaces[h].d) << k;
+      ASSERT_TRUE(ca.velocity_halfspaces[0].n == cb.velocity_halfspaces[0].n &&
+                  ca.velocity_halfspaces[0].d == cb.velocity_halfspaces[0].d)
+          << k;
+    }
+    active += oa.info.active_constraints > 0;
+  }
+  // The premises: values changed and were rejected, and rows were active.
+  EXPECT_GT(applied_changes, 100);
+  EXPECT_GT(rejected, 5);
+  EXPECT_GT(active, 100);
+}
+
 // The update skips values equal to the last ones it applied (a controller passes every field every cycle). One entry
 // changed in place is applied, and so is the change back; a rejected value is rejected in every cycle it comes, and
 // the one accepted before it stays.
