@@ -8,7 +8,11 @@ impedance control (the same sensor path, joint map and ADRC, no QP), and the mac
 by a loop that reads the clock and counts the gaps over 3 µs: an update of length T is hit with a chance of about
 T times their rate, and where that is over 1 %, the p99 is an update plus an interruption.
 
+With --every-scenario: instead, Controller.update in the closed loop of every scenario `mpic reproduce` runs (their
+quick versions, one after another), the MPIC's and plain impedance control's, median / p99 / max.
+
     python benchmarks/bench_replay.py [--scenario rectangle_hri] [--Np 10] [--backend dual] [--replays 5]
+    python benchmarks/bench_replay.py --every-scenario
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import time
 import mpic
 import numpy as np
 from mpic.sim import runner
-from mpic.sim.scenario import load_scenario
+from mpic.sim.scenario import list_scenarios, load_scenario
 
 
 def stats(u: np.ndarray) -> str:
@@ -39,6 +43,22 @@ def interruptions(seconds: float = 1.0, threshold_us: float = 3.0) -> np.ndarray
     return np.array(gaps, dtype=float) / 1000.0
 
 
+def every_scenario() -> None:
+    """Controller.update of the MPIC and of plain impedance control in every scenario's closed loop (quick)."""
+    print("Controller.update [µs] in the closed loop of every scenario (quick versions): median / p99 / max")
+    print("| scenario | cycles | MPIC | plain impedance control (baseline) | ratio of the p99s |")
+    print("|---|---|---|---|---|")
+    worst = {"p99": 0.0, "max": 0.0}
+    for name in list_scenarios():
+        times = {law: runner.run(load_scenario(name, quick=True), law).log["update_time_us"]
+                 for law in ("mpic", "impedance")}
+        u, b = times["mpic"], times["impedance"]
+        worst = {"p99": max(worst["p99"], np.percentile(u, 99)), "max": max(worst["max"], u.max())}
+        print(f"| {name} | {u.size} | {stats(u)} | {stats(b)} | {np.percentile(u, 99) / np.percentile(b, 99):.2f} |",
+              flush=True)
+    print(f"the MPIC's largest p99 {worst['p99']:.1f} µs, largest max {worst['max']:.0f} µs")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scenario", default="rectangle_hri")
@@ -46,7 +66,10 @@ def main() -> None:
     ap.add_argument("--backend", default="dual")
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--replays", type=int, default=5)
+    ap.add_argument("--every-scenario", action="store_true", help="every scenario's closed loop instead")
     args = ap.parse_args()
+    if args.every_scenario:
+        return every_scenario()
     scenario = load_scenario(args.scenario, quick=True,
                              overrides=[f"controller.mpic.Np={args.Np}", f"task.duration={args.duration}",
                                         f"controller.mpic.solver.backend={args.backend}"])
