@@ -230,9 +230,10 @@ bool Mpic::applyValues(const ConstraintValues& in) {
       matrix_changed = true;
     }
   };
-  const std::array<unsigned, 4> kRowGroups{ConstraintValues::kPositionLower | ConstraintValues::kPositionUpper,
-                                           ConstraintValues::kVelocityLower | ConstraintValues::kVelocityUpper,
-                                           ConstraintValues::kHalfSpaces, ConstraintValues::kVelocityHalfSpaces};
+  static constexpr std::array<unsigned, 4> kRowGroups{
+      ConstraintValues::kPositionLower | ConstraintValues::kPositionUpper,
+      ConstraintValues::kVelocityLower | ConstraintValues::kVelocityUpper, ConstraintValues::kHalfSpaces,
+      ConstraintValues::kVelocityHalfSpaces};
   for (std::size_t g = 0; g < level_rows_.size(); ++g)
     if (changed & kRowGroups[g])
       for (const int r : level_rows_[g]) rewrite(r);
