@@ -23,6 +23,49 @@ void randomReference(std::mt19937& rng, mpic::MpicInput& in) {
   in.f_ext = randomVec(rng, 20.0);
 }
 
+// The Hessian built from the structure (T lower triangular per axis, R̄ block diagonal) equals the dense product
+// Tᵀ R̄ T (Eq. 28) to rounding, is exactly symmetric, and stays so through an impedance ramp; with a full R (coupled
+// axes) and a diagonal one, short and long horizons.
+TEST(Mpic, HessianEqualsTheDenseProduct) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(0.5, 2.0);
+  for (const int Np : {1, 3, 10, 25, 60})
+    for (const bool full_R : {false, true}) {
+      mpic::MpicParameters p;
+      p.Np = Np;
+      p.impedance.M = V3(u(rng), u(rng), u(rng)) * 5.0;
+      p.impedance.D = V3(u(rng), u(rng), u(rng)) * 100.0;
+      p.impedance.K = V3(u(rng), u(rng), u(rng)) * 500.0;
+      p.residual_decay = 0.9;
+      if (full_R) {
+        Eigen::Matrix3d L = Eigen::Matrix3d::Random();
+        p.R = L * L.transpose() + Eigen::Matrix3d::Identity();
+      }
+      mpic::Mpic mpc(p);
+      const auto check = [&](const mpic::MpicParameters& q, const char* when) {
+        const Eigen::MatrixXd& T = mpc.residualMatrix();
+        Eigen::MatrixXd Rbar = Eigen::MatrixXd::Zero(3 * Np, 3 * Np);
+        for (int k = 0; k < Np; ++k) Rbar.block<3, 3>(3 * k, 3 * k) = std::pow(q.residual_decay, k) * q.R;
+        const Eigen::MatrixXd dense = T.transpose() * Rbar * T;
+        const Eigen::MatrixXd& H = mpc.hessian();
+        EXPECT_LE((H - dense).cwiseAbs().maxCoeff(), 1e-12 * dense.cwiseAbs().maxCoeff()) << Np << " " << when;
+        EXPECT_EQ(H, H.transpose()) << Np << " " << when;
+      };
+      check(p, "built");
+      // Halfway through a ramp to other gains (the Hessian is rebuilt each cycle of it).
+      mpc.reset(V3::Zero());
+      auto in = mpc.makeInput();
+      auto out = mpc.makeOutput();
+      mpic::ImpedanceParameters to = p.impedance;
+      to.K *= 3.0;
+      to.D *= 0.5;
+      const double ramp = 10 * mpc.period();
+      mpc.setImpedance(to, p.R, ramp);
+      for (int c = 0; c < 5; ++c) mpc.update(in, out);
+      check(mpc.parameters(), "ramp");
+    }
+}
+
 TEST(Mpic, UnconstrainedEqualsImpedanceControl) {
   std::mt19937 rng(7);
   for (auto disc : {mpic::Discretization::ZeroOrderHold, mpic::Discretization::ForwardEuler,
