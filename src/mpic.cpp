@@ -633,7 +633,7 @@ void Mpic::hessianTimes(const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::Vecto
   residualTransposeTimes(hess_r_, Hx.head(n_));
 }
 
-void Mpic::buildResidualMap() {
+void Mpic::buildResidualMap(bool structured) {
   const int Np = params_.Np;
   const double Ts = model_.period();
   const double beta = model_.beta();
@@ -661,11 +661,37 @@ void Mpic::buildResidualMap() {
     Rblk_.middleCols<3>(3 * k) = std::pow(params_.residual_decay, k) * params_.R;
     Rbar_.block<3, 3>(3 * k, 3 * k) = Rblk_.middleCols<3>(3 * k);
   }
-  TtR_.noalias() = T_.transpose() * Rbar_;
-  H_.noalias() = TtR_ * T_;  // (Eq. 28), strictly convex: T has an identity diagonal
-  Ht_ = H_.transpose();
-  H_ += Ht_;
-  H_ *= 0.5;
+  // H = Tᵀ R̄ T (Eq. 28; strictly convex: T has an identity diagonal).
+  if (!structured) {
+    // At configuration: the dense products (54 Np³ multiply-adds, once).
+    TtR_.noalias() = T_.transpose() * Rbar_;
+    H_.noalias() = TtR_ * T_;
+    Ht_ = H_.transpose();
+    H_ += Ht_;
+    H_ *= 0.5;
+  } else {
+    // In an impedance ramp, every cycle: from the structure. T is lower triangular per axis, T(3k+i, 3l+i) =
+    // t_i(k, l) for l <= k, and R̄ block diagonal, so H(3a+i, 3b+j) = Σ_{k >= max(a, b)} t_i(k, a) R_k(i, j)
+    // t_j(k, b): about 1.5 Np³ multiply-adds, symmetric by construction, equal to the dense products to rounding
+    // (Mpic.HessianEqualsTheDenseProduct). TtR_ holds t_i(k, a) R_k(i, j) at (3a+i, 3k+j). Configuration keeps
+    // the dense products: the rounding difference alone made the ProxQP backend stop converging on a bound that
+    // jumps (MovingBounds.ABoundThatJumpsInwardIsMetWithinTheAccelerationLimit), its warm start being that fragile.
+    for (int a = 0; a < Np; ++a)
+      for (int k = a; k < Np; ++k)
+        for (int i = 0; i < 3; ++i) {
+          const double t = T_(3 * k + i, 3 * a + i);
+          for (int j = 0; j < 3; ++j) TtR_(3 * a + i, 3 * k + j) = t * Rblk_(i, 3 * k + j);
+        }
+    for (int a = 0; a < Np; ++a)
+      for (int b = 0; b <= a; ++b)
+        for (int i = 0; i < 3; ++i)
+          for (int j = 0; j < 3; ++j) {
+            double sum = 0.0;
+            for (int k = a; k < Np; ++k) sum += TtR_(3 * a + i, 3 * k + j) * T_(3 * k + j, 3 * b + j);
+            H_(3 * a + i, 3 * b + j) = sum;
+            H_(3 * b + j, 3 * a + i) = sum;
+          }
+  }
   hess_r_.setZero(n_);
   lambda_max_R_ = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(params_.R).eigenvalues().maxCoeff();
 }
@@ -984,7 +1010,7 @@ void Mpic::stepImpedanceRamp() {
     params_.R = ramp_R_to_;
   }
   model_ = ImpedanceModel(imp, model_.period());
-  buildResidualMap();
+  buildResidualMap(true);
   if (m_ == 0) return;
   hard_->updateMatrices(&H_, nullptr);
   updateAxisHessians();

@@ -192,7 +192,7 @@ class Mpic {
 
   void buildCondensedProblem();
   /// T, w, TtR and H of the current impedance and R, in place (no allocation after the first call).
-  void buildResidualMap();
+  void buildResidualMap(bool structured = false);  // structured: H from T's structure (the ramp's per-cycle rebuild)
   /// Row r of A from its direction, scaled to unit norm.
   void setMatrixRow(int r);
   /// This cycle's levels and half-spaces into steps_ and the rows; false if a field was rejected.
