@@ -111,7 +111,7 @@ def main() -> None:
             base = base or p99
             print(f"  Np = {Np:3d}  {label:<32} {med:8.1f} / {p99:8.1f} / {mx:8.0f}   p99 {p99 / base:5.2f}x")
     print("Impedance ramp (K 500 -> 50), MPIC update [µs]: before / during the ramp, median and p99")
-    for Np in (10, 50):
+    for Np in (10, 50, 100):
         before, during = ramp_cost(Np, 500 if Np == 10 else 200)
         b, d = _stats(before), _stats(during)
         print(f"  Np = {Np:3d}  before {b[0]:8.1f} / {b[1]:8.1f}   during {d[0]:8.1f} / {d[1]:8.1f}   "
