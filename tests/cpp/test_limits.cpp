@@ -397,23 +397,10 @@ TEST(MovingBounds, OnlyTheChangedFieldsAreAppliedAgain) {
     ASSERT_EQ(a.constraintLower(), b.constraintLower()) << k;
     ASSERT_EQ(a.constraintUpper(), b.constraintUpper()) << k;
     for (int s = 1; s <= Np; ++s) {
+      // Field-wise equality of every step's constraints (fields.hpp): levels, half-spaces, the rest as configured.
       const auto &ca = a.constraintsAt(s), &cb = b.constraintsAt(s), &cf = fresh.constraintsAt(s);
-      ASSERT_TRUE(ca.position_lower == cf.position_lower && ca.position_upper == cf.position_upper &&
-                  ca.velocity_lower == cf.velocity_lower && ca.velocity_upper == cf.velocity_upper)
-          << k << " " << s;
-      for (std::size_t h = 0; h < 2; ++h)
-        ASSERT_TRUE(ca.halfspaces[h].n == cf.halfspaces[h].n && ca.halfspaces[h].d == cf.halfspaces[h].d) << k;
-      ASSERT_TRUE(ca.velocity_halfspaces[0].n == cf.velocity_halfspaces[0].n &&
-                  ca.velocity_halfspaces[0].d == cf.velocity_halfspaces[0].d)
-          << k;
-      ASSERT_TRUE(ca.position_lower == cb.position_lower && ca.position_upper == cb.position_upper &&
-                  ca.velocity_lower == cb.velocity_lower && ca.velocity_upper == cb.velocity_upper)
-          << k << " " << s;
-      for (std::size_t h = 0; h < 2; ++h)
-        ASSERT_TRUE(ca.halfspaces[h].n == cb.halfspaces[h].n && ca.halfspaces[h].d == cb.halfspaces[h].d) << k;
-      ASSERT_TRUE(ca.velocity_halfspaces[0].n == cb.velocity_halfspaces[0].n &&
-                  ca.velocity_halfspaces[0].d == cb.velocity_halfspaces[0].d)
-          << k;
+      ASSERT_TRUE(ca == cf) << k << " " << s << ": " << mpic::toString(ca) << " against " << mpic::toString(cf);
+      ASSERT_TRUE(ca == cb) << k << " " << s << ": " << mpic::toString(ca) << " against " << mpic::toString(cb);
     }
     active += oa.info.active_constraints > 0;
   }
