@@ -56,7 +56,7 @@ bench: install
 	$(PY) benchmarks/bench_sim.py
 	$(PY) benchmarks/bench_qp.py
 	$(PY) benchmarks/bench_replay.py
-	$(PY) benchmarks/bench_replay.py --every-scenario
+	$(PY) benchmarks/bench_replay.py --every-run
 	$(PY) benchmarks/bench_budget.py
 
 clean:

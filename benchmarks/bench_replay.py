@@ -8,11 +8,13 @@ impedance control (the same sensor path, joint map and ADRC, no QP), and the mac
 by a loop that reads the clock and counts the gaps over 3 µs: an update of length T is hit with a chance of about
 T times their rate, and where that is over 1 %, the p99 is an update plus an interruption.
 
-With --every-scenario: instead, Controller.update in the closed loop of every scenario `mpic reproduce` runs (their
-quick versions, one after another), the MPIC's and plain impedance control's, median / p99 / max.
+With --every-run: instead, every run of `mpic reproduce` with the MPIC (full length; --quick: those of `mpic
+reproduce --quick`), one after another: Controller.update in its closed loop, plain impedance control's in the same
+closed loop, and per cycle the least of the replays of its inputs (the limits that move fed as the run fed them; the
+replays' torques checked equal to the run's in every cycle), median / p99 / max.
 
     python benchmarks/bench_replay.py [--scenario rectangle_hri] [--Np 10] [--backend dual] [--replays 5]
-    python benchmarks/bench_replay.py --every-scenario
+    python benchmarks/bench_replay.py --every-run [--quick] [--no-arms]
 """
 
 from __future__ import annotations
@@ -22,8 +24,11 @@ import time
 
 import mpic
 import numpy as np
+from mpic.report.arms import ARM_SCENARIOS
+from mpic.report.reproduce import variants
+from mpic.robots import EXAMPLE_ROBOTS
 from mpic.sim import runner
-from mpic.sim.scenario import list_scenarios, load_scenario
+from mpic.sim.scenario import Scenario, list_scenarios, load_scenario
 
 
 def stats(u: np.ndarray) -> str:
@@ -43,20 +48,93 @@ def interruptions(seconds: float = 1.0, threshold_us: float = 3.0) -> np.ndarray
     return np.array(gaps, dtype=float) / 1000.0
 
 
-def every_scenario() -> None:
-    """Controller.update of the MPIC and of plain impedance control in every scenario's closed loop (quick)."""
-    print("Controller.update [µs] in the closed loop of every scenario (quick versions): median / p99 / max")
-    print("| scenario | cycles | MPIC | plain impedance control (baseline) | ratio of the p99s |")
-    print("|---|---|---|---|---|")
-    worst = {"p99": 0.0, "max": 0.0}
-    for name in list_scenarios():
-        times = {law: runner.run(load_scenario(name, quick=True), law).log["update_time_us"]
-                 for law in ("mpic", "impedance")}
-        u, b = times["mpic"], times["impedance"]
-        worst = {"p99": max(worst["p99"], np.percentile(u, 99)), "max": max(worst["max"], u.max())}
-        print(f"| {name} | {u.size} | {stats(u)} | {stats(b)} | {np.percentile(u, 99) / np.percentile(b, 99):.2f} |",
-              flush=True)
-    print(f"the MPIC's largest p99 {worst['p99']:.1f} µs, largest max {worst['max']:.0f} µs")
+class Recorded:
+    """One closed-loop run with the MPIC, and what its controller was given: its construction, its reset, and each
+    cycle's readings and reference preview (the limits that move are a function of the cycle: MovingLimits)."""
+
+    def __init__(self, scenario: Scenario):
+        self.scenario, self.inputs, built = scenario, [], {}
+        inputs = self.inputs
+
+        class Recording(runner.Controller):
+            def __init__(self, robot, params):
+                super().__init__(robot, params)
+                built["args"] = (robot, params)
+
+            def reset(self, *a):
+                built["reset"] = tuple(np.copy(x) if isinstance(x, np.ndarray) else x for x in a)
+                return super().reset(*a)
+
+            def update(self, t, q, qd, wrench, reference, out):
+                inputs.append((t, q.copy(), qd.copy(), wrench.copy(), reference.p_d.copy(), reference.v_d.copy(),
+                               reference.a_d.copy()))
+                return super().update(t, q, qd, wrench, reference, out)
+
+        original, runner.Controller = runner.Controller, Recording
+        try:
+            self.result = runner.run(scenario, "mpic")
+        finally:
+            runner.Controller = original
+        self.args, self.reset = built["args"], built["reset"]
+        self.closed = self.result.log["update_time_us"]
+
+    def replay(self) -> tuple[np.ndarray, bool]:
+        """The recorded inputs into a fresh controller in a tight loop, the moving limits fed as the run fed them:
+        each update's time [µs], and whether every cycle's torque equals the run's, bit for bit."""
+        ctrl = runner.Controller(*self.args)
+        ctrl.reset(*self.reset)
+        ref, out = ctrl.make_reference(), mpic.ControllerOutput()
+        ref.R_d = runner.TOOL_DOWN
+        moving = runner.MovingLimits(self.scenario, ctrl)
+        tau = self.result.log["tau"]
+        times, same = np.empty(len(self.inputs)), True
+        for k, (t, q, qd, w, p, v, a) in enumerate(self.inputs):
+            ref.p_d[:], ref.v_d[:], ref.a_d[:] = p, v, a
+            moving.apply(k, ctrl, ref)
+            ctrl.update(t, q, qd, w, ref, out)
+            times[k] = out.update_time_us
+            same = same and np.array_equal(out.tau, tau[k])
+        return times, same
+
+
+def reproduce_runs(quick: bool, arms: bool) -> list[tuple[str, Scenario]]:
+    """The runs of `mpic reproduce` (`--quick`) with the MPIC: every scenario on the UR5, the variants it adds,
+    and with `arms` rectangle_free and rectangle_hri on every other built-in arm (the posture runs aside)."""
+    names = list(list_scenarios())
+    runs = [(name, load_scenario(name, quick=quick)) for name in names]
+    runs += [(v.name, v) for v in variants(names, quick)]
+    if arms:
+        runs += [(f"{name} ({arm})", load_scenario(name, quick=quick, overrides=[f"robot.urdf={arm}"]))
+                 for arm in EXAMPLE_ROBOTS if arm != "ur5" for name in ARM_SCENARIOS]
+    return runs
+
+
+def every_run(quick: bool, arms: bool, replays: int) -> None:
+    """Controller.update in every run of mpic reproduce: the closed loop's, plain impedance control's in the same
+    closed loop, and per cycle the least of `replays` tight-loop replays of the MPIC's inputs (the code's own
+    cost, with most of the machine's interruptions and the simulator's cache traffic removed)."""
+    print(f"Controller.update [µs] in every run of `mpic reproduce{' --quick' if quick else ''}` with the MPIC: "
+          f"median / p99 / max; the replays' torques equal to the run's in every cycle")
+    print(f"| run | cycles | closed loop, MPIC | closed loop, plain impedance control | per cycle the least of "
+          f"{replays} replays | replays bit-identical |")
+    print("|---|---|---|---|---|---|")
+    worst = {"closed": [0.0, 0.0], "baseline": [0.0, 0.0], "least": [0.0, 0.0]}
+    for name, scenario in reproduce_runs(quick, arms):
+        rec = Recorded(scenario)
+        baseline = runner.run(scenario, "impedance").log["update_time_us"]
+        runs = [rec.replay() for _ in range(replays)]
+        least = np.min([u for u, _ in runs], axis=0)
+        for key, u in (("closed", rec.closed), ("baseline", baseline), ("least", least)):
+            worst[key] = [max(worst[key][0], np.percentile(u, 99)), max(worst[key][1], u.max())]
+        print(f"| {name} | {least.size} | {stats(rec.closed)} | {stats(baseline)} | {stats(least)} | "
+              f"{all(same for _, same in runs)} |", flush=True)
+    for key, label in (("closed", "closed loop, MPIC"), ("baseline", "closed loop, plain impedance control"),
+                       ("least", f"least of {replays} replays")):
+        print(f"{label}: largest p99 {worst[key][0]:.1f} µs, largest max {worst[key][1]:.0f} µs")
+    gaps = interruptions()
+    if gaps.size:
+        print(f"the machine: {gaps.size} interruptions a second over 3 µs, median {np.median(gaps):.1f} µs, p90 "
+              f"{np.percentile(gaps, 90):.1f} µs, {gaps.sum() / 1e4:.2f} % of the time")
 
 
 def main() -> None:
@@ -66,57 +144,23 @@ def main() -> None:
     ap.add_argument("--backend", default="dual")
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--replays", type=int, default=5)
-    ap.add_argument("--every-scenario", action="store_true", help="every scenario's closed loop instead")
+    ap.add_argument("--every-run", action="store_true", help="every run of mpic reproduce instead (full length)")
+    ap.add_argument("--quick", action="store_true", help="with --every-run: those of mpic reproduce --quick")
+    ap.add_argument("--no-arms", action="store_true", help="with --every-run: the UR5's runs only")
     args = ap.parse_args()
-    if args.every_scenario:
-        return every_scenario()
+    if args.every_run:
+        return every_run(args.quick, not args.no_arms, max(2, args.replays))
     scenario = load_scenario(args.scenario, quick=True,
                              overrides=[f"controller.mpic.Np={args.Np}", f"task.duration={args.duration}",
                                         f"controller.mpic.solver.backend={args.backend}"])
-    if scenario.walls:
-        raise SystemExit(f"{args.scenario}: its bounds move per cycle, which the replay does not pass")
-    built: dict = {}
-    inputs: list = []
-
-    class Recording(runner.Controller):
-        def __init__(self, robot, params):
-            super().__init__(robot, params)
-            built["args"] = (robot, params)
-
-        def reset(self, *a):
-            built["reset"] = tuple(np.copy(x) if isinstance(x, np.ndarray) else x for x in a)
-            return super().reset(*a)
-
-        def update(self, t, q, qd, wrench, reference, out):
-            inputs.append((t, q.copy(), qd.copy(), wrench.copy(), reference.p_d.copy(), reference.v_d.copy(),
-                           reference.a_d.copy()))
-            return super().update(t, q, qd, wrench, reference, out)
-
-    original, runner.Controller = runner.Controller, Recording
-    try:
-        result = runner.run(scenario, "mpic")
-    finally:
-        runner.Controller = original
+    rec = Recorded(scenario)
     baseline = runner.run(scenario, "impedance").log["update_time_us"]
-
-    def replay() -> tuple[np.ndarray, np.ndarray]:
-        ctrl = runner.Controller(*built["args"])
-        ctrl.reset(*built["reset"])
-        ref, out = ctrl.make_reference(), mpic.ControllerOutput()
-        ref.R_d = runner.TOOL_DOWN
-        times = np.empty(len(inputs))
-        for k, (t, q, qd, w, p, v, a) in enumerate(inputs):
-            ref.p_d[:], ref.v_d[:], ref.a_d[:] = p, v, a
-            ctrl.update(t, q, qd, w, ref, out)
-            times[k] = out.update_time_us
-        return times, np.array(out.tau)
-
-    runs = [replay() for _ in range(max(2, args.replays))]
-    same = all(np.array_equal(tau, result.log["tau"][-1]) for _, tau in runs)
+    runs = [rec.replay() for _ in range(max(2, args.replays))]
+    same = all(ok for _, ok in runs)
     u1, u2 = runs[0][0], runs[1][0]
     print(f"{args.scenario}, Np = {args.Np}, {args.backend}: Controller.update [µs], median / p99 / max "
-          f"({len(inputs)} cycles; the replays' last torque equal to the run's: {same})")
-    closed = result.log["update_time_us"]
+          f"({len(rec.inputs)} cycles; every replay's torques equal to the run's in every cycle: {same})")
+    closed = rec.closed
     print(f"| closed loop | {stats(closed)} |")
     print(f"| closed loop, plain impedance control (baseline) | {stats(baseline)} |")
     print(f"| ratio MPIC / baseline | {np.median(closed) / np.median(baseline):.2f} / "

@@ -251,6 +251,25 @@ PAPER_TD = ["controller.adrc.td_velocity_feedforward=false", "controller.adrc.ac
             "controller.safety.max_tracking_error=.inf"]
 
 
+def variants(names: list[str], quick: bool, overrides: list[str] | None = None) -> list[Scenario]:
+    """The runs reproduce adds, with the MPIC only, to those of `names`: the paper's TD and law as printed (no
+    feed-forward) on rectangle_free, in contact and in free space, to show what the lag costs (spec §7); power and
+    force limiting on the paper's HRI run (a person's chest may be met along +x)."""
+    arm = overrides or []
+    runs = []
+    if "rectangle_free" in names:
+        for suffix, extra in (("", []), ("_free_space", ["plant.surface.enabled=false"])):
+            paper = load_scenario("rectangle_free", quick=quick, overrides=PAPER_TD + extra + arm)
+            paper.name, paper.figures = f"rectangle_free_paper_td{suffix}", {}
+            runs.append(paper)
+    if "rectangle_hri" in names:
+        pfl = load_scenario("rectangle_hri", quick=quick, overrides=arm + [
+            "controller.pfl.enabled=true", "controller.pfl.region=chest", "controller.pfl.direction=[1, 0, 0]"])
+        pfl.name, pfl.figures = "rectangle_hri_pfl", {"pfl": "pfl"}
+        runs.append(pfl)
+    return runs
+
+
 def reproduce(out: Path, quick: bool = False, progress=None, names: list[str] | None = None,
               robot: str | None = None, arms: bool | None = None) -> Path:
     """Every scenario (or `names`) on the UR5, or on `robot` (a built-in arm or a URDF path: its scenarios' arm
@@ -262,18 +281,8 @@ def reproduce(out: Path, quick: bool = False, progress=None, names: list[str] | 
     for name in names or list(list_scenarios()):
         scenario = load_scenario(name, quick=quick, overrides=arm)
         results[name] = run_scenario(scenario, out, progress=progress)
-    if "rectangle_free" in results:
-        # The paper's TD and law as printed (no feed-forward), to show what the lag costs (spec §7).
-        for suffix, extra in (("", []), ("_free_space", ["plant.surface.enabled=false"])):
-            paper = load_scenario("rectangle_free", quick=quick, overrides=PAPER_TD + extra + arm)
-            paper.name, paper.figures = f"rectangle_free_paper_td{suffix}", {}
-            results[paper.name] = run_scenario(paper, out, laws=["mpic"], progress=progress)
-    if "rectangle_hri" in results:
-        # Power and force limiting on the paper's HRI run: a person's chest may be met along +x.
-        pfl = load_scenario("rectangle_hri", quick=quick, overrides=arm + [
-            "controller.pfl.enabled=true", "controller.pfl.region=chest", "controller.pfl.direction=[1, 0, 0]"])
-        pfl.name, pfl.figures = "rectangle_hri_pfl", {"pfl": "pfl"}
-        results[pfl.name] = run_scenario(pfl, out, laws=["mpic"], progress=progress)
+    for variant in variants(list(results), quick, arm):
+        results[variant.name] = run_scenario(variant, out, laws=["mpic"], progress=progress)
     video_note = None
     if "rectangle_hri" in results:
         from mpic.report.video import try_render
