@@ -78,6 +78,11 @@ constexpr double kClearMargin = 1e-6;
 // the origin, all are active at once at every step and the active set degenerates (solves of 1.7 ms measured
 // with a person standing next to the arm); 0.1 mm/s is a standstill for any arm.
 constexpr double kStandstillSpeed = 1e-4;
+
+/// A diagonal weight: the axes' problems separate, and H has no block between two axes.
+bool offDiagonalZero(const Eigen::Matrix3d& R) {
+  return R(0, 1) == 0.0 && R(0, 2) == 0.0 && R(1, 0) == 0.0 && R(1, 2) == 0.0 && R(2, 0) == 0.0 && R(2, 1) == 0.0;
+}
 }  // namespace
 
 Mpic::Mpic(const MpicParameters& params, double period)
@@ -398,7 +403,7 @@ void Mpic::buildAxisProblems() {
 
 void Mpic::updateAxisHessians() {
   const Eigen::Matrix3d& R = params_.R;
-  separable_ = R(0, 1) == 0.0 && R(0, 2) == 0.0 && R(1, 0) == 0.0 && R(1, 2) == 0.0 && R(2, 0) == 0.0 && R(2, 1) == 0.0;
+  separable_ = offDiagonalZero(R);
   for (AxisProblem& ax : axes_) {
     for (int l = 0; l < params_.Np; ++l)
       for (int k = 0; k < params_.Np; ++k) ax.H(k, l) = H_(3 * k + ax.axis, 3 * l + ax.axis);
@@ -664,6 +669,8 @@ void Mpic::buildResidualMap(bool structured) {
   // H = Tᵀ R̄ T (Eq. 28; strictly convex: T has an identity diagonal).
   if (!structured) {
     // At configuration: the dense products (54 Np³ multiply-adds, once).
+    const Eigen::Matrix3d& R = params_.R;
+    hessian_couples_ = !offDiagonalZero(R);  // else the products leave the blocks between two axes exactly zero
     TtR_.noalias() = T_.transpose() * Rbar_;
     H_.noalias() = TtR_ * T_;
     Ht_ = H_.transpose();
@@ -676,24 +683,47 @@ void Mpic::buildResidualMap(bool structured) {
     // (Mpic.HessianEqualsTheDenseProduct). TtR_ holds t_i(k, a) R_k(i, j) at (3a+i, 3k+j). Configuration keeps
     // the dense products: the rounding difference alone made the ProxQP backend stop converging on a bound that
     // jumps (MovingBounds.ABoundThatJumpsInwardIsMetWithinTheAccelerationLimit), its warm start being that fragile.
-    for (int a = 0; a < Np; ++a)
-      for (int k = a; k < Np; ++k)
-        for (int i = 0; i < 3; ++i) {
-          const double t = T_(3 * k + i, 3 * a + i);
-          for (int j = 0; j < 3; ++j) TtR_(3 * a + i, 3 * k + j) = t * Rblk_(i, 3 * k + j);
-        }
-    for (int a = 0; a < Np; ++a)
-      for (int b = 0; b <= a; ++b)
-        for (int i = 0; i < 3; ++i)
-          for (int j = 0; j < 3; ++j) {
+    const Eigen::Matrix3d& R = params_.R;
+    if (offDiagonalZero(R)) {
+      // A diagonal R (the usual one): the blocks that couple two axes are zero, and each axis' block is summed
+      // alone, in the same order and with the same products as below (equal to them bit for bit).
+      if (hessian_couples_) H_.setZero();
+      hessian_couples_ = false;
+      for (int i = 0; i < 3; ++i)
+        for (int a = 0; a < Np; ++a) {
+          const double* ta = &T_(0, 3 * a + i);  // column 3a+i: t_i(k, a) at row 3k+i
+          for (int b = 0; b <= a; ++b) {
+            const double* tb = &T_(0, 3 * b + i);
             double sum = 0.0;
-            for (int k = a; k < Np; ++k) sum += TtR_(3 * a + i, 3 * k + j) * T_(3 * k + j, 3 * b + j);
-            H_(3 * a + i, 3 * b + j) = sum;
-            H_(3 * b + j, 3 * a + i) = sum;
+            for (int k = a; k < Np; ++k) sum += (ta[3 * k + i] * Rblk_(i, 3 * k + i)) * tb[3 * k + i];
+            H_(3 * a + i, 3 * b + i) = sum;
+            H_(3 * b + i, 3 * a + i) = sum;
           }
+        }
+    } else {
+      hessian_couples_ = true;
+      for (int a = 0; a < Np; ++a)
+        for (int k = a; k < Np; ++k)
+          for (int i = 0; i < 3; ++i) {
+            const double t = T_(3 * k + i, 3 * a + i);
+            for (int j = 0; j < 3; ++j) TtR_(3 * a + i, 3 * k + j) = t * Rblk_(i, 3 * k + j);
+          }
+      for (int a = 0; a < Np; ++a)
+        for (int b = 0; b <= a; ++b)
+          for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j) {
+              double sum = 0.0;
+              for (int k = a; k < Np; ++k) sum += TtR_(3 * a + i, 3 * k + j) * T_(3 * k + j, 3 * b + j);
+              H_(3 * a + i, 3 * b + j) = sum;
+              H_(3 * b + j, 3 * a + i) = sum;
+            }
+    }
   }
   hess_r_.setZero(n_);
-  lambda_max_R_ = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(params_.R).eigenvalues().maxCoeff();
+  if (!(params_.R == lambda_R_)) {  // an impedance ramp that keeps R: not again every cycle
+    lambda_R_ = params_.R;
+    lambda_max_R_ = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(params_.R).eigenvalues().maxCoeff();
+  }
 }
 
 void Mpic::setMatrixRow(int r) {
@@ -1009,18 +1039,25 @@ void Mpic::stepImpedanceRamp() {
     imp = ramp_to_;
     params_.R = ramp_R_to_;
   }
-  model_ = ImpedanceModel(imp, model_.period());
+  model_.retune(imp);  // within the validated ends' ranges, as their interpolation is
   buildResidualMap(true);
   if (m_ == 0) return;
   hard_->updateMatrices(&H_, nullptr);
   updateAxisHessians();
   for (AxisProblem& ax : axes_) ax.solver->updateMatrices(&ax.H, nullptr);
   if (soft_) {
+    // The slack weights change only with λmax(R): else only H's block is new, a small part of the whole (the soft
+    // problem has a slack per position row, the reach sphere's half-spaces included).
     const int ms = static_cast<int>(soft_rows_.size());
+    const double slack = kSoftSlackWeight * lambda_max_R_;
+    const bool same_slacks = ms == 0 || Hs_(n_, n_) == slack;
     Hs_.topLeftCorner(n_, n_) = H_;
-    Hs_.bottomRightCorner(ms, ms).diagonal().setConstant(kSoftSlackWeight * lambda_max_R_);
+    Hs_.bottomRightCorner(ms, ms).diagonal().setConstant(slack);
     soft_g_.tail(ms).setConstant(params_.solver.soft_penalty * lambda_max_R_);
-    soft_->updateMatrices(&Hs_, nullptr);
+    if (same_slacks)
+      soft_->updateLeadingHessian(Hs_, n_);
+    else
+      soft_->updateMatrices(&Hs_, nullptr);
   }
 }
 

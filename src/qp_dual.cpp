@@ -101,6 +101,11 @@ class DualActiveSet final : public QpSolver {
     stale_ = true;
   }
 
+  void updateLeadingHessian(const Eigen::MatrixXd& H, int n) override {
+    H_.topLeftCorner(n, n) = H.topLeftCorner(n, n);
+    stale_ = true;
+  }
+
   void forgetWorkingSet() override { restart(); }
 
   QpResult solve(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,

@@ -27,6 +27,13 @@ class ImpedanceModel {
   explicit ImpedanceModel(const ImpedanceParameters& params, double period = kDefaultPeriod);
 
   const ImpedanceParameters& parameters() const { return params_; }
+  /// Other M, D and K, the discretization and period kept, unchecked: for gains known to be valid (an impedance
+  /// ramp's interpolation of two validated sets, every cycle, where validation would build the fields' names).
+  void retune(const ImpedanceParameters& params) {
+    params_.M = params.M;
+    params_.D = params.D;
+    params_.K = params.K;
+  }
   double period() const { return period_; }
   double beta() const { return beta_; }  //!< coefficient of a_c in p⁺ [s²]
 

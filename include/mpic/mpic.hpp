@@ -330,6 +330,8 @@ class Mpic {
   Eigen::Matrix3Xd last_pd_, last_vd_, last_ad_;
   bool reset_ = false;
   double lambda_max_R_ = 1.0;
+  bool hessian_couples_ = true;  // H_ may have non-zero blocks between two axes (R is not diagonal or was not)
+  Eigen::Matrix3d lambda_R_ = Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());  // its R
   // A running impedance change: from ramp_from_ to ramp_to_ in ramp_cycles_ updates, ramp_done_ so far.
   ImpedanceParameters ramp_from_, ramp_to_;
   Eigen::Matrix3d ramp_R_from_, ramp_R_to_;

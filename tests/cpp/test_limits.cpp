@@ -525,6 +525,42 @@ TEST(ImpedanceChange, ARebuiltProblemEqualsAFreshOne) {
   }
 }
 
+// A ramp that keeps R replaces only the leading block of the soft problem's Hessian (its slack weights stay):
+// solved soft after the ramp, the ramped MPIC equals a fresh one configured with the gains it ramped to. For the
+// active-set backends; ProxQP, warm-started across the ramp, ends its first soft solve after it elsewhere than a
+// fresh one does (a_c 16 m/s² apart, both "solved"): a known limit of that backend's warm start.
+TEST(ImpedanceChange, ASoftSolveAfterARampEqualsAFreshOne) {
+  for (auto backend : {mpic::QpBackend::Dual, mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog}) {
+    mpic::MpicParameters p;
+    p.solver.backend = backend;
+    p.constraints.position_upper.x() = 0.01;
+    mpic::Mpic a(p);
+    a.reset(V3(0.03, 0, 0));  // 2 cm beyond the bound: back within it only over many cycles
+    auto in = a.makeInput();
+    auto out = a.makeOutput();
+    mpic::MpicParameters q = p;
+    q.impedance.K = V3(50, 80, 20);
+    q.impedance.D = V3(40, 60, 10);
+    a.setImpedance(q.impedance, p.R, 5 * a.period());
+    in.f_ext = V3(20, 5, 0);
+    for (int k = 0; k < 5; ++k) a.update(in, out);  // the ramp
+    mpic::Mpic b(q);
+    b.reset(a.command().p, a.command().v, a.command().a);
+    auto ob = b.makeOutput();
+    int soft = 0;
+    for (int k = 0; k < 100; ++k) {
+      in.f_ext = V3(20.0 + 10.0 * std::sin(0.05 * k), 5, 0);
+      a.update(in, out);
+      b.update(in, ob);
+      ASSERT_EQ(out.status, ob.status) << static_cast<int>(backend) << " " << k;
+      ASSERT_LE((out.command.a - ob.command.a).norm(), 1e-7 * (1.0 + ob.command.a.norm()))
+          << static_cast<int>(backend) << " " << k;
+      soft += out.status == mpic::Status::SolvedSoft;
+    }
+    EXPECT_GT(soft, 20) << static_cast<int>(backend);
+  }
+}
+
 // K from 500 to 50 and back in the middle of a 20 N push: p_c and v_c never step (each cycle changes them by no
 // more than the acceleration limit allows), a_c stays within the limit, and a ramp spreads the change of a_c:
 // its largest step per cycle falls by about the ramp's length against a switch without one.

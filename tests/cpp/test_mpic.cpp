@@ -63,6 +63,14 @@ TEST(Mpic, HessianEqualsTheDenseProduct) {
       mpc.setImpedance(to, p.R, ramp);
       for (int c = 0; c < 5; ++c) mpc.update(in, out);
       check(mpc.parameters(), "ramp");
+      // To a diagonal R (its own path, which writes only the per-axis blocks), from a full one in one case: the
+      // blocks that couple the axes end exactly zero.
+      mpc.setImpedance(p.impedance, Eigen::Vector3d(1.0, 2.0, 0.5).asDiagonal(), ramp);
+      for (int c = 0; c < 12; ++c) mpc.update(in, out);
+      check(mpc.parameters(), "ramp to a diagonal R");
+      for (int a = 0; a < 3 * Np; ++a)
+        for (int b = 0; b < 3 * Np; ++b)
+          if (a % 3 != b % 3) EXPECT_EQ(mpc.hessian()(a, b), 0.0) << Np << " " << a << " " << b;
     }
 }
 
