@@ -498,10 +498,11 @@ QpOutcome Mpic::solveAxes(const TimeLeft& time_left, int& iterations, int& inter
   return QpOutcome::Solved;  // an axis without rows, or whose rows IC meets: IC
 }
 
-void Mpic::checkRows(double tolerance) {
+void Mpic::checkRows(double tolerance, bool until_infeasible) {
   // One pass over the rows of the last predict(): whether every one is within `tolerance` [m, m/s or m/s²] of its
   // bounds (a NaN fails) and within kActiveTolerance per unit row, how many are active (kActiveTolerance per unit
   // row), and whether one that couples the axes is. The polytope rows of a clear step hold and are not active.
+  // `until_infeasible`: stop after the first step with a row out of its bounds (the rest of check_ is then partial).
   bool feasible = true, holds = true, coupled = false;
   int active = 0;
   const auto rows = [&](int begin, int end) {
@@ -521,6 +522,7 @@ void Mpic::checkRows(double tolerance) {
     const int* b = &step_begin_[3 * k];
     rows(b[0], clear_[2 * k] ? b[2] - S : b[2]);
     if (!clear_[2 * k + 1]) rows(b[2], b[3]);
+    if (until_infeasible && !feasible) break;
   }
   check_ = {feasible, holds, coupled, active};
 }
@@ -1141,9 +1143,9 @@ void Mpic::predict(const Eigen::VectorXd& du) {
   rowValues(pred_z_, values_, RowSet::SkipClear);
 }
 
-bool Mpic::planIsFeasible(const Eigen::VectorXd& du, double tolerance) {
+bool Mpic::planIsFeasible(const Eigen::VectorXd& du, double tolerance, bool until_infeasible) {
   predict(du);
-  checkRows(tolerance);
+  checkRows(tolerance, until_infeasible);
   return check_.feasible;
 }
 
@@ -1210,7 +1212,8 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
   ic_ = du_;
   bool use_plan = true;
   std::optional<std::chrono::steady_clock::time_point> tail_begun;  // when the last solve returned (under a budget)
-  if (m_ > 0 && !(params_.solver.skip_when_inactive && planIsFeasible(du_, 0.0))) {
+  // The check of IC stops at its first step out of bounds: a solve follows, and checks its own plan in full.
+  if (m_ > 0 && !(params_.solver.skip_when_inactive && planIsFeasible(du_, 0.0, true))) {
     if (!params_.solver.warm_start) du_.setZero();
     // What is left of the time budget for a solve, from the start of this update [s]. A reserve is kept for the work
     // after the last solve (checking and applying the plan, or the fallback), so that the whole update stays within

@@ -218,9 +218,11 @@ class Mpic {
   /// lbA_, ubA_ of rows begin…end−1 from their levels and offsets.
   void rowBounds(int begin, int end) const;
   /// Every row within `tolerance` [m, m/s or m/s²] of its bounds (predict, then checkRows).
-  bool planIsFeasible(const Eigen::VectorXd& du, double tolerance);
-  /// check_ of the last predict(): see RowCheck.
-  void checkRows(double tolerance);
+  /// `until_infeasible`: check_ only as far as the first step with a row out of bounds (see checkRows).
+  bool planIsFeasible(const Eigen::VectorXd& du, double tolerance, bool until_infeasible = false);
+  /// check_ of the last predict(): see RowCheck. `until_infeasible`: stop after the first step with a row out of
+  /// its bounds (feasible is then false and the rest of check_ partial).
+  void checkRows(double tolerance, bool until_infeasible = false);
   /// A du from the prediction of du alone (zero start), O(Np + m) instead of O(m n): the dual backend's rows.
   void multiplyRows(const Eigen::Ref<const Eigen::VectorXd>& du, Eigen::VectorXd& out) const;
   // The residual map's products by recursions over the horizon (O(n), equal to T_, T_⁻¹, T_ᵀ to rounding):
