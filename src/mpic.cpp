@@ -361,6 +361,7 @@ void Mpic::buildAxisProblems() {
     if (ax.rows.empty()) continue;  // IC on this axis
     const int nr = static_cast<int>(ax.rows.size());
     ax.H.setZero(Np, Np);
+    ax.root.setZero(Np, Np);
     ax.A.setZero(nr, Np);
     for (int j = 0; j < nr; ++j)
       for (int l = 0; l < Np; ++l) ax.A(j, l) = A_(ax.rows[j], 3 * l + i);
@@ -653,19 +654,21 @@ void Mpic::buildResidualMap(bool structured) {
     kappa_[i] = imp.K[i] / imp.M[i];
     delta_[i] = imp.D[i] / imp.M[i];
   }
+  // T's lane of each axis is Toeplitz, T(3k+i, 3l+i) = t_i(k − l) with t_i(d) = 1 + Σ_{j=1..d} G(j, 0) (G(k, l)
+  // depends on k − l): the first column once, in O(Np), then copied along the diagonals.
   for (int i = 0; i < 3; ++i) {
     const double kappa = kappa_[i], delta = delta_[i];
-    for (int k = 0; k < Np; ++k) {
-      double acc = 0.0;
-      for (int l = k; l >= 0; --l) {
-        acc += l == k ? 1.0 : kappa * c(k, l) + delta * Ts;
-        T_(3 * k + i, 3 * l + i) = acc;
-      }
-      w_[3 * k + i] = acc;  // G Φ applied to u_{-1}: Σ_j G(k, j)
+    double acc = 0.0;
+    for (int d = 0; d < Np; ++d) {
+      acc += d == 0 ? 1.0 : kappa * c(d, 0) + delta * Ts;
+      w_[3 * d + i] = acc;  // G Φ applied to u_{-1}: Σ_j G(k, j) = t_i(k)
     }
+    for (int l = 0; l < Np; ++l)
+      for (int k = l; k < Np; ++k) T_(3 * k + i, 3 * l + i) = w_[3 * (k - l) + i];
   }
   for (int k = 0; k < Np; ++k) {
-    Rblk_.middleCols<3>(3 * k) = std::pow(params_.residual_decay, k) * params_.R;
+    decay_pow_[k] = std::pow(params_.residual_decay, k);
+    Rblk_.middleCols<3>(3 * k) = decay_pow_[k] * params_.R;
     Rbar_.block<3, 3>(3 * k, 3 * k) = Rblk_.middleCols<3>(3 * k);
   }
   // H = Tᵀ R̄ T (Eq. 28; strictly convex: T has an identity diagonal).
@@ -687,21 +690,23 @@ void Mpic::buildResidualMap(bool structured) {
     // jumps (MovingBounds.ABoundThatJumpsInwardIsMetWithinTheAccelerationLimit), its warm start being that fragile.
     const Eigen::Matrix3d& R = params_.R;
     if (offDiagonalZero(R)) {
-      // A diagonal R (the usual one): the blocks that couple two axes are zero, and each axis' block is summed
-      // alone, in the same order and with the same products as below (equal to them bit for bit).
+      // A diagonal R (the usual one): the blocks that couple two axes are zero, and T's lane of axis i is
+      // Toeplitz, t(k − l) (T = G Φ and both are), with R_k = decay^k R. So, for b <= a, H_i(a, b) = Σ_{k >= a}
+      // t(k − a) R_k t(k − b) = decay^a Ĥ(a, b) with Ĥ(a, b) = Ĥ(a + 1, b + 1) + t(N − 1 − a) R_{N−1−a} t(N − 1 − b)
+      // (N = Np): each diagonal from its last entry up, O(Np²) against the sums' O(Np³). Every term is positive
+      // (t >= 0, as κ, δ > 0): the recurrence adds without cancelling, equal to the sums to rounding.
       if (hessian_couples_) H_.setZero();
       hessian_couples_ = false;
-      for (int i = 0; i < 3; ++i)
-        for (int a = 0; a < Np; ++a) {
-          const double* ta = &T_(0, 3 * a + i);  // column 3a+i: t_i(k, a) at row 3k+i
-          for (int b = 0; b <= a; ++b) {
-            const double* tb = &T_(0, 3 * b + i);
-            double sum = 0.0;
-            for (int k = a; k < Np; ++k) sum += (ta[3 * k + i] * Rblk_(i, 3 * k + i)) * tb[3 * k + i];
-            H_(3 * a + i, 3 * b + i) = sum;
-            H_(3 * b + i, 3 * a + i) = sum;
+      for (int i = 0; i < 3; ++i) {
+        const auto t = [&](int d) { return T_(3 * d + i, i); };
+        for (int d = 0; d < Np; ++d) {  // the diagonal a − b = d
+          double h = 0.0;
+          for (int a = Np - 1, b = Np - 1 - d; b >= 0; --a, --b) {
+            h += (t(Np - 1 - a) * Rblk_(i, 3 * (Np - 1 - a) + i)) * t(Np - 1 - b);
+            H_(3 * a + i, 3 * b + i) = H_(3 * b + i, 3 * a + i) = decay_pow_[a] * h;
           }
         }
+      }
     } else {
       hessian_couples_ = true;
       for (int a = 0; a < Np; ++a)
@@ -725,6 +730,29 @@ void Mpic::buildResidualMap(bool structured) {
   if (!(params_.R == lambda_R_)) {  // an impedance ramp that keeps R: not again every cycle
     lambda_R_ = params_.R;
     lambda_max_R_ = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(params_.R).eigenvalues().maxCoeff();
+  }
+}
+
+void Mpic::buildHessianRoot() {
+  // J0 = T⁻¹ L̄⁻ᵀ with R̄ = L̄ L̄ᵀ: J0 J0ᵀ = T⁻¹ R̄⁻¹ T⁻ᵀ = (Tᵀ R̄ T)⁻¹ = H⁻¹. T⁻¹ is lower triangular Toeplitz per axis
+  // (T = G Φ is: both factors are), so its columns are shifts of the first, τ_i(d) at d = k − l; L̄⁻ᵀ is block
+  // diagonal, decay^(−l/2) L_R⁻ᵀ at block l. So J0(3k+i, 3l+j) = τ_i(k − l) decay^(−l/2) (L_R⁻ᵀ)_ij: O(Np²).
+  const int Np = params_.Np;
+  hess_r_.setZero(n_);
+  hess_r_.head<3>().setOnes();
+  residualSolve(hess_r_, root_col_);  // τ_i(k) at 3k + i
+  hess_r_.setZero(n_);
+  const Eigen::Matrix3d LinvT = Eigen::Matrix3d(params_.R.llt().matrixL())
+                                    .transpose()
+                                    .triangularView<Eigen::Upper>()
+                                    .solve(Eigen::Matrix3d::Identity());
+  for (int l = 0; l < Np; ++l) {  // (the blocks above the diagonal stay zero, as configured)
+    const double s = 1.0 / std::sqrt(decay_pow_[l]);
+    for (int k = l; k < Np; ++k)
+      for (int i = 0; i < 3; ++i) {
+        const double tau = root_col_[3 * (k - l) + i] * s;
+        for (int j = 0; j < 3; ++j) Hroot_(3 * k + i, 3 * l + j) = tau * LinvT(i, j);
+      }
   }
 }
 
@@ -760,6 +788,9 @@ void Mpic::buildCondensedProblem() {
   TtR_.setZero(n_, n_);
   H_.setZero(n_, n_);
   Ht_.setZero(n_, n_);
+  Hroot_.setZero(n_, n_);
+  root_col_.setZero(n_);
+  decay_pow_.setZero(Np);
   buildResidualMap();
 
   // Predicted p_k, v_k at steps k = 1…Np as functions of Δu (Eq. 25), the same for every axis.
@@ -1044,9 +1075,16 @@ void Mpic::stepImpedanceRamp() {
   model_.retune(imp);  // within the validated ends' ranges, as their interpolation is
   buildResidualMap(true);
   if (m_ == 0) return;
-  hard_->updateMatrices(&H_, nullptr);
+  // The backends that factor H take a square root of H⁻¹ from the structure instead (O(Np²) against O(Np³)).
+  buildHessianRoot();
+  hard_->updateHessian(H_, n_, &Hroot_);
   updateAxisHessians();
-  for (AxisProblem& ax : axes_) ax.solver->updateMatrices(&ax.H, nullptr);
+  for (AxisProblem& ax : axes_) {
+    if (separable_)  // the axis' lane of H⁻¹'s root is its own H's then
+      for (int l = 0; l < params_.Np; ++l)
+        for (int k = 0; k < params_.Np; ++k) ax.root(k, l) = Hroot_(3 * k + ax.axis, 3 * l + ax.axis);
+    ax.solver->updateHessian(ax.H, params_.Np, separable_ ? &ax.root : nullptr);
+  }
   if (soft_) {
     // The slack weights change only with λmax(R): else only H's block is new, a small part of the whole (the soft
     // problem has a slack per position row, the reach sphere's half-spaces included).
@@ -1057,7 +1095,7 @@ void Mpic::stepImpedanceRamp() {
     Hs_.bottomRightCorner(ms, ms).diagonal().setConstant(slack);
     soft_g_.tail(ms).setConstant(params_.solver.soft_penalty * lambda_max_R_);
     if (same_slacks)
-      soft_->updateLeadingHessian(Hs_, n_);
+      soft_->updateHessian(Hs_, n_, &Hroot_);
     else
       soft_->updateMatrices(&Hs_, nullptr);
   }

@@ -101,8 +101,12 @@ class DualActiveSet final : public QpSolver {
     stale_ = true;
   }
 
-  void updateLeadingHessian(const Eigen::MatrixXd& H, int n) override {
+  void updateHessian(const Eigen::MatrixXd& H, int n, const Eigen::MatrixXd* root) override {
+    // J0 is any square root of H⁻¹ (J0 J0ᵀ = H⁻¹: the unconstrained step and every update of J use only that), so
+    // a given one replaces the factor: that of the leading block, where the factor treats the rest as diagonal.
     H_.topLeftCorner(n, n) = H.topLeftCorner(n, n);
+    rooted_ = root != nullptr && n == lead_;
+    if (rooted_) J0_.topLeftCorner(n, n) = *root;
     stale_ = true;
   }
 
@@ -125,7 +129,8 @@ class DualActiveSet final : public QpSolver {
       if (std::isfinite(lo_[m_ + j]) || std::isfinite(hi_[m_ + j])) checked_ = m_ + n_;
     }
     if (stale_) {
-      factor();
+      if (!rooted_) factor();
+      rooted_ = false;
       refresh();
       stale_ = false;
     } else if (changes_ >= kRefreshChanges && (q_ <= n_ / 4 || changes_ >= 4 * kRefreshChanges) &&
@@ -588,6 +593,7 @@ class DualActiveSet final : public QpSolver {
   int q_ = 0;
   int lead_ = 0;          // size of H's leading dense block (the rest is diagonal)
   bool stale_ = false;    // H_ or A_ replaced since the factors were made
+  bool rooted_ = false;   // and J0_ given with H_ (updateHessian): no factor to make
   int checked_ = 0;       // constraints 0…checked_−1 can be violated this solve
   long changes_ = 0;      // active-set changes since J and R were last built from the factor
   int changes_left_ = 0;  // of this solve's max_iterations

@@ -30,10 +30,14 @@ class QpSolver {
   /// New values of H and/or A (nullptr: unchanged), same sizes; the next solve uses them, hot-started from the
   /// previous working set where the backend can. No allocation.
   virtual void updateMatrices(const Eigen::MatrixXd* H, const Eigen::MatrixXd* A) = 0;
-  /// The new Hessian H, of which only the leading n×n block differs from the last one (the soft problem's slack
-  /// weights stay through an impedance ramp): a backend that keeps its own copy replaces just that block.
-  /// Default: the whole of it, as updateMatrices.
-  virtual void updateLeadingHessian(const Eigen::MatrixXd& H, int /*n*/) { updateMatrices(&H, nullptr); }
+  /// The new Hessian H, of which only the leading n×n block differs from the last one (n = H.rows(): all of it;
+  /// the soft problem's slack weights stay through an impedance ramp), with `root` (optional) a square root of
+  /// that block's inverse, root rootᵀ = H₁₁⁻¹ (the MPIC's T⁻¹ R̄^-½, O(Np²) where a factor is O(Np³)). A backend
+  /// that keeps its own copy replaces just that block, and one that factors H takes the root instead. Default: the
+  /// whole of H, as updateMatrices.
+  virtual void updateHessian(const Eigen::MatrixXd& H, int /*n*/, const Eigen::MatrixXd* /*root*/) {
+    updateMatrices(&H, nullptr);
+  }
   /// Forgets the working set: the next solve starts from the unconstrained optimum. Default: nothing to forget.
   virtual void forgetWorkingSet() {}
 };

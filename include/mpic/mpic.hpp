@@ -193,6 +193,7 @@ class Mpic {
   void buildCondensedProblem();
   /// T, w, TtR and H of the current impedance and R, in place (no allocation after the first call).
   void buildResidualMap(bool structured = false);  // structured: H from T's structure (the ramp's per-cycle rebuild)
+  void buildHessianRoot();  // Hroot_ = T⁻¹ L̄⁻ᵀ, a square root of H⁻¹ (a ramp's backends)
   /// Row r of A from its direction, scaled to unit norm.
   void setMatrixRow(int r);
   /// This cycle's levels and half-spaces into steps_ and the rows; false if a field was rejected.
@@ -242,7 +243,7 @@ class Mpic {
     std::vector<int> rows;         // its rows of the full problem, in order
     std::vector<int> row_step;     // their steps k, and their values' coefficients of p_k and v_k
     Eigen::VectorXd row_p, row_v;  // (multiplyAxisRows)
-    Eigen::MatrixXd H, A;
+    Eigen::MatrixXd H, A, root;    // root: Hroot_'s lane, a square root of H⁻¹ while R is diagonal (a ramp)
     Eigen::VectorXd g, lb, ub, lbA, ubA, x;
     std::unique_ptr<AxisOperator> op;
     std::unique_ptr<QpSolver> solver;
@@ -278,6 +279,9 @@ class Mpic {
   std::vector<ConstraintParameters> steps_;    // the levels and half-spaces of steps 1…Np this cycle
   Eigen::MatrixXd inv_norm_p_, inv_norm_v_;    // 1/|n| of their (velocity) half-spaces (count, Np)
   Eigen::MatrixXd T_, TtR_, H_, A_, Ap_, Av_;  // Ap_, Av_: p_k, v_k of Δu per axis (Np, Np)
+  Eigen::MatrixXd Hroot_;                      // buildHessianRoot (an impedance ramp)
+  Eigen::VectorXd decay_pow_;                  // residual_decay^k, k < Np
+  Eigen::VectorXd root_col_;                   // its first columns (T⁻¹'s, per axis)
   Eigen::MatrixXd Rbar_, Hs_, As_, Ht_;        // Rbar_: step weights; Hs_, As_: the soft problem
   Eigen::Matrix3Xd Rblk_;  // R̄'s diagonal blocks side by side (3 × 3Np): what the per-cycle products read
   Eigen::VectorXd cp_u_;   // p_k offset coefficient on u_{-1}, per step (Np)

@@ -490,39 +490,47 @@ TEST(MovingBounds, ClearedValuesRevertToTheConfiguredOnes) {
 
 // After an impedance change (no ramp) the MPIC computes exactly what one configured with the new gains does
 // from the same state: the rebuilt Hessian, residual map and factor are those of a fresh build.
+// The dual backend takes the ramp's Hessian with a square root of its inverse from the structure (T⁻¹ L̄⁻ᵀ, no
+// factor): with a diagonal R (the axes' problems too) and a full one (L_R⁻ᵀ mixes the axes).
 TEST(ImpedanceChange, ARebuiltProblemEqualsAFreshOne) {
-  for (auto backend : kBackends) {
-    mpic::MpicParameters p;
-    p.solver.backend = backend;
-    p.constraints.position_upper.x() = 0.01;
-    mpic::Mpic a(p);
-    a.reset(V3::Zero());
-    auto in = a.makeInput();
-    auto out = a.makeOutput();
-    in.f_ext = V3(20, 5, 0);
-    for (int k = 0; k < 300; ++k) a.update(in, out);
-    mpic::MpicParameters q = p;
-    q.impedance.K = V3(50, 80, 20);
-    q.impedance.D = V3(40, 60, 10);
-    q.impedance.M = V3(2, 3, 4);
-    q.R = V3(1.0, 2.0, 0.5).asDiagonal();
-    a.setImpedance(q.impedance, q.R);
-    mpic::Mpic b(q);
-    b.reset(a.command().p, a.command().v, a.command().a);
-    auto ob = b.makeOutput();
-    // The first update of b has no previous force sample: feed one first (the reference is held at the reset).
-    for (int k = 0; k < 200; ++k) {
-      in.f_ext = V3(20.0 + 10.0 * std::sin(0.05 * k), 5, 0);
-      a.update(in, out);
-      b.update(in, ob);
-      if (k == 0) {
-        EXPECT_LE((a.hessian() - b.hessian()).cwiseAbs().maxCoeff(), 1e-9 * b.hessian().cwiseAbs().maxCoeff());
-        EXPECT_LE((a.residualMatrix() - b.residualMatrix()).cwiseAbs().maxCoeff(), 1e-12);
+  for (auto backend :
+       {mpic::QpBackend::Dual, mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::ProxQP})
+    for (const bool full_R : {false, true}) {
+      mpic::MpicParameters p;
+      p.solver.backend = backend;
+      p.constraints.position_upper.x() = 0.01;
+      mpic::Mpic a(p);
+      a.reset(V3::Zero());
+      auto in = a.makeInput();
+      auto out = a.makeOutput();
+      in.f_ext = V3(20, 5, 0);
+      for (int k = 0; k < 300; ++k) a.update(in, out);
+      mpic::MpicParameters q = p;
+      q.impedance.K = V3(50, 80, 20);
+      q.impedance.D = V3(40, 60, 10);
+      q.impedance.M = V3(2, 3, 4);
+      q.R = V3(1.0, 2.0, 0.5).asDiagonal();
+      if (full_R) {
+        q.R(0, 1) = q.R(1, 0) = 0.4;
+        q.R(1, 2) = q.R(2, 1) = -0.3;
       }
-      ASSERT_EQ(out.status, ob.status) << k;
-      ASSERT_LE((out.command.a - ob.command.a).norm(), 1e-7 * (1.0 + ob.command.a.norm())) << k;
+      a.setImpedance(q.impedance, q.R);
+      mpic::Mpic b(q);
+      b.reset(a.command().p, a.command().v, a.command().a);
+      auto ob = b.makeOutput();
+      // The first update of b has no previous force sample: feed one first (the reference is held at the reset).
+      for (int k = 0; k < 200; ++k) {
+        in.f_ext = V3(20.0 + 10.0 * std::sin(0.05 * k), 5, 0);
+        a.update(in, out);
+        b.update(in, ob);
+        if (k == 0) {
+          EXPECT_LE((a.hessian() - b.hessian()).cwiseAbs().maxCoeff(), 1e-9 * b.hessian().cwiseAbs().maxCoeff());
+          EXPECT_LE((a.residualMatrix() - b.residualMatrix()).cwiseAbs().maxCoeff(), 1e-12);
+        }
+        ASSERT_EQ(out.status, ob.status) << k;
+        ASSERT_LE((out.command.a - ob.command.a).norm(), 1e-7 * (1.0 + ob.command.a.norm())) << k;
+      }
     }
-  }
 }
 
 // A ramp that keeps R replaces only the leading block of the soft problem's Hessian (its slack weights stay):

@@ -25,53 +25,61 @@ void randomReference(std::mt19937& rng, mpic::MpicInput& in) {
 
 // The Hessian built from the structure (T lower triangular per axis, R̄ block diagonal) equals the dense product
 // Tᵀ R̄ T (Eq. 28) to rounding, is exactly symmetric, and stays so through an impedance ramp; with a full R (coupled
-// axes) and a diagonal one, short and long horizons.
+// axes) and a diagonal one (its own recurrence), short and long horizons, a strong decay of the weights and none.
 TEST(Mpic, HessianEqualsTheDenseProduct) {
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> u(0.5, 2.0);
   for (const int Np : {1, 3, 10, 25, 60})
-    for (const bool full_R : {false, true}) {
-      mpic::MpicParameters p;
-      p.Np = Np;
-      p.impedance.M = V3(u(rng), u(rng), u(rng)) * 5.0;
-      p.impedance.D = V3(u(rng), u(rng), u(rng)) * 100.0;
-      p.impedance.K = V3(u(rng), u(rng), u(rng)) * 500.0;
-      p.residual_decay = 0.9;
-      if (full_R) {
-        Eigen::Matrix3d L = Eigen::Matrix3d::Random();
-        p.R = L * L.transpose() + Eigen::Matrix3d::Identity();
+    for (const bool full_R : {false, true})
+      for (const double decay : {0.9, 0.05, 1.0}) {
+        mpic::MpicParameters p;
+        p.Np = Np;
+        p.impedance.M = V3(u(rng), u(rng), u(rng)) * 5.0;
+        p.impedance.D = V3(u(rng), u(rng), u(rng)) * 100.0;
+        p.impedance.K = V3(u(rng), u(rng), u(rng)) * 500.0;
+        p.residual_decay = decay;
+        if (full_R) {
+          Eigen::Matrix3d L = Eigen::Matrix3d::Random();
+          p.R = L * L.transpose() + Eigen::Matrix3d::Identity();
+        }
+        mpic::Mpic mpc(p);
+        const auto check = [&](const mpic::MpicParameters& q, const char* when) {
+          const Eigen::MatrixXd& T = mpc.residualMatrix();
+          Eigen::MatrixXd Rbar = Eigen::MatrixXd::Zero(3 * Np, 3 * Np);
+          for (int k = 0; k < Np; ++k) Rbar.block<3, 3>(3 * k, 3 * k) = std::pow(q.residual_decay, k) * q.R;
+          const Eigen::MatrixXd dense = T.transpose() * Rbar * T;
+          const Eigen::MatrixXd& H = mpc.hessian();
+          EXPECT_LE((H - dense).cwiseAbs().maxCoeff(), 1e-12 * dense.cwiseAbs().maxCoeff()) << Np << " " << when;
+          // Entry by entry too, on the scale of its row's and column's diagonal (|H_ab| <= √(H_aa H_bb)): the
+          // last steps' entries are small where the decay is strong.
+          double worst = 0.0;
+          for (int a = 0; a < 3 * Np; ++a)
+            for (int b = 0; b < 3 * Np; ++b)
+              worst = std::max(worst, std::abs(H(a, b) - dense(a, b)) / std::sqrt(dense(a, a) * dense(b, b)));
+          EXPECT_LE(worst, 1e-12) << Np << " " << decay << " " << when;
+          EXPECT_EQ(H, H.transpose()) << Np << " " << when;
+        };
+        check(p, "built");
+        // Halfway through a ramp to other gains (the Hessian is rebuilt each cycle of it).
+        mpc.reset(V3::Zero());
+        auto in = mpc.makeInput();
+        auto out = mpc.makeOutput();
+        mpic::ImpedanceParameters to = p.impedance;
+        to.K *= 3.0;
+        to.D *= 0.5;
+        const double ramp = 10 * mpc.period();
+        mpc.setImpedance(to, p.R, ramp);
+        for (int c = 0; c < 5; ++c) mpc.update(in, out);
+        check(mpc.parameters(), "ramp");
+        // To a diagonal R (its own path, which writes only the per-axis blocks), from a full one in one case: the
+        // blocks that couple the axes end exactly zero.
+        mpc.setImpedance(p.impedance, Eigen::Vector3d(1.0, 2.0, 0.5).asDiagonal(), ramp);
+        for (int c = 0; c < 12; ++c) mpc.update(in, out);
+        check(mpc.parameters(), "ramp to a diagonal R");
+        for (int a = 0; a < 3 * Np; ++a)
+          for (int b = 0; b < 3 * Np; ++b)
+            if (a % 3 != b % 3) EXPECT_EQ(mpc.hessian()(a, b), 0.0) << Np << " " << a << " " << b;
       }
-      mpic::Mpic mpc(p);
-      const auto check = [&](const mpic::MpicParameters& q, const char* when) {
-        const Eigen::MatrixXd& T = mpc.residualMatrix();
-        Eigen::MatrixXd Rbar = Eigen::MatrixXd::Zero(3 * Np, 3 * Np);
-        for (int k = 0; k < Np; ++k) Rbar.block<3, 3>(3 * k, 3 * k) = std::pow(q.residual_decay, k) * q.R;
-        const Eigen::MatrixXd dense = T.transpose() * Rbar * T;
-        const Eigen::MatrixXd& H = mpc.hessian();
-        EXPECT_LE((H - dense).cwiseAbs().maxCoeff(), 1e-12 * dense.cwiseAbs().maxCoeff()) << Np << " " << when;
-        EXPECT_EQ(H, H.transpose()) << Np << " " << when;
-      };
-      check(p, "built");
-      // Halfway through a ramp to other gains (the Hessian is rebuilt each cycle of it).
-      mpc.reset(V3::Zero());
-      auto in = mpc.makeInput();
-      auto out = mpc.makeOutput();
-      mpic::ImpedanceParameters to = p.impedance;
-      to.K *= 3.0;
-      to.D *= 0.5;
-      const double ramp = 10 * mpc.period();
-      mpc.setImpedance(to, p.R, ramp);
-      for (int c = 0; c < 5; ++c) mpc.update(in, out);
-      check(mpc.parameters(), "ramp");
-      // To a diagonal R (its own path, which writes only the per-axis blocks), from a full one in one case: the
-      // blocks that couple the axes end exactly zero.
-      mpc.setImpedance(p.impedance, Eigen::Vector3d(1.0, 2.0, 0.5).asDiagonal(), ramp);
-      for (int c = 0; c < 12; ++c) mpc.update(in, out);
-      check(mpc.parameters(), "ramp to a diagonal R");
-      for (int a = 0; a < 3 * Np; ++a)
-        for (int b = 0; b < 3 * Np; ++b)
-          if (a % 3 != b % 3) EXPECT_EQ(mpc.hessian()(a, b), 0.0) << Np << " " << a << " " << b;
-    }
 }
 
 TEST(Mpic, UnconstrainedEqualsImpedanceControl) {
