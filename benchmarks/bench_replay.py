@@ -20,11 +20,11 @@ replays' torques checked equal to the run's in every cycle), median / p99 / max.
 from __future__ import annotations
 
 import argparse
-import time
 
 import mpic
 import numpy as np
 from mpic.report.arms import ARM_SCENARIOS
+from mpic.report.machine import interruptions
 from mpic.report.reproduce import variants
 from mpic.robots import EXAMPLE_ROBOTS
 from mpic.sim import runner
@@ -33,19 +33,6 @@ from mpic.sim.scenario import Scenario, list_scenarios, load_scenario
 
 def stats(u: np.ndarray) -> str:
     return f"{np.median(u):.1f} / {np.percentile(u, 99):.1f} / {u.max():.0f}"
-
-
-def interruptions(seconds: float = 1.0, threshold_us: float = 3.0) -> np.ndarray:
-    """Gaps over threshold_us [µs] in a loop that only reads the clock for `seconds`: the machine's interruptions."""
-    clock, threshold = time.perf_counter_ns, int(threshold_us * 1000)
-    end = clock() + int(seconds * 1e9)
-    gaps, last = [], clock()
-    while last < end:
-        now = clock()
-        if now - last > threshold:
-            gaps.append(now - last)
-        last = now
-    return np.array(gaps, dtype=float) / 1000.0
 
 
 class Recorded:

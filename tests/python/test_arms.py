@@ -77,6 +77,9 @@ def test_reproduce_for_another_arm(tmp_path):
     text = report.read_text()
     assert "`mpic reproduce --quick --robot panda`" in text and "Plant: MuJoCo (panda" in text
     assert "## Other arms" not in text  # that section belongs to the UR5's report
+    # The update times come with what the machine's own interruptions were while it ran.
+    assert "| control cycle | 2 ms | controller update p99" in text and "this machine, which was" in text
+    assert "interrupted" in text
     log = np.load(tmp_path / "rectangle_hri" / "mpic" / "log.npz")
     assert log["q"].shape[1] == 7 and log["posture_error"].shape == log["t"].shape
 
