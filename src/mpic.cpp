@@ -233,6 +233,7 @@ bool Mpic::applyValues(const ConstraintValues& in) {
       row.w = h->n;
       setMatrixRow(r);
       matrix_changed = true;
+      if (row.lane >= 0) row.lane_now = row.w == row.lane_dir ? row.lane : -1;
     }
   };
   static constexpr std::array<unsigned, 4> kRowGroups{
@@ -357,7 +358,7 @@ void Mpic::buildAxisProblems() {
     AxisProblem ax;
     ax.axis = i;
     for (int r = 0; r < m_; ++r)
-      if (rows_[r].onAxis() && rows_[r].index == i) ax.rows.push_back(r);
+      if (rows_[r].lane == i) ax.rows.push_back(r);
     if (ax.rows.empty()) continue;  // IC on this axis
     const int nr = static_cast<int>(ax.rows.size());
     ax.H.setZero(Np, Np);
@@ -385,9 +386,10 @@ void Mpic::buildAxisProblems() {
     for (int j = 0; j < nr; ++j) {
       const int r = ax.rows[j];
       const bool position = rows_[r].kind == RowKind::Position;
+      const double w = rows_[r].lane_w * scale_[r];  // an axis row's w is 1
       ax.row_step[j] = rows_[r].step;
-      ax.row_p[j] = position ? scale_[r] : 0.0;
-      ax.row_v[j] = position ? cv_[r] * scale_[r] : scale_[r];
+      ax.row_p[j] = position ? w : 0.0;
+      ax.row_v[j] = position ? cv_[r] * w : w;
       rows.push_back(AxisInteriorPoint::Row{ax.row_step[j], ax.row_p[j], ax.row_v[j]});
     }
     if (params_.solver.interior_point_horizon > 0 && Np >= params_.solver.interior_point_horizon)
@@ -435,7 +437,7 @@ QpOutcome Mpic::solveAxes(const TimeLeft& time_left, int& iterations, int& inter
     bool ic_holds = ic_values;
     for (int j = 0; j < nr && ic_holds; ++j) {
       const int r = ax.rows[j];
-      ic_holds = values_[r] >= row_lo_[r] && values_[r] <= row_hi_[r];
+      ic_holds = rows_[r].lane_now != i || (values_[r] >= row_lo_[r] && values_[r] <= row_hi_[r]);
     }
     if (ic_holds) {
       if (ax.held > 0) {  // an axis the interior point held is free of its rows: the backend's again, from scratch
@@ -445,9 +447,11 @@ QpOutcome Mpic::solveAxes(const TimeLeft& time_left, int& iterations, int& inter
       continue;
     }
     for (int k = 0; k < params_.Np; ++k) ax.g[k] = g_[3 * k + i];
-    for (int j = 0; j < nr; ++j) {
-      ax.lbA[j] = lbA_[ax.rows[j]];
-      ax.ubA[j] = ubA_[ax.rows[j]];
+    for (int j = 0; j < nr; ++j) {  // a half-space turned away from the axis is free here (and checked after)
+      const int r = ax.rows[j];
+      const bool own = rows_[r].lane_now == i;
+      ax.lbA[j] = own ? lbA_[r] : -kInf;
+      ax.ubA[j] = own ? ubA_[r] : kInf;
     }
     const int left = params_.solver.max_iterations - iterations;
     if (left <= 0) return QpOutcome::MaxIterations;
@@ -514,7 +518,7 @@ void Mpic::checkRows(double tolerance, bool until_infeasible) {
       holds = holds && up >= -kActiveTolerance && down >= -kActiveTolerance;
       if (up < kActiveTolerance || down < kActiveTolerance) {
         ++active;
-        coupled = coupled || !rows_[r].onAxis();
+        coupled = coupled || rows_[r].lane_now < 0;
       }
     }
   };
@@ -868,6 +872,29 @@ void Mpic::buildCondensedProblem() {
   for (int r = m_ - 1; r >= 0; --r) step_begin_[3 * (rows_[r].step - 1) + static_cast<int>(rows_[r].kind)] = r;
   for (int i = 3 * Np - 1; i >= 0; --i) step_begin_[i] = std::min(step_begin_[i], step_begin_[i + 1]);
   for (int r = 0; r < m_; ++r) setMatrixRow(r);
+  // Each row's axis, if it reads one (Row::lane): the axis rows, and the half-spaces whose direction has one
+  // non-zero component (the norm polytopes' facets stay with the coupled QP: their level is shared by the step).
+  for (int r = 0; r < m_; ++r) {
+    Row& row = rows_[r];
+    row.lane = -1;
+    if (row.onAxis()) {
+      row.lane = row.index;
+      row.lane_w = 1.0;
+    } else if (row.origin == Origin::HalfSpace || row.origin == Origin::VelocityHalfSpace) {
+      int nonzero = 0, axis = 0;
+      for (int i = 0; i < 3; ++i)
+        if (row.w[i] != 0.0) {
+          ++nonzero;
+          axis = i;
+        }
+      if (nonzero == 1) {
+        row.lane = axis;
+        row.lane_w = row.w[axis];
+      }
+    }
+    row.lane_now = row.lane;
+    row.lane_dir = row.w;
+  }
   // The norm polytopes' rows of each step: the last speed_facets_ of its velocity group and its whole acceleration
   // group (checked here: rowValues, checkRows and fillLinearTerms rely on it), with the least scale of each block.
   speed_facets_ = speed ? static_cast<int>(poly.normals.size()) : 0;

@@ -188,6 +188,13 @@ class Mpic {
     Origin origin;
     int index;  // axis or half-space number
     bool onAxis() const { return origin == Origin::AxisPosition || origin == Origin::AxisVelocity; }  // one axis
+    // The one axis the row reads (-1: more than one): an axis row's, or a half-space's whose direction at
+    // configuration has one non-zero component (a wall x <= c written as a half-space, PFL along an axis), in that
+    // axis' own QP (the split) with its component lane_w. lane_now: the same while the direction is the one the
+    // axis' QP was built with (lane_dir), else -1 (the row is free in that QP, and couples the axes meanwhile).
+    int lane = -1, lane_now = -1;
+    double lane_w = 0.0;
+    Eigen::Vector3d lane_dir = Eigen::Vector3d::Zero();
   };
 
   void buildCondensedProblem();

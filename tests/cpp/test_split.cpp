@@ -74,6 +74,38 @@ TEST_P(SplitAxes, SameAnswerAsTheCoupledQpOnAStream) {
   }
 }
 
+// The stream's x position bounds and y velocity bounds written as half-spaces along the axes (either sign, not
+// unit): they read one axis each, so they join that axis' QP and the split decides the cycles they bind, with the
+// coupled QP's answer. The same bounds as coupled rows (a component of 1e-12 on another axis) leave those cycles to
+// the coupled QP.
+TEST_P(SplitAxes, HalfSpacesAlongAnAxisAreThatAxisRows) {
+  const auto run = [&](double off_axis, int& used, int& fell_back) {
+    mpic::MpicParameters p = streamParameters(10, false);
+    p.constraints.position_upper.x() = mpic::kInf;
+    p.constraints.position_lower.x() = -mpic::kInf;
+    p.constraints.velocity_upper.y() = mpic::kInf;
+    p.constraints.velocity_lower.y() = -mpic::kInf;
+    p.constraints.halfspaces = {mpic::HalfSpace{V3(2.0, off_axis, 0), 0.02},       // x <= 0.01
+                                mpic::HalfSpace{V3(-1.0, 0, off_axis), 0.01}};     // x >= -0.01
+    p.constraints.velocity_halfspaces = {mpic::HalfSpace{V3(0, -0.5, 0), 0.004}};  // v_y >= -0.008
+    Pair pair(p, GetParam());
+    pair.reset(V3::Zero());
+    mpic::MpicInput in = pair.split.makeInput();
+    for (int k = 0; k < 3000; ++k) {
+      streamInput(k, pair.split.period(), in);
+      ASSERT_NO_FATAL_FAILURE(pair.step(in, k)) << off_axis;
+    }
+    used = pair.used;
+    fell_back = pair.fell_back;
+  };
+  int used = 0, fell_back = 0, used_coupled = 0, fell_back_coupled = 0;
+  run(0.0, used, fell_back);
+  run(1e-12, used_coupled, fell_back_coupled);
+  EXPECT_GT(fell_back_coupled, 1000) << "the bounds bind on many cycles";
+  EXPECT_GT(used, used_coupled + 1000);
+  EXPECT_LT(fell_back, 10);
+}
+
 // A half-space that turns (coupled rows of A rewritten) and R ramped to a full matrix and back: while R is not
 // diagonal the problem does not separate and the split must not be used.
 TEST_P(SplitAxes, TurningHalfSpaceAndARampThroughAFullR) {
