@@ -124,9 +124,9 @@ struct SolverParameters {
   F(bool, warm_start, true, Range{}, "", "start from the previous cycle's solution")                              \
   F(bool, skip_when_inactive, true, Range{}, "", "skip the solver when the IC optimum violates nothing")          \
   F(bool, split_axes, true, Range{}, "",                                                                          \
-    "with a diagonal R, solve one QP per axis on its own bounds first (the same answer, an active-set step "      \
-    "about 1/9 of the work); the coupled QP when that plan breaks a half-space or norm-limit row, and at once "   \
-    "after a cycle it decided with such a row active")                                                            \
+    "with a diagonal R, solve one QP per axis on its own bounds first (and half-spaces along that axis; the "     \
+    "same answer, an active-set step about 1/9 of the work); the coupled QP when that plan breaks a row that "    \
+    "couples the axes (half-space, norm limit), and at once after a cycle it decided with such a row active")     \
   F(int, interior_point_horizon, 50, Range::atLeast(0), "steps",                                                  \
     "from this Np on, the split axes are solved by the structured interior point (O(Np) per iteration, a nearly " \
     "constant iteration count: the worst case near the median) after interior_point_after backend changes; "      \
