@@ -1102,15 +1102,18 @@ void Mpic::stepImpedanceRamp() {
   model_.retune(imp);  // within the validated ends' ranges, as their interpolation is
   buildResidualMap(true);
   if (m_ == 0) return;
-  // The backends that factor H take a square root of H⁻¹ from the structure instead (O(Np²) against O(Np³)).
-  buildHessianRoot();
-  hard_->updateHessian(H_, n_, &Hroot_);
+  // The dual backend takes a square root of H⁻¹ from the structure instead of factoring H (O(Np²) against
+  // O(Np³)); the others refactor.
+  const bool rooted = params_.solver.backend == QpBackend::Dual;
+  if (rooted) buildHessianRoot();
+  hard_->updateHessian(H_, n_, rooted ? &Hroot_ : nullptr);
   updateAxisHessians();
   for (AxisProblem& ax : axes_) {
-    if (separable_)  // the axis' lane of H⁻¹'s root is its own H's then
+    const bool axis_root = rooted && separable_;  // the axis' lane of H⁻¹'s root is its own H's then
+    if (axis_root)
       for (int l = 0; l < params_.Np; ++l)
         for (int k = 0; k < params_.Np; ++k) ax.root(k, l) = Hroot_(3 * k + ax.axis, 3 * l + ax.axis);
-    ax.solver->updateHessian(ax.H, params_.Np, separable_ ? &ax.root : nullptr);
+    ax.solver->updateHessian(ax.H, params_.Np, axis_root ? &ax.root : nullptr);
   }
   if (soft_) {
     // The slack weights change only with λmax(R): else only H's block is new, a small part of the whole (the soft
@@ -1122,7 +1125,7 @@ void Mpic::stepImpedanceRamp() {
     Hs_.bottomRightCorner(ms, ms).diagonal().setConstant(slack);
     soft_g_.tail(ms).setConstant(params_.solver.soft_penalty * lambda_max_R_);
     if (same_slacks)
-      soft_->updateHessian(Hs_, n_, &Hroot_);
+      soft_->updateHessian(Hs_, n_, rooted ? &Hroot_ : nullptr);
     else
       soft_->updateMatrices(&Hs_, nullptr);
   }

@@ -93,7 +93,10 @@ class DualActiveSet final : public QpSolver {
   void updateMatrices(const Eigen::MatrixXd* H, const Eigen::MatrixXd* A) override {
     // Taken now, factored at the next solve: a problem that is rarely solved (the soft one) pays nothing while its
     // matrices change every cycle (an impedance ramp). The kept active set carries over.
-    if (H) H_ = *H;
+    if (H) {
+      H_ = *H;
+      rooted_ = false;  // a root given before is not this H's
+    }
     if (A) {
       A_ = *A;
       supports();
