@@ -24,7 +24,7 @@ import argparse
 import mpic
 import numpy as np
 from mpic.report.arms import ARM_SCENARIOS
-from mpic.report.machine import interruptions
+from mpic.report.machine import describe, interruptions
 from mpic.report.reproduce import variants
 from mpic.robots import EXAMPLE_ROBOTS
 from mpic.sim import runner
@@ -33,6 +33,14 @@ from mpic.sim.scenario import Scenario, list_scenarios, load_scenario
 
 def stats(u: np.ndarray) -> str:
     return f"{np.median(u):.1f} / {np.percentile(u, 99):.1f} / {u.max():.0f}"
+
+
+def print_machine(gaps: np.ndarray) -> None:
+    """The machine's interruptions over the one second measured (mpic.report.machine.describe)."""
+    d = describe(gaps)
+    if d["per_second"]:
+        print(f"the machine: {d['per_second']:.0f} interruptions a second over 3 µs, median {d['median_us']:.1f} µs, "
+              f"p90 {d['p90_us']:.1f} µs, {d['share_percent']:.2f} % of the time")
 
 
 class Recorded:
@@ -118,10 +126,7 @@ def every_run(quick: bool, arms: bool, replays: int) -> None:
     for key, label in (("closed", "closed loop, MPIC"), ("baseline", "closed loop, plain impedance control"),
                        ("least", f"least of {replays} replays")):
         print(f"{label}: largest p99 {worst[key][0]:.1f} µs, largest max {worst[key][1]:.0f} µs")
-    gaps = interruptions()
-    if gaps.size:
-        print(f"the machine: {gaps.size} interruptions a second over 3 µs, median {np.median(gaps):.1f} µs, p90 "
-              f"{np.percentile(gaps, 90):.1f} µs, {gaps.sum() / 1e4:.2f} % of the time")
+    print_machine(interruptions())
 
 
 def main() -> None:
@@ -164,9 +169,7 @@ def main() -> None:
         over = np.mean(u > np.median(u) + np.median(gaps)) * 100 if gaps.size else 0.0
         print(f"{name} median update is hit with a chance of {rate * np.median(u) * 1e-6 * 100:.1f} %; "
               f"{over:.1f} % of its updates took longer than the median plus a median interruption")
-    if gaps.size:
-        print(f"the machine: {rate} interruptions a second over 3 µs, median {np.median(gaps):.1f} µs, p90 "
-              f"{np.percentile(gaps, 90):.1f} µs, {gaps.sum() / 1e4:.2f} % of the time")
+    print_machine(gaps)
 
 
 if __name__ == "__main__":
