@@ -271,6 +271,11 @@ class Mpic::RowOperator final : public RowProduct {
       Ax[mpic_.m_ + static_cast<int>(j)] = mpic_.soft_Ax_[r] + s;
     }
   }
+  bool multiplySome(const Eigen::VectorXd& x, const int* rows, int count, Eigen::VectorXd& Ax) const override {
+    if (soft_) return false;  // the soft rows' slacks: the solver's rows of A (the soft problem is solved rarely)
+    mpic_.multiplySomeRows(x, rows, count, Ax);
+    return true;
+  }
   bool multiplyHessian(const Eigen::VectorXd& x, Eigen::VectorXd& Hx) const override {
     // The soft problem's Hessian is [H 0; 0 w I] (the slack weights).
     mpic_.hessianTimes(x.head(mpic_.n_), Hx);
@@ -541,6 +546,35 @@ void Mpic::multiplyRows(const Eigen::Ref<const Eigen::VectorXd>& du, Eigen::Vect
   }
   rowValues(row_z_, out, RowSet::All);
   out.array() *= scale_.array();
+}
+
+void Mpic::multiplySomeRows(const Eigen::VectorXd& du, const int* rows, int count, Eigen::VectorXd& out) const {
+  if (count == 0) return;
+  // The prediction of du up to the last step a row reads (rows ascending: the last row's), then each row from its
+  // step's column: rowValues' formulas, one row at a time.
+  const int last = rows_[rows[count - 1]].step;
+  Eigen::Vector3d u = Eigen::Vector3d::Zero(), p = Eigen::Vector3d::Zero(), v = Eigen::Vector3d::Zero();
+  for (int k = 0; k < last; ++k) {
+    u += du.segment<3>(3 * k);
+    model_.integrate(p, v, u);
+    row_z_.col(k) << p, v, u;
+  }
+  const double* d0 = dir_.col(0).data();
+  const double* d1 = dir_.col(1).data();
+  const double* d2 = dir_.col(2).data();
+  for (int i = 0; i < count; ++i) {
+    const int r = rows[i];
+    const double* x = row_z_.col(rows_[r].step - 1).data();  // p, v, u
+    double value;
+    switch (rows_[r].kind) {
+      case RowKind::Position:
+        value = d0[r] * x[0] + d1[r] * x[1] + d2[r] * x[2] + cv_[r] * (d0[r] * x[3] + d1[r] * x[4] + d2[r] * x[5]);
+        break;
+      case RowKind::Velocity: value = d0[r] * x[3] + d1[r] * x[4] + d2[r] * x[5]; break;
+      default: value = d0[r] * x[6] + d1[r] * x[7] + d2[r] * x[8]; break;
+    }
+    out[r] = value * scale_[r];
+  }
 }
 
 namespace {

@@ -83,7 +83,11 @@ class DualActiveSet final : public QpSolver {
     is_active_.assign(c, 0);
     viol_.setZero(c);
     support_.assign(m_, n_);
+    inv_norm_.setOnes(c);
+    screen_x_.setZero(n_);
+    near_.assign(c, 0);
     supports();
+    some_ = rows_ && rows_->multiplySome(x_, near_.data(), 0, values_);
     H_ = H;
     factor();
     J_ = J0_;
@@ -159,6 +163,7 @@ class DualActiveSet final : public QpSolver {
       return res;
     };
     if (!finite(x_)) x_.setZero();
+    screened_ = false;  // this solve's bounds: no violation known yet
     for (int k = q_ - 1; k >= 0; --k)
       if (!std::isfinite(level(active_[k], side_[k]))) drop(k);
     if (const Settled s = timedSettle(g); s != Settled::Done) return stopped(s);
@@ -180,21 +185,13 @@ class DualActiveSet final : public QpSolver {
         if (const Settled s = timedSettle(g); s != Settled::Done) return stopped(s);
         continue;
       }
-      // The most violated constraint at x (one vectorized pass; the active rows masked out).
-      evaluate(x_);
+      // The most violated constraint at x, the active rows aside.
       int p = -1, sp = 0;
       double worst = -kPrimalTolerance;
-      if (checked_ > 0) {
-        auto viol = viol_.head(checked_);
-        viol = (lo_.head(checked_) - values_.head(checked_)).cwiseMax(values_.head(checked_) - hi_.head(checked_));
-        for (int k = 0; k < q_; ++k)
-          if (active_[k] < checked_) viol[active_[k]] = -kInf;
-        Eigen::Index i = 0;
-        if (viol.maxCoeff(&i) > kPrimalTolerance) {
-          p = static_cast<int>(i);
-          worst = -viol[i];
-          sp = lo_[p] - values_[p] >= values_[p] - hi_[p] ? 1 : -1;
-        }
+      if (checked_ > 0 && !screenedViolation(p)) fullViolation(p);
+      if (p >= 0) {
+        worst = -std::max(lo_[p] - values_[p], values_[p] - hi_[p]);
+        sp = lo_[p] - values_[p] >= values_[p] - hi_[p] ? 1 : -1;
       }
       if (p < 0 && res.iterations > 0 && polished < kPolishSteps) {
         // Optimal up to the rounding of the updates: one more exact step on this active set, then check again
@@ -335,15 +332,72 @@ class DualActiveSet final : public QpSolver {
     if (checked_ > m_) values_.tail(n_) = x;
   }
 
+  /// The most violated row at x_ (p; -1 where none is by more than kPrimalTolerance), the active rows aside: every
+  /// row's value (one pass of the row product), then one vectorized pass for the violations. They are kept, with
+  /// x_, for screenedViolation.
+  void fullViolation(int& p) {
+    evaluate(x_);
+    auto viol = viol_.head(checked_);
+    viol = (lo_.head(checked_) - values_.head(checked_)).cwiseMax(values_.head(checked_) - hi_.head(checked_));
+    for (int k = 0; k < q_; ++k)
+      if (active_[k] < checked_) viol[active_[k]] = -kInf;
+    Eigen::Index i = 0;
+    p = viol.maxCoeff(&i) > kPrimalTolerance ? static_cast<int>(i) : -1;
+    for (int k = 0; k < q_; ++k)  // unmasked again: a row active here may be dropped before the next pass
+      if (const int r = active_[k]; r < checked_) viol[r] = std::max(lo_[r] - values_[r], values_[r] - hi_[r]);
+    screen_x_ = x_;
+    screened_ = true;
+  }
+
+  /// The same as fullViolation from the violations it kept, where few rows need their value again: a row whose
+  /// violation there was v_r moves by at most ‖a_r‖ δ with δ = ‖x_ − x_there‖, so one with v_r < −‖a_r‖ δ holds at
+  /// x_ and is left out; the others (the rows near a bound: the active ones, those just dropped or just passed) get
+  /// their value again, from the row product where it computes some rows on their own (the MPIC: from the
+  /// prediction, a few multiply-adds a row), else from their row of A (support_ entries). The choice is
+  /// fullViolation's up to the rounding of the row values. False, with nothing done, when no pass was made this
+  /// solve or more rows are near than pay (at least kSmallSize; half of them with the row product's, an eighth
+  /// with the dot products): a full pass is cheaper then, and it starts the screening afresh.
+  bool screenedViolation(int& p) {
+    if (!screened_) return false;
+    const double delta = (x_ - screen_x_).norm();
+    if (!(delta < kInf)) return false;
+    const int limit = std::max(checked_ / (some_ ? 2 : 8), kSmallSize);
+    near_count_ = 0;
+    for (int r = 0; r < checked_; ++r)
+      if (!(viol_[r] * inv_norm_[r] < -delta)) {  // a NaN violation is near
+        if (near_count_ == limit) return false;
+        near_[near_count_++] = r;
+      }
+    int rows = 0;  // near rows of A (near_ is ascending: the variable bounds come last)
+    while (rows < near_count_ && near_[rows] < m_) ++rows;
+    if (!rows_ || !rows_->multiplySome(x_, near_.data(), rows, values_))
+      for (int k = 0; k < rows; ++k) values_[near_[k]] = dot(A_.row(near_[k]).data(), x_.data(), support_[near_[k]]);
+    double most = kPrimalTolerance;
+    p = -1;
+    for (int k = 0; k < near_count_; ++k) {
+      const int r = near_[k];
+      const double v = r < m_ ? values_[r] : x_[r - m_];
+      values_[r] = v;
+      const double viol = std::max(lo_[r] - v, v - hi_[r]);
+      if (viol > most && !is_active_[r]) {
+        most = viol;
+        p = r;
+      }
+    }
+    return true;
+  }
+
   double level(int i, int s) const { return s > 0 ? lo_[i] : hi_[i]; }
 
   /// Where each row of A ends: entries from support_[i] on are zero (the MPIC: a row of step k reads the inputs
   /// of steps 0…k−1 only), so Jᵀ n reads that many rows of J.
+  /// And the inverse norm of each row (screenedViolation; a variable bound's is 1, a zero row's inf).
   void supports() {
     for (int i = 0; i < m_; ++i) {
       int s = n_;
       while (s > 0 && A_(i, s - 1) == 0.0) --s;
       support_[i] = s;
+      inv_norm_[i] = 1.0 / A_.row(i).norm();
     }
   }
 
@@ -587,19 +641,23 @@ class DualActiveSet final : public QpSolver {
   Eigen::LLT<Eigen::MatrixXd> llt_;
   Eigen::MatrixXd H_, J_, J0_, R_;
   Eigen::VectorXd lo_, hi_, values_, viol_, Ax_, x_, grad_, d_, z_, r_, u_, v_, np_;
-  std::vector<int> active_, saved_, support_;
+  Eigen::VectorXd inv_norm_, screen_x_;  // 1/‖a_r‖; the x of the last full pass, whose violations viol_ keeps
+  std::vector<int> active_, saved_, support_, near_;
   std::vector<signed char> side_, saved_side_, is_active_;
   std::chrono::steady_clock::time_point start_;  // of this solve, and its time limit [s]
   double time_limit_s_ = kInf;
   StepCost iteration_cost_, drop_cost_, settle_cost_;  // of one iteration, one drop in a settle, a whole settle
   StepCost refresh_cost_;                              // of J and R rebuilt for the active set
   int q_ = 0;
-  int lead_ = 0;          // size of H's leading dense block (the rest is diagonal)
-  bool stale_ = false;    // H_ or A_ replaced since the factors were made
-  bool rooted_ = false;   // and J0_ given with H_ (updateHessian): no factor to make
-  int checked_ = 0;       // constraints 0…checked_−1 can be violated this solve
-  long changes_ = 0;      // active-set changes since J and R were last built from the factor
-  int changes_left_ = 0;  // of this solve's max_iterations
+  int lead_ = 0;           // size of H's leading dense block (the rest is diagonal)
+  bool stale_ = false;     // H_ or A_ replaced since the factors were made
+  bool rooted_ = false;    // and J0_ given with H_ (updateHessian): no factor to make
+  int checked_ = 0;        // constraints 0…checked_−1 can be violated this solve
+  long changes_ = 0;       // active-set changes since J and R were last built from the factor
+  int changes_left_ = 0;   // of this solve's max_iterations
+  bool screened_ = false;  // a full pass was made this solve (fullViolation): viol_ and screen_x_ hold
+  bool some_ = false;      // the row product computes some rows on their own (RowProduct::multiplySome)
+  int near_count_ = 0;     // rows in near_ (screenedViolation)
 };
 
 }  // namespace

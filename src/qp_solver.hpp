@@ -52,6 +52,13 @@ class RowProduct {
   /// horizon, O(n) instead of O(n²)); false: the solver multiplies by its own copy of H. Must agree with the H the
   /// solver was given to rounding.
   virtual bool multiplyHessian(const Eigen::VectorXd& /*x*/, Eigen::VectorXd& /*Hx*/) const { return false; }
+  /// Some rows of A x the same way: (A x)_r into Ax[r] for the `count` rows r in `rows` (ascending, each < A's
+  /// rows), the other entries of Ax as they are; false, with nothing done: not offered (the solver uses its rows of
+  /// A, one dot product each). Must agree with A to rounding.
+  virtual bool multiplySome(const Eigen::VectorXd& /*x*/, const int* /*rows*/, int /*count*/,
+                            Eigen::VectorXd& /*Ax*/) const {
+    return false;
+  }
 };
 
 /// Finite stand-in for ±inf where a backend wants one (qpOASES' INFTY).

@@ -175,6 +175,7 @@ class Mpic {
   const Eigen::VectorXd& residualOffset() const { return r0_; }
 
  private:
+  friend struct MpicRowsProbe;  // tests/cpp/test_dual.cpp: the structured row products against A
   enum class RowKind { Position, Velocity, Acceleration };
   // Where a row's values come from: an axis bound or half-space `index` (set every cycle from the input), the
   // speed polytope (hi set every cycle from the speed limit) or the acceleration polytope (fixed).
@@ -233,6 +234,8 @@ class Mpic {
   void checkRows(double tolerance, bool until_infeasible = false);
   /// A du from the prediction of du alone (zero start), O(Np + m) instead of O(m n): the dual backend's rows.
   void multiplyRows(const Eigen::Ref<const Eigen::VectorXd>& du, Eigen::VectorXd& out) const;
+  /// The same for the `count` rows in `rows` only (ascending), the other entries of out as they are.
+  void multiplySomeRows(const Eigen::VectorXd& du, const int* rows, int count, Eigen::VectorXd& out) const;
   // The residual map's products by recursions over the horizon (O(n), equal to T_, T_⁻¹, T_ᵀ to rounding):
   template <typename In, typename Out>
   void residualTimes(const In& du, Out&& out) const;                        // out = T du

@@ -5,9 +5,22 @@
 
 #include <cmath>
 #include <mpic/mpic.hpp>
+#include <random>
 #include <string>
+#include <vector>
 
+#include "qp_solver.hpp"
 #include "stream.hpp"
+
+namespace mpic {
+// The MPIC's structured row products (the dual backend's RowProduct), from outside.
+struct MpicRowsProbe {
+  static void all(const Mpic& m, const Eigen::VectorXd& du, Eigen::VectorXd& out) { m.multiplyRows(du, out); }
+  static void some(const Mpic& m, const Eigen::VectorXd& du, const std::vector<int>& rows, Eigen::VectorXd& out) {
+    m.multiplySomeRows(du, rows.data(), static_cast<int>(rows.size()), out);
+  }
+};
+}  // namespace mpic
 
 namespace {
 
@@ -140,6 +153,128 @@ TEST(Dual, BudgetsAreHonouredWithinEveryBound) {
       ASSERT_LE(out.info.iterations, time_budget ? 1000 : 6) << k;  // hard and soft solve, 3 each at most
     }
     EXPECT_GT(short_of_budget, 0) << time_budget;
+  }
+}
+
+// The prediction's rows, all of them and some (the screened passes), equal A Δu: axis bounds, half-spaces with
+// their terminal twins (v_Np's coefficient), velocity half-spaces, the speed and acceleration polytopes; a row not
+// asked for is left as it was.
+TEST(Dual, SomeRowsOfThePredictionEqualThoseOfA) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  for (const int Np : {3, 10, 25}) {
+    mpic::MpicParameters p = streamParameters(Np, true);
+    p.constraints.halfspaces = {{V3(1.0, 2.0, -0.5), 0.02}, {V3(0.0, -1.0, 0.0), 0.03}};
+    p.constraints.velocity_halfspaces = {{V3(-0.3, 0.2, 1.0), 0.1}};
+    const mpic::Mpic mpc(p);
+    const Eigen::MatrixXd& A = mpc.constraintMatrix();
+    int terminal = 0;  // rows reading v_Np through a position row: their Δu coefficients differ from p_Np's alone
+    for (int trial = 0; trial < 20; ++trial) {
+      Eigen::VectorXd du(A.cols());
+      for (Eigen::Index i = 0; i < du.size(); ++i) du[i] = 5.0 * uni(rng);
+      const Eigen::VectorXd expected = A * du;
+      Eigen::VectorXd all(A.rows());
+      mpic::MpicRowsProbe::all(mpc, du, all);
+      std::vector<int> rows;
+      for (int r = 0; r < A.rows(); ++r)
+        if (uni(rng) > 0.3) rows.push_back(r);
+      Eigen::VectorXd some = Eigen::VectorXd::Constant(A.rows(), std::nan(""));
+      mpic::MpicRowsProbe::some(mpc, du, rows, some);
+      std::size_t next = 0;
+      for (int r = 0; r < A.rows(); ++r) {
+        const double tol = 1e-12 * (1.0 + A.row(r).cwiseAbs().dot(du.cwiseAbs()));
+        EXPECT_NEAR(all[r], expected[r], tol) << Np << " row " << r;
+        if (next < rows.size() && rows[next] == r) {
+          EXPECT_NEAR(some[r], expected[r], tol) << Np << " row " << r;
+          ++next;
+        } else {
+          EXPECT_TRUE(std::isnan(some[r])) << Np << " row " << r << " was not asked for";
+        }
+      }
+    }
+    const int last = 3 * (Np - 1);  // Δu of the last step moves p_Np by c Ts², v_Np by Ts
+    for (int r = 0; r < A.rows(); ++r) terminal += A.row(r).tail(3).norm() > 0.0 && A.row(r).head(last).norm() > 0.0;
+    EXPECT_GT(terminal, 0) << Np;
+  }
+}
+
+// A row product over a dense A that counts what the solver asks of it, with or without the rows one by one.
+struct DenseRows final : mpic::RowProduct {
+  DenseRows(const Eigen::MatrixXd& A, bool some) : A(A), offers_some(some) {}
+  void multiply(const Eigen::VectorXd& x, Eigen::VectorXd& Ax) const override {
+    Ax = A * x;
+    ++full;
+  }
+  bool multiplySome(const Eigen::VectorXd& x, const int* rows, int count, Eigen::VectorXd& Ax) const override {
+    if (!offers_some) return false;
+    for (int k = 0; k < count; ++k) {
+      if (k > 0) EXPECT_LT(rows[k - 1], rows[k]);
+      Ax[rows[k]] = A.row(rows[k]).dot(x);
+    }
+    some_rows += count;
+    return true;
+  }
+  const Eigen::MatrixXd& A;
+  bool offers_some;
+  mutable long full = 0, some_rows = 0;
+};
+
+// The dual's screened passes (a row whose violation at the last full pass is more than ‖a_r‖ ‖x − x_there‖ below
+// zero is not evaluated again) on random dense QPs with many rows near their bounds, hot-started through a drifting
+// linear term: every solve agrees with qpOASES', with the rows one by one from the row product, from the solver's
+// own A, or no row product at all; the screening is seen to skip most rows.
+TEST(Dual, ScreenedPassesAgreeWithQpOases) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> gauss;
+  const int n = 24, m = 300;
+  mpic::SolverParameters settings;
+  for (int instance = 0; instance < 4; ++instance) {
+    Eigen::MatrixXd B(n, n), A(m, n);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) B(i, j) = gauss(rng);
+    const Eigen::MatrixXd H = B * B.transpose() + n * Eigen::MatrixXd::Identity(n, n);
+    for (int i = 0; i < m; ++i)
+      for (int j = 0; j < n; ++j) A(i, j) = gauss(rng);
+    Eigen::VectorXd lbA(m), ubA(m), g(n);
+    for (int i = 0; i < m; ++i) {  // A x within 1 of 0 along a row's norm: many rows bind, in pairs of opposite sides
+      const double w = A.row(i).norm() * (0.5 + std::abs(gauss(rng)));
+      lbA[i] = i % 3 == 0 ? -mpic::kInf : -w;
+      ubA[i] = i % 3 == 1 ? mpic::kInf : w;
+    }
+    const Eigen::VectorXd lb = Eigen::VectorXd::Constant(n, -mpic::kInf), ub = -lb;
+    for (int j = 0; j < n; ++j) g[j] = 40.0 * gauss(rng);
+    DenseRows with_some(A, true), without_some(A, false);
+    auto a = mpic::makeDualActiveSet(H, A, settings, &with_some);
+    auto b = mpic::makeDualActiveSet(H, A, settings, &without_some);
+    auto c = mpic::makeDualActiveSet(H, A, settings, nullptr);
+    auto ref = mpic::makeQpOases(H, A, settings);
+    Eigen::VectorXd xa = Eigen::VectorXd::Zero(n), xb = xa, xc = xa, xr = xa;
+    int iterations = 0;
+    for (int cycle = 0; cycle < 30; ++cycle) {
+      for (int j = 0; j < n; ++j) g[j] += 8.0 * gauss(rng);  // the hot start's set is off by a few rows
+      const mpic::QpResult ra = a->solve(g, lb, ub, lbA, ubA, xa, mpic::kInf, 1000);
+      const mpic::QpResult rb = b->solve(g, lb, ub, lbA, ubA, xb, mpic::kInf, 1000);
+      const mpic::QpResult rc = c->solve(g, lb, ub, lbA, ubA, xc, mpic::kInf, 1000);
+      const mpic::QpResult rr = ref->solve(g, lb, ub, lbA, ubA, xr, mpic::kInf, 1000);
+      ASSERT_EQ(rr.outcome, mpic::QpOutcome::Solved) << instance << " " << cycle;
+      ASSERT_EQ(ra.outcome, mpic::QpOutcome::Solved) << instance << " " << cycle;
+      ASSERT_EQ(rb.outcome, mpic::QpOutcome::Solved) << instance << " " << cycle;
+      ASSERT_EQ(rc.outcome, mpic::QpOutcome::Solved) << instance << " " << cycle;
+      const double scale = 1.0 + xr.norm();
+      EXPECT_LE((xa - xr).norm(), 1e-8 * scale) << instance << " " << cycle;
+      EXPECT_LE((xb - xr).norm(), 1e-8 * scale) << instance << " " << cycle;
+      EXPECT_LE((xc - xr).norm(), 1e-8 * scale) << instance << " " << cycle;
+      const Eigen::VectorXd Ax = A * xa;
+      EXPECT_LE((Ax - ubA).maxCoeff(), 1e-9) << instance << " " << cycle;
+      EXPECT_LE((lbA - Ax).maxCoeff(), 1e-9) << instance << " " << cycle;
+      iterations += ra.iterations;
+    }
+    // Screened: fewer full passes than iterations, and the rows asked for one by one a fraction of the rest.
+    EXPECT_GT(iterations, 60) << instance;
+    EXPECT_LT(with_some.full, iterations) << instance;
+    EXPECT_GT(with_some.some_rows, 0) << instance;
+    EXPECT_LT(with_some.some_rows, (iterations - with_some.full) * (m / 2)) << instance;
+    EXPECT_EQ(without_some.some_rows, 0) << instance;
   }
 }
 
