@@ -562,17 +562,12 @@ void Mpic::multiplySomeRows(const Eigen::VectorXd& du, const int* rows, int coun
   const double* d0 = dir_.col(0).data();
   const double* d1 = dir_.col(1).data();
   const double* d2 = dir_.col(2).data();
+  const double* z = row_z_.data();
   for (int i = 0; i < count; ++i) {
     const int r = rows[i];
-    const double* x = row_z_.col(rows_[r].step - 1).data();  // p, v, u
-    double value;
-    switch (rows_[r].kind) {
-      case RowKind::Position:
-        value = d0[r] * x[0] + d1[r] * x[1] + d2[r] * x[2] + cv_[r] * (d0[r] * x[3] + d1[r] * x[4] + d2[r] * x[5]);
-        break;
-      case RowKind::Velocity: value = d0[r] * x[3] + d1[r] * x[4] + d2[r] * x[5]; break;
-      default: value = d0[r] * x[6] + d1[r] * x[7] + d2[r] * x[8]; break;
-    }
+    const double* x = z + row_z_at_[r];  // p_k, v_k or u_{k−1}
+    double value = d0[r] * x[0] + d1[r] * x[1] + d2[r] * x[2];
+    if (cv_[r] != 0.0) value += cv_[r] * (d0[r] * x[3] + d1[r] * x[4] + d2[r] * x[5]);  // a terminal row: + c v_Np
     out[r] = value * scale_[r];
   }
 }
@@ -905,6 +900,8 @@ void Mpic::buildCondensedProblem() {
   step_begin_.assign(3 * Np + 1, m_);
   for (int r = m_ - 1; r >= 0; --r) step_begin_[3 * (rows_[r].step - 1) + static_cast<int>(rows_[r].kind)] = r;
   for (int i = 3 * Np - 1; i >= 0; --i) step_begin_[i] = std::min(step_begin_[i], step_begin_[i + 1]);
+  row_z_at_.resize(m_);
+  for (int r = 0; r < m_; ++r) row_z_at_[r] = 9 * (rows_[r].step - 1) + 3 * static_cast<int>(rows_[r].kind);
   for (int r = 0; r < m_; ++r) setMatrixRow(r);
   // Each row's axis, if it reads one (Row::lane): the axis rows, and the half-spaces whose direction has one
   // non-zero component (the norm polytopes' facets stay with the coupled QP: their level is shared by the step).

@@ -347,6 +347,7 @@ class DualActiveSet final : public QpSolver {
       if (const int r = active_[k]; r < checked_) viol[r] = std::max(lo_[r] - values_[r], values_[r] - hi_[r]);
     screen_x_ = x_;
     screened_ = true;
+    near_radius_ = -1.0;  // no near list for this pass yet
   }
 
   /// The same as fullViolation from the violations it kept, where few rows need their value again: a row whose
@@ -354,22 +355,30 @@ class DualActiveSet final : public QpSolver {
   /// x_ and is left out; the others (the rows near a bound: the active ones, those just dropped or just passed) get
   /// their value again, from the row product where it computes some rows on their own (the MPIC: from the
   /// prediction, a few multiply-adds a row), else from their row of A (support_ entries). The choice is
-  /// fullViolation's up to the rounding of the row values. False, with nothing done, when no pass was made this
-  /// solve or more rows are near than pay (at least kSmallSize; half of them with the row product's, an eighth
+  /// fullViolation's up to the rounding of the row values. The list of near rows is made for twice the distance
+  /// and kept while x stays within it. False, with nothing done, when no pass was made this solve or more rows are
+  /// near than pay (at least kSmallSize; half of them with the row product's, an eighth
   /// with the dot products): a full pass is cheaper then, and it starts the screening afresh.
   bool screenedViolation(int& p) {
     if (!screened_) return false;
     const double delta = (x_ - screen_x_).norm();
     if (!(delta < kInf)) return false;
-    const int limit = std::max(checked_ / (some_ ? 2 : 8), kSmallSize);
-    near_count_ = 0;
-    for (int r = 0; r < checked_; ++r)
-      if (!(viol_[r] * inv_norm_[r] < -delta)) {  // a NaN violation is near
-        if (near_count_ == limit) return false;
-        near_[near_count_++] = r;
-      }
-    int rows = 0;  // near rows of A (near_ is ascending: the variable bounds come last)
-    while (rows < near_count_ && near_[rows] < m_) ++rows;
+    if (!(delta <= near_radius_)) {
+      // The near rows for twice this distance: the next passes, as long as x stays that close, take the same list
+      // without a scan (a few rows more to evaluate, instead of m tests each pass).
+      const double radius = 2.0 * delta;
+      const int limit = std::max(checked_ / (some_ ? 2 : 8), kSmallSize);
+      near_count_ = near_rows_ = 0;
+      near_radius_ = -1.0;
+      for (int r = 0; r < checked_; ++r)
+        if (!(viol_[r] * inv_norm_[r] < -radius)) {  // a NaN violation is near
+          if (near_count_ == limit) return false;
+          near_[near_count_++] = r;
+        }
+      while (near_rows_ < near_count_ && near_[near_rows_] < m_) ++near_rows_;  // ascending: the bounds come last
+      near_radius_ = radius;
+    }
+    const int rows = near_rows_;
     if (!rows_ || !rows_->multiplySome(x_, near_.data(), rows, values_))
       for (int k = 0; k < rows; ++k) values_[near_[k]] = dot(A_.row(near_[k]).data(), x_.data(), support_[near_[k]]);
     double most = kPrimalTolerance;
@@ -657,7 +666,9 @@ class DualActiveSet final : public QpSolver {
   int changes_left_ = 0;   // of this solve's max_iterations
   bool screened_ = false;  // a full pass was made this solve (fullViolation): viol_ and screen_x_ hold
   bool some_ = false;      // the row product computes some rows on their own (RowProduct::multiplySome)
-  int near_count_ = 0;     // rows in near_ (screenedViolation)
+  int near_count_ = 0;     // rows in near_ (screenedViolation), of them rows of A
+  int near_rows_ = 0;
+  double near_radius_ = -1.0;  // near_ holds every row within this distance of its bound at screen_x_ (< 0: none)
 };
 
 }  // namespace

@@ -313,6 +313,7 @@ class Mpic {
   // row is that times scale_(r)); step_begin_[3(k−1) + kind] is the first row of that kind at step k.
   Eigen::Matrix<double, Eigen::Dynamic, 3> dir_;
   Eigen::VectorXd cv_, scale_, values_;
+  std::vector<int> row_z_at_;        // where row r's vector (p_k, v_k or u_{k−1}) starts in a 9 × Np prediction
   Eigen::VectorXd row_lo_, row_hi_;  // each row's physical limits this cycle [m], [m/s] or [m/s²], ±inf allowed
   std::vector<int> step_begin_;
   // The norm polytopes' rows of each step: speed_facets_ rows closing its velocity group, accel_facets_ its
