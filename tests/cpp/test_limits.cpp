@@ -535,8 +535,9 @@ TEST(ImpedanceChange, ARebuiltProblemEqualsAFreshOne) {
 
 // A ramp that keeps R replaces only the leading block of the soft problem's Hessian (its slack weights stay):
 // solved soft after the ramp, the ramped MPIC equals a fresh one configured with the gains it ramped to. For the
-// active-set backends; ProxQP, warm-started across the ramp, ends its first soft solve after it elsewhere than a
-// fresh one does (a_c 16 m/s² apart, both "solved"): a known limit of that backend's warm start.
+// active-set backends. ProxQP is left out: on this soft problem it ends at max_iterations or calls it infeasible in
+// most cycles, ramped or fresh alike (4 of the 5 ramp cycles, and after it in turns), and the fallback it then
+// takes shifts each MPIC's own previous plan, which differ (a_c up to 16 m/s² apart): not a fault of the ramp.
 TEST(ImpedanceChange, ASoftSolveAfterARampEqualsAFreshOne) {
   for (auto backend : {mpic::QpBackend::Dual, mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog}) {
     mpic::MpicParameters p;
