@@ -10,6 +10,9 @@
 //   has not changed, that is the answer, checked in full.
 // - Row products A x and Hessian products H x go through the caller's structured operator when it has one (the
 //   MPIC's prediction: O(m) and O(n), not O(m n) and O(n²)); single rows of A are read from the matrix.
+// - Screened passes: only a solve's first search for the most violated row evaluates every row. Later ones
+//   evaluate only the rows that the distance x has moved since could have brought to a bound (‖a_r‖ ‖Δx‖ against
+//   the row's slack there), a few of hundreds where the MPIC's rows are mostly far from theirs.
 // - The iteration and time budgets: out of either, the solve returns at once. A step (an iteration, a drop, the
 //   exact step of a hot start) begins only when its estimated cost fits in the time left, so the solve ends within
 //   its limit and not one step after it: work counted in multiply-adds, times the largest rate measured over the
@@ -356,9 +359,9 @@ class DualActiveSet final : public QpSolver {
   /// their value again, from the row product where it computes some rows on their own (the MPIC: from the
   /// prediction, a few multiply-adds a row), else from their row of A (support_ entries). The choice is
   /// fullViolation's up to the rounding of the row values. The list of near rows is made for twice the distance
-  /// and kept while x stays within it. False, with nothing done, when no pass was made this solve or more rows are
-  /// near than pay (at least kSmallSize; half of them with the row product's, an eighth
-  /// with the dot products): a full pass is cheaper then, and it starts the screening afresh.
+  /// and kept while x stays within it. False, with nothing done, when no pass was made this solve or too many rows
+  /// are near (more than half of them with the row product's values, an eighth with dot products; at least
+  /// kSmallSize): a full pass is cheaper then, and it starts the screening afresh.
   bool screenedViolation(int& p) {
     if (!screened_) return false;
     const double delta = (x_ - screen_x_).norm();
