@@ -12,7 +12,8 @@
 //   MPIC's prediction: O(m) and O(n), not O(m n) and O(n²)); single rows of A are read from the matrix.
 // - Screened passes: only a solve's first search for the most violated row evaluates every row. Later ones
 //   evaluate only the rows that the distance x has moved since could have brought to a bound (‖a_r‖ ‖Δx‖ against
-//   the row's slack there), a few of hundreds where the MPIC's rows are mostly far from theirs.
+//   the row's slack there), a few of hundreds where the MPIC's rows are mostly far from theirs. Not where the row
+//   product is cheap per row and has no rows on their own (the split axes': a full pass costs about a scan).
 // - The iteration and time budgets: out of either, the solve returns at once. A step (an iteration, a drop, the
 //   exact step of a hot start) begins only when its estimated cost fits in the time left, so the solve ends within
 //   its limit and not one step after it: work counted in multiply-adds, times the largest rate measured over the
@@ -91,6 +92,7 @@ class DualActiveSet final : public QpSolver {
     near_.assign(c, 0);
     supports();
     some_ = rows_ && rows_->multiplySome(x_, near_.data(), 0, values_);
+    screen_ = !rows_ || some_;
     H_ = H;
     factor();
     J_ = J0_;
@@ -346,6 +348,7 @@ class DualActiveSet final : public QpSolver {
       if (active_[k] < checked_) viol[active_[k]] = -kInf;
     Eigen::Index i = 0;
     p = viol.maxCoeff(&i) > kPrimalTolerance ? static_cast<int>(i) : -1;
+    if (!screen_) return;
     for (int k = 0; k < q_; ++k)  // unmasked again: a row active here may be dropped before the next pass
       if (const int r = active_[k]; r < checked_) viol[r] = std::max(lo_[r] - values_[r], values_[r] - hi_[r]);
     screen_x_ = x_;
@@ -669,6 +672,7 @@ class DualActiveSet final : public QpSolver {
   int changes_left_ = 0;   // of this solve's max_iterations
   bool screened_ = false;  // a full pass was made this solve (fullViolation): viol_ and screen_x_ hold
   bool some_ = false;      // the row product computes some rows on their own (RowProduct::multiplySome)
+  bool screen_ = false;    // passes are screened: with no row product (A x is O(m n)) or with some rows on their own
   int near_count_ = 0;     // rows in near_ (screenedViolation), of them rows of A
   int near_rows_ = 0;
   double near_radius_ = -1.0;  // near_ holds every row within this distance of its bound at screen_x_ (< 0: none)

@@ -207,28 +207,41 @@ struct DenseRows final : mpic::RowProduct {
   }
   bool multiplySome(const Eigen::VectorXd& x, const int* rows, int count, Eigen::VectorXd& Ax) const override {
     if (!offers_some) return false;
+    std::vector<char> listed(A.rows(), 0);
     for (int k = 0; k < count; ++k) {
       if (k > 0) EXPECT_LT(rows[k - 1], rows[k]);
       Ax[rows[k]] = A.row(rows[k]).dot(x);
+      listed[rows[k]] = 1;
     }
+    // What the screening promises: every row it leaves out holds at x.
+    if (lbA && ubA)
+      for (Eigen::Index r = 0; r < A.rows(); ++r)
+        if (!listed[r]) {
+          const double v = A.row(r).dot(x), tol = 1e-12 * (1.0 + std::abs(v));
+          left_out_broken += v > (*ubA)[r] + tol || v < (*lbA)[r] - tol;
+        }
     some_rows += count;
     return true;
   }
   const Eigen::MatrixXd& A;
   bool offers_some;
-  mutable long full = 0, some_rows = 0;
+  const Eigen::VectorXd *lbA = nullptr, *ubA = nullptr;  // the solve's bounds, for the check of the rows left out
+  mutable long full = 0, some_rows = 0, left_out_broken = 0;
 };
 
 // The dual's screened passes (a row whose violation at the last full pass is more than ‖a_r‖ ‖x − x_there‖ below
 // zero is not evaluated again) on random dense QPs with many rows near their bounds, hot-started through a drifting
-// linear term: every solve agrees with qpOASES', with the rows one by one from the row product, from the solver's
-// own A, or no row product at all; the screening is seen to skip most rows.
+// linear term: every solve agrees with qpOASES', screened with the rows one by one from the row product or, with
+// no row product, from the solver's own A, and unscreened with a row product that offers no rows on their own (a
+// full pass every time: its product is taken to be cheap per row); the screening is seen to skip most rows.
 TEST(Dual, ScreenedPassesAgreeWithQpOases) {
   std::mt19937 rng(11);
   std::normal_distribution<double> gauss;
-  const int n = 24, m = 300;
   mpic::SolverParameters settings;
-  for (int instance = 0; instance < 4; ++instance) {
+  // Many variables, and few (where a step's direction is close to a row's normal more often: the screening's bound
+  // is then nearly tight, and a screen too narrow leaves out rows that are broken).
+  for (int instance = 0; instance < 12; ++instance) {
+    const int n = instance < 4 ? 24 : 3, m = instance < 4 ? 300 : 120;
     Eigen::MatrixXd B(n, n), A(m, n);
     for (int i = 0; i < n; ++i)
       for (int j = 0; j < n; ++j) B(i, j) = gauss(rng);
@@ -244,6 +257,8 @@ TEST(Dual, ScreenedPassesAgreeWithQpOases) {
     const Eigen::VectorXd lb = Eigen::VectorXd::Constant(n, -mpic::kInf), ub = -lb;
     for (int j = 0; j < n; ++j) g[j] = 40.0 * gauss(rng);
     DenseRows with_some(A, true), without_some(A, false);
+    with_some.lbA = &lbA;
+    with_some.ubA = &ubA;
     auto a = mpic::makeDualActiveSet(H, A, settings, &with_some);
     auto b = mpic::makeDualActiveSet(H, A, settings, &without_some);
     auto c = mpic::makeDualActiveSet(H, A, settings, nullptr);
@@ -269,12 +284,17 @@ TEST(Dual, ScreenedPassesAgreeWithQpOases) {
       EXPECT_LE((lbA - Ax).maxCoeff(), 1e-9) << instance << " " << cycle;
       iterations += ra.iterations;
     }
-    // Screened: fewer full passes than iterations, and the rows asked for one by one a fraction of the rest.
-    EXPECT_GT(iterations, 60) << instance;
-    EXPECT_LT(with_some.full, iterations) << instance;
+    // Screened, and no row it left out broken; with many variables (long solves) fewer full passes than iterations
+    // and the rows asked for one by one a fraction of the rest.
     EXPECT_GT(with_some.some_rows, 0) << instance;
-    EXPECT_LT(with_some.some_rows, (iterations - with_some.full) * (m / 2)) << instance;
+    EXPECT_EQ(with_some.left_out_broken, 0) << instance;
+    if (n > 3) {
+      EXPECT_GT(iterations, 60) << instance;
+      EXPECT_LT(with_some.full, iterations) << instance;
+      EXPECT_LT(with_some.some_rows, (iterations - with_some.full) * (m / 2)) << instance;
+    }
     EXPECT_EQ(without_some.some_rows, 0) << instance;
+    EXPECT_GE(without_some.full, iterations) << instance;  // unscreened: a full pass at least every iteration
   }
 }
 
