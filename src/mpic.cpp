@@ -537,13 +537,17 @@ void Mpic::checkRows(double tolerance, bool until_infeasible) {
   check_ = {feasible, holds, coupled, active};
 }
 
-void Mpic::multiplyRows(const Eigen::Ref<const Eigen::VectorXd>& du, Eigen::VectorXd& out) const {
+void Mpic::predictZeroStart(const Eigen::Ref<const Eigen::VectorXd>& du, int steps) const {
   Eigen::Vector3d u = Eigen::Vector3d::Zero(), p = Eigen::Vector3d::Zero(), v = Eigen::Vector3d::Zero();
-  for (int k = 0; k < params_.Np; ++k) {
+  for (int k = 0; k < steps; ++k) {
     u += du.segment<3>(3 * k);
     model_.integrate(p, v, u);
     row_z_.col(k) << p, v, u;
   }
+}
+
+void Mpic::multiplyRows(const Eigen::Ref<const Eigen::VectorXd>& du, Eigen::VectorXd& out) const {
+  predictZeroStart(du, params_.Np);
   rowValues(row_z_, out, RowSet::All);
   out.array() *= scale_.array();
 }
@@ -552,13 +556,7 @@ void Mpic::multiplySomeRows(const Eigen::VectorXd& du, const int* rows, int coun
   if (count == 0) return;
   // The prediction of du up to the last step a row reads (rows ascending: the last row's), then each row from its
   // step's column: rowValues' formulas, one row at a time.
-  const int last = rows_[rows[count - 1]].step;
-  Eigen::Vector3d u = Eigen::Vector3d::Zero(), p = Eigen::Vector3d::Zero(), v = Eigen::Vector3d::Zero();
-  for (int k = 0; k < last; ++k) {
-    u += du.segment<3>(3 * k);
-    model_.integrate(p, v, u);
-    row_z_.col(k) << p, v, u;
-  }
+  predictZeroStart(du, rows_[rows[count - 1]].step);
   const double* d0 = dir_.col(0).data();
   const double* d1 = dir_.col(1).data();
   const double* d2 = dir_.col(2).data();

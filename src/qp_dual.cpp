@@ -384,15 +384,17 @@ class DualActiveSet final : public QpSolver {
       while (near_rows_ < near_count_ && near_[near_rows_] < m_) ++near_rows_;  // ascending: the bounds come last
       near_radius_ = radius;
     }
-    const int rows = near_rows_;
-    if (!rows_ || !rows_->multiplySome(x_, near_.data(), rows, values_))
-      for (int k = 0; k < rows; ++k) values_[near_[k]] = dot(A_.row(near_[k]).data(), x_.data(), support_[near_[k]]);
+    if (some_)
+      rows_->multiplySome(x_, near_.data(), near_rows_, values_);
+    else
+      for (int k = 0; k < near_rows_; ++k)
+        values_[near_[k]] = dot(A_.row(near_[k]).data(), x_.data(), support_[near_[k]]);
+    for (int k = near_rows_; k < near_count_; ++k) values_[near_[k]] = x_[near_[k] - m_];  // variable bounds
     double most = kPrimalTolerance;
     p = -1;
     for (int k = 0; k < near_count_; ++k) {
       const int r = near_[k];
-      const double v = r < m_ ? values_[r] : x_[r - m_];
-      values_[r] = v;
+      const double v = values_[r];
       const double viol = std::max(lo_[r] - v, v - hi_[r]);
       if (viol > most && !is_active_[r]) {
         most = viol;

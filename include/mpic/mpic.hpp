@@ -232,6 +232,8 @@ class Mpic {
   /// check_ of the last predict(): see RowCheck. `until_infeasible`: stop after the first step with a row out of
   /// its bounds (feasible is then false and the rest of check_ partial).
   void checkRows(double tolerance, bool until_infeasible = false);
+  /// row_z_'s first `steps` columns: the prediction (p_k, v_k, u_{k−1}) of du alone, from a zero start.
+  void predictZeroStart(const Eigen::Ref<const Eigen::VectorXd>& du, int steps) const;
   /// A du from the prediction of du alone (zero start), O(Np + m) instead of O(m n): the dual backend's rows.
   void multiplyRows(const Eigen::Ref<const Eigen::VectorXd>& du, Eigen::VectorXd& out) const;
   /// The same for the `count` rows in `rows` only (ascending), the other entries of out as they are.
