@@ -41,6 +41,15 @@ set(MPIC_CORE_SOURCES_REL
   src/mpic.cpp
   src/joint_map.cpp
   src/adrc.cpp
+  src/iso15066.cpp
+  src/wrench_path.cpp
+  src/input_guard.cpp
+  src/limit_composer.cpp
+  src/cartesian_stage.cpp
+  src/command_governor.cpp
+  src/fault_supervisor.cpp
+  src/controller_parameters.cpp
+  src/controller_io.cpp
   src/controller.cpp
   src/log.cpp
   src/qp_qpoases.cpp

@@ -280,4 +280,11 @@ void ComputedTorque::update(const JointTrackerInput& in_raw, JointTrackerOutput&
   out.eso_disturbance_torque.setZero(in.q.size());
 }
 
+std::unique_ptr<JointTracker> makeJointTracker(JointTrackerType type, RobotModel& model, const AdrcParameters& adrc,
+                                               const ComputedTorqueParameters& computed_torque, double period,
+                                               const VectorJ& torque_limit) {
+  if (type == JointTrackerType::Adrc) return std::make_unique<Adrc>(model, adrc, period, torque_limit);
+  return std::make_unique<ComputedTorque>(model, computed_torque, period, torque_limit);
+}
+
 }  // namespace mpic

@@ -78,7 +78,7 @@ void exposeAdrc(nb::module_& m) {
   nb::class_<ComputedTorque>(m, "ComputedTorque", "Computed-torque baseline (Eq. 2-3).")
       .def(nb::init<RobotModel&, const ComputedTorqueParameters&, double, const VectorJ&>(), "model"_a, "params"_a,
            "period"_a, "torque_limit"_a, nb::keep_alive<1, 2>())
-      .def("reset", &ComputedTorque::reset, "q"_a, "qd"_a)
+      .def("reset", nb::overload_cast<const VectorJ&, const VectorJ&>(&ComputedTorque::reset), "q"_a, "qd"_a)
       .def("update", &ComputedTorque::update, "input"_a, "output"_a);
 }
 

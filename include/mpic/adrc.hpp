@@ -3,9 +3,11 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <memory>
 #include <string>
 
 #include "mpic/fields.hpp"
+#include "mpic/joint_tracker.hpp"
 #include "mpic/robot_model.hpp"
 
 namespace mpic {
@@ -53,28 +55,6 @@ struct ComputedTorqueParameters {
   }
 };
 
-/// What a joint tracker sees each cycle: n values each (q̇, q̇_c and τ_ext may be left empty: zero).
-struct JointTrackerInput {
-  VectorJ q{};        //!< measured joint position [rad]
-  VectorJ qd{};       //!< measured joint velocity [rad/s]
-  VectorJ q_c{};      //!< commanded joint position [rad]
-  VectorJ qd_c{};     //!< commanded joint velocity [rad/s]
-  VectorJ tau_ext{};  //!< known external joint torque, e.g. Jᵀ w from the F/T sensor [N m]
-};
-
-struct JointTrackerOutput {
-  VectorJ tau{};                     //!< applied torque, within the limits [N m]
-  VectorJ tau_unsaturated{};         //!< the law's torque before saturation [N m]
-  VectorJ td_position{};             //!< TD R1 (or q_c for computed torque) [rad]
-  VectorJ td_velocity{};             //!< TD R2 [rad/s]
-  VectorJ td_acceleration{};         //!< TD R̈1 [rad/s²]
-  VectorJ eso_position{};            //!< x̂1 [rad]
-  VectorJ eso_velocity{};            //!< x̂2 [rad/s]
-  VectorJ eso_disturbance{};         //!< x̂3, total disturbance as an acceleration [rad/s²]
-  VectorJ eso_disturbance_torque{};  //!< M̂ x̂3: the disturbance as a joint torque [N m]
-  bool saturated = false;            //!< some joint hit its torque limit
-};
-
 /// Han's tracking differentiator, per joint (Eq. 10).
 class TrackingDifferentiator {
  public:
@@ -116,16 +96,20 @@ class ExtendedStateObserver {
 };
 
 /// ADRC per joint (Eq. 10-13) on the controller's rigid-body model.
-class Adrc {
+class Adrc final : public JointTracker {
  public:
   /// `model` must outlive the tracker. `torque_limit` [N m] per joint (> 0).
   Adrc(RobotModel& model, const AdrcParameters& params, double period, const VectorJ& torque_limit);
   /// From the measured state: TD at (q, q̇), ESO at (q, q̇). With `tau_applied` (the torque the arm gets now)
   /// x̂3 is set so the first torque equals it; without, x̂3 = 0 and the first torque is Ĝ + Ĉ q̇ (no bump
   /// for an arm under gravity compensation).
-  void reset(const VectorJ& q, const VectorJ& qd);
-  void reset(const VectorJ& q, const VectorJ& qd, const VectorJ& tau_applied);
-  void update(const JointTrackerInput& in, JointTrackerOutput& out);
+  void reset(const VectorJ& q, const VectorJ& qd) override;
+  void reset(const VectorJ& q, const VectorJ& qd, const VectorJ& tau_applied) override;
+  /// The TD and the ESO from the measured state and the applied torque (reset(q, q̇, τ)).
+  void restartObserver(const VectorJ& q, const VectorJ& qd, const VectorJ& tau_applied) override {
+    reset(q, qd, tau_applied);
+  }
+  void update(const JointTrackerInput& in, JointTrackerOutput& out) override;
   const AdrcParameters& parameters() const { return params_; }
   const TrackingDifferentiator& td() const { return td_; }
   const ExtendedStateObserver& eso() const { return eso_; }
@@ -142,11 +126,13 @@ class Adrc {
 };
 
 /// Computed-torque control (Eq. 2-3) behind the same interface as Adrc; q̈_ref is the difference of q̇_c.
-class ComputedTorque {
+class ComputedTorque final : public JointTracker {
  public:
   ComputedTorque(RobotModel& model, const ComputedTorqueParameters& params, double period, const VectorJ& torque_limit);
-  void reset(const VectorJ& q, const VectorJ& qd);
-  void update(const JointTrackerInput& in, JointTrackerOutput& out);
+  void reset(const VectorJ& q, const VectorJ& qd) override;
+  /// No observer: as reset(q, q̇).
+  void reset(const VectorJ& q, const VectorJ& qd, const VectorJ& /*tau_applied*/) override { reset(q, qd); }
+  void update(const JointTrackerInput& in, JointTrackerOutput& out) override;
 
  private:
   RobotModel& model_;
@@ -155,6 +141,11 @@ class ComputedTorque {
   VectorJ limit_, kp_, kd_, qd_c_prev_;
   bool have_prev_ = false;
 };
+
+/// The tracker `type` on `model` (which must outlive it), configured from its parameters; throws MpicError.
+std::unique_ptr<JointTracker> makeJointTracker(JointTrackerType type, RobotModel& model, const AdrcParameters& adrc,
+                                               const ComputedTorqueParameters& computed_torque, double period,
+                                               const VectorJ& torque_limit);
 
 namespace detail {
 /// Clamps each entry to ±limit; NaN becomes 0. Returns true when anything was clamped.
