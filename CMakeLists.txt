@@ -39,6 +39,11 @@ set(MPIC_CORE_SOURCES_REL
   src/robot_model.cpp
   src/impedance.cpp
   src/mpic.cpp
+  src/mpic_condensed.cpp
+  src/mpic_rows.cpp
+  src/mpic_split.cpp
+  src/mpic_soft.cpp
+  src/mpic_ramp.cpp
   src/joint_map.cpp
   src/adrc.cpp
   src/iso15066.cpp

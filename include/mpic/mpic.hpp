@@ -198,7 +198,29 @@ class Mpic {
     Eigen::Vector3d lane_dir = Eigen::Vector3d::Zero();
   };
 
+  /// The seconds a solve has left of the update's time budget (mpic_internal.hpp).
+  struct SolveClock;
+  // Configuration (mpic_condensed.cpp, mpic_rows.cpp, mpic_soft.cpp): the whole problem, then its parts in order.
   void buildCondensedProblem();
+  void buildPrediction();    // T, H (buildResidualMap) and the prediction matrices Ap_, Av_, cp_u_
+  void collectRows();        // rows_ and their configured limits, step-major
+  void indexRows();          // A's rows, where each step's groups begin, the rows' axes, the polytopes' scales
+  void buildLevelRecords();  // steps_ and applyValues' records of the last values
+  void buildSoftProblem();   // Hs_, As_ and the soft backend (solver.soft_constraints)
+  // One update (mpic.cpp): the inputs, then the solves in turn, else the fallback.
+  /// The force and the reference (false: one rejected, the last kept), a ramp step, this cycle's limit values.
+  bool takeInputs(const MpicInput& in);
+  /// The split axes, the coupled QP, the soft problem in turn; use_plan false when none gave a plan.
+  Status solveConstrained(SolveClock& clock, MpicOutput& out, bool& use_plan);
+  Status solveSoft(SolveClock& clock, MpicOutput& out, bool& use_plan);
+  /// The last plan shifted by a step and completed by braking (or braking alone), applied.
+  void fallbackPlan(MpicOutput& out);
+  /// Row r's levels (and direction) from its step's values; true if its row of A changed.
+  bool rewriteRow(int r);
+  /// The backends' A (and the soft problem's) after rows changed direction.
+  void refreshRowMatrices();
+  /// H from T's structure: the ramp's per-cycle rebuild (buildResidualMap(true)).
+  void buildStructuredHessian();
   /// T, w, TtR and H of the current impedance and R, in place (no allocation after the first call).
   void buildResidualMap(bool structured = false);  // structured: H from T's structure (the ramp's per-cycle rebuild)
   void buildHessianRoot();  // Hroot_ = T⁻¹ L̄⁻ᵀ, a square root of H⁻¹ (a ramp's backends)
@@ -270,12 +292,11 @@ class Mpic {
   /// The per-axis sub-Hessians from H_, and whether H is block diagonal by axis (R diagonal).
   void updateAxisHessians();
   /// Every axis' own QP, the solutions (IC on an axis without rows) into du_; the first outcome that is not
-  /// Solved, else Solved. `time_left` gives the seconds left each time it is called; `interior_point_axes` counts
+  /// Solved, else Solved, within what `clock` leaves; `interior_point_axes` counts
   /// the axes the interior point solved.
   /// `ic_values`: values_ hold the IC plan's rows (the skip check ran), so an axis whose rows IC meets is not
   /// solved.
-  template <typename TimeLeft>
-  QpOutcome solveAxes(const TimeLeft& time_left, int& iterations, int& interior_point_axes, bool ic_values);
+  QpOutcome solveAxes(const SolveClock& clock, int& iterations, int& interior_point_axes, bool ic_values);
   /// Row values of axis i's rows for its inputs x (its lane of Δu), scaled as A's: O(Np + rows).
   void multiplyAxisRows(const AxisProblem& ax, const Eigen::VectorXd& x, Eigen::VectorXd& out) const;
   /// Axis i's block of H times x, by the structured product on the full lanes.

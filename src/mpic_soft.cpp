@@ -1,0 +1,96 @@
+// The soft problem (solver.soft_constraints): when the hard one is infeasible (a start outside a bound, limits that
+// contradict each other), the least position excess the velocity bounds allow, with an exact L1 penalty on one slack
+// per position row. It is always feasible; the update tries it whenever the hard problem gave nothing.
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+
+#include "mpic/errors.hpp"
+#include "mpic/mpic.hpp"
+#include "mpic_internal.hpp"
+
+namespace mpic {
+
+using namespace mpic_internal;
+
+void Mpic::buildSoftProblem() {
+  // Velocity rows stay hard, relaxed only as far as braking at the acceleration limit needs (without an
+  // acceleration limit nothing is relaxed: a_c is free, v_1 = v_0 + Ts a_0); acceleration rows stay hard
+  // (u = 0 meets them); position rows get one slack each with an exact L1 penalty. The soft problem is
+  // therefore always feasible and returns the least position excess the velocity bounds allow.
+  // z = [Δu; s]:  rows r: A_r Δu − s_j <= ub_r (velocity rows: lb_r <= A_r Δu <= ub_r),
+  //               rows m + j: A_r Δu + s_j >= lb_r,  s >= 0.
+  soft_rows_.clear();
+  for (int r = 0; r < m_; ++r)
+    if (rows_[r].kind == RowKind::Position) soft_rows_.push_back(r);
+  const int ms = static_cast<int>(soft_rows_.size());
+  const int ns = n_ + ms;
+  Hs_.setZero(ns, ns);
+  Hs_.topLeftCorner(n_, n_) = H_;
+  Hs_.bottomRightCorner(ms, ms).diagonal().setConstant(kSoftSlackWeight * lambda_max_R_);
+  As_.setZero(m_ + ms, ns);
+  As_.topLeftCorner(m_, n_) = A_;
+  for (int j = 0; j < ms; ++j) {
+    As_(soft_rows_[j], n_ + j) = -1.0;
+    As_.block(m_ + j, 0, 1, n_) = A_.row(soft_rows_[j]);
+    As_(m_ + j, n_ + j) = 1.0;
+  }
+  soft_g_.setZero(ns);
+  soft_g_.tail(ms).setConstant(params_.solver.soft_penalty * lambda_max_R_);
+  soft_lb_.resize(ns);
+  soft_ub_.setConstant(ns, kInf);
+  soft_lb_.head(n_).setConstant(-kInf);
+  soft_lb_.tail(ms).setZero();
+  soft_lbA_.resize(m_ + ms);
+  soft_ubA_.setConstant(m_ + ms, kInf);
+  fillSoftBounds();
+  soft_x_.setZero(ns);
+  soft_Ax_.setZero(m_);
+  soft_operator_ = std::make_unique<RowOperator>(*this, true);
+  soft_ = makeQpSolver(Hs_, As_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, params_.solver, soft_operator_.get());
+}
+
+void Mpic::fillSoftBounds() {
+  const int ms = static_cast<int>(soft_rows_.size());
+  soft_lbA_.head(m_) = lbA_;
+  soft_ubA_.head(m_) = ubA_;
+  if (std::isfinite(brake_accel_) && reset_) {
+    // The braking plan from v_0 meets every acceleration row; velocity rows are widened to admit it.
+    Eigen::Vector3d v = state_.v;
+    for (int k = 0; k < params_.Np; ++k) {
+      v += model_.period() * model_.brakingInput(v, brake_accel_);
+      pred_v_.col(k) = v;
+    }
+    for (int r = 0; r < m_; ++r) {
+      const Row& row = rows_[r];
+      if (row.kind != RowKind::Velocity) continue;
+      const double vb = row.w.dot(pred_v_.col(row.step - 1));
+      if (std::isfinite(row_hi_[r]) && vb > row_hi_[r]) soft_ubA_[r] = (vb - offset_[r]) * row.scale;
+      if (std::isfinite(row_lo_[r]) && vb < row_lo_[r]) soft_lbA_[r] = (vb - offset_[r]) * row.scale;
+    }
+  }
+  for (int j = 0; j < ms; ++j) {
+    soft_lbA_[soft_rows_[j]] = -kInf;
+    soft_lbA_[m_ + j] = lbA_[soft_rows_[j]];
+  }
+}
+
+Status Mpic::solveSoft(SolveClock& clock, MpicOutput& out, bool& use_plan) {
+  completeOffsets();
+  fillSoftBounds();
+  soft_g_.head(n_) = g_;
+  const QpResult sres = soft_->solve(soft_g_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, soft_x_, clock.remaining(),
+                                     params_.solver.max_iterations);
+  clock.solved();
+  out.info.iterations += sres.iterations;
+  out.info.used_soft = true;
+  if (sres.outcome == QpOutcome::Solved && soft_x_.allFinite()) {
+    du_ = soft_x_.head(n_);
+    return Status::SolvedSoft;
+  }
+  use_plan = false;
+  return failedStatus(sres.outcome);
+}
+
+}  // namespace mpic
