@@ -124,6 +124,26 @@ void Mpic::updateAxisHessians() {
   }
 }
 
+bool Mpic::icMeetsAxis(const AxisProblem& ax) const {
+  bool holds = true;
+  for (std::size_t j = 0; j < ax.rows.size() && holds; ++j) {
+    const int r = ax.rows[j];
+    holds = rows_[r].lane_now != ax.axis || (values_[r] >= row_lo_[r] && values_[r] <= row_hi_[r]);
+  }
+  return holds;
+}
+
+void Mpic::loadAxis(AxisProblem& ax) const {
+  const int i = ax.axis, nr = static_cast<int>(ax.rows.size());
+  for (int k = 0; k < params_.Np; ++k) ax.g[k] = g_[3 * k + i];
+  for (int j = 0; j < nr; ++j) {  // a half-space turned away from the axis is free here (and checked after)
+    const int r = ax.rows[j];
+    const bool own = rows_[r].lane_now == i;
+    ax.lbA[j] = own ? lbA_[r] : -kInf;
+    ax.ubA[j] = own ? ubA_[r] : kInf;
+  }
+}
+
 QpOutcome Mpic::solveAxes(const SolveClock& clock, int& iterations, int& interior_point_axes, bool ic_values) {
   // The axes share the hard problem's iteration budget: together they are one solve of it.
   // du_ holds the start the coupled solve would get (IC, or zero without warm_start); each axis takes its lane.
@@ -138,27 +158,16 @@ QpOutcome Mpic::solveAxes(const SolveClock& clock, int& iterations, int& interio
           ? params_.solver.interior_point_after
           : 0;
   for (AxisProblem& ax : axes_) {
-    const int i = ax.axis, nr = static_cast<int>(ax.rows.size());
+    const int i = ax.axis;
     // values_ of the IC plan (the skip check's): an axis whose rows it meets has IC as its own optimum.
-    bool ic_holds = ic_values;
-    for (int j = 0; j < nr && ic_holds; ++j) {
-      const int r = ax.rows[j];
-      ic_holds = rows_[r].lane_now != i || (values_[r] >= row_lo_[r] && values_[r] <= row_hi_[r]);
-    }
-    if (ic_holds) {
+    if (ic_values && icMeetsAxis(ax)) {
       if (ax.held > 0) {  // an axis the interior point held is free of its rows: the backend's again, from scratch
         ax.held = 0;
         ax.solver->forgetWorkingSet();
       }
       continue;
     }
-    for (int k = 0; k < params_.Np; ++k) ax.g[k] = g_[3 * k + i];
-    for (int j = 0; j < nr; ++j) {  // a half-space turned away from the axis is free here (and checked after)
-      const int r = ax.rows[j];
-      const bool own = rows_[r].lane_now == i;
-      ax.lbA[j] = own ? lbA_[r] : -kInf;
-      ax.ubA[j] = own ? ubA_[r] : kInf;
-    }
+    loadAxis(ax);
     const int left = params_.solver.max_iterations - iterations;
     if (left <= 0) return QpOutcome::MaxIterations;
     // With the interior point (Np >= interior_point_horizon), below interior_point_first_horizon: the backend,

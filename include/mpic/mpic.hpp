@@ -296,6 +296,10 @@ class Mpic {
   /// the axes the interior point solved.
   /// `ic_values`: values_ hold the IC plan's rows (the skip check ran), so an axis whose rows IC meets is not
   /// solved.
+  /// The IC plan's values (values_) meet every row the axis owns now.
+  bool icMeetsAxis(const AxisProblem& ax) const;
+  /// The axis' gradient and row bounds from the full problem's (a row turned away from the axis free).
+  void loadAxis(AxisProblem& ax) const;
   QpOutcome solveAxes(const SolveClock& clock, int& iterations, int& interior_point_axes, bool ic_values);
   /// Row values of axis i's rows for its inputs x (its lane of Δu), scaled as A's: O(Np + rows).
   void multiplyAxisRows(const AxisProblem& ax, const Eigen::VectorXd& x, Eigen::VectorXd& out) const;
