@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mpic import _core
+import mpic._core as _core
 
 
 def _fill_preview(target, horizon: int, **previews) -> None:

@@ -61,7 +61,7 @@ def fmt(value: Any) -> str:
     return repr(value)
 
 
-def _number(path: str, value: Any, integer: bool = False) -> float:
+def number(path: str, value: Any, integer: bool = False) -> float:
     if isinstance(value, str):
         text = value.strip().lower()
         if text in {"inf", "+inf", ".inf", "+.inf", "-inf", "-.inf"}:
@@ -85,23 +85,23 @@ def _array(path: str, value: Any, shape: tuple) -> np.ndarray:
         if rows is None or len(rows) != shape[0] or any(not isinstance(r, list | tuple) or len(r) != shape[1]
                                                         for r in rows):
             raise MpicError(f"{path} = {value!r}: must be a {shape[0]}x{shape[1]} matrix (a list of lists)")
-        return np.array([[_number(f"{path}[{i}][{j}]", x) for j, x in enumerate(r)] for i, r in enumerate(rows)])
+        return np.array([[number(f"{path}[{i}][{j}]", x) for j, x in enumerate(r)] for i, r in enumerate(rows)])
     if shape[0] < 0:  # a per-joint field (torque_limit, adrc.omega0): one number, or one per joint (checked later)
         if value is None or (isinstance(value, list | tuple) and len(value) == 0):
             return np.zeros(0)
         if not isinstance(value, list | tuple | np.ndarray):
-            return np.array([_number(path, value)])
-        return np.array([_number(f"{path}[{i}]", v) for i, v in enumerate(value)])
+            return np.array([number(path, value)])
+        return np.array([number(f"{path}[{i}]", v) for i, v in enumerate(value)])
     n = shape[0]
     if value is None:
         raise MpicError(f"{path} = {value!r}: must be a list of {n} numbers")
     per_joint = n == 6
     if per_joint and not isinstance(value, list | tuple | np.ndarray):
-        return np.full(n, _number(path, value))
+        return np.full(n, number(path, value))
     if not isinstance(value, list | tuple | np.ndarray) or len(value) != n:
         extra = " (or one number for all joints)" if per_joint else ""
         raise MpicError(f"{path} = {value!r}: must be a list of {n} numbers{extra}")
-    return np.array([_number(f"{path}[{i}]", v) for i, v in enumerate(value)])
+    return np.array([number(f"{path}[{i}]", v) for i, v in enumerate(value)])
 
 
 def _value(field: dict, current: Any, value: Any, where: str) -> Any:
@@ -136,7 +136,7 @@ def _value(field: dict, current: Any, value: Any, where: str) -> Any:
         if not isinstance(value, bool):
             raise MpicError(f"{where} = {value!r}: must be true or false")
         return value
-    return _number(where, value, integer=kind == "int")
+    return number(where, value, integer=kind == "int")
 
 
 def _assign(obj: Any, data: Any, path: str) -> None:

@@ -27,11 +27,11 @@ from mpic.sim.runner import (
     MovingLimits,
     RunResult,
     Trace,
-    _inverse_kinematics,
     build_controller_model,
     build_plant,
     build_reference,
     decode,
+    inverse_kinematics,
     summarise,
     tare,
 )
@@ -91,7 +91,7 @@ class Session:
         self.plant = build_plant(scenario)
         self.substeps = int(round(self.period / scenario.plant.timestep))
         self.bounds_on, self.k_scale, self.paused, self.show_workspace = True, 1.0, False, False
-        self.q_start = _inverse_kinematics(self.robot, scenario.robot.q_seed, self.ref.start, TOOL_DOWN, self.period)
+        self.q_start = inverse_kinematics(self.robot, scenario.robot.q_seed, self.ref.start, TOOL_DOWN, self.period)
         self.plant.reset(self.q_start)
         tau = self.plant.hold()
         self.bias = tare(self.plant, self.base_params) if scenario.model_error.tare else None

@@ -51,3 +51,56 @@ def test_readme_tables_are_generated_and_current():
     from mpic.docs import main
 
     assert main(["--check", str(ROOT / "README.md")]) == 0, "run: python -m mpic.docs --write README.md"
+
+
+def _package_imports() -> tuple[dict[str, set[str]], list[str]]:
+    """python/mpic's import graph (module → the package's modules it imports, at any depth of the file, type-only
+    imports under `if TYPE_CHECKING:` aside) and every import of another module's private name."""
+    import ast
+
+    root = ROOT / "python"
+    modules = {}
+    for f in (root / "mpic").rglob("*.py"):
+        parts = f.relative_to(root).with_suffix("").parts
+        modules[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = f
+    graph, private = {m: set() for m in modules}, []
+    for name, f in modules.items():
+        tree = ast.parse(f.read_text())
+        typing_only = {id(n) for node in ast.walk(tree) if isinstance(node, ast.If)
+                       and getattr(node.test, "id", None) == "TYPE_CHECKING" for n in ast.walk(node)}
+        for node in ast.walk(tree):
+            if id(node) in typing_only:
+                continue
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "mpic":
+                if node.module in modules:
+                    graph[name].add(node.module)
+                for alias in node.names:
+                    sub = f"{node.module}.{alias.name}"
+                    if sub in modules:
+                        graph[name].add(sub)
+                    elif alias.name.startswith("_") and node.module != "mpic._core":
+                        private.append(f"{name} imports {node.module}.{alias.name}")
+            elif isinstance(node, ast.Import):
+                graph[name].update(a.name for a in node.names if a.name in modules)
+    return graph, private
+
+
+def test_the_package_has_no_import_circle_and_no_private_cross_import():
+    graph, private = _package_imports()
+    assert len(graph) > 30
+    circles, state = [], {}
+
+    def visit(m, path):
+        state[m] = "open"
+        for n in sorted(graph[m]):
+            if state.get(n) == "open":
+                circles.append(" → ".join([*path[path.index(n):], n]))
+            elif n not in state:
+                visit(n, [*path, n])
+        state[m] = "done"
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m, [m])
+    assert not circles, circles
+    assert not private, private

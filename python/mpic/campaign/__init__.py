@@ -5,8 +5,10 @@ arm, and a report; in this process or on Ray (a local instance or a cluster), re
     summary = run_campaign(spec, Path("camp"), episodes=1000)
 """
 
+from mpic.campaign.draws import draw_episode, overrides_of
 from mpic.campaign.engine import identical_tables, load_folder_spec, read_rows, run_campaign, summarise
-from mpic.campaign.episode import INVARIANTS, draw_episode, overrides_of, run_episode, simulate_episode
+from mpic.campaign.episode import run_episode, simulate_episode
+from mpic.campaign.invariants import INVARIANTS
 from mpic.campaign.report import replay, worst_episodes
 from mpic.campaign.spec import CampaignSpec, builtin_specs, load_spec, parse_spec
 

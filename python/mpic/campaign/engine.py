@@ -20,7 +20,8 @@ from pathlib import Path
 import yaml
 
 from mpic._core import MpicError
-from mpic.campaign.episode import INVARIANTS, PUSH_RESISTED_N, WALL_COLUMNS, excess_growth, run_episode
+from mpic.campaign.episode import WALL_COLUMNS, run_episode
+from mpic.campaign.invariants import INVARIANTS, PUSH_RESISTED_N, excess_growth
 from mpic.campaign.spec import CampaignSpec, parse_spec
 
 Progress = Callable[[int, int, dict], None]  # (done, total, running counts of failed invariants)

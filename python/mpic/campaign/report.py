@@ -10,7 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
-from mpic.campaign.episode import INVARIANTS, PUSH_RESISTED_N, SPEED_MARGIN, excess_growth, simulate_episode
+from mpic.campaign.draws import INDEXED_KEY, overrides_of
+from mpic.campaign.episode import simulate_episode
+from mpic.campaign.invariants import INVARIANTS, PUSH_RESISTED_N, SPEED_MARGIN, excess_growth
 from mpic.campaign.spec import CampaignSpec
 
 INVARIANT_TEXT = {
@@ -47,9 +49,8 @@ def _has_fault(r: dict) -> bool:
 
 def _drawn(r: dict, key: str) -> float:
     """The value drawn for a spec field in row r (key[i]: element i)."""
-    from mpic.campaign.spec import _INDEX
 
-    m = _INDEX.match(key)
+    m = INDEXED_KEY.match(key)
     value = r.get(m.group("key") if m else key)
     if isinstance(value, str):
         value = json.loads(value)
@@ -172,7 +173,6 @@ def plot_timeline(log: dict, title: str, path: Path) -> None:
 def replay(spec: CampaignSpec, i: int, dest: Path, gif: bool = True) -> dict:
     """Episode i again from its seed, in full: log.npz + summary.json, a timeline figure and, where offscreen
     rendering works, a GIF. Returns its summary and what was written."""
-    from mpic.campaign.episode import overrides_of
 
     draw, scenario, result = simulate_episode(spec, i)
     result.save(dest)

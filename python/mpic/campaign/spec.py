@@ -32,8 +32,6 @@ from __future__ import annotations
 import copy
 import json
 import math
-import re
-import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -41,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from mpic._core import MpicError
+from mpic.campaign.draws import INDEXED_KEY, base_value, draw_episode, overrides_of, yaml_value
 from mpic.config import read_yaml
 from mpic.sim.faults import KINDS as FAULT_KINDS
 from mpic.sim.human import KINDS as PUSH_KINDS
@@ -383,7 +382,7 @@ def draw_time(dist: Dist, rng: np.random.Generator, duration: float) -> float:
     return min(max(float(d.draw(rng)), 0.0), duration)
 
 
-_INDEX = re.compile(r"^(?P<key>[A-Za-z0-9_.]+)\[(?P<i>\d+)\]$")
+
 
 
 @dataclass
@@ -408,40 +407,10 @@ class CampaignSpec:
             "bound", "wall", "faults", "record")
 
     def overrides(self) -> list[str]:
-        return [f"{k}={_yaml(v)}" for k, v in self.set.items()]
+        return [f"{k}={yaml_value(v)}" for k, v in self.set.items()]
 
     def base_scenario(self, extra: list[str] | None = None) -> Scenario:
         return load_scenario(self.scenario, overrides=self.overrides() + list(extra or []))
-
-
-def _yaml(value: Any) -> str:
-    return json.dumps(value).replace("Infinity", ".inf").replace("NaN", ".nan")
-
-
-def base_value(scenario: Scenario, key: str) -> Any:
-    """The scenario's own value of a dotted field (`controller.*` and `bounds.*` with their defaults)."""
-    parts = key.split(".")
-    if parts[0] == "controller":
-        obj: Any = scenario.controller_parameters()
-    elif parts[0] == "bounds":
-        obj = scenario.bounds_in_task_frame()
-    else:
-        obj = scenario
-        parts = ["", *parts]
-    for p in parts[1:]:
-        if isinstance(obj, dict):
-            if p not in obj:
-                raise KeyError(p)
-            obj = obj[p]
-        elif hasattr(obj, p) and not p.startswith("_"):
-            obj = getattr(obj, p)
-        else:
-            raise KeyError(p)
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, tuple):
-        return list(obj)
-    return obj
 
 
 def parse_spec(data: Any, source: str = "spec") -> CampaignSpec:
@@ -499,7 +468,7 @@ def _check_against_scenario(spec: CampaignSpec) -> None:
         if owned.get(key) is not None:
             raise MpicError(f"set.{key}: drawn by the campaign itself (pushes, bound, faults, duration, law)")
     for key in spec.fields:
-        m = _INDEX.match(key)
+        m = INDEXED_KEY.match(key)
         name = m.group("key") if m else key
         if owned.get(name) is not None:
             raise MpicError(f"fields.{key}: drawn by the campaign itself (pushes, bound, faults, duration, law)")
@@ -510,8 +479,6 @@ def _check_against_scenario(spec: CampaignSpec) -> None:
         if m and not (isinstance(value, list) and int(m.group("i")) < len(value)):
             raise MpicError(f"fields.{key}: {name} has no element {m.group('i')}")
     # A draw of episode 0 builds: the field values and the generators' times are checked by the scenario.
-    from mpic.campaign.episode import draw_episode, overrides_of
-
     try:
         spec.base_scenario(overrides_of(draw_episode(spec, 0)))
     except MpicError as e:
@@ -539,5 +506,3 @@ def load_spec(name_or_path: str, scenario: str | None = None) -> CampaignSpec:
     return parse_spec(data)
 
 
-def rng_for(seed: int, episode: int, name: str) -> np.random.Generator:
-    return np.random.default_rng([seed, episode, zlib.crc32(name.encode())])

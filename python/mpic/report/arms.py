@@ -9,7 +9,7 @@ import numpy as np
 
 from mpic import JointMap
 from mpic.robots import EXAMPLE_ROBOTS, load_robot
-from mpic.sim.runner import TOOL_DOWN, RunResult, _inverse_kinematics, build_controller_model, build_reference, run
+from mpic.sim.runner import TOOL_DOWN, RunResult, build_controller_model, build_reference, inverse_kinematics, run
 from mpic.sim.scenario import load_scenario
 
 ARM_SCENARIOS = ("rectangle_free", "rectangle_hri")
@@ -45,7 +45,7 @@ def posture_runs(out: Path, quick: bool, arm: str = "panda", progress=None,
     params = base.controller_parameters()
     robot = build_controller_model(base, params)
     ref = build_reference(base, params.period, params.mpic.Np)
-    q0 = _inverse_kinematics(robot, base.robot.q_seed, ref.start, TOOL_DOWN, params.period)
+    q0 = inverse_kinematics(robot, base.robot.q_seed, ref.start, TOOL_DOWN, params.period)
     jm = JointMap(robot, params.joint_map, params.period)
     jm.reset(q0)
     x0 = np.zeros(robot.dof)

@@ -17,7 +17,7 @@ import numpy as np
 import yaml
 
 from mpic._core import ConstraintParameters, ControllerParameters, HalfSpace, MpicError
-from mpic.config import _number, assign, fmt, read_yaml
+from mpic.config import assign, fmt, number, read_yaml
 from mpic.sim.faults import Fault
 from mpic.sim.human import Push
 from mpic.sim.plant import PlantSpec
@@ -287,7 +287,7 @@ def _check(value: Any, tp: Any, where: str) -> Any:
     if dataclasses.is_dataclass(tp):
         return _build(tp, value, where)
     if tp is float:
-        return _number(where, value)
+        return number(where, value)
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise MpicError(f"{where} = {fmt(value)}: must be an integer")
