@@ -43,7 +43,7 @@ def list_() -> None:
 @app.command()
 def run(
     scenario: str = typer.Argument(..., help="a built-in scenario (mpic list) or a YAML file"),
-    out: Path = typer.Option(..., "--out", help="folder for logs, summaries and figures"),
+    out: Path = typer.Option(Path("runs"), "--out", help="folder for logs, summaries and figures"),
     config: Path | None = typer.Option(None, "--config", help="YAML merged over the scenario"),  # noqa: UP007
     set_: list[str] = typer.Option([], "--set", help="dotted.key=value override, repeatable"),  # noqa: B008
     law: list[str] = typer.Option([], "--law", help="run only these laws (mpic, impedance, clamped_impedance)"),  # noqa: B008

@@ -48,7 +48,9 @@ KEYS = {
     267: ("PageDown", "stiffness K / 1.25"),
 }
 K_STEP = 1.25
-FORCE_ARROW_M_PER_N = 0.005  # the measured force is drawn 5 mm per N
+FORCE_ARROW_M_PER_N = 0.008  # the measured force is drawn 8 mm per N (a 30 N push: 24 cm)
+FORCE_ARROW_WIDTH_M = 0.012
+CAMERA_AZIMUTH, CAMERA_ELEVATION = 150.0, -20.0  # [deg]
 
 
 @dataclass
@@ -269,26 +271,41 @@ def _scene(session: Session, scn) -> None:
         g = add(mujoco.mjtGeom.mjGEOM_ARROW, [0, 0, 0], [0, 0, 0], np.eye(3), [0.1, 0.4, 1.0, 0.9])
         if g is not None:
             tip = np.asarray(out.tcp_position, dtype=float)
-            mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_ARROW, 0.006, tip - FORCE_ARROW_M_PER_N * f, tip)
+            tail = tip - FORCE_ARROW_M_PER_N * f
+            mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_ARROW, FORCE_ARROW_WIDTH_M, tail, tip)
 
 
-def _overlay(session: Session, rtf: float) -> tuple[str, str]:
+def _overlay(session: Session, rtf: float) -> list[tuple]:
+    """The viewer's texts: a compact status at the top left, the keys at the bottom left (out of the scene)."""
     out = session.out
     c = session.controller.constraints
     excess = max(float(c.excess(out.tcp_position, np.zeros(3))), 0.0) if session.bounds_on else 0.0
     v = float(np.linalg.norm(session.plant.data.sensordata[6:9]))
-    rt = f"{rtf:.2f}" + ("" if rtf >= 0.995 else "  (slower than real time)")
-    left = ["law", "status", "solve", "force", "TCP excess", "TCP speed", "real time", "K", "bounds", ""]
-    right = [session.law, out.status.name + (" (paused)" if session.paused else ""),
-             f"{out.mpic_info.solve_time_us:.0f} us", f"{np.linalg.norm(out.f_ext):.1f} N",
-             f"{1e3 * excess:.2f} mm", f"{v:.3f} / {c.speed_limit:.2f} m/s", rt,
-             f"x {session.k_scale:.3g}", "on" if session.bounds_on else "off", ""]
-    for _code, (name, what) in KEYS.items():
-        left.append(name)
-        right.append(what)
-    left.append("Ctrl+right-drag")
-    right.append("push the tool")
-    return "\n".join(left), "\n".join(right)
+    rt = f"{rtf:.2f}" + ("" if rtf >= 0.995 else " (slow)")
+    status = {
+        "law": f"{session.law}, bounds {'on' if session.bounds_on else 'off'}, K x {session.k_scale:.3g}",
+        "status": out.status.name + (" (paused)" if session.paused else ""),
+        "force": f"{np.linalg.norm(out.f_ext):.1f} N",
+        "TCP": f"{1e3 * excess:.2f} mm past, {v:.3f} / {c.speed_limit:.2f} m/s",
+        "solve": f"{out.mpic_info.solve_time_us:.0f} us, real time {rt}",
+    }
+    keys = {name: what for name, what in KEYS.values()}
+    keys["Ctrl+right-drag"] = "push the tool"
+    small = mujoco.mjtFontScale.mjFONTSCALE_100
+    return [(small, mujoco.mjtGridPos.mjGRID_TOPLEFT, "\n".join(status), "\n".join(status.values())),
+            (small, mujoco.mjtGridPos.mjGRID_BOTTOMLEFT, "\n".join(keys), "\n".join(keys.values()))]
+
+
+def camera_view(session: Session) -> tuple[np.ndarray, float]:
+    """Where the viewer looks and from how far [m]: the sphere around the arm's bodies, the TCP and the task's origin
+    (the bounds' planes are drawn about it, 0.15 m out) seen whole within the vertical field of view."""
+    data, model = session.plant.data, session.plant.model
+    points = np.vstack([data.xpos, session.plant.data.site_xpos[session.plant.tcp_site],
+                        np.asarray(session.scenario.task.origin, dtype=float)])
+    centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
+    radius = float(np.linalg.norm(points - centre, axis=1).max()) + 0.15
+    half_fov = math.radians(float(model.vis.global_.fovy)) / 2.0
+    return centre, radius / math.sin(half_fov)
 
 
 def play(scenario: Scenario, law: str, out: Path, hold: bool = False, duration: float | None = None,
@@ -301,8 +318,8 @@ def play(scenario: Scenario, law: str, out: Path, hold: bool = False, duration: 
     pushes = pushes or []
     viewer = mujoco.viewer.launch_passive(session.plant.model, session.plant.data, key_callback=session.key,
                                           show_left_ui=False, show_right_ui=False)
-    viewer.cam.lookat[:] = np.asarray(scenario.task.origin) + [0.0, 0.0, 0.1]
-    viewer.cam.distance, viewer.cam.azimuth, viewer.cam.elevation = 1.0, 150.0, -25.0
+    viewer.cam.lookat[:], viewer.cam.distance = camera_view(session)
+    viewer.cam.azimuth, viewer.cam.elevation = CAMERA_AZIMUTH, CAMERA_ELEVATION
     period = session.period
     print(f"playing {scenario.name} with {law}: Ctrl + right-drag on the tool pushes it; close the window to stop",
           flush=True)
@@ -320,7 +337,7 @@ def play(scenario: Scenario, law: str, out: Path, hold: bool = False, duration: 
 
     def overlay() -> None:
         while not shown["stop"] and viewer.is_running():
-            viewer.set_texts((None, mujoco.mjtGridPos.mjGRID_TOPLEFT, *_overlay(session, shown["rtf"])))
+            viewer.set_texts(_overlay(session, shown["rtf"]))
             time.sleep(0.2)
 
     texts = threading.Thread(target=overlay, daemon=True)

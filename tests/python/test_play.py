@@ -137,3 +137,30 @@ def test_play_session_runs_a_seven_joint_arm():
         s.step()
     assert s.out.tau.shape == (7,) and np.isfinite(s.out.tau).all()
     assert s.result(wall=1.0).log["q"].shape[1] == 7
+
+
+def test_play_frames_the_whole_arm_and_the_task_and_keeps_the_keys_out_of_the_status():
+    # The camera's view cone (the vertical field of view, the narrower one) holds every body of the arm, the TCP
+    # and the task's origin; the status panel is short and the keys have their own panel.
+    import math
+
+    import mujoco
+    from mpic.play import CAMERA_AZIMUTH, CAMERA_ELEVATION, KEYS, Session, _overlay, camera_view
+    from mpic.sim.scenario import load_scenario
+
+    for name, arm in (("rectangle_hri", "ur5"), ("rectangle_free", "panda")):
+        s = Session(load_scenario(name, overrides=["human=[]", f"robot.urdf={arm}"]), "mpic", hold=True)
+        s.step()
+        lookat, distance = camera_view(s)
+        az, el = math.radians(CAMERA_AZIMUTH), math.radians(CAMERA_ELEVATION)
+        forward = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+        eye = lookat - distance * forward
+        half_fov = math.radians(float(s.plant.model.vis.global_.fovy)) / 2.0
+        points = np.vstack([s.plant.data.xpos[1:], s.plant.data.site_xpos[s.plant.tcp_site], s.scenario.task.origin])
+        for x in points:
+            d = x - eye
+            assert math.acos(np.clip(d @ forward / np.linalg.norm(d), -1, 1)) < half_fov, (name, x)
+        texts = _overlay(s, 1.0)
+        assert [t[1] for t in texts] == [mujoco.mjtGridPos.mjGRID_TOPLEFT, mujoco.mjtGridPos.mjGRID_BOTTOMLEFT]
+        assert texts[0][2].count("\n") <= 5 and all(name not in texts[0][2] for name, _ in KEYS.values())
+        assert texts[1][2].count("\n") == len(KEYS)

@@ -132,6 +132,12 @@ def test_cli_list_run_and_set(tmp_path):
                       "task: {duration: 3.0}\n")
     subprocess.run(cli + ["run", "rectangle_free", "--config", str(config), "--law", "mpic", "--law", "impedance",
                           "--out", str(out)], capture_output=True, text=True, check=True)
+    # Without --out: into runs/ under the working directory, and it says so.
+    default = subprocess.run(cli + ["run", "rectangle_position", "--quick", "--law", "mpic",
+                                    "--set", "task.duration=0.5"], capture_output=True, text=True, check=True,
+                             cwd=tmp_path)
+    assert (tmp_path / "runs" / "rectangle_position" / "mpic" / "summary.json").is_file()
+    assert "written to runs/rectangle_position" in " ".join(default.stdout.split())
     mine = {law: json.loads((out / "rectangle_free" / law / "summary.json").read_text())
             for law in ("mpic", "impedance")}
     assert mine["mpic"]["max_commanded_bound_excess_m"] <= 1e-9  # a y bound the scenario never had, pushed into
