@@ -1,5 +1,6 @@
 # make demo — install everything into .venv and run the main job
 # make test — install everything into .venv and run the C++ and Python tests
+# make docs — build the documentation site (MkDocs, strict: a warning is an error) into site/
 SHELL := /bin/bash
 VENV ?= .venv
 PY := $(VENV)/bin/python
@@ -7,7 +8,7 @@ JOBS ?= 2
 export CMAKE_BUILD_PARALLEL_LEVEL := $(JOBS)
 export CMAKE_GENERATOR := Ninja
 
-.PHONY: demo test install sysdeps cpp-test py-test lint format bench clean
+.PHONY: demo test install sysdeps cpp-test py-test docs lint format bench clean
 
 # The main job: every scenario of the paper with MPIC, IC and clamped IC on the MuJoCo arm; figures + REPORT.md.
 RESULTS ?= results
@@ -25,10 +26,10 @@ sysdeps: .make/sysdeps
 	if [ -n "$$missing" ]; then echo "installing:$$missing"; apt-get update -qq && apt-get install -y -qq $$missing; fi
 	@mkdir -p .make && touch $@
 
-$(VENV)/.deps: requirements-build.txt | sysdeps
+$(VENV)/.deps: requirements-build.txt constraints.txt | sysdeps
 	python3 -m venv $(VENV)
-	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -r requirements-build.txt
+	$(PY) -m pip install -q -c constraints.txt pip
+	$(PY) -m pip install -q -c constraints.txt -r requirements-build.txt
 	@touch $@
 
 install: $(VENV)/.deps
@@ -42,6 +43,11 @@ cpp-test: $(VENV)/.deps
 
 py-test: install
 	$(PY) -m pytest -q
+
+# The reference pages are generated (python -m mpic.docs --write docs/reference; the tests check them current).
+docs: install
+	$(VENV)/bin/mkdocs build --strict --site-dir site
+	@echo "open site/index.html"
 
 lint: $(VENV)/.deps
 	clang-format --dry-run -Werror $$(git ls-files '*.cpp' '*.hpp')
@@ -60,4 +66,4 @@ bench: install
 	$(PY) benchmarks/bench_budget.py
 
 clean:
-	rm -rf build .make build-cpp-configure.log
+	rm -rf build .make build-cpp-configure.log site

@@ -1,7 +1,7 @@
 // One definition per parameter. Each parameter struct lists its fields once, as the rows of a table
 //   F(type, name, default, range, unit, doc)
 // and MPIC_FIELDS turns the table into the members (with their defaults) and a visitor over them. Validation
-// (validateFields), the Python bindings, YAML load/dump, the schema and the README's parameter tables all
+// (validateFields), the Python bindings, YAML load/dump, the schema and the docs' parameter reference all
 // walk that visitor, so adding a field is one row plus its use. Enums likewise: one table of
 // (enumerator, name, doc) rows gives the enum, toString, fromString and the bindings.
 #pragma once

@@ -1,6 +1,6 @@
 // The controller's log: one table of (name, accessor, unit, doc) rows that gives the flat per-cycle row
 // (logRow), its layout (logLayout: name, width, unit, doc) and, through the bindings, the Python decoding
-// and the README's table. Names are the ControllerOutput's own.
+// and the docs' log reference. Names are the ControllerOutput's own.
 #pragma once
 
 #include <Eigen/Core>

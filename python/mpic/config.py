@@ -2,7 +2,7 @@
 
 Every parameter struct describes its own fields (``Struct.FIELDS``: name, kind, shape, unit, range,
 default, doc — generated from the one table per struct in the C++ headers), and loading, dumping and the
-README's parameter tables walk that description; nothing here names a field.
+docs' parameter reference walks that description; nothing here names a field.
 
 ``MpicParameters`` (the MPIC alone)::
 

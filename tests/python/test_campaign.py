@@ -195,13 +195,12 @@ def test_replay_reproduces_the_row(tmp_path):
     assert (tmp_path / "cli" / "summary.json").is_file()
 
 
-def test_the_readme_spec_example_parses_and_draws():
+def test_the_docs_spec_example_parses_and_draws():
     import pathlib
 
     import yaml
 
-    text = (pathlib.Path(__file__).resolve().parents[2] / "README.md").read_text()
-    block = text.split("```yaml\nscenario: rectangle_hri", 1)[1].split("```", 1)[0]
-    spec = parse_spec(yaml.safe_load("scenario: rectangle_hri" + block))
+    text = (pathlib.Path(__file__).resolve().parents[2] / "docs" / "snippets" / "campaign_spec.yaml").read_text()
+    spec = parse_spec(yaml.safe_load(text))
     draw = draw_episode(spec, 3)
     assert 100 <= draw["controller.mpic.impedance.K"][0] <= 2000 and draw["controller.adrc.omega0"] in (60, 90, 120)

@@ -47,12 +47,6 @@ def test_python_passes_ruff():
     assert res.returncode == 0, res.stdout[:3000]
 
 
-def test_readme_tables_are_generated_and_current():
-    from mpic.docs import main
-
-    assert main(["--check", str(ROOT / "README.md")]) == 0, "run: python -m mpic.docs --write README.md"
-
-
 def _package_imports() -> tuple[dict[str, set[str]], list[str]]:
     """python/mpic's import graph (module → the package's modules it imports, at any depth of the file, type-only
     imports under `if TYPE_CHECKING:` aside) and every import of another module's private name."""

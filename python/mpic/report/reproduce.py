@@ -218,7 +218,7 @@ READING = """\
   winds up beyond the bound and the clipped velocity contradicts the clipped position: when a push into
   the bound is released the arm lurches back (visible in the HRI run), and the command leaves the bound
   only once the wound-up state has returned. The MPIC plans the approach, so neither happens.
-- **Safety limits on** (README, "What mpic guarantees"): commanded speed ≤ 0.25 m/s and acceleration
+- **Safety limits on** (docs/safety.md): commanded speed ≤ 0.25 m/s and acceleration
   ≤ 10 m/s², the reach sphere and the joint limits never bind in these slow runs. The one change the paper's
   numbers feel is `residual_decay` = 0.95: with the paper's equal weights over the horizon a push into a bound
   makes the plan back away from it (0.45 mm under the 20 N push), so the command now rests on the bound and
