@@ -70,7 +70,6 @@ def documented_commands() -> list[list[str]]:
 def test_the_documented_commands_parse():
     import click
     import typer
-
     from mpic.cli import app
 
     cli = typer.main.get_command(app)
