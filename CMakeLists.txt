@@ -59,6 +59,7 @@ set(MPIC_CORE_SOURCES_REL
   src/log.cpp
   src/qp_qpoases.cpp
   src/qp_dual.cpp
+  src/qp_dual_setup.cpp
   src/axis_ipm.cpp
   src/qp_eiquadprog.cpp
   src/qp_proxsuite.cpp)

@@ -139,6 +139,10 @@ struct RobotModel::Impl {
       detail::fail("urdf_path", "'" + path + "'",
                    std::string("cannot be reduced to the joints that move the tool (Pinocchio: ") + e.what() + ")");
     }
+    indexJoints(path, frame);
+  }
+  /// The reduced model's joints (1-DOF each, else MpicError naming the URDF), the tool frame and the workspace.
+  void indexJoints(const std::string& path, const std::string& frame) {
     for (pinocchio::JointIndex j = 1; j < static_cast<pinocchio::JointIndex>(model.njoints); ++j) {
       const auto& jm = model.joints[j];
       const bool cont = jm.nq() == 2 && jm.nv() == 1;

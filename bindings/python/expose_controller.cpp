@@ -14,7 +14,10 @@ using namespace nb::literals;
 
 namespace mpic::python {
 
-void exposeController(nb::module_& m) {
+namespace {
+
+/// The parameters of the stages, the ISO/TS 15066 functions and the rejected-input bits.
+void exposeStageParameters(nb::module_& m) {
   m.attr("INPUT_TIME") = static_cast<unsigned>(kInputTime);
   m.attr("INPUT_POSITION") = static_cast<unsigned>(kInputPosition);
   m.attr("INPUT_VELOCITY") = static_cast<unsigned>(kInputVelocity);
@@ -52,7 +55,10 @@ void exposeController(nb::module_& m) {
         return pflSpeedLimit({force, stiffness, body_mass}, robot_mass);
       },
       "transient_force"_a, "stiffness"_a, "body_mass"_a, "robot_mass"_a, "v_max = F_T / √(μ k) [m/s]");
+}
 
+/// What goes into and comes out of an update.
+void exposeControllerIo(nb::module_& m) {
   nb::class_<ControllerReference>(m, "ControllerReference", "Cartesian reference over the horizon + orientation.")
       .def(nb::init<int>(), "Np"_a = kDefaultHorizon)
       .def_rw("p_d", &ControllerReference::p_d, "(3, Np) [m]")
@@ -105,7 +111,13 @@ void exposeController(nb::module_& m) {
           "joints"_a,
           "[(name, width, unit, doc), ...], the columns of log_row in order for an arm of `joints` joints (-1: "
           "joint-space widths -1, for documentation)");
+}
 
+}  // namespace
+
+void exposeController(nb::module_& m) {
+  exposeStageParameters(m);
+  exposeControllerIo(m);
   nb::class_<Controller>(m, "Controller", nb::dynamic_attr(),
                          "wrench → MPIC (or IC) → joint map → ADRC (or computed torque) → τ. Lifecycle: configure → "
                          "reset → update every parameters.period.")

@@ -10,7 +10,10 @@ using namespace nb::literals;
 
 namespace mpic::python {
 
-void exposeMpic(nb::module_& m) {
+namespace {
+
+/// The MPIC's per-cycle input, its diagnostics and its output.
+void exposeMpicIo(nb::module_& m) {
   nb::class_<ConstraintValues>(m, "ConstraintValues",
                                "This cycle's values of the configured constraint rows: empty fields keep the "
                                "configured ones; 1 column applies to every step, Np columns are a preview.")
@@ -63,7 +66,12 @@ void exposeMpic(nb::module_& m) {
       .def_ro("planned_p", &MpicOutput::planned_p, "p_c at steps 1…Np (3, Np) [m]")
       .def_ro("planned_v", &MpicOutput::planned_v, "v_c at steps 1…Np (3, Np) [m/s]")
       .def_ro("planned_a", &MpicOutput::planned_a, "a_c at steps 0…Np-1 (3, Np) [m/s²]");
+}
 
+}  // namespace
+
+void exposeMpic(nb::module_& m) {
+  exposeMpicIo(m);
   nb::class_<Mpic>(m, "Mpic",
                    "Model predictive impedance controller: condensed QP in Δu over Np steps with hard bounds on "
                    "the predicted command (Wang et al. 2025, Sec. 3).")

@@ -31,7 +31,7 @@ def test_the_readme_links_into_the_docs_and_has_two_setup_commands():
     assert re.findall(r"^make \w+", fenced_blocks(setup)[0], flags=re.M) == ["make demo", "make test"]
 
 
-def tested_files() -> set[Path]:
+def files_the_tests_run() -> set[Path]:
     """The files a test runs: the Python examples (test_python_example_runs), the C++ examples (built and run by
     ctest), the shell snippets (test_the_documented_commands_parse), the campaign spec snippet (test_campaign)."""
     cpp_built = set(re.findall(r"\b(\d\d_\w+\.cpp)\b", (ROOT / "examples" / "CMakeLists.txt").read_text()))
@@ -44,7 +44,7 @@ def tested_files() -> set[Path]:
 def test_every_code_block_on_a_page_is_included_from_a_file_a_test_runs():
     pages = sorted(DOCS.rglob("*.md"))
     assert len(pages) >= 15
-    allowed, included = tested_files(), 0
+    allowed, included = files_the_tests_run(), 0
     for page in pages:
         for block in fenced_blocks(page.read_text()):
             lines = block.strip().splitlines()

@@ -98,3 +98,16 @@ def test_the_package_has_no_import_circle_and_no_private_cross_import():
             visit(m, [m])
     assert not circles, circles
     assert not private, private
+
+
+def test_cpp_files_and_functions_are_short():
+    # A file is big only where it is pure maths, and none over 600 lines; no function over 80 (lizard's count, from
+    # the signature to the closing brace).
+    import lizard
+
+    files = tracked("*.cpp", "*.hpp")
+    long_files = [f"{f.relative_to(ROOT)}: {n}" for f in files if (n := len(f.read_text().splitlines())) > 600]
+    assert not long_files, long_files
+    long_functions = [f"{f.relative_to(ROOT)}:{fn.start_line} {fn.name}: {fn.length} lines"
+                      for f in files for fn in lizard.analyze_file(str(f)).function_list if fn.length > 80]
+    assert not long_functions, long_functions
