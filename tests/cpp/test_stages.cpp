@@ -8,21 +8,16 @@
 #include <limits>
 #include <mpic/controller.hpp>
 
+#include "ur5.hpp"
+
 namespace {
 
 using mpic::Vector6d;
 using V3 = Eigen::Vector3d;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-Vector6d workConfig() {
-  return (Vector6d() << 0.3, -1.2, 1.6, -1.9, -1.57, 0.0).finished();
-}
-
-mpic::RobotModel ur5() {
-  mpic::RobotModel m(MPIC_UR5_URDF, "tool0");
-  m.setToolOffset(V3(0.0, 0.0, 0.15));
-  return m;
-}
+using mpic_test::ur5WithTool;
+using mpic_test::workPose;
 
 mpic::VectorJ vec(const Vector6d& v) {
   return mpic::VectorJ(v);
@@ -75,11 +70,11 @@ TEST(Iso15066, SsmSpeedLimitMakesTheSeparationEqualTheProtectiveDistance) {
 
 class Guard : public ::testing::Test {
  protected:
-  mpic::RobotModel model = ur5();
+  mpic::RobotModel model = ur5WithTool();
   mpic::SafetyParameters safety;
   mpic::WrenchParameters wrench;
   mpic::InputGuard guard{model, safety, wrench, 0.002};
-  mpic::VectorJ q0 = vec(workConfig());
+  mpic::VectorJ q0 = vec(workPose());
   mpic::VectorJ qd0 = vec(Vector6d::Constant(0.1));
   void SetUp() override { guard.reset(0.0, q0, qd0, Eigen::Matrix3d::Identity()); }
 };
@@ -166,7 +161,7 @@ TEST_F(Guard, AReferenceOfTheWrongSizeOrNotARotationKeepsTheLastOne) {
 // ---- wrench path ----------------------------------------------------------------------------------------------
 
 TEST(WrenchPathStage, TheToolsWeightIsRemovedAtAnyOrientationAndTheMomentCarriedToTheTcp) {
-  const mpic::RobotModel model = ur5();
+  const mpic::RobotModel model = ur5WithTool();
   mpic::WrenchParameters p;
   p.tool_mass = 1.5;
   p.tool_com = V3(0.0, 0.0, 0.05);
@@ -193,7 +188,7 @@ TEST(WrenchPathStage, TheToolsWeightIsRemovedAtAnyOrientationAndTheMomentCarried
 }
 
 TEST(WrenchPathStage, TheFilterPassesTheFirstSampleThenLagsAsAFirstOrderLowPass) {
-  const mpic::RobotModel model = ur5();
+  const mpic::RobotModel model = ur5WithTool();
   mpic::WrenchParameters p;
   p.sensor_frame = false;
   p.cutoff_frequency = 20.0;
@@ -212,11 +207,11 @@ TEST(WrenchPathStage, TheFilterPassesTheFirstSampleThenLagsAsAFirstOrderLowPass)
 }
 
 TEST(WrenchPathStage, TheFeedForwardIsJacobianTransposeOfTheClampedWrench) {
-  mpic::RobotModel model = ur5();
+  mpic::RobotModel model = ur5WithTool();
   mpic::WrenchParameters p;
   p.feedforward_limit = 50.0;
   const mpic::WrenchPath path(p, 0.002);
-  const mpic::Matrix6J J = model.jacobian(vec(workConfig()));
+  const mpic::Matrix6J J = model.jacobian(vec(workPose()));
   const V3 f(30.0, 0.0, 0.0), m(0.0, 1.0, 0.0);
   Vector6d w;
   w << f, m;
@@ -229,7 +224,7 @@ TEST(WrenchPathStage, TheFeedForwardIsJacobianTransposeOfTheClampedWrench) {
 // ---- limit composer -------------------------------------------------------------------------------------------
 
 TEST(LimitComposerStage, TheRowsAreTheUsersThenTheReachSphereThenOneKeepOutPerFacetAndPerson) {
-  mpic::RobotModel model = ur5();
+  mpic::RobotModel model = ur5WithTool();
   mpic::ControllerParameters params;
   params.mpic.constraints.halfspaces.push_back({V3(0, 0, -1), -0.1});
   params.ssm.points = 2;
@@ -245,7 +240,7 @@ TEST(LimitComposerStage, TheRowsAreTheUsersThenTheReachSphereThenOneKeepOutPerFa
 }
 
 TEST(LimitComposerStage, EmptyFieldsTakeTheConfiguredValuesAndTheArmsSpeedLowersTheLimit) {
-  mpic::RobotModel model = ur5();
+  mpic::RobotModel model = ur5WithTool();
   mpic::ControllerParameters params;
   params.mpic.constraints.position_upper = V3(0.5, mpic::kInf, 0.4);
   mpic::LimitComposer limits(params, model);
@@ -253,7 +248,7 @@ TEST(LimitComposerStage, EmptyFieldsTakeTheConfiguredValuesAndTheArmsSpeedLowers
   in.limits.assign(limits.constraints(), params.mpic.Np);
   mpic::ControllerReference ref(params.mpic.Np);
   mpic::ControllerOutput out;
-  const mpic::VectorJ q = vec(workConfig());
+  const mpic::VectorJ q = vec(workPose());
   V3 p;
   Eigen::Matrix3d R;
   mpic::Matrix6J J;
@@ -280,14 +275,14 @@ TEST(LimitComposerStage, EmptyFieldsTakeTheConfiguredValuesAndTheArmsSpeedLowers
 }
 
 TEST(LimitComposerStage, SsmSetsTheNearestPersonsSpeedLimitAndOneKeepOutRow) {
-  mpic::RobotModel model = ur5();
+  mpic::RobotModel model = ur5WithTool();
   mpic::ControllerParameters params;
   params.ssm.points = 1;
   mpic::LimitComposer limits(params, model);
   mpic::MpicInput in(params.mpic.Np);
   in.limits.assign(limits.constraints(), params.mpic.Np);
   mpic::ControllerReference ref(params.mpic.Np);
-  const mpic::VectorJ q = vec(workConfig()), rest = mpic::VectorJ::Zero(6);
+  const mpic::VectorJ q = vec(workPose()), rest = mpic::VectorJ::Zero(6);
   V3 p;
   Eigen::Matrix3d R;
   mpic::Matrix6J J;
@@ -354,7 +349,7 @@ TEST(CartesianStageChoice, ClampToBoundsProjectsOntoHalfSpacesAndRemovesTheVeloc
 
 class Governor : public ::testing::Test {
  protected:
-  mpic::RobotModel model = ur5();
+  mpic::RobotModel model = ur5WithTool();
   mpic::ControllerParameters params = [] {
     mpic::ControllerParameters p;
     p.mpic.constraints.position_upper = V3(mpic::kInf, mpic::kInf, 0.3);
@@ -402,11 +397,11 @@ TEST_F(Governor, TheActiveHoldGivesWayToATrustedForceSmoothlyAndNotPastABound) {
 // ---- fault supervisor -----------------------------------------------------------------------------------------
 
 TEST(FaultSupervisorStage, LatchesAfterTheFaultTimeJointsFirstAndHoldsPassivelyOnGravity) {
-  mpic::RobotModel model = ur5();
+  mpic::RobotModel model = ur5WithTool();
   mpic::SafetyParameters safety;
   mpic::WrenchParameters wrench;
   mpic::InputGuard guard(model, safety, wrench, 0.002);
-  const mpic::VectorJ q = vec(workConfig()), rest = mpic::VectorJ::Zero(6);
+  const mpic::VectorJ q = vec(workPose()), rest = mpic::VectorJ::Zero(6);
   guard.reset(0.0, q, rest, Eigen::Matrix3d::Identity());
   mpic::FaultSupervisor sup(safety, true, 0.002);
   ASSERT_EQ(sup.faultCycles(), 10);  // 20 ms at 2 ms
@@ -433,10 +428,10 @@ TEST(FaultSupervisorStage, LatchesAfterTheFaultTimeJointsFirstAndHoldsPassivelyO
 }
 
 TEST(FaultSupervisorStage, AnActiveHoldThatSaturatesForTheFaultTimeTurnsPassiveForGood) {
-  mpic::RobotModel model = ur5();
+  mpic::RobotModel model = ur5WithTool();
   mpic::SafetyParameters safety;
   mpic::InputGuard guard(model, safety, mpic::WrenchParameters{}, 0.002);
-  const mpic::VectorJ q = vec(workConfig()), rest = mpic::VectorJ::Zero(6);
+  const mpic::VectorJ q = vec(workPose()), rest = mpic::VectorJ::Zero(6);
   guard.reset(0.0, q, rest, Eigen::Matrix3d::Identity());
   for (int k = 0; k < 10; ++k) guard.checkJoints(q, rest, false, model.gravity(q));
   mpic::FaultSupervisor sup(safety, true, 0.002);
@@ -456,8 +451,8 @@ TEST(FaultSupervisorStage, AnActiveHoldThatSaturatesForTheFaultTimeTurnsPassiveF
 // ---- joint tracker interface ----------------------------------------------------------------------------------
 
 TEST(JointTrackerInterface, OnlyATrackerWithAnObserverRestartsIt) {
-  mpic::RobotModel model = ur5();
-  const mpic::VectorJ q = vec(workConfig()), rest = mpic::VectorJ::Zero(6), limit = model.effortLimit();
+  mpic::RobotModel model = ur5WithTool();
+  const mpic::VectorJ q = vec(workPose()), rest = mpic::VectorJ::Zero(6), limit = model.effortLimit();
   const mpic::VectorJ tau = model.gravity(q) + mpic::VectorJ::Constant(6, 3.0);
   for (auto type : {mpic::JointTrackerType::Adrc, mpic::JointTrackerType::ComputedTorque}) {
     auto a = mpic::makeJointTracker(type, model, {}, {}, 0.002, limit);
