@@ -289,11 +289,13 @@ def _overlay(session: Session, rtf: float) -> list[tuple]:
         "TCP": f"{1e3 * excess:.2f} mm past, {v:.3f} / {c.speed_limit:.2f} m/s",
         "solve": f"{out.mpic_info.solve_time_us:.0f} us, real time {rt}",
     }
-    keys = {name: what for name, what in KEYS.values()}
-    keys["Ctrl+right-drag"] = "push the tool"
+    # The keys as a two-line strip along the bottom edge, below the table, not a column over the scene.
+    short = [f"{name} {what.split(' (')[0]}" for name, what in KEYS.values()]
+    half = (len(short) + 1) // 2
+    keys = "   ".join(short[:half]) + "\n" + "   ".join(short[half:]) + "   Ctrl+right-drag: push the tool"
     small = mujoco.mjtFontScale.mjFONTSCALE_100
     return [(small, mujoco.mjtGridPos.mjGRID_TOPLEFT, "\n".join(status), "\n".join(status.values())),
-            (small, mujoco.mjtGridPos.mjGRID_BOTTOMLEFT, "\n".join(keys), "\n".join(keys.values()))]
+            (small, mujoco.mjtGridPos.mjGRID_BOTTOMLEFT, keys, "")]
 
 
 def camera_view(session: Session) -> tuple[np.ndarray, float]:

@@ -163,4 +163,4 @@ def test_play_frames_the_whole_arm_and_the_task_and_keeps_the_keys_out_of_the_st
         texts = _overlay(s, 1.0)
         assert [t[1] for t in texts] == [mujoco.mjtGridPos.mjGRID_TOPLEFT, mujoco.mjtGridPos.mjGRID_BOTTOMLEFT]
         assert texts[0][2].count("\n") <= 5 and all(name not in texts[0][2] for name, _ in KEYS.values())
-        assert texts[1][2].count("\n") == len(KEYS)
+        assert texts[1][2].count("\n") == 1 and all(name in texts[1][2] for name, _ in KEYS.values())
