@@ -48,6 +48,7 @@ set(MPIC_CORE_SOURCES_REL
   src/adrc.cpp
   src/iso15066.cpp
   src/wrench_path.cpp
+  src/momentum_observer.cpp
   src/input_guard.cpp
   src/limit_composer.cpp
   src/cartesian_stage.cpp
@@ -110,6 +111,7 @@ if(MPIC_BUILD_PYTHON)
     bindings/python/expose_mpic.cpp
     bindings/python/expose_joint_map.cpp
     bindings/python/expose_adrc.cpp
+    bindings/python/expose_momentum_observer.cpp
     bindings/python/expose_controller.cpp)
   target_link_libraries(_core PRIVATE mpic_core)
   # Installed as site-packages/mpic/_core*.so next to site-packages/cmeel.prefix/lib.

@@ -69,7 +69,7 @@ struct RobotModel::Impl {
   Eigen::Matrix3d offset_R = Eigen::Matrix3d::Identity();
   MatrixJ M;
   Matrix6J J;
-  VectorJ nle, g, qdd;
+  VectorJ nle, g, qdd, ctv;
   Eigen::VectorXd qx, vx, tx;  // dynamic-size vectors Pinocchio's API takes, sized once
 
   Impl(const std::string& path, const std::string& frame, const std::vector<std::string>& lock_names)
@@ -163,6 +163,7 @@ struct RobotModel::Impl {
     nle.setZero(n);
     g.setZero(n);
     qdd.setZero(n);
+    ctv.setZero(n);
     qx = pinocchio::neutral(model);
     vx.setZero(n);
     tx.setZero(n);
@@ -189,6 +190,7 @@ struct RobotModel::Impl {
         nle(o.nle),
         g(o.g),
         qdd(o.qdd),
+        ctv(o.ctv),
         qx(o.qx),
         vx(o.vx),
         tx(o.tx) {}
@@ -328,6 +330,15 @@ const VectorJ& RobotModel::nonlinearEffects(const VectorJ& q, const VectorJ& v) 
   s.vx = v;
   s.nle = pinocchio::nonLinearEffects(s.model, *s.data, s.qx, s.vx);
   return s.nle;
+}
+
+const VectorJ& RobotModel::coriolisTransposeTimes(const VectorJ& q, const VectorJ& v) {
+  auto& s = *impl_;
+  s.setConfiguration(q);
+  s.vx = v;
+  pinocchio::computeCoriolisMatrix(s.model, *s.data, s.qx, s.vx);
+  s.ctv.noalias() = s.data->C.transpose() * s.vx;
+  return s.ctv;
 }
 
 const VectorJ& RobotModel::gravity(const VectorJ& q) {

@@ -12,5 +12,6 @@ void exposeImpedance(nanobind::module_& m);
 void exposeMpic(nanobind::module_& m);
 void exposeJointMap(nanobind::module_& m);
 void exposeAdrc(nanobind::module_& m);
+void exposeMomentumObserver(nanobind::module_& m);
 void exposeController(nanobind::module_& m);
 }  // namespace mpic::python

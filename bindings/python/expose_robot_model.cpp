@@ -46,6 +46,10 @@ void exposeRobotModel(nb::module_& m) {
       .def(
           "gravity", [](RobotModel& r, const VectorJ& q) { return VectorJ(r.gravity(q)); }, "q"_a, "G(q) (n,) [N m]")
       .def(
+          "coriolis_transpose_times",
+          [](RobotModel& r, const VectorJ& q, const VectorJ& v) { return VectorJ(r.coriolisTransposeTimes(q, v)); },
+          "q"_a, "v"_a, "C(q, v)ᵀ v (n,) [N m] (Ṁ = C + Cᵀ)")
+      .def(
           "jacobian", [](RobotModel& r, const VectorJ& q) { return Matrix6J(r.jacobian(q)); }, "q"_a,
           "tool-frame Jacobian (6, n), rows [linear; angular], base-frame axes")
       .def(

@@ -15,5 +15,6 @@ NB_MODULE(_core, m) {
   mpic::python::exposeMpic(m);
   mpic::python::exposeJointMap(m);
   mpic::python::exposeAdrc(m);
+  mpic::python::exposeMomentumObserver(m);
   mpic::python::exposeController(m);
 }

@@ -67,6 +67,8 @@ class RobotModel {
   const MatrixJ& massMatrix(const VectorJ& q);                          //!< M(q) [kg m²]
   const VectorJ& nonlinearEffects(const VectorJ& q, const VectorJ& v);  //!< C(q,q̇)q̇ + G(q) [N m]
   const VectorJ& gravity(const VectorJ& q);                             //!< G(q) [N m]
+  /// C(q, q̇)ᵀ q̇ with Pinocchio's Coriolis matrix (Ṁ = C + Cᵀ): the momentum observer's term [N m].
+  const VectorJ& coriolisTransposeTimes(const VectorJ& q, const VectorJ& v);
   /// 6 × n Jacobian of the tool frame, rows [linear; angular] in base-frame axes (LOCAL_WORLD_ALIGNED).
   const Matrix6J& jacobian(const VectorJ& q);
   /// Tool frame pose in the base frame: position [m] and rotation.

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <mpic/controller.hpp>
+#include <mpic/momentum_observer.hpp>
 #include <mpic/mpic.hpp>
 #include <mpic/robot_model.hpp>
 #include <new>
@@ -168,6 +169,26 @@ TEST(RobotModelNoMalloc, QueriesAllocateNothing) {
   robot.jacobian(q);
   robot.forwardKinematics(q, p, R);
   robot.forwardDynamics(q, v, v);
+  robot.coriolisTransposeTimes(q, v);
+}
+
+TEST(MomentumObserverNoMalloc, UpdateAndWrenchAllocateNothing) {
+  mpic::RobotModel robot(MPIC_UR5_URDF, "tool0");
+  mpic::MomentumObserver observer(robot, mpic::MomentumObserverParameters{}, 0.002);
+  mpic::Vector6d q = mpic::Vector6d::Constant(0.3), v = mpic::Vector6d::Zero();
+  observer.reset(q, v);
+  const mpic::VectorJ tau = robot.gravity(q);
+  const mpic::Matrix6J J = robot.jacobian(q);
+  const CountNew news;
+  NoMalloc guard;
+  bool singular = false;
+  double sum = 0.0;
+  for (int k = 0; k < 300; ++k) {  // through the bias window and after it
+    observer.update(q, v, tau);
+    sum += observer.wrench(J, &singular).norm();
+  }
+  EXPECT_TRUE(std::isfinite(sum));
+  EXPECT_EQ(news.count(), 0);
 }
 
 }  // namespace
