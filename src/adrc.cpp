@@ -58,6 +58,27 @@ VectorJ perJoint(const Eigen::VectorXd& value, int n, const std::string& field) 
   return value;
 }
 
+bool saturateBetween(const VectorJ& in, const VectorJ& lower, const VectorJ& upper, VectorJ& out) {
+  bool clamped = false;
+  out.resize(in.size());
+  for (Eigen::Index i = 0; i < in.size(); ++i) {
+    double v = in[i];
+    if (std::isnan(v)) {
+      v = 0.0;
+      clamped = true;
+    }
+    if (v > upper[i]) {
+      v = upper[i];
+      clamped = true;
+    } else if (v < lower[i]) {
+      v = lower[i];
+      clamped = true;
+    }
+    out[i] = v;
+  }
+  return clamped;
+}
+
 bool saturate(const VectorJ& in, const VectorJ& limit, VectorJ& out) {
   bool clamped = false;
   out.resize(in.size());
@@ -198,7 +219,17 @@ bool complete(const JointTrackerInput& in, int n, JointTrackerInput& full) {
   full.qd = in.qd.size() == n ? in.qd : VectorJ::Zero(n);
   full.qd_c = in.qd_c.size() == n ? in.qd_c : VectorJ::Zero(n);
   full.tau_ext = in.tau_ext.size() == n ? in.tau_ext : VectorJ::Zero(n);
+  const bool bounded = in.tau_lower.size() == n && in.tau_upper.size() == n;
+  full.tau_lower = bounded ? in.tau_lower : VectorJ();
+  full.tau_upper = bounded ? in.tau_upper : VectorJ();
   return true;
+}
+
+/// out.tau from out.tau_unsaturated within this cycle's bounds (or ± the limits); true when clamped.
+bool applyBounds(const JointTrackerInput& in, const VectorJ& limit, JointTrackerOutput& out) {
+  if (in.tau_lower.size() != 0)
+    return detail::saturateBetween(out.tau_unsaturated, in.tau_lower, in.tau_upper, out.tau);
+  return detail::saturate(out.tau_unsaturated, limit, out.tau);
 }
 
 void zeroTorque(int n, JointTrackerOutput& out) {
@@ -222,7 +253,7 @@ void Adrc::update(const JointTrackerInput& in_raw, JointTrackerOutput& out) {
   n_ = model_.nonlinearEffects(in.q, x2);
   n_ -= in.tau_ext;  // a measured external torque is model, not disturbance: cancel it and tell the observer
   out.tau_unsaturated = M_ * eta_ + n_;
-  out.saturated = detail::saturate(out.tau_unsaturated, limit_, out.tau);
+  out.saturated = applyBounds(in, limit_, out);
   // The observer sees the torque actually applied (after saturation), or it winds up.
   const Eigen::LLT<MatrixJ> llt(M_);
   tau_ = out.tau - n_;
@@ -270,7 +301,7 @@ void ComputedTorque::update(const JointTrackerInput& in_raw, JointTrackerOutput&
   const MatrixJ& M = model_.massMatrix(in.q);
   out.tau_unsaturated = M * a;
   out.tau_unsaturated += model_.nonlinearEffects(in.q, in.qd) - in.tau_ext;
-  out.saturated = detail::saturate(out.tau_unsaturated, limit_, out.tau);
+  out.saturated = applyBounds(in, limit_, out);
   out.td_position = in.q_c;
   out.td_velocity = in.qd_c;
   out.td_acceleration = qdd_ref;

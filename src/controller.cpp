@@ -121,6 +121,20 @@ void Controller::reset(double t, const VectorJ& q, const VectorJ& qd, const Vect
   last_tau_ = tau_applied;
 }
 
+void Controller::torqueBounds() {
+  tau_lower_ = -limit_;
+  tau_upper_ = limit_;
+  const double step = params_.torque_rate_limit * period();
+  if (!std::isfinite(step)) return;
+  // Within a step of the torque sent last, and within the limits (a torque given at reset beyond them is brought
+  // inside at once: the limit wins).
+  tau_lower_ = tau_lower_.cwiseMax((last_tau_.array() - step).matrix());
+  tau_upper_ = tau_upper_.cwiseMin((last_tau_.array() + step).matrix());
+  tau_lower_ = tau_lower_.cwiseMin(tau_upper_);
+  tracker_in_.tau_lower = tau_lower_;
+  tracker_in_.tau_upper = tau_upper_;
+}
+
 bool Controller::track(const Matrix6J& J, double feedforward, double damping, ControllerOutput& out) {
   tracker_in_.q = guard_.q();
   tracker_in_.qd = guard_.qd();
@@ -204,7 +218,7 @@ void Controller::stop(const Matrix6J& J, ControllerOutput& out) {
     return;
   }
   if (active) supervisor_.raiseInternal(supervisor_.heldOrientation());  // the tracker failed: passive from now on
-  supervisor_.passiveHold(*model_, guard_, wrench_, J, limit_, out);
+  supervisor_.passiveHold(*model_, guard_, wrench_, J, tau_lower_, tau_upper_, out);
 }
 
 ControllerStatus Controller::update(double t, const VectorJ& q, const VectorJ& qd, const Vector6d& wrench,
@@ -233,16 +247,18 @@ ControllerStatus Controller::update(double t, const VectorJ& q, const VectorJ& q
   out.f_ext = wrench_.force();
   out.m_ext = wrench_.moment();
 
+  torqueBounds();
   const bool stopping = supervisor_.faulted();  // latched before this cycle's stages ran
   if (!stopping) flags |= operate(ref, J, out);
   if (stopping)
     stop(J, out);
   else if (supervisor_.faulted())
-    supervisor_.passiveHold(*model_, guard_, wrench_, J, limit_, out);  // a stage failed this cycle
+    supervisor_.passiveHold(*model_, guard_, wrench_, J, tau_lower_, tau_upper_, out);  // a stage failed
 
   // Last guard: whatever happened upstream, a finite torque within the limits leaves.
   bool saturated = out.tracker.saturated;
-  if (!out.tau.allFinite()) saturated = detail::saturate(model_->gravity(guard_.q()), limit_, out.tau) || saturated;
+  if (!out.tau.allFinite())
+    saturated = detail::saturateBetween(model_->gravity(guard_.q()), tau_lower_, tau_upper_, out.tau) || saturated;
   if (!out.tau.allFinite()) out.tau.setZero(model_->dof());
   last_tau_ = out.tau;
   last_command_ = out.cartesian;

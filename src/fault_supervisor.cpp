@@ -57,7 +57,8 @@ double FaultSupervisor::holdFeedforward(const InputGuard& guard) const {
 }
 
 void FaultSupervisor::passiveHold(RobotModel& model, const InputGuard& guard, const WrenchPath& wrench,
-                                  const Matrix6J& J, const VectorJ& limit, ControllerOutput& out) const {
+                                  const Matrix6J& J, const VectorJ& lower, const VectorJ& upper,
+                                  ControllerOutput& out) const {
   // Gravity compensation and joint damping on a live q̇ (while its readings are rejected, on q̇ dead-reckoned from
   // the model, so a push on a blind arm is still damped), and a weak spring with a capped error toward the braked,
   // then held, joint command while the joint readings are trusted (a wrong q must not pull the arm anywhere).
@@ -79,7 +80,7 @@ void FaultSupervisor::passiveHold(RobotModel& model, const InputGuard& guard, co
     const VectorJ tau_ff = sp.hold_feedforward * wrench.feedforwardTorque(J, out.f_ext, out.m_ext);
     if (tau_ff.allFinite()) out.tracker.tau_unsaturated -= tau_ff;
   }
-  out.tracker.saturated = detail::saturate(out.tracker.tau_unsaturated, limit, out.tracker.tau);
+  out.tracker.saturated = detail::saturateBetween(out.tracker.tau_unsaturated, lower, upper, out.tracker.tau);
   out.tau = out.tracker.tau;
 }
 

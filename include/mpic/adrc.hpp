@@ -150,6 +150,8 @@ std::unique_ptr<JointTracker> makeJointTracker(JointTrackerType type, RobotModel
 namespace detail {
 /// Clamps each entry to ±limit; NaN becomes 0. Returns true when anything was clamped.
 bool saturate(const VectorJ& in, const VectorJ& limit, VectorJ& out);
+/// Clamps each entry to [lower, upper]; NaN becomes 0 (then clamped). Returns true when anything was clamped.
+bool saturateBetween(const VectorJ& in, const VectorJ& lower, const VectorJ& upper, VectorJ& out);
 }  // namespace detail
 
 }  // namespace mpic

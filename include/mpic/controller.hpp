@@ -84,6 +84,8 @@ class Controller {
   unsigned operate(const ControllerReference& ref, const Matrix6J& J, ControllerOutput& out);
   /// Controlled stop after a fault: the command braked and held, the hold active or passive.
   void stop(const Matrix6J& J, ControllerOutput& out);
+  /// This cycle's torque bounds: ± the limits, within torque_rate_limit · period of the torque sent last.
+  void torqueBounds();
   /// The joint tracker toward out.joint with `feedforward` times the clamped Jᵀw and joint damping 2 `damping` M̂ q̇
   /// fed to it; false (out.tau untouched) if its torque is not finite.
   bool track(const Matrix6J& J, double feedforward, double damping, ControllerOutput& out);
@@ -101,7 +103,8 @@ class Controller {
   MpicInput mpic_in_;
   JointTrackerInput tracker_in_;
   VectorJ limit_;
-  VectorJ last_tau_;  // the torque sent last cycle
+  VectorJ tau_lower_, tau_upper_;  // this cycle's torque bounds (torqueBounds)
+  VectorJ last_tau_;               // the torque sent last cycle
   VectorJ push_tau_;  // Jᵀw of the last trusted wrench: with last_tau_ it drives the dead reckoning of q̇
   CartesianCommand last_command_;  // the command sent last cycle (the controlled stop starts from it)
   double reset_excess_ = 0.0;

@@ -38,7 +38,9 @@ struct ControllerParameters {
   F(SsmParameters, ssm, {}, Range{}, "", "ISO/TS 15066 speed and separation monitoring")                        \
   F(Eigen::VectorXd, torque_limit, {}, Range::above(0), "N m",                                                  \
     "one per joint, or one for every joint; empty: the URDF's effort limits")                                   \
-  F(double, torque_limit_scale, 1.0, Range::openClosed(0, 1), "", "applied to the torque limits")
+  F(double, torque_limit_scale, 1.0, Range::openClosed(0, 1), "", "applied to the torque limits")               \
+  F(double, torque_rate_limit, kInf, Range::above(0).orInf(), "N m/s",                                          \
+    "|Δτ| per second on every joint between cycles (libfranka's: 1000), told to the tracker's observer; inf: off")
   MPIC_FIELDS(ControllerParameters, MPIC_CONTROLLER_FIELDS)
   static constexpr const char* kDoc = "Everything a Controller is configured from.";
   /// Throws MpicError naming the first invalid field.

@@ -49,9 +49,10 @@ class FaultSupervisor {
   double holdFeedforward(const InputGuard& guard) const;
 
   /// Category-2-like stop, passive: τ = Ĝ + M̂ (ωk² sat(q_c − q, e_max) − 2 ωd q̇) − share · Jᵀw, no spring while q
-  /// is the fault, into out.tracker and out.tau within `limit`.
+  /// is the fault, into out.tracker and out.tau within [lower, upper] (the torque limits, or this cycle's rate
+  /// bounds within them).
   void passiveHold(RobotModel& model, const InputGuard& guard, const WrenchPath& wrench, const Matrix6J& J,
-                   const VectorJ& limit, ControllerOutput& out) const;
+                   const VectorJ& lower, const VectorJ& upper, ControllerOutput& out) const;
 
  private:
   SafetyParameters safety_;

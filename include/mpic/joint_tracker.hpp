@@ -16,11 +16,13 @@ MPIC_ENUM(JointTrackerType, MPIC_JOINT_TRACKER)
 
 /// What a joint tracker sees each cycle: n values each (q̇, q̇_c and τ_ext may be left empty: zero).
 struct JointTrackerInput {
-  VectorJ q{};        //!< measured joint position [rad]
-  VectorJ qd{};       //!< measured joint velocity [rad/s]
-  VectorJ q_c{};      //!< commanded joint position [rad]
-  VectorJ qd_c{};     //!< commanded joint velocity [rad/s]
-  VectorJ tau_ext{};  //!< known external joint torque, e.g. Jᵀ w from the F/T sensor [N m]
+  VectorJ q{};          //!< measured joint position [rad]
+  VectorJ qd{};         //!< measured joint velocity [rad/s]
+  VectorJ q_c{};        //!< commanded joint position [rad]
+  VectorJ qd_c{};       //!< commanded joint velocity [rad/s]
+  VectorJ tau_ext{};    //!< known external joint torque, e.g. Jᵀ w from the F/T sensor [N m]
+  VectorJ tau_lower{};  //!< this cycle's torque bounds (a rate limit) [N m]; empty: ± the tracker's torque limits
+  VectorJ tau_upper{};
 };
 
 struct JointTrackerOutput {

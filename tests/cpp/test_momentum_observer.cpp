@@ -45,8 +45,8 @@ TEST(MomentumObserver, AtRestTheEstimateIsTheDiscreteFirstOrderResponseToTheExte
 
 TEST(MomentumObserver, RecoversATcpForceOnAnArmThatMovesUnderIt) {
   // The plant is the same rigid-body model integrated finely (0.1 ms), held near the pose by a soft PD plus
-  // gravity (the torque held over each 2 ms period, as a controller's), a force f at the TCP pushing it: the observer, every 2 ms from the torque applied and (q, q̇), gives
-  // τ_ext = Jᵀ f and the wrench f, with the sign of the push.
+  // gravity (the torque held over each 2 ms period, as a controller's), a force f at the TCP pushing it: the observer,
+  // every 2 ms from the torque applied and (q, q̇), gives τ_ext = Jᵀ f and the wrench f, with the sign of the push.
   mpic::RobotModel model = ur5WithTool(), plant = ur5WithTool();
   mpic::MomentumObserver observer(model, noBias(), kTs);
   const Eigen::Vector3d f(12.0, -7.0, 20.0);
@@ -55,7 +55,7 @@ TEST(MomentumObserver, RecoversATcpForceOnAnArmThatMovesUnderIt) {
   const mpic::MatrixJ M0 = plant.massMatrix(q0);
   observer.reset(q, qd);
   double moved = 0.0;
-  for (int k = 0; k < 250; ++k) {                                         // 0.5 s
+  for (int k = 0; k < 250; ++k) {  // 0.5 s
     // A PD through the inertia (ωn = 20 rad/s) toward a swing of the first three joints (0.4 rad at 1 Hz: up to
     // 2.5 rad/s, where C(q, q̇)ᵀ q̇ is several N m), held over the next period.
     const double t = k * kTs;
@@ -77,13 +77,14 @@ TEST(MomentumObserver, RecoversATcpForceOnAnArmThatMovesUnderIt) {
   Vector6d w_true;
   w_true << f, Eigen::Vector3d::Zero();
   const VectorJ tau_true = model.jacobian(q).transpose() * w_true;
-  EXPECT_LT((observer.externalTorque() - tau_true).norm(), 0.02 * tau_true.norm()) << observer.externalTorque().transpose() << " against " << tau_true.transpose();
+  EXPECT_LT((observer.externalTorque() - tau_true).norm(), 0.02 * tau_true.norm())
+      << observer.externalTorque().transpose() << " against " << tau_true.transpose();
   bool singular = true;
   const Vector6d w = observer.wrench(model.jacobian(q), &singular);
   EXPECT_FALSE(singular);
   EXPECT_LT((w.head<3>() - f).norm(), 0.02 * f.norm()) << w.transpose();
   EXPECT_LT(w.tail<3>().norm(), 0.02 * f.norm() * 0.5);  // none applied: within 2 % of f's moment at 0.5 m
-  EXPECT_GT(w[0], 0.0);  // a push along +x reads +x
+  EXPECT_GT(w[0], 0.0);                                  // a push along +x reads +x
 }
 
 TEST(MomentumObserver, TheBiasAtRestIsTakenOffAndAMotionRestartsIt) {

@@ -421,7 +421,7 @@ TEST(FaultSupervisorStage, LatchesAfterTheFaultTimeJointsFirstAndHoldsPassivelyO
   out.joint.q = q + mpic::VectorJ::Constant(6, 0.05);
   const mpic::Matrix6J J = model.jacobian(q);
   const mpic::WrenchPath path(wrench, 0.002);
-  sup.passiveHold(model, guard, path, J, model.effortLimit(), out);
+  sup.passiveHold(model, guard, path, J, -model.effortLimit(), model.effortLimit(), out);
   EXPECT_LT((out.tau - model.gravity(guard.q())).norm(), 1e-9);
   sup.reset();
   EXPECT_FALSE(sup.faulted());
@@ -487,4 +487,73 @@ TEST(CycleStatus, FaultThenInputThenSolverThenJointsThenSaturation) {
   EXPECT_EQ(mpic::cycleStatus(false, 0, Status::Solved, false, 1, true), ControllerStatus::NearSingularity);
   EXPECT_EQ(mpic::cycleStatus(false, 0, Status::Solved, false, 0, true), ControllerStatus::TorqueSaturated);
   EXPECT_EQ(mpic::cycleStatus(false, 0, Status::Solved, false, 0, false), ControllerStatus::Ok);
+}
+
+// ---- torque rate limit ----------------------------------------------------------------------------------------
+
+namespace {
+
+/// The controller on a rigid-body plant of the same arm (1 kHz), from a start whose applied torque is 10 N m off
+/// on the shoulder, with a 30 N push from 0.5 s: the largest |Δτ| between cycles and the TCP's final distance from
+/// where it was held; `told`: the largest difference between the torque sent and the one the tracker's observer was
+/// told it applied.
+std::pair<double, double> rateRun(double rate_limit, bool* rate_bound, double* told) {
+  mpic::RobotModel model = ur5WithTool(), plant = ur5WithTool();
+  mpic::ControllerParameters params;
+  params.torque_rate_limit = rate_limit;
+  mpic::Controller c(model, params);
+  mpic::VectorJ q = workPose(), qd = mpic::VectorJ::Zero(6);
+  V3 p0;
+  Eigen::Matrix3d R0;
+  plant.forwardKinematics(q, p0, R0);
+  mpic::VectorJ applied = plant.gravity(q);
+  applied[1] += 10.0;
+  c.reset(0.0, q, qd, applied);
+  auto ref = c.makeReference();
+  auto out = c.makeOutput();
+  mpic::VectorJ last = applied;
+  double worst = 0.0;
+  *rate_bound = false;
+  *told = 0.0;
+  for (int k = 1; k <= 1500; ++k) {
+    const double t = k * c.period();
+    const V3 push(t > 0.5 ? 30.0 : 0.0, 0.0, 0.0);
+    V3 p;
+    Eigen::Matrix3d R;
+    plant.forwardKinematics(q, p, R);
+    Vector6d w;
+    w << R.transpose() * push, V3(0, 0, 0.15).cross(R.transpose() * push);  // what the wrist sensor reads
+    c.update(t, q, qd, w, ref, out);
+    worst = std::max(worst, (out.tau - last).cwiseAbs().maxCoeff());
+    *told = std::max(*told, (out.tau - out.tracker.tau).cwiseAbs().maxCoeff());
+    *rate_bound = *rate_bound || ((out.tau - last).cwiseAbs().array() >= rate_limit * c.period() - 1e-12).any();
+    last = out.tau;
+    for (int s = 0; s < 2; ++s) {
+      Vector6d f;
+      f << push, V3::Zero();
+      qd += 0.001 * plant.forwardDynamics(q, qd, out.tau + plant.jacobian(q).transpose() * f);
+      q += 0.001 * qd;
+    }
+  }
+  V3 p;
+  Eigen::Matrix3d R;
+  plant.forwardKinematics(q, p, R);
+  return {worst, (p - p0).norm()};
+}
+
+}  // namespace
+
+TEST(TorqueRateLimit, HoldsInEveryCycleAndTheObserverDoesNotWindUp) {
+  bool bound = false, free_bound = false;
+  double told = 1.0, free_told = 1.0;
+  const auto [limited, limited_offset] = rateRun(1000.0, &bound, &told);  // libfranka's 1000 N m/s: 2 N m per 2 ms
+  const auto [free, free_offset] = rateRun(mpic::kInf, &free_bound, &free_told);
+  EXPECT_EQ(told, 0.0);  // the observer saw the limited torque, every cycle
+  EXPECT_EQ(free_told, 0.0);
+  EXPECT_LE(limited, 2.0 + 1e-9);
+  EXPECT_TRUE(bound);    // the limit bound (the 10 N m start, the push)
+  EXPECT_GT(free, 2.0);  // without it the same run steps by more
+  // The tracker was told the limited torque: the arm ends where the unlimited controller puts it, within 0.5 mm
+  // (under the 30 N push the MPIC's compliance sets the offset, f / K).
+  EXPECT_LT(std::abs(limited_offset - free_offset), 5e-4) << limited_offset << " " << free_offset;
 }
