@@ -48,8 +48,10 @@ def run(
     set_: list[str] = typer.Option([], "--set", help="dotted.key=value override, repeatable"),  # noqa: B008
     law: list[str] = typer.Option([], "--law", help="run only these laws (mpic, impedance, clamped_impedance)"),  # noqa: B008
     quick: bool = typer.Option(False, "--quick", help="the scenario's short version"),
+    mcap: bool = typer.Option(False, "--mcap", help="also write log.mcap (ROS 2 messages: Foxglove, PlotJuggler)"),
 ) -> None:
-    """Run one scenario with its laws; writes OUT/<scenario>/<law>/{log.npz,summary.json} and figures."""
+    """Run one scenario with its laws; writes OUT/<scenario>/<law>/{log.npz,summary.json} (and log.mcap) and
+    figures."""
     from mpic.report.reproduce import run_scenario
     from mpic.sim.scenario import LAWS, load_scenario
 
@@ -69,7 +71,7 @@ def run(
             bar.update(tasks[lw], completed=k + 500)
 
         try:
-            results = run_scenario(s, out, law or None, progress=tick)
+            results = run_scenario(s, out, law or None, progress=tick, mcap=mcap)
         except MpicError as e:  # found only once the arm is built (a start pose out of reach)
             raise _fail(e) from None
     table = Table("law", "track err x/y [mm]", "cmd excess [m]", "TCP excess [m]", "speed excess [m/s]",
@@ -213,6 +215,7 @@ def play(
     push: list[str] = typer.Option([], "--push", help="START,DURATION,FX,FY,FZ: a scripted force on the tool "  # noqa: B008
                                    "body, as the viewer's perturbation applies it (repeatable)"),
     set_: list[str] = typer.Option([], "--set", help="dotted.key=value override, repeatable"),  # noqa: B008
+    mcap: bool = typer.Option(False, "--mcap", help="also write log.mcap (ROS 2 messages: Foxglove, PlotJuggler)"),
 ) -> None:
     """The scenario's arm in MuJoCo's viewer, the controller in closed loop at the wall clock; push the tool with
     the mouse (Ctrl + right-drag) and feel it yield and stop at the bound."""
@@ -230,7 +233,7 @@ def play(
         check_display()
     except MpicError as e:
         raise _fail(e) from None
-    go(s, law, out, hold, duration, pushes)
+    go(s, law, out, hold, duration, pushes, mcap=mcap)
     sys.stdout.flush()
     os._exit(0)  # the viewer's GL teardown at interpreter exit can crash; everything is written
 

@@ -311,7 +311,7 @@ def camera_view(session: Session) -> tuple[np.ndarray, float]:
 
 
 def play(scenario: Scenario, law: str, out: Path, hold: bool = False, duration: float | None = None,
-         pushes: list[ScriptedPush] | None = None, status_every: float = 1.0) -> RunResult:
+         pushes: list[ScriptedPush] | None = None, status_every: float = 1.0, mcap: bool = False) -> RunResult:
     """The interactive session, until the window closes (or `duration` simulated seconds); writes the record."""
     import mujoco.viewer
 
@@ -389,6 +389,10 @@ def play(scenario: Scenario, law: str, out: Path, hold: bool = False, duration: 
         result = session.result(wall)
         result.summary["played"]["max_lag_s"] = max_lag
         result.save(out)
+        if mcap:
+            from mpic.report.mcap_log import write_mcap
+
+            write_mcap(result.log, out / "log.mcap", list(session.robot.joint_names))
         viewer.close()
     print(f"written to {out} (real-time factor {result.summary['played']['real_time_factor']:.2f})", flush=True)
     return result

@@ -37,7 +37,7 @@ def test_play_under_xvfb_holds_the_bound_and_writes_its_record(tmp_path):
     # A 30 N push along +x from 1 s for 2.5 s: the start is 6 cm inside p_x <= 0.01 m, K_x = 500 N/m, so it
     # drives the arm onto the bound and beyond, were the bound not there.
     cmd = [XVFB, "-a", "-s", f"-screen 0 1024x768x24 -fbdir {fb}", sys.executable, "-m", "mpic", "play",
-           "rectangle_hri", "--hold", "--duration", "5", "--push", "1.0,2.5,30,0,0", "--out", str(out)]
+           "rectangle_hri", "--hold", "--duration", "5", "--push", "1.0,2.5,30,0,0", "--out", str(out), "--mcap"]
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     shot = None
     lines = []
@@ -51,6 +51,10 @@ def test_play_under_xvfb_holds_the_bound_and_writes_its_record(tmp_path):
     p.wait(timeout=60)
     assert p.returncode == 0, "".join(lines) + p.stderr.read()
     assert shot is not None, "".join(lines)
+    from test_mcap import read
+
+    recorded = read(out / "log.mcap")  # the session as ROS 2 messages too, every cycle of its log
+    assert len(recorded["/joint_states"]) == len(np.load(out / "log.npz")["t"]) > 2000
     from PIL import Image
 
     Image.fromarray(shot).save(tmp_path / "screen.png")

@@ -17,9 +17,17 @@ from mpic.sim.scenario import Scenario, list_scenarios, load_scenario
 LAW_NAMES = {"mpic": "MPIC", "impedance": "IC", "clamped_impedance": "IC, clamped"}
 
 
-def run_scenario(scenario: Scenario, out: Path, laws: list[str] | None = None, progress=None) -> dict[str, RunResult]:
-    """Runs the scenario's laws, saves log.npz + summary.json per law and the scenario's figures."""
+def run_scenario(scenario: Scenario, out: Path, laws: list[str] | None = None, progress=None,
+                 mcap: bool = False) -> dict[str, RunResult]:
+    """Runs the scenario's laws, saves log.npz + summary.json per law (and log.mcap, with `mcap`) and the scenario's
+    figures."""
     results = {}
+    names = None
+    if mcap:
+        from mpic.report.mcap_log import write_mcap
+        from mpic.sim.runner import build_controller_model
+
+        names = list(build_controller_model(scenario, scenario.controller_parameters()).joint_names)
     for law in laws or scenario.laws:
         def tick(k, n, law=law):
             if progress is not None:
@@ -27,6 +35,8 @@ def run_scenario(scenario: Scenario, out: Path, laws: list[str] | None = None, p
 
         result = run(scenario, law, progress=tick)
         result.save(out / scenario.name / law)
+        if mcap:
+            write_mcap(result.log, out / scenario.name / law / "log.mcap", names)
         results[law] = result
     figures_for(scenario, {law: r.log for law, r in results.items()}, out / "figures")
     return results
