@@ -80,24 +80,7 @@ bool saturateBetween(const VectorJ& in, const VectorJ& lower, const VectorJ& upp
 }
 
 bool saturate(const VectorJ& in, const VectorJ& limit, VectorJ& out) {
-  bool clamped = false;
-  out.resize(in.size());
-  for (Eigen::Index i = 0; i < in.size(); ++i) {
-    double v = in[i];
-    if (std::isnan(v)) {
-      v = 0.0;
-      clamped = true;
-    }
-    if (v > limit[i]) {
-      v = limit[i];
-      clamped = true;
-    } else if (v < -limit[i]) {
-      v = -limit[i];
-      clamped = true;
-    }
-    out[i] = v;
-  }
-  return clamped;
+  return saturateBetween(in, -limit, limit, out);
 }
 }  // namespace detail
 
