@@ -6,10 +6,6 @@ namespace mpic {
 
 namespace {
 
-void clampNorm(Eigen::Vector3d& v, double limit) {
-  if (v.norm() > limit) v *= limit / v.norm();
-}
-
 /// The MPIC (Sec. 3): the bounds hold on the command.
 class MpicStage final : public CartesianStage {
  public:
@@ -106,7 +102,7 @@ void clampToBounds(CartesianCommand& c, const ConstraintParameters& b) {
       if (vn > 0.0) c.v -= vn * n;
     }
   }
-  clampNorm(c.v, b.speed_limit);
+  detail::clampNorm(c.v, b.speed_limit);
 }
 
 }  // namespace mpic

@@ -5,11 +5,7 @@
 
 namespace mpic {
 
-namespace {
-void clampNorm(Eigen::Vector3d& v, double limit) {
-  if (v.norm() > limit) v *= limit / v.norm();
-}
-}  // namespace
+using detail::clampNorm;
 
 double CommandGovernor::reachableFraction(const Eigen::Vector3d& from, const Eigen::Vector3d& to) const {
   const ConstraintParameters& current = limits_->current();

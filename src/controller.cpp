@@ -46,6 +46,8 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
   // Nothing above threw: commit.
   params_ = params;
   limit_ = limit;
+  tau_lower_ = -limit;
+  tau_upper_ = limit;
   limits_ = std::move(limits);
   cartesian_ = std::move(cartesian);
   guard_ = guard;
@@ -122,10 +124,10 @@ void Controller::reset(double t, const VectorJ& q, const VectorJ& qd, const Vect
 }
 
 void Controller::torqueBounds() {
+  const double step = params_.torque_rate_limit * period();
+  if (!std::isfinite(step)) return;  // ± the limits, set at configuration
   tau_lower_ = -limit_;
   tau_upper_ = limit_;
-  const double step = params_.torque_rate_limit * period();
-  if (!std::isfinite(step)) return;
   // Within a step of the torque sent last, and within the limits (a torque given at reset beyond them is brought
   // inside at once: the limit wins).
   tau_lower_ = tau_lower_.cwiseMax((last_tau_.array() - step).matrix());
@@ -191,8 +193,7 @@ void Controller::stop(const Matrix6J& J, ControllerOutput& out) {
   supervisor_.held(active);
   if (active) {
     governor_.pullLead(out.cartesian, p_meas_);
-    governor_.yieldHold(out.cartesian, out.f_ext,
-                        supervisor_.reason() != FaultReason::Wrench && guard_.wrenchTrusted());
+    governor_.yieldHold(out.cartesian, out.f_ext, supervisor_.wrenchTrusted(guard_));
   } else {
     governor_.releaseHold();
   }
@@ -263,7 +264,7 @@ ControllerStatus Controller::update(double t, const VectorJ& q, const VectorJ& q
   last_tau_ = out.tau;
   last_command_ = out.cartesian;
   push_tau_.setZero();
-  if (supervisor_.reason() != FaultReason::Wrench && guard_.wrenchTrusted()) {
+  if (supervisor_.wrenchTrusted(guard_)) {
     Vector6d w;
     w << out.f_ext, out.m_ext;
     push_tau_.noalias() = J.transpose() * w;

@@ -53,7 +53,7 @@ void FaultSupervisor::noteSaturation(bool saturated) {
 }
 
 double FaultSupervisor::holdFeedforward(const InputGuard& guard) const {
-  return joint_feedforward_ && fault_ != FaultReason::Wrench && guard.wrenchTrusted() ? safety_.hold_feedforward : 0.0;
+  return joint_feedforward_ && wrenchTrusted(guard) ? safety_.hold_feedforward : 0.0;
 }
 
 void FaultSupervisor::passiveHold(RobotModel& model, const InputGuard& guard, const WrenchPath& wrench,
@@ -76,8 +76,9 @@ void FaultSupervisor::passiveHold(RobotModel& model, const InputGuard& guard, co
   out.tracker.tau_unsaturated = model.massMatrix(q) * eta + model.gravity(q);
   // While the wrench is trusted, a share hold_feedforward of it is cancelled (clamped as in operation): a push
   // that goes on when the joint readings fail is still resisted, and one that ends lets go at once.
-  if (joint_feedforward_ && fault_ != FaultReason::Wrench && fault_ != FaultReason::Internal && guard.wrenchTrusted()) {
-    const VectorJ tau_ff = sp.hold_feedforward * wrench.feedforwardTorque(J, out.f_ext, out.m_ext);
+  const double share = fault_ == FaultReason::Internal ? 0.0 : holdFeedforward(guard);
+  if (share > 0.0) {
+    const VectorJ tau_ff = share * wrench.feedforwardTorque(J, out.f_ext, out.m_ext);
     if (tau_ff.allFinite()) out.tracker.tau_unsaturated -= tau_ff;
   }
   out.tracker.saturated = detail::saturateBetween(out.tracker.tau_unsaturated, lower, upper, out.tracker.tau);

@@ -87,7 +87,8 @@ unsigned LimitComposer::userValues(const ControllerReference& ref, ConstraintVal
   return flags;
 }
 
-void LimitComposer::pfl(const ArmState& arm, double& limit, ConstraintValues& v, ControllerOutput& out) {
+void LimitComposer::pfl(const ArmState& arm, const Eigen::Vector3d& v_tcp, double& limit, ConstraintValues& v,
+                        ControllerOutput& out) {
   out.pfl_speed_limit = kInf;
   out.effective_mass = 0.0;
   if (!pfl_.enabled) return;
@@ -112,7 +113,6 @@ void LimitComposer::pfl(const ArmState& arm, double& limit, ConstraintValues& v,
   // The speed along u, with the arm's own speed along u fed back as for the speed limit. The command's speed along
   // u may fall to the target no faster than braking along −v_c at the acceleration limit lowers it (as the MPIC
   // does for its speed rows), so the rows stay feasible.
-  const Eigen::Vector3d v_tcp = arm.J.topRows<3>() * arm.qd;
   const double over = u.dot(v_tcp) - sp.speed_feedback_threshold * v_pfl;
   const double lowered = v_pfl - sp.speed_feedback * over;
   const double target = over > 0.0 && lowered >= 0.0 ? lowered : v_pfl;
@@ -207,7 +207,8 @@ unsigned LimitComposer::compose(const ControllerReference& ref, const ArmState& 
     flags |= kInputLimits;
   else
     limit = std::min(limit, std::max(ref.speed_limit, 0.0));
-  pfl(arm, limit, v, out);
+  const Eigen::Vector3d v_tcp = arm.J.topRows<3>() * arm.qd;  // the arm's TCP velocity
+  pfl(arm, v_tcp, limit, v, out);
   flags |= ssm(ref, arm, limit, v, out);
 
   // Speed feedback on the limit of every source: the arm overshoots the commanded speed while it catches up a
@@ -219,7 +220,6 @@ unsigned LimitComposer::compose(const ControllerReference& ref, const ArmState& 
   // preview of the user's levels and half-spaces, over the polytope's offset (else the wall gains on a command the
   // feedback slowed, while a push makes the arm overshoot).
   const SafetyParameters& sp = safety_;
-  const Eigen::Vector3d v_tcp = arm.J.topRows<3>() * arm.qd;
   const double follow = followRate(v);
   out.speed_limit = limit;
   const double over = v_tcp.norm() - sp.speed_feedback_threshold * limit;

@@ -38,6 +38,13 @@ class CartesianStage {
 std::unique_ptr<CartesianStage> makeCartesianStage(const ControllerParameters& params,
                                                    const ConstraintParameters& constraints);
 
+namespace detail {
+/// v scaled down to norm `limit` when longer.
+inline void clampNorm(Eigen::Vector3d& v, double limit) {
+  if (v.norm() > limit) v *= limit / v.norm();
+}
+}  // namespace detail
+
 /// The command clipped to `bounds`: the box and the half-spaces on p (the velocity into a bound it sits on
 /// removed), the velocity box and the speed limit on v. What one would do without an MPC.
 void clampToBounds(CartesianCommand& c, const ConstraintParameters& bounds);

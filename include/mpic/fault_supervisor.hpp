@@ -45,6 +45,8 @@ class FaultSupervisor {
   void held(bool active) { hold_passive_ = !active; }
   /// An active hold saturated this cycle (or not); one that saturates for fault_time turns passive for good.
   void noteSaturation(bool saturated);
+  /// The wrench may be used: accepted this cycle, and not what the latched fault is about.
+  bool wrenchTrusted(const InputGuard& guard) const { return fault_ != FaultReason::Wrench && guard.wrenchTrusted(); }
   /// The share of the wrench feed-forward a hold uses: hold_feedforward while the wrench is trusted, else 0.
   double holdFeedforward(const InputGuard& guard) const;
 

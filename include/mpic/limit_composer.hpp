@@ -46,7 +46,8 @@ class LimitComposer {
   /// The user's levels and half-spaces (empty: configured; rejected: kept) into v.
   unsigned userValues(const ControllerReference& ref, ConstraintValues& v) const;
   /// ISO/TS 15066 PFL: the row along its direction, or the limit in every direction (lowers `limit`).
-  void pfl(const ArmState& arm, double& limit, ConstraintValues& v, ControllerOutput& out);
+  void pfl(const ArmState& arm, const Eigen::Vector3d& v_tcp, double& limit, ConstraintValues& v,
+           ControllerOutput& out);
   /// ISO/TS 15066 SSM: the speed limit of the nearest person (lowers `limit`) and the keep-out rows.
   unsigned ssm(const ControllerReference& ref, const ArmState& arm, double& limit, ConstraintValues& v,
                ControllerOutput& out);

@@ -53,9 +53,9 @@ def msgdef(datatype: str) -> str:
     return root + "".join(f"\n{SEPARATOR}\nMSG: {name}\n{text}" for name, text in uses.items())
 
 
-def _header(t: float, frame: str) -> dict:
-    sec = int(np.floor(t))
-    return {"stamp": {"sec": sec, "nanosec": int(round((t - sec) * 1e9)) % 1_000_000_000}, "frame_id": frame}
+def _header(stamp_ns: int, frame: str) -> dict:
+    sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+    return {"stamp": {"sec": sec, "nanosec": nanosec}, "frame_id": frame}
 
 
 def _vector(v) -> dict:
@@ -80,7 +80,7 @@ def write_mcap(log: dict, path: Path, joint_names: list[str] | None = None, fram
         has_truth = "f_true" in log
         for k, tk in enumerate(t):
             stamp = int(round(tk * 1e9))
-            header = _header(float(tk), frame)
+            header = _header(stamp, frame)
 
             def put(topic, message, stamp=stamp):
                 writer.write_message(topic, schemas[TOPICS[topic][0]], message, log_time=stamp, publish_time=stamp)
