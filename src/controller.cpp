@@ -43,6 +43,9 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
     joint_map->setLimits(lo, hi, sp.joint_velocity_scale * guard.velocityLimit());
   }
   auto tracker = makeJointTracker(params.joint_tracker, *robot, params.adrc, params.computed_torque, period, limit);
+  std::unique_ptr<MomentumObserver> observer;
+  if (params.wrench.source == WrenchSource::Observer)
+    observer = std::make_unique<MomentumObserver>(*robot, params.wrench.observer, period);
   // Nothing above threw: commit.
   params_ = params;
   limit_ = limit;
@@ -56,6 +59,8 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
   supervisor_ = FaultSupervisor(params.safety, params.wrench.joint_feedforward, period);
   joint_map_ = std::move(joint_map);
   tracker_ = std::move(tracker);
+  observer_ = std::move(observer);
+  gravity_.setZero(n);
   model_ = std::move(robot);
   mpic_in_ = MpicInput(params_.mpic.Np);
   mpic_in_.limits.assign(limits_.constraints(), params_.mpic.Np);
@@ -102,6 +107,8 @@ void Controller::resetCommon(double t, const VectorJ& q, const VectorJ& qd) {
   governor_.releaseHold();
   supervisor_.reset();
   wrench_.reset();
+  if (observer_) observer_->reset(q, qd);
+  gravity_ = params_.robot_adds_gravity ? model_->gravity(q) : VectorJ::Zero(n);
   reset_ = true;
 }
 
@@ -109,6 +116,7 @@ void Controller::reset(double t, const VectorJ& q, const VectorJ& qd) {
   resetCommon(t, q, qd);
   tracker_->reset(q, qd);
   last_tau_ = model_->gravity(q);
+  last_sent_ = last_tau_ - gravity_;
 }
 
 void Controller::reset(double t, const VectorJ& q, const VectorJ& qd, const VectorJ& tau_applied) {
@@ -119,8 +127,9 @@ void Controller::reset(double t, const VectorJ& q, const VectorJ& qd, const Vect
     if (!std::isfinite(tau_applied[i]))
       fail("tau_applied[" + std::to_string(i) + "]", tau_applied[i], "must be finite [N m]");
   resetCommon(t, q, qd);
-  tracker_->reset(q, qd, tau_applied);
-  last_tau_ = tau_applied;
+  last_sent_ = tau_applied;
+  last_tau_ = tau_applied + gravity_;
+  tracker_->reset(q, qd, last_tau_);
 }
 
 void Controller::torqueBounds() {
@@ -129,9 +138,11 @@ void Controller::torqueBounds() {
   tau_lower_ = -limit_;
   tau_upper_ = limit_;
   // Within a step of the torque sent last, and within the limits (a torque given at reset beyond them is brought
-  // inside at once: the limit wins).
-  tau_lower_ = tau_lower_.cwiseMax((last_tau_.array() - step).matrix());
-  tau_upper_ = tau_upper_.cwiseMin((last_tau_.array() + step).matrix());
+  // inside at once: the limit wins). The robot that adds gravity adds this cycle's: the torque sent last cycle
+  // (the joints' torque then less the gravity then) plus it.
+  const VectorJ centre = last_sent_ + gravity_;  // fixed capacity: no allocation
+  tau_lower_ = tau_lower_.cwiseMax((centre.array() - step).matrix());
+  tau_upper_ = tau_upper_.cwiseMin((centre.array() + step).matrix());
   tau_lower_ = tau_lower_.cwiseMin(tau_upper_);
   tracker_in_.tau_lower = tau_lower_;
   tracker_in_.tau_upper = tau_upper_;
@@ -222,8 +233,25 @@ void Controller::stop(const Matrix6J& J, ControllerOutput& out) {
   supervisor_.passiveHold(*model_, guard_, wrench_, J, tau_lower_, tau_upper_, out);
 }
 
+unsigned Controller::observeWrench(const VectorJ& tau_measured, const Matrix6J& J) {
+  // The torque on the links over the last period: the one measured now where there is one and it is sane, else
+  // the one the controller made them (a rejected reading counts as a rejected wrench sample).
+  const bool measured = tau_measured.size() == model_->dof() && tau_measured.allFinite();
+  observer_->update(guard_.q(), guard_.qd(), measured ? tau_measured : last_tau_);
+  if (tau_measured.size() != 0 && !measured)
+    return guard_.checkWrench(Vector6d::Constant(std::numeric_limits<double>::quiet_NaN()));
+  return guard_.checkWrench(observer_->wrench(J));
+}
+
 ControllerStatus Controller::update(double t, const VectorJ& q, const VectorJ& qd, const Vector6d& wrench,
                                     const ControllerReference& ref, ControllerOutput& out) {
+  static const VectorJ none;
+  return update(t, q, qd, wrench, none, ref, out);
+}
+
+ControllerStatus Controller::update(double t, const VectorJ& q, const VectorJ& qd, const Vector6d& wrench,
+                                    const VectorJ& tau_measured, const ControllerReference& ref,
+                                    ControllerOutput& out) {
   const auto start = std::chrono::steady_clock::now();
   out.rejected_inputs = 0;
   if (!reset_) {
@@ -232,8 +260,17 @@ ControllerStatus Controller::update(double t, const VectorJ& q, const VectorJ& q
     out.mpic_status = Status::NotReset;
     return out.status;
   }
-  // Every input checked; a rejected one is replaced by a prediction.
-  unsigned flags = guard_.check(t, q, qd, wrench, ref, supervisor_.faulted(), last_tau_ + push_tau_, mpic_in_);
+  // Every input checked; a rejected one is replaced by a prediction. With the observer the wrench is estimated
+  // from the joints as accepted, then checked as a sensor's would be.
+  Matrix6J J;
+  unsigned flags = 0;
+  if (observer_) {
+    flags = guard_.checkTime(t) | guard_.checkJoints(q, qd, supervisor_.faulted(), last_tau_ + push_tau_);
+    model_->kinematics(guard_.q(), p_meas_, R_meas_, J);
+    flags |= observeWrench(tau_measured, J) | guard_.checkReference(ref, mpic_in_);
+  } else {
+    flags = guard_.check(t, q, qd, wrench, ref, supervisor_.faulted(), last_tau_ + push_tau_, mpic_in_);
+  }
   // An input rejected for safety.fault_time in a row latches a fault; it stays until reset(). The hold feeds
   // forward less of the wrench (none after a wrench fault): the observer takes over the rest, bumplessly (a push
   // that goes on is then rejected from the first cycle, not once the observer has learnt it).
@@ -241,8 +278,8 @@ ControllerStatus Controller::update(double t, const VectorJ& q, const VectorJ& q
     tracker_->restartObserver(guard_.q(), guard_.qd(), last_tau_);
 
   // The measured TCP (for frames and logs), then the wrench path.
-  Matrix6J J;
-  model_->kinematics(guard_.q(), p_meas_, R_meas_, J);
+  if (!observer_) model_->kinematics(guard_.q(), p_meas_, R_meas_, J);
+  if (params_.robot_adds_gravity) gravity_ = model_->gravity(guard_.q());
   out.tcp_position = p_meas_;
   wrench_.process(guard_.wrench(), R_meas_, *model_);
   out.f_ext = wrench_.force();
@@ -262,6 +299,8 @@ ControllerStatus Controller::update(double t, const VectorJ& q, const VectorJ& q
     saturated = detail::saturateBetween(model_->gravity(guard_.q()), tau_lower_, tau_upper_, out.tau) || saturated;
   if (!out.tau.allFinite()) out.tau.setZero(model_->dof());
   last_tau_ = out.tau;
+  if (params_.robot_adds_gravity) out.tau -= gravity_;  // within the rate limit of the torque sent last
+  last_sent_ = out.tau;
   last_command_ = out.cartesian;
   push_tau_.setZero();
   if (supervisor_.wrenchTrusted(guard_)) {

@@ -117,8 +117,9 @@ unsigned InputGuard::checkWrench(const Vector6d& wrench) {
   const WrenchParameters& w = wrench_;
   // The slew allowance does not grow while samples are rejected: a glitch that lasts is a fault, not a new level.
   const double Ts = period_;
-  // A stuck sensor repeats itself to the bit (an all-zero wrench is a missing sensor, not a stuck one).
-  const bool stuck = wrench == raw_wrench_ && !wrench.isZero(0.0);
+  // A stuck sensor repeats itself to the bit (an all-zero wrench is a missing sensor, not a stuck one). An estimate
+  // (observer, robot) may repeat itself while the arm rests and is not a sensor that can stick.
+  const bool stuck = w.source == WrenchSource::Sensor && wrench == raw_wrench_ && !wrench.isZero(0.0);
   bool ok = wrench.allFinite() && !stuck;
   for (int i = 0; i < 3 && ok; ++i)
     ok = std::abs(wrench[i]) <= w.force_limit && std::abs(wrench[3 + i]) <= w.moment_limit &&

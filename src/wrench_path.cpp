@@ -18,7 +18,7 @@ void WrenchPath::reset() {
 void WrenchPath::process(const Vector6d& raw, const Eigen::Matrix3d& R_tcp, const RobotModel& model) {
   const WrenchParameters& w = params_;
   Eigen::Vector3d f, m;
-  if (w.sensor_frame) {
+  if (w.source == WrenchSource::Sensor && w.sensor_frame) {
     // Sensor axes in the base frame; the sensor sits at the flange, the TCP at the model's tool offset.
     const Eigen::Matrix3d R_s = R_tcp * model.toolOffsetRotation().transpose();
     const Eigen::Vector3d weight = R_s.transpose() * (w.tool_mass * w.gravity);  // tool weight, sensor axes

@@ -128,8 +128,16 @@ void exposeController(nb::module_& m) {
       .def("reset", nb::overload_cast<double, const VectorJ&, const VectorJ&>(&Controller::reset), "t"_a, "q"_a, "qd"_a)
       .def("reset", nb::overload_cast<double, const VectorJ&, const VectorJ&, const VectorJ&>(&Controller::reset),
            "t"_a, "q"_a, "qd"_a, "tau_applied"_a)
-      .def("update", &Controller::update, "t"_a, "q"_a, "qd"_a, "wrench"_a, "reference"_a, "output"_a,
+      .def("update",
+           nb::overload_cast<double, const VectorJ&, const VectorJ&, const Vector6d&, const ControllerReference&,
+                             ControllerOutput&>(&Controller::update),
+           "t"_a, "q"_a, "qd"_a, "wrench"_a, "reference"_a, "output"_a,
            "one real-time cycle into a preallocated output")
+      .def("update",
+           nb::overload_cast<double, const VectorJ&, const VectorJ&, const Vector6d&, const VectorJ&,
+                             const ControllerReference&, ControllerOutput&>(&Controller::update),
+           "t"_a, "q"_a, "qd"_a, "wrench"_a, "tau_measured"_a, "reference"_a, "output"_a,
+           "one cycle with the link-side joint torques measured now (for wrench.source observer) [N m]")
       .def("set_impedance",
            nb::overload_cast<const ImpedanceParameters&, const Eigen::Matrix3d&, double>(&Controller::setImpedance),
            "impedance"_a, "R"_a, "ramp_time"_a = 0.0, "new gains reached over ramp_time [s], bump-free")

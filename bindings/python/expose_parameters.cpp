@@ -20,6 +20,7 @@ void exposeEnums(nb::module_& m) {
   bindEnum<Status>(m, "Status", "Outcome of one real-time update.");
   bindEnum<CartesianLaw>(m, "CartesianLaw", "How the Cartesian command is produced.");
   bindEnum<JointTrackerType>(m, "JointTrackerType", "Joint-level tracker.");
+  bindEnum<WrenchSource>(m, "WrenchSource", "Where the external wrench comes from.");
   bindEnum<ControllerStatus>(m, "ControllerStatus", "Outcome of one Controller.update.");
   bindEnum<FaultReason>(m, "FaultReason", "Why the controller latched a fault.");
   bindEnum<BodyRegion>(m, "BodyRegion", "Body regions of ISO/TS 15066:2016, Annex A.");

@@ -20,6 +20,7 @@
 #include "mpic/joint_map.hpp"
 #include "mpic/joint_tracker.hpp"
 #include "mpic/limit_composer.hpp"
+#include "mpic/momentum_observer.hpp"
 #include "mpic/mpic.hpp"
 #include "mpic/robot_model.hpp"
 #include "mpic/safety_parameters.hpp"
@@ -44,11 +45,18 @@ class Controller {
   /// Clears a latched fault. A start outside the bounds is accepted and reported (resetExcess(), status
   /// recovering until the command is inside).
   void reset(double t, const VectorJ& q, const VectorJ& qd);
-  /// As above, with the torque applied now, so the first output equals it.
+  /// As above, with the torque applied now (as sent: without the gravity a robot adds), so the first output
+  /// equals it.
   void reset(double t, const VectorJ& q, const VectorJ& qd, const VectorJ& tau_applied);
-  /// One control cycle. wrench: [f; m] from the F/T sensor (see WrenchParameters) [N, N m].
+  /// One control cycle. wrench: [f; m] from the F/T sensor, or the robot's estimate (wrench.source: see
+  /// WrenchParameters) [N, N m]; ignored with the observer as the source.
   ControllerStatus update(double t, const VectorJ& q, const VectorJ& qd, const Vector6d& wrench,
                           const ControllerReference& reference, ControllerOutput& out);
+  /// As above with the link-side joint torques measured now (Franka's tau_J) [N m], which the momentum observer
+  /// takes instead of the torque sent (wrench.source observer; an empty vector: none measured). A reading that is
+  /// not finite or of the wrong size is rejected as a wrench sample would be, and the torque sent stands in.
+  ControllerStatus update(double t, const VectorJ& q, const VectorJ& qd, const Vector6d& wrench,
+                          const VectorJ& tau_measured, const ControllerReference& reference, ControllerOutput& out);
 
   /// New impedance gains (and residual weight R), reached over `ramp_time` [s] without a jump in the command
   /// (Mpic::setImpedance; the plain impedance laws take them at once). Throws MpicError for a bad value.
@@ -84,8 +92,12 @@ class Controller {
   unsigned operate(const ControllerReference& ref, const Matrix6J& J, ControllerOutput& out);
   /// Controlled stop after a fault: the command braked and held, the hold active or passive.
   void stop(const Matrix6J& J, ControllerOutput& out);
-  /// This cycle's torque bounds: ± the limits, within torque_rate_limit · period of the torque sent last.
+  /// This cycle's torque bounds on the joints' torque: ± the limits, within torque_rate_limit · period of the torque
+  /// sent last (with robot_adds_gravity: of it plus the gravity the robot adds now).
   void torqueBounds();
+  /// The wrench of this cycle with the observer as the source, from the accepted joints and `tau_measured` (or
+  /// the torque of the last cycle); its plausibility checked as a sensor's. Returns InputFlag bits.
+  unsigned observeWrench(const VectorJ& tau_measured, const Matrix6J& J);
   /// The joint tracker toward out.joint with `feedforward` times the clamped Jᵀw and joint damping 2 `damping` M̂ q̇
   /// fed to it; false (out.tau untouched) if its torque is not finite.
   bool track(const Matrix6J& J, double feedforward, double damping, ControllerOutput& out);
@@ -104,7 +116,10 @@ class Controller {
   JointTrackerInput tracker_in_;
   VectorJ limit_;
   VectorJ tau_lower_, tau_upper_;  // this cycle's torque bounds (torqueBounds)
-  VectorJ last_tau_;               // the torque sent last cycle
+  VectorJ last_tau_;               // the joints' torque of the last cycle (with the gravity the robot adds)
+  VectorJ last_sent_;              // the torque sent last cycle (last_tau_ less the gravity the robot added)
+  VectorJ gravity_;                // g(q) the robot adds this cycle (robot_adds_gravity; else zero)
+  std::unique_ptr<MomentumObserver> observer_;  // wrench.source observer
   VectorJ push_tau_;  // Jᵀw of the last trusted wrench: with last_tau_ it drives the dead reckoning of q̇
   CartesianCommand last_command_;  // the command sent last cycle (the controlled stop starts from it)
   double reset_excess_ = 0.0;

@@ -6,16 +6,33 @@
 #include <string>
 
 #include "mpic/fields.hpp"
+#include "mpic/momentum_observer.hpp"
 #include "mpic/robot_model.hpp"
 
 namespace mpic {
+
+/// Where the controller's external wrench comes from. Each goes through the same plausibility checks and fault
+/// reaction (InputGuard::checkWrench; a repeated value counts as a stuck sensor only for the wrist sensor).
+#define MPIC_WRENCH_SOURCE(E)                                                                                         \
+  E(Sensor, "sensor", "a wrist F/T sensor at the flange: bias, tool weight and frames as configured")                 \
+  E(Observer, "observer",                                                                                             \
+    "the controller's momentum observer (wrench.observer) from q, q̇ and the link-side joint torque (or the torque " \
+    "sent): no sensor needed; the tool's weight is in the model (its payload), so none is taken off")                 \
+  E(Reported, "reported",                                                                                             \
+    "a wrench the robot estimates itself (Franka's O_F_ext_hat_K): base axes, at the TCP, external only; the "        \
+    "bias is still subtracted")
+MPIC_ENUM(WrenchSource, MPIC_WRENCH_SOURCE)
 
 /// The wrist F/T sensor's input path: bias, tool gravity, frames, filter, plausibility. The sensor sits at
 /// the flange (the URDF's tool frame); the TCP is the model's tool offset from it. joint_feedforward: the
 /// compliance is the MPIC's, so the tracker should follow q_c stiffly instead of leaving the push to its observer.
 struct WrenchParameters {
 #define MPIC_WRENCH_FIELDS(F)                                                                                         \
-  F(bool, sensor_frame, true, Range{}, "", "the wrench arrives in sensor axes (else base axes, at the TCP)")          \
+  F(WrenchSource, source, WrenchSource::Sensor, Range{}, "",                                                          \
+    "sensor, observer or reported: where the wrench comes from")                                                      \
+  F(MomentumObserverParameters, observer, {}, Range{}, "", "the momentum observer (source: observer)")                \
+  F(bool, sensor_frame, true, Range{}, "",                                                                            \
+    "source sensor: the wrench arrives in sensor axes (else base axes, at the TCP)")                                  \
   F(double, tool_mass, 0.0, Range::closedOpen(0, 100), "kg", "tool mass the controller believes")                     \
   F(Eigen::Vector3d, tool_com, Eigen::Vector3d::Zero(), Range::closed(-5, 5), "m",                                    \
     "tool centre of mass, sensor frame")                                                                              \

@@ -205,6 +205,12 @@ TEST_P(ControllerNoMalloc, UpdateAllocatesNothing) {
   p.cartesian_law = GetParam() == 2 ? mpic::CartesianLaw::ClampedImpedance : mpic::CartesianLaw::Mpic;
   p.joint_tracker = GetParam() == 1 ? mpic::JointTrackerType::ComputedTorque : mpic::JointTrackerType::Adrc;
   p.wrench.tool_mass = 0.5;
+  const bool franka = GetParam() == 3;  // the observer as the source, gravity left to the robot, the rate limit
+  if (franka) {
+    p.wrench.source = mpic::WrenchSource::Observer;
+    p.robot_adds_gravity = true;
+    p.torque_rate_limit = 1000.0;
+  }
   mpic::Controller c(model, p);
   const mpic::Vector6d q0 = (mpic::Vector6d() << 0.3, -1.2, 1.6, -1.9, -1.57, 0.0).finished();
   Eigen::Vector3d p0;
@@ -216,6 +222,15 @@ TEST_P(ControllerNoMalloc, UpdateAllocatesNothing) {
   ref.holdReference(p0, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
   ref.R_d = R0;
   auto out = c.makeOutput();
+  // With the observer the wrench argument is ignored: the measured joint torque carries the push and the hostile
+  // samples (a NaN in it is a rejected wrench sample).
+  mpic::VectorJ tau(6);
+  const auto update = [&](double t, const mpic::Vector6d& q, const mpic::Vector6d& qd, const mpic::Vector6d& w) {
+    if (!franka) return c.update(t, q, qd, w, ref, out);
+    tau = model.gravity(q);
+    tau[0] += w[0] + w[2];
+    return c.update(t, q, qd, w, tau, ref, out);
+  };
   c.reset(0.0, q0, mpic::Vector6d::Zero());
   mpic::Vector6d w = mpic::Vector6d::Zero();
   int ok = 0;
@@ -226,12 +241,12 @@ TEST_P(ControllerNoMalloc, UpdateAllocatesNothing) {
       w[2] = k == 700 ? std::nan("") : 0.0;  // a hostile sample on the way
       mpic::Vector6d q = q0;
       q[1] += 1e-4 * k;
-      c.update(k * 0.002, q, mpic::Vector6d::Zero(), w, ref, out);
+      update(k * 0.002, q, mpic::Vector6d::Zero(), w);
       ok += out.tau.allFinite();
     }
     // A dead F/T sensor: the fault latches, the command brakes and the arm is held.
     w.setConstant(std::nan(""));
-    for (int k = 1500; k < 1800; ++k) c.update(k * 0.002, q0, mpic::Vector6d::Zero(), w, ref, out);
+    for (int k = 1500; k < 1800; ++k) update(k * 0.002, q0, mpic::Vector6d::Zero(), w);
     // A joint encoder that freezes, then comes back: the passive hold, then the active one from the measured state.
     c.reset(1800 * 0.002, q0, mpic::Vector6d::Zero());
     w.setZero();
@@ -239,7 +254,7 @@ TEST_P(ControllerNoMalloc, UpdateAllocatesNothing) {
     for (int k = 1801; k < 2100; ++k) {
       mpic::Vector6d q = q0 + 0.002 * (std::min(k, 1850) - 1800) * qd;  // frozen from 1850 to 1900
       if (k > 1900) q = q0 + 0.002 * (k - 1850) * qd;
-      c.update(k * 0.002, q, qd, w, ref, out);
+      update(k * 0.002, q, qd, w);
       ok += out.tau.allFinite();
     }
   }
@@ -248,7 +263,7 @@ TEST_P(ControllerNoMalloc, UpdateAllocatesNothing) {
   EXPECT_EQ(out.fault_reason, mpic::FaultReason::JointPosition);
 }
 
-INSTANTIATE_TEST_SUITE_P(Variants, ControllerNoMalloc, ::testing::Values(0, 1, 2));
+INSTANTIATE_TEST_SUITE_P(Variants, ControllerNoMalloc, ::testing::Values(0, 1, 2, 3));
 
 }  // namespace
 
