@@ -1,4 +1,4 @@
-"""The command line: `mpic list`, `mpic run`, `mpic reproduce`, `mpic campaign`, `mpic play`."""
+"""The command line: `mpic list`, `mpic run`, `mpic reproduce`, `mpic campaign`, `mpic play`, `mpic franka`."""
 
 from __future__ import annotations
 
@@ -236,6 +236,110 @@ def play(
     go(s, law, out, hold, duration, pushes, mcap=mcap)
     sys.stdout.flush()
     os._exit(0)  # the viewer's GL teardown at interpreter exit can crash; everything is written
+
+
+FRANKA_PROMISE = ("mpic will take torque control of the FR3 at {ip} for {duration:.1f} s: first a joint motion to the "
+                  "start pose {q} (at most {speed} rad/s), then the scenario {name} at 1 kHz, torques within the FR3's "
+                  "limits and 1 N m per ms. The robot's own safety stays on (its reflexes, joint and Cartesian "
+                  "limits, collision thresholds, the user stop): keep the user stop in your hand.")
+
+
+@app.command()
+def franka(
+    scenario: str = typer.Argument(None, help="a built-in FR3 scenario (mpic franka --list) or a YAML file"),
+    ip: str = typer.Option(None, "--ip", help="the address of a real FR3 (FCI on, the user stop released)"),
+    sim: bool = typer.Option(False, "--sim", help="start the project's franky-sim server and drive that instead"),
+    yes: bool = typer.Option(False, "--yes", help="with --ip: start without asking"),
+    out: Path = typer.Option(Path("runs"), "--out", help="folder for OUT/<scenario>/franka/{log.npz,summary.json}"),
+    set_: list[str] = typer.Option([], "--set", help="dotted.key=value override, repeatable"),  # noqa: B008
+    quick: bool = typer.Option(False, "--quick", help="the scenario's short version"),
+    mcap: bool = typer.Option(False, "--mcap", help="also write log.mcap (ROS 2 messages: Foxglove, PlotJuggler)"),
+    move: bool = typer.Option(True, "--move/--no-move", help="bring the arm to the start pose first (else it must "
+                              "be there within 0.02 rad)"),
+    list_only: bool = typer.Option(False, "--list", help="list the built-in FR3 scenarios and stop"),
+) -> None:
+    """Drive a Franka FR3 through libfranka at 1 kHz (the force from the joints: no wrist sensor), a real one
+    (--ip) or franky-sim's (--sim: a table, the scenario's person pushing from the server, the ground truth logged
+    there); writes the same log and summary as mpic run, and a report: bounds, torques, force, loop timing."""
+    from mpic.franka.client import MOVE_SPEED, Setup, SimServer, franka_scenarios, load_franka_scenario, run_franka
+
+    if list_only:
+        for name, path in franka_scenarios().items():
+            console.print(f"{name}: {' '.join(load_franka_scenario(str(path)).description.split())}")
+        return
+    try:
+        if scenario is None:
+            raise MpicError("mpic franka: which scenario? (mpic franka --list)")
+        if (ip is None) == (not sim):
+            raise MpicError("mpic franka: give exactly one of --ip ADDRESS (a real FR3) and --sim (franky-sim)")
+        s = load_franka_scenario(scenario, set_, quick)
+        setup = Setup.of(s)
+        if ip is not None and not yes:
+            promise = FRANKA_PROMISE.format(ip=ip, duration=setup.ref.t[-1], q=setup.q_start.round(3).tolist(),
+                                            speed=MOVE_SPEED, name=s.name)
+            if not sys.stdin.isatty():
+                raise MpicError(f"--ip {ip}: not confirmed; {promise} Run it again with --yes to go on")
+            console.print(promise)
+            if not typer.confirm("Go on?", default=False):
+                raise MpicError("--ip: not confirmed; nothing was sent to the robot")
+    except MpicError as e:
+        raise _fail(e) from None
+    folder = out / s.name / "franka"
+    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        if sim:
+            with SimServer(setup, folder) as server:
+                result = run_franka(setup, server.hostname, server=server, move=move)
+        else:
+            result = run_franka(setup, ip, move=move)
+    except MpicError as e:
+        raise _fail(e) from None
+    result.save(folder)
+    if mcap:
+        from mpic.report.mcap_log import write_mcap
+        from mpic.robots import load_robot
+
+        write_mcap(result.log, folder / "log.mcap", list(load_robot("fr3").joint_names))
+    _franka_table(result.summary)
+    console.print(f"written to {folder}")
+    if result.error:
+        print(f"error: {result.error}; the log up to then is in {folder}", file=sys.stderr)
+        raise typer.Exit(1)
+
+
+def _franka_table(summary: dict) -> None:
+    from rich.markup import escape
+
+    f = summary.get("franka", {})
+    table = Table("figure", "value")
+    add_row = table.add_row
+    table.add_row = lambda label, value: add_row(escape(label), value)  # units in [brackets], not markup
+    if "max_commanded_bound_excess_m" in summary:
+        table.add_row("commanded bound excess [m]", f"{summary['max_commanded_bound_excess_m']:.2e}")
+        table.add_row("TCP bound excess [m]" + (" (server)" if "late_ticks" in f else " (model FK)"),
+                      f"{summary['max_tcp_bound_excess_m']:.2e}")
+        table.add_row("speed excess, command / TCP [m/s]",
+                      f"{summary['max_speed_excess_mps']:.2e} / {summary['max_tcp_speed_excess_mps']:.2e}")
+    table.add_row("max |Δτ| sent per cycle [N m]", f"{f.get('max_torque_step_Nm', 0.0):.3f} "
+                  f"(limit {f.get('torque_rate_limit_Nm_per_cycle', 0.0):.3f})")
+    table.add_row("max |τ| sent over the limits [N m]", f"{f.get('max_sent_torque_over_limit_Nm', 0.0):.3f}")
+    if "max_joint_torque_over_limit_Nm" in f:
+        table.add_row("max |τ| applied over the limits [N m]", f"{f['max_joint_torque_over_limit_Nm']:.3f}")
+    force = f.get("force_estimate", {})
+    if "static_max_error_N" in force:
+        table.add_row("force error, static [N]", f"{force['static_max_error_N']:.2f} max, "
+                      f"{force['static_max_error_over_allowed']:.2f} of max(2 N, 10 %)")
+    if "all_p95_error_N" in force:
+        table.add_row("force error, all cycles [N]", f"{force['all_p95_error_N']:.2f} p95, "
+                      f"{force['all_max_error_N']:.2f} max")
+    work = f.get("client_work_us", {})
+    table.add_row("client work per cycle [µs]", f"{work.get('median', 0.0):.0f} median, {work.get('p99', 0.0):.0f} "
+                  f"p99, {work.get('max', 0.0):.0f} max")
+    if "late_fraction" in f:
+        table.add_row("late cycles (server)", f"{f['late_ticks']} ({100 * f['late_fraction']:.2f} %)")
+        table.add_row("server real-time factor", f"{f['server_realtime_factor']:.3f}")
+    table.add_row("states missed / stale", f"{f.get('states_missed', 0)} / {f.get('stale_states', 0)}")
+    console.print(table)
 
 
 def main() -> None:

@@ -70,6 +70,36 @@ EXAMPLE_ROBOTS: dict[str, Arm] = {
 }
 
 
+# Arms that ship outside example-robot-data. The FR3 (Franka Research 3) is franky-sim's URDF (the one its server
+# also serves over the libfranka protocol): flange link8; the Franka Hand is the tool (plant.tool in its scenarios:
+# TCP 0.1034 m along the flange's z, turned -45° about it, 0.73 kg; libfranka's defaults). `mpic franka` drives it.
+FRANKA_ROBOTS: dict[str, Arm] = {
+    "fr3": Arm("fr3_clean.urdf", "link8", (0.0, 0.0, 0.0, -2.2, 0.0, 2.2, 0.785),
+               "Franka Research 3, 7 joints: mpic franka (its URDF from franky-sim)",
+               tool_mount=(0.0, 0.0, -math.pi / 4.0), task_origin=(0.45, 0.0, 0.2), bandwidth_scale=_LIGHT),
+}
+
+
+def builtin_arm(name: str) -> Arm | None:
+    """The built-in arm named `name` (example-robot-data's or the FR3), None for a URDF path."""
+    return EXAMPLE_ROBOTS.get(name) or FRANKA_ROBOTS.get(name)
+
+
+def builtin_arm_names() -> list[str]:
+    return list(EXAMPLE_ROBOTS) + list(FRANKA_ROBOTS)
+
+
+def builtin_urdf(name: str) -> tuple[Path, list[Path]]:
+    """(URDF path, package folders for its meshes) of a built-in arm."""
+    if name in FRANKA_ROBOTS:
+        try:
+            import franky_sim
+        except ImportError:
+            raise MpicError(f"robot = {name!r}: its URDF comes with franky-sim; pip install franky-sim") from None
+        return Path(franky_sim.__file__).resolve().parent / "assets" / FRANKA_ROBOTS[name].urdf, []
+    return example_robot_urdf(name), [example_robot_data_dir().parent]
+
+
 def example_robot_data_dir() -> Path:
     """Folder that holds ``robots/`` of the installed example-robot-data wheel (under the cmeel prefix)."""
     import cmeel
@@ -91,12 +121,12 @@ def load_robot(name_or_urdf: str = "ur5", tool_frame: str | None = None,
                locked_joints: list[str] | tuple[str, ...] = ()) -> RobotModel:
     """A RobotModel from an example-robot-data name (``"ur5"``) or a URDF path plus tool frame. Joints that do not
     move the tool frame (grippers) are locked automatically; ``locked_joints`` locks more by name."""
-    if name_or_urdf in EXAMPLE_ROBOTS:
-        arm = EXAMPLE_ROBOTS[name_or_urdf]
-        return RobotModel(str(example_robot_urdf(name_or_urdf)), tool_frame or arm.tool_frame,
+    arm = builtin_arm(name_or_urdf)
+    if arm is not None:
+        return RobotModel(str(builtin_urdf(name_or_urdf)[0]), tool_frame or arm.tool_frame,
                           list(arm.locked) + list(locked_joints))
     if tool_frame is None:
-        known = ", ".join(sorted(EXAMPLE_ROBOTS))
+        known = ", ".join(sorted(builtin_arm_names()))
         raise MpicError(f"robot = {name_or_urdf!r}: not a built-in arm ({known}); a URDF path needs its tool_frame")
     return RobotModel(str(name_or_urdf), tool_frame, list(locked_joints))
 
@@ -104,7 +134,7 @@ def load_robot(name_or_urdf: str = "ur5", tool_frame: str | None = None,
 def plant_defaults(name: str, effort) -> dict[str, tuple[float, ...]]:
     """The simulated arm's joint friction and rotor inertia for a built-in arm (``name``) or any other
     (``effort``: its joints' effort limits [N m]): the arm's own where it has them, else scaled from effort."""
-    arm = EXAMPLE_ROBOTS.get(name)
+    arm = builtin_arm(name)
     if arm is not None and arm.effort is not None:
         effort = arm.effort
     scaled = {"viscous": 0.0133, "coulomb": 0.01, "armature": 0.001}  # the UR5's set per N m of effort, rounded

@@ -28,7 +28,7 @@ LAWS = ("mpic", "impedance", "clamped_impedance")
 
 @dataclass
 class RobotSpec:
-    urdf: str = "ur5"  # a built-in arm (mpic.robots.EXAMPLE_ROBOTS: ur3, ur5, ur10, panda, xarm7, kinova, z1) or a path
+    urdf: str = "ur5"  # a built-in arm (mpic.robots: ur3, ur5, ur10, panda, xarm7, kinova, z1; fr3) or a path
     tool_frame: str | None = None  # the flange frame: the F/T sensor sits here, the tool hangs from it; None: the arm's
     package_dirs: list[str] = field(default_factory=list)  # for package:// mesh paths of other URDFs
     q_seed: tuple[float, ...] | None = None  # IK start for the first pose, one per joint [rad]; None: the arm's
@@ -252,9 +252,9 @@ class Scenario:
         params.wrench.tool_mass = tool.mass * self.model_error.tool_mass_factor
         # In the sensor's (flange) axes, as the controller takes it.
         params.wrench.tool_com = tool.rotation() @ np.asarray(tool.com) + np.asarray(self.model_error.tool_com_offset)
-        from mpic.robots import EXAMPLE_ROBOTS
+        from mpic.robots import builtin_arm
 
-        arm = EXAMPLE_ROBOTS.get(self.robot.urdf)
+        arm = builtin_arm(self.robot.urdf)
         if len(params.torque_limit) == 0 and arm is not None and arm.effort is not None:
             params.torque_limit = np.asarray(arm.effort, dtype=float)  # the URDF's are wrong (mpic.robots)
         scale = self.robot.bandwidth_scale if self.robot.bandwidth_scale is not None else 1.0
@@ -395,9 +395,9 @@ def _check_plant(scenario: Scenario, period: float) -> None:
 
 def _arm_defaults(scenario: Scenario) -> None:
     """What the scenario leaves to the arm (None): tool frame, IK seed, task origin, tool mount (mpic.robots)."""
-    from mpic.robots import EXAMPLE_ROBOTS
+    from mpic.robots import builtin_arm
 
-    arm = EXAMPLE_ROBOTS.get(scenario.robot.urdf)
+    arm = builtin_arm(scenario.robot.urdf)
     if scenario.task.origin is None:
         scenario.task.origin = arm.task_origin if arm is not None else (0.45, 0.0, 0.05)
     if scenario.plant.tool.mount is None:
@@ -409,25 +409,26 @@ def _arm_defaults(scenario: Scenario) -> None:
 
 
 def _check_robot(scenario: Scenario) -> None:
-    from mpic.robots import EXAMPLE_ROBOTS, load_robot, plant_defaults
+    from mpic.robots import builtin_arm, builtin_arm_names, load_robot, plant_defaults
 
     spec = scenario.robot
     urdf = spec.urdf
-    if urdf not in EXAMPLE_ROBOTS and not Path(urdf).is_file():
-        raise MpicError(f"robot.urdf = {urdf!r}: neither a file nor a built-in arm ({', '.join(EXAMPLE_ROBOTS)})")
+    arm = builtin_arm(urdf)
+    if arm is None and not Path(urdf).is_file():
+        raise MpicError(f"robot.urdf = {urdf!r}: neither a file nor a built-in arm ({', '.join(builtin_arm_names())})")
     own = f"a URDF of your own ({urdf}) needs it (the built-in arms have theirs)"
-    if urdf not in EXAMPLE_ROBOTS and spec.tool_frame is None:
+    if arm is None and spec.tool_frame is None:
         raise MpicError(f"robot.tool_frame = None: {own}")
     try:
         robot = load_robot(urdf, spec.tool_frame, spec.locked_joints)
     except MpicError as e:
         raise MpicError(f"robot: {e}") from None
-    if urdf not in EXAMPLE_ROBOTS and spec.q_seed is None:
+    if arm is None and spec.q_seed is None:
         raise MpicError(f"robot.q_seed = None: {own}")
     if spec.tool_frame is None:
-        spec.tool_frame = EXAMPLE_ROBOTS[urdf].tool_frame
+        spec.tool_frame = arm.tool_frame
     if spec.q_seed is None:
-        spec.q_seed = EXAMPLE_ROBOTS[urdf].q_seed
+        spec.q_seed = arm.q_seed
     if len(spec.q_seed) != robot.dof:
         raise MpicError(f"robot.q_seed = {fmt(list(spec.q_seed))}: must be a list of {robot.dof} numbers, one per "
                         f"joint of {urdf} ({', '.join(robot.joint_names)})")

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from mpic._core import JointMap, JointMapParameters, MpicError, RobotModel
-from mpic.robots import EXAMPLE_ROBOTS, example_robot_data_dir, example_robot_urdf, load_robot
+from mpic.robots import builtin_arm, builtin_urdf, load_robot
 from mpic.sim.plant import MujocoPlant
 from mpic.sim.scenario import Scenario
 from mpic.sim.trajectory import build_path
@@ -19,8 +19,8 @@ TOOL_DOWN = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])  # t
 
 
 def _robot_path(spec) -> tuple[Path, list[Path]]:
-    if spec.urdf in EXAMPLE_ROBOTS:
-        return example_robot_urdf(spec.urdf), [example_robot_data_dir().parent]
+    if builtin_arm(spec.urdf) is not None:
+        return builtin_urdf(spec.urdf)
     return Path(spec.urdf), [Path(p) for p in spec.package_dirs]
 
 
