@@ -44,8 +44,13 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
   }
   auto tracker = makeJointTracker(params.joint_tracker, *robot, params.adrc, params.computed_torque, period, limit);
   std::unique_ptr<MomentumObserver> observer;
-  if (params.wrench.source == WrenchSource::Observer)
-    observer = std::make_unique<MomentumObserver>(*robot, params.wrench.observer, period);
+  std::unique_ptr<RobotModel> observer_model;
+  if (params.wrench.source == WrenchSource::Observer) {
+    // A link-side torque sensor does not see the rotors' inertia: the observer's model leaves it out then.
+    observer_model = std::make_unique<RobotModel>(*robot);
+    if (params.wrench.observer_measured_torque) observer_model->setRotorInertia(Eigen::VectorXd::Zero(n));
+    observer = std::make_unique<MomentumObserver>(*observer_model, params.wrench.observer, period);
+  }
   // Nothing above threw: commit.
   params_ = params;
   limit_ = limit;
@@ -60,6 +65,7 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
   joint_map_ = std::move(joint_map);
   tracker_ = std::move(tracker);
   observer_ = std::move(observer);
+  observer_model_ = std::move(observer_model);
   gravity_.setZero(n);
   model_ = std::move(robot);
   mpic_in_ = MpicInput(params_.mpic.Np);
@@ -134,15 +140,23 @@ void Controller::reset(double t, const VectorJ& q, const VectorJ& qd, const Vect
 
 void Controller::torqueBounds() {
   const double step = params_.torque_rate_limit * period();
-  if (!std::isfinite(step)) return;  // ± the limits, set at configuration
+  const bool gravity = params_.robot_adds_gravity;
+  if (!std::isfinite(step) && !gravity) return;  // ± the limits, set at configuration
   tau_lower_ = -limit_;
   tau_upper_ = limit_;
-  // Within a step of the torque sent last, and within the limits (a torque given at reset beyond them is brought
-  // inside at once: the limit wins). The robot that adds gravity adds this cycle's: the torque sent last cycle
-  // (the joints' torque then less the gravity then) plus it.
-  const VectorJ centre = last_sent_ + gravity_;  // fixed capacity: no allocation
-  tau_lower_ = tau_lower_.cwiseMax((centre.array() - step).matrix());
-  tau_upper_ = tau_upper_.cwiseMin((centre.array() + step).matrix());
+  if (gravity) {
+    // The torque sent within the limits too: the robot clips what it is sent there before it adds the gravity.
+    tau_lower_ = tau_lower_.cwiseMax(gravity_ - limit_);
+    tau_upper_ = tau_upper_.cwiseMin(gravity_ + limit_);
+  }
+  if (std::isfinite(step)) {
+    // Within a step of the torque sent last, and within the limits (a torque given at reset beyond them is brought
+    // inside at once: the limit wins). The robot that adds gravity adds this cycle's: the torque sent last cycle
+    // plus it.
+    const VectorJ centre = last_sent_ + gravity_;  // fixed capacity: no allocation
+    tau_lower_ = tau_lower_.cwiseMax((centre.array() - step).matrix());
+    tau_upper_ = tau_upper_.cwiseMin((centre.array() + step).matrix());
+  }
   tau_lower_ = tau_lower_.cwiseMin(tau_upper_);
   tracker_in_.tau_lower = tau_lower_;
   tracker_in_.tau_upper = tau_upper_;
@@ -234,12 +248,15 @@ void Controller::stop(const Matrix6J& J, ControllerOutput& out) {
 }
 
 unsigned Controller::observeWrench(const VectorJ& tau_measured, const Matrix6J& J) {
-  // The torque on the links over the last period: the one measured now where there is one and it is sane, else
-  // the one the controller made them (a rejected reading counts as a rejected wrench sample).
-  const bool measured = tau_measured.size() == model_->dof() && tau_measured.allFinite();
-  observer_->update(guard_.q(), guard_.qd(), measured ? tau_measured : last_tau_);
-  if (tau_measured.size() != 0 && !measured)
-    return guard_.checkWrench(Vector6d::Constant(std::numeric_limits<double>::quiet_NaN()));
+  // The torque on the links over the last period: the one measured now (observer_measured_torque), else the one the
+  // controller sent. A measurement missing or not sane is a rejected wrench sample, the torque sent standing in.
+  if (!params_.wrench.observer_measured_torque) {
+    observer_->update(guard_.q(), guard_.qd(), last_tau_);
+    return guard_.checkWrench(observer_->wrench(J));
+  }
+  const bool sane = tau_measured.size() == model_->dof() && tau_measured.allFinite();
+  observer_->update(guard_.q(), guard_.qd(), sane ? tau_measured : last_tau_);
+  if (!sane) return guard_.checkWrench(Vector6d::Constant(std::numeric_limits<double>::quiet_NaN()));
   return guard_.checkWrench(observer_->wrench(J));
 }
 

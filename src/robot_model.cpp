@@ -274,6 +274,22 @@ void RobotModel::addToolPayload(double mass, const Eigen::Vector3d& com) {
   impl_->data = std::make_unique<pinocchio::Data>(m);
 }
 
+void RobotModel::setRotorInertia(const Eigen::VectorXd& inertia) {
+  auto& m = impl_->model;
+  if (inertia.size() != m.nv)
+    detail::fail("rotor_inertia", std::to_string(inertia.size()) + " values",
+                 "must have one per joint (" + std::to_string(m.nv) + ")");
+  for (Eigen::Index i = 0; i < inertia.size(); ++i)
+    if (!(std::isfinite(inertia[i]) && inertia[i] >= 0.0))
+      detail::fail("rotor_inertia[" + std::to_string(i) + "]", inertia[i], "must be finite and >= 0 [kg m²]");
+  m.armature = inertia;
+  impl_->data = std::make_unique<pinocchio::Data>(m);
+}
+
+Eigen::VectorXd RobotModel::rotorInertia() const {
+  return impl_->model.armature;
+}
+
 void RobotModel::setToolOffset(const Eigen::Vector3d& position, const Eigen::Matrix3d& rotation) {
   for (int i = 0; i < 3; ++i)
     if (!std::isfinite(position[i]))

@@ -30,6 +30,9 @@ void exposeRobotModel(nb::module_& m) {
       .def_prop_ro("position_upper", &RobotModel::positionUpper, "joint limits (n,) [rad]")
       .def_prop_ro("effort_limit", &RobotModel::effortLimit, "torque limits (n,) [N m]")
       .def_prop_ro("velocity_limit", &RobotModel::velocityLimit, "(n,) [rad/s]")
+      .def("set_rotor_inertia", &RobotModel::setRotorInertia, "inertia"_a,
+           "the motors' reflected rotor inertia per joint [kg m²], added to M(q)'s diagonal")
+      .def_prop_ro("rotor_inertia", &RobotModel::rotorInertia)
       .def("add_tool_payload", &RobotModel::addToolPayload, "mass"_a, "com"_a,
            "Adds a point mass [kg] at com [m] in the flange frame (the URDF tool frame).")
       .def("set_tool_offset", &RobotModel::setToolOffset, "position"_a, "rotation"_a = Eigen::Matrix3d::Identity(),

@@ -53,8 +53,8 @@ class Controller {
   ControllerStatus update(double t, const VectorJ& q, const VectorJ& qd, const Vector6d& wrench,
                           const ControllerReference& reference, ControllerOutput& out);
   /// As above with the link-side joint torques measured now (Franka's tau_J) [N m], which the momentum observer
-  /// takes instead of the torque sent (wrench.source observer; an empty vector: none measured). A reading that is
-  /// not finite or of the wrong size is rejected as a wrench sample would be, and the torque sent stands in.
+  /// takes (wrench.source observer, observer_measured_torque). A reading that is missing (empty), not finite or of
+  /// the wrong size is rejected as a wrench sample would be, and the torque sent stands in.
   ControllerStatus update(double t, const VectorJ& q, const VectorJ& qd, const Vector6d& wrench,
                           const VectorJ& tau_measured, const ControllerReference& reference, ControllerOutput& out);
 
@@ -93,7 +93,8 @@ class Controller {
   /// Controlled stop after a fault: the command braked and held, the hold active or passive.
   void stop(const Matrix6J& J, ControllerOutput& out);
   /// This cycle's torque bounds on the joints' torque: ± the limits, within torque_rate_limit · period of the torque
-  /// sent last (with robot_adds_gravity: of it plus the gravity the robot adds now).
+  /// sent last; with robot_adds_gravity the torque sent (the joints' less g(q)) within ± the limits too, and the
+  /// step taken from the torque sent last plus the gravity the robot adds now.
   void torqueBounds();
   /// The wrench of this cycle with the observer as the source, from the accepted joints and `tau_measured` (or
   /// the torque of the last cycle); its plausibility checked as a sensor's. Returns InputFlag bits.
@@ -119,7 +120,8 @@ class Controller {
   VectorJ last_tau_;               // the joints' torque of the last cycle (with the gravity the robot adds)
   VectorJ last_sent_;              // the torque sent last cycle (last_tau_ less the gravity the robot added)
   VectorJ gravity_;                // g(q) the robot adds this cycle (robot_adds_gravity; else zero)
-  std::unique_ptr<MomentumObserver> observer_;  // wrench.source observer
+  std::unique_ptr<RobotModel> observer_model_;  // wrench.source observer: the model, its rotor inertia as measured
+  std::unique_ptr<MomentumObserver> observer_;
   VectorJ push_tau_;  // Jᵀw of the last trusted wrench: with last_tau_ it drives the dead reckoning of q̇
   CartesianCommand last_command_;  // the command sent last cycle (the controlled stop starts from it)
   double reset_excess_ = 0.0;

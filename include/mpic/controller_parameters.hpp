@@ -42,7 +42,7 @@ struct ControllerParameters {
   F(double, torque_rate_limit, kInf, Range::above(0).orInf(), "N m/s",                                             \
     "|Δτ| per second on every joint between cycles (libfranka's: 1000), told to the tracker's observer; inf: off") \
   F(bool, robot_adds_gravity, false, Range{}, "",                                                                  \
-    "the robot adds g(q) to the torque it is sent (Franka): the output leaves it out; limits hold on the sum, "    \
+    "the robot adds g(q) to the torque it is sent (Franka): the output leaves it out; the limits hold on both, "   \
     "the rate limit on the torque sent")
   MPIC_FIELDS(ControllerParameters, MPIC_CONTROLLER_FIELDS)
   static constexpr const char* kDoc = "Everything a Controller is configured from.";

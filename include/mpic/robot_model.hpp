@@ -55,6 +55,10 @@ class RobotModel {
   /// Adds a point mass [kg] at `com` [m] (flange frame: the URDF's `tool_frame`) to the link carrying the
   /// tool, e.g. a welding rod. Configuration time only.
   void addToolPayload(double mass, const Eigen::Vector3d& com);
+  /// The motors' reflected rotor inertia per joint [kg m²] (Pinocchio's armature): added to the diagonal of M(q),
+  /// and so to what the trackers and the observer believe. Zero unless set (a URDF has none). Configuration time.
+  void setRotorInertia(const Eigen::VectorXd& inertia);
+  Eigen::VectorXd rotorInertia() const;
   /// Moves the tool centre point (TCP) to `position` [m] / `rotation` in the flange frame, e.g. the tip of a
   /// welding rod; FK and the Jacobian then refer to the TCP. A wrist F/T sensor sits at the flange.
   /// Configuration time only; a second call replaces the first.

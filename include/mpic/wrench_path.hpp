@@ -31,6 +31,10 @@ struct WrenchParameters {
   F(WrenchSource, source, WrenchSource::Sensor, Range{}, "",                                                          \
     "sensor, observer or reported: where the wrench comes from")                                                      \
   F(MomentumObserverParameters, observer, {}, Range{}, "", "the momentum observer (source: observer)")                \
+  F(bool, observer_measured_torque, true, Range{}, "",                                                                \
+    "source observer: it takes the link-side joint torque measured (update's tau_measured; none is a rejected "       \
+    "sample), its M without the model's rotor inertia, which is on the motor side of the torque sensor; false: the "  \
+    "torque sent, its M with it")                                                                                     \
   F(bool, sensor_frame, true, Range{}, "",                                                                            \
     "source sensor: the wrench arrives in sensor axes (else base axes, at the TCP)")                                  \
   F(double, tool_mass, 0.0, Range::closedOpen(0, 100), "kg", "tool mass the controller believes")                     \

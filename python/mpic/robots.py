@@ -33,6 +33,8 @@ class Arm:
     bandwidth_scale: float = 1.0
     # The joints' torque limits where the URDF's are wrong [N m] (controller.torque_limit, the plant's actuators).
     effort: tuple[float, ...] | None = None
+    # The motors' reflected rotor inertia in the controller's model [kg m²] (robot.rotor_inertia); None: none.
+    rotor_inertia: tuple[float, ...] | None = None
 
 
 # The UR5's plant values are the project's original ones (every published run uses them); the other arms' are
@@ -73,10 +75,15 @@ EXAMPLE_ROBOTS: dict[str, Arm] = {
 # Arms that ship outside example-robot-data. The FR3 (Franka Research 3) is franky-sim's URDF (the one its server
 # also serves over the libfranka protocol): flange link8; the Franka Hand is the tool (plant.tool in its scenarios:
 # TCP 0.1034 m along the flange's z, turned -45° about it, 0.73 kg; libfranka's defaults). `mpic franka` drives it.
+# Its rotor inertia is the one franky-sim's MJCF declares (fr3.xml's armature: 0.195 kg m² on joints 1-4, 0.074 on
+# 5-7): without it joint 7's inertia in the model would be 1.7e-4 kg m² against 0.076 on the arm, 450 times too
+# small for any tracker's model; on a real FR3 put the identified values here (robot.rotor_inertia). Its joint
+# friction and damping are left out: the model error the controller lives with.
 FRANKA_ROBOTS: dict[str, Arm] = {
     "fr3": Arm("fr3_clean.urdf", "link8", (0.0, 0.0, 0.0, -2.2, 0.0, 2.2, 0.785),
                "Franka Research 3, 7 joints: mpic franka (its URDF from franky-sim)",
-               tool_mount=(0.0, 0.0, -math.pi / 4.0), task_origin=(0.45, 0.0, 0.2), bandwidth_scale=_LIGHT),
+               tool_mount=(0.0, 0.0, -math.pi / 4.0), task_origin=(0.45, 0.0, 0.2), bandwidth_scale=_LIGHT,
+               rotor_inertia=(0.195, 0.195, 0.195, 0.195, 0.074, 0.074, 0.074)),
 }
 
 

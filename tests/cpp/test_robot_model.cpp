@@ -61,6 +61,23 @@ TEST(RobotModel, PayloadAddsGravityLoad) {
   EXPECT_GT((heavy.gravity(q) - robot.gravity(q)).norm(), 1.0);
 }
 
+TEST(RobotModel, RotorInertiaAddsToTheDiagonalAndTheDynamicsStayConsistent) {
+  mpic::RobotModel robot(MPIC_UR5_URDF, "tool0");
+  mpic::RobotModel geared(robot);
+  const mpic::Vector6d rotor = (mpic::Vector6d() << 0.2, 0.2, 0.1, 0.05, 0.05, 0.05).finished();
+  geared.setRotorInertia(rotor);
+  EXPECT_EQ(geared.rotorInertia(), Eigen::VectorXd(rotor));
+  std::mt19937 rng(3);
+  const mpic::Vector6d q = randomQ(rng), v = randomQ(rng), tau = 10.0 * randomQ(rng);
+  const mpic::Matrix6d M = geared.massMatrix(q);
+  EXPECT_LT((M - robot.massMatrix(q) - mpic::Matrix6d(rotor.asDiagonal())).norm(), 1e-12);
+  // The forward dynamics carry it too (M q̈ + h = τ with the geared M); gravity and C q̇ do not change.
+  EXPECT_LT((M * geared.forwardDynamics(q, v, tau) + geared.nonlinearEffects(q, v) - tau).norm(), 1e-9);
+  EXPECT_LT((geared.nonlinearEffects(q, v) - robot.nonlinearEffects(q, v)).norm(), 1e-12);
+  EXPECT_THROW(geared.setRotorInertia(Eigen::VectorXd::Constant(5, 0.1)), mpic::MpicError);
+  EXPECT_THROW(geared.setRotorInertia(Eigen::VectorXd::Constant(6, -0.1)), mpic::MpicError);
+}
+
 TEST(RobotModel, MissingFrameIsAClearError) {
   try {
     mpic::RobotModel robot(MPIC_UR5_URDF, "no_such_frame");

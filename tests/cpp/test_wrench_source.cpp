@@ -30,16 +30,21 @@ struct RunResult {
 enum class Torque { Measured, Sent, Broken };
 
 /// 2 s at 1 kHz holding the start pose; a 20 N push along +x from 0.5 s, a step. The robot adds g(q)
-/// to what it is sent, as a Franka does; `torque`: what the observer is given (the link-side torque the plant
-/// applied, nothing so that the controller uses the torque it sent, or NaN from 1 s on).
+/// to what it is sent, as a Franka does; its joints are geared (rotor inertia, in the model too). `torque`: what the
+/// observer is given (the link-side torque, the torque sent, or a link-side torque with a NaN from 1 s on).
 RunResult frankaRun(mpic::WrenchSource source, Torque torque) {
   mpic::RobotModel model = ur5WithTool(), plant = ur5WithTool();
+  // Geared joints, in the plant and the model: the rotors' inertia is on the motor side of a link-side sensor.
+  const Eigen::VectorXd rotor = (Eigen::VectorXd(6) << 0.2, 0.2, 0.1, 0.05, 0.05, 0.05).finished();
+  plant.setRotorInertia(rotor);
+  model.setRotorInertia(rotor);
   mpic::ControllerParameters params;
   params.period = 0.001;
   params.wrench.source = source;
   params.wrench.cutoff_frequency = 0.0;
   params.robot_adds_gravity = true;
   params.torque_rate_limit = 1000.0;
+  params.wrench.observer_measured_torque = torque != Torque::Sent;
   mpic::Controller c(model, params);
   VectorJ q = workPose(), qd = VectorJ::Zero(6);
   V3 p0;
@@ -49,6 +54,7 @@ RunResult frankaRun(mpic::WrenchSource source, Torque torque) {
   auto ref = c.makeReference();
   auto out = c.makeOutput();
   VectorJ last = VectorJ::Zero(6), applied = plant.gravity(q);  // a Franka starts from τ_d = 0
+  VectorJ link = applied;                                       // what the link-side sensors read over the last period
   const VectorJ none;
   RunResult r;
   double settled = 0.0;
@@ -61,21 +67,27 @@ RunResult frankaRun(mpic::WrenchSource source, Torque torque) {
     plant.forwardKinematics(q, p, R);
     Vector6d w;
     w << R.transpose() * push, V3(0, 0, 0.15).cross(R.transpose() * push);
-    VectorJ measured = applied;
+    VectorJ measured = link;
     if (torque == Torque::Broken && t >= 1.0) measured[2] = std::numeric_limits<double>::quiet_NaN();
     c.update(t, q, qd, w, torque == Torque::Sent ? none : measured, ref, out);
     r.rejected |= out.rejected_inputs;
     r.worst_step = std::max(r.worst_step, (out.tau - last).cwiseAbs().maxCoeff());
     last = out.tau;
     applied = out.tau + plant.gravity(q);  // the robot's gravity, its own model's
-    r.worst_excess = std::max(r.worst_excess, (applied.cwiseAbs() - c.torqueLimit()).maxCoeff());
+    // Both the joints' torque and the torque sent within the limits (a Franka clips what it is sent).
+    r.worst_excess = std::max({r.worst_excess, (applied.cwiseAbs() - c.torqueLimit()).maxCoeff(),
+                               (out.tau.cwiseAbs() - c.torqueLimit()).maxCoeff()});
     if (t > 1.2) settled = std::max(settled, (out.f_ext - push).norm());
+    VectorJ qdd_mean = VectorJ::Zero(6);
     for (int s = 0; s < 10; ++s) {
       Vector6d f;
       f << push, V3::Zero();
-      qd += 1e-4 * plant.forwardDynamics(q, qd, applied + plant.jacobian(q).transpose() * f);
+      const VectorJ qdd = plant.forwardDynamics(q, qd, applied + plant.jacobian(q).transpose() * f);
+      qd += 1e-4 * qdd;
       q += 1e-4 * qd;
+      qdd_mean += 0.1 * qdd;
     }
+    link = applied - VectorJ(rotor.cwiseProduct(qdd_mean));
   }
   V3 p;
   Eigen::Matrix3d R;
@@ -97,7 +109,7 @@ TEST(WrenchSource, TheObserverGivesThePushAndTheArmYieldsAsWithTheWristSensor) {
     // libfranka's 1 N m per 1 ms, on the torque sent (gravity excluded); the step of the push makes it bind.
     EXPECT_LE(r->worst_step, 1.0 + 1e-9);
     EXPECT_GE(r->worst_step, 1.0 - 1e-9);
-    EXPECT_LE(r->worst_excess, 1e-9);      // the limits on the joints' torque (gravity included)
+    EXPECT_LE(r->worst_excess, 1e-9);  // the limits on the joints' torque (gravity included)
     EXPECT_EQ(r->rejected, 0u);
     EXPECT_EQ(r->status, mpic::ControllerStatus::Ok);
   }
@@ -125,12 +137,13 @@ TEST(WrenchSource, TheObserverNeedsNoToolWeightAndTheWristSensorsIsLeftAlone) {
   mpic::RobotModel model = ur5WithTool();
   mpic::ControllerParameters params;
   params.wrench.source = mpic::WrenchSource::Observer;
+  params.wrench.observer_measured_torque = false;
   params.wrench.tool_mass = 2.0;
   mpic::Controller c(model, params);
   const VectorJ q = workPose(), rest = VectorJ::Zero(6);
   c.reset(0.0, q, rest);
   auto ref = c.makeReference();
   auto out = c.makeOutput();
-  for (int k = 1; k <= 200; ++k) c.update(k * c.period(), q, rest, Vector6d::Zero(), model.gravity(q), ref, out);
+  for (int k = 1; k <= 200; ++k) c.update(k * c.period(), q, rest, Vector6d::Zero(), ref, out);
   EXPECT_LT(out.f_ext.norm(), 1e-6);
 }

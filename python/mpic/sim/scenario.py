@@ -36,6 +36,9 @@ class RobotSpec:
     # Factor on the joint trackers' bandwidths (adrc.omega0, adrc.omega_c, computed_torque.omega_c) the scenario
     # sets; None: the arm's (5/3 for the light arms, 1 for the UR5, UR10 and Panda: mpic.robots).
     bandwidth_scale: float | None = None
+    # The motors' reflected rotor inertia in the controller's model, one per joint [kg m²] (added to M(q)); None:
+    # the arm's (none, except the FR3's: mpic.robots). The simulated plant's own is plant.armature.
+    rotor_inertia: tuple[float, ...] | None = None
 
 
 @dataclass
@@ -429,6 +432,13 @@ def _check_robot(scenario: Scenario) -> None:
         spec.tool_frame = arm.tool_frame
     if spec.q_seed is None:
         spec.q_seed = arm.q_seed
+    if spec.rotor_inertia is None and arm is not None and arm.rotor_inertia is not None:
+        spec.rotor_inertia = arm.rotor_inertia
+    if spec.rotor_inertia is not None:
+        try:
+            robot.set_rotor_inertia(np.asarray(spec.rotor_inertia, dtype=float))
+        except MpicError as e:
+            raise MpicError(f"robot.{e}") from None
     if len(spec.q_seed) != robot.dof:
         raise MpicError(f"robot.q_seed = {fmt(list(spec.q_seed))}: must be a list of {robot.dof} numbers, one per "
                         f"joint of {urdf} ({', '.join(robot.joint_names)})")

@@ -91,6 +91,8 @@ def build_controller_model(scenario: Scenario, params) -> RobotModel:
     mount = scenario.plant.tool.rotation()
     robot.set_tool_offset(mount @ [0.0, 0.0, scenario.plant.tool.length], mount)
     robot.add_tool_payload(params.wrench.tool_mass, params.wrench.tool_com)
+    if scenario.robot.rotor_inertia is not None:
+        robot.set_rotor_inertia(np.asarray(scenario.robot.rotor_inertia, dtype=float))
     return robot
 
 
