@@ -13,6 +13,7 @@ nav:
   - Getting started: getting-started.md
   - The paper's experiments: experiments.md
   - Push it yourself: play.md
+  - A Franka FR3: franka.md
   - Python: python-api.md
   - C++: cpp-api.md
   - Other arms: arms.md

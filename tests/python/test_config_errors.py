@@ -85,8 +85,8 @@ def test_yaml_1_1_numbers_and_task_frame_halfspaces_are_accepted():
 
 
 def test_load_robot_without_tool_frame_says_what_is_missing():
-    with pytest.raises(mpic.MpicError, match=r"robot = 'fanuc': not a built-in arm \(kinova, panda, ur10, ur3, ur5, "
-                                             r"xarm7, z1\); a URDF path needs its tool_frame"):
+    with pytest.raises(mpic.MpicError, match=r"robot = 'fanuc': not a built-in arm \(fr3, kinova, panda, ur10, ur3, "
+                                             r"ur5, xarm7, z1\); a URDF path needs its tool_frame"):
         mpic.load_robot("fanuc")
 
 

@@ -53,3 +53,33 @@ def test_the_pushes_are_read_with_their_size_and_sign(hri_run):
     cos = np.einsum("ij,ij->i", estimated[pushing], applied[pushing]) / (
         np.linalg.norm(estimated[pushing], axis=1) * np.linalg.norm(applied[pushing], axis=1))
     assert cos.min() > 0.99
+
+
+@pytest.fixture(scope="module")
+def hri_observer_and_sensor():
+    """The paper's rectangle_hri on the UR5 plant as it is (joint friction, rotor inertia, the surface, the tool's
+    mass error), once with the wrist sensor and once with the controller's observer on the plant's link-side joint
+    torques instead."""
+    runs = {}
+    for source in ("sensor", "observer"):
+        s = load_scenario("rectangle_hri", overrides=[f"controller.wrench.source={source}"], quick=True)
+        runs[source] = runner.run(s, "mpic")
+    return runs
+
+
+def test_the_hri_run_with_the_observer_keeps_the_bound_on_the_command_and_on_the_arm(hri_observer_and_sensor):
+    m = hri_observer_and_sensor["observer"].summary
+    assert m["max_commanded_bound_excess_m"] <= 1e-9
+    assert m["max_tcp_bound_excess_m"] < 1e-3
+    assert m["qp_not_solved"] == 0 and m["invalid_input_cycles"] == 0
+
+
+def test_the_person_moves_the_arm_as_far_with_the_observer_as_with_the_wrist_sensor(hri_observer_and_sensor):
+    def displacement(result):
+        log = result.log
+        away = (log["t"] > 7.5) & (log["t"] < 10.5)  # the −20 N push away from the bound
+        return np.abs(log["p"][away, 0] - log["p_d"][away, 0]).max()
+
+    sensor, observer = (displacement(hri_observer_and_sensor[k]) for k in ("sensor", "observer"))
+    assert sensor > 0.03  # the push moved the arm (20 N against K = 500 N/m)
+    assert abs(observer - sensor) <= 0.2 * sensor

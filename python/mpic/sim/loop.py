@@ -111,6 +111,11 @@ def simulate(scenario: Scenario, controller: Controller, plant: MujocoPlant, ref
     pushing = np.any(human != 0.0, axis=1)
     moving = MovingLimits(scenario, controller)
     update = controller.update
+    # With the momentum observer as the wrench source, the arm's link-side joint torques are measured as a Franka's
+    # joint-torque sensors do (the last physics step's); the F/T sensor is then not read by the controller.
+    wrench = controller.parameters.wrench
+    link_sensed = wrench.source.name == "observer" and wrench.observer_measured_torque
+    tau_link = np.asarray(data.ctrl, dtype=float).copy()  # the holding torque, the arm still
     wall = time.perf_counter()
     for k in range(n):
         q, qd = data.qpos[qadr], data.qvel[dadr]
@@ -121,7 +126,10 @@ def simulate(scenario: Scenario, controller: Controller, plant: MujocoPlant, ref
         q_in, qd_in, w_in = faults.apply(k, q, qd, plant.read_wrench(noise[k]))
         q_meas[k] = q_in
         moving.apply(k, controller, reference)
-        update(k * period, q_in, qd_in, w_in, reference, out)
+        if link_sensed:
+            update(k * period, q_in, qd_in, w_in, tau_link, reference, out)
+        else:
+            update(k * period, q_in, qd_in, w_in, reference, out)
         rows[k] = out.log_row()
         if data.ncon:
             f_true[k] = plant.contact_force()
@@ -129,6 +137,8 @@ def simulate(scenario: Scenario, controller: Controller, plant: MujocoPlant, ref
             plant.apply_human(human[k])
         data.ctrl[:] = out.tau
         mujoco.mj_step(model, data, substeps)
+        if link_sensed:
+            tau_link = plant.link_torque()
         qdd_log[k] = data.qacc[dadr]
         if progress is not None and k % 500 == 0:
             progress(k, n)

@@ -358,6 +358,17 @@ class MujocoPlant:
             total += f if c.geom2 == self.tool_geom else -f
         return total
 
+    def link_torque(self) -> np.ndarray:
+        """(n,) what link-side joint-torque sensors (a Franka's, behind the gear) read at the last physics step: the
+        motors' torque less what the joints' damping, dry friction and the rotors' inertia took [N m]."""
+        m, d = self.model, self.data
+        rows = slice(0, d.nefc)
+        friction = np.zeros(m.nv)
+        dry = d.efc_type[rows] == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF
+        np.add.at(friction, d.efc_id[rows][dry], d.efc_force[rows][dry])
+        tau = d.qfrc_actuator + d.qfrc_passive + friction - m.dof_armature * d.qacc
+        return tau[self.qvel_index]
+
     def step(self, tau: np.ndarray, n: int = 1) -> None:
         self.data.ctrl[:] = tau
         mujoco.mj_step(self.model, self.data, n)
