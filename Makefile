@@ -65,6 +65,7 @@ bench: install
 	$(PY) benchmarks/bench_replay.py
 	$(PY) benchmarks/bench_replay.py --every-run
 	$(PY) benchmarks/bench_budget.py
+	$(PY) benchmarks/bench_franka.py
 
 clean:
 	rm -rf build .make build-cpp-configure.log site
