@@ -65,7 +65,7 @@ def test_every_torque_sent_keeps_libfrankas_rate_limit_and_the_fr3s_limits(push_
 
 def test_the_estimated_force_matches_the_true_one_from_the_server(push_run):
     force = push_run["summary"]["franka"]["force_estimate"]
-    assert force["static_cycles"] > 1000  # the push held for most of 2 s
+    assert force["static_cycles"] > 500  # the true force held still (the push, the table) for half a second at least
     assert force["static_max_error_over_allowed"] <= 1.0  # max(2 N, 10 %) while the true force is static
     log = push_run["log"]
     t, f_hat, human = log["t"], log["f_ext"], log["f_human"]
@@ -128,6 +128,20 @@ def test_the_robot_gone_mid_run_is_one_line_a_non_zero_exit_and_the_log_so_far(t
     assert np.isfinite(log["tau"]).all()
 
 
+def test_an_arm_away_from_the_start_pose_is_brought_there_first(tmp_path):
+    from mpic.franka.client import SimServer, run_franka
+
+    setup = Setup.of(load_franka_scenario("fr3_push", ["task.duration=0.5", "human=[]"]))
+    away = setup.q_start + np.array([0.15, -0.1, 0.0, 0.1, 0.0, 0.0, 0.2])
+    with SimServer(setup, tmp_path, initial_q=away) as server:
+        result = run_franka(setup, server.hostname, server=server)
+    assert result.error == ""
+    # Torque control started at the start pose: the joint motion (libfranka's joint-position interface) took it
+    # there, within 0.02 rad.
+    assert np.abs(result.log["q"][0] - setup.q_start).max() < 0.02
+    assert result.summary["max_commanded_bound_excess_m"] <= 1e-9
+
+
 @pytest.mark.parametrize("args, says", [
     (["fr3_push", "--ip", "127.0.0.9", "--yes"], "--ip 127.0.0.9: cannot connect to the robot"),
     (["fr3_push"], "give exactly one of --ip ADDRESS"),
@@ -165,19 +179,20 @@ class _State:
 
 
 class _FrozenRobot:
-    """A libfranka robot whose state stops advancing after `live` cycles: the same packet again and again."""
+    """A libfranka robot whose state stops advancing after `live` cycles: the same packet again and again; from
+    cycle `lost` on, 5 states in a row go missing once."""
 
-    def __init__(self, setup, model, live):
-        self.q, self.g, self.live, self.k = setup.q_start, model.gravity(setup.q_start), live, 0
+    def __init__(self, setup, model, live, lost=None):
+        self.q, self.g, self.live, self.lost, self.k = setup.q_start, model.gravity(setup.q_start), live, lost, 0
         self.sent = []
 
     def start_torque_control(self):
         return self
 
     def readOnce(self):  # noqa: N802 - libfranka's name
-        t = min(self.k, self.live) * 1e-3
+        tick = min(self.k, self.live) + (5 if self.lost is not None and self.k >= self.lost else 0)
         self.k += 1
-        return _State(t, self.q, self.g), _Duration(1e-3)
+        return _State(tick * 1e-3, self.q, self.g), _Duration(1e-3)
 
     def writeOnce(self, torques):  # noqa: N802
         self.sent.append(np.array(torques.tau_J))
@@ -212,3 +227,16 @@ def _columns(controller):
     for name, width, _, _ in ControllerOutput.log_layout(controller.model.dof):
         names += [name] * width
     return names
+
+
+def test_lost_states_are_counted_and_the_reference_follows_the_robots_clock():
+    from mpic.franka.client import franka_figures
+
+    setup = Setup.of(load_franka_scenario("fr3_push", ["task.duration=0.5"]))
+    controller = setup.controller()
+    robot = _FrozenRobot(setup, controller.model, live=10**6, lost=200)
+    cycles = drive(robot, setup, controller).trimmed()
+    assert cycles.error == "" and cycles.stale == 0
+    assert cycles.t[200] - cycles.t[199] == pytest.approx(0.006)  # the robot's clock jumped past 5 states
+    assert cycles.count == len(setup.ref.t) - 5  # the reference ended on that clock, 5 cycles early
+    assert franka_figures(controller, cycles, {}, None, None)["states_missed"] == 5

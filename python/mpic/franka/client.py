@@ -99,8 +99,10 @@ class Setup:
 class SimServer:
     """The project's franky-sim server (mpic.franka.sim_server) in a process of its own, for one run."""
 
-    def __init__(self, setup: Setup, folder: Path | None = None, ready_timeout: float = 120.0):
+    def __init__(self, setup: Setup, folder: Path | None = None, ready_timeout: float = 120.0,
+                 initial_q: np.ndarray | None = None):
         self.setup = setup
+        self.initial_q = setup.q_start if initial_q is None else np.asarray(initial_q, dtype=float)  # where it starts
         self.folder = Path(folder) if folder is not None else Path(tempfile.mkdtemp(prefix="mpic-franka-"))
         self.folder.mkdir(parents=True, exist_ok=True)
         self.truth_path = self.folder / "server_truth.npz"
@@ -109,28 +111,29 @@ class SimServer:
         self.hostname = ""
 
     def __enter__(self) -> SimServer:
-        spec = {"initial_q": self.setup.q_start.tolist(), "table": self.setup.table(),
+        spec = {"initial_q": self.initial_q.tolist(), "table": self.setup.table(),
                 "human": self.setup.human.tolist(), "truth": str(self.truth_path), "idle_stop_s": 3.0,
                 "max_ticks": len(self.setup.ref.t) + 10_000}
         spec_path = self.folder / "server_spec.json"
         spec_path.write_text(json.dumps(spec))
         self.truth_path.unlink(missing_ok=True)
         env = dict(os.environ, PYTHONUNBUFFERED="1")
-        self.process = subprocess.Popen([sys.executable, "-m", "mpic.franka.sim_server", str(spec_path)],
-                                        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+        # Its output goes to a file (a pipe nobody reads once it runs would fill and stall it).
+        log_path = self.folder / "server.log"
+        with open(log_path, "w") as log:
+            self.process = subprocess.Popen([sys.executable, "-m", "mpic.franka.sim_server", str(spec_path)],
+                                            stdout=log, stderr=subprocess.STDOUT, text=True, env=env)
         deadline = time.monotonic() + self.ready_timeout
-        lines = []
-        while time.monotonic() < deadline:
-            line = self.process.stdout.readline()
-            if not line:
-                break
-            lines.append(line.strip())
-            if line.startswith("ready "):
-                self.hostname = line.split()[1]
+        while time.monotonic() < deadline and self.process.poll() is None:
+            ready = [line for line in log_path.read_text().splitlines() if line.startswith("ready ")]
+            if ready:
+                self.hostname = ready[0].split()[1]
                 return self
+            time.sleep(0.05)
         self.stop()
+        lines = [line.strip() for line in log_path.read_text().splitlines() if line.strip()]
         tail = " | ".join(lines[-3:]) or "no output"
-        raise MpicError(f"--sim: the franky-sim server did not start ({tail})")
+        raise MpicError(f"--sim: the franky-sim server did not start ({tail}; {log_path})")
 
     def alive(self) -> bool:
         return self.process is not None and self.process.poll() is None
@@ -301,6 +304,8 @@ def drive(robot, setup: Setup, controller: Controller, should_stop=None) -> Cycl
             state, _ = control.readOnce()
     except Exception as e:  # noqa: BLE001 - whatever libfranka raises, the loop ends and the log is kept
         cycles.error = f"the robot stopped answering at t = {cycles.t[max(k - 1, 0)]:.3f} s ({_one_line(e)})"
+    except KeyboardInterrupt:  # Ctrl+C: the robot stops itself once the commands stop; the log is kept
+        cycles.error = f"interrupted at t = {cycles.t[max(k - 1, 0)]:.3f} s (Ctrl+C)"
     return cycles
 
 
@@ -419,13 +424,19 @@ def run_franka(setup: Setup, address: str, server: SimServer | None = None, move
     """One run: connect, bring the arm to the start pose, the torque-control loop, the log (joined with the server's
     ground truth with `server`). Raises MpicError before anything moves; a robot lost mid-run is FrankaResult.error."""
     robot = connect(address)
-    q_now = np.asarray(robot.read_once().q, dtype=float)
+    try:
+        q_now = np.asarray(robot.read_once().q, dtype=float)
+    except Exception as e:  # noqa: BLE001
+        raise MpicError(f"--ip {address}: the robot's state could not be read ({_one_line(e)})") from None
     off = float(np.abs(q_now - setup.q_start).max())
     if off > START_TOLERANCE and not move:
         raise MpicError(f"the arm is {off:.3f} rad from the start pose {np.round(setup.q_start, 3).tolist()}: "
                         f"move it there first (or let mpic: --move)")
     if move and off > START_TOLERANCE / 10.0:
-        move_to_start(robot, setup.q_start)
+        try:
+            move_to_start(robot, setup.q_start)
+        except Exception as e:  # noqa: BLE001 - a reflex or the network during the motion: nothing else ran
+            raise MpicError(f"the motion to the start pose stopped ({_one_line(e)})") from None
     controller = setup.controller()
     wall = time.perf_counter()
     cycles = drive(robot, setup, controller).trimmed()

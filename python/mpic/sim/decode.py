@@ -95,11 +95,13 @@ def decode(trace: Trace, controller: Controller, scenario: Scenario, ref: Refere
     # What the controller's model misses, from the plant's motion (post hoc: not part of the timed loop).
     model = controller.model
     true_dist = np.zeros_like(trace.q)
+    robot_gravity = controller.parameters.robot_adds_gravity  # τ logged as sent: the robot adds g(q) to it
     for k in range(len(trace.q)):
         q = trace.q[k]
         w = np.concatenate([log["f_ext"][k], log["m_ext"][k]])
+        tau = log["tau"][k] + model.gravity(q) if robot_gravity else log["tau"][k]
         true_dist[k] = (model.mass_matrix(q) @ trace.qdd[k] + model.nonlinear_effects(q, trace.qd[k])
-                        - log["tau"][k] - model.jacobian(q).T @ w)
+                        - tau - model.jacobian(q).T @ w)
     c = controller.parameters.mpic.constraints
     log.update({
         "t": ref.t, "p_d": ref.p, "v_d": ref.v, "p": trace.p, "v": trace.v, "f_true": trace.f_true,
