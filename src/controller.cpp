@@ -250,14 +250,14 @@ void Controller::stop(const Matrix6J& J, ControllerOutput& out) {
 unsigned Controller::observeWrench(const VectorJ& tau_measured, const Matrix6J& J) {
   // The torque on the links over the last period: the one measured now (observer_measured_torque), else the one the
   // controller sent. A measurement missing or not sane is a rejected wrench sample, the torque sent standing in.
-  if (!params_.wrench.observer_measured_torque) {
-    observer_->update(guard_.q(), guard_.qd(), last_tau_);
-    return guard_.checkWrench(observer_->wrench(J));
-  }
-  const bool sane = tau_measured.size() == model_->dof() && tau_measured.allFinite();
-  observer_->update(guard_.q(), guard_.qd(), sane ? tau_measured : last_tau_);
+  // While the observer takes its bias (at rest, at most bias_deadline after a reset) it is a sensor being tared:
+  // no force is fed (and the arm is held: update), so that the model's error at the start pose does not move the
+  // arm and spoil the tare.
+  const bool measured = params_.wrench.observer_measured_torque;
+  const bool sane = !measured || (tau_measured.size() == model_->dof() && tau_measured.allFinite());
+  observer_->update(guard_.q(), guard_.qd(), measured && sane ? tau_measured : last_tau_);
   if (!sane) return guard_.checkWrench(Vector6d::Constant(std::numeric_limits<double>::quiet_NaN()));
-  return guard_.checkWrench(observer_->wrench(J));
+  return guard_.checkWrench(observer_->biasing() ? Vector6d::Zero() : observer_->wrench(J));
 }
 
 ControllerStatus Controller::update(double t, const VectorJ& q, const VectorJ& qd, const Vector6d& wrench,
@@ -285,6 +285,10 @@ ControllerStatus Controller::update(double t, const VectorJ& q, const VectorJ& q
     flags = guard_.checkTime(t) | guard_.checkJoints(q, qd, supervisor_.faulted(), last_tau_ + push_tau_);
     model_->kinematics(guard_.q(), p_meas_, R_meas_, J);
     flags |= observeWrench(tau_measured, J) | guard_.checkReference(ref, mpic_in_);
+    // While the observer takes its bias the arm is held where it was reset, as for a sensor's tare: no force is
+    // fed, so a reference pressing into a surface would otherwise be pushed into it ever harder, and the bias would
+    // take that force in.
+    if (observer_->biasing()) mpic_in_.holdReference(p_reset_, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
   } else {
     flags = guard_.check(t, q, qd, wrench, ref, supervisor_.faulted(), last_tau_ + push_tau_, mpic_in_);
   }

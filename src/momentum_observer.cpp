@@ -34,6 +34,11 @@ MomentumObserver::MomentumObserver(RobotModel& model, const MomentumObserverPara
   // The bias is taken once r has settled on the model's error at rest: after 5 time constants of the slowest joint.
   settle_cycles_ = static_cast<int>(std::ceil(5.0 / gain_.minCoeff() / period - 1e-9));
   bias_cycles_ = static_cast<int>(std::ceil(params.bias_time / period - 1e-9));
+  deadline_cycles_ = static_cast<int>(std::ceil(params.bias_deadline / period - 1e-9));
+  if (bias_cycles_ > 0 && deadline_cycles_ < settle_cycles_ + bias_cycles_)
+    fail("momentum_observer.bias_deadline", params.bias_deadline,
+         "must be >= 5 / min(gain) + bias_time = " + detail::formatNumber((settle_cycles_ + bias_cycles_) * period) +
+             " (the settle and the window fit in it) [s]");
 }
 
 void MomentumObserver::reset(const VectorJ& q, const VectorJ& qd) {
@@ -43,6 +48,7 @@ void MomentumObserver::reset(const VectorJ& q, const VectorJ& qd) {
   tau_ext_.setZero();
   bias_.setZero();
   restartBias();
+  deadline_left_ = bias_cycles_ > 0 ? deadline_cycles_ : 0;
 }
 
 void MomentumObserver::restartBias() {
@@ -72,6 +78,7 @@ void MomentumObserver::update(const VectorJ& q, const VectorJ& qd, const VectorJ
       ++bias_count_;
       if (--bias_left_ == 0) bias_ = bias_sum_ / bias_count_;
     }
+    if (bias_left_ > 0 && --deadline_left_ <= 0) bias_left_ = 0;  // no rest in time: no bias (zero), never a late one
   }
   tau_ext_ = r_ - bias_;
 }

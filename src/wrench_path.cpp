@@ -26,6 +26,9 @@ void WrenchPath::process(const Vector6d& raw, const Eigen::Matrix3d& R_tcp, cons
     const Eigen::Vector3d Ms = raw.tail<3>() - w.bias.tail<3>() - w.tool_com.cross(weight);
     f = R_s * F;
     m = R_s * (Ms - model.toolOffsetPosition().cross(F));  // moment about the TCP
+  } else if (w.source == WrenchSource::Observer) {         // its own bias, taken at rest (MomentumObserver)
+    f = raw.head<3>();
+    m = raw.tail<3>();
   } else {
     f = raw.head<3>() - w.bias.head<3>();
     m = raw.tail<3>() - w.bias.tail<3>();

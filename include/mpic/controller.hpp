@@ -54,7 +54,9 @@ class Controller {
                           const ControllerReference& reference, ControllerOutput& out);
   /// As above with the link-side joint torques measured now (Franka's tau_J) [N m], which the momentum observer
   /// takes (wrench.source observer, observer_measured_torque). A reading that is missing (empty), not finite or of
-  /// the wrong size is rejected as a wrench sample would be, and the torque sent stands in.
+  /// the wrong size is rejected as a wrench sample would be, and the torque sent stands in. After a reset, while the
+  /// observer takes its bias (at rest, at most wrench.observer.bias_deadline), the arm is held at the reset pose
+  /// and no force is fed: a tare.
   ControllerStatus update(double t, const VectorJ& q, const VectorJ& qd, const Vector6d& wrench,
                           const VectorJ& tau_measured, const ControllerReference& reference, ControllerOutput& out);
 

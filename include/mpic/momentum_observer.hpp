@@ -25,7 +25,10 @@ struct MomentumObserverParameters {
   F(double, max_damping, 0.05, Range::atLeast(0), "m", "λmax of the damped pseudo-inverse (at zero manipulability)") \
   F(double, bias_time, 0.2, Range::atLeast(0), "s",                                                                  \
     "after a reset, the mean of r over this long at rest is taken as the model's bias and subtracted; 0: none")      \
-  F(double, rest_speed, 0.01, Range::above(0), "rad/s", "the arm is at rest for the bias while every |q̇| is below this")
+  F(double, rest_speed, 0.01, Range::above(0), "rad/s",                                                              \
+    "the arm is at rest for the bias while every |q̇| is below this")                                                 \
+  F(double, bias_deadline, 0.5, Range::above(0), "s",                                                                \
+    "the bias is taken within this long after a reset or not at all (a motion restarts its window until then)")
   MPIC_FIELDS(MomentumObserverParameters, MPIC_MOMENTUM_OBSERVER_FIELDS)
   static constexpr const char* kDoc = "Generalized-momentum observer: the external wrench from the joints.";
   void validate(const std::string& prefix = "") const;
@@ -48,7 +51,7 @@ class MomentumObserver {
   /// The external wrench [f; m] at the TCP, base axes, from the external torque by the damped pseudo-inverse of Jᵀ at
   /// the Jacobian J (the model's, at q) [N, N m]; near_singularity: damped.
   Vector6d wrench(const Matrix6J& J, bool* near_singularity = nullptr) const;
-  /// Whether the bias is still being taken (the estimate is then r itself).
+  /// Whether the bias is still being taken (the estimate is then r itself): at most bias_deadline after a reset.
   bool biasing() const { return bias_left_ > 0; }
   const VectorJ& bias() const { return bias_; }
   const MomentumObserverParameters& parameters() const { return params_; }
@@ -62,6 +65,7 @@ class MomentumObserver {
   VectorJ gain_, p0_, integral_, r_, tau_ext_, bias_, bias_sum_;
   int settle_cycles_ = 0, bias_cycles_ = 0;  // r settling after a reset, then the bias window [cycles]
   int settle_left_ = 0, bias_left_ = 0, bias_count_ = 0;
+  int deadline_cycles_ = 0, deadline_left_ = 0;  // the bias_deadline [cycles], what is left of it
 };
 
 }  // namespace mpic

@@ -17,7 +17,8 @@ namespace mpic {
   E(Sensor, "sensor", "a wrist F/T sensor at the flange: bias, tool weight and frames as configured")                 \
   E(Observer, "observer",                                                                                             \
     "the controller's momentum observer (wrench.observer) from q, q̇ and the link-side joint torque (or the torque " \
-    "sent): no sensor needed; the tool's weight is in the model (its payload), so none is taken off")                 \
+    "sent): no sensor needed; the tool's weight is in the model (its payload) and the observer takes its own bias, "  \
+    "so neither the tool's weight nor wrench.bias is taken off")                                                      \
   E(Reported, "reported",                                                                                             \
     "a wrench the robot estimates itself (Franka's O_F_ext_hat_K): base axes, at the TCP, external only; the "        \
     "bias is still subtracted")

@@ -113,6 +113,29 @@ TEST(MomentumObserver, TheBiasAtRestIsTakenOffAndAMotionRestartsIt) {
   EXPECT_LT((observer.externalTorque() - push).norm(), 1e-2);
 }
 
+TEST(MomentumObserver, NoRestWithinTheDeadlineMeansNoBiasNeverALateOne) {
+  mpic::RobotModel model = ur5WithTool();
+  mpic::MomentumObserverParameters p;  // the defaults: settle 34 ms + a 0.2 s window within 0.5 s
+  mpic::MomentumObserver observer(model, p, kTs);
+  const VectorJ q = workPose(), rest = VectorJ::Zero(6), moving = VectorJ::Constant(6, 0.1);
+  const VectorJ push = (VectorJ(6) << 2.0, 0.0, 0.0, 0.0, 0.0, 0.0).finished();
+  observer.reset(q, rest);
+  int cycles = 0;
+  while (observer.biasing() && cycles < 1000) {
+    observer.update(q, moving, model.gravity(q));
+    ++cycles;
+  }
+  EXPECT_EQ(cycles, 250);  // 0.5 s: given up
+  // At rest under a push afterwards the push is read as itself, not taken as a bias.
+  for (int k = 0; k < 200; ++k) observer.update(q, rest, model.gravity(q) - push);
+  EXPECT_FALSE(observer.biasing());
+  EXPECT_EQ(observer.bias(), VectorJ::Zero(6));
+  EXPECT_LT((observer.externalTorque() - push).norm(), 1e-2);
+  // A deadline the settle and the window do not fit in is refused.
+  p.bias_deadline = 0.1;
+  EXPECT_THROW(mpic::MomentumObserver(model, p, kTs), mpic::MpicError);
+}
+
 TEST(MomentumObserver, BadInputAndSingularPosesGiveFiniteWrenchesAndBadGainsAreRefused) {
   mpic::RobotModel model = ur5WithTool();
   mpic::MomentumObserver observer(model, noBias(), kTs);

@@ -147,3 +147,26 @@ TEST(WrenchSource, TheObserverNeedsNoToolWeightAndTheWristSensorsIsLeftAlone) {
   for (int k = 1; k <= 200; ++k) c.update(k * c.period(), q, rest, Vector6d::Zero(), ref, out);
   EXPECT_LT(out.f_ext.norm(), 1e-6);
 }
+
+TEST(WrenchSource, WhileTheObserverTakesItsBiasNoForceIsFedThenTheModelsErrorAtTheStartIsGone) {
+  // The controller's model believes a lighter tool than the arm carries: at rest that reads as a force until the
+  // bias is taken. The controller feeds none meanwhile (the arm holds still), then the estimate starts from zero.
+  mpic::RobotModel model = ur5WithTool(), heavier = ur5WithTool();
+  heavier.addToolPayload(0.3, Eigen::Vector3d(0.0, 0.0, 0.05));
+  mpic::ControllerParameters params;
+  params.wrench.source = mpic::WrenchSource::Observer;
+  mpic::Controller c(model, params);
+  const VectorJ q = workPose(), rest = VectorJ::Zero(6);
+  c.reset(0.0, q, rest);
+  auto ref = c.makeReference();
+  auto out = c.makeOutput();
+  int fed = 0, k = 0;
+  for (k = 1; k <= 400; ++k) {  // 0.8 s; the arm held still: the torque measured holds the heavier tool
+    c.update(k * c.period(), q, rest, Vector6d::Zero(), heavier.gravity(q), ref, out);
+    if (fed == 0 && out.f_ext.norm() > 0.0) fed = k;
+  }
+  // Fed from the end of the settle (17 cycles) and the window (100) on, not before.
+  EXPECT_GE(fed, 117);
+  EXPECT_LE(fed, 120);
+  EXPECT_LT(out.f_ext.norm(), 0.05);  // the 2.9 N the tool's error reads as, taken off
+}

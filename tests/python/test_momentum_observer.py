@@ -64,7 +64,21 @@ def hri_observer_and_sensor():
     for source in ("sensor", "observer"):
         s = load_scenario("rectangle_hri", overrides=[f"controller.wrench.source={source}"], quick=True)
         runs[source] = runner.run(s, "mpic")
+    # And without the surface: nothing but the person touches the arm.
+    s = load_scenario("rectangle_hri", overrides=["controller.wrench.source=observer", "plant.surface.enabled=false"],
+                      quick=True)
+    runs["no_contact"] = runner.run(s, "mpic")
     return runs
+
+
+def test_with_the_plants_friction_and_rotor_inertia_the_moving_arm_reads_no_force(hri_observer_and_sensor):
+    log = hri_observer_and_sensor["no_contact"].log
+    t = log["t"]
+    # Moving along the rectangle with no push (after the bias: 0.23 s at rest after the reset, no force fed).
+    free = ((t > 0.5) & (t < 7.5)) | ((t > 11.2) & (t < 12.0))
+    assert np.abs(log["v_d"][free]).max() > 5e-3  # the arm moves
+    assert np.linalg.norm(log["f_ext"][free], axis=1).max() <= 1.5
+    np.testing.assert_array_equal(log["f_ext"][:100], 0.0)  # nothing fed while the bias is taken
 
 
 def test_the_hri_run_with_the_observer_keeps_the_bound_on_the_command_and_on_the_arm(hri_observer_and_sensor):
