@@ -170,3 +170,28 @@ TEST(WrenchSource, WhileTheObserverTakesItsBiasNoForceIsFedThenTheModelsErrorAtT
   EXPECT_LE(fed, 120);
   EXPECT_LT(out.f_ext.norm(), 0.05);  // the 2.9 N the tool's error reads as, taken off
 }
+
+TEST(WrenchSource, ARobotsOwnEstimateIsTakenInBaseAxesAtTheTcpLessOnlyTheBias) {
+  // A Franka's O_F_ext_hat_K (negated by the interface): external only, base axes, at the TCP. No tool weight or
+  // frame turn is applied to it, as they would be to a wrist sensor's reading; a configured bias still is.
+  mpic::RobotModel model = ur5WithTool();
+  mpic::ControllerParameters params;
+  params.wrench.source = mpic::WrenchSource::Reported;
+  params.wrench.tool_mass = 2.0;
+  params.wrench.cutoff_frequency = 0.0;
+  params.wrench.bias << 1.0, 0.0, 0.0, 0.0, 0.0, 0.0;
+  mpic::Controller c(model, params);
+  const VectorJ q = workPose(), rest = VectorJ::Zero(6);
+  c.reset(0.0, q, rest);
+  auto ref = c.makeReference();
+  auto out = c.makeOutput();
+  Vector6d reported;
+  reported << 6.0, -3.0, 2.0, 0.1, 0.2, -0.3;
+  c.update(c.period(), q, rest, reported, ref, out);
+  EXPECT_LT((out.f_ext - V3(5.0, -3.0, 2.0)).norm(), 1e-12);
+  EXPECT_LT((out.m_ext - V3(0.1, 0.2, -0.3)).norm(), 1e-12);
+  // The same reading repeated is an estimate that rests, not a stuck sensor: never rejected for it.
+  for (int k = 2; k < 200; ++k) c.update(k * c.period(), q, rest, reported, ref, out);
+  EXPECT_EQ(out.rejected_inputs & mpic::kInputWrench, 0u);
+  EXPECT_NE(out.status, mpic::ControllerStatus::Fault);
+}

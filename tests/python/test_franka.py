@@ -174,18 +174,18 @@ class _Duration:
 
 
 class _State:
-    def __init__(self, t, q, tau):
+    def __init__(self, t, q, tau, wrench=None):
         self.time, self.q, self.dq = _Duration(t), q, np.zeros(7)
-        self.tau_J, self.O_F_ext_hat_K = tau, np.zeros(6)
+        self.tau_J, self.O_F_ext_hat_K = tau, np.zeros(6) if wrench is None else wrench
 
 
 class _FrozenRobot:
     """A libfranka robot whose state stops advancing after `live` cycles: the same packet again and again; from
     cycle `lost` on, 5 states in a row go missing once."""
 
-    def __init__(self, setup, model, live, lost=None):
+    def __init__(self, setup, model, live, lost=None, wrench=None):
         self.q, self.g, self.live, self.lost, self.k = setup.q_start, model.gravity(setup.q_start), live, lost, 0
-        self.sent = []
+        self.sent, self.wrench = [], wrench
 
     def start_torque_control(self):
         return self
@@ -193,7 +193,7 @@ class _FrozenRobot:
     def readOnce(self):  # noqa: N802 - libfranka's name
         tick = min(self.k, self.live) + (5 if self.lost is not None and self.k >= self.lost else 0)
         self.k += 1
-        return _State(tick * 1e-3, self.q, self.g), _Duration(1e-3)
+        return _State(tick * 1e-3, self.q, self.g, self.wrench), _Duration(1e-3)
 
     def writeOnce(self, torques):  # noqa: N802
         self.sent.append(np.array(torques.tau_J))
@@ -241,3 +241,14 @@ def test_lost_states_are_counted_and_the_reference_follows_the_robots_clock():
     assert cycles.t[200] - cycles.t[199] == pytest.approx(0.006)  # the robot's clock jumped past 5 states
     assert cycles.count == len(setup.ref.t) - 5  # the reference ended on that clock, 5 cycles early
     assert franka_figures(controller, cycles, {}, None, None)["states_missed"] == 5
+
+
+def test_the_robots_own_estimate_is_taken_with_libfrankas_sign_turned():
+    # libfranka's O_F_ext_hat_K is the robot's force on the world: a person pushing the TCP along +x reads -x there.
+    setup = Setup.of(load_franka_scenario("fr3_push", ["task.duration=0.2", "controller.wrench.source=reported",
+                                                       "controller.wrench.cutoff_frequency=0"]))
+    controller = setup.controller()
+    robot = _FrozenRobot(setup, controller.model, live=10**6, wrench=np.array([-5.0, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    cycles = drive(robot, setup, controller).trimmed()
+    f_ext = cycles.rows[:, [i for i, name in enumerate(_columns(controller)) if name == "f_ext"]]
+    np.testing.assert_allclose(f_ext[-1], [5.0, 0.0, 0.0], atol=1e-12)
