@@ -252,3 +252,17 @@ def test_the_robots_own_estimate_is_taken_with_libfrankas_sign_turned():
     cycles = drive(robot, setup, controller).trimmed()
     f_ext = cycles.rows[:, [i for i, name in enumerate(_columns(controller)) if name == "f_ext"]]
     np.testing.assert_allclose(f_ext[-1], [5.0, 0.0, 0.0], atol=1e-12)
+
+
+def test_the_campaigns_draws_are_valid_fr3_scenarios_pushing_into_their_bound():
+    from mpic.franka.campaign import draw
+
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        s = load_franka_scenario("fr3_push", draw(rng))
+        (name, bound), = s.bounds.items()
+        axis = int(np.flatnonzero(np.isfinite(bound))[0])
+        push = np.asarray(s.human[0].force)
+        gap = abs(bound[axis] - (-0.05, -0.04)[axis])
+        assert 0.005 <= gap <= 0.015 and 10.0 <= abs(push[axis]) <= 40.0
+        assert np.sign(push[axis]) == (1.0 if name == "position_upper" else -1.0)  # into the bound
