@@ -266,3 +266,29 @@ def test_the_campaigns_draws_are_valid_fr3_scenarios_pushing_into_their_bound():
         gap = abs(bound[axis] - (-0.05, -0.04)[axis])
         assert 0.005 <= gap <= 0.015 and 10.0 <= abs(push[axis]) <= 40.0
         assert np.sign(push[axis]) == (1.0 if name == "position_upper" else -1.0)  # into the bound
+
+
+def test_a_server_whose_client_was_killed_does_not_outlive_it(tmp_path):
+    starter = subprocess.Popen([sys.executable, "-c", (
+        "import sys, time\n"
+        "from mpic.franka.client import Setup, SimServer, load_franka_scenario\n"
+        "setup = Setup.of(load_franka_scenario('fr3_push'))\n"
+        "with SimServer(setup, sys.argv[1]):\n"
+        "    print('up', flush=True)\n"
+        "    time.sleep(600)\n"), str(tmp_path)], stdout=subprocess.PIPE, text=True)
+    assert starter.stdout.readline().strip() == "up"
+    pid = _server_pid(tmp_path / "server_spec.json")
+    starter.kill()  # SIGKILL: no clean-up runs in it
+    starter.wait()
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline and _running(pid):
+        time.sleep(0.1)
+    assert not _running(pid)
+
+
+def _running(pid: int) -> bool:
+    """Whether the process runs (a zombie has exited: only its new parent has not reaped it yet)."""
+    try:
+        return (Path("/proc") / str(pid) / "stat").read_text().split()[2] != "Z"
+    except (OSError, IndexError):
+        return False

@@ -13,11 +13,13 @@ interaction controller needs around it:
   fresh command had arrived for it (the client's late cycles), written to an .npz when the server stops.
 
 Run as ``python -m mpic.franka.sim_server SPEC.json``; it prints ``ready HOSTNAME REACH`` once clients may connect and
-stops on SIGTERM or SIGINT (or once no command came for ``idle_stop_s`` after torque control began)."""
+stops on SIGTERM or SIGINT, once no command came for ``idle_stop_s`` after torque control began, or once the process
+that started it is gone."""
 
 from __future__ import annotations
 
 import json
+import os
 import signal
 import sys
 import time
@@ -227,6 +229,7 @@ def serve(spec: dict) -> int:
     hostname = spec.get("hostname")
     kwargs = {"hostname_candidates": [hostname]} if hostname else {}
     started_wall = time.perf_counter()
+    parent = os.getppid()
     with franky_sim.SimulationServer(sim, **kwargs) as server:
         print(f"ready {robot.hostname} {reach:.6f}", flush=True)
         while not state["stop"]:
@@ -234,6 +237,8 @@ def serve(spec: dict) -> int:
             last = state["last_fresh_wall"]
             if last is not None and time.perf_counter() - last > idle_stop:
                 break  # the client has gone
+            if state["tick"] % 500 == 0 and os.getppid() != parent:
+                break  # the process that started it has gone (killed): no orphan server
     sim.cleanup()
     truth.save(Path(spec["truth"]), started_wall)
     return 0
