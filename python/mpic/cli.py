@@ -312,33 +312,35 @@ def _franka_table(summary: dict) -> None:
 
     f = summary.get("franka", {})
     table = Table("figure", "value")
-    add_row = table.add_row
-    table.add_row = lambda label, value: add_row(escape(label), value)  # units in [brackets], not markup
+
+    def row(label: str, value: str) -> None:
+        table.add_row(escape(label), value)  # units in [brackets], not markup
+
     if "max_commanded_bound_excess_m" in summary:
-        table.add_row("commanded bound excess [m]", f"{summary['max_commanded_bound_excess_m']:.2e}")
-        table.add_row("TCP bound excess [m]" + (" (server)" if "late_ticks" in f else " (model FK)"),
-                      f"{summary['max_tcp_bound_excess_m']:.2e}")
-        table.add_row("speed excess, command / TCP [m/s]",
-                      f"{summary['max_speed_excess_mps']:.2e} / {summary['max_tcp_speed_excess_mps']:.2e}")
-    table.add_row("max |Δτ| sent per cycle [N m]", f"{f.get('max_torque_step_Nm', 0.0):.3f} "
-                  f"(limit {f.get('torque_rate_limit_Nm_per_cycle', 0.0):.3f})")
-    table.add_row("max |τ| sent over the limits [N m]", f"{f.get('max_sent_torque_over_limit_Nm', 0.0):.3f}")
+        row("commanded bound excess [m]", f"{summary['max_commanded_bound_excess_m']:.2e}")
+        row("TCP bound excess [m]" + (" (server)" if "late_ticks" in f else " (model FK)"),
+            f"{summary['max_tcp_bound_excess_m']:.2e}")
+        row("speed excess, command / TCP [m/s]",
+            f"{summary['max_speed_excess_mps']:.2e} / {summary['max_tcp_speed_excess_mps']:.2e}")
+    row("max |Δτ| sent per cycle [N m]", f"{f.get('max_torque_step_Nm', 0.0):.3f} "
+        f"(limit {f.get('torque_rate_limit_Nm_per_cycle', 0.0):.3f})")
+    row("max |τ| sent over the limits [N m]", f"{f.get('max_sent_torque_over_limit_Nm', 0.0):.3f}")
     if "max_joint_torque_over_limit_Nm" in f:
-        table.add_row("max |τ| applied over the limits [N m]", f"{f['max_joint_torque_over_limit_Nm']:.3f}")
+        row("max |τ| applied over the limits [N m]", f"{f['max_joint_torque_over_limit_Nm']:.3f}")
     force = f.get("force_estimate", {})
     if "static_max_error_N" in force:
-        table.add_row("force error, static [N]", f"{force['static_max_error_N']:.2f} max, "
-                      f"{force['static_max_error_over_allowed']:.2f} of max(2 N, 10 %)")
+        row("force error, static [N]", f"{force['static_max_error_N']:.2f} max, "
+            f"{force['static_max_error_over_allowed']:.2f} of max(2 N, 10 %)")
     if "all_p95_error_N" in force:
-        table.add_row("force error, all cycles [N]", f"{force['all_p95_error_N']:.2f} p95, "
-                      f"{force['all_max_error_N']:.2f} max")
+        row("force error, all cycles [N]", f"{force['all_p95_error_N']:.2f} p95, "
+            f"{force['all_max_error_N']:.2f} max")
     work = f.get("client_work_us", {})
-    table.add_row("client work per cycle [µs]", f"{work.get('median', 0.0):.0f} median, {work.get('p99', 0.0):.0f} "
-                  f"p99, {work.get('max', 0.0):.0f} max")
+    row("client work per cycle [µs]", f"{work.get('median', 0.0):.0f} median, {work.get('p99', 0.0):.0f} "
+        f"p99, {work.get('max', 0.0):.0f} max")
     if "late_fraction" in f:
-        table.add_row("late cycles (server)", f"{f['late_ticks']} ({100 * f['late_fraction']:.2f} %)")
-        table.add_row("server real-time factor", f"{f['server_realtime_factor']:.3f}")
-    table.add_row("states missed / stale", f"{f.get('states_missed', 0)} / {f.get('stale_states', 0)}")
+        row("late cycles (server)", f"{f['late_ticks']} ({100 * f['late_fraction']:.2f} %)")
+        row("server real-time factor", f"{f['server_realtime_factor']:.3f}")
+    row("states missed / stale", f"{f.get('states_missed', 0)} / {f.get('stale_states', 0)}")
     console.print(table)
 
 

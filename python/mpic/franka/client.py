@@ -74,6 +74,7 @@ class Setup:
 
     scenario: Scenario
     params: object
+    model: object  # the controller's RobotModel (each Controller takes a copy)
     ref: Reference
     q_start: np.ndarray
     human: np.ndarray  # (n, 3) the person's force per cycle [N] (--sim: applied from the server)
@@ -85,10 +86,10 @@ class Setup:
         model = build_controller_model(scenario, params)
         ref = build_reference(scenario, params.period, params.mpic.Np)
         q_start = inverse_kinematics(model, scenario.robot.q_seed, ref.start, TOOL_DOWN, params.period)
-        return cls(scenario, params, ref, q_start, force_profile(scenario.human, ref.t))
+        return cls(scenario, params, model, ref, q_start, force_profile(scenario.human, ref.t))
 
     def controller(self) -> Controller:
-        return Controller(build_controller_model(self.scenario, self.params), self.params)
+        return Controller(self.model, self.params)
 
     def table(self) -> dict:
         """The table under the task: its top the task plane, wide enough for the path and a push."""

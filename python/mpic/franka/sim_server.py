@@ -29,6 +29,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from mpic.sim.plant import link_side_torque
+
 TCP_IN_HAND = np.array([0.0, 0.0, 0.1034])  # the FR3's default TCP (libfranka's F_T_EE), hand frame [m]
 
 
@@ -94,17 +96,6 @@ def hand_reach(q: list[float], width: float = 0.04) -> float:
         points = data.geom_xpos[g] + local @ data.geom_xmat[g].reshape(3, 3).T
         lowest = min(lowest, float(points[:, 2].min()))
     return float(tcp[2] - lowest)
-
-
-def link_side_torque(model: mujoco.MjModel, data: mujoco.MjData, dofs: list[int], applied: np.ndarray) -> np.ndarray:
-    """The torque a joint-torque sensor behind the gear reads for the step just taken: the motor's less what the
-    joint's damping, dry friction and rotor inertia (MuJoCo's armature) took."""
-    friction = np.zeros(model.nv)
-    for row in range(data.nefc):
-        if data.efc_type[row] == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF:
-            friction[data.efc_id[row]] += data.efc_force[row]
-    return np.array([applied[i] + data.qfrc_passive[d] + friction[d] - model.dof_armature[d] * data.qacc[d]
-                     for i, d in enumerate(dofs)])
 
 
 def serve(spec: dict) -> int:
@@ -180,7 +171,8 @@ def serve(spec: dict) -> int:
 
     def robot_post_step():
         # Before the robot's own post-step reads its state: tau_J of the step just taken.
-        link["tau"] = link_side_torque(sim.model, sim.data, robot._dof_addrs, np.array(robot._applied_torques))
+        # franky-sim drives the motors through qfrc_applied.
+        link["tau"] = link_side_torque(sim.model, sim.data, sim.data.qfrc_applied)[robot._dof_addrs]
         original_post_step()
 
     robot._post_step = robot_post_step

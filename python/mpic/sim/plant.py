@@ -108,6 +108,17 @@ class PlantSpec:
         _finite(where, values, n)
 
 
+def link_side_torque(model: mujoco.MjModel, data: mujoco.MjData, motor: np.ndarray) -> np.ndarray:
+    """(nv,) what joint-torque sensors behind the gear read for the physics step just taken, the motors' torque
+    `motor` (nv,) given: less what the joints' damping, dry friction and the rotors' inertia (armature) took [N m].
+    The simulated arm's sensors (MujocoPlant.link_torque) and franky-sim's FR3 (mpic.franka.sim_server) both."""
+    rows = slice(0, data.nefc)
+    friction = np.zeros(model.nv)
+    dry = data.efc_type[rows] == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF
+    np.add.at(friction, data.efc_id[rows][dry], data.efc_force[rows][dry])
+    return motor + data.qfrc_passive + friction - model.dof_armature * data.qacc
+
+
 def _finite(where: str, values, n: int | None = None) -> None:
     if n is not None and len(values) != n:
         raise MpicError(f"{where} = {fmt(list(values))}: must be a list of {n} numbers (one per joint)")
@@ -359,15 +370,9 @@ class MujocoPlant:
         return total
 
     def link_torque(self) -> np.ndarray:
-        """(n,) what link-side joint-torque sensors (a Franka's, behind the gear) read at the last physics step: the
-        motors' torque less what the joints' damping, dry friction and the rotors' inertia took [N m]."""
-        m, d = self.model, self.data
-        rows = slice(0, d.nefc)
-        friction = np.zeros(m.nv)
-        dry = d.efc_type[rows] == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF
-        np.add.at(friction, d.efc_id[rows][dry], d.efc_force[rows][dry])
-        tau = d.qfrc_actuator + d.qfrc_passive + friction - m.dof_armature * d.qacc
-        return tau[self.qvel_index]
+        """(n,) what link-side joint-torque sensors (a Franka's, behind the gear) read at the last physics step [N m]
+        (link_side_torque of the actuators' torque)."""
+        return link_side_torque(self.model, self.data, self.data.qfrc_actuator)[self.qvel_index]
 
     def step(self, tau: np.ndarray, n: int = 1) -> None:
         self.data.ctrl[:] = tau
