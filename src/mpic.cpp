@@ -191,6 +191,7 @@ Status Mpic::update(const MpicInput& in, MpicOutput& out) {
   SolveClock clock;
   clock.t0 = std::chrono::steady_clock::now();
   out.info = SolverInfo{};
+  ++updates_;
   if (out.planned_p.cols() != params_.Np) out = MpicOutput(params_.Np);  // allocates: size outputs once
   if (!reset_) {
     out.command = state_;

@@ -48,7 +48,14 @@ void Mpic::buildSoftProblem() {
   soft_x_.setZero(ns);
   soft_Ax_.setZero(m_);
   soft_operator_ = std::make_unique<RowOperator>(*this, true);
-  soft_ = makeQpSolver(Hs_, As_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, params_.solver, soft_operator_.get());
+  // Whichever backend solves the hard problem, the soft one is the dual active set's, started with every slack at
+  // 0 (startAtLowerBounds): the slacks' unconstrained optimum is −soft_penalty/kSoftSlackWeight (1e10 on scaled
+  // rows), and a solver that starts there loses the bounds' accuracy to rounding. Measured on random instances
+  // with contradicting limits (docs/solvers.md): eiquadprog from there ended at max_iterations or up to 5e-6 off
+  // the least-excess command, qpOASES was right but 17 ms at the median.
+  SolverParameters soft_settings = params_.solver;
+  soft_settings.backend = QpBackend::Dual;
+  soft_ = makeQpSolver(Hs_, As_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, soft_settings, soft_operator_.get());
 }
 
 void Mpic::fillSoftBounds() {
@@ -80,11 +87,17 @@ Status Mpic::solveSoft(SolveClock& clock, MpicOutput& out, bool& use_plan) {
   completeOffsets();
   fillSoftBounds();
   soft_g_.head(n_) = g_;
+  // A hot start from the last update's soft solve, which may have been cut short by the iteration or time budget:
+  // its working set is valid, and this solve goes on from it. Else every slack at 0, the rest free.
+  if (soft_kept_at_ != updates_ - 1) soft_->startAtLowerBounds(n_);
   const QpResult sres = soft_->solve(soft_g_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, soft_x_, clock.remaining(),
                                      params_.solver.max_iterations);
   clock.solved();
   out.info.iterations += sres.iterations;
   out.info.used_soft = true;
+  if (sres.outcome == QpOutcome::Solved || sres.outcome == QpOutcome::MaxIterations ||
+      sres.outcome == QpOutcome::OverBudget)
+    soft_kept_at_ = updates_;
   if (sres.outcome == QpOutcome::Solved && soft_x_.allFinite()) {
     du_ = soft_x_.head(n_);
     return Status::SolvedSoft;

@@ -74,6 +74,8 @@ class DualActiveSet final : public QpSolver {
 
   void forgetWorkingSet() override { restart(); }
 
+  bool startAtLowerBounds(int begin) override;
+
   QpResult solve(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
                  const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x, double time_limit_s,
                  int max_iterations) override;

@@ -112,6 +112,32 @@ void DualActiveSet::refresh() {
   changes_ = 0;  // built afresh: no drift
 }
 
+bool DualActiveSet::startAtLowerBounds(int begin) {
+  if (stale_) {  // new matrices since the last factor: factored now (the set is rebuilt below, not refreshed)
+    if (!rooted_) factor();
+    rooted_ = false;
+    stale_ = false;
+  }
+  if (begin < lead_ || begin >= n_) return false;  // the block is not diagonal in the factor
+  // H is diagonal on the block, so J0 is too: each bound's normal e_j has Jᵀ e_j = J0_jj e_j, and the bounds are
+  // made active without a rotation by putting their columns of J0 first: J = [J0 block | J0 leading columns],
+  // R = diag(J0_jj). The next solve's settle then starts from the leading variables' unconstrained optimum.
+  restart();
+  const int k = n_ - begin;
+  J_.leftCols(k) = J0_.rightCols(k);
+  J_.rightCols(begin) = J0_.leftCols(begin);
+  R_.setZero();
+  for (int j = 0; j < k; ++j) {
+    R_(j, j) = J0_(begin + j, begin + j);
+    active_[j] = m_ + begin + j;
+    side_[j] = 1;
+    u_[j] = 0.0;
+    is_active_[m_ + begin + j] = 1;
+  }
+  q_ = k;
+  return true;
+}
+
 void DualActiveSet::restart() {
   q_ = 0;
   J_ = J0_;

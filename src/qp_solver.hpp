@@ -40,6 +40,11 @@ class QpSolver {
   }
   /// Forgets the working set: the next solve starts from the unconstrained optimum. Default: nothing to forget.
   virtual void forgetWorkingSet() {}
+  /// The next solve starts with the lower bounds of variables begin…n−1 active and nothing else (the soft problem's
+  /// slacks at 0: its unconstrained optimum puts them at −penalty/weight, ~1e10, where the rounding of every later
+  /// step is larger than the bounds' tolerance). Only where H is diagonal on that block; false: not offered (the
+  /// working set is as it was).
+  virtual bool startAtLowerBounds(int /*begin*/) { return false; }
 };
 
 /// A x for the caller's row matrix A, computed the way the caller knows best (the MPIC: from its prediction, O(m)

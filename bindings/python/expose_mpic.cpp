@@ -101,7 +101,14 @@ void exposeMpic(nb::module_& m) {
       .def_prop_ro("constraint_lower", &Mpic::constraintLower, "(m,)")
       .def_prop_ro("constraint_upper", &Mpic::constraintUpper, "(m,)")
       .def_prop_ro("residual_matrix", &Mpic::residualMatrix, "T of r = T Δu + r0 (3Np, 3Np)")
-      .def_prop_ro("residual_offset", &Mpic::residualOffset, "r0 of the last update (3Np,)");
+      .def_prop_ro("residual_offset", &Mpic::residualOffset, "r0 of the last update (3Np,)")
+      .def_prop_ro("soft_hessian", &Mpic::softHessian, "Hs of the soft problem, z = [Δu; s] (3Np + slacks, same)")
+      .def_prop_ro("soft_gradient", &Mpic::softGradient, "gs of the soft problem's last solve")
+      .def_prop_ro("soft_constraint_matrix", &Mpic::softConstraintMatrix, "As of the soft problem")
+      .def_prop_ro("soft_lower", &Mpic::softLower, "lower bounds on z (slacks >= 0)")
+      .def_prop_ro("soft_upper", &Mpic::softUpper, "upper bounds on z")
+      .def_prop_ro("soft_constraint_lower", &Mpic::softConstraintLower, "lower bounds of As z, last soft solve")
+      .def_prop_ro("soft_constraint_upper", &Mpic::softConstraintUpper, "upper bounds of As z, last soft solve");
 }
 
 }  // namespace mpic::python

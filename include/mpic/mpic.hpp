@@ -173,6 +173,15 @@ class Mpic {
   /// Residual map r = T Δu + r0 of the last update (Sec. 3.1).
   const Eigen::MatrixXd& residualMatrix() const { return T_; }
   const Eigen::VectorXd& residualOffset() const { return r0_; }
+  /// The soft problem as its last solve saw it (solver.soft_constraints; empty without): z = [Δu; s], one slack per
+  /// position row, min ½ zᵀ Hs z + gsᵀ z s.t. lower <= z <= upper, lowerA <= As z <= upperA (mpic_soft.cpp).
+  const Eigen::MatrixXd& softHessian() const { return Hs_; }
+  const Eigen::VectorXd& softGradient() const { return soft_g_; }
+  const Eigen::MatrixXd& softConstraintMatrix() const { return As_; }
+  const Eigen::VectorXd& softLower() const { return soft_lb_; }
+  const Eigen::VectorXd& softUpper() const { return soft_ub_; }
+  const Eigen::VectorXd& softConstraintLower() const { return soft_lbA_; }
+  const Eigen::VectorXd& softConstraintUpper() const { return soft_ubA_; }
 
  private:
   friend struct MpicRowsProbe;  // tests/cpp/test_dual.cpp: the structured row products against A
@@ -373,6 +382,8 @@ class Mpic {
   Eigen::Vector3d last_f_;
   Eigen::Matrix3Xd last_pd_, last_vd_, last_ad_;
   bool reset_ = false;
+  long updates_ = 0;        // update() calls
+  long soft_kept_at_ = -2;  // the last update whose soft solve left a working set to go on from
   double lambda_max_R_ = 1.0;
   bool hessian_couples_ = true;  // H_ may have non-zero blocks between two axes (R is not diagonal or was not)
   Eigen::Matrix3d lambda_R_ = Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());  // its R
