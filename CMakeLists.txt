@@ -30,7 +30,6 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(pinocchio REQUIRED)
 find_package(qpOASES REQUIRED)
 find_package(eiquadprog REQUIRED)
-find_package(proxsuite REQUIRED)
 
 set(MPIC_CORE_SOURCES_REL
   src/errors.cpp
@@ -62,8 +61,7 @@ set(MPIC_CORE_SOURCES_REL
   src/qp_dual.cpp
   src/qp_dual_setup.cpp
   src/axis_ipm.cpp
-  src/qp_eiquadprog.cpp
-  src/qp_proxsuite.cpp)
+  src/qp_eiquadprog.cpp)
 list(TRANSFORM MPIC_CORE_SOURCES_REL PREPEND "${CMAKE_CURRENT_SOURCE_DIR}/" OUTPUT_VARIABLE MPIC_CORE_SOURCES)
 set(MPIC_SOURCE_DIR "${CMAKE_CURRENT_SOURCE_DIR}")
 
@@ -72,7 +70,7 @@ function(mpic_core_links name)
   target_include_directories(${name} PUBLIC $<BUILD_INTERFACE:${MPIC_SOURCE_DIR}/include>)
   target_link_libraries(${name}
     PUBLIC Eigen3::Eigen
-    PRIVATE pinocchio::pinocchio_parsers ${qpOASES_LIBRARY} eiquadprog::eiquadprog proxsuite::proxsuite)
+    PRIVATE pinocchio::pinocchio_parsers ${qpOASES_LIBRARY} eiquadprog::eiquadprog)
 endfunction()
 
 # A variant of the core, compiled with the flags its users add (allocation guard, sanitizers).

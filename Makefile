@@ -61,6 +61,7 @@ bench: install
 	$(PY) benchmarks/bench_mpic.py
 	$(PY) benchmarks/bench_sim.py
 	$(PY) benchmarks/bench_qp.py
+	$(PY) benchmarks/bench_contract.py
 	$(PY) benchmarks/bench_limits.py
 	$(PY) benchmarks/bench_replay.py
 	$(PY) benchmarks/bench_replay.py --every-run

@@ -21,6 +21,7 @@ nav:
   - Campaigns: campaigns.md
   - Limits that move: limits.md
   - What the MPIC does: theory.md
+  - The solvers' contract: solvers.md
   - Design: design.md
   - Benchmarks: benchmarks.md
   - Reference:

@@ -66,7 +66,7 @@ def main() -> None:
     print(f"IC update through Python: {ic_us:.2f} us per cycle (baseline, same run)")
     print(f"{'backend':<11}{'case':<13}{'median us':>10}{'p99 us':>9}{'max us':>9}{'QP cycles':>10}"
           f"{'budget/p99':>12}{'median/IC':>11}")
-    for backend in [mpic.QpBackend.qpoases, mpic.QpBackend.eiquadprog, mpic.QpBackend.proxqp]:
+    for backend in [mpic.QpBackend.qpoases, mpic.QpBackend.eiquadprog]:
         for constrained in (False, True):
             t, active = run(backend, constrained, args.cycles)
             med, p99, mx = np.median(t), np.percentile(t, 99), t.max()

@@ -38,7 +38,7 @@ from bench_mpic import stream_bounds, stream_input  # the stream, defined once (
 
 FULL_CYCLES = 4000  # the stream: the default dual, with the budget and with the interior point first
 CYCLES = {10: 4000, 25: 2000, 50: 1000, 100: 300, 200: 120}  # the others (slow at long horizons); --scale multiplies
-SLOW_CYCLES = {10: 4000, 25: 1000, 50: 200, 100: 40, 200: 15}  # eiquadprog and ProxQP MPICs (dense, cubic)
+SLOW_CYCLES = {10: 4000, 25: 1000, 50: 200, 100: 40, 200: 15}  # the eiquadprog MPIC (dense, cubic)
 PEER_PROBLEMS = {10: 300, 25: 150, 50: 60, 100: 20, 200: 8}  # captured problems given to the peers
 
 
@@ -250,9 +250,9 @@ def main() -> None:
           f"{f', speed limit {SPEED_LIMIT:g} m/s' if SPEED_LIMIT is not None else ''}; budget {args.budget_us:g} µs, "
           f"margin {args.budget_margin_us:g} µs")
     print(f"| Np | QP rows | mpic dual | dual, least of {args.least_of} | dual, budget | dual, active set only "
-          "| dual, interior point first | dual coupled | mpic qpoases | qpoases, budget | eiquadprog | proxqp "
+          "| dual, interior point first | dual coupled | mpic qpoases | qpoases, budget | eiquadprog "
           "| OSQP warm | DAQP cold | ProxQP dense |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for Np in [] if args.no_stream else args.horizons:
         cycles = max(50, int(CYCLES.get(Np, 200) * args.scale))
         full = max(50, int(FULL_CYCLES * args.scale))
@@ -282,33 +282,31 @@ def main() -> None:
         if Np > args.peers_up_to:
             print(f"| {Np} | {A.shape[0] if A is not None else 0} | {stats(t_dual)} | {stats(least)} | {budgeted[0]} | "
                   f"{coupled} | "
-                  f"{stats(t_qp)} | {budgeted[1]} | - | - | - | - | - |", flush=True)
+                  f"{stats(t_qp)} | {budgeted[1]} | - | - | - | - |", flush=True)
             continue
         t_eq, _, _ = run_stream(Np, mpic.QpBackend.eiquadprog, slow)
-        t_px, _, _ = run_stream(Np, mpic.QpBackend.proxqp, slow)
         peers = peer_cells(H, A, qps, solved_median(t_dual, st_dual, cycles))  # problems of the first `cycles`
         print(f"| {Np} | {A.shape[0] if A is not None else 0} | {stats(t_dual)} | {stats(least)} | {budgeted[0]} | "
               f"{coupled} | "
-              f"{stats(t_qp)} ({ratio(t_qp, st):.1f}×) | {budgeted[1]} | {stats(t_eq)} | {stats(t_px)} | "
+              f"{stats(t_qp)} ({ratio(t_qp, st):.1f}×) | {budgeted[1]} | {stats(t_eq)} | "
               f"{' | '.join(peers)} |", flush=True)
     print()
     print("The recorded HRI run (rectangle_hri, 10 s, 5000 cycles): the MPIC's update time over the cycles it solved a "
           "QP in (the rest are unconstrained), and the peers on QPs captured from the qpOASES run's controller.")
     print()
-    print("| Np | QP rows | QP cycles | mpic dual | mpic qpoases | eiquadprog | proxqp | OSQP warm | DAQP cold "
+    print("| Np | QP rows | QP cycles | mpic dual | mpic qpoases | eiquadprog | OSQP warm | DAQP cold "
           "| ProxQP dense |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for Np in args.horizons if args.hri_horizons is None else args.hri_horizons:
         t_qp, st, (H, A, qps) = run_hri(Np, "qpoases", PEER_PROBLEMS.get(Np, 50))
         t_dual, _, _ = run_hri(Np, "dual")
         med = float(np.median(t_dual)) if t_dual.size else np.nan
         cells = [stats(t_dual), f"{stats(t_qp)} ({np.median(t_qp) / med:.1f}×)"]
         if Np > args.peers_up_to or not qps:
-            cells += ["-"] * 5
+            cells += ["-"] * 4
         else:
-            for backend in ("eiquadprog", "proxqp"):
-                t_b, _, _ = run_hri(Np, backend)
-                cells.append(f"{stats(t_b)} ({np.median(t_b) / med:.1f}×)")
+            t_b, _, _ = run_hri(Np, "eiquadprog")
+            cells.append(f"{stats(t_b)} ({np.median(t_b) / med:.1f}×)")
             cells += peer_cells(H, A, qps, med)
         print(f"| {Np} | {A.shape[0] if A is not None else '-'} | {t_dual.size} | {' | '.join(cells)} |", flush=True)
     if args.no_controller:

@@ -23,7 +23,7 @@ class QpSolver {
  public:
   virtual ~QpSolver() = default;
   /// `time_limit_s`: wall time the solve may take (inf: none); only an interruptible backend honours it.
-  /// `max_iterations` (>= 1): the iterations it may take (active-set changes; ProxQP: outer iterations).
+  /// `max_iterations` (>= 1): the iterations it may take (active-set changes).
   virtual QpResult solve(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
                          const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x,
                          double time_limit_s, int max_iterations) = 0;
@@ -74,9 +74,6 @@ std::unique_ptr<QpSolver> makeQpOases(const Eigen::MatrixXd& H, const Eigen::Mat
 std::unique_ptr<QpSolver> makeEiquadprog(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A, const Eigen::VectorXd& lb,
                                          const Eigen::VectorXd& ub, const Eigen::VectorXd& lbA,
                                          const Eigen::VectorXd& ubA, const SolverParameters& settings);
-std::unique_ptr<QpSolver> makeProxQp(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A, const Eigen::VectorXd& lb,
-                                     const Eigen::VectorXd& ub, const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA,
-                                     const SolverParameters& settings);
 
 /// The project's own dual active set (qp_dual.cpp); `rows` (may be null: A is used) must outlive the solver.
 std::unique_ptr<QpSolver> makeDualActiveSet(const Eigen::MatrixXd& H, const Eigen::MatrixXd& A,
@@ -89,7 +86,6 @@ inline std::unique_ptr<QpSolver> makeQpSolver(const Eigen::MatrixXd& H, const Ei
   switch (settings.backend) {
     case QpBackend::qpOASES: return makeQpOases(H, A, settings);
     case QpBackend::Eiquadprog: return makeEiquadprog(H, A, lb, ub, lbA, ubA, settings);
-    case QpBackend::ProxQP: return makeProxQp(H, A, lb, ub, lbA, ubA, settings);
     case QpBackend::Dual: return makeDualActiveSet(H, A, settings, rows);
   }
   return nullptr;

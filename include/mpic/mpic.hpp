@@ -84,7 +84,7 @@ struct MpicInput {
   void holdReference(const Eigen::Vector3d& p, const Eigen::Vector3d& v, const Eigen::Vector3d& a);
 };
 
-/// Diagnostics of one update (proxsuite `Info`-like).
+/// Diagnostics of one update.
 struct SolverInfo {
   int iterations = 0;          //!< solver iterations (active-set changes for qpOASES/eiquadprog)
   double solve_time_us = 0.0;  //!< wall time of the whole update [µs]

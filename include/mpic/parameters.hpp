@@ -27,7 +27,6 @@ MPIC_ENUM(Discretization, MPIC_DISCRETIZATION)
 #define MPIC_QP_BACKEND(E)                                                                               \
   E(qpOASES, "qpoases", "online active set, hot-started with the constant Hessian kept factored")        \
   E(Eiquadprog, "eiquadprog", "Goldfarb-Idnani dual active set, inverse Cholesky factor supplied once")  \
-  E(ProxQP, "proxqp", "proxsuite dense proximal augmented Lagrangian, warm-started")                     \
   E(Dual, "dual",                                                                                        \
     "the project's own dual active set: factors kept, hot-started from the last active set, structured " \
     "row products, interruptible")
@@ -112,15 +111,13 @@ struct SolverParameters {
 #define MPIC_SOLVER_FIELDS(F)                                                                                     \
   F(QpBackend, backend, QpBackend::Dual, Range{}, "", "which QP solver")                                          \
   F(int, max_iterations, 1000, Range::atLeast(1), "",                                                             \
-    "iteration budget of the hard QP (its per-axis solves together) and of the soft one: active-set changes, "    \
-    "or ProxQP outer iterations")                                                                                 \
+    "iteration budget of the hard QP (its per-axis solves together) and of the soft one: active-set changes")     \
   F(double, time_budget_us, kInf, Range::above(0).orInf(), "µs",                                                  \
     "wall-time budget of one update's solves (qpoases and dual: the others cannot be interrupted); when it runs " \
     "out, the previous plan shifted and completed by braking (every hard bound holds), status over_budget")       \
   F(double, time_budget_margin_us, 0.0, Range::atLeast(0), "µs",                                                  \
     "time kept back from time_budget_us for the machine's interruptions: one that comes after the solve's last "  \
     "check and lasts up to this long still leaves the update within the budget (0: none)")                        \
-  F(double, tolerance, 1e-10, Range::open(0, 1), "", "ProxQP absolute tolerance on scaled rows")                  \
   F(bool, warm_start, true, Range{}, "", "start from the previous cycle's solution")                              \
   F(bool, skip_when_inactive, true, Range{}, "", "skip the solver when the IC optimum violates nothing")          \
   F(bool, split_axes, true, Range{}, "",                                                                          \

@@ -12,7 +12,7 @@ namespace {
 using V3 = Eigen::Vector3d;
 constexpr double kTol = 1e-9;
 
-const mpic::QpBackend kBackends[] = {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::ProxQP};
+const mpic::QpBackend kBackends[] = {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::Dual};
 
 // A wall x <= w(t) that moves toward the arm (and back) at random speeds up to the speed limit, with random
 // accelerations up to `accel_share` of the acceleration limit; a 30 N push holds the arm against it.
@@ -210,14 +210,12 @@ TEST(MovingBounds, ABoundThatJumpsInwardIsMetWithinTheAccelerationLimit) {
     double prev_excess = mpic::kInf;
     for (int k = 0; k < 500; ++k) {
       mpc.update(in, out);
-      // ProxQP warm-started across the jump can run out of iterations (its known weakness, issue 9): the
-      // fallback then holds the command where it is for that cycle, which the checks below still cover.
-      if (backend != mpic::QpBackend::ProxQP) ASSERT_TRUE(mpic::isSolved(out.status)) << mpic::toString(out.status);
+      ASSERT_TRUE(mpic::isSolved(out.status)) << mpic::toString(out.status);
       EXPECT_LE(out.command.a.norm(), a_max * (1 + 1e-9));
       const double e = out.info.command_excess;
       if (e > kTol) {
         ++outside;
-        if (backend != mpic::QpBackend::ProxQP) EXPECT_EQ(out.status, mpic::Status::SolvedSoft);
+        EXPECT_EQ(out.status, mpic::Status::SolvedSoft);
         EXPECT_LE(e, prev_excess + 1e-12) << "the excess never grows";
       }
       prev_excess = e;

@@ -19,8 +19,7 @@ using V3 = Eigen::Vector3d;
 // The dual backend takes the ramp's Hessian with a square root of its inverse from the structure (T⁻¹ L̄⁻ᵀ, no
 // factor): with a diagonal R (the axes' problems too) and a full one (L_R⁻ᵀ mixes the axes).
 TEST(ImpedanceChange, ARebuiltProblemEqualsAFreshOne) {
-  for (auto backend :
-       {mpic::QpBackend::Dual, mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::ProxQP})
+  for (auto backend : {mpic::QpBackend::Dual, mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog})
     for (const bool full_R : {false, true}) {
       mpic::MpicParameters p;
       p.solver.backend = backend;
@@ -60,10 +59,7 @@ TEST(ImpedanceChange, ARebuiltProblemEqualsAFreshOne) {
 }
 
 // A ramp that keeps R replaces only the leading block of the soft problem's Hessian (its slack weights stay):
-// solved soft after the ramp, the ramped MPIC equals a fresh one configured with the gains it ramped to. For the
-// active-set backends. ProxQP is left out: on this soft problem it ends at max_iterations or calls it infeasible in
-// most cycles, ramped or fresh alike (4 of the 5 ramp cycles, and after it in turns), and the fallback it then
-// takes shifts each MPIC's own previous plan, which differ (a_c up to 16 m/s² apart): not a fault of the ramp.
+// solved soft after the ramp, the ramped MPIC equals a fresh one configured with the gains it ramped to.
 TEST(ImpedanceChange, ASoftSolveAfterARampEqualsAFreshOne) {
   for (auto backend : {mpic::QpBackend::Dual, mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog}) {
     mpic::MpicParameters p;

@@ -86,7 +86,7 @@ TEST(Mpic, UnconstrainedEqualsImpedanceControl) {
   std::mt19937 rng(7);
   for (auto disc : {mpic::Discretization::ZeroOrderHold, mpic::Discretization::ForwardEuler,
                     mpic::Discretization::SemiImplicitEuler}) {
-    for (auto backend : {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::ProxQP}) {
+    for (auto backend : {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::Dual}) {
       mpic::MpicParameters p;
       p.impedance.discretization = disc;
       p.solver.backend = backend;
@@ -175,15 +175,13 @@ TEST_P(ClosedLoopPush, CommandRespectsEveryBound) {
   // Pushed into the x bound for seconds, the command sits on it (held there, not bouncing off).
 }
 
-INSTANTIATE_TEST_SUITE_P(Backends, ClosedLoopPush,
-                         ::testing::Combine(::testing::Values(mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog,
-                                                              mpic::QpBackend::ProxQP),
-                                            ::testing::Values(mpic::Discretization::ZeroOrderHold,
-                                                              mpic::Discretization::ForwardEuler)),
-                         [](const auto& info) {
-                           return std::string(mpic::toString(std::get<0>(info.param))) + "_" +
-                                  mpic::toString(std::get<1>(info.param));
-                         });
+INSTANTIATE_TEST_SUITE_P(
+    Backends, ClosedLoopPush,
+    ::testing::Combine(::testing::Values(mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::Dual),
+                       ::testing::Values(mpic::Discretization::ZeroOrderHold, mpic::Discretization::ForwardEuler)),
+    [](const auto& info) {
+      return std::string(mpic::toString(std::get<0>(info.param))) + "_" + mpic::toString(std::get<1>(info.param));
+    });
 
 TEST(Mpic, BackendsAgreeOnRandomConstrainedInstances) {
   std::mt19937 rng(11);
@@ -197,7 +195,7 @@ TEST(Mpic, BackendsAgreeOnRandomConstrainedInstances) {
     const V3 p0 = randomVec(rng, 0.0015), v0 = randomVec(rng, 0.005);
     Eigen::Vector3d first;
     std::mt19937 ref_rng(trial);
-    for (auto backend : {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::ProxQP}) {
+    for (auto backend : {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::Dual}) {
       p.solver.backend = backend;
       mpic::Mpic mpc(p);
       mpc.reset(p0, v0);
@@ -222,7 +220,7 @@ TEST(Mpic, InfeasibleSetYieldsSoftSolutionNotGarbage) {
   p.constraints.position_upper.x() = 0.0;
   p.constraints.velocity_lower.x() = -0.001;
   p.constraints.velocity_upper.x() = 0.001;
-  for (auto backend : {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::ProxQP}) {
+  for (auto backend : {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::Dual}) {
     p.solver.backend = backend;
     mpic::Mpic mpc(p);
     mpc.reset(V3(0.005, 0, 0));

@@ -150,8 +150,6 @@ TEST(MpicNoMalloc, InteriorPointAllocatesNothing) {
   }
 }
 
-// ProxQP is left out: proxsuite 0.8's dense update() copies the new vectors through a heap temporary
-// inside the library (seen under this guard), which mpic cannot avoid from outside.
 INSTANTIATE_TEST_SUITE_P(Backends, MpicNoMalloc,
                          ::testing::Values(mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog,
                                            mpic::QpBackend::Dual),

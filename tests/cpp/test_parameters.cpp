@@ -68,7 +68,6 @@ INSTANTIATE_TEST_SUITE_P(
                     },
                     "constraints.halfspaces[0].d"},
         InvalidCase{"max_iterations", [](auto& p) { p.solver.max_iterations = 0; }, "solver.max_iterations = 0"},
-        InvalidCase{"tolerance", [](auto& p) { p.solver.tolerance = -1.0; }, "solver.tolerance = -1"},
         InvalidCase{"soft_penalty", [](auto& p) { p.solver.soft_penalty = 0.0; }, "solver.soft_penalty = 0"}),
     [](const auto& info) { return info.param.name; });
 
@@ -91,22 +90,22 @@ TEST(Parameters, FieldTableGivesMembersDefaultsAndChecks) {
   mpic::SolverParameters::visitFields(
       [&](const char* name, auto, const mpic::Range&, const char*, const char*) { names.emplace_back(name); });
   EXPECT_EQ(names, (std::vector<std::string>{"backend", "max_iterations", "time_budget_us", "time_budget_margin_us",
-                                             "tolerance", "warm_start", "skip_when_inactive", "split_axes",
-                                             "interior_point_horizon", "interior_point_after", "interior_point_probe",
+                                             "warm_start", "skip_when_inactive", "split_axes", "interior_point_horizon",
+                                             "interior_point_after", "interior_point_probe",
                                              "interior_point_first_horizon", "soft_constraints", "soft_penalty"}));
   mpic::MpicParameters p;
-  p.solver.tolerance = 2.0;
+  p.solver.soft_penalty = -2.0;
   try {
     p.validate("mpic");
     FAIL();
   } catch (const mpic::MpicError& e) {
-    EXPECT_STREQ(e.what(), "mpic.solver.tolerance = 2: must be finite and in (0, 1)");
+    EXPECT_STREQ(e.what(), "mpic.solver.soft_penalty = -2: must be finite and > 0");
   }
   EXPECT_EQ(mpic::Range::above(0).orInf().describe(), "must be > 0 (inf = off)");
   EXPECT_EQ(mpic::Range::closed(1, 200).describe(), "must be finite and in [1, 200]");
   EXPECT_TRUE(mpic::Range::above(0).orInf().accepts(mpic::kInf));
   EXPECT_FALSE(mpic::Range::above(0).accepts(mpic::kInf));
-  EXPECT_STREQ(mpic::toString(mpic::QpBackend::ProxQP), "proxqp");
+  EXPECT_STREQ(mpic::toString(mpic::QpBackend::Dual), "dual");
 }
 
 TEST(Parameters, PrintableAndComparable) {

@@ -172,10 +172,9 @@ TEST(SolverBudget, OnlyAnInterruptibleBackendTakesOne) {
 
 // The case: the bound behind a start moving toward it at 0.047 m/s, |v_x| <= 0.0083 (norm limits off).
 TEST(SolverBudget, EveryBackendGivesTheSameLeastExcessOnAnInfeasibleSet) {
-  double excess[4], v[4];
+  double excess[3], v[3];
   int i = 0;
-  for (auto backend :
-       {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::ProxQP, mpic::QpBackend::Dual}) {
+  for (auto backend : {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::Dual}) {
     mpic::MpicParameters p;
     p.solver.backend = backend;
     p.constraints.position_upper = V3(-1.3e-4, mpic::kInf, mpic::kInf);
@@ -195,7 +194,7 @@ TEST(SolverBudget, EveryBackendGivesTheSameLeastExcessOnAnInfeasibleSet) {
     excess[i] = out.info.command_excess;
     v[i++] = out.command.v.x();
   }
-  for (int j = 0; j < 4; ++j) {
+  for (int j = 0; j < i; ++j) {
     EXPECT_NEAR(v[j], -0.0083, 1e-9) << j;  // back at the velocity bound: the least excess it allows
     EXPECT_NEAR(excess[j], excess[0], 1e-9) << j;
   }
@@ -203,10 +202,9 @@ TEST(SolverBudget, EveryBackendGivesTheSameLeastExcessOnAnInfeasibleSet) {
 
 // The Np = 3 soft case, where eiquadprog's solution was 7e-3 off in a_y (an ill-conditioned soft Hessian).
 TEST(SolverBudget, SoftSolutionsAgreeAcrossBackends) {
-  Eigen::Vector3d a[4];
+  Eigen::Vector3d a[3];
   int i = 0;
-  for (auto backend :
-       {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::ProxQP, mpic::QpBackend::Dual}) {
+  for (auto backend : {mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog, mpic::QpBackend::Dual}) {
     mpic::MpicParameters p;
     p.Np = 3;
     p.solver.backend = backend;
@@ -227,7 +225,7 @@ TEST(SolverBudget, SoftSolutionsAgreeAcrossBackends) {
     EXPECT_EQ(out.status, mpic::Status::SolvedSoft) << mpic::toString(backend);
     a[i++] = out.command.a;
   }
-  for (int j = 1; j < 4; ++j) EXPECT_LT((a[j] - a[0]).norm(), 1e-6 * a[0].norm()) << j << ": " << a[j].transpose();
+  for (int j = 1; j < i; ++j) EXPECT_LT((a[j] - a[0]).norm(), 1e-6 * a[0].norm()) << j << ": " << a[j].transpose();
 }
 
 TEST(SolverBudget, TheUpdatePathPrintsNothing) {

@@ -55,7 +55,7 @@ INVALID = [
     ({"constraints": {"halfspaces": [{"n": [0, 0, 0], "d": 0.1}]}}, r"constraints\.halfspaces\[0\]\.n"),
     ({"solver": {"max_iterations": 0}}, r"solver\.max_iterations = 0: must be >= 1"),
     ({"solver": {"soft_penalty": -1}}, r"solver\.soft_penalty = -1"),
-    ({"solver": {"backend": "gurobi"}}, r"solver\.backend = 'gurobi': must be one of qpoases, eiquadprog, proxqp"),
+    ({"solver": {"backend": "gurobi"}}, r"solver\.backend = 'gurobi': must be one of qpoases, eiquadprog, dual"),
     ({"impedance": {"discretization": "rk4"}}, r"impedance\.discretization = 'rk4': must be one of zoh"),
     ({"impedance": {"stiffness": [1, 1, 1]}}, r"impedance\.stiffness: unknown field; allowed: M, D, K, discretization"),
     ({"Np": 2.5}, r"Np = 2\.5: must be an integer"),

@@ -6,11 +6,7 @@ import mpic
 import numpy as np
 import pytest
 
-# ProxQP (iterative) misses these exact-property checks on random instances (errors of ~1e-9 relative on
-# a_c, solutions a hair outside the bound reported as solved_soft): recorded as strict expected failures.
-PROXQP_INEXACT = pytest.mark.xfail(strict=True, reason="ProxQP is iterative: not exact to 1e-9 on random instances")
-BACKENDS = [mpic.QpBackend.qpoases, mpic.QpBackend.eiquadprog, mpic.QpBackend.dual,
-            pytest.param(mpic.QpBackend.proxqp, marks=PROXQP_INEXACT)]
+BACKENDS = [mpic.QpBackend.qpoases, mpic.QpBackend.eiquadprog, mpic.QpBackend.dual]
 DISCS = [mpic.Discretization.zoh, mpic.Discretization.forward_euler, mpic.Discretization.semi_implicit_euler]
 
 
@@ -110,7 +106,7 @@ def excess(p, pos, vel):
     return e
 
 
-@pytest.mark.parametrize("backend", list(mpic.QpBackend.__members__.values()))  # ProxQP included: it holds these
+@pytest.mark.parametrize("backend", list(mpic.QpBackend.__members__.values()))
 def test_closed_loop_push_into_bounds_respects_every_bound(rng, backend):
     for trial in range(4):
         p = mpic.MpicParameters()

@@ -6,7 +6,7 @@ import osqp
 import pytest
 import scipy.sparse as sp
 
-BACKENDS = [mpic.QpBackend.qpoases, mpic.QpBackend.eiquadprog, mpic.QpBackend.proxqp, mpic.QpBackend.dual]
+BACKENDS = [mpic.QpBackend.qpoases, mpic.QpBackend.eiquadprog, mpic.QpBackend.dual]
 
 
 def osqp_solve(H, g, A, lo, hi, required=True):

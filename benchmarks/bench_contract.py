@@ -1,0 +1,85 @@
+"""Every backend on random problems whose limits may contradict each other, against an independent solver.
+
+    python benchmarks/bench_contract.py [--instances 150] [--seed 1]
+
+The instances of tests/python/qp_reference.py (Np 3–25, periods 1–10 ms, every discretisation, half-spaces across
+the box, crossed bounds, starts outside), each one Mpic's first update after its reset (cold: the worst case; the
+soft problem is solved by the dual for every backend), with the default settings. Printed per backend: how many
+commands are the reference's (quadprog on the hard problem where feasible, else on the soft one) within 1e-9 m and
+1e-9 m/s, and the update times, median / p99 / max [µs], on the feasible and on the infeasible instances, the
+medians as ratios to the default dual's, same run. Then the same instances run on for 30 updates: the soft updates
+after the first (hot-started from the last soft solve).
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+import platform
+import sys
+
+import mpic
+import numpy as np
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent / "tests" / "python"))
+from qp_reference import instance, reference_input, step  # noqa: E402
+
+BACKENDS = [mpic.QpBackend.dual, mpic.QpBackend.qpoases, mpic.QpBackend.eiquadprog]
+
+
+def stats(t) -> str:
+    t = np.asarray(t)
+    return f"{np.median(t):.0f} / {np.percentile(t, 99):.0f} / {t.max():.0f}" if t.size else "-"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--instances", type=int, default=150)
+    ap.add_argument("--seed", type=int, default=1)
+    args = ap.parse_args()
+    rng = np.random.default_rng(args.seed)
+    problems = [instance(rng) for _ in range(args.instances)]
+    rows = {}
+    for backend in BACKENDS:
+        right = wrong = 0
+        times = {True: [], False: []}
+        later, iterations = [], []
+        for p, Ts, p0, v0, f, ref, limits in problems:
+            p.solver.backend = backend
+            ctrl = mpic.Mpic(p, Ts)
+            ctrl.reset(p0, v0)
+            out = step(ctrl, f, ref, limits)
+            if out.status == mpic.Status.solved_unconstrained:
+                continue
+            u0, feasible = reference_input(ctrl, out)
+            times[feasible].append(out.info.solve_time_us)
+            if not feasible:
+                iterations.append(out.info.iterations)
+            if Ts * np.abs(np.asarray(out.planned_a)[:, 0] - u0).max() <= 1e-9:
+                right += 1
+            else:
+                wrong += 1
+            for _ in range(29):
+                o = step(ctrl, f, ref, limits)
+                if o.info.used_soft:
+                    later.append(o.info.solve_time_us)
+        rows[backend] = (right, wrong, times, later, iterations)
+    base = {k: np.median(rows[mpic.QpBackend.dual][2][k]) for k in (True, False)}
+    base_later = np.median(rows[mpic.QpBackend.dual][3])
+    print(f"# {platform.machine()} / {platform.python_implementation()} {platform.python_version()}; "
+          f"{args.instances} instances (seed {args.seed}); first update after reset, default settings; times in µs "
+          "(median / p99 / max), medians as ratios to the dual's, same run")
+    print("| backend | the reference's command | feasible: instances, time | infeasible: instances, time | "
+          "infeasible: active-set changes, median / max | soft updates after the first (30 per instance) |")
+    print("|---|---|---|---|---|---|")
+    for backend, (right, wrong, times, later, iterations) in rows.items():
+        cells = [f"{right} of {right + wrong}"]
+        for k in (True, False):
+            cells.append(f"{len(times[k])}, {stats(times[k])} ({np.median(times[k]) / base[k]:.1f}×)")
+        cells.append(f"{np.median(iterations):.0f} / {np.max(iterations)}")
+        cells.append(f"{len(later)}, {stats(later)} ({np.median(later) / base_later:.1f}×)")
+        print(f"| {backend.name} | {' | '.join(cells)} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()

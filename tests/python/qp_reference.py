@@ -1,0 +1,94 @@
+"""Random MPIC problems whose limits may contradict each other, and an independent reference for them: quadprog
+(Goldfarb and Idnani's dual method, its own Fortran implementation) on the condensed QP the MPIC exposes, the hard one
+where it is feasible and the soft one where not. Used by tests/python/test_qp_contract.py and
+benchmarks/bench_qp.py --infeasible."""
+
+from __future__ import annotations
+
+import mpic
+import numpy as np
+import quadprog
+
+DISCRETIZATIONS = [mpic.Discretization.zoh, mpic.Discretization.forward_euler,
+                   mpic.Discretization.semi_implicit_euler]
+
+
+def instance(rng: np.random.Generator, Np: tuple[int, int] = (3, 25), period: tuple[float, float] = (0.001, 0.010)):
+    """(params, period, p0, v0, f_ext, reference, limits): Np and the period drawn from the ranges; box bounds of
+    1–30 mm and 0.3–30 mm/s; half of them with a half-space across the box (it may exclude all of it), half with the
+    default speed and acceleration limits; a start up to 3× outside the box and up to 10× beyond the velocity
+    bounds; a quarter with this cycle's position bounds crossed on one axis (lower above upper)."""
+    p = mpic.MpicParameters()
+    p.Np = int(rng.integers(Np[0], Np[1] + 1))
+    p.impedance.M = rng.uniform(1.0, 10.0, 3)
+    p.impedance.K = rng.uniform(10.0, 1000.0, 3)
+    p.impedance.D = rng.uniform(5.0, 150.0, 3)
+    Ts = float(rng.uniform(*period))
+    p.impedance.discretization = DISCRETIZATIONS[int(rng.integers(3))]
+    if rng.random() < 0.5:
+        p.R = np.diag(rng.uniform(0.2, 5.0, 3))
+    else:
+        a = rng.normal(size=(3, 3))
+        p.R = a @ a.T + 0.5 * np.eye(3)
+    p.residual_decay = float(rng.uniform(0.8, 1.0))
+    w = 10 ** rng.uniform(-3, -1.5)
+    p.constraints.position_upper = rng.uniform(0.5, 1.0, 3) * w
+    p.constraints.position_lower = -rng.uniform(0.5, 1.0, 3) * w
+    vw = 10 ** rng.uniform(-3.5, -1.5)
+    p.constraints.velocity_upper = rng.uniform(0.5, 1.0, 3) * vw
+    p.constraints.velocity_lower = -rng.uniform(0.5, 1.0, 3) * vw
+    if rng.random() < 0.5:
+        n = rng.normal(size=3)
+        p.constraints.halfspaces = [mpic.HalfSpace(n, float(rng.uniform(-2, 0.5) * w * np.linalg.norm(n)))]
+    if rng.random() < 0.5:
+        p.constraints.speed_limit = np.inf
+        p.constraints.acceleration_limit = np.inf
+    limits = mpic.ConstraintValues()
+    if rng.random() < 0.25:  # this cycle's bounds crossed on one axis
+        limits.assign(p.constraints)
+        axis = int(rng.integers(3))
+        lo = np.array(limits.position_lower)
+        lo[axis, 0] = float(np.asarray(p.constraints.position_upper)[axis] + rng.uniform(0.1, 1.0) * w)
+        limits.position_lower = lo
+    p0 = rng.uniform(-1, 1, 3) * w * rng.choice([0.5, 1.5, 3.0])
+    v0 = rng.uniform(-1, 1, 3) * vw * rng.choice([0.5, 2.0, 10.0])
+    return p, Ts, p0, v0, rng.uniform(-80, 80, 3), rng.uniform(-3, 3, 3) * w, limits
+
+
+def solve_qp(H, g, A, lo, hi, var_lo=None, var_hi=None):
+    """quadprog on min ½ xᵀ H x + gᵀ x s.t. lo <= A x <= hi (and var_lo <= x <= var_hi); None if infeasible."""
+    H, g, A, lo, hi = (np.asarray(v, dtype=float) for v in (H, g, A, lo, hi))
+    if var_lo is not None:
+        n = H.shape[0]
+        A = np.vstack([np.eye(n), A])
+        lo, hi = np.concatenate([var_lo, lo]), np.concatenate([var_hi, hi])
+    up, low = np.isfinite(hi) & (np.abs(hi) < 1e19), np.isfinite(lo) & (np.abs(lo) < 1e19)
+    C = np.vstack([-A[up], A[low]]).T
+    b = np.concatenate([-hi[up], lo[low]])
+    try:
+        return quadprog.solve_qp(np.ascontiguousarray(H), -g, np.ascontiguousarray(C), b)[0]
+    except ValueError:  # "constraints are inconsistent, no solution"
+        return None
+
+
+def reference_input(ctrl: mpic.Mpic, out: mpic.MpicOutput, rerun=None):
+    """The reference's u_0 for the problem `ctrl`'s last update solved, and whether the hard problem was feasible.
+    Where it was not, the soft problem is the one `ctrl` solved (its matrices and bounds depend on the start and the
+    inputs alone); where `ctrl` did not try it, that of `rerun()`: an Mpic that ran the same update."""
+    x = solve_qp(ctrl.hessian, ctrl.gradient, ctrl.constraint_matrix, ctrl.constraint_lower, ctrl.constraint_upper)
+    if x is not None:
+        return x[:3], True
+    soft = ctrl if out.info.used_soft or rerun is None else rerun()
+    x = solve_qp(soft.soft_hessian, soft.soft_gradient, soft.soft_constraint_matrix, soft.soft_constraint_lower,
+                 soft.soft_constraint_upper, soft.soft_lower, soft.soft_upper)
+    assert x is not None, "the soft problem is always feasible"
+    return x[:3], False
+
+
+def step(ctrl: mpic.Mpic, f, ref, limits) -> mpic.MpicOutput:
+    inp, out = ctrl.make_input(), ctrl.make_output()
+    inp.f_ext = f
+    inp.hold_reference(ref, np.zeros(3), np.zeros(3))
+    inp.limits = limits
+    ctrl.update(inp, out)
+    return out
