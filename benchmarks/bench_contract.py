@@ -6,9 +6,11 @@ The instances of tests/python/qp_reference.py (Np 3–25, periods 1–10 ms, eve
 the box, crossed bounds, starts outside), each one Mpic's first update after its reset (cold: the worst case; the
 soft problem is solved by the dual for every backend), with the default settings. Printed per backend: how many
 commands are the reference's (quadprog on the hard problem where feasible, else on the soft one) within 1e-9 m and
-1e-9 m/s, and the update times, median / p99 / max [µs], on the feasible and on the infeasible instances, the
-medians as ratios to the default dual's, same run. Then the same instances run on for 30 updates: the soft updates
-after the first (hot-started from the last soft solve).
+1e-9 m/s (or a feasible plan of no higher cost: tests/python/qp_reference.py agrees), how many updates the
+slowest instance took to reach it (a solve cut by the work bound falls back and goes on in the next update), and
+the update times, median / p99 / max [µs], on the feasible and on the infeasible instances, the medians as ratios
+to the default dual's, same run. Then the same instances run on for 30 updates: the soft updates after the first
+(hot-started from the last soft solve).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import mpic
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent / "tests" / "python"))
-from qp_reference import instance, reference_input, step  # noqa: E402
+from qp_reference import agrees, instance, step  # noqa: E402
 
 BACKENDS = [mpic.QpBackend.dual, mpic.QpBackend.qpoases, mpic.QpBackend.eiquadprog]
 
@@ -43,7 +45,7 @@ def main() -> None:
     for backend in BACKENDS:
         right = wrong = 0
         times = {True: [], False: []}
-        later, iterations = [], []
+        later, iterations, reached = [], [], []
         for p, Ts, p0, v0, f, ref, limits in problems:
             p.solver.backend = backend
             ctrl = mpic.Mpic(p, Ts)
@@ -51,29 +53,34 @@ def main() -> None:
             out = step(ctrl, f, ref, limits)
             if out.status == mpic.Status.solved_unconstrained:
                 continue
-            u0, feasible = reference_input(ctrl, out)
+            ok, feasible, _ = agrees(ctrl, out, Ts)
             times[feasible].append(out.info.solve_time_us)
             if not feasible:
                 iterations.append(out.info.iterations)
-            if Ts * np.abs(np.asarray(out.planned_a)[:, 0] - u0).max() <= 1e-9:
-                right += 1
-            else:
-                wrong += 1
-            for _ in range(29):
+            right += ok
+            wrong += not ok
+            updates, a_prev = 1, np.array(out.command.a)
+            for k in range(29):
                 o = step(ctrl, f, ref, limits)
+                if not ok and o.status != mpic.Status.solved_unconstrained:
+                    ok = agrees(ctrl, o, Ts, a_prev)[0]
+                    updates += 1
+                a_prev = np.array(o.command.a)
                 if o.info.used_soft:
                     later.append(o.info.solve_time_us)
-        rows[backend] = (right, wrong, times, later, iterations)
+            reached.append(updates if ok else np.inf)
+        rows[backend] = (right, wrong, times, later, iterations, reached)
     base = {k: np.median(rows[mpic.QpBackend.dual][2][k]) for k in (True, False)}
     base_later = np.median(rows[mpic.QpBackend.dual][3])
     print(f"# {platform.machine()} / {platform.python_implementation()} {platform.python_version()}; "
           f"{args.instances} instances (seed {args.seed}); first update after reset, default settings; times in µs "
           "(median / p99 / max), medians as ratios to the dual's, same run")
-    print("| backend | the reference's command | feasible: instances, time | infeasible: instances, time | "
-          "infeasible: active-set changes, median / max | soft updates after the first (30 per instance) |")
-    print("|---|---|---|---|---|---|")
-    for backend, (right, wrong, times, later, iterations) in rows.items():
-        cells = [f"{right} of {right + wrong}"]
+    print("| backend | the reference's command at the first update | updates to reach it, most | feasible: instances, "
+          "time | infeasible: instances, time | infeasible: active-set changes, median / max | soft updates after "
+          "the first (30 per instance) |")
+    print("|---|---|---|---|---|---|---|")
+    for backend, (right, wrong, times, later, iterations, reached) in rows.items():
+        cells = [f"{right} of {right + wrong}", f"{max(reached):g}"]
         for k in (True, False):
             cells.append(f"{len(times[k])}, {stats(times[k])} ({np.median(times[k]) / base[k]:.1f}×)")
         cells.append(f"{np.median(iterations):.0f} / {np.max(iterations)}")

@@ -44,6 +44,7 @@ MpicOutput::MpicOutput(int Np) : planned_p(3, Np), planned_v(3, Np), planned_a(3
 Mpic::Mpic(const MpicParameters& params, double period)
     : params_((params.validate(), params)), model_(params.impedance, period), n_(3 * params.Np), m_(0) {
   tail_cost_ = std::make_unique<StepCost>();
+  work_limit_ = params_.solver.work_rate * period;
   buildCondensedProblem();
   last_f_.setZero();
   last_pd_.setZero(3, params_.Np);
@@ -171,18 +172,21 @@ Status Mpic::solveConstrained(SolveClock& clock, MpicOutput& out, bool& use_plan
       outcome != QpOutcome::MaxIterations) {
     const int hard_left = params_.solver.max_iterations - out.info.iterations;  // shared with the axes
     completeOffsets();
+    hard_->setWorkLimit(work_limit_);
     const QpResult res = hard_left > 0
                              ? hard_->solve(g_, free_lb_, free_ub_, lbA_, ubA_, du_, clock.remaining(), hard_left)
                              : QpResult{QpOutcome::MaxIterations, 0};
     clock.solved();
     out.info.iterations += res.iterations;
+    out.info.work += res.work;
     outcome = res.outcome;
     if (outcome == QpOutcome::Solved && !(du_.allFinite() && planIsFeasible(du_, kFeasibleTolerance)))
       outcome = QpOutcome::Failed;
   }
   if (outcome == QpOutcome::Solved) return Status::Solved;
-  // The soft problem is always feasible: tried whenever the hard one gave nothing and time is left.
-  if (soft_ && outcome != QpOutcome::OverBudget && clock.remaining() > 0.0) return solveSoft(clock, out, use_plan);
+  // The soft problem is always feasible: tried whenever the hard one gave nothing and time and work are left.
+  if (soft_ && outcome != QpOutcome::OverBudget && clock.remaining() > 0.0 && out.info.work < work_limit_)
+    return solveSoft(clock, out, use_plan);
   use_plan = false;
   return outcome == QpOutcome::OverBudget || clock.remaining() <= 0.0 ? Status::OverBudget : failedStatus(outcome);
 }

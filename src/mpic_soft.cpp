@@ -90,10 +90,12 @@ Status Mpic::solveSoft(SolveClock& clock, MpicOutput& out, bool& use_plan) {
   // A hot start from the last update's soft solve, which may have been cut short by the iteration or time budget:
   // its working set is valid, and this solve goes on from it. Else every slack at 0, the rest free.
   if (soft_kept_at_ != updates_ - 1) soft_->startAtLowerBounds(n_);
+  soft_->setWorkLimit(work_limit_ - out.info.work);  // what the coupled solve left of the update's
   const QpResult sres = soft_->solve(soft_g_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, soft_x_, clock.remaining(),
                                      params_.solver.max_iterations);
   clock.solved();
   out.info.iterations += sres.iterations;
+  out.info.work += sres.work;
   out.info.used_soft = true;
   if (sres.outcome == QpOutcome::Solved || sres.outcome == QpOutcome::MaxIterations ||
       sres.outcome == QpOutcome::OverBudget)

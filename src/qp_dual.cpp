@@ -28,7 +28,7 @@ void DualActiveSet::refreshIfDue() {
     refresh();
     stale_ = false;
   } else if (changes_ >= kRefreshChanges && (q_ <= n_ / 4 || changes_ >= 4 * kRefreshChanges) &&
-             affordable(refresh_cost_, false, refreshWork())) {
+             work_used_ + refreshWork() <= work_limit_ && affordable(refresh_cost_, false, refreshWork())) {
     // Due: the drift comes from the rotations of adds and drops (a set that does not change does not drift), and
     // it is slow. The rebuild costs O(q n²) (5 ms at Np = 200 with 175 rows active), so it waits for a small
     // active set (or four times as many changes) and for the time left to cover it.
@@ -81,6 +81,17 @@ QpOutcome DualActiveSet::addViolated(int p, int sp, double slack, int& iteration
 QpResult DualActiveSet::solve(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
                               const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x,
                               double time_limit_s, int max_iterations) {
+  work_used_ = 0.0;
+  out_of_work_ = false;
+  QpResult res = solveWithin(g, lb, ub, lbA, ubA, x, time_limit_s, max_iterations);
+  if (out_of_work_ && res.outcome == QpOutcome::OverBudget) res.outcome = QpOutcome::MaxIterations;
+  res.work = work_used_;
+  return res;
+}
+
+QpResult DualActiveSet::solveWithin(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
+                                    const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x,
+                                    double time_limit_s, int max_iterations) {
   start_ = std::chrono::steady_clock::now();
   time_limit_s_ = time_limit_s;
   takeBounds(lb, ub, lbA, ubA);

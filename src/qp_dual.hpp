@@ -76,11 +76,18 @@ class DualActiveSet final : public QpSolver {
 
   bool startAtLowerBounds(int begin) override;
 
+  void setWorkLimit(double multiply_adds) override { work_limit_ = multiply_adds; }
+
   QpResult solve(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
                  const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x, double time_limit_s,
                  int max_iterations) override;
 
  private:
+  /// solve() within the work limit: out of work, the outcome OverBudget that affordable() gives becomes
+  /// MaxIterations (a bound on counted work, not on time: the same on every machine).
+  QpResult solveWithin(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
+                       const Eigen::VectorXd& lbA, const Eigen::VectorXd& ubA, Eigen::VectorXd& x, double time_limit_s,
+                       int max_iterations);
   /// This solve's bounds into lo_, hi_ (±kQpInfinity as ±inf), and whether the variable bounds need checking.
   void takeBounds(const Eigen::VectorXd& lb, const Eigen::VectorXd& ub, const Eigen::VectorXd& lbA,
                   const Eigen::VectorXd& ubA);
@@ -257,6 +264,11 @@ class DualActiveSet final : public QpSolver {
   /// begun only when it can end in time, so the solve returns within its limit, not one step after it. `measure`:
   /// the previous step of the kind ended here and its cost enters the rate. Rates carry over from solve to solve.
   bool affordable(StepCost& cost, bool measure, double work) {
+    if (work_used_ + work > work_limit_) {
+      out_of_work_ = true;
+      return false;
+    }
+    work_used_ += work;
     if (!std::isfinite(time_limit_s_)) return true;  // no limit this solve: nothing to estimate (no clock read)
     const auto now = std::chrono::steady_clock::now();
     if (measure && cost.work > 0.0) cost.record(std::chrono::duration<double>(now - cost.begun).count() / cost.work);
@@ -443,6 +455,9 @@ class DualActiveSet final : public QpSolver {
   std::vector<signed char> side_, saved_side_, is_active_;
   std::chrono::steady_clock::time_point start_;  // of this solve, and its time limit [s]
   double time_limit_s_ = kInf;
+  double work_limit_ = kInf;  // multiply-adds a solve may count (setWorkLimit), and those this solve has
+  double work_used_ = 0.0;
+  bool out_of_work_ = false;
   StepCost iteration_cost_, drop_cost_, settle_cost_;  // of one iteration, one drop in a settle, a whole settle
   StepCost refresh_cost_;                              // of J and R rebuilt for the active set
   int q_ = 0;

@@ -16,6 +16,7 @@ enum class QpOutcome { Solved, Infeasible, MaxIterations, OverBudget, Failed };
 struct QpResult {
   QpOutcome outcome = QpOutcome::Failed;
   int iterations = 0;
+  double work = 0.0;  // the multiply-adds its steps count (the dual: from the problem's sizes; the others: 0)
 };
 
 /// min ½ xᵀ H x + gᵀ x  s.t.  lb <= x <= ub,  lbA <= A x <= ubA
@@ -38,6 +39,9 @@ class QpSolver {
   virtual void updateHessian(const Eigen::MatrixXd& H, int /*n*/, const Eigen::MatrixXd* /*root*/) {
     updateMatrices(&H, nullptr);
   }
+  /// The multiply-adds the next solves may count (inf: no bound); out of them a solve returns MaxIterations at once,
+  /// its working set valid. Only a backend that counts its work honours it (the dual). Default: nothing.
+  virtual void setWorkLimit(double /*multiply_adds*/) {}
   /// Forgets the working set: the next solve starts from the unconstrained optimum. Default: nothing to forget.
   virtual void forgetWorkingSet() {}
   /// The next solve starts with the lower bounds of variables begin…n−1 active and nothing else (the soft problem's

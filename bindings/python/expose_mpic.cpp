@@ -45,6 +45,7 @@ void exposeMpicIo(nb::module_& m) {
 
   nb::class_<SolverInfo>(m, "SolverInfo", "Diagnostics of one update.")
       .def_ro("iterations", &SolverInfo::iterations)
+      .def_ro("work", &SolverInfo::work, "multiply-adds the dual's coupled and soft solves counted (solver.work_rate)")
       .def_ro("solve_time_us", &SolverInfo::solve_time_us, "wall time of the update [µs]")
       .def_ro("over_time", &SolverInfo::over_time,
               "the update took longer than solver.time_budget_us (its command sent late)")

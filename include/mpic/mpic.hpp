@@ -87,6 +87,7 @@ struct MpicInput {
 /// Diagnostics of one update.
 struct SolverInfo {
   int iterations = 0;          //!< solver iterations (active-set changes for qpOASES/eiquadprog)
+  double work = 0.0;           //!< multiply-adds the dual's coupled and soft solves counted (solver.work_rate)
   double solve_time_us = 0.0;  //!< wall time of the whole update [µs]
   /// The update took longer than solver.time_budget_us: its command is the one decided, sent late (a backend that
   /// cannot be stopped within a step, qpOASES on a long coupled step, or a preempted process)
@@ -382,8 +383,9 @@ class Mpic {
   Eigen::Vector3d last_f_;
   Eigen::Matrix3Xd last_pd_, last_vd_, last_ad_;
   bool reset_ = false;
-  long updates_ = 0;        // update() calls
-  long soft_kept_at_ = -2;  // the last update whose soft solve left a working set to go on from
+  long updates_ = 0;          // update() calls
+  double work_limit_ = kInf;  // solver.work_rate × period: multiply-adds of one update's coupled and soft solves
+  long soft_kept_at_ = -2;    // the last update whose soft solve left a working set to go on from
   double lambda_max_R_ = 1.0;
   bool hessian_couples_ = true;  // H_ may have non-zero blocks between two axes (R is not diagonal or was not)
   Eigen::Matrix3d lambda_R_ = Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());  // its R

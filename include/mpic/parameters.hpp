@@ -108,34 +108,38 @@ struct ConstraintParameters {
 };
 
 struct SolverParameters {
-#define MPIC_SOLVER_FIELDS(F)                                                                                     \
-  F(QpBackend, backend, QpBackend::Dual, Range{}, "", "which QP solver")                                          \
-  F(int, max_iterations, 1000, Range::atLeast(1), "",                                                             \
-    "iteration budget of the hard QP (its per-axis solves together) and of the soft one: active-set changes")     \
-  F(double, time_budget_us, kInf, Range::above(0).orInf(), "µs",                                                  \
-    "wall-time budget of one update's solves (qpoases and dual: the others cannot be interrupted); when it runs " \
-    "out, the previous plan shifted and completed by braking (every hard bound holds), status over_budget")       \
-  F(double, time_budget_margin_us, 0.0, Range::atLeast(0), "µs",                                                  \
-    "time kept back from time_budget_us for the machine's interruptions: one that comes after the solve's last "  \
-    "check and lasts up to this long still leaves the update within the budget (0: none)")                        \
-  F(bool, warm_start, true, Range{}, "", "start from the previous cycle's solution")                              \
-  F(bool, skip_when_inactive, true, Range{}, "", "skip the solver when the IC optimum violates nothing")          \
-  F(bool, split_axes, true, Range{}, "",                                                                          \
-    "with a diagonal R, solve one QP per axis on its own bounds first (and half-spaces along that axis; the "     \
-    "same answer, an active-set step about 1/9 of the work); the coupled QP when that plan breaks a row that "    \
-    "couples the axes (half-space, norm limit), and at once after a cycle it decided with such a row active")     \
-  F(int, interior_point_horizon, 50, Range::atLeast(0), "steps",                                                  \
-    "from this Np on, the split axes are solved by the structured interior point (O(Np) per iteration, a nearly " \
-    "constant iteration count: the worst case near the median) after interior_point_after backend changes; "      \
-    "an axis it does not solve (an infeasible one) goes to the backend; 0: never")                                \
-  F(int, interior_point_after, 8, Range::atLeast(0), "",                                                          \
-    "the dual backend's active-set changes on an axis before the interior point takes it over and holds it (0: "  \
-    "the interior point first, as with the other backends)")                                                      \
-  F(int, interior_point_probe, 4, Range::atLeast(1), "cycles",                                                    \
-    "how often the backend tries again (interior_point_after changes) on an axis the interior point holds")       \
-  F(int, interior_point_first_horizon, 150, Range::atLeast(0), "steps",                                           \
-    "from this Np on, the interior point first (interior_point_after unused: an active-set change costs O(Np²))") \
-  F(bool, soft_constraints, true, Range{}, "", "on an infeasible hard set, solve with exact-penalty slack")       \
+#define MPIC_SOLVER_FIELDS(F)                                                                                      \
+  F(QpBackend, backend, QpBackend::Dual, Range{}, "", "which QP solver")                                           \
+  F(int, max_iterations, 1000, Range::atLeast(1), "",                                                              \
+    "iteration budget of the hard QP (its per-axis solves together) and of the soft one: active-set changes")      \
+  F(double, work_rate, 1e10, Range::above(0).orInf(), "1/s",                                                       \
+    "work bound of one update's coupled and soft solves (the dual's): at most work_rate × period multiply-adds, " \
+    "counted from the problem's sizes, not timed (the same on every machine); out of it, the fallback with "       \
+    "status max_iterations, and the next update goes on from where the solve stopped (inf: none)")                 \
+  F(double, time_budget_us, kInf, Range::above(0).orInf(), "µs",                                                   \
+    "wall-time budget of one update's solves (qpoases and dual: the others cannot be interrupted); when it runs "  \
+    "out, the previous plan shifted and completed by braking (every hard bound holds), status over_budget")        \
+  F(double, time_budget_margin_us, 0.0, Range::atLeast(0), "µs",                                                   \
+    "time kept back from time_budget_us for the machine's interruptions: one that comes after the solve's last "   \
+    "check and lasts up to this long still leaves the update within the budget (0: none)")                         \
+  F(bool, warm_start, true, Range{}, "", "start from the previous cycle's solution")                               \
+  F(bool, skip_when_inactive, true, Range{}, "", "skip the solver when the IC optimum violates nothing")           \
+  F(bool, split_axes, true, Range{}, "",                                                                           \
+    "with a diagonal R, solve one QP per axis on its own bounds first (and half-spaces along that axis; the "      \
+    "same answer, an active-set step about 1/9 of the work); the coupled QP when that plan breaks a row that "     \
+    "couples the axes (half-space, norm limit), and at once after a cycle it decided with such a row active")      \
+  F(int, interior_point_horizon, 50, Range::atLeast(0), "steps",                                                   \
+    "from this Np on, the split axes are solved by the structured interior point (O(Np) per iteration, a nearly "  \
+    "constant iteration count: the worst case near the median) after interior_point_after backend changes; "       \
+    "an axis it does not solve (an infeasible one) goes to the backend; 0: never")                                 \
+  F(int, interior_point_after, 8, Range::atLeast(0), "",                                                           \
+    "the dual backend's active-set changes on an axis before the interior point takes it over and holds it (0: "   \
+    "the interior point first, as with the other backends)")                                                       \
+  F(int, interior_point_probe, 4, Range::atLeast(1), "cycles",                                                     \
+    "how often the backend tries again (interior_point_after changes) on an axis the interior point holds")        \
+  F(int, interior_point_first_horizon, 150, Range::atLeast(0), "steps",                                            \
+    "from this Np on, the interior point first (interior_point_after unused: an active-set change costs O(Np²))")  \
+  F(bool, soft_constraints, true, Range{}, "", "on an infeasible hard set, solve with exact-penalty slack")        \
   F(double, soft_penalty, 1e6, Range::above(0), "", "L1 slack weight, relative to the largest eigenvalue of R")
   MPIC_FIELDS(SolverParameters, MPIC_SOLVER_FIELDS)
   static constexpr const char* kDoc = "QP backend and its settings.";

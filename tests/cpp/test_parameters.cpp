@@ -89,9 +89,9 @@ TEST(Parameters, FieldTableGivesMembersDefaultsAndChecks) {
   std::vector<std::string> names;
   mpic::SolverParameters::visitFields(
       [&](const char* name, auto, const mpic::Range&, const char*, const char*) { names.emplace_back(name); });
-  EXPECT_EQ(names, (std::vector<std::string>{"backend", "max_iterations", "time_budget_us", "time_budget_margin_us",
-                                             "warm_start", "skip_when_inactive", "split_axes", "interior_point_horizon",
-                                             "interior_point_after", "interior_point_probe",
+  EXPECT_EQ(names, (std::vector<std::string>{"backend", "max_iterations", "work_rate", "time_budget_us",
+                                             "time_budget_margin_us", "warm_start", "skip_when_inactive", "split_axes",
+                                             "interior_point_horizon", "interior_point_after", "interior_point_probe",
                                              "interior_point_first_horizon", "soft_constraints", "soft_penalty"}));
   mpic::MpicParameters p;
   p.solver.soft_penalty = -2.0;

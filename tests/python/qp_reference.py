@@ -71,18 +71,20 @@ def solve_qp(H, g, A, lo, hi, var_lo=None, var_hi=None):
         return None
 
 
-def reference_input(ctrl: mpic.Mpic, out: mpic.MpicOutput, rerun=None):
-    """The reference's u_0 for the problem `ctrl`'s last update solved, and whether the hard problem was feasible.
+def reference_input(ctrl: mpic.Mpic, out: mpic.MpicOutput, rerun=None, a_prev=None):
+    """The reference's u_0 = a_prev + Δu_0 for the problem `ctrl`'s last update solved (a_prev: the input the update
+    started from, u_-1), and whether the hard problem was feasible.
     Where it was not, the soft problem is the one `ctrl` solved (its matrices and bounds depend on the start and the
     inputs alone); where `ctrl` did not try it, that of `rerun()`: an Mpic that ran the same update."""
+    a_prev = np.zeros(3) if a_prev is None else np.asarray(a_prev)
     x = solve_qp(ctrl.hessian, ctrl.gradient, ctrl.constraint_matrix, ctrl.constraint_lower, ctrl.constraint_upper)
     if x is not None:
-        return x[:3], True
+        return a_prev + x[:3], True
     soft = ctrl if out.info.used_soft or rerun is None else rerun()
     x = solve_qp(soft.soft_hessian, soft.soft_gradient, soft.soft_constraint_matrix, soft.soft_constraint_lower,
                  soft.soft_constraint_upper, soft.soft_lower, soft.soft_upper)
     assert x is not None, "the soft problem is always feasible"
-    return x[:3], False
+    return a_prev + x[:3], False
 
 
 def step(ctrl: mpic.Mpic, f, ref, limits) -> mpic.MpicOutput:
@@ -92,3 +94,43 @@ def step(ctrl: mpic.Mpic, f, ref, limits) -> mpic.MpicOutput:
     inp.limits = limits
     ctrl.update(inp, out)
     return out
+
+
+def agrees(ctrl: mpic.Mpic, out: mpic.MpicOutput, Ts: float, a_prev=None, tol: float = 1e-9, rerun=None):
+    """(agrees, feasible, error): whether the update's command is the reference's, within `tol` in p_1 and v_1
+    (Ts |u_0 − u_0,ref|, which bounds both), or, where it is not, whether its plan is the better solution of the same
+    problem: every row within `tol` and an objective no higher than the reference's (the optimum is unique; quadprog's
+    own rounding leaves it up to 1e-7 relative above it on the ill-conditioned soft problems). `feasible`: the hard
+    problem's; `error`: Ts |u_0 − u_0,ref|."""
+    a_prev = np.zeros(3) if a_prev is None else np.asarray(a_prev)
+    u0, feasible = reference_input(ctrl, out, rerun, a_prev)
+    error = Ts * float(np.abs(np.asarray(out.planned_a)[:, 0] - u0).max())
+    if error <= tol:
+        return True, feasible, error
+    u = np.asarray(out.planned_a).T
+    du = np.diff(np.vstack([a_prev, u]), axis=0).ravel()
+    if feasible:
+        H, g, A, lo, hi = (np.asarray(v) for v in (ctrl.hessian, ctrl.gradient, ctrl.constraint_matrix,
+                                                   ctrl.constraint_lower, ctrl.constraint_upper))
+        z, ref = du, solve_qp(H, g, A, lo, hi)
+    else:
+        soft = ctrl if out.info.used_soft or rerun is None else rerun()
+        H, g, As, lo, hi, vlo, vhi = (np.asarray(v) for v in (
+            soft.soft_hessian, soft.soft_gradient, soft.soft_constraint_matrix, soft.soft_constraint_lower,
+            soft.soft_constraint_upper, soft.soft_lower, soft.soft_upper))
+        n = du.size
+        Ad = As[:, :n] @ du
+        s = np.zeros(H.shape[0] - n)
+        for j in range(s.size):  # the least slack that meets its rows: the best for this Δu
+            for r in np.nonzero(As[:, n + j])[0]:
+                c = As[r, n + j]
+                need = (lo[r] - Ad[r]) / c if c > 0 else (Ad[r] - hi[r]) / -c
+                s[j] = max(s[j], need if np.isfinite(need) else 0.0)
+        z, A = np.concatenate([du, s]), As
+        ref = solve_qp(H, g, As, lo, hi, vlo, vhi)
+    v = A @ z
+    violation = float(np.max(np.concatenate([np.where(np.isfinite(lo), lo - v, -np.inf),
+                                             np.where(np.isfinite(hi), v - hi, -np.inf)])))
+    cost = 0.5 * z @ H @ z + g @ z
+    ref_cost = 0.5 * ref @ H @ ref + g @ ref
+    return bool(violation <= tol and cost <= ref_cost), feasible, error

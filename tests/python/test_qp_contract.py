@@ -5,15 +5,10 @@ least-excess command (the soft problem's optimum), within 1e-9 m and 1e-9 m/s, w
 import mpic
 import numpy as np
 import pytest
-from qp_reference import instance, reference_input, step
+from qp_reference import agrees, instance, step
 
 BACKENDS = [mpic.QpBackend.dual, mpic.QpBackend.qpoases, mpic.QpBackend.eiquadprog]
 TOL = 1e-9  # [m, m/s]
-
-
-def command_error(out: mpic.MpicOutput, u0: np.ndarray, Ts: float) -> float:
-    """Bound on the command's error in p and v from its input's: v_1 moves by Ts |Δu_0| and p_1 by less."""
-    return Ts * float(np.abs(np.asarray(out.planned_a)[:, 0] - u0).max())
 
 
 def fresh_rerun(p, Ts, start, f, ref, limits):
@@ -32,9 +27,9 @@ def fresh_rerun(p, Ts, start, f, ref, limits):
 @pytest.mark.parametrize("backend", BACKENDS, ids=str)
 def test_every_backend_keeps_the_contract_on_random_instances(backend):
     """Np 3–25, periods 1–10 ms, every discretisation, crossed bounds, half-spaces across the box, starts outside.
-    Each update's command is the reference's, or, where the iteration budget (max_iterations, default) ran out in
-    the soft problem, the fallback with status max_iterations, and the next update goes on from where that solve
-    stopped: every instance reaches the reference within 3 updates, and at most 1 in 20 needs more than one."""
+    Each update's command is the reference's, or, where the work bound (solver.work_rate, default) ran out, the
+    fallback with status max_iterations, and the next update goes on from where that solve stopped: every instance
+    reaches the reference within 8 updates, and at most 1 in 8 needs more than one."""
     rng = np.random.default_rng(36)
     infeasible = checked = later = 0
     for _ in range(60):
@@ -42,26 +37,28 @@ def test_every_backend_keeps_the_contract_on_random_instances(backend):
         p.solver.backend = backend
         ctrl = mpic.Mpic(p, Ts)
         ctrl.reset(p0, v0)
-        for cycle in range(3):
+        a_prev = np.zeros(3)
+        for cycle in range(8):
             out = step(ctrl, f, ref, limits)
             if out.status == mpic.Status.solved_unconstrained:
                 break
-            u0, feasible = reference_input(ctrl, out, fresh_rerun(p, Ts, (p0, v0), f, ref, limits) if cycle == 0
-                                           else None)
+            ok, feasible, error = agrees(ctrl, out, Ts, a_prev, TOL,
+                                         fresh_rerun(p, Ts, (p0, v0), f, ref, limits) if cycle == 0 else None)
+            a_prev = np.array(out.command.a)
             infeasible += not feasible and cycle == 0
-            if command_error(out, u0, Ts) <= TOL:
+            if ok:
                 assert out.status == (mpic.Status.solved if feasible else mpic.Status.solved_soft) or (
                     feasible and out.status == mpic.Status.solved_soft), out.status
                 checked += 1
                 later += cycle > 0
                 break
             assert out.status == mpic.Status.max_iterations and not feasible, (
-                f"{out.status}, command {command_error(out, u0, Ts):.2e} off the reference, Np {p.Np}, Ts {Ts}")
+                f"{out.status}, command {error:.2e} off the reference, Np {p.Np}, Ts {Ts}")
         else:
-            pytest.fail(f"the reference not reached in 3 updates (Np {p.Np}, Ts {Ts})")
+            pytest.fail(f"the reference not reached in 8 updates (Np {p.Np}, Ts {Ts})")
     assert infeasible >= 25, infeasible  # the case at issue: most instances are infeasible
     assert checked >= 45, checked
-    assert later <= 3, later
+    assert later <= checked // 8, later
 
 
 def test_a_soft_solve_cut_short_goes_on_where_it_stopped():
@@ -83,16 +80,19 @@ def test_a_soft_solve_cut_short_goes_on_where_it_stopped():
     ctrl = mpic.Mpic(p, Ts)
     ctrl.reset(p0, v0)
     statuses = []
+    a_prev = np.zeros(3)
     for _ in range(30):
+        before = a_prev
         out = step(ctrl, f, ref, limits)
+        a_prev = np.array(out.command.a)
         statuses.append(out.status)
         assert np.linalg.norm(out.command.a) <= p.constraints.acceleration_limit * (1 + 1e-9)
         if out.status != mpic.Status.max_iterations:
             break
     assert statuses[0] == mpic.Status.max_iterations
     assert statuses[-1] == mpic.Status.solved_soft, statuses
-    u0, feasible = reference_input(ctrl, out)
-    assert not feasible and command_error(out, u0, Ts) <= TOL
+    ok, feasible, _ = agrees(ctrl, out, Ts, before, TOL)
+    assert ok and not feasible
 
 
 def test_eiquadprog_soft_command_within_tolerance_at_short_horizons_and_long_periods():
@@ -108,8 +108,8 @@ def test_eiquadprog_soft_command_within_tolerance_at_short_horizons_and_long_per
         out = step(ctrl, f, ref, limits)
         if out.status == mpic.Status.solved_unconstrained:
             continue
-        u0, feasible = reference_input(ctrl, out)
-        assert command_error(out, u0, Ts) <= TOL, (out.status, command_error(out, u0, Ts))
+        ok, feasible, error = agrees(ctrl, out, Ts)
+        assert ok, (out.status, error)
         soft += not feasible
     assert soft >= 15, soft
 
