@@ -45,7 +45,7 @@ def main() -> None:
     for backend in BACKENDS:
         right = wrong = 0
         times = {True: [], False: []}
-        later, iterations, reached = [], [], []
+        later, iterations, reached, short = [], [], [], []
         for p, Ts, p0, v0, f, ref, limits in problems:
             p.solver.backend = backend
             ctrl = mpic.Mpic(p, Ts)
@@ -55,12 +55,14 @@ def main() -> None:
                 continue
             ok, feasible, _ = agrees(ctrl, out, Ts)
             times[feasible].append(out.info.solve_time_us)
+            if Ts <= 0.002:
+                short.append(out.info.solve_time_us)
             if not feasible:
                 iterations.append(out.info.iterations)
             right += ok
             wrong += not ok
             updates, a_prev = 1, np.array(out.command.a)
-            for k in range(29):
+            for _ in range(29):
                 o = step(ctrl, f, ref, limits)
                 if not ok and o.status != mpic.Status.solved_unconstrained:
                     ok = agrees(ctrl, o, Ts, a_prev)[0]
@@ -69,7 +71,7 @@ def main() -> None:
                 if o.info.used_soft:
                     later.append(o.info.solve_time_us)
             reached.append(updates if ok else np.inf)
-        rows[backend] = (right, wrong, times, later, iterations, reached)
+        rows[backend] = (right, wrong, times, later, iterations, reached, short)
     base = {k: np.median(rows[mpic.QpBackend.dual][2][k]) for k in (True, False)}
     base_later = np.median(rows[mpic.QpBackend.dual][3])
     print(f"# {platform.machine()} / {platform.python_implementation()} {platform.python_version()}; "
@@ -77,14 +79,15 @@ def main() -> None:
           "(median / p99 / max), medians as ratios to the dual's, same run")
     print("| backend | the reference's command at the first update | updates to reach it, most | feasible: instances, "
           "time | infeasible: instances, time | infeasible: active-set changes, median / max | soft updates after "
-          "the first (30 per instance) |")
-    print("|---|---|---|---|---|---|---|")
-    for backend, (right, wrong, times, later, iterations, reached) in rows.items():
+          "the first (30 per instance) | first updates at periods <= 2 ms: instances, time |")
+    print("|---|---|---|---|---|---|---|---|")
+    for backend, (right, wrong, times, later, iterations, reached, short) in rows.items():
         cells = [f"{right} of {right + wrong}", f"{max(reached):g}"]
         for k in (True, False):
             cells.append(f"{len(times[k])}, {stats(times[k])} ({np.median(times[k]) / base[k]:.1f}×)")
         cells.append(f"{np.median(iterations):.0f} / {np.max(iterations)}")
         cells.append(f"{len(later)}, {stats(later)} ({np.median(later) / base_later:.1f}×)")
+        cells.append(f"{len(short)}, {stats(short)}")
         print(f"| {backend.name} | {' | '.join(cells)} |", flush=True)
 
 
