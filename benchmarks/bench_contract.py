@@ -24,7 +24,7 @@ import mpic
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent / "tests" / "python"))
-from qp_reference import agrees, instance, step  # noqa: E402
+from qp_reference import agrees, first_update, instance, step  # noqa: E402
 
 BACKENDS = [mpic.QpBackend.dual, mpic.QpBackend.qpoases, mpic.QpBackend.eiquadprog]
 
@@ -46,11 +46,9 @@ def main() -> None:
         right = wrong = 0
         times = {True: [], False: []}
         later, iterations, reached, short = [], [], [], []
-        for p, Ts, p0, v0, f, ref, limits in problems:
-            p.solver.backend = backend
-            ctrl = mpic.Mpic(p, Ts)
-            ctrl.reset(p0, v0)
-            out = step(ctrl, f, ref, limits)
+        for problem in problems:
+            _, Ts, _, _, f, ref, limits = problem
+            ctrl, out = first_update(problem, backend)
             if out.status == mpic.Status.solved_unconstrained:
                 continue
             ok, feasible, _ = agrees(ctrl, out, Ts)

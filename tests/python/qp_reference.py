@@ -87,6 +87,15 @@ def reference_input(ctrl: mpic.Mpic, out: mpic.MpicOutput, rerun=None, a_prev=No
     return a_prev + x[:3], False
 
 
+def first_update(problem, backend: mpic.QpBackend):
+    """(ctrl, out): a fresh Mpic of `problem` (an instance()) on `backend`, reset to its start, after one update."""
+    p, Ts, p0, v0, f, ref, limits = problem
+    p.solver.backend = backend
+    ctrl = mpic.Mpic(p, Ts)
+    ctrl.reset(p0, v0)
+    return ctrl, step(ctrl, f, ref, limits)
+
+
 def step(ctrl: mpic.Mpic, f, ref, limits) -> mpic.MpicOutput:
     inp, out = ctrl.make_input(), ctrl.make_output()
     inp.f_ext = f

@@ -5,7 +5,7 @@ least-excess command (the soft problem's optimum), within 1e-9 m and 1e-9 m/s, w
 import mpic
 import numpy as np
 import pytest
-from qp_reference import agrees, instance, step
+from qp_reference import agrees, first_update, instance, step
 
 BACKENDS = [mpic.QpBackend.dual, mpic.QpBackend.qpoases, mpic.QpBackend.eiquadprog]
 TOL = 1e-9  # [m, m/s]
@@ -101,11 +101,9 @@ def test_eiquadprog_soft_command_within_tolerance_at_short_horizons_and_long_per
     rng = np.random.default_rng(3)
     soft = 0
     for _ in range(40):
-        p, Ts, p0, v0, f, ref, limits = instance(rng, Np=(3, 3), period=(0.01, 0.01))
-        p.solver.backend = mpic.QpBackend.eiquadprog
-        ctrl = mpic.Mpic(p, Ts)
-        ctrl.reset(p0, v0)
-        out = step(ctrl, f, ref, limits)
+        problem = instance(rng, Np=(3, 3), period=(0.01, 0.01))
+        ctrl, out = first_update(problem, mpic.QpBackend.eiquadprog)
+        Ts = problem[1]
         if out.status == mpic.Status.solved_unconstrained:
             continue
         ok, feasible, error = agrees(ctrl, out, Ts)
