@@ -87,7 +87,7 @@ Status Mpic::solveSoft(SolveClock& clock, MpicOutput& out, bool& use_plan) {
   completeOffsets();
   fillSoftBounds();
   soft_g_.head(n_) = g_;
-  // A hot start from the last update's soft solve, which may have been cut short by the iteration or time budget:
+  // A hot start from the last update's soft solve, which may have been cut short by a budget (work, iterations, time):
   // its working set is valid, and this solve goes on from it. Else every slack at 0, the rest free.
   if (soft_kept_at_ != updates_ - 1) soft_->startAtLowerBounds(n_);
   soft_->setWorkLimit(work_limit_ - out.info.work);  // what the coupled solve left of the update's

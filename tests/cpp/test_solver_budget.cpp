@@ -170,6 +170,42 @@ TEST(SolverBudget, OnlyAnInterruptibleBackendTakesOne) {
   }
 }
 
+// solver.work_rate: a bound on counted work, not on time. Far below what the stream's coupled solves take (a full R:
+// no split), it cuts them: status max_iterations, the fallback within every hard bound, the work it counted within
+// the bound; and two runs of the same stream end every update alike, bit for bit (no clock in the decision).
+TEST(SolverBudget, TheWorkBoundIsACountTheSameEveryRun) {
+  mpic::MpicParameters p = streamParameters(25);
+  p.R << 1.0, 0.3, 0.0, 0.3, 1.0, 0.0, 0.0, 0.0, 1.0;  // couples x and y: the coupled dual, which counts its work
+  p.solver.work_rate = 2e8;                            // 4e5 multiply-adds at 2 ms: a few iterations at Np = 25
+  const double limit = p.solver.work_rate * mpic::kDefaultPeriod;
+  std::vector<mpic::Status> first;
+  std::vector<double> first_a;
+  for (int run = 0; run < 2; ++run) {
+    mpic::Mpic mpc(p);
+    mpc.reset(V3::Zero());
+    mpic::MpicInput in = mpc.makeInput();
+    mpic::MpicOutput out = mpc.makeOutput();
+    int cut = 0, solved = 0;
+    for (int k = 0; k < 600; ++k) {
+      streamInput(k, mpc.period(), in);
+      mpc.update(in, out);
+      ASSERT_LE(out.info.work, limit) << k;
+      ASSERT_LE(out.info.command_excess, 1e-9) << k;
+      cut += out.status == mpic::Status::MaxIterations;
+      solved += out.status == mpic::Status::Solved;
+      if (run == 0) {
+        first.push_back(out.status);
+        first_a.push_back(out.command.a.x());
+      } else {
+        ASSERT_EQ(out.status, first[k]) << k;
+        ASSERT_EQ(out.command.a.x(), first_a[k]) << k;
+      }
+    }
+    EXPECT_GT(cut, 0);
+    EXPECT_GT(solved, 0);  // the cut solves go on in the next updates
+  }
+}
+
 // The case: the bound behind a start moving toward it at 0.047 m/s, |v_x| <= 0.0083 (norm limits off).
 TEST(SolverBudget, EveryBackendGivesTheSameLeastExcessOnAnInfeasibleSet) {
   double excess[3], v[3];
