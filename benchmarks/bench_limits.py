@@ -60,6 +60,7 @@ def ramp_cost(Np: int, cycles: int) -> tuple[np.ndarray, np.ndarray]:
     """Update times in a ramp (K 500 → 50 over `cycles` updates) and in as many updates just before it."""
     p = mpic.MpicParameters()
     p.Np = Np
+    p.solver.work_rate = np.inf  # the ramp's whole cost is what is measured (the work bound would cut Np = 100)
     stream_bounds(p.constraints)
     m = mpic.Mpic(p)
     m.reset(np.zeros(3))

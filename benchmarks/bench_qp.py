@@ -63,6 +63,7 @@ def stream_parameters(Np: int, backend: mpic.QpBackend, budget_us: float = np.in
         p.constraints.speed_limit = SPEED_LIMIT
     p.Np = Np
     p.solver.backend = backend
+    p.solver.work_rate = np.inf  # the solves' whole cost is what is measured (the work bound would cut Np >= 100)
     p.solver.time_budget_us = budget_us
     if np.isfinite(budget_us):
         p.solver.time_budget_margin_us = BUDGET_MARGIN_US
