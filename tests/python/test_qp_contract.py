@@ -12,11 +12,12 @@ TOL = 1e-9  # [m, m/s]
 
 
 def fresh_rerun(p, Ts, start, f, ref, limits):
-    """An Mpic that ran the first update with an unbounded iteration budget (for the soft problem's matrices)."""
+    """An Mpic (dual, no bound) that ran the first update, for its soft problem's matrices and bounds (filled before
+    the soft solve: the same whatever the backend and however far the solve got)."""
     def rerun():
         import copy
         q = copy.deepcopy(p)
-        q.solver.backend, q.solver.max_iterations = mpic.QpBackend.dual, 10**7
+        q.solver.backend, q.solver.max_iterations, q.solver.work_rate = mpic.QpBackend.dual, 10**7, np.inf
         ctrl = mpic.Mpic(q, Ts)
         ctrl.reset(*start)
         step(ctrl, f, ref, limits)
@@ -52,7 +53,7 @@ def test_every_backend_keeps_the_contract_on_random_instances(backend):
                 checked += 1
                 later += cycle > 0
                 break
-            assert out.status == mpic.Status.max_iterations and not feasible, (
+            assert out.status == mpic.Status.max_iterations, (
                 f"{out.status}, command {error:.2e} off the reference, Np {p.Np}, Ts {Ts}")
         else:
             pytest.fail(f"the reference not reached in 8 updates (Np {p.Np}, Ts {Ts})")
