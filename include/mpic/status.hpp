@@ -10,7 +10,7 @@ namespace mpic {
   E(SolvedUnconstrained, "solved_unconstrained", "the IC optimum violated nothing, the solver was skipped") \
   E(SolvedSoft, "solved_soft", "hard set infeasible: least-excess (exact-penalty) solution applied")        \
   E(Infeasible, "infeasible", "no usable solution: fallback applied (braking plan)")                        \
-  E(MaxIterations, "max_iterations", "solver hit its iteration limit: fallback applied")                    \
+  E(MaxIterations, "max_iterations", "solver hit its iteration or work limit: fallback applied")            \
   E(InvalidInput, "invalid_input", "non-finite or absurd input replaced by the last valid sample")          \
   E(NotReset, "not_reset", "update before reset: nothing commanded")                                        \
   E(OverBudget, "over_budget",                                                                              \
