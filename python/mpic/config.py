@@ -47,6 +47,10 @@ MOVED = {
     "adrc.omega_o": "adrc.omega0",
     "omega_o": "omega0",
 }
+# Fields and choices that were removed, with why, so an old configuration learns it instead of a bare refusal.
+REMOVED_FIELDS = {"solver.tolerance": "ProxQP's tolerance, removed with that backend (docs/solvers.md)"}
+REMOVED_CHOICES = {"proxqp": "the ProxQP backend was removed: it could not tell an infeasible problem within a "
+                             "bounded time; see docs/solvers.md"}
 
 
 def fmt(value: Any) -> str:
@@ -112,7 +116,8 @@ def _value(field: dict, current: Any, value: Any, where: str) -> Any:
     if kind == "enum":
         names = list(field["type"].__members__)
         if value not in names:
-            raise MpicError(f"{where} = {value!r}: must be one of {', '.join(names)}")
+            why = f" ({REMOVED_CHOICES[value]})" if isinstance(value, str) and value in REMOVED_CHOICES else ""
+            raise MpicError(f"{where} = {value!r}: must be one of {', '.join(names)}{why}")
         return field["type"].__members__[value]
     if kind == "list":
         cls = field["type"]
@@ -148,7 +153,10 @@ def _assign(obj: Any, data: Any, path: str) -> None:
         where = f"{path}.{key}" if path else str(key)
         if key not in fields:
             moved = next((new for old, new in MOVED.items() if where == old or where.endswith("." + old)), None)
-            hint = f"; moved to {moved}" if moved else f"; allowed: {', '.join(fields)}"
+            removed = next((why for old, why in REMOVED_FIELDS.items() if where == old or where.endswith("." + old)),
+                           None)
+            hint = (f"; moved to {moved}" if moved else f"; {removed}" if removed
+                    else f"; allowed: {', '.join(fields)}")
             raise MpicError(f"{where}: unknown field{hint}")
         setattr(obj, key, _value(fields[key], getattr(obj, key), value, where))
 

@@ -117,5 +117,8 @@ def test_there_is_no_proxqp_backend():
     """ProxQP was removed (docs/solvers.md: it could not tell an infeasible problem in bounded time): a
     configuration naming it is refused with the backends there are."""
     assert "proxqp" not in mpic.QpBackend.__members__
-    with pytest.raises(mpic.MpicError, match=r"solver\.backend = 'proxqp': must be one of qpoases, eiquadprog, dual"):
+    with pytest.raises(mpic.MpicError, match=r"solver\.backend = 'proxqp': must be one of qpoases, eiquadprog, dual "
+                       r"\(the ProxQP backend was removed: .*docs/solvers\.md\)"):
         mpic.parameters_from_dict({"solver": {"backend": "proxqp"}})
+    with pytest.raises(mpic.MpicError, match=r"solver\.tolerance: unknown field; ProxQP's tolerance, removed"):
+        mpic.parameters_from_dict({"solver": {"tolerance": 1e-9}})
