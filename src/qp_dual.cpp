@@ -23,10 +23,8 @@ void DualActiveSet::takeBounds(const Eigen::VectorXd& lb, const Eigen::VectorXd&
 
 void DualActiveSet::refreshIfDue() {
   if (stale_) {
-    if (!rooted_) factor();
-    rooted_ = false;
+    factorIfStale();
     refresh();
-    stale_ = false;
   } else if (changes_ >= kRefreshChanges && (q_ <= n_ / 4 || changes_ >= 4 * kRefreshChanges) &&
              work_used_ + refreshWork() <= work_limit_ && affordable(refresh_cost_, false, refreshWork())) {
     // Due: the drift comes from the rotations of adds and drops (a set that does not change does not drift), and

@@ -93,6 +93,8 @@ class DualActiveSet final : public QpSolver {
                   const Eigen::VectorXd& ubA);
   /// The factors rebuilt for new matrices, or against rounding drift when due and affordable.
   void refreshIfDue();
+  /// H factored again (J0) where H_ or A_ was replaced since the last factor; J and R are left as they are.
+  void factorIfStale();
   /// Goldfarb and Idnani's steps that make row p (side sp, violated by slack < 0) active, dropping the active rows
   /// whose multipliers reach 0 on the way: Solved once p is added, else why it stopped.
   QpOutcome addViolated(int p, int sp, double slack, int& iterations);

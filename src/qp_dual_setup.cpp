@@ -112,12 +112,15 @@ void DualActiveSet::refresh() {
   changes_ = 0;  // built afresh: no drift
 }
 
+void DualActiveSet::factorIfStale() {
+  if (!stale_) return;
+  if (!rooted_) factor();
+  rooted_ = false;
+  stale_ = false;
+}
+
 bool DualActiveSet::startAtLowerBounds(int begin) {
-  if (stale_) {  // new matrices since the last factor: factored now (the set is rebuilt below, not refreshed)
-    if (!rooted_) factor();
-    rooted_ = false;
-    stale_ = false;
-  }
+  factorIfStale();  // new matrices since the last factor (the set is rebuilt below, not refreshed)
   if (begin < lead_ || begin >= n_) return false;  // the block is not diagonal in the factor
   // H is diagonal on the block, so J0 is too: each bound's normal e_j has Jᵀ e_j = J0_jj e_j, and the bounds are
   // made active without a rotation by putting their columns of J0 first: J = [J0 block | J0 leading columns],

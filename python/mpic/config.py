@@ -144,6 +144,11 @@ def _value(field: dict, current: Any, value: Any, where: str) -> Any:
     return number(where, value, integer=kind == "int")
 
 
+def _entry(table: dict[str, str], where: str) -> str | None:
+    """The entry of `table` for the field at `where` (its full path or a trailing part of it), if any."""
+    return next((text for old, text in table.items() if where == old or where.endswith("." + old)), None)
+
+
 def _assign(obj: Any, data: Any, path: str) -> None:
     """Sets the fields of `obj` named in `data`; every message names the field as `path.field[i]`."""
     if not isinstance(data, dict):
@@ -152,9 +157,7 @@ def _assign(obj: Any, data: Any, path: str) -> None:
     for key, value in data.items():
         where = f"{path}.{key}" if path else str(key)
         if key not in fields:
-            moved = next((new for old, new in MOVED.items() if where == old or where.endswith("." + old)), None)
-            removed = next((why for old, why in REMOVED_FIELDS.items() if where == old or where.endswith("." + old)),
-                           None)
+            moved, removed = _entry(MOVED, where), _entry(REMOVED_FIELDS, where)
             hint = (f"; moved to {moved}" if moved else f"; {removed}" if removed
                     else f"; allowed: {', '.join(fields)}")
             raise MpicError(f"{where}: unknown field{hint}")

@@ -71,20 +71,30 @@ def solve_qp(H, g, A, lo, hi, var_lo=None, var_hi=None):
         return None
 
 
+def _solved_problem(ctrl: mpic.Mpic, out: mpic.MpicOutput, rerun=None):
+    """(feasible, problem, x): the problem `ctrl`'s last update solved as solve_qp's arguments (H, g, A, lo, hi,
+    var_lo, var_hi) and quadprog's solution of it. The hard problem where it is feasible; else the soft one `ctrl`
+    solved (its matrices and bounds depend on the start and the inputs alone), or, where `ctrl` did not try it, that
+    of `rerun()`: an Mpic that ran the same update."""
+    hard = tuple(np.asarray(v) for v in (ctrl.hessian, ctrl.gradient, ctrl.constraint_matrix, ctrl.constraint_lower,
+                                         ctrl.constraint_upper)) + (None, None)
+    x = solve_qp(*hard)
+    if x is not None:
+        return True, hard, x
+    soft = ctrl if out.info.used_soft or rerun is None else rerun()
+    problem = tuple(np.asarray(v) for v in (soft.soft_hessian, soft.soft_gradient, soft.soft_constraint_matrix,
+                                            soft.soft_constraint_lower, soft.soft_constraint_upper, soft.soft_lower,
+                                            soft.soft_upper))
+    x = solve_qp(*problem)
+    assert x is not None, "the soft problem is always feasible"
+    return False, problem, x
+
+
 def reference_input(ctrl: mpic.Mpic, out: mpic.MpicOutput, rerun=None, a_prev=None):
     """The reference's u_0 = a_prev + Δu_0 for the problem `ctrl`'s last update solved (a_prev: the input the update
-    started from, u_-1), and whether the hard problem was feasible.
-    Where it was not, the soft problem is the one `ctrl` solved (its matrices and bounds depend on the start and the
-    inputs alone); where `ctrl` did not try it, that of `rerun()`: an Mpic that ran the same update."""
-    a_prev = np.zeros(3) if a_prev is None else np.asarray(a_prev)
-    x = solve_qp(ctrl.hessian, ctrl.gradient, ctrl.constraint_matrix, ctrl.constraint_lower, ctrl.constraint_upper)
-    if x is not None:
-        return a_prev + x[:3], True
-    soft = ctrl if out.info.used_soft or rerun is None else rerun()
-    x = solve_qp(soft.soft_hessian, soft.soft_gradient, soft.soft_constraint_matrix, soft.soft_constraint_lower,
-                 soft.soft_constraint_upper, soft.soft_lower, soft.soft_upper)
-    assert x is not None, "the soft problem is always feasible"
-    return a_prev + x[:3], False
+    started from, u_-1), and whether the hard problem was feasible (_solved_problem)."""
+    feasible, _, x = _solved_problem(ctrl, out, rerun)
+    return (np.zeros(3) if a_prev is None else np.asarray(a_prev)) + x[:3], feasible
 
 
 def first_update(problem, backend: mpic.QpBackend):
@@ -112,31 +122,23 @@ def agrees(ctrl: mpic.Mpic, out: mpic.MpicOutput, Ts: float, a_prev=None, tol: f
     own rounding leaves it up to 1e-7 relative above it on the ill-conditioned soft problems). `feasible`: the hard
     problem's; `error`: Ts |u_0 − u_0,ref|."""
     a_prev = np.zeros(3) if a_prev is None else np.asarray(a_prev)
-    u0, feasible = reference_input(ctrl, out, rerun, a_prev)
-    error = Ts * float(np.abs(np.asarray(out.planned_a)[:, 0] - u0).max())
+    feasible, (H, g, A, lo, hi, _, _), ref = _solved_problem(ctrl, out, rerun)
+    error = Ts * float(np.abs(np.asarray(out.planned_a)[:, 0] - (a_prev + ref[:3])).max())
     if error <= tol:
         return True, feasible, error
     u = np.asarray(out.planned_a).T
     du = np.diff(np.vstack([a_prev, u]), axis=0).ravel()
-    if feasible:
-        H, g, A, lo, hi = (np.asarray(v) for v in (ctrl.hessian, ctrl.gradient, ctrl.constraint_matrix,
-                                                   ctrl.constraint_lower, ctrl.constraint_upper))
-        z, ref = du, solve_qp(H, g, A, lo, hi)
-    else:
-        soft = ctrl if out.info.used_soft or rerun is None else rerun()
-        H, g, As, lo, hi, vlo, vhi = (np.asarray(v) for v in (
-            soft.soft_hessian, soft.soft_gradient, soft.soft_constraint_matrix, soft.soft_constraint_lower,
-            soft.soft_constraint_upper, soft.soft_lower, soft.soft_upper))
+    z = du
+    if not feasible:
         n = du.size
-        Ad = As[:, :n] @ du
+        Ad = A[:, :n] @ du
         s = np.zeros(H.shape[0] - n)
         for j in range(s.size):  # the least slack that meets its rows: the best for this Δu
-            for r in np.nonzero(As[:, n + j])[0]:
-                c = As[r, n + j]
+            for r in np.nonzero(A[:, n + j])[0]:
+                c = A[r, n + j]
                 need = (lo[r] - Ad[r]) / c if c > 0 else (Ad[r] - hi[r]) / -c
                 s[j] = max(s[j], need if np.isfinite(need) else 0.0)
-        z, A = np.concatenate([du, s]), As
-        ref = solve_qp(H, g, As, lo, hi, vlo, vhi)
+        z = np.concatenate([du, s])
     v = A @ z
     violation = float(np.max(np.concatenate([np.where(np.isfinite(lo), lo - v, -np.inf),
                                              np.where(np.isfinite(hi), v - hi, -np.inf)])))

@@ -17,11 +17,8 @@ def fresh_rerun(p, Ts, start, f, ref, limits):
     def rerun():
         import copy
         q = copy.deepcopy(p)
-        q.solver.backend, q.solver.max_iterations, q.solver.work_rate = mpic.QpBackend.dual, 10**7, np.inf
-        ctrl = mpic.Mpic(q, Ts)
-        ctrl.reset(*start)
-        step(ctrl, f, ref, limits)
-        return ctrl
+        q.solver.max_iterations, q.solver.work_rate = 10**7, np.inf
+        return first_update((q, Ts, *start, f, ref, limits), mpic.QpBackend.dual)[0]
     return rerun
 
 
