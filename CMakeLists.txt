@@ -50,6 +50,7 @@ set(MPIC_CORE_SOURCES_REL
   src/momentum_observer.cpp
   src/input_guard.cpp
   src/limit_composer.cpp
+  src/tracking_margin.cpp
   src/cartesian_stage.cpp
   src/command_governor.cpp
   src/fault_supervisor.cpp

@@ -33,6 +33,10 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
   const SafetyParameters& sp = params.safety;
   LimitComposer limits(params, *robot);
   auto cartesian = makeCartesianStage(params, limits.constraints());
+  // The margin tightens the MPIC's rows; the plain laws have none to tighten.
+  TrackingMarginParameters margin_params = params.margin;
+  margin_params.enabled = params.margin.enabled && params.cartesian_law == CartesianLaw::Mpic;
+  TrackingMargin margin(margin_params, limits.constraints(), params.mpic.Np, period);
   InputGuard guard(*robot, params.safety, params.wrench, period);
   auto joint_map = std::make_unique<JointMap>(*robot, params.joint_map, period);
   {
@@ -57,6 +61,7 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
   tau_lower_ = -limit;
   tau_upper_ = limit;
   limits_ = std::move(limits);
+  margin_ = std::move(margin);
   cartesian_ = std::move(cartesian);
   guard_ = guard;
   wrench_ = WrenchPath(params.wrench, period);
@@ -70,6 +75,7 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
   model_ = std::move(robot);
   mpic_in_ = MpicInput(params_.mpic.Np);
   mpic_in_.limits.assign(limits_.constraints(), params_.mpic.Np);
+  if (margin_.enabled()) mpic_in_.margins.assign(limits_.constraints(), params_.mpic.Np);
   reset_ = false;
 }
 
@@ -111,6 +117,7 @@ void Controller::resetCommon(double t, const VectorJ& q, const VectorJ& qd) {
   guard_.reset(t, q, qd, R_meas_);
   push_tau_.setZero(n);
   governor_.releaseHold();
+  margin_.reset();
   supervisor_.reset();
   wrench_.reset();
   if (observer_) observer_->reset(q, qd);
@@ -181,9 +188,14 @@ bool Controller::track(const Matrix6J& J, double feedforward, double damping, Co
 unsigned Controller::operate(const ControllerReference& ref, const Matrix6J& J, ControllerOutput& out) {
   const unsigned flags =
       limits_.compose(ref, ArmState{J, guard_.q(), guard_.qd(), p_meas_, last_command_}, mpic_in_, out);
+  // The rows tightened by what the arm's tracking of the last command missed.
+  const Eigen::Vector3d v_tcp = J.topRows<3>() * guard_.qd();
+  margin_.update(TrackingSample{p_meas_, v_tcp, last_command_}, limits_.constraints().speed_limit, mpic_in_);
   // The Cartesian law, then the command pulled back where it leads the arm too far.
   mpic_in_.f_ext = out.f_ext;
   out.mpic_status = cartesian_->update(mpic_in_, limits_.current(), out.cartesian, out.mpic_info);
+  if (out.mpic_info.margin_dropped) margin_.dropped();
+  out.margin = margin_.info();
   governor_.pullLead(out.cartesian, p_meas_);
   // Joint map (Eq. 9) within the joint limits; what it cannot reach is fed back to the Cartesian command.
   out.joint = joint_map_->update(out.cartesian.p, out.cartesian.v, guard_.R_d(), guard_.w_d(), out.m_ext);

@@ -89,7 +89,7 @@ Status Mpic::brake(MpicOutput& out, const ConstraintValues* limits) {
     in.a_d.col(k) = model_.brakingInput(x.v, brake_accel_);
     model_.integrate(x.p, x.v, in.a_d.col(k));
   }
-  const bool limits_ok = !limits || m_ == 0 || applyValues(*limits);
+  const bool limits_ok = !limits || m_ == 0 || applyValues(*limits, nullptr);
   braking_ = true;  // the values are applied above (or kept), not from the stop's own input
   Status status = update(in, out);
   braking_ = false;
@@ -151,11 +151,11 @@ bool Mpic::takeInputs(const MpicInput& in) {
     valid = false;
   }
   if (ramp_done_ < ramp_cycles_) stepImpedanceRamp();
-  if (m_ > 0 && !braking_) valid = applyValues(in.limits) && valid;
+  if (m_ > 0 && !braking_) valid = applyValues(in.limits, &in.margins) && valid;
   return valid;
 }
 
-Status Mpic::solveConstrained(SolveClock& clock, MpicOutput& out, bool& use_plan) {
+QpOutcome Mpic::solveHard(SolveClock& clock, MpicOutput& out) {
   // First the axes on their own where the problem separates (their answer is the full one when it meets the rows
   // that couple the axes; one axis infeasible, the full problem is too), else or then the coupled QP.
   QpOutcome outcome = QpOutcome::Failed;
@@ -182,6 +182,18 @@ Status Mpic::solveConstrained(SolveClock& clock, MpicOutput& out, bool& use_plan
     outcome = res.outcome;
     if (outcome == QpOutcome::Solved && !(du_.allFinite() && planIsFeasible(du_, kFeasibleTolerance)))
       outcome = QpOutcome::Failed;
+  }
+  return outcome;
+}
+
+Status Mpic::solveConstrained(SolveClock& clock, MpicOutput& out, bool& use_plan) {
+  QpOutcome outcome = solveHard(clock, out);
+  // Margins that leave no feasible plan are dropped before the soft problem is: the bounds themselves may still be
+  // kept (a wall that moved in faster than the margin can follow it, a start within the margin).
+  if (outcome == QpOutcome::Infeasible && clock.remaining() > 0.0 && out.info.work < work_limit_ && dropMargins()) {
+    out.info.margin_dropped = true;
+    if (!params_.solver.warm_start) du_.setZero();
+    outcome = solveHard(clock, out);
   }
   if (outcome == QpOutcome::Solved) return Status::Solved;
   // The soft problem is always feasible: tried whenever the hard one gave nothing and time and work are left.

@@ -47,6 +47,20 @@ void ConstraintValues::clear() {
   velocity_halfspace_offsets.resize(0, 0);
 }
 
+void RowMargins::assign(const ConstraintParameters& c, int columns) {
+  position.setZero(3, columns);
+  halfspaces.setZero(static_cast<Eigen::Index>(c.halfspaces.size()), columns);
+  velocity.setZero(3, columns);
+  velocity_halfspaces.setZero(static_cast<Eigen::Index>(c.velocity_halfspaces.size()), columns);
+}
+
+void RowMargins::clear() {
+  position.resize(3, 0);
+  halfspaces.resize(0, 0);
+  velocity.resize(3, 0);
+  velocity_halfspaces.resize(0, 0);
+}
+
 namespace detail {
 int constraintFieldShape(const Eigen::Ref<const Eigen::MatrixXd>& m, int rows, int Np, bool upper, int columns) {
   if (m.cols() == 0) return 0;
@@ -230,6 +244,10 @@ void Mpic::buildLevelRecords() {
                        nv = static_cast<Eigen::Index>(cs.velocity_halfspaces.size());
     const std::array<Eigen::Index, 8> capacity{3 * Np, 3 * Np, 3 * Np, 3 * Np, 3 * nh, nh * Np, 3 * nv, nv * Np};
     for (std::size_t i = 0; i < applied_.size(); ++i) applied_[i] = AppliedField{Eigen::VectorXd::Zero(capacity[i])};
+    margins_.assign(cs, Np);
+    const std::array<Eigen::Index, 4> margin_capacity{3 * Np, nh * Np, 3 * Np, nv * Np};
+    for (std::size_t i = 0; i < applied_margins_.size(); ++i)
+      applied_margins_[i] = AppliedField{Eigen::VectorXd::Zero(margin_capacity[i])};
     group_valid_.fill(true);
     for (auto& rows : level_rows_) rows.clear();
     for (int r = 0; r < m_; ++r) {
@@ -244,13 +262,67 @@ void Mpic::buildLevelRecords() {
   }
 }
 
-bool Mpic::applyValues(const ConstraintValues& in) {
+unsigned Mpic::applyMargins(const RowMargins& in) {
+  // Only a field that differs from the last call's is taken again; the groups of level_rows_ its rows are in.
+  static constexpr std::array<unsigned, 4> kRowGroup{1u, 4u, 2u, 8u};  // position, half-spaces, velocity, velocity hs
+  unsigned changed = margins_on_ ? 0u : 15u;  // dropped last cycle: every row takes its margin again
+  margins_on_ = true;
+  const int Np = params_.Np;
+  const auto take = [&](int i, const auto& m, auto& to) {
+    AppliedField& record = applied_margins_[static_cast<std::size_t>(i)];
+    if (record.equals(m)) return;
+    record.keep(m);
+    changed |= kRowGroup[static_cast<std::size_t>(i)];
+    const bool shaped = m.rows() == to.rows() && (m.cols() == 1 || m.cols() == Np);
+    const bool usable = m.cols() == 0 || (shaped && m.allFinite() && (m.array() >= 0.0).all());
+    margins_valid_[static_cast<std::size_t>(i)] = usable;
+    if (!usable || m.cols() == 0)
+      to.setZero();
+    else
+      for (int k = 0; k < Np; ++k) to.col(k) = m.col(std::min<Eigen::Index>(k, m.cols() - 1));
+  };
+  take(0, in.position, margins_.position);
+  take(1, in.halfspaces, margins_.halfspaces);
+  take(2, in.velocity, margins_.velocity);
+  take(3, in.velocity_halfspaces, margins_.velocity_halfspaces);
+  return changed;
+}
+
+bool Mpic::dropMargins() {
+  if (!margins_on_ || (margins_.position.isZero(0.0) && margins_.halfspaces.isZero(0.0) &&
+                       margins_.velocity.isZero(0.0) && margins_.velocity_halfspaces.isZero(0.0)))
+    return false;
+  margins_on_ = false;
+  for (const auto& rows : level_rows_)
+    for (const int r : rows) rewriteRow(r);  // the levels only: no direction changes
+  for (int k = 0; k < params_.Np; ++k) rowBounds(step_begin_[3 * k], step_begin_[3 * k + 2] - speed_facets_);
+  return true;
+}
+
+double Mpic::rowMargin(const Row& row, int step) const {
+  if (!margins_on_) return 0.0;
+  const int i = row.index, k = step - 1;
+  switch (row.origin) {
+    case Origin::AxisPosition: return margins_.position(i, k);
+    case Origin::HalfSpace: return margins_.halfspaces(i, k);
+    case Origin::AxisVelocity: return margins_.velocity(i, k);
+    case Origin::VelocityHalfSpace: return margins_.velocity_halfspaces(i, k);
+    default: return 0.0;
+  }
+}
+
+bool Mpic::applyValues(const ConstraintValues& in, const RowMargins* margins) {
+  const unsigned margin_groups = margins ? applyMargins(*margins) : 0u;
+  const auto allValid = [&] {
+    return std::all_of(group_valid_.begin(), group_valid_.end(), [](bool v) { return v; }) &&
+           std::all_of(margins_valid_.begin(), margins_valid_.end(), [](bool v) { return v; });
+  };
   // No value given this cycle nor the last: every step keeps the configured levels, and the rows theirs.
   const bool none = in.position_lower.size() == 0 && in.position_upper.size() == 0 && in.velocity_lower.size() == 0 &&
                     in.velocity_upper.size() == 0 && in.halfspace_normals.size() == 0 &&
                     in.halfspace_offsets.size() == 0 && in.velocity_halfspace_normals.size() == 0 &&
                     in.velocity_halfspace_offsets.size() == 0;
-  if (none && configured_levels_) return true;
+  if (none && configured_levels_ && margin_groups == 0) return allValid();
   // Only the fields that differ from the last call's are applied again, and only the rows they set are rewritten:
   // a controller passes every field every cycle, most often unchanged, or with a few that move (a keep-out's offsets,
   // a wall). Compared entry by entry; a NaN never equals itself, so a rejected field is rejected again.
@@ -275,9 +347,8 @@ bool Mpic::applyValues(const ConstraintValues& in) {
     changed |= kGroupOf[i];
     normals_changed = normals_changed || i == 4 || i == 6;
   });
-  const auto allValid = [&] { return std::all_of(group_valid_.begin(), group_valid_.end(), [](bool v) { return v; }); };
-  if (changed == 0) return allValid();
-  configured_levels_ = none;
+  if (changed == 0 && margin_groups == 0) return allValid();
+  if (changed != 0) configured_levels_ = none;
   for (int g = 0; g < ConstraintValues::kGroups; ++g)
     if (changed & (1u << g))
       group_valid_[g] = in.applyTo(params_.constraints, params_.Np, steps_.data(), params_.Np, 1u << g);
@@ -296,7 +367,7 @@ bool Mpic::applyValues(const ConstraintValues& in) {
       ConstraintValues::kVelocityLower | ConstraintValues::kVelocityUpper, ConstraintValues::kHalfSpaces,
       ConstraintValues::kVelocityHalfSpaces};
   for (std::size_t g = 0; g < level_rows_.size(); ++g)
-    if (changed & kRowGroups[g])
+    if ((changed & kRowGroups[g]) || (margin_groups & (1u << g)))
       for (const int r : level_rows_[g]) matrix_changed = rewriteRow(r) || matrix_changed;
   if (matrix_changed) refreshRowMatrices();
   return allValid();
@@ -305,10 +376,15 @@ bool Mpic::applyValues(const ConstraintValues& in) {
 namespace {
 /// A terminal row's level for a bound that moves inward at the end of the preview (see applyValues): shifted by
 /// cv ḃ, ḃ the rate from `previous` to `level` over one period.
-double tightened(double level, double previous, double cv, bool upper, int Np, double Ts) {
+double followingLevel(double level, double previous, double cv, bool upper, int Np, double Ts) {
   if (cv == 0.0 || Np < 2 || !std::isfinite(level) || !std::isfinite(previous)) return level;
   const double rate = (level - previous) / Ts;
   return upper ? level + cv * std::min(rate, 0.0) : level + cv * std::max(rate, 0.0);
+}
+
+/// An axis' margin within its levels: never past their midpoint (an infinite side leaves it whole).
+double withinLevels(double margin, double lo, double hi) {
+  return margin > 0.0 ? std::min(margin, std::max(0.0, 0.5 * (hi - lo))) : margin;
 }
 }  // namespace
 
@@ -318,23 +394,36 @@ bool Mpic::rewriteRow(int r) {
   Row& row = rows_[r];
   const ConstraintParameters& s = steps_[row.step - 1];
   const ConstraintParameters& before = steps_[std::max(row.step - 2, 0)];
+  // The margins (MpicInput::margins) move each level inward, at this step and the one before: a margin that grows
+  // over the horizon is followed by the terminal row as a bound moving inward.
+  const double m = rowMargin(row, row.step), mb = rowMargin(row, std::max(row.step - 1, 1));
+  const int i = row.index;
   const HalfSpace* h = nullptr;
   switch (row.origin) {
-    case Origin::AxisPosition:
-      row_lo_[r] = tightened(s.position_lower[row.index], before.position_lower[row.index], row.cv, false, Np, Ts);
-      row_hi_[r] = tightened(s.position_upper[row.index], before.position_upper[row.index], row.cv, true, Np, Ts);
+    case Origin::AxisPosition: {
+      const double lo = s.position_lower[i], hi = s.position_upper[i];
+      const double blo = before.position_lower[i], bhi = before.position_upper[i];
+      const double mi = withinLevels(m, lo, hi), mbi = withinLevels(mb, blo, bhi);
+      row_lo_[r] = followingLevel(lo + mi, blo + mbi, row.cv, false, Np, Ts);
+      row_hi_[r] = followingLevel(hi - mi, bhi - mbi, row.cv, true, Np, Ts);
       break;
-    case Origin::AxisVelocity:
-      row_lo_[r] = s.velocity_lower[row.index];
-      row_hi_[r] = s.velocity_upper[row.index];
+    }
+    case Origin::AxisVelocity: {
+      const double lo = s.velocity_lower[i], hi = s.velocity_upper[i], mi = withinLevels(m, lo, hi);
+      row_lo_[r] = lo + mi;
+      row_hi_[r] = hi - mi;
       break;
-    case Origin::HalfSpace: h = &s.halfspaces[row.index]; break;
-    case Origin::VelocityHalfSpace: h = &s.velocity_halfspaces[row.index]; break;
+    }
+    case Origin::HalfSpace: h = &s.halfspaces[i]; break;
+    case Origin::VelocityHalfSpace: h = &s.velocity_halfspaces[i]; break;
     default: break;
   }
   if (!h) return false;
-  row_hi_[r] =
-      row.origin == Origin::HalfSpace ? tightened(h->d, before.halfspaces[row.index].d, row.cv, true, Np, Ts) : h->d;
+  // A half-space's offset d is in m · |n|: its margin along the unit normal times |n|.
+  const auto inward = [](const HalfSpace& hs, double margin) { return margin > 0.0 ? hs.d - margin * hs.n.norm() : hs.d; };
+  row_hi_[r] = row.origin == Origin::HalfSpace
+                   ? followingLevel(inward(*h, m), inward(before.halfspaces[i], mb), row.cv, true, Np, Ts)
+                   : inward(*h, m);
   if (h->n == row.w) return false;
   row.w = h->n;
   setMatrixRow(r);

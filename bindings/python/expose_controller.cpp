@@ -30,6 +30,13 @@ void exposeStageParameters(nb::module_& m) {
 
   bindParameters<WrenchParameters>(m, "WrenchParameters");
   bindParameters<SafetyParameters>(m, "SafetyParameters");
+  bindParameters<TrackingMarginParameters>(m, "TrackingMarginParameters");
+  nb::class_<TrackingMarginInfo>(m, "TrackingMarginInfo", "The margins applied this cycle, at step 1.")
+      .def_ro("position", &TrackingMarginInfo::position, "each axis' position rows (3,) [m]")
+      .def_ro("halfspace", &TrackingMarginInfo::halfspace, "the largest of the position half-spaces' [m]")
+      .def_ro("velocity", &TrackingMarginInfo::velocity, "each axis' velocity rows (3,) [m/s]")
+      .def_ro("velocity_halfspace", &TrackingMarginInfo::velocity_halfspace, "the largest velocity half-space's [m/s]")
+      .def_ro("speed", &TrackingMarginInfo::speed, "the speed limit's [m/s]");
   bindParameters<PflParameters>(m, "PflParameters")
       .def(
           "limits",
@@ -92,6 +99,7 @@ void exposeControllerIo(nb::module_& m) {
       .def_ro("effective_mass", &ControllerOutput::effective_mass, "m_R along the PFL direction [kg]")
       .def_ro("separation", &ControllerOutput::separation, "smallest TCP distance to a tracked point [m]")
       .def_ro("ssm_speed_limit", &ControllerOutput::ssm_speed_limit, "SSM speed limit (inf: off) [m/s]")
+      .def_ro("margin", &ControllerOutput::margin, "how far inside its bounds the command keeps (TrackingMarginInfo)")
       .def_ro("update_time_us", &ControllerOutput::update_time_us, "[µs]")
       .def(
           "log_row",

@@ -31,6 +31,17 @@ void exposeMpicIo(nb::module_& m) {
            "size every field for these constraints and fill it with their values")
       .def("clear", &ConstraintValues::clear, "empty every field: the configured values apply");
 
+  nb::class_<RowMargins>(m, "RowMargins",
+                         "How far inside its levels the plan keeps each row at steps 1…Np (constraint tightening); "
+                         "empty fields: none; 1 column applies to every step, Np columns step by step.")
+      .def(nb::init<>())
+      .def_rw("position", &RowMargins::position, "(3, 1 or Np): both levels of each axis [m]")
+      .def_rw("halfspaces", &RowMargins::halfspaces, "(halfspaces, 1 or Np): along the unit normal [m]")
+      .def_rw("velocity", &RowMargins::velocity, "(3, 1 or Np) [m/s]")
+      .def_rw("velocity_halfspaces", &RowMargins::velocity_halfspaces, "(velocity_halfspaces, 1 or Np) [m/s]")
+      .def("assign", &RowMargins::assign, "constraints"_a, "columns"_a = 1, "size every field, all zero")
+      .def("clear", &RowMargins::clear, "empty every field: no margin");
+
   nb::class_<MpicInput>(m, "MpicInput", "One cycle's input; column k of each reference is prediction step k.")
       .def(nb::init<int>(), "Np"_a = kDefaultHorizon)
       .def_rw("f_ext", &MpicInput::f_ext, "external force, base frame (3,) [N]")
@@ -41,6 +52,7 @@ void exposeMpicIo(nb::module_& m) {
               "this cycle's speed limit if below constraints.speed_limit, reached within the acceleration limit; "
               "inf: the configured one [m/s]")
       .def_rw("limits", &MpicInput::limits, "this cycle's bound levels and half-spaces (ConstraintValues)")
+      .def_rw("margins", &MpicInput::margins, "how far inside them the plan keeps (RowMargins; empty: none)")
       .def("hold_reference", &MpicInput::holdReference, "p"_a, "v"_a, "a"_a);
 
   nb::class_<SolverInfo>(m, "SolverInfo", "Diagnostics of one update.")
@@ -51,6 +63,8 @@ void exposeMpicIo(nb::module_& m) {
               "the update took longer than solver.time_budget_us (its command sent late)")
       .def_ro("solver_skipped", &SolverInfo::solver_skipped)
       .def_ro("used_soft", &SolverInfo::used_soft)
+      .def_ro("margin_dropped", &SolverInfo::margin_dropped,
+              "the input's margins left the hard problem infeasible: dropped, and solved again without")
       .def_ro("split_axes", &SolverInfo::split_axes, "solved as one QP per axis (solver.split_axes)")
       .def_ro("interior_point_axes", &SolverInfo::interior_point_axes,
               "axes of the split solved by the structured interior point (solver.interior_point_horizon)")

@@ -1,5 +1,5 @@
 // The composed interaction controller, a pipeline of stages each cycle:
-//   input guard → fault supervisor → wrench path → limit composer → Cartesian stage (MPIC or IC)
+//   input guard → fault supervisor → wrench path → limit composer → tracking margin → Cartesian stage (MPIC or IC)
 //   → command governor → joint map → joint tracker (ADRC or computed torque) → last guard → τ,
 // and, once a fault has latched, the controlled stop (the Cartesian stage braking, the hold active or passive).
 #pragma once
@@ -24,6 +24,7 @@
 #include "mpic/mpic.hpp"
 #include "mpic/robot_model.hpp"
 #include "mpic/safety_parameters.hpp"
+#include "mpic/tracking_margin.hpp"
 #include "mpic/wrench_path.hpp"
 
 namespace mpic {
@@ -111,6 +112,7 @@ class Controller {
   FaultSupervisor supervisor_;
   WrenchPath wrench_;
   LimitComposer limits_;
+  TrackingMargin margin_;
   std::unique_ptr<CartesianStage> cartesian_;
   CommandGovernor governor_;
   std::unique_ptr<JointMap> joint_map_;

@@ -9,6 +9,7 @@
 #include "mpic/joint_tracker.hpp"
 #include "mpic/mpic.hpp"
 #include "mpic/safety_parameters.hpp"
+#include "mpic/tracking_margin.hpp"
 
 namespace mpic {
 
@@ -77,6 +78,7 @@ struct ControllerOutput {
   double effective_mass = 0.0;    //!< m_R of the arm along the PFL direction (or the worst one) [kg]
   double separation = kInf;       //!< smallest TCP distance to a tracked point [m]
   double ssm_speed_limit = kInf;  //!< the speed limit of speed and separation monitoring (inf: off) [m/s]
+  TrackingMarginInfo margin;      //!< how far inside its bounds the command keeps this cycle (margin: off: zeros)
   double update_time_us = 0.0;    //!< wall time of the whole update [µs]
 };
 

@@ -12,6 +12,7 @@
 #include "mpic/joint_tracker.hpp"
 #include "mpic/mpic.hpp"
 #include "mpic/safety_parameters.hpp"
+#include "mpic/tracking_margin.hpp"
 #include "mpic/wrench_path.hpp"
 
 namespace mpic {
@@ -36,6 +37,7 @@ struct ControllerParameters {
   F(SafetyParameters, safety, {}, Range{}, "", "limits below the command, sensor model, faults")                   \
   F(PflParameters, pfl, {}, Range{}, "", "ISO/TS 15066 power and force limiting")                                  \
   F(SsmParameters, ssm, {}, Range{}, "", "ISO/TS 15066 speed and separation monitoring")                           \
+  F(TrackingMarginParameters, margin, {}, Range{}, "", "the bounds tightened by the arm's tracking error")         \
   F(Eigen::VectorXd, torque_limit, {}, Range::above(0), "N m",                                                     \
     "one per joint, or one for every joint; empty: the URDF's effort limits")                                      \
   F(double, torque_limit_scale, 1.0, Range::openClosed(0, 1), "", "applied to the torque limits")                  \

@@ -56,6 +56,25 @@ struct ConstraintValues {
   static constexpr int kGroups = 6;
 };
 
+/// How far inside its level the plan keeps each constraint row at steps 1…Np: constraint tightening (robust MPC's
+/// "tube"), e.g. by what the arm's tracking of the command can miss (TrackingMargin). An axis' margin tightens both of
+/// its levels (never past their midpoint), a half-space's its offset along the unit normal. Every entry finite and
+/// >= 0; a field left empty (0 columns) is no margin, one column applies to every step, Np columns are step by step.
+/// A margin that changes over the horizon is a bound that moves: the terminal braking rows follow it (applyValues).
+/// When the tightened hard problem is infeasible the update drops every margin and solves again before it turns to
+/// the soft problem (SolverInfo::margin_dropped). Zero margins leave the problem exactly as without.
+struct RowMargins {
+  Eigen::Matrix3Xd position;            //!< (3, 1 or Np): each axis' position rows [m]
+  Eigen::MatrixXd halfspaces;           //!< (halfspaces, 1 or Np): along each half-space's unit normal [m]
+  Eigen::Matrix3Xd velocity;            //!< (3, 1 or Np): each axis' velocity rows [m/s]
+  Eigen::MatrixXd velocity_halfspaces;  //!< (velocity_halfspaces, 1 or Np): along the unit normal [m/s]
+
+  /// Sizes every field for `constraints` with `columns` (1 or Np), all zero.
+  void assign(const ConstraintParameters& constraints, int columns);
+  /// Empties every field: no margin.
+  void clear();
+};
+
 namespace detail {
 /// Shape of a per-cycle constraint field: 0 empty, 1 usable ((rows, 1 or Np), no NaN, finite entries sane; the
 /// infinity that frees the side allowed, +inf for an upper level and −inf for a lower one), −1 rejected. The
@@ -78,6 +97,8 @@ struct MpicInput {
   double speed_limit = kInf;
   /// This cycle's bound levels and half-spaces (default: the configured ones).
   ConstraintValues limits;
+  /// How far inside those levels the plan keeps (default: none).
+  RowMargins margins;
 
   explicit MpicInput(int Np = kDefaultHorizon);
   /// Fills every step with the same reference sample.
@@ -94,6 +115,9 @@ struct SolverInfo {
   bool over_time = false;
   bool solver_skipped = false;  //!< IC optimum was feasible; no QP solved
   bool used_soft = false;       //!< the exact-penalty problem was solved
+  /// The hard problem with the input's margins (MpicInput::margins) was infeasible: they were dropped and the
+  /// problem solved again without them
+  bool margin_dropped = false;
   bool split_axes = false;      //!< solved as one QP per axis (the rows that couple the axes held); see split_axes
   int interior_point_axes = 0;  //!< axes of the split solved by the structured interior point (interior_point_horizon)
   int active_constraints = 0;   //!< rows at their bound in the applied plan (tolerance 1e-9)
@@ -222,6 +246,8 @@ class Mpic {
   bool takeInputs(const MpicInput& in);
   /// The split axes, the coupled QP, the soft problem in turn; use_plan false when none gave a plan.
   Status solveConstrained(SolveClock& clock, MpicOutput& out, bool& use_plan);
+  /// The split axes, then (unless they decided) the coupled QP: the hard problem's outcome, its plan in du_.
+  QpOutcome solveHard(SolveClock& clock, MpicOutput& out);
   Status solveSoft(SolveClock& clock, MpicOutput& out, bool& use_plan);
   /// The last plan shifted by a step and completed by braking (or braking alone), applied.
   void fallbackPlan(MpicOutput& out);
@@ -236,8 +262,16 @@ class Mpic {
   void buildHessianRoot();  // Hroot_ = T⁻¹ L̄⁻ᵀ, a square root of H⁻¹ (a ramp's backends)
   /// Row r of A from its direction, scaled to unit norm.
   void setMatrixRow(int r);
-  /// This cycle's levels and half-spaces into steps_ and the rows; false if a field was rejected.
-  bool applyValues(const ConstraintValues& values);
+  /// This cycle's levels and half-spaces into steps_, the margins into margins_ (nullptr: those applied stay), and
+  /// both into the rows; false if a field was rejected.
+  bool applyValues(const ConstraintValues& values, const RowMargins* margins);
+  /// The margins into margins_ (a rejected field: zero); the row groups (level_rows_) whose margins changed, as bits.
+  unsigned applyMargins(const RowMargins& margins);
+  /// The tightened hard problem was infeasible: the rows without their margins (their bounds rewritten); false if
+  /// there was no margin to drop.
+  bool dropMargins();
+  /// Row r's margin at its step (0 without), and at the step before.
+  double rowMargin(const Row& row, int step) const;
   /// One step of a running impedance ramp (rebuilds the problem's matrices).
   void stepImpedanceRamp();
   void fillLinearTerms(double speed_limit);
@@ -416,6 +450,12 @@ class Mpic {
   // velocity half-spaces'.
   std::array<bool, ConstraintValues::kGroups> group_valid_{};
   std::array<std::vector<int>, 4> level_rows_;
+  // The margins of steps 1…Np (MpicInput::margins) as applied, sized at construction (zero: none), whether they
+  // apply this cycle (dropMargins), and applyMargins' record of the last input (RowMargins' fields in order).
+  RowMargins margins_;
+  bool margins_on_ = true;
+  std::array<bool, 4> margins_valid_{true, true, true, true};
+  std::array<AppliedField, 4> applied_margins_;
   bool braking_ = false;            // inside brake(): the constraint values stay as they are
   bool configured_levels_ = false;  // steps_ and the rows hold the configured levels (no per-cycle value applied)
 };

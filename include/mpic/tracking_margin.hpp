@@ -1,0 +1,106 @@
+// The tracking margin: the MPIC's bounds hold on the command p_c, v_c, and the arm follows the command with an
+// error. This stage measures that error along each constraint row and tightens the row by a bound on it (robust
+// MPC's tube), so the arm, not only the command, stays inside (docs/tracking-margin.md).
+#pragma once
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "mpic/fields.hpp"
+#include "mpic/mpic.hpp"
+#include "mpic/parameters.hpp"
+
+namespace mpic {
+
+/// Constraint tightening by what the arm's tracking can miss. Along each row's unit normal n the stage keeps the
+/// envelope of the measured deviation of the arm from the command it was sent, |n·(p_TCP − p_c)| (velocity rows:
+/// |n·(v_TCP − v_c)|, the speed limit: |‖v_TCP‖ − ‖v_c‖|): its peak, decaying with decay_time once the deviation
+/// shrinks. A row within `near` of the command takes the margin gain × envelope, within [floor, cap]; a far row none.
+/// The margin grows at most at `rate` and is planned over the horizon (step k's this cycle at most step k+1's of the
+/// last), so the last plan, shifted, keeps it: the tightened problem stays feasible where the bounds are. It falls at
+/// once. Why it bounds the error: the tracker (ADRC) rejects what it can and leaves an error set by the command's
+/// motion, the force and the plant's friction; while these stay within what the envelope's memory saw, so does the
+/// error (the paper's runs: a periodic stick-slip at the bound of ±0.2 mm, a lag of a few tenths of a millimetre at
+/// the corners). A new excitation larger than any recent one is not foreseen: it is learnt as it happens.
+struct TrackingMarginParameters {
+#define MPIC_TRACKING_MARGIN_FIELDS(F)                                                                                \
+  F(bool, enabled, true, Range{}, "", "tighten the MPIC's bounds by what the arm's tracking of the command misses")    \
+  F(double, gain, 1.0, Range::atLeast(0), "", "the margin: this times the envelope of the measured deviation")         \
+  F(double, decay_time, 2.0, Range::above(0), "s", "the envelope's time constant once the deviation shrinks")          \
+  F(double, position_floor, 0.0, Range::atLeast(0), "m", "the least margin of a position row near the command")        \
+  F(double, position_cap, 0.002, Range::atLeast(0), "m", "the largest margin of a position row")                       \
+  F(double, velocity_floor, 0.0, Range::atLeast(0), "m/s", "the least margin of a velocity row or the speed limit")    \
+  F(double, velocity_cap, 0.01, Range::atLeast(0), "m/s", "the largest margin of a velocity row or the speed limit")   \
+  F(double, position_rate, 0.01, Range::above(0), "m/s", "a position margin grows at most this fast")                  \
+  F(double, velocity_rate, 0.1, Range::above(0), "m/s²", "a velocity margin grows at most this fast")                  \
+  F(double, near, 0.02, Range::atLeast(0), "m",                                                                        \
+    "a position row takes a margin while the command is within this of its level (at step 1 or Np)")                   \
+  F(double, near_speed, 0.05, Range::atLeast(0), "m/s", "a velocity row or the speed limit: the same, in speed")       \
+  F(bool, position, true, Range{}, "", "the axes' position bounds take a margin")                                      \
+  F(bool, halfspaces, true, Range{}, "", "the position half-spaces (walls, reach sphere, SSM keep-outs) take one")     \
+  F(bool, velocity, true, Range{}, "", "the axes' velocity bounds take one")                                           \
+  F(bool, velocity_halfspaces, true, Range{}, "", "the velocity half-spaces (PFL's row) take one")                     \
+  F(bool, speed, true, Range{}, "", "the speed limit takes one")
+  MPIC_FIELDS(TrackingMarginParameters, MPIC_TRACKING_MARGIN_FIELDS)
+  static constexpr const char* kDoc = "Constraint tightening by the arm's tracking error (the bound on the arm).";
+  void validate(const std::string& prefix = "") const;
+};
+
+/// What the stage reads each cycle: the arm's TCP, and the command the arm was sent last cycle (what it follows).
+struct TrackingSample {
+  const Eigen::Vector3d& p_tcp;      //!< FK(q) [m]
+  const Eigen::Vector3d& v_tcp;      //!< J_v q̇ [m/s]
+  const CartesianCommand& command;   //!< p_c, v_c sent last cycle
+};
+
+/// The margins applied this cycle, at step 1 (what the command keeps now).
+struct TrackingMarginInfo {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  //!< each axis' position rows [m]
+  double halfspace = 0.0;                              //!< the largest of the position half-spaces' [m]
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  //!< each axis' velocity rows [m/s]
+  double velocity_halfspace = 0.0;                     //!< the largest of the velocity half-spaces' [m/s]
+  double speed = 0.0;                                  //!< the speed limit's [m/s]
+};
+
+class TrackingMargin {
+ public:
+  TrackingMargin() = default;
+  /// For the rows of `constraints` (the limit composer's), Np steps of `period`. Throws MpicError.
+  TrackingMargin(const TrackingMarginParameters& params, const ConstraintParameters& constraints, int Np,
+                 double period);
+
+  /// Forgets the envelopes and the margins (a reset of the controller).
+  void reset();
+  /// One cycle: the envelopes from `sample`, then this cycle's margins into in.margins (for the levels the limit
+  /// composer put into in.limits) and the speed margin off in.speed_limit; `configured_speed` is
+  /// mpic.constraints.speed_limit. Disabled: in.margins empty, in.speed_limit untouched. No allocation.
+  void update(const TrackingSample& sample, double configured_speed, MpicInput& in);
+  /// The MPIC dropped the margins this cycle (SolverInfo::margin_dropped): they grow again from zero.
+  void dropped();
+  /// The margins of the last update.
+  const TrackingMarginInfo& info() const { return info_; }
+  bool enabled() const { return params_.enabled; }
+
+ private:
+  /// One row's margins over the horizon: `target` where it is near (else 0), growing from the last cycle's at most
+  /// `rate` per step, into `out` (1 × Np); returns step 1's.
+  template <typename Last, typename Out>
+  double plan(double target, bool near, double rate, Last&& last, Out&& out) const;
+
+  TrackingMarginParameters params_;
+  int Np_ = 0;
+  double period_ = kDefaultPeriod;
+  double decay_ = 0.0;  // exp(−period / decay_time)
+  // The envelopes: per axis, per half-space, per velocity half-space, of the speed.
+  Eigen::Vector3d env_p_ = Eigen::Vector3d::Zero(), env_v_ = Eigen::Vector3d::Zero();
+  Eigen::VectorXd env_h_, env_vh_;
+  double env_s_ = 0.0;
+  // The margins planned last cycle, one row per constraint row (steps 1…Np): axes, half-spaces, velocity axes,
+  // velocity half-spaces.
+  using Plans = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  Plans last_p_, last_h_, last_v_, last_vh_;
+  double speed_margin_ = 0.0;
+  TrackingMarginInfo info_;
+};
+
+}  // namespace mpic

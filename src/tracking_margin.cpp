@@ -1,0 +1,131 @@
+#include "mpic/tracking_margin.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "mpic/errors.hpp"
+
+namespace mpic {
+
+using detail::fail;
+
+void TrackingMarginParameters::validate(const std::string& prefix) const {
+  validateFields(*this, prefix);
+  if (position_floor > position_cap)
+    fail(detail::join(prefix, "position_floor"), position_floor,
+         "must be <= position_cap = " + detail::formatNumber(position_cap) + " [m]");
+  if (velocity_floor > velocity_cap)
+    fail(detail::join(prefix, "velocity_floor"), velocity_floor,
+         "must be <= velocity_cap = " + detail::formatNumber(velocity_cap) + " [m/s]");
+}
+
+TrackingMargin::TrackingMargin(const TrackingMarginParameters& params, const ConstraintParameters& constraints,
+                               int Np, double period)
+    : params_(params), Np_(Np), period_(period), decay_(std::exp(-period / params.decay_time)) {
+  params.validate("margin");
+  const Eigen::Index nh = static_cast<Eigen::Index>(constraints.halfspaces.size()),
+                     nv = static_cast<Eigen::Index>(constraints.velocity_halfspaces.size());
+  env_h_.setZero(nh);
+  env_vh_.setZero(nv);
+  last_p_.setZero(3, Np);
+  last_h_.setZero(nh, Np);
+  last_v_.setZero(3, Np);
+  last_vh_.setZero(nv, Np);
+}
+
+void TrackingMargin::reset() {
+  env_p_.setZero();
+  env_v_.setZero();
+  env_h_.setZero();
+  env_vh_.setZero();
+  env_s_ = 0.0;
+  dropped();
+  speed_margin_ = 0.0;
+  info_ = TrackingMarginInfo{};
+}
+
+void TrackingMargin::dropped() {
+  last_p_.setZero();
+  last_h_.setZero();
+  last_v_.setZero();
+  last_vh_.setZero();
+}
+
+template <typename Last, typename Out>
+double TrackingMargin::plan(double target, bool near, double rate, Last&& last, Out&& out) const {
+  const double m = near ? target : 0.0;
+  // Step k takes at most what step k+1 had last cycle (the last plan, shifted, keeps it), the last step grows by
+  // rate · period; the margin falls at once.
+  for (int k = 0; k < Np_; ++k) out(k) = std::min(m, k + 1 < Np_ ? last(k + 1) : last(Np_ - 1) + rate * period_);
+  last = out;
+  return out(0);
+}
+
+void TrackingMargin::update(const TrackingSample& sample, double configured_speed, MpicInput& in) {
+  if (!params_.enabled) return;
+  const TrackingMarginParameters& tp = params_;
+  const int Np = Np_;
+  RowMargins& out = in.margins;
+  if (out.position.cols() != Np || out.halfspaces.rows() != env_h_.size() ||
+      out.velocity_halfspaces.rows() != env_vh_.size()) {  // sized once
+    out.position.setZero(3, Np);
+    out.halfspaces.setZero(env_h_.size(), Np);
+    out.velocity.setZero(3, Np);
+    out.velocity_halfspaces.setZero(env_vh_.size(), Np);
+  }
+  const Eigen::Vector3d& p_c = sample.command.p;
+  const Eigen::Vector3d& v_c = sample.command.v;
+  const Eigen::Vector3d e = sample.p_tcp - p_c, ev = sample.v_tcp - v_c;
+  const auto envelope = [&](double& env, double deviation) { env = std::max(std::abs(deviation), decay_ * env); };
+  const auto target = [&](double env, double floor, double cap) { return std::clamp(tp.gain * env, floor, cap); };
+  const ConstraintValues& lim = in.limits;  // Np columns (the limit composer's)
+  const int last = Np - 1;
+
+  // The axes: one margin for both levels, near while either level is (at step 1 or Np).
+  const auto axisClearance = [&](const Eigen::Matrix3Xd& lower, const Eigen::Matrix3Xd& upper, int i, double x) {
+    return std::min({upper(i, 0) - x, x - lower(i, 0), upper(i, last) - x, x - lower(i, last)});
+  };
+  for (int i = 0; i < 3; ++i) {
+    envelope(env_p_[i], e[i]);
+    envelope(env_v_[i], ev[i]);
+    const bool near_p = tp.position && axisClearance(lim.position_lower, lim.position_upper, i, p_c[i]) < tp.near;
+    info_.position[i] = plan(target(env_p_[i], tp.position_floor, tp.position_cap), near_p, tp.position_rate,
+                             last_p_.row(i), out.position.row(i));
+    const bool near_v =
+        tp.velocity && axisClearance(lim.velocity_lower, lim.velocity_upper, i, v_c[i]) < tp.near_speed;
+    info_.velocity[i] = plan(target(env_v_[i], tp.velocity_floor, tp.velocity_cap), near_v, tp.velocity_rate,
+                             last_v_.row(i), out.velocity.row(i));
+  }
+  // The half-spaces n·x <= d: the deviation along the unit normal, the clearance (d − n·x) / |n|.
+  const auto halfspaces = [&](const Eigen::Matrix3Xd& normals, const Eigen::MatrixXd& offsets,
+                              const Eigen::Vector3d& x, const Eigen::Vector3d& dev, bool on, double near,
+                              double floor, double cap, double rate, Eigen::VectorXd& env, Plans& last_plan,
+                              Eigen::MatrixXd& to) {
+    double largest = 0.0;
+    for (Eigen::Index h = 0; h < env.size(); ++h) {
+      const Eigen::Vector3d n = normals.col(h);
+      const double norm = n.norm();
+      envelope(env[h], n.dot(dev) / norm);
+      const double clearance = std::min(offsets(h, 0), offsets(h, last)) / norm - n.dot(x) / norm;
+      largest = std::max(largest, plan(target(env[h], floor, cap), on && clearance < near, rate, last_plan.row(h),
+                                       to.row(h)));
+    }
+    return largest;
+  };
+  info_.halfspace = halfspaces(lim.halfspace_normals, lim.halfspace_offsets, p_c, e, tp.halfspaces, tp.near,
+                               tp.position_floor, tp.position_cap, tp.position_rate, env_h_, last_h_, out.halfspaces);
+  info_.velocity_halfspace = halfspaces(lim.velocity_halfspace_normals, lim.velocity_halfspace_offsets, v_c, ev,
+                                        tp.velocity_halfspaces, tp.near_speed, tp.velocity_floor, tp.velocity_cap,
+                                        tp.velocity_rate, env_vh_, last_vh_, out.velocity_halfspaces);
+
+  // The speed limit (a norm, so no plan over the horizon: the MPIC meets a lowered limit as fast as braking allows).
+  envelope(env_s_, sample.v_tcp.norm() - v_c.norm());
+  const double limit = std::isnan(in.speed_limit) ? configured_speed : std::min(configured_speed, in.speed_limit);
+  const bool near_s = tp.speed && std::isfinite(configured_speed) && limit - v_c.norm() < tp.near_speed;
+  speed_margin_ = std::min(near_s ? target(env_s_, tp.velocity_floor, tp.velocity_cap) : 0.0,
+                           speed_margin_ + tp.velocity_rate * period_);
+  info_.speed = speed_margin_;
+  if (speed_margin_ > 0.0) in.speed_limit = std::max(limit - speed_margin_, 0.0);
+}
+
+}  // namespace mpic
