@@ -408,10 +408,10 @@ bool Mpic::rewriteRow(int r) {
       row_hi_[r] = followingLevel(hi - mi, bhi - mbi, row.cv, true, Np, Ts);
       break;
     }
-    case Origin::AxisVelocity: {
+    case Origin::AxisVelocity: {  // a velocity margin takes at most half a level's distance from standstill
       const double lo = s.velocity_lower[i], hi = s.velocity_upper[i], mi = withinLevels(m, lo, hi);
-      row_lo_[r] = lo + mi;
-      row_hi_[r] = hi - mi;
+      row_lo_[r] = mi > 0.0 ? std::min(lo + mi, lo > 0.0 ? lo : 0.5 * lo) : lo;
+      row_hi_[r] = mi > 0.0 ? std::max(hi - mi, hi < 0.0 ? hi : 0.5 * hi) : hi;
       break;
     }
     case Origin::HalfSpace: h = &s.halfspaces[i]; break;
@@ -423,7 +423,7 @@ bool Mpic::rewriteRow(int r) {
   const auto inward = [](const HalfSpace& hs, double margin) { return margin > 0.0 ? hs.d - margin * hs.n.norm() : hs.d; };
   row_hi_[r] = row.origin == Origin::HalfSpace
                    ? followingLevel(inward(*h, m), inward(before.halfspaces[i], mb), row.cv, true, Np, Ts)
-                   : inward(*h, m);
+                   : std::max(inward(*h, m), h->d < 0.0 ? h->d : 0.5 * h->d);  // as an axis' velocity level
   if (h->n == row.w) return false;
   row.w = h->n;
   setMatrixRow(r);

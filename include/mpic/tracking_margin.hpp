@@ -25,7 +25,7 @@ namespace mpic {
 struct TrackingMarginParameters {
 #define MPIC_TRACKING_MARGIN_FIELDS(F)                                                                                \
   F(bool, enabled, true, Range{}, "", "tighten the MPIC's bounds by what the arm's tracking of the command misses")    \
-  F(double, gain, 1.0, Range::atLeast(0), "", "the margin: this times the envelope of the measured deviation")         \
+  F(double, gain, 1.5, Range::atLeast(0), "", "the margin: this times the envelope of the measured deviation")         \
   F(double, decay_time, 2.0, Range::above(0), "s", "the envelope's time constant once the deviation shrinks")          \
   F(double, position_floor, 0.0, Range::atLeast(0), "m", "the least margin of a position row near the command")        \
   F(double, position_cap, 0.002, Range::atLeast(0), "m", "the largest margin of a position row")                       \

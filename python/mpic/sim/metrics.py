@@ -49,10 +49,50 @@ def summarise(log: dict, law: str, scenario: Scenario, wall: float, params) -> d
         "qp_not_solved": qp_not_solved,
         **_safety_summary(log),
         **_limits_summary(log, scenario, params),
+        "margin": _margin_summary(log, scenario, params),
         "invalid_input_cycles": int((ctrl_status == int(ControllerStatus.invalid_input.value)).sum()),
         "torque_saturated_cycles": int((ctrl_status == int(ControllerStatus.torque_saturated.value)).sum()),
         "realtime_factor": float((t[-1] if len(t) else 0.0) / wall) if wall > 0 else math.inf,
         "wall_time_s": float(wall),
+    }
+
+
+PUSH_INTO_N = 5.0  # a person pushes into a bound with at least this force along its outward normal [N]
+
+
+def _margin_summary(log: dict, scenario: Scenario, params) -> dict:
+    """The tracking margin: the largest margins, the cycles they were dropped, and where the arm is while the command
+    holds its tightened axis bound (the user's levels, a wall's of that cycle): the TCP's gap to the bound itself
+    (positive: inside; its median the price in workspace, its least the arm's excess), over every such cycle and
+    over those a person pushes into the bound."""
+    bounds = params.mpic.constraints
+    n = len(log["t"])
+    levels = {}
+    for side, sign in (("position_upper", 1.0), ("position_lower", -1.0)):
+        vec = np.asarray(getattr(bounds, side), dtype=float)
+        for axis in range(3):
+            if np.isfinite(vec[axis]):
+                levels[(axis, sign)] = np.full(n, vec[axis])
+    for j, w in enumerate(scenario.walls):
+        levels[(w.axis, 1.0 if w.bound.endswith("upper") else -1.0)] = log["wall_level"][:, j]
+    gaps, pushed = [], []
+    margin = log["margin_position"]
+    for (axis, sign), level in levels.items():
+        held = sign * (log["p_c"][:, axis] - level) >= -margin[:, axis] - 1e-6
+        gap = sign * (level - log["p"][:, axis])
+        gaps.append(gap[held])
+        pushed.append(gap[held & (sign * log["f_human"][:, axis] >= PUSH_INTO_N)])
+    gaps_all = np.concatenate(gaps) if gaps else np.zeros(0)
+    gaps_pushed = np.concatenate(pushed) if pushed else np.zeros(0)
+    stat = lambda g: {"cycles": int(g.size), "median_m": float(np.median(g)) if g.size else None,  # noqa: E731
+                      "min_m": float(g.min()) if g.size else None}
+    return {
+        "enabled": bool(params.margin.enabled and params.cartesian_law.name == "mpic"),
+        "max_position_m": float(max(margin.max(), log["margin_halfspace"].max())),
+        "max_velocity_mps": float(max(log["margin_velocity"].max(), log["margin_speed"].max())),
+        "dropped_cycles": int(log["margin_dropped"].astype(bool).sum()),
+        "tcp_gap_at_bound": stat(gaps_all),
+        "tcp_gap_pushed_into_bound": stat(gaps_pushed),
     }
 
 
