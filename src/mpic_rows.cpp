@@ -420,7 +420,9 @@ bool Mpic::rewriteRow(int r) {
   }
   if (!h) return false;
   // A half-space's offset d is in m · |n|: its margin along the unit normal times |n|.
-  const auto inward = [](const HalfSpace& hs, double margin) { return margin > 0.0 ? hs.d - margin * hs.n.norm() : hs.d; };
+  const auto inward = [](const HalfSpace& hs, double margin) {
+    return margin > 0.0 ? hs.d - margin * hs.n.norm() : hs.d;
+  };
   row_hi_[r] = row.origin == Origin::HalfSpace
                    ? followingLevel(inward(*h, m), inward(before.halfspaces[i], mb), row.cv, true, Np, Ts)
                    : std::max(inward(*h, m), h->d < 0.0 ? h->d : 0.5 * h->d);  // as an axis' velocity level

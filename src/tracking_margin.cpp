@@ -19,8 +19,8 @@ void TrackingMarginParameters::validate(const std::string& prefix) const {
          "must be <= velocity_cap = " + detail::formatNumber(velocity_cap) + " [m/s]");
 }
 
-TrackingMargin::TrackingMargin(const TrackingMarginParameters& params, const ConstraintParameters& constraints,
-                               int Np, double period)
+TrackingMargin::TrackingMargin(const TrackingMarginParameters& params, const ConstraintParameters& constraints, int Np,
+                               double period)
     : params_(params), Np_(Np), period_(period), decay_(std::exp(-period / params.decay_time)) {
   params.validate("margin");
   const Eigen::Index nh = static_cast<Eigen::Index>(constraints.halfspaces.size()),
@@ -91,24 +91,22 @@ void TrackingMargin::update(const TrackingSample& sample, double configured_spee
     const bool near_p = tp.position && axisClearance(lim.position_lower, lim.position_upper, i, p_c[i]) < tp.near;
     info_.position[i] = plan(target(env_p_[i], tp.position_floor, tp.position_cap), near_p, tp.position_rate,
                              last_p_.row(i), out.position.row(i));
-    const bool near_v =
-        tp.velocity && axisClearance(lim.velocity_lower, lim.velocity_upper, i, v_c[i]) < tp.near_speed;
+    const bool near_v = tp.velocity && axisClearance(lim.velocity_lower, lim.velocity_upper, i, v_c[i]) < tp.near_speed;
     info_.velocity[i] = plan(target(env_v_[i], tp.velocity_floor, tp.velocity_cap), near_v, tp.velocity_rate,
                              last_v_.row(i), out.velocity.row(i));
   }
   // The half-spaces n·x <= d: the deviation along the unit normal, the clearance (d − n·x) / |n|.
-  const auto halfspaces = [&](const Eigen::Matrix3Xd& normals, const Eigen::MatrixXd& offsets,
-                              const Eigen::Vector3d& x, const Eigen::Vector3d& dev, bool on, double near,
-                              double floor, double cap, double rate, Eigen::VectorXd& env, Plans& last_plan,
-                              Eigen::MatrixXd& to) {
+  const auto halfspaces = [&](const Eigen::Matrix3Xd& normals, const Eigen::MatrixXd& offsets, const Eigen::Vector3d& x,
+                              const Eigen::Vector3d& dev, bool on, double near, double floor, double cap, double rate,
+                              Eigen::VectorXd& env, Plans& last_plan, Eigen::MatrixXd& to) {
     double largest = 0.0;
     for (Eigen::Index h = 0; h < env.size(); ++h) {
       const Eigen::Vector3d n = normals.col(h);
       const double norm = n.norm();
       envelope(env[h], n.dot(dev) / norm);
       const double clearance = std::min(offsets(h, 0), offsets(h, last)) / norm - n.dot(x) / norm;
-      largest = std::max(largest, plan(target(env[h], floor, cap), on && clearance < near, rate, last_plan.row(h),
-                                       to.row(h)));
+      largest = std::max(largest,
+                         plan(target(env[h], floor, cap), on && clearance < near, rate, last_plan.row(h), to.row(h)));
     }
     return largest;
   };

@@ -46,11 +46,11 @@ namespace mpic {
   F(pfl_speed_limit, o.pfl_speed_limit, "m/s", "v_max of power and force limiting (inf: off)")            \
   F(effective_mass, o.effective_mass, "kg", "m_R of the arm along the PFL direction (or the worst one)")  \
   F(separation, o.separation, "m", "smallest TCP distance to a tracked person (inf: none)")               \
-  F(ssm_speed_limit, o.ssm_speed_limit, "m/s", "the speed limit of separation monitoring (inf: off)")      \
-  F(margin_position, o.margin.position, "m", "each axis' position bounds tightened by this (margin)")      \
-  F(margin_halfspace, o.margin.halfspace, "m", "the largest tightening of a position half-space")          \
-  F(margin_velocity, o.margin.velocity, "m/s", "each axis' velocity bounds tightened by this")             \
-  F(margin_speed, o.margin.speed, "m/s", "the speed limit lowered by this")                                \
+  F(ssm_speed_limit, o.ssm_speed_limit, "m/s", "the speed limit of separation monitoring (inf: off)")     \
+  F(margin_position, o.margin.position, "m", "each axis' position bounds tightened by this (margin)")     \
+  F(margin_halfspace, o.margin.halfspace, "m", "the largest tightening of a position half-space")         \
+  F(margin_velocity, o.margin.velocity, "m/s", "each axis' velocity bounds tightened by this")            \
+  F(margin_speed, o.margin.speed, "m/s", "the speed limit lowered by this")                               \
   F(margin_dropped, o.mpic_info.margin_dropped, "-", "1 where the margins left no plan and were dropped")
 
 struct LogField {

@@ -59,7 +59,8 @@ struct ConstraintValues {
 /// How far inside its level the plan keeps each constraint row at steps 1…Np: constraint tightening (robust MPC's
 /// "tube"), e.g. by what the arm's tracking of the command can miss (TrackingMargin). An axis' margin tightens both of
 /// its levels (never past their midpoint), a half-space's its offset along the unit normal; a velocity margin takes at
-/// most half a level's distance from standstill (the command keeps moving toward a bound it may approach). Every entry finite and
+/// most half a level's distance from standstill (the command keeps moving toward a bound it may approach). Every entry
+/// finite and
 /// >= 0; a field left empty (0 columns) is no margin, one column applies to every step, Np columns are step by step.
 /// A margin that changes over the horizon is a bound that moves: the terminal braking rows follow it (applyValues).
 /// When the tightened hard problem is infeasible the update drops every margin and solves again before it turns to

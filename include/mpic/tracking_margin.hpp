@@ -23,23 +23,23 @@ namespace mpic {
 /// error (the paper's runs: a periodic stick-slip at the bound of ±0.2 mm, a lag of a few tenths of a millimetre at
 /// the corners). A new excitation larger than any recent one is not foreseen: it is learnt as it happens.
 struct TrackingMarginParameters {
-#define MPIC_TRACKING_MARGIN_FIELDS(F)                                                                                \
-  F(bool, enabled, true, Range{}, "", "tighten the MPIC's bounds by what the arm's tracking of the command misses")    \
-  F(double, gain, 1.5, Range::atLeast(0), "", "the margin: this times the envelope of the measured deviation")         \
-  F(double, decay_time, 2.0, Range::above(0), "s", "the envelope's time constant once the deviation shrinks")          \
-  F(double, position_floor, 0.0, Range::atLeast(0), "m", "the least margin of a position row near the command")        \
-  F(double, position_cap, 0.002, Range::atLeast(0), "m", "the largest margin of a position row")                       \
-  F(double, velocity_floor, 0.0, Range::atLeast(0), "m/s", "the least margin of a velocity row or the speed limit")    \
-  F(double, velocity_cap, 0.01, Range::atLeast(0), "m/s", "the largest margin of a velocity row or the speed limit")   \
-  F(double, position_rate, 0.01, Range::above(0), "m/s", "a position margin grows at most this fast")                  \
-  F(double, velocity_rate, 0.1, Range::above(0), "m/s²", "a velocity margin grows at most this fast")                  \
-  F(double, near, 0.02, Range::atLeast(0), "m",                                                                        \
-    "a position row takes a margin while the command is within this of its level (at step 1 or Np)")                   \
-  F(double, near_speed, 0.05, Range::atLeast(0), "m/s", "a velocity row or the speed limit: the same, in speed")       \
-  F(bool, position, true, Range{}, "", "the axes' position bounds take a margin")                                      \
-  F(bool, halfspaces, true, Range{}, "", "the position half-spaces (walls, reach sphere, SSM keep-outs) take one")     \
-  F(bool, velocity, true, Range{}, "", "the axes' velocity bounds take one")                                           \
-  F(bool, velocity_halfspaces, true, Range{}, "", "the velocity half-spaces (PFL's row) take one")                     \
+#define MPIC_TRACKING_MARGIN_FIELDS(F)                                                                               \
+  F(bool, enabled, true, Range{}, "", "tighten the MPIC's bounds by what the arm's tracking of the command misses")  \
+  F(double, gain, 1.5, Range::atLeast(0), "", "the margin: this times the envelope of the measured deviation")       \
+  F(double, decay_time, 2.0, Range::above(0), "s", "the envelope's time constant once the deviation shrinks")        \
+  F(double, position_floor, 0.0, Range::atLeast(0), "m", "the least margin of a position row near the command")      \
+  F(double, position_cap, 0.002, Range::atLeast(0), "m", "the largest margin of a position row")                     \
+  F(double, velocity_floor, 0.0, Range::atLeast(0), "m/s", "the least margin of a velocity row or the speed limit")  \
+  F(double, velocity_cap, 0.01, Range::atLeast(0), "m/s", "the largest margin of a velocity row or the speed limit") \
+  F(double, position_rate, 0.01, Range::above(0), "m/s", "a position margin grows at most this fast")                \
+  F(double, velocity_rate, 0.1, Range::above(0), "m/s²", "a velocity margin grows at most this fast")                \
+  F(double, near, 0.02, Range::atLeast(0), "m",                                                                      \
+    "a position row takes a margin while the command is within this of its level (at step 1 or Np)")                 \
+  F(double, near_speed, 0.05, Range::atLeast(0), "m/s", "a velocity row or the speed limit: the same, in speed")     \
+  F(bool, position, true, Range{}, "", "the axes' position bounds take a margin")                                    \
+  F(bool, halfspaces, true, Range{}, "", "the position half-spaces (walls, reach sphere, SSM keep-outs) take one")   \
+  F(bool, velocity, true, Range{}, "", "the axes' velocity bounds take one")                                         \
+  F(bool, velocity_halfspaces, true, Range{}, "", "the velocity half-spaces (PFL's row) take one")                   \
   F(bool, speed, true, Range{}, "", "the speed limit takes one")
   MPIC_FIELDS(TrackingMarginParameters, MPIC_TRACKING_MARGIN_FIELDS)
   static constexpr const char* kDoc = "Constraint tightening by the arm's tracking error (the bound on the arm).";
@@ -48,9 +48,9 @@ struct TrackingMarginParameters {
 
 /// What the stage reads each cycle: the arm's TCP, and the command the arm was sent last cycle (what it follows).
 struct TrackingSample {
-  const Eigen::Vector3d& p_tcp;      //!< FK(q) [m]
-  const Eigen::Vector3d& v_tcp;      //!< J_v q̇ [m/s]
-  const CartesianCommand& command;   //!< p_c, v_c sent last cycle
+  const Eigen::Vector3d& p_tcp;     //!< FK(q) [m]
+  const Eigen::Vector3d& v_tcp;     //!< J_v q̇ [m/s]
+  const CartesianCommand& command;  //!< p_c, v_c sent last cycle
 };
 
 /// The margins applied this cycle, at step 1 (what the command keeps now).
