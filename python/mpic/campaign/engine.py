@@ -234,6 +234,8 @@ def summarise(rows: list[dict]) -> dict:
     light = [r for r in good if r["push_max_n"] <= PUSH_RESISTED_N]
     within = [r for r in light if excess_growth(r) <= 1e-3]
     out["tcp_excess_within_1mm_share_pushes_le_80N"] = len(within) / len(light) if light else 1.0
+    within_half = [r for r in light if excess_growth(r) <= 5e-4]
+    out["tcp_excess_within_0_5mm_share_pushes_le_80N"] = len(within_half) / len(light) if light else 1.0
     out["max_commanded_excess_growth_m"] = max((r["commanded_excess_growth_m"] for r in good), default=0.0)
     out["max_commanded_speed_mps"] = max((r["max_commanded_speed_mps"] for r in good), default=0.0)
     res = [r["max_tcp_speed_mps"] for r in good if r["resisted"]]

@@ -212,7 +212,8 @@ def write_report(spec: CampaignSpec, rows: list[dict], summary: dict, out: Path,
               f"{summary['error_episodes'][:10] if summary['errors'] else ''}", ""]
     lines += ["## Figures", "",
               f"- TCP bound excess (beyond where it started) <= 1 mm in "
-              f"{100 * summary['tcp_excess_within_1mm_share_pushes_le_80N']:.1f} % of the episodes with pushes "
+              f"{100 * summary['tcp_excess_within_1mm_share_pushes_le_80N']:.1f} % and <= 0.5 mm in "
+              f"{100 * summary['tcp_excess_within_0_5mm_share_pushes_le_80N']:.1f} % of the episodes with pushes "
               f"<= {PUSH_RESISTED_N:.0f} N",
               f"- max commanded excess growth {summary['max_commanded_excess_growth_m']:.3g} m; max commanded speed "
               f"{summary['max_commanded_speed_mps']:.4f} m/s",

@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-KINDS = ("path", "velocity", "joints", "eso", "force", "wall", "pfl", "ssm", "impedance")
+KINDS = ("path", "velocity", "joints", "eso", "force", "wall", "pfl", "ssm", "impedance", "margin")
 STYLE = {"mpic": ("MPIC", "tab:blue", "-"), "impedance": ("IC", "tab:red", "--"),
          "clamped_impedance": ("IC, clamped", "tab:orange", ":")}
 
@@ -120,6 +120,10 @@ def plot_wall(logs: dict, title: str, out: Path) -> None:
     ref = next(iter(logs.values()))
     o = ref["origin"][0]
     axes[0].plot(ref["t"], (ref["wall_level"][:, 0] - o) * 1e3, color="k", lw=1.4, ls="-.", label="wall (moving bound)")
+    if "mpic" in logs and logs["mpic"]["margin_position"][:, 0].any():
+        log = logs["mpic"]
+        axes[0].plot(log["t"], (log["wall_level"][:, 0] - log["margin_position"][:, 0] - o) * 1e3, color="0.4", lw=1.0,
+                     ls=":", label="wall tightened by the margin (MPIC)")
     for law, log in logs.items():
         name, color, ls = STYLE[law]
         axes[0].plot(log["t"], (log["p_c"][:, 0] - o) * 1e3, color=color, ls=ls, lw=1.0, label=f"{name}: command")
@@ -128,6 +132,33 @@ def plot_wall(logs: dict, title: str, out: Path) -> None:
                          label=f"{name}: TCP beyond the wall")
     axes[0].set_ylabel("x, task frame [mm]")
     axes[1].set_ylabel("excess [mm] (floor 1e-4)")
+    axes[1].set_xlabel("time [s]")
+    _finish(fig, axes[0], title, out, legend_axes=axes)
+
+
+def plot_margin(logs: dict, title: str, out: Path) -> None:
+    """The MPIC at an axis bound: the bound, the bound tightened by the tracking margin, the command and the TCP along
+    the bound's axis (each finite position bound), and the margin over time."""
+    log = logs.get("mpic")
+    if log is None:
+        return
+    fig, axes = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    o = log["origin"]
+    for axis in range(3):
+        for level, sign in ((log["position_upper"][axis], 1.0), (log["position_lower"][axis], -1.0)):
+            if not np.isfinite(level):
+                continue
+            m = log["margin_position"][:, axis]
+            axes[0].axhline((level - o[axis]) * 1e3, color="k", lw=1.2, ls="-.", label="bound")
+            axes[0].plot(log["t"], (level - sign * m - o[axis]) * 1e3, color="0.4", lw=1.0, ls=":",
+                         label="bound tightened by the margin")
+            axes[0].plot(log["t"], (log["p_c"][:, axis] - o[axis]) * 1e3, color="tab:blue", lw=1.0, label="command")
+            axes[0].plot(log["t"], (log["p"][:, axis] - o[axis]) * 1e3, color="tab:blue", lw=1.8, alpha=0.5,
+                         label="TCP")
+            axes[0].set_ylabel(f"{'xyz'[axis]}, task frame [mm]")
+            axes[1].plot(log["t"], m * 1e3, color="tab:green", lw=1.2, label=f"margin on {'xyz'[axis]}")
+            axes[0].set_ylim((level - o[axis]) * 1e3 - 4.0, (level - o[axis]) * 1e3 + 1.0)  # near the bound
+    axes[1].set_ylabel("margin [mm]")
     axes[1].set_xlabel("time [s]")
     _finish(fig, axes[0], title, out, legend_axes=axes)
 
@@ -186,7 +217,7 @@ def plot_impedance(logs: dict, title: str, out: Path) -> None:
 
 
 PLOTTERS = {"path": plot_path, "velocity": plot_velocity, "joints": plot_joints, "eso": plot_eso, "force": plot_force,
-            "wall": plot_wall, "pfl": plot_pfl, "ssm": plot_ssm, "impedance": plot_impedance}
+            "wall": plot_wall, "pfl": plot_pfl, "ssm": plot_ssm, "impedance": plot_impedance, "margin": plot_margin}
 
 
 def figures_for(scenario, logs: dict, out_dir: Path) -> list[Path]:

@@ -323,6 +323,11 @@ def reproduce(out: Path, quick: bool = False, progress=None, names: list[str] | 
         arm_lines = arms_section(arm_results, posture)
         summary_arms = {a: {n: r.summary for n, r in runs.items()} for a, runs in arm_results.items()}
         (out / "arms" / "summary.json").write_text(json.dumps({**summary_arms, "posture": posture}, indent=2))
+        from mpic.report.margin import margin_section, run_margin
+
+        margin_results = run_margin(out, quick, progress=progress)
+        arm_lines += margin_section(margin_results)
+        (out / "margin" / "summary.json").write_text(json.dumps(margin_results, indent=2))
     wall = time.perf_counter() - start
     summary = {scn: {law: r.summary for law, r in runs.items()} for scn, runs in results.items()}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))

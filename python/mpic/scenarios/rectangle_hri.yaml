@@ -2,7 +2,7 @@ name: rectangle_hri
 description: >-
   Rectangle with p_c,x <= 0.01 m and a person pushing at the bound (paper Sec. 5.4, Fig. 15-18):
   away from it (f_x < 0) from 7.5 s, into it (f_x > 0) from 12 s, along it (f_y) at 18 s.
-figures: {"15": path, "16": force, "17": joints, "18": eso}
+figures: {"15": path, "16": force, "17": joints, "18": eso, "margin": margin}
 robot: {urdf: ur5}  # tool frame, IK seed and plant friction: the arm's (mpic.robots)
 task:
   path: {type: rectangle, corner: [-0.05, -0.04], length: 0.15, width: 0.08, v_max: 0.01, a_max: 0.05, j_max: 0.5}

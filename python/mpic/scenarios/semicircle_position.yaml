@@ -1,6 +1,6 @@
 name: semicircle_position
 description: Closed semicircle, position constraint p_c,x <= 0.05 m (paper Sec. 4, Fig. 3b).
-figures: {"03b": path}
+figures: {"03b": path, "margin": margin}
 robot: {urdf: ur5}  # tool frame, IK seed and plant friction: the arm's (mpic.robots)
 task:
   origin: [0.38, -0.46, 0.05]
