@@ -87,9 +87,10 @@ def margin_section(results: dict) -> list[str]:
             on, off = runs[name]["on"], runs[name]["off"]
             met["speed"][0] += on["max_tcp_speed_excess_mps"] <= TARGET_SPEED_MPS
             met["speed"][1] += 1
+            err_off, err_on = off["mean_abs_tracking_error_mm"]["x"], on["mean_abs_tracking_error_mm"]["x"]
             lines.append(f"| {arm} | {name} | {_mm(off['max_tcp_speed_excess_mps'], 2)} / "
                          f"{_mm(on['max_tcp_speed_excess_mps'], 2)} | {_mm(on['margin']['max_velocity_mps'], 2)} | "
-                         f"{off['mean_abs_tracking_error_mm']['x']:.2f} / {on['mean_abs_tracking_error_mm']['x']:.2f} |")
+                         f"{err_off:.2f} / {err_on:.2f} |")
     worst_free = 0.0
     for runs in results.values():
         for name in FREE_RUNS:
