@@ -20,6 +20,7 @@ nav:
   - Safety: safety.md
   - Campaigns: campaigns.md
   - Limits that move: limits.md
+  - The bound on the arm: tracking-margin.md
   - What the MPIC does: theory.md
   - The solvers' contract: solvers.md
   - Design: design.md

@@ -78,12 +78,17 @@ void TrackingMargin::update(const TrackingSample& sample, double configured_spee
   const Eigen::Vector3d e = sample.p_tcp - p_c, ev = sample.v_tcp - v_c;
   const auto envelope = [&](double& env, double deviation) { env = std::max(std::abs(deviation), decay_ * env); };
   const auto target = [&](double env, double floor, double cap) { return std::clamp(tp.gain * env, floor, cap); };
-  const ConstraintValues& lim = in.limits;  // Np columns (the limit composer's)
+  const ConstraintValues& lim = in.limits;  // 1 or Np columns (the limit composer's: Np); an empty field: far
   const int last = Np - 1;
+  // Entry (r, k) of a field, its last column beyond it; an empty field is free (`free`: ±inf).
+  const auto at = [](const auto& m, Eigen::Index r, Eigen::Index k, double free) {
+    return m.cols() == 0 ? free : m(r, std::min<Eigen::Index>(k, m.cols() - 1));
+  };
 
   // The axes: one margin for both levels, near while either level is (at step 1 or Np).
   const auto axisClearance = [&](const Eigen::Matrix3Xd& lower, const Eigen::Matrix3Xd& upper, int i, double x) {
-    return std::min({upper(i, 0) - x, x - lower(i, 0), upper(i, last) - x, x - lower(i, last)});
+    return std::min({at(upper, i, 0, kInf) - x, x - at(lower, i, 0, -kInf), at(upper, i, last, kInf) - x,
+                     x - at(lower, i, last, -kInf)});
   };
   for (int i = 0; i < 3; ++i) {
     envelope(env_p_[i], e[i]);
@@ -100,13 +105,18 @@ void TrackingMargin::update(const TrackingSample& sample, double configured_spee
                               const Eigen::Vector3d& dev, bool on, double near, double floor, double cap, double rate,
                               Eigen::VectorXd& env, Plans& last_plan, Eigen::MatrixXd& to) {
     double largest = 0.0;
-    for (Eigen::Index h = 0; h < env.size(); ++h) {
+    const bool given = normals.cols() == env.size() && offsets.rows() == env.size();
+    for (Eigen::Index h = 0; h < env.size() && given; ++h) {
       const Eigen::Vector3d n = normals.col(h);
       const double norm = n.norm();
       envelope(env[h], n.dot(dev) / norm);
-      const double clearance = std::min(offsets(h, 0), offsets(h, last)) / norm - n.dot(x) / norm;
+      const double clearance = std::min(at(offsets, h, 0, kInf), at(offsets, h, last, kInf)) / norm - n.dot(x) / norm;
       largest = std::max(largest,
                          plan(target(env[h], floor, cap), on && clearance < near, rate, last_plan.row(h), to.row(h)));
+    }
+    if (!given) {
+      to.setZero();
+      last_plan.setZero();
     }
     return largest;
   };

@@ -72,7 +72,8 @@ class TrackingMargin {
   /// Forgets the envelopes and the margins (a reset of the controller).
   void reset();
   /// One cycle: the envelopes from `sample`, then this cycle's margins into in.margins (for the levels the limit
-  /// composer put into in.limits) and the speed margin off in.speed_limit; `configured_speed` is
+  /// composer put into in.limits: a field left empty is far from the command, half-spaces without their values take
+  /// none) and the speed margin off in.speed_limit; `configured_speed` is
   /// mpic.constraints.speed_limit. Disabled: in.margins empty, in.speed_limit untouched. No allocation.
   void update(const TrackingSample& sample, double configured_speed, MpicInput& in);
   /// The MPIC dropped the margins this cycle (SolverInfo::margin_dropped): they grow again from zero.

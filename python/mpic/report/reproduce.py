@@ -222,8 +222,10 @@ def _limits_section(results: dict[str, dict[str, RunResult]]) -> list[str]:
 
 READING = """\
 - **Bounds.** The MPIC's command never leaves the bound (commanded excess 0 in every constrained run) and
-  the plant's TCP stays within a fraction of a millimetre of it — the residual is the joint tracking error
-  while the command brakes at the bound. Plain IC goes through (by f/K when pushed, by the reference's
+  the plant's TCP stays within a fraction of a millimetre of it: the tracking margin (docs/tracking-margin.md)
+  keeps the command inside by what the arm's tracking misses; without it (`controller.margin.enabled=false`)
+  the TCP goes past by the joint tracking error while the command brakes at the bound (section "The bound on
+  the arm"). Plain IC goes through (by f/K when pushed, by the reference's
   overshoot otherwise). IC with its output clipped also keeps the command inside, but its internal state
   winds up beyond the bound and the clipped velocity contradicts the clipped position: when a push into
   the bound is released the arm lurches back (visible in the HRI run), and the command leaves the bound
@@ -231,9 +233,8 @@ READING = """\
 - **Safety limits on** (docs/safety.md): commanded speed ≤ 0.25 m/s and acceleration
   ≤ 10 m/s², the reach sphere and the joint limits never bind in these slow runs. The one change the paper's
   numbers feel is `residual_decay` = 0.95: with the paper's equal weights over the horizon a push into a bound
-  makes the plan back away from it (0.45 mm under the 20 N push), so the command now rests on the bound and
-  the TCP's excess over it is the arm's own tracking error (up to a few tenths of a millimetre, most at the
-  simulation's 10 ms period).
+  makes the plan back away from it (0.45 mm under the 20 N push), so the command now rests on the bound (its
+  tightened level).
 - **Tracking error.** The paper does not say against which reference its 0.14 / 0.34 mm are measured
   (spec §9); we give both. Our error against the command p_c (what the ADRC is asked to follow) is a few
   hundredths of a millimetre; against the reference p_d it adds what the impedance itself yields to the

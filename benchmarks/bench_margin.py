@@ -1,0 +1,52 @@
+"""The cost of the tracking margin in the controller's update: the paper's constrained runs with it and without it.
+
+    python benchmarks/bench_margin.py [--repeats 3] [--quick]
+
+Each run of RUNS on the UR5 with controller.margin on (the default) and off, alternated `repeats` times in this
+process, so both see the same machine. Printed per run: Controller.update's median / p99 / max [µs] (the C++
+update's own clock, ControllerOutput.update_time_us) with and without, and the ratios with / without of the median
+and the p99 over all repeats (target of the p99: <= 1.3).
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+
+import numpy as np
+from mpic.sim.runner import run
+from mpic.sim.scenario import load_scenario
+
+RUNS = ("rectangle_position", "semicircle_position", "rectangle_hri", "rectangle_velocity")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--quick", action="store_true", help="the scenarios' quick durations")
+    args = ap.parse_args()
+    print(f"# bench_margin: {platform.processor() or platform.machine()}, {args.repeats} repeats")
+    print("| run | update without [µs] med / p99 / max | with | ratio median | ratio p99 |")
+    print("|---|---|---|---|---|")
+    worst = 0.0
+    for name in RUNS:
+        times: dict[bool, list[np.ndarray]] = {True: [], False: []}
+        for _ in range(args.repeats):
+            for margin in (False, True):
+                scenario = load_scenario(name, quick=args.quick,
+                                         overrides=[f"controller.margin.enabled={str(margin).lower()}"])
+                times[margin].append(run(scenario, "mpic").log["update_time_us"])
+        on, off = np.concatenate(times[True]), np.concatenate(times[False])
+
+        def fmt(t):
+            return f"{np.median(t):.1f} / {np.percentile(t, 99):.1f} / {t.max():.0f}"
+
+        r_med = np.median(on) / np.median(off)
+        r_p99 = np.percentile(on, 99) / np.percentile(off, 99)
+        worst = max(worst, r_p99)
+        print(f"| {name} | {fmt(off)} | {fmt(on)} | {r_med:.2f} | {r_p99:.2f} |", flush=True)
+    print(f"\nlargest p99 ratio with / without: {worst:.2f} (target <= 1.3)")
+
+
+if __name__ == "__main__":
+    main()
