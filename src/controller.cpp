@@ -190,7 +190,7 @@ unsigned Controller::operate(const ControllerReference& ref, const Matrix6J& J, 
       limits_.compose(ref, ArmState{J, guard_.q(), guard_.qd(), p_meas_, last_command_}, mpic_in_, out);
   // The rows tightened by what the arm's tracking of the last command missed.
   const Eigen::Vector3d v_tcp = J.topRows<3>() * guard_.qd();
-  margin_.update(TrackingSample{p_meas_, v_tcp, last_command_}, limits_.constraints().speed_limit, mpic_in_);
+  margin_.update(TrackingSample{p_meas_, v_tcp, last_command_, out.f_ext}, limits_.constraints().speed_limit, mpic_in_);
   // The Cartesian law, then the command pulled back where it leads the arm too far.
   mpic_in_.f_ext = out.f_ext;
   out.mpic_status = cartesian_->update(mpic_in_, limits_.current(), out.cartesian, out.mpic_info);

@@ -27,6 +27,8 @@ TrackingMargin::TrackingMargin(const TrackingMarginParameters& params, const Con
                      nv = static_cast<Eigen::Index>(constraints.velocity_halfspaces.size());
   env_h_.setZero(nh);
   env_vh_.setZero(nv);
+  held_h_.setZero(nh);
+  locked_h_.setZero(nh);
   last_p_.setZero(3, Np);
   last_h_.setZero(nh, Np);
   last_v_.setZero(3, Np);
@@ -39,6 +41,11 @@ void TrackingMargin::reset() {
   env_h_.setZero();
   env_vh_.setZero();
   env_s_ = 0.0;
+  held_p_.setZero();
+  held_h_.setZero();
+  locked_p_.setZero();
+  locked_h_.setZero();
+  released_ = 0;
   dropped();
   speed_margin_ = 0.0;
   info_ = TrackingMarginInfo{};
@@ -90,8 +97,34 @@ void TrackingMargin::update(const TrackingSample& sample, double configured_spee
     return std::min({at(upper, i, 0, kInf) - x, x - at(lower, i, 0, -kInf), at(upper, i, last, kInf) - x,
                      x - at(lower, i, last, -kInf)});
   };
+  // A position row whose arm stays beyond the level the command keeps by most of the margin, with the measured force
+  // pushing it outward by more than hold_force, for hold_time, holds an arm that does not follow the command off it
+  // (a surface, a push it cannot move against): the margin is released,
+  // and its envelope learns again only once the arm has come off the level by the margin released. `beyond`: the arm
+  // beyond the level the command kept (the level less `margin`). Returns whether the envelope learns this cycle.
+  const auto learns = [&](double& timer, double& locked, double beyond, double force, double margin, double& env,
+                          auto&& last_plan) {
+    if (locked > 0.0) {
+      if (beyond - margin >= -locked) return false;
+      locked = 0.0;
+    }
+    timer = margin > 0.0 && beyond > kHeldShare * margin && force > tp.hold_force ? timer + period_ : 0.0;
+    if (timer < tp.hold_time) return true;
+    timer = 0.0;
+    env = 0.0;
+    last_plan.setZero();
+    locked = margin;
+    ++released_;
+    return false;
+  };
+  const Eigen::Vector3d& x = sample.p_tcp;
   for (int i = 0; i < 3; ++i) {
-    envelope(env_p_[i], e[i]);
+    const double m = last_p_(i, 0);
+    // The side the arm is nearer to, and the force along its outward normal.
+    const double above = x[i] - (at(lim.position_upper, i, 0, kInf) - m);
+    const double below = at(lim.position_lower, i, 0, -kInf) + m - x[i];
+    const double beyond = std::max(above, below), force = above >= below ? sample.f_ext[i] : -sample.f_ext[i];
+    if (learns(held_p_[i], locked_p_[i], beyond, force, m, env_p_[i], last_p_.row(i))) envelope(env_p_[i], e[i]);
     envelope(env_v_[i], ev[i]);
     const bool near_p = tp.position && axisClearance(lim.position_lower, lim.position_upper, i, p_c[i]) < tp.near;
     info_.position[i] = plan(target(env_p_[i], tp.position_floor, tp.position_cap), near_p, tp.position_rate,
@@ -103,13 +136,18 @@ void TrackingMargin::update(const TrackingSample& sample, double configured_spee
   // The half-spaces n·x <= d: the deviation along the unit normal, the clearance (d − n·x) / |n|.
   const auto halfspaces = [&](const Eigen::Matrix3Xd& normals, const Eigen::MatrixXd& offsets, const Eigen::Vector3d& x,
                               const Eigen::Vector3d& dev, bool on, double near, double floor, double cap, double rate,
-                              Eigen::VectorXd& env, Plans& last_plan, Eigen::MatrixXd& to) {
+                              Eigen::VectorXd& env, Plans& last_plan, Eigen::MatrixXd& to, Eigen::VectorXd* timers) {
     double largest = 0.0;
     const bool given = normals.cols() == env.size() && offsets.rows() == env.size();
     for (Eigen::Index h = 0; h < env.size() && given; ++h) {
       const Eigen::Vector3d n = normals.col(h);
       const double norm = n.norm();
-      envelope(env[h], n.dot(dev) / norm);
+      const double along = n.dot(dev) / norm;
+      const double m = last_plan(h, 0);
+      if (!timers ||
+          learns((*timers)[h], locked_h_[h], n.dot(sample.p_tcp) / norm - (at(offsets, h, 0, kInf) / norm - m),
+                 n.dot(sample.f_ext) / norm, m, env[h], last_plan.row(h)))
+        envelope(env[h], along);
       const double clearance = std::min(at(offsets, h, 0, kInf), at(offsets, h, last, kInf)) / norm - n.dot(x) / norm;
       largest = std::max(largest,
                          plan(target(env[h], floor, cap), on && clearance < near, rate, last_plan.row(h), to.row(h)));
@@ -120,11 +158,12 @@ void TrackingMargin::update(const TrackingSample& sample, double configured_spee
     }
     return largest;
   };
-  info_.halfspace = halfspaces(lim.halfspace_normals, lim.halfspace_offsets, p_c, e, tp.halfspaces, tp.near,
-                               tp.position_floor, tp.position_cap, tp.position_rate, env_h_, last_h_, out.halfspaces);
+  info_.halfspace =
+      halfspaces(lim.halfspace_normals, lim.halfspace_offsets, p_c, e, tp.halfspaces, tp.near, tp.position_floor,
+                 tp.position_cap, tp.position_rate, env_h_, last_h_, out.halfspaces, &held_h_);
   info_.velocity_halfspace = halfspaces(lim.velocity_halfspace_normals, lim.velocity_halfspace_offsets, v_c, ev,
                                         tp.velocity_halfspaces, tp.near_speed, tp.velocity_floor, tp.velocity_cap,
-                                        tp.velocity_rate, env_vh_, last_vh_, out.velocity_halfspaces);
+                                        tp.velocity_rate, env_vh_, last_vh_, out.velocity_halfspaces, nullptr);
 
   // The speed limit (a norm, so no plan over the horizon: the MPIC meets a lowered limit as fast as braking allows).
   envelope(env_s_, sample.v_tcp.norm() - v_c.norm());

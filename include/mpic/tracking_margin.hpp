@@ -18,10 +18,15 @@ namespace mpic {
 /// shrinks. A row within `near` of the command takes the margin gain × envelope, within [floor, cap]; a far row none.
 /// The margin grows at most at `rate` and is planned over the horizon (step k's this cycle at most step k+1's of the
 /// last), so the last plan, shifted, keeps it: the tightened problem stays feasible where the bounds are. It falls at
-/// once. Why it bounds the error: the tracker (ADRC) rejects what it can and leaves an error set by the command's
-/// motion, the force and the plant's friction; while these stay within what the envelope's memory saw, so does the
-/// error (the paper's runs: a periodic stick-slip at the bound of ±0.2 mm, a lag of a few tenths of a millimetre at
-/// the corners). A new excitation larger than any recent one is not foreseen: it is learnt as it happens.
+/// once. A position row whose arm stays beyond the command's tightened level by most of the margin, with the measured
+/// force pushing it outward by more than hold_force, for hold_time, is held there (by a surface, by a push it cannot
+/// move against): holding the command off would only wind the tracker
+/// up against it, so that row's margin is released, and learnt again once the arm has come off the level by as much.
+/// Why it bounds the error: the tracker (ADRC) rejects what it can and
+/// leaves an error set by the command's motion, the force and the plant's friction; while these stay within what the
+/// envelope's memory saw, so does the error (the paper's runs: a periodic stick-slip at the bound of ±0.2 mm, a lag of
+/// a few tenths of a millimetre at the corners). A new excitation larger than any recent one is not foreseen: it is
+/// learnt as it happens.
 struct TrackingMarginParameters {
 #define MPIC_TRACKING_MARGIN_FIELDS(F)                                                                               \
   F(bool, enabled, true, Range{}, "", "tighten the MPIC's bounds by what the arm's tracking of the command misses")  \
@@ -36,6 +41,10 @@ struct TrackingMarginParameters {
   F(double, near, 0.02, Range::atLeast(0), "m",                                                                      \
     "a position row takes a margin while the command is within this of its level (at step 1 or Np)")                 \
   F(double, near_speed, 0.05, Range::atLeast(0), "m/s", "a velocity row or the speed limit: the same, in speed")     \
+  F(double, hold_time, 0.1, Range::above(0), "s",                                                                    \
+    "a position row's arm beyond the command's tightened level by most of the margin, pushed outward by more than "  \
+    "hold_force, this long is held there: the margin is released")                                                   \
+  F(double, hold_force, 20.0, Range::atLeast(0), "N", "... the force along the outward normal that holds it")        \
   F(bool, position, true, Range{}, "", "the axes' position bounds take a margin")                                    \
   F(bool, halfspaces, true, Range{}, "", "the position half-spaces (walls, reach sphere, SSM keep-outs) take one")   \
   F(bool, velocity, true, Range{}, "", "the axes' velocity bounds take one")                                         \
@@ -51,6 +60,7 @@ struct TrackingSample {
   const Eigen::Vector3d& p_tcp;     //!< FK(q) [m]
   const Eigen::Vector3d& v_tcp;     //!< J_v q̇ [m/s]
   const CartesianCommand& command;  //!< p_c, v_c sent last cycle
+  const Eigen::Vector3d& f_ext;     //!< the measured external force at the TCP, base frame [N]
 };
 
 /// The margins applied this cycle, at step 1 (what the command keeps now).
@@ -80,6 +90,10 @@ class TrackingMargin {
   void dropped();
   /// The margins of the last update.
   const TrackingMarginInfo& info() const { return info_; }
+  /// How many times since the reset a row's margin was released because the arm was held beyond it (hold_time).
+  long released() const { return released_; }
+  /// The share of a margin the arm must stay beyond the tightened level by to count as held.
+  static constexpr double kHeldShare = 0.8;
   bool enabled() const { return params_.enabled; }
 
  private:
@@ -101,6 +115,13 @@ class TrackingMargin {
   using Plans = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   Plans last_p_, last_h_, last_v_, last_vh_;
   double speed_margin_ = 0.0;
+  // How long each position row's arm has been held beyond its tightened level (hold_time), and the releases.
+  Eigen::Vector3d held_p_ = Eigen::Vector3d::Zero();
+  Eigen::VectorXd held_h_;
+  // After a release: the margin released (0: learning), until the arm has come off the level by as much.
+  Eigen::Vector3d locked_p_ = Eigen::Vector3d::Zero();
+  Eigen::VectorXd locked_h_;
+  long released_ = 0;
   TrackingMarginInfo info_;
 };
 

@@ -153,6 +153,7 @@ struct Stage {
   mpic::TrackingMargin margin;
   mpic::MpicInput in{mpic::kDefaultHorizon};
   mpic::CartesianCommand command;
+  V3 force = V3::Zero();  // the measured force at the TCP
   explicit Stage(const mpic::TrackingMarginParameters& params, double x_max = 0.01) : tp(params) {
     c.position_upper = V3(x_max, mpic::kInf, mpic::kInf);
     c.speed_limit = 0.25;
@@ -164,7 +165,7 @@ struct Stage {
   void step(const V3& deviation) {
     const V3 p_tcp = command.p + deviation, v_tcp = V3::Zero();
     in.speed_limit = mpic::kInf;
-    margin.update(mpic::TrackingSample{p_tcp, v_tcp, command}, c.speed_limit, in);
+    margin.update(mpic::TrackingSample{p_tcp, v_tcp, command, force}, c.speed_limit, in);
   }
 };
 
@@ -213,7 +214,7 @@ TEST(TrackingMargin, GrowsAtItsRateOverTheHorizonAndFallsAtOnce) {
   Eigen::RowVectorXd last = Eigen::RowVectorXd::Zero(mpic::kDefaultHorizon);
   const int Np = mpic::kDefaultHorizon;
   for (int k = 0; k < 200; ++k) {
-    s.step(V3(1e-3, 0.0, 0.0));  // a 1 mm deviation at once: margin 1.5 mm, reached at 5 mm/s
+    s.step(V3(-1e-3, 0.0, 0.0));  // a 1 mm lag at once: margin 1.5 mm, reached at 5 mm/s
     const Eigen::RowVectorXd now = s.in.margins.position.row(0);
     for (int j = 0; j + 1 < Np; ++j) ASSERT_LE(now(j), last(j + 1) + 1e-15) << k;
     ASSERT_LE(now(Np - 1), last(Np - 1) + tp.position_rate * kTs + 1e-15) << k;
@@ -222,11 +223,11 @@ TEST(TrackingMargin, GrowsAtItsRateOverTheHorizonAndFallsAtOnce) {
   EXPECT_NEAR(s.margin.info().position.x(), tp.gain * 1e-3, 1e-12);
   tp.position_cap = 5e-4;  // a cap below the envelope: the cap
   Stage capped(tp);
-  for (int k = 0; k < 200; ++k) capped.step(V3(1e-3, 0.0, 0.0));
+  for (int k = 0; k < 200; ++k) capped.step(V3(-1e-3, 0.0, 0.0));
   EXPECT_DOUBLE_EQ(capped.margin.info().position.x(), 5e-4);
   // The bound moves away: the margin falls to none at once.
   s.in.limits.position_upper.row(0).setConstant(0.5);
-  s.step(V3(1e-3, 0.0, 0.0));
+  s.step(V3(-1e-3, 0.0, 0.0));
   EXPECT_EQ(s.margin.info().position.x(), 0.0);
   // A floor: the least margin near a bound, with no deviation at all.
   tp = mpic::TrackingMarginParameters{};
@@ -234,6 +235,42 @@ TEST(TrackingMargin, GrowsAtItsRateOverTheHorizonAndFallsAtOnce) {
   Stage floored(tp);
   for (int k = 0; k < 200; ++k) floored.step(V3::Zero());
   EXPECT_DOUBLE_EQ(floored.margin.info().position.x(), 1e-4);
+}
+
+TEST(TrackingMargin, AnArmHeldBeyondTheTightenedLevelReleasesTheMargin) {
+  // The arm against a surface at the wall (x = 10 mm), pushed back by it, does not follow a command the margin holds
+  // off it: once it has stayed beyond the tightened level for hold_time the margin is released, and not learnt again
+  // while the arm stays there (else it would pin the command into the surface and wind the tracker up).
+  mpic::TrackingMarginParameters tp;
+  Stage s(tp);
+  s.command.p.x() = 0.0099;
+  s.force = V3(30.0, 0.0, 0.0);  // the surface pushes back
+  double largest = 0.0;
+  long cycles_with_margin = 0;
+  for (int k = 0; k < 2000; ++k) {
+    s.command.p.x() = 0.0099 - s.margin.info().position.x();  // the command keeps its tightened level
+    const V3 arm(0.01, 0.0, 0.0);                             // held at the wall
+    s.step(arm - s.command.p);
+    largest = std::max(largest, s.margin.info().position.x());
+    cycles_with_margin += s.margin.info().position.x() > 0.0;
+  }
+  EXPECT_EQ(s.margin.released(), 1);
+  EXPECT_EQ(s.margin.info().position.x(), 0.0);
+  EXPECT_LE(cycles_with_margin * kTs, tp.hold_time + mpic::kDefaultHorizon * kTs + 1e-9);
+  EXPECT_GT(largest, 0.0);
+  // Without a force that holds it the same arm is not taken for held: the margin stays (a stick-slip at the bound).
+  Stage free(tp);
+  for (int k = 0; k < 2000; ++k) {
+    free.command.p.x() = 0.0099 - free.margin.info().position.x();
+    free.step(V3(0.01, 0.0, 0.0) - free.command.p);
+  }
+  EXPECT_EQ(free.margin.released(), 0);
+  EXPECT_GT(free.margin.info().position.x(), 0.0);
+  // The arm comes off the wall with the command (1 mm inside it): the margin is learnt again.
+  s.force.setZero();
+  s.command.p.x() = 0.009;
+  for (int k = 0; k < 500; ++k) s.step(V3(2e-4 * std::sin(0.05 * k), 0.0, 0.0));
+  EXPECT_GT(s.margin.info().position.x(), 0.0);
 }
 
 TEST(TrackingMargin, ParametersAreChecked) {
