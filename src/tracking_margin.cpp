@@ -99,23 +99,34 @@ void TrackingMargin::update(const TrackingSample& sample, double configured_spee
   };
   // A position row whose arm stays beyond the level the command keeps by most of the margin, with the measured force
   // pushing it outward by more than hold_force, for hold_time, holds an arm that does not follow the command off it
-  // (a surface, a push it cannot move against): the margin is released,
-  // and its envelope learns again only once the arm has come off the level by the margin released. `beyond`: the arm
-  // beyond the level the command kept (the level less `margin`). Returns whether the envelope learns this cycle.
+  // (a surface, a push it cannot move against): the margin is released, and its envelope learns again only once the arm
+  // has come off the level by the margin released. `beyond`: the arm beyond the level the command kept (the level less
+  // `margin`). Returns whether the envelope learns this cycle.
   const auto learns = [&](double& timer, double& locked, double beyond, double force, double margin, double& env,
                           auto&& last_plan) {
     if (locked > 0.0) {
       if (beyond - margin >= -locked) return false;
       locked = 0.0;
     }
-    timer = margin > 0.0 && beyond > kHeldShare * margin && force > tp.hold_force ? timer + period_ : 0.0;
-    if (timer < tp.hold_time) return true;
-    timer = 0.0;
-    env = 0.0;
-    last_plan.setZero();
-    locked = margin;
-    ++released_;
-    return false;
+    const bool pressed = margin > 0.0 && beyond > kHeldShare * margin;
+    timer = pressed && force > tp.hold_force ? timer + period_ : 0.0;
+    if (timer >= tp.hold_time) {
+      timer = 0.0;
+      env = 0.0;
+      last_plan.setZero();
+      locked = margin;
+      ++released_;
+      return false;
+    }
+    // Meanwhile an arm pressed beyond the level by a force (kPressShare of hold_force) does not teach the envelope:
+    // that deviation may be the margin's own doing, and learning it would grow the margin by what it caused.
+    return !(pressed && force > kPressShare * tp.hold_force);
+  };
+  // A position margin gives way to the force pushing the arm outward, at yield_stiffness: held against an obstacle at
+  // the bound, the command then lies in it by no more than force / stiffness, which a tracker's observer would wind
+  // up against however shallow (it stops where the force has taken the margin away).
+  const auto yielded = [&](double margin, double force) {
+    return std::max(0.0, margin - std::max(force, 0.0) / tp.yield_stiffness);
   };
   const Eigen::Vector3d& x = sample.p_tcp;
   for (int i = 0; i < 3; ++i) {
@@ -127,8 +138,8 @@ void TrackingMargin::update(const TrackingSample& sample, double configured_spee
     if (learns(held_p_[i], locked_p_[i], beyond, force, m, env_p_[i], last_p_.row(i))) envelope(env_p_[i], e[i]);
     envelope(env_v_[i], ev[i]);
     const bool near_p = tp.position && axisClearance(lim.position_lower, lim.position_upper, i, p_c[i]) < tp.near;
-    info_.position[i] = plan(target(env_p_[i], tp.position_floor, tp.position_cap), near_p, tp.position_rate,
-                             last_p_.row(i), out.position.row(i));
+    info_.position[i] = plan(yielded(target(env_p_[i], tp.position_floor, tp.position_cap), force), near_p,
+                             tp.position_rate, last_p_.row(i), out.position.row(i));
     const bool near_v = tp.velocity && axisClearance(lim.velocity_lower, lim.velocity_upper, i, v_c[i]) < tp.near_speed;
     info_.velocity[i] = plan(target(env_v_[i], tp.velocity_floor, tp.velocity_cap), near_v, tp.velocity_rate,
                              last_v_.row(i), out.velocity.row(i));
@@ -149,8 +160,9 @@ void TrackingMargin::update(const TrackingSample& sample, double configured_spee
                  n.dot(sample.f_ext) / norm, m, env[h], last_plan.row(h)))
         envelope(env[h], along);
       const double clearance = std::min(at(offsets, h, 0, kInf), at(offsets, h, last, kInf)) / norm - n.dot(x) / norm;
-      largest = std::max(largest,
-                         plan(target(env[h], floor, cap), on && clearance < near, rate, last_plan.row(h), to.row(h)));
+      const double goal =
+          timers ? yielded(target(env[h], floor, cap), n.dot(sample.f_ext) / norm) : target(env[h], floor, cap);
+      largest = std::max(largest, plan(goal, on && clearance < near, rate, last_plan.row(h), to.row(h)));
     }
     if (!given) {
       to.setZero();

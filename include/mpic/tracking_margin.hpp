@@ -20,13 +20,12 @@ namespace mpic {
 /// last), so the last plan, shifted, keeps it: the tightened problem stays feasible where the bounds are. It falls at
 /// once. A position row whose arm stays beyond the command's tightened level by most of the margin, with the measured
 /// force pushing it outward by more than hold_force, for hold_time, is held there (by a surface, by a push it cannot
-/// move against): holding the command off would only wind the tracker
-/// up against it, so that row's margin is released, and learnt again once the arm has come off the level by as much.
-/// Why it bounds the error: the tracker (ADRC) rejects what it can and
-/// leaves an error set by the command's motion, the force and the plant's friction; while these stay within what the
-/// envelope's memory saw, so does the error (the paper's runs: a periodic stick-slip at the bound of ±0.2 mm, a lag of
-/// a few tenths of a millimetre at the corners). A new excitation larger than any recent one is not foreseen: it is
-/// learnt as it happens.
+/// move against; meanwhile, pressed there by a quarter of that, it teaches the envelope nothing): holding the command
+/// off would only wind the tracker up against it, so that row's margin is released, and learnt again once the arm has
+/// come off the level by as much. Why it bounds the error: the tracker (ADRC) rejects what it can and leaves an error
+/// set by the command's motion, the force and the plant's friction; while these stay within what the envelope's memory
+/// saw, so does the error (the paper's runs: a periodic stick-slip at the bound of ±0.2 mm, a lag of a few tenths of a
+/// millimetre at the corners). A new excitation larger than any recent one is not foreseen: it is learnt as it happens.
 struct TrackingMarginParameters {
 #define MPIC_TRACKING_MARGIN_FIELDS(F)                                                                               \
   F(bool, enabled, true, Range{}, "", "tighten the MPIC's bounds by what the arm's tracking of the command misses")  \
@@ -45,6 +44,8 @@ struct TrackingMarginParameters {
     "a position row's arm beyond the command's tightened level by most of the margin, pushed outward by more than "  \
     "hold_force, this long is held there: the margin is released")                                                   \
   F(double, hold_force, 20.0, Range::atLeast(0), "N", "... the force along the outward normal that holds it")        \
+  F(double, yield_stiffness, 1e5, Range::above(0).orInf(), "N/m",                                                    \
+    "a position margin gives way to the force pushing the arm outward: less by force / this; inf: never")            \
   F(bool, position, true, Range{}, "", "the axes' position bounds take a margin")                                    \
   F(bool, halfspaces, true, Range{}, "", "the position half-spaces (walls, reach sphere, SSM keep-outs) take one")   \
   F(bool, velocity, true, Range{}, "", "the axes' velocity bounds take one")                                         \
@@ -94,6 +95,8 @@ class TrackingMargin {
   long released() const { return released_; }
   /// The share of a margin the arm must stay beyond the tightened level by to count as held.
   static constexpr double kHeldShare = 0.8;
+  /// An arm pressed beyond by more than this share of hold_force teaches the envelope nothing meanwhile.
+  static constexpr double kPressShare = 0.25;
   bool enabled() const { return params_.enabled; }
 
  private:
