@@ -40,6 +40,7 @@ set(MPIC_CORE_SOURCES_REL
   src/mpic.cpp
   src/mpic_condensed.cpp
   src/mpic_rows.cpp
+  src/mpic_margins.cpp
   src/mpic_split.cpp
   src/mpic_soft.cpp
   src/mpic_ramp.cpp

@@ -68,115 +68,128 @@ double TrackingMargin::plan(double target, bool near, double rate, Last&& last, 
   return out(0);
 }
 
-void TrackingMargin::update(const TrackingSample& sample, double configured_speed, MpicInput& in) {
-  if (!params_.enabled) return;
-  const TrackingMarginParameters& tp = params_;
-  const int Np = Np_;
-  RowMargins& out = in.margins;
-  if (out.position.cols() != Np || out.halfspaces.rows() != env_h_.size() ||
-      out.velocity_halfspaces.rows() != env_vh_.size()) {  // sized once
-    out.position.setZero(3, Np);
-    out.halfspaces.setZero(env_h_.size(), Np);
-    out.velocity.setZero(3, Np);
-    out.velocity_halfspaces.setZero(env_vh_.size(), Np);
-  }
-  const Eigen::Vector3d& p_c = sample.command.p;
-  const Eigen::Vector3d& v_c = sample.command.v;
-  const Eigen::Vector3d e = sample.p_tcp - p_c, ev = sample.v_tcp - v_c;
-  const auto envelope = [&](double& env, double deviation) { env = std::max(std::abs(deviation), decay_ * env); };
-  const auto target = [&](double env, double floor, double cap) { return std::clamp(tp.gain * env, floor, cap); };
-  const ConstraintValues& lim = in.limits;  // 1 or Np columns (the limit composer's: Np); an empty field: far
-  const int last = Np - 1;
-  // Entry (r, k) of a field, its last column beyond it; an empty field is free (`free`: ±inf).
-  const auto at = [](const auto& m, Eigen::Index r, Eigen::Index k, double free) {
-    return m.cols() == 0 ? free : m(r, std::min<Eigen::Index>(k, m.cols() - 1));
-  };
+namespace {
+/// Entry (r, k) of a per-cycle field, its last column beyond it; an empty field is free (`free`: ±inf).
+template <typename M>
+double at(const M& m, Eigen::Index r, Eigen::Index k, double free) {
+  return m.cols() == 0 ? free : m(r, std::min<Eigen::Index>(k, m.cols() - 1));
+}
 
-  // The axes: one margin for both levels, near while either level is (at step 1 or Np).
-  const auto axisClearance = [&](const Eigen::Matrix3Xd& lower, const Eigen::Matrix3Xd& upper, int i, double x) {
-    return std::min({at(upper, i, 0, kInf) - x, x - at(lower, i, 0, -kInf), at(upper, i, last, kInf) - x,
-                     x - at(lower, i, last, -kInf)});
-  };
-  // A position row whose arm stays beyond the level the command keeps by most of the margin, with the measured force
-  // pushing it outward by more than hold_force, for hold_time, holds an arm that does not follow the command off it
-  // (a surface, a push it cannot move against): the margin is released, and its envelope learns again only once the arm
-  // has come off the level by the margin released. `beyond`: the arm beyond the level the command kept (the level less
-  // `margin`). Returns whether the envelope learns this cycle.
-  const auto learns = [&](double& timer, double& locked, double beyond, double force, double margin, double& env,
-                          auto&& last_plan) {
-    if (locked > 0.0) {
-      if (beyond - margin >= -locked) return false;
-      locked = 0.0;
-    }
-    const bool pressed = margin > 0.0 && beyond > kHeldShare * margin;
-    timer = pressed && force > tp.hold_force ? timer + period_ : 0.0;
-    if (timer >= tp.hold_time) {
-      timer = 0.0;
-      env = 0.0;
-      last_plan.setZero();
-      locked = margin;
-      ++released_;
-      return false;
-    }
-    // Meanwhile an arm pressed beyond the level by a force (kPressShare of hold_force) does not teach the envelope:
-    // that deviation may be the margin's own doing, and learning it would grow the margin by what it caused.
-    return !(pressed && force > kPressShare * tp.hold_force);
-  };
-  // A position margin gives way to the force pushing the arm outward, at yield_stiffness: held against an obstacle at
-  // the bound, the command then lies in it by no more than force / stiffness, which a tracker's observer would wind
-  // up against however shallow (it stops where the force has taken the margin away).
-  const auto yielded = [&](double margin, double force) {
-    return std::max(0.0, margin - std::max(force, 0.0) / tp.yield_stiffness);
-  };
-  const Eigen::Vector3d& x = sample.p_tcp;
+/// How far `x` is inside axis i's levels, at step 1 and at step `last` + 1 (the nearer of the four).
+double axisClearance(const Eigen::Matrix3Xd& lower, const Eigen::Matrix3Xd& upper, int i, double x, int last) {
+  return std::min({at(upper, i, 0, kInf) - x, x - at(lower, i, 0, -kInf), at(upper, i, last, kInf) - x,
+                   x - at(lower, i, last, -kInf)});
+}
+}  // namespace
+
+void TrackingMargin::envelope(double& env, double deviation) const {
+  env = std::max(std::abs(deviation), decay_ * env);
+}
+
+double TrackingMargin::target(double env, double floor, double cap) const {
+  return std::clamp(params_.gain * env, floor, cap);
+}
+
+double TrackingMargin::yielded(double margin, double force) const {
+  return std::max(0.0, margin - std::max(force, 0.0) / params_.yield_stiffness);
+}
+
+template <typename Last>
+bool TrackingMargin::learns(double& timer, double& locked, double beyond, double force, double margin, double& env,
+                            Last&& last_plan) {
+  if (locked > 0.0) {
+    if (beyond - margin >= -locked) return false;
+    locked = 0.0;
+  }
+  const bool pressed = margin > 0.0 && beyond > kHeldShare * margin;
+  timer = pressed && force > params_.hold_force ? timer + period_ : 0.0;
+  if (timer >= params_.hold_time) {
+    timer = 0.0;
+    env = 0.0;
+    last_plan.setZero();
+    locked = margin;
+    ++released_;
+    return false;
+  }
+  // Meanwhile an arm pressed beyond the level by a force (kPressShare of hold_force) does not teach the envelope: that
+  // deviation may be the margin's own doing, and learning it would grow the margin by what it caused.
+  return !(pressed && force > kPressShare * params_.hold_force);
+}
+
+void TrackingMargin::axes(const TrackingSample& sample, const ConstraintValues& lim, RowMargins& out) {
+  const TrackingMarginParameters& tp = params_;
+  const Eigen::Vector3d &p_c = sample.command.p, &v_c = sample.command.v, &x = sample.p_tcp;
+  const Eigen::Vector3d e = x - p_c, ev = sample.v_tcp - v_c;
+  const int last = Np_ - 1;
   for (int i = 0; i < 3; ++i) {
+    // One margin for both levels, near while either level is. The side the arm is nearer to (beyond the level the
+    // command kept by `beyond`), and the force along its outward normal.
     const double m = last_p_(i, 0);
-    // The side the arm is nearer to, and the force along its outward normal.
     const double above = x[i] - (at(lim.position_upper, i, 0, kInf) - m);
     const double below = at(lim.position_lower, i, 0, -kInf) + m - x[i];
     const double beyond = std::max(above, below), force = above >= below ? sample.f_ext[i] : -sample.f_ext[i];
     if (learns(held_p_[i], locked_p_[i], beyond, force, m, env_p_[i], last_p_.row(i))) envelope(env_p_[i], e[i]);
     envelope(env_v_[i], ev[i]);
-    const bool near_p = tp.position && axisClearance(lim.position_lower, lim.position_upper, i, p_c[i]) < tp.near;
+    const bool near_p = tp.position && axisClearance(lim.position_lower, lim.position_upper, i, p_c[i], last) < tp.near;
     info_.position[i] = plan(yielded(target(env_p_[i], tp.position_floor, tp.position_cap), force), near_p,
                              tp.position_rate, last_p_.row(i), out.position.row(i));
-    const bool near_v = tp.velocity && axisClearance(lim.velocity_lower, lim.velocity_upper, i, v_c[i]) < tp.near_speed;
+    const bool near_v =
+        tp.velocity && axisClearance(lim.velocity_lower, lim.velocity_upper, i, v_c[i], last) < tp.near_speed;
     info_.velocity[i] = plan(target(env_v_[i], tp.velocity_floor, tp.velocity_cap), near_v, tp.velocity_rate,
                              last_v_.row(i), out.velocity.row(i));
   }
-  // The half-spaces n·x <= d: the deviation along the unit normal, the clearance (d − n·x) / |n|.
-  const auto halfspaces = [&](const Eigen::Matrix3Xd& normals, const Eigen::MatrixXd& offsets, const Eigen::Vector3d& x,
-                              const Eigen::Vector3d& dev, bool on, double near, double floor, double cap, double rate,
-                              Eigen::VectorXd& env, Plans& last_plan, Eigen::MatrixXd& to, Eigen::VectorXd* timers) {
-    double largest = 0.0;
-    const bool given = normals.cols() == env.size() && offsets.rows() == env.size();
-    for (Eigen::Index h = 0; h < env.size() && given; ++h) {
-      const Eigen::Vector3d n = normals.col(h);
-      const double norm = n.norm();
-      const double along = n.dot(dev) / norm;
-      const double m = last_plan(h, 0);
-      if (!timers ||
-          learns((*timers)[h], locked_h_[h], n.dot(sample.p_tcp) / norm - (at(offsets, h, 0, kInf) / norm - m),
-                 n.dot(sample.f_ext) / norm, m, env[h], last_plan.row(h)))
-        envelope(env[h], along);
-      const double clearance = std::min(at(offsets, h, 0, kInf), at(offsets, h, last, kInf)) / norm - n.dot(x) / norm;
-      const double goal =
-          timers ? yielded(target(env[h], floor, cap), n.dot(sample.f_ext) / norm) : target(env[h], floor, cap);
-      largest = std::max(largest, plan(goal, on && clearance < near, rate, last_plan.row(h), to.row(h)));
-    }
-    if (!given) {
-      to.setZero();
-      last_plan.setZero();
-    }
-    return largest;
-  };
-  info_.halfspace =
-      halfspaces(lim.halfspace_normals, lim.halfspace_offsets, p_c, e, tp.halfspaces, tp.near, tp.position_floor,
-                 tp.position_cap, tp.position_rate, env_h_, last_h_, out.halfspaces, &held_h_);
-  info_.velocity_halfspace = halfspaces(lim.velocity_halfspace_normals, lim.velocity_halfspace_offsets, v_c, ev,
-                                        tp.velocity_halfspaces, tp.near_speed, tp.velocity_floor, tp.velocity_cap,
-                                        tp.velocity_rate, env_vh_, last_vh_, out.velocity_halfspaces, nullptr);
+}
 
+double TrackingMargin::halfspaces(const HalfSpaceRows& rows, const TrackingSample& sample) {
+  // n·x <= d: the deviation along the unit normal, the clearance (d − n·x) / |n|; a position half-space's margin is
+  // released where the arm is held beyond it and gives way to the force along n, as an axis'.
+  const bool position = rows.held != nullptr;
+  double largest = 0.0;
+  const Eigen::Index count = rows.env.size();
+  const bool given = rows.normals.cols() == count && rows.offsets.rows() == count;
+  for (Eigen::Index h = 0; h < count && given; ++h) {
+    const Eigen::Vector3d n = rows.normals.col(h);
+    const double norm = n.norm();
+    const double m = rows.last(h, 0), level = at(rows.offsets, h, 0, kInf) / norm, force = n.dot(sample.f_ext) / norm;
+    if (!position || learns((*rows.held)[h], (*rows.locked)[h], n.dot(sample.p_tcp) / norm - (level - m), force, m,
+                            rows.env[h], rows.last.row(h)))
+      envelope(rows.env[h], n.dot(rows.deviation) / norm);
+    const double clearance = std::min(level, at(rows.offsets, h, Np_ - 1, kInf) / norm) - n.dot(rows.x) / norm;
+    const double goal = target(rows.env[h], rows.floor, rows.cap);
+    largest = std::max(largest, plan(position ? yielded(goal, force) : goal, rows.on && clearance < rows.near,
+                                     rows.rate, rows.last.row(h), rows.to.row(h)));
+  }
+  if (!given) {
+    rows.to.setZero();
+    rows.last.setZero();
+  }
+  return largest;
+}
+
+void TrackingMargin::update(const TrackingSample& sample, double configured_speed, MpicInput& in) {
+  if (!params_.enabled) return;
+  const TrackingMarginParameters& tp = params_;
+  RowMargins& out = in.margins;
+  if (out.position.cols() != Np_ || out.halfspaces.rows() != env_h_.size() ||
+      out.velocity_halfspaces.rows() != env_vh_.size()) {  // sized once
+    out.position.setZero(3, Np_);
+    out.halfspaces.setZero(env_h_.size(), Np_);
+    out.velocity.setZero(3, Np_);
+    out.velocity_halfspaces.setZero(env_vh_.size(), Np_);
+  }
+  const Eigen::Vector3d &p_c = sample.command.p, &v_c = sample.command.v;
+  const Eigen::Vector3d e = sample.p_tcp - p_c, ev = sample.v_tcp - v_c;
+  const ConstraintValues& lim = in.limits;  // 1 or Np columns (the limit composer's: Np); an empty field: far
+  axes(sample, lim, out);
+  info_.halfspace =
+      halfspaces({lim.halfspace_normals, lim.halfspace_offsets, p_c, e, tp.halfspaces, tp.near, tp.position_floor,
+                  tp.position_cap, tp.position_rate, env_h_, last_h_, out.halfspaces, &held_h_, &locked_h_},
+                 sample);
+  info_.velocity_halfspace =
+      halfspaces({lim.velocity_halfspace_normals, lim.velocity_halfspace_offsets, v_c, ev, tp.velocity_halfspaces,
+                  tp.near_speed, tp.velocity_floor, tp.velocity_cap, tp.velocity_rate, env_vh_, last_vh_,
+                  out.velocity_halfspaces, nullptr, nullptr},
+                 sample);
   // The speed limit (a norm, so no plan over the horizon: the MPIC meets a lowered limit as fast as braking allows).
   envelope(env_s_, sample.v_tcp.norm() - v_c.norm());
   const double limit = std::isnan(in.speed_limit) ? configured_speed : std::min(configured_speed, in.speed_limit);

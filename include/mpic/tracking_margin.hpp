@@ -104,6 +104,38 @@ class TrackingMargin {
   /// `rate` per step, into `out` (1 × Np); returns step 1's.
   template <typename Last, typename Out>
   double plan(double target, bool near, double rate, Last&& last, Out&& out) const;
+  using Plans = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  /// The envelope's step: the deviation's size or the decayed peak.
+  void envelope(double& env, double deviation) const;
+  /// gain × envelope within [floor, cap].
+  double target(double env, double floor, double cap) const;
+  /// A position margin given way to the force pushing the arm outward (yield_stiffness), never below 0: held against
+  /// an obstacle at the bound the command lies in it by no more than force / stiffness, which a tracker's observer
+  /// would wind up against however shallow.
+  double yielded(double margin, double force) const;
+  /// A position row whose arm stays beyond the level the command keeps (`beyond`) by most of the margin, pushed
+  /// outward by more than hold_force, for hold_time, is held: its margin is released (`last_plan` zeroed, `locked`
+  /// set) until the arm has come off the level by as much. Returns whether the envelope learns this cycle.
+  template <typename Last>
+  bool learns(double& timer, double& locked, double beyond, double force, double margin, double& env, Last&& last_plan);
+  /// The axes' position and velocity rows into out.position, out.velocity.
+  void axes(const TrackingSample& sample, const ConstraintValues& limits, RowMargins& out);
+  /// One kind of half-space rows (position: `held` and `locked` given; velocity: nullptr).
+  struct HalfSpaceRows {
+    const Eigen::Matrix3Xd& normals;
+    const Eigen::MatrixXd& offsets;
+    const Eigen::Vector3d& x;          // the command's p_c or v_c
+    const Eigen::Vector3d& deviation;  // the arm's from it
+    bool on;
+    double near, floor, cap, rate;
+    Eigen::VectorXd& env;
+    Plans& last;
+    Eigen::MatrixXd& to;
+    Eigen::VectorXd* held;
+    Eigen::VectorXd* locked;
+  };
+  /// Their margins into rows.to; the largest at step 1.
+  double halfspaces(const HalfSpaceRows& rows, const TrackingSample& sample);
 
   TrackingMarginParameters params_;
   int Np_ = 0;
@@ -115,7 +147,6 @@ class TrackingMargin {
   double env_s_ = 0.0;
   // The margins planned last cycle, one row per constraint row (steps 1…Np): axes, half-spaces, velocity axes,
   // velocity half-spaces.
-  using Plans = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   Plans last_p_, last_h_, last_v_, last_vh_;
   double speed_margin_ = 0.0;
   // How long each position row's arm has been held beyond its tightened level (hold_time), and the releases.

@@ -242,6 +242,7 @@ TEST(TrackingMargin, AnArmHeldBeyondTheTightenedLevelReleasesTheMargin) {
   // off it: once it has stayed beyond the tightened level for hold_time the margin is released, and not learnt again
   // while the arm stays there (else it would pin the command into the surface and wind the tracker up).
   mpic::TrackingMarginParameters tp;
+  tp.yield_stiffness = mpic::kInf;  // the release alone (the yield to the force: below)
   Stage s(tp);
   s.command.p.x() = 0.0099;
   s.force = V3(30.0, 0.0, 0.0);  // the surface pushes back
@@ -271,6 +272,21 @@ TEST(TrackingMargin, AnArmHeldBeyondTheTightenedLevelReleasesTheMargin) {
   s.command.p.x() = 0.009;
   for (int k = 0; k < 500; ++k) s.step(V3(2e-4 * std::sin(0.05 * k), 0.0, 0.0));
   EXPECT_GT(s.margin.info().position.x(), 0.0);
+}
+
+TEST(TrackingMargin, AMarginGivesWayToTheForcePushingTheArmOutward) {
+  // A lag of 0.2 mm learnt (margin 0.3 mm), then a 10 N push outward along the wall's normal: the margin is less by
+  // 10 N / yield_stiffness; a push inward takes nothing away.
+  mpic::TrackingMarginParameters tp;
+  Stage s(tp);
+  for (int k = 0; k < 500; ++k) s.step(V3(-2e-4, 0.0, 0.0));
+  EXPECT_NEAR(s.margin.info().position.x(), 3e-4, 1e-12);
+  s.force = V3(10.0, 0.0, 0.0);
+  s.step(V3(-2e-4, 0.0, 0.0));
+  EXPECT_NEAR(s.margin.info().position.x(), 3e-4 - 10.0 / tp.yield_stiffness, 1e-12);
+  s.force = V3(-10.0, 0.0, 0.0);
+  for (int k = 0; k < 100; ++k) s.step(V3(-2e-4, 0.0, 0.0));  // grows back at its rate
+  EXPECT_NEAR(s.margin.info().position.x(), 3e-4, 1e-12);
 }
 
 TEST(TrackingMargin, ParametersAreChecked) {

@@ -118,6 +118,8 @@ def _changed(field, value):
         return np.where(np.isfinite(v), 0.9 * v, np.sign(v) * 1.0).tolist()
     if name == "period":
         return 0.004
+    if name in ("position_floor", "velocity_floor"):  # each at most its cap (0.9 × 2 mm, 0.9 × 10 mm/s)
+        return {"position_floor": 1e-3, "velocity_floor": 5e-3}[name]
     return 0.9 * value if math.isfinite(value) and value != 0 else 0.5
 
 
