@@ -92,10 +92,12 @@ def test_a_tool_pinned_between_a_bound_and_the_surface_does_not_wind_up():
     # The bound holds the command on the rigid surface while a person lifts the tool: the MPIC cannot yield
     # to the measured force, and the whole Jᵀw feed-forward cancels the surface's reaction to the arm's own
     # push, which grows until the joints saturate and the arm runs (campaign episode 343 of seed 0). Clamped to
-    # wrench.feedforward_limit the loop is bounded.
+    # wrench.feedforward_limit the loop is bounded. (The episode as it ran then, without the tracking margin: the
+    # margin's yield to the force takes some of the runaway away on its own.)
     push = "human=[{type: step, start: 1.29, duration: 0.57, force: [26.09, -37.7, 59.55]}]"
     bound = "bounds.position_upper=[.inf, .inf, 0.0]"
-    unlimited = _run("task.duration=2.2", push, bound, "controller.wrench.feedforward_limit=.inf").summary
+    unlimited = _run("task.duration=2.2", push, bound, "controller.wrench.feedforward_limit=.inf",
+                     "controller.margin.enabled=false").summary
     assert unlimited["max_tcp_speed_mps"] > 0.5 and unlimited["max_tcp_position_excess_m"] > 0.02
     s = _run("task.duration=2.2", push, bound).summary
     assert s["max_tcp_speed_mps"] <= 1.1 * LIMIT and s["max_tcp_position_excess_m"] < 2e-3

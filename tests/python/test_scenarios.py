@@ -52,7 +52,10 @@ def test_mpic_holds_the_velocity_cap_while_ic_exceeds_it(quick_runs, name):
     assert m["max_speed_excess_mps"] <= 1e-9
     assert ic["max_speed_excess_mps"] > 1e-3
     log = quick_runs(name, "mpic").log
-    assert log["v_c"][:, 0].max() > 0.004  # it does move, at the cap
+    # It does move, at the cap tightened by the tracking margin (at most half of it: docs/tracking-margin.md).
+    cap, v = log["velocity_upper"][0], log["v_c"][:, 0]
+    assert v.max() >= 0.5 * cap
+    assert (v >= cap - log["margin_velocity"][:, 0] - 1e-4).any()
 
 
 def test_hri_push_away_is_compliant_push_into_is_held(quick_runs):
