@@ -323,6 +323,12 @@ double followingLevel(double level, double previous, double cv, bool upper, int 
 double withinLevels(double margin, double lo, double hi) {
   return margin > 0.0 ? std::min(margin, std::max(0.0, 0.5 * (hi - lo))) : margin;
 }
+
+/// An upper velocity level moved inward by `margin`, by at most half its distance from standstill (a negative level
+/// not at all); a lower one is the same mirrored: -velocityUpper(-lo, margin).
+double velocityUpper(double level, double margin) {
+  return margin > 0.0 ? std::max(level - margin, level < 0.0 ? level : 0.5 * level) : level;
+}
 }  // namespace
 
 bool Mpic::rewriteRow(int r) {
@@ -347,8 +353,8 @@ bool Mpic::rewriteRow(int r) {
     }
     case Origin::AxisVelocity: {  // a velocity margin takes at most half a level's distance from standstill
       const double lo = s.velocity_lower[i], hi = s.velocity_upper[i], mi = withinLevels(m, lo, hi);
-      row_lo_[r] = mi > 0.0 ? std::min(lo + mi, lo > 0.0 ? lo : 0.5 * lo) : lo;
-      row_hi_[r] = mi > 0.0 ? std::max(hi - mi, hi < 0.0 ? hi : 0.5 * hi) : hi;
+      row_lo_[r] = -velocityUpper(-lo, mi);
+      row_hi_[r] = velocityUpper(hi, mi);
       break;
     }
     case Origin::HalfSpace: h = &s.halfspaces[i]; break;
@@ -362,7 +368,7 @@ bool Mpic::rewriteRow(int r) {
   };
   row_hi_[r] = row.origin == Origin::HalfSpace
                    ? followingLevel(inward(*h, m), inward(before.halfspaces[i], mb), row.cv, true, Np, Ts)
-                   : std::max(inward(*h, m), h->d < 0.0 ? h->d : 0.5 * h->d);  // as an axis' velocity level
+                   : velocityUpper(h->d, m > 0.0 ? m * h->n.norm() : m);  // as an axis' velocity level
   if (h->n == row.w) return false;
   row.w = h->n;
   setMatrixRow(r);

@@ -116,10 +116,10 @@ bool TrackingMargin::learns(double& timer, double& locked, double beyond, double
   return !(pressed && force > kPressShare * params_.hold_force);
 }
 
-void TrackingMargin::axes(const TrackingSample& sample, const ConstraintValues& lim, RowMargins& out) {
+void TrackingMargin::axes(const TrackingSample& sample, const Eigen::Vector3d& e, const Eigen::Vector3d& ev,
+                          const ConstraintValues& lim, RowMargins& out) {
   const TrackingMarginParameters& tp = params_;
   const Eigen::Vector3d &p_c = sample.command.p, &v_c = sample.command.v, &x = sample.p_tcp;
-  const Eigen::Vector3d e = x - p_c, ev = sample.v_tcp - v_c;
   const int last = Np_ - 1;
   for (int i = 0; i < 3; ++i) {
     // One margin for both levels, near while either level is. The side the arm is nearer to (beyond the level the
@@ -180,7 +180,7 @@ void TrackingMargin::update(const TrackingSample& sample, double configured_spee
   const Eigen::Vector3d &p_c = sample.command.p, &v_c = sample.command.v;
   const Eigen::Vector3d e = sample.p_tcp - p_c, ev = sample.v_tcp - v_c;
   const ConstraintValues& lim = in.limits;  // 1 or Np columns (the limit composer's: Np); an empty field: far
-  axes(sample, lim, out);
+  axes(sample, e, ev, lim, out);
   info_.halfspace =
       halfspaces({lim.halfspace_normals, lim.halfspace_offsets, p_c, e, tp.halfspaces, tp.near, tp.position_floor,
                   tp.position_cap, tp.position_rate, env_h_, last_h_, out.halfspaces, &held_h_, &locked_h_},

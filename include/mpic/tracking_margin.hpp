@@ -118,8 +118,10 @@ class TrackingMargin {
   /// set) until the arm has come off the level by as much. Returns whether the envelope learns this cycle.
   template <typename Last>
   bool learns(double& timer, double& locked, double beyond, double force, double margin, double& env, Last&& last_plan);
-  /// The axes' position and velocity rows into out.position, out.velocity.
-  void axes(const TrackingSample& sample, const ConstraintValues& limits, RowMargins& out);
+  /// The axes' position and velocity rows into out.position, out.velocity; e, ev: the arm's deviation from the
+  /// command, p_TCP − p_c and v_TCP − v_c.
+  void axes(const TrackingSample& sample, const Eigen::Vector3d& e, const Eigen::Vector3d& ev,
+            const ConstraintValues& limits, RowMargins& out);
   /// One kind of half-space rows (position: `held` and `locked` given; velocity: nullptr).
   struct HalfSpaceRows {
     const Eigen::Matrix3Xd& normals;

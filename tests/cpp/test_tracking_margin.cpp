@@ -23,14 +23,26 @@ mpic::MpicParameters wallAhead(double x_max) {
   return p;
 }
 
+/// An MPIC of `p` reset at p0, v0, pulled toward `target` (held at every step), with one column of margins, all zero.
+struct Pulled {
+  mpic::MpicParameters p;
+  mpic::Mpic mpc;
+  mpic::MpicInput in;
+  mpic::MpicOutput out;
+  Pulled(const mpic::MpicParameters& params, const V3& target, const V3& p0 = V3::Zero(), const V3& v0 = V3::Zero())
+      : p(params), mpc(params, kTs), in(mpc.makeInput()), out(mpc.makeOutput()) {
+    mpc.reset(p0, v0);
+    in.holdReference(target, V3::Zero(), V3::Zero());
+    in.margins.assign(p.constraints, 1);
+  }
+};
+
 TEST(MpicMargins, TheTightenedRowsHoldOnThePlan) {
-  const mpic::MpicParameters p = wallAhead(0.01);
-  mpic::Mpic mpc(p, kTs);
-  mpc.reset(V3::Zero());
-  auto in = mpc.makeInput();
-  auto out = mpc.makeOutput();
-  in.holdReference(V3(0.05, 0.05, 0.0), V3::Zero(), V3::Zero());  // far beyond both rows: the arm is pulled at them
-  in.margins.assign(p.constraints, 1);
+  Pulled run(wallAhead(0.01), V3(0.05, 0.05, 0.0));  // far beyond both rows: the arm is pulled at them
+  const mpic::MpicParameters& p = run.p;
+  mpic::Mpic& mpc = run.mpc;
+  mpic::MpicInput& in = run.in;
+  mpic::MpicOutput& out = run.out;
   in.margins.position(0, 0) = 0.002;
   in.margins.halfspaces(0, 0) = 0.003;
   double worst_axis = -1.0, worst_half = -1.0;
@@ -85,13 +97,10 @@ TEST(MpicMargins, ZeroMarginsLeaveTheProblemAsWithout) {
 TEST(MpicMargins, MarginsThatLeaveNoPlanAreDroppedBeforeTheSoftProblem) {
   // The command moves at the wall at 0.1 m/s, 1 mm short of it: a 5 mm margin cannot be kept (the next position is
   // fixed by the state), the wall itself can: the margins are dropped, the hard problem solved, the wall kept.
-  const mpic::MpicParameters p = wallAhead(0.01);
-  mpic::Mpic mpc(p, kTs);
-  mpc.reset(V3(0.009, 0.0, 0.0), V3(0.1, 0.0, 0.0));
-  auto in = mpc.makeInput();
-  auto out = mpc.makeOutput();
-  in.holdReference(V3(0.05, 0.0, 0.0), V3::Zero(), V3::Zero());
-  in.margins.assign(p.constraints, 1);
+  Pulled run(wallAhead(0.01), V3(0.05, 0.0, 0.0), V3(0.009, 0.0, 0.0), V3(0.1, 0.0, 0.0));
+  mpic::Mpic& mpc = run.mpc;
+  mpic::MpicInput& in = run.in;
+  mpic::MpicOutput& out = run.out;
   in.margins.position(0, 0) = 0.005;
   mpc.update(in, out);
   EXPECT_TRUE(out.info.margin_dropped);
@@ -112,24 +121,21 @@ TEST(MpicMargins, MarginsThatLeaveNoPlanAreDroppedBeforeTheSoftProblem) {
 TEST(MpicMargins, AVelocityMarginTakesAtMostHalfTheLevel) {
   mpic::MpicParameters p;
   p.constraints.velocity_upper = V3(0.01, mpic::kInf, mpic::kInf);
-  mpic::Mpic mpc(p, kTs);
-  mpc.reset(V3::Zero());
-  auto in = mpc.makeInput();
-  auto out = mpc.makeOutput();
-  in.holdReference(V3(1.0, 0.0, 0.0), V3::Zero(), V3::Zero());
-  in.margins.assign(p.constraints, 1);
+  Pulled run(p, V3(1.0, 0.0, 0.0));
+  mpic::Mpic& mpc = run.mpc;
+  mpic::MpicInput& in = run.in;
+  mpic::MpicOutput& out = run.out;
   in.margins.velocity(0, 0) = 0.5;  // far more than the level
   for (int k = 0; k < 500; ++k) mpc.update(in, out);
   EXPECT_NEAR(out.command.v.x(), 0.005, 1e-9);
 }
 
 TEST(MpicMargins, ABadMarginIsRejectedAndNoneApplied) {
-  const mpic::MpicParameters p = wallAhead(0.01);
-  mpic::Mpic mpc(p, kTs);
-  mpc.reset(V3::Zero());
-  auto in = mpc.makeInput();
-  auto out = mpc.makeOutput();
-  in.holdReference(V3(0.05, 0.0, 0.0), V3::Zero(), V3::Zero());
+  Pulled run(wallAhead(0.01), V3(0.05, 0.0, 0.0));
+  const mpic::MpicParameters& p = run.p;
+  mpic::Mpic& mpc = run.mpc;
+  mpic::MpicInput& in = run.in;
+  mpic::MpicOutput& out = run.out;
   for (const double bad : {-0.001, std::nan(""), mpic::kInf}) {
     in.margins.assign(p.constraints, 1);
     in.margins.position(0, 0) = bad;
