@@ -41,6 +41,8 @@ set(MPIC_CORE_SOURCES_REL
   src/mpic_condensed.cpp
   src/mpic_rows.cpp
   src/mpic_margins.cpp
+  src/mpic_environment.cpp
+  src/contact_estimator.cpp
   src/mpic_split.cpp
   src/mpic_soft.cpp
   src/mpic_ramp.cpp

@@ -31,6 +31,9 @@ class MpicStage final : public CartesianStage {
   void setImpedance(const ImpedanceParameters& impedance, const Eigen::Matrix3d& R, double ramp_time) override {
     mpic_.setImpedance(impedance, R, ramp_time);
   }
+  Eigen::Vector3d predictedForce(const Eigen::Vector3d& /*measured*/) const override {
+    return out_.planned_f.col(out_.planned_f.cols() - 1);
+  }
   const Mpic* mpic() const override { return &mpic_; }
 
  private:

@@ -37,6 +37,9 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
   TrackingMarginParameters margin_params = params.margin;
   margin_params.enabled = params.margin.enabled && params.cartesian_law == CartesianLaw::Mpic;
   TrackingMargin margin(margin_params, limits.constraints(), params.mpic.Np, period);
+  ContactParameters contact_params = params.contact;  // the force prediction is the MPIC's
+  contact_params.enabled = params.contact.enabled && params.cartesian_law == CartesianLaw::Mpic;
+  ContactEstimator contact(contact_params, period);
   InputGuard guard(*robot, params.safety, params.wrench, period);
   auto joint_map = std::make_unique<JointMap>(*robot, params.joint_map, period);
   {
@@ -62,6 +65,7 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
   tau_upper_ = limit;
   limits_ = std::move(limits);
   margin_ = std::move(margin);
+  contact_ = contact;
   cartesian_ = std::move(cartesian);
   guard_ = guard;
   wrench_ = WrenchPath(params.wrench, period);
@@ -118,6 +122,7 @@ void Controller::resetCommon(double t, const VectorJ& q, const VectorJ& qd) {
   push_tau_.setZero(n);
   governor_.releaseHold();
   margin_.reset();
+  contact_.reset();
   supervisor_.reset();
   wrench_.reset();
   if (observer_) observer_->reset(q, qd);
@@ -191,11 +196,15 @@ unsigned Controller::operate(const ControllerReference& ref, const Matrix6J& J, 
   // The rows tightened by what the arm's tracking of the last command missed.
   const Eigen::Vector3d v_tcp = J.topRows<3>() * guard_.qd();
   margin_.update(TrackingSample{p_meas_, v_tcp, last_command_, out.f_ext}, limits_.constraints().speed_limit, mpic_in_);
+  // The contact's spring and damper for the force over the horizon.
+  contact_.update(p_meas_, v_tcp, out.f_ext, mpic_in_.environment);
+  out.contact = contact_.info();
   // The Cartesian law, then the command pulled back where it leads the arm too far.
   mpic_in_.f_ext = out.f_ext;
   out.mpic_status = cartesian_->update(mpic_in_, limits_.current(), out.cartesian, out.mpic_info);
   if (out.mpic_info.margin_dropped) margin_.dropped();
   out.margin = margin_.info();
+  out.predicted_force = cartesian_->predictedForce(out.f_ext);
   governor_.pullLead(out.cartesian, p_meas_);
   // Joint map (Eq. 9) within the joint limits; what it cannot reach is fed back to the Cartesian command.
   out.joint = joint_map_->update(out.cartesian.p, out.cartesian.v, guard_.R_d(), guard_.w_d(), out.m_ext);

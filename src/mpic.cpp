@@ -35,7 +35,8 @@ void MpicInput::holdReference(const Eigen::Vector3d& p, const Eigen::Vector3d& v
   a_d.colwise() = a;
 }
 
-MpicOutput::MpicOutput(int Np) : planned_p(3, Np), planned_v(3, Np), planned_a(3, Np) {
+MpicOutput::MpicOutput(int Np) : planned_p(3, Np), planned_v(3, Np), planned_a(3, Np), planned_f(3, Np) {
+  planned_f.setZero();
   planned_p.setZero();
   planned_v.setZero();
   planned_a.setZero();
@@ -106,6 +107,9 @@ void Mpic::applyPlan(const Eigen::VectorXd& du, MpicOutput& out, bool predicted)
   out.planned_a = pred_u_;
   out.planned_p = pred_p_;
   out.planned_v = pred_v_;
+  for (int k = 0; k < params_.Np; ++k)  // the environment model's force (f_0 held without one)
+    out.planned_f.col(k) = last_f_ - env_k_.cwiseProduct(pred_p_.col(k) - state_.p) -
+                           env_d_.cwiseProduct(pred_v_.col(k) - state_.v);
   double plan_excess = 0.0;
   for (int k = 0; k < params_.Np; ++k)
     plan_excess =
@@ -150,8 +154,14 @@ bool Mpic::takeInputs(const MpicInput& in) {
   } else {
     valid = false;
   }
-  if (ramp_done_ < ramp_cycles_) stepImpedanceRamp();
+  const bool rebuild = applyEnvironment(braking_ ? EnvironmentModel{} : in.environment, valid);
+  if (ramp_done_ < ramp_cycles_)
+    stepImpedanceRamp();
+  else if (rebuild)
+    refreshHessian();
   if (m_ > 0 && !braking_) valid = applyValues(in.limits, &in.margins) && valid;
+  if (m_ > 0 && force_moved_)  // the contact-force levels moved with p_0 and f_0, or the model
+    for (const int r : level_rows_[0]) rewriteRow(r);
   return valid;
 }
 

@@ -95,9 +95,11 @@ void Mpic::buildResidualMap(bool structured) {
   auto c = [&](int k, int j) { return j < k ? beta + Ts * Ts * (k - 1 - j) : 0.0; };
   // Residual r_k = u_k + Γ x_k − (a_d,k + Γ x_d,k), k = 0…Np−1 (Eq. 14-16), as T Δu + r0: r = G u + ... with G
   // lower triangular, G(k, j) = δ_kj + κ c(k, j) + δ Ts (j < k), and T = G Φ with Φ the cumulative sum (Eq. 23).
+  // With an environment model (MpicInput::environment) the force of step k is f_0 − K_e (p_k − p_0) − D_e (v_k − v_0):
+  // its part in p_k and v_k joins the impedance's (K + K_e, D + D_e), the rest the offsets (fillLinearTerms).
   for (int i = 0; i < 3; ++i) {
-    kappa_[i] = imp.K[i] / imp.M[i];
-    delta_[i] = imp.D[i] / imp.M[i];
+    kappa_[i] = (imp.K[i] + env_k_[i]) / imp.M[i];
+    delta_[i] = (imp.D[i] + env_d_[i]) / imp.M[i];
   }
   // T's lane of each axis is Toeplitz, T(3k+i, 3l+i) = t_i(k − l) with t_i(d) = 1 + Σ_{j=1..d} G(j, 0) (G(k, l)
   // depends on k − l): the first column once, in O(Np), then copied along the diagonals.
@@ -218,12 +220,16 @@ void Mpic::fillLinearTerms(double speed_limit) {
   const double v0_norm = v0.norm();
   double m0 = 0.0;
   for (int r = step_begin_[2] - speed_facets_; r < step_begin_[2]; ++r) m0 = std::max(m0, rows_[r].w.dot(v0));
+  // The force of the residual at step k: f_0 held, less the environment model's K_e (p_k − p_0) + D_e (v_k − v_0),
+  // whose p_k, v_k parts are in κ, δ (buildResidualMap): here the rest, −(f_0 + K_e p_0 + D_e v_0) / M.
+  Eigen::Array3d force;
+  for (int i = 0; i < 3; ++i) force[i] = (last_f_[i] + env_k_[i] * p0[i] + env_d_[i] * v0[i]) / imp.M[i];
   for (int k = 0; k < params_.Np; ++k)
     for (int i = 0; i < 3; ++i) {
       const double kappa = kappa_[i], delta = delta_[i];
-      const double ref = last_ad_(i, k) + kappa * last_pd_(i, k) + delta * last_vd_(i, k);
-      r0_[3 * k + i] =
-          w_[3 * k + i] * um[i] + kappa * (p0[i] + k * Ts * v0[i]) + delta * v0[i] - last_f_[i] / imp.M[i] - ref;
+      const double kr = imp.K[i] / imp.M[i], dr = imp.D[i] / imp.M[i];  // the reference's: the impedance alone
+      const double ref = last_ad_(i, k) + kr * last_pd_(i, k) + dr * last_vd_(i, k);
+      r0_[3 * k + i] = w_[3 * k + i] * um[i] + kappa * (p0[i] + k * Ts * v0[i]) + delta * v0[i] - force[i] - ref;
     }
   resid_ = r0_;  // g = Tᵀ R̄ r0
   weightResidual(resid_);

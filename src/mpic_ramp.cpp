@@ -52,6 +52,10 @@ void Mpic::stepImpedanceRamp() {
     params_.R = ramp_R_to_;
   }
   model_.retune(imp);  // within the validated ends' ranges, as their interpolation is
+  refreshHessian();
+}
+
+void Mpic::refreshHessian() {
   buildResidualMap(true);
   if (m_ == 0) return;
   // The dual backend takes a square root of H⁻¹ from the structure instead of factoring H (O(Np²) against

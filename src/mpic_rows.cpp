@@ -135,7 +135,8 @@ void Mpic::collectRows() {
       const double cv = t == 0 ? 0.0 : c_term;
       if (!positionDecided(k, cv)) continue;
       for (int i = 0; i < 3; ++i)
-        if (std::isfinite(cs.position_lower[i]) || std::isfinite(cs.position_upper[i]))
+        if (std::isfinite(cs.position_lower[i]) || std::isfinite(cs.position_upper[i]) ||
+            std::isfinite(cs.force_limit[i]))
           add({k, RowKind::Position, Eigen::Vector3d::Unit(i), cv, 1.0, Origin::AxisPosition, i}, cs.position_lower[i],
               cs.position_upper[i]);
       for (std::size_t h = 0; h < cs.halfspaces.size(); ++h)
@@ -343,9 +344,10 @@ bool Mpic::rewriteRow(int r) {
   const int i = row.index;
   const HalfSpace* h = nullptr;
   switch (row.origin) {
-    case Origin::AxisPosition: {
-      const double lo = s.position_lower[i], hi = s.position_upper[i];
-      const double blo = before.position_lower[i], bhi = before.position_upper[i];
+    case Origin::AxisPosition: {  // within the contact-force levels too (the same at every step of this cycle)
+      const double lo = std::max(s.position_lower[i], force_lo_[i]), hi = std::min(s.position_upper[i], force_hi_[i]);
+      const double blo = std::max(before.position_lower[i], force_lo_[i]);
+      const double bhi = std::min(before.position_upper[i], force_hi_[i]);
       const double mi = withinLevels(m, lo, hi), mbi = withinLevels(mb, blo, bhi);
       row_lo_[r] = followingLevel(lo + mi, blo + mbi, row.cv, false, Np, Ts);
       row_hi_[r] = followingLevel(hi - mi, bhi - mbi, row.cv, true, Np, Ts);

@@ -71,7 +71,7 @@ NormPolytope::NormPolytope(int facets) {
 int ConstraintParameters::rowsPerStep() const {
   int rows = static_cast<int>(halfspaces.size() + velocity_halfspaces.size());
   for (int i = 0; i < 3; ++i) {
-    if (std::isfinite(position_lower[i]) || std::isfinite(position_upper[i])) ++rows;
+    if (std::isfinite(position_lower[i]) || std::isfinite(position_upper[i]) || std::isfinite(force_limit[i])) ++rows;
     if (std::isfinite(velocity_lower[i]) || std::isfinite(velocity_upper[i])) ++rows;
   }
   if (std::isfinite(speed_limit)) rows += norm_facets;

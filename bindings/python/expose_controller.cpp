@@ -37,6 +37,11 @@ void exposeStageParameters(nb::module_& m) {
       .def_ro("velocity", &TrackingMarginInfo::velocity, "each axis' velocity rows (3,) [m/s]")
       .def_ro("velocity_halfspace", &TrackingMarginInfo::velocity_halfspace, "the largest velocity half-space's [m/s]")
       .def_ro("speed", &TrackingMarginInfo::speed, "the speed limit's [m/s]");
+  bindParameters<ContactParameters>(m, "ContactParameters");
+  nb::class_<ContactInfo>(m, "ContactInfo", "The contact model the MPIC predicted the force with, per axis.")
+      .def_ro("stiffness", &ContactInfo::stiffness, "K_e (3,) [N/m] (0: none)")
+      .def_ro("damping", &ContactInfo::damping, "D_e (3,) [N s/m]")
+      .def_ro("samples", &ContactInfo::samples, "updates since the contact began (3,) (0: no contact)");
   bindParameters<PflParameters>(m, "PflParameters")
       .def(
           "limits",
@@ -100,6 +105,8 @@ void exposeControllerIo(nb::module_& m) {
       .def_ro("separation", &ControllerOutput::separation, "smallest TCP distance to a tracked point [m]")
       .def_ro("ssm_speed_limit", &ControllerOutput::ssm_speed_limit, "SSM speed limit (inf: off) [m/s]")
       .def_ro("margin", &ControllerOutput::margin, "how far inside its bounds the command keeps (TrackingMarginInfo)")
+      .def_ro("contact", &ControllerOutput::contact, "the contact model of the force prediction (ContactInfo)")
+      .def_ro("predicted_force", &ControllerOutput::predicted_force, "the force the plan predicted at step Np (3,) [N]")
       .def_ro("update_time_us", &ControllerOutput::update_time_us, "[µs]")
       .def(
           "log_row",

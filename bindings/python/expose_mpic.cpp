@@ -42,6 +42,12 @@ void exposeMpicIo(nb::module_& m) {
       .def("assign", &RowMargins::assign, "constraints"_a, "columns"_a = 1, "size every field, all zero")
       .def("clear", &RowMargins::clear, "empty every field: no margin");
 
+  nb::class_<EnvironmentModel>(m, "EnvironmentModel",
+                               "The contact's spring and damper per axis in the force prediction (zero: f_ext held).")
+      .def(nb::init<>())
+      .def_rw("stiffness", &EnvironmentModel::stiffness, "K_e per axis (3,) [N/m]")
+      .def_rw("damping", &EnvironmentModel::damping, "D_e per axis (3,) [N s/m]");
+
   nb::class_<MpicInput>(m, "MpicInput", "One cycle's input; column k of each reference is prediction step k.")
       .def(nb::init<int>(), "Np"_a = kDefaultHorizon)
       .def_rw("f_ext", &MpicInput::f_ext, "external force, base frame (3,) [N]")
@@ -53,6 +59,7 @@ void exposeMpicIo(nb::module_& m) {
               "inf: the configured one [m/s]")
       .def_rw("limits", &MpicInput::limits, "this cycle's bound levels and half-spaces (ConstraintValues)")
       .def_rw("margins", &MpicInput::margins, "how far inside them the plan keeps (RowMargins; empty: none)")
+      .def_rw("environment", &MpicInput::environment, "the contact model of the force prediction (EnvironmentModel)")
       .def("hold_reference", &MpicInput::holdReference, "p"_a, "v"_a, "a"_a);
 
   nb::class_<SolverInfo>(m, "SolverInfo", "Diagnostics of one update.")
@@ -80,7 +87,8 @@ void exposeMpicIo(nb::module_& m) {
       .def_ro("info", &MpicOutput::info)
       .def_ro("planned_p", &MpicOutput::planned_p, "p_c at steps 1…Np (3, Np) [m]")
       .def_ro("planned_v", &MpicOutput::planned_v, "v_c at steps 1…Np (3, Np) [m/s]")
-      .def_ro("planned_a", &MpicOutput::planned_a, "a_c at steps 0…Np-1 (3, Np) [m/s²]");
+      .def_ro("planned_a", &MpicOutput::planned_a, "a_c at steps 0…Np-1 (3, Np) [m/s²]")
+      .def_ro("planned_f", &MpicOutput::planned_f, "predicted force at steps 1…Np (3, Np) [N]");
 }
 
 }  // namespace

@@ -29,6 +29,9 @@ class CartesianStage {
   virtual void correct(const Eigen::Vector3d& p, const Eigen::Vector3d& v) = 0;
   /// New gains, reached over ramp_time [s] where the law ramps (the MPIC), else at once.
   virtual void setImpedance(const ImpedanceParameters& impedance, const Eigen::Matrix3d& R, double ramp_time) = 0;
+  /// The force the last update's plan predicted at its last step (MpicOutput::planned_f); the impedance laws predict
+  /// none: `measured`, held.
+  virtual Eigen::Vector3d predictedForce(const Eigen::Vector3d& measured) const { return measured; }
   /// The MPIC behind the stage, for inspection; nullptr for the impedance laws.
   virtual const Mpic* mpic() const { return nullptr; }
 };

@@ -1,5 +1,6 @@
 // The composed interaction controller, a pipeline of stages each cycle:
-//   input guard → fault supervisor → wrench path → limit composer → tracking margin → Cartesian stage (MPIC or IC)
+//   input guard → fault supervisor → wrench path → limit composer → tracking margin → contact estimator → Cartesian
+//   stage (MPIC or IC)
 //   → command governor → joint map → joint tracker (ADRC or computed torque) → last guard → τ,
 // and, once a fault has latched, the controlled stop (the Cartesian stage braking, the hold active or passive).
 #pragma once
@@ -11,6 +12,7 @@
 #include "mpic/adrc.hpp"
 #include "mpic/cartesian_stage.hpp"
 #include "mpic/command_governor.hpp"
+#include "mpic/contact_estimator.hpp"
 #include "mpic/controller_io.hpp"
 #include "mpic/controller_parameters.hpp"
 #include "mpic/fault_supervisor.hpp"
@@ -113,6 +115,7 @@ class Controller {
   WrenchPath wrench_;
   LimitComposer limits_;
   TrackingMargin margin_;
+  ContactEstimator contact_;
   std::unique_ptr<CartesianStage> cartesian_;
   CommandGovernor governor_;
   std::unique_ptr<JointMap> joint_map_;

@@ -9,6 +9,7 @@
 #include "mpic/joint_tracker.hpp"
 #include "mpic/mpic.hpp"
 #include "mpic/safety_parameters.hpp"
+#include "mpic/contact_estimator.hpp"
 #include "mpic/tracking_margin.hpp"
 
 namespace mpic {
@@ -79,6 +80,9 @@ struct ControllerOutput {
   double separation = kInf;       //!< smallest TCP distance to a tracked point [m]
   double ssm_speed_limit = kInf;  //!< the speed limit of speed and separation monitoring (inf: off) [m/s]
   TrackingMarginInfo margin;      //!< how far inside its bounds the command keeps this cycle (margin: off: zeros)
+  ContactInfo contact;            //!< the contact model the MPIC predicted the force with (contact: off: zeros)
+  /// The force the MPIC predicted at step Np of its plan (the environment model's; without one the force held) [N]
+  Eigen::Vector3d predicted_force = Eigen::Vector3d::Zero();
   double update_time_us = 0.0;    //!< wall time of the whole update [µs]
 };
 

@@ -12,6 +12,7 @@
 #include "mpic/joint_tracker.hpp"
 #include "mpic/mpic.hpp"
 #include "mpic/safety_parameters.hpp"
+#include "mpic/contact_estimator.hpp"
 #include "mpic/tracking_margin.hpp"
 #include "mpic/wrench_path.hpp"
 
@@ -38,6 +39,7 @@ struct ControllerParameters {
   F(PflParameters, pfl, {}, Range{}, "", "ISO/TS 15066 power and force limiting")                                  \
   F(SsmParameters, ssm, {}, Range{}, "", "ISO/TS 15066 speed and separation monitoring")                           \
   F(TrackingMarginParameters, margin, {}, Range{}, "", "the bounds tightened by the arm's tracking error")         \
+  F(ContactParameters, contact, {}, Range{}, "", "the contact's spring and damper in the MPIC's force prediction") \
   F(Eigen::VectorXd, torque_limit, {}, Range::above(0), "N m",                                                     \
     "one per joint, or one for every joint; empty: the URDF's effort limits")                                      \
   F(double, torque_limit_scale, 1.0, Range::openClosed(0, 1), "", "applied to the torque limits")                  \

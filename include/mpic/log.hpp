@@ -51,7 +51,10 @@ namespace mpic {
   F(margin_halfspace, o.margin.halfspace, "m", "the largest tightening of a position half-space")         \
   F(margin_velocity, o.margin.velocity, "m/s", "each axis' velocity bounds tightened by this")            \
   F(margin_speed, o.margin.speed, "m/s", "the speed limit lowered by this")                               \
-  F(margin_dropped, o.mpic_info.margin_dropped, "-", "1 where the margins left no plan and were dropped")
+  F(margin_dropped, o.mpic_info.margin_dropped, "-", "1 where the margins left no plan and were dropped")     \
+  F(contact_stiffness, o.contact.stiffness, "N/m", "the contact's stiffness the MPIC predicted with (0: none)") \
+  F(contact_damping, o.contact.damping, "N s/m", "the contact's damping the MPIC predicted with")               \
+  F(predicted_force, o.predicted_force, "N", "the force the MPIC's plan predicted at step Np")
 
 struct LogField {
   const char* name;

@@ -87,6 +87,18 @@ int constraintFieldShape(const Eigen::Ref<const Eigen::MatrixXd>& m, int rows, i
 int normalsShape(const Eigen::Ref<const Eigen::MatrixXd>& n, int count);
 }  // namespace detail
 
+/// The environment the tool is in contact with, per axis (base frame): a spring and damper that the predicted force
+/// follows over the horizon, f_{k+1} = f_k − K_e (p_{k+1} − p_k) − D_e (v_{k+1} − v_k) (spec §12), from the measured
+/// force at step 0. Zero (the default): the force is held constant over the horizon, exactly the paper's MPIC. The
+/// model enters the cost (each residual against its predicted force: the impedance's K + K_e and D + D_e on the plan's
+/// state, the Hessian rebuilt when an axis' model moves by more than 1 %) and the force limit's rows
+/// (ConstraintParameters::force_limit). Entries finite and in [0, 1e7]; else the input is rejected (invalid_input)
+/// and the last model kept.
+struct EnvironmentModel {
+  Eigen::Vector3d stiffness = Eigen::Vector3d::Zero();  //!< K_e per axis [N/m]
+  Eigen::Vector3d damping = Eigen::Vector3d::Zero();    //!< D_e per axis [N s/m]
+};
+
 /// One cycle's input. Column k of the reference is the reference at prediction step k (k = 0 is now).
 struct MpicInput {
   Eigen::Vector3d f_ext = Eigen::Vector3d::Zero();  //!< external force, base frame [N]
@@ -101,6 +113,8 @@ struct MpicInput {
   ConstraintValues limits;
   /// How far inside those levels the plan keeps (default: none).
   RowMargins margins;
+  /// The contact's spring and damper in the prediction (default: none, the force held constant).
+  EnvironmentModel environment;
 
   explicit MpicInput(int Np = kDefaultHorizon);
   /// Fills every step with the same reference sample.
@@ -135,6 +149,7 @@ struct MpicOutput {
   Eigen::Matrix3Xd planned_p;  //!< predicted p_c at steps 1…Np (3, Np) [m]
   Eigen::Matrix3Xd planned_v;  //!< predicted v_c at steps 1…Np (3, Np) [m/s]
   Eigen::Matrix3Xd planned_a;  //!< planned a_c at steps 0…Np-1 (3, Np) [m/s²]
+  Eigen::Matrix3Xd planned_f;  //!< predicted external force at steps 1…Np (3, Np): f_ext held without a model [N]
 
   explicit MpicOutput(int Np = kDefaultHorizon);
 };
@@ -276,6 +291,11 @@ class Mpic {
   double rowMargin(const Row& row, int step) const;
   /// One step of a running impedance ramp (rebuilds the problem's matrices).
   void stepImpedanceRamp();
+  /// H, its factor or root and the axes' and the soft problem's Hessians from this impedance and environment model.
+  void refreshHessian();
+  /// The environment model of the input: the model in use replaced where it moved by more than 1 % (true: the cost
+  /// changed, refreshHessian due), and this cycle's contact-force levels; false in `valid` if it was rejected.
+  bool applyEnvironment(const EnvironmentModel& env, bool& valid);
   void fillLinearTerms(double speed_limit);
   void fillSoftBounds();
   /// `predicted`: the last predict() was of du (planIsFeasible), so its prediction and row values are reused.
@@ -369,7 +389,13 @@ class Mpic {
   Eigen::Matrix3Xd Rblk_;  // R̄'s diagonal blocks side by side (3 × 3Np): what the per-cycle products read
   Eigen::VectorXd cp_u_;   // p_k offset coefficient on u_{-1}, per step (Np)
   Eigen::VectorXd w_;      // G 1: residual coefficient of u_{-1} per step (per axis, 3 Np)
-  Eigen::Array3d kappa_ = Eigen::Array3d::Zero(), delta_ = Eigen::Array3d::Zero();  // K/M, D/M per axis
+  // (K + K_e)/M, (D + D_e)/M per axis: the plan's state coefficients in the residual (the reference's are K/M, D/M)
+  Eigen::Array3d kappa_ = Eigen::Array3d::Zero(), delta_ = Eigen::Array3d::Zero();
+  // The environment model in use (EnvironmentModel), and this cycle's contact-force levels on p_c per axis (±inf:
+  // free), as the axis position rows take them.
+  Eigen::Vector3d env_k_ = Eigen::Vector3d::Zero(), env_d_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d force_lo_ = Eigen::Vector3d::Constant(-kInf), force_hi_ = Eigen::Vector3d::Constant(kInf);
+  bool force_moved_ = false;  // applyEnvironment changed force_lo_ or force_hi_
   mutable Eigen::VectorXd hess_r_;                                                  // hessianTimes' T x
   Eigen::VectorXd g_, r0_, du_, resid_, free_lb_, free_ub_;
   mutable Eigen::VectorXd lbA_, ubA_, offset_;  // the polytope rows' completed on demand (completeOffsets)

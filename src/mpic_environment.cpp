@@ -1,0 +1,52 @@
+// The environment model in the prediction (MpicInput::environment, spec §12): the contact's spring and damper per
+// axis, in the cost (the impedance's K + K_e, D + D_e on the plan's state) and in the contact-force levels of the
+// axis position rows (ConstraintParameters::force_limit).
+#include <algorithm>
+#include <cmath>
+
+#include "mpic/mpic.hpp"
+#include "mpic_internal.hpp"
+
+namespace mpic {
+
+namespace {
+constexpr double kMaxEnvironment = 1e7;  // [N/m] and [N s/m]
+constexpr double kRebuildShare = 0.01;   // a model that moves by less leaves the Hessian as it is
+}  // namespace
+
+bool Mpic::applyEnvironment(const EnvironmentModel& env, bool& valid) {
+  const auto sane = [](const Eigen::Vector3d& x) {
+    return x.allFinite() && x.minCoeff() >= 0.0 && x.maxCoeff() <= kMaxEnvironment;
+  };
+  bool rebuild = false;
+  if (sane(env.stiffness) && sane(env.damping)) {
+    const auto& imp = params_.impedance;
+    // Replaced where the axis' coefficient moves by more than 1 % of the impedance's plus the model's, or starts or
+    // ends (exactly zero: the paper's prediction, bit for bit).
+    for (int i = 0; i < 3; ++i) {
+      const auto moved = [](double now, double used, double base) {
+        return (now == 0.0) != (used == 0.0) || std::abs(now - used) > kRebuildShare * (base + used);
+      };
+      if (moved(env.stiffness[i], env_k_[i], imp.K[i]) || moved(env.damping[i], env_d_[i], imp.D[i])) {
+        env_k_[i] = env.stiffness[i];
+        env_d_[i] = env.damping[i];
+        rebuild = true;
+      }
+    }
+  } else {
+    valid = false;
+  }
+  // The force levels: |f_0 − K_e (p_k − p_0)| <= F_max along each axis with a model and a limit. The damper's part
+  // is left out of the rows: a plan that slows toward the contact only lowers it (|v_k| <= |v_0| along the axis).
+  const auto& limit = params_.constraints.force_limit;
+  const Eigen::Vector3d lo_before = force_lo_, hi_before = force_hi_;
+  for (int i = 0; i < 3; ++i) {
+    const bool on = std::isfinite(limit[i]) && env_k_[i] > 0.0;
+    force_lo_[i] = on ? state_.p[i] + (last_f_[i] - limit[i]) / env_k_[i] : -kInf;
+    force_hi_[i] = on ? state_.p[i] + (last_f_[i] + limit[i]) / env_k_[i] : kInf;
+  }
+  force_moved_ = force_lo_ != lo_before || force_hi_ != hi_before;
+  return rebuild;
+}
+
+}  // namespace mpic
