@@ -14,9 +14,9 @@ void ContactParameters::validate(const std::string& prefix) const {
                  "must be below contact_force = " + detail::formatNumber(contact_force) + " [N]");
 }
 
-ContactEstimator::ContactEstimator(const ContactParameters& params, double period) : params_(params) {
+ContactEstimator::ContactEstimator(const ContactParameters& params, double period, double force_cutoff)
+    : params_(params), alpha_(force_cutoff > 0.0 ? 1.0 - std::exp(-2.0 * M_PI * force_cutoff * period) : 1.0) {
   params.validate("contact");
-  (void)period;
   // The prior: a stiffness and a damping anywhere in their ranges, the force at the start within 100 N.
   P0_.diagonal() << params.stiffness_max * params.stiffness_max, std::max(params.damping_max, 1.0) *
                                                                       std::max(params.damping_max, 1.0),
@@ -25,15 +25,20 @@ ContactEstimator::ContactEstimator(const ContactParameters& params, double perio
 
 void ContactEstimator::reset() {
   axes_ = {};
+  filtered_ = false;
   info_ = ContactInfo{};
 }
 
 void ContactEstimator::start(Axis& a, double p, double f) const {
   a.contact = true;
   a.p0 = p;
-  a.theta << 0.0, 0.0, f;
+  a.theta << params_.stiffness_prior, 0.0, f;
   a.P = P0_;
   a.samples = 0;
+  a.noise = 0.0;
+  a.k = params_.stiffness_prior;
+  a.d = 0.0;
+  a.trusted = false;
 }
 
 void ContactEstimator::learn(Axis& a, double p, double v, double f) const {
@@ -44,7 +49,9 @@ void ContactEstimator::learn(Axis& a, double p, double v, double f) const {
   const double denom = lambda + phi.dot(Pphi);
   if (!(denom > 0.0) || !std::isfinite(denom)) return;
   const Eigen::Vector3d gain = Pphi / denom;
-  a.theta += gain * (f - phi.dot(a.theta));
+  const double e = f - phi.dot(a.theta);
+  a.theta += gain * e;
+  a.noise = lambda * a.noise + (1.0 - lambda) * e * e;
   a.P = (a.P - gain * Pphi.transpose()) / lambda;
   a.P = 0.5 * (a.P + a.P.transpose());
   // Bounded: no wind-up beyond the prior (forgetting with little excitation), the parameters in their ranges.
@@ -54,24 +61,36 @@ void ContactEstimator::learn(Axis& a, double p, double v, double f) const {
       a.P.row(j) *= s;
       a.P.col(j) *= s;
     }
-  a.theta[0] = std::clamp(a.theta[0], 0.0, params_.stiffness_max);
-  a.theta[1] = std::clamp(a.theta[1], 0.0, params_.damping_max);
   ++a.samples;
+  const double K = a.theta[0];
+  if (a.samples >= params_.settle && K > 0.0 && std::sqrt(a.P(0, 0) * a.noise) <= params_.trust * K) {
+    a.k = std::min(K, params_.stiffness_max);
+    a.d = std::clamp(a.theta[1], 0.0, params_.damping_max);
+    a.trusted = true;
+  }
 }
 
 void ContactEstimator::update(const Eigen::Vector3d& p_tcp, const Eigen::Vector3d& v_tcp, const Eigen::Vector3d& f_ext,
                               EnvironmentModel& environment) {
   if (!params_.enabled || !(p_tcp.allFinite() && v_tcp.allFinite() && f_ext.allFinite())) return;
+  if (!filtered_) {
+    p_f_ = p_tcp;
+    v_f_ = v_tcp;
+    filtered_ = true;
+  }
+  p_f_ += alpha_ * (p_tcp - p_f_);
+  v_f_ += alpha_ * (v_tcp - v_f_);
   for (int i = 0; i < 3; ++i) {
     Axis& a = axes_[i];
     const double f = f_ext[i];
     if (a.contact && std::abs(f) < params_.release_force) a = Axis{};  // contact lost
-    if (!a.contact && std::abs(f) > params_.contact_force) start(a, p_tcp[i], f);
-    if (a.contact && std::abs(v_tcp[i]) >= params_.excitation) learn(a, p_tcp[i], v_tcp[i], f);
-    const bool given = a.contact && a.samples >= params_.settle;
-    info_.stiffness[i] = environment.stiffness[i] = given ? a.theta[0] : 0.0;
-    info_.damping[i] = environment.damping[i] = given ? a.theta[1] : 0.0;
+    if (!a.contact && std::abs(f) > params_.contact_force) start(a, p_f_[i], f);
+    if (a.contact && std::abs(v_f_[i]) >= params_.excitation) learn(a, p_f_[i], v_f_[i], f);
+    info_.stiffness[i] = environment.stiffness[i] = a.contact ? a.k : 0.0;
+    info_.damping[i] = environment.damping[i] = a.contact ? a.d : 0.0;
+    info_.estimate[i] = a.contact ? a.theta[0] : 0.0;
     info_.samples[i] = a.contact ? std::max(a.samples, 1) : 0;
+    environment.anchor[i] = p_f_[i];  // where the force was measured, low-passed as it
   }
 }
 

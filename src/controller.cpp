@@ -39,7 +39,7 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
   TrackingMargin margin(margin_params, limits.constraints(), params.mpic.Np, period);
   ContactParameters contact_params = params.contact;  // the force prediction is the MPIC's
   contact_params.enabled = params.contact.enabled && params.cartesian_law == CartesianLaw::Mpic;
-  ContactEstimator contact(contact_params, period);
+  ContactEstimator contact(contact_params, period, params.wrench.cutoff_frequency);
   InputGuard guard(*robot, params.safety, params.wrench, period);
   auto joint_map = std::make_unique<JointMap>(*robot, params.joint_map, period);
   {

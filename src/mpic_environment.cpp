@@ -19,7 +19,9 @@ bool Mpic::applyEnvironment(const EnvironmentModel& env, bool& valid) {
     return x.allFinite() && x.minCoeff() >= 0.0 && x.maxCoeff() <= kMaxEnvironment;
   };
   bool rebuild = false;
-  if (sane(env.stiffness) && sane(env.damping)) {
+  const bool anchor_ok = (env.anchor.array().isFinite() || env.anchor.array().isNaN()).all();
+  if (sane(env.stiffness) && sane(env.damping) && anchor_ok) {
+    anchor_ = env.anchor;
     const auto& imp = params_.impedance;
     // Replaced where the axis' coefficient moves by more than 1 % of the impedance's plus the model's, or starts or
     // ends (exactly zero: the paper's prediction, bit for bit).
@@ -36,14 +38,15 @@ bool Mpic::applyEnvironment(const EnvironmentModel& env, bool& valid) {
   } else {
     valid = false;
   }
-  // The force levels: |f_0 − K_e (p_k − p_0)| <= F_max along each axis with a model and a limit. The damper's part
+  // The force levels: |f_0 − K_e (p_k − anchor)| <= F_max along each axis with a model and a limit. The damper's part
   // is left out of the rows: a plan that slows toward the contact only lowers it (|v_k| <= |v_0| along the axis).
   const auto& limit = params_.constraints.force_limit;
   const Eigen::Vector3d lo_before = force_lo_, hi_before = force_hi_;
   for (int i = 0; i < 3; ++i) {
     const bool on = std::isfinite(limit[i]) && env_k_[i] > 0.0;
-    force_lo_[i] = on ? state_.p[i] + (last_f_[i] - limit[i]) / env_k_[i] : -kInf;
-    force_hi_[i] = on ? state_.p[i] + (last_f_[i] + limit[i]) / env_k_[i] : kInf;
+    const double at = std::isnan(anchor_[i]) ? state_.p[i] : anchor_[i];
+    force_lo_[i] = on ? at + (last_f_[i] - limit[i]) / env_k_[i] : -kInf;
+    force_hi_[i] = on ? at + (last_f_[i] + limit[i]) / env_k_[i] : kInf;
   }
   force_moved_ = force_lo_ != lo_before || force_hi_ != hi_before;
   return rebuild;

@@ -41,7 +41,8 @@ void exposeStageParameters(nb::module_& m) {
   nb::class_<ContactInfo>(m, "ContactInfo", "The contact model the MPIC predicted the force with, per axis.")
       .def_ro("stiffness", &ContactInfo::stiffness, "K_e (3,) [N/m] (0: none)")
       .def_ro("damping", &ContactInfo::damping, "D_e (3,) [N s/m]")
-      .def_ro("samples", &ContactInfo::samples, "updates since the contact began (3,) (0: no contact)");
+      .def_ro("samples", &ContactInfo::samples, "updates since the contact began (3,) (0: no contact)")
+      .def_ro("estimate", &ContactInfo::estimate, "the least squares stiffness now, trusted or not (3,) [N/m]");
   bindParameters<PflParameters>(m, "PflParameters")
       .def(
           "limits",

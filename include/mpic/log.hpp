@@ -54,6 +54,7 @@ namespace mpic {
   F(margin_dropped, o.mpic_info.margin_dropped, "-", "1 where the margins left no plan and were dropped")     \
   F(contact_stiffness, o.contact.stiffness, "N/m", "the contact's stiffness the MPIC predicted with (0: none)") \
   F(contact_damping, o.contact.damping, "N s/m", "the contact's damping the MPIC predicted with")               \
+  F(contact_estimate, o.contact.estimate, "N/m", "the least squares' stiffness of the contact, trusted or not")  \
   F(predicted_force, o.predicted_force, "N", "the force the MPIC's plan predicted at step Np")
 
 struct LogField {

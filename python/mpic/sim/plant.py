@@ -67,6 +67,32 @@ class SurfaceSpec:
 
 
 @dataclass
+class ObstacleSpec:
+    """A plate the tool can be driven into, its face at `offset` from the task origin with `normal` toward the tool:
+    rigid (stiffness inf, stiff contact), or a person's hand, a plate of the hand's mass behind a spring and damper
+    along the normal (ISO/TS 15066 models the hand's contact as one; the person's arm behind it is not moved)."""
+
+    enabled: bool = False
+    offset: tuple[float, float, float] = (0.05, 0.0, 0.0)  # face centre from the task origin, base axes [m]
+    normal: tuple[float, float, float] = (-1.0, 0.0, 0.0)  # the face's outward normal [-]
+    stiffness: float = 5000.0  # the spring behind the plate [N/m]; inf: a rigid plate
+    damping: float = 20.0  # [N s/m]
+    mass: float = 0.6  # the plate's (the hand's, ISO/TS 15066 Table A.3) [kg]
+    size: float = 0.05  # half the face's side [m]
+
+    def validate(self, where: str) -> None:
+        _finite(f"{where}.offset", self.offset, 3)
+        _finite(f"{where}.normal", self.normal, 3)
+        if not np.linalg.norm(self.normal) > 0:
+            raise MpicError(f"{where}.normal = {fmt(list(self.normal))}: must not be zero")
+        if not (self.stiffness > 0 and not math.isnan(self.stiffness)):
+            raise MpicError(f"{where}.stiffness = {fmt(self.stiffness)}: must be > 0 (inf: rigid) [N/m]")
+        _non_negative(f"{where}.damping", self.damping)
+        _positive(f"{where}.mass", self.mass)
+        _positive(f"{where}.size", self.size)
+
+
+@dataclass
 class SensorSpec:
     """Wrist F/T sensor at the flange, sampled every physics step."""
 
@@ -90,6 +116,7 @@ class PlantSpec:
     armature: tuple[float, ...] | None = None  # rotor inertia [kg m²]
     tool: ToolSpec = field(default_factory=ToolSpec)
     surface: SurfaceSpec = field(default_factory=SurfaceSpec)
+    obstacle: ObstacleSpec = field(default_factory=ObstacleSpec)
     sensor: SensorSpec = field(default_factory=SensorSpec)
     seed: int = 1
 
@@ -117,6 +144,29 @@ def link_side_torque(model: mujoco.MjModel, data: mujoco.MjData, motor: np.ndarr
     dry = data.efc_type[rows] == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF
     np.add.at(friction, data.efc_id[rows][dry], data.efc_force[rows][dry])
     return motor + data.qfrc_passive + friction - model.dof_armature * data.qacc
+
+
+_THICKNESS = 0.01  # the obstacle plate's half thickness [m]
+_STIFF_CONTACT = [0.002, 1.0]  # solref of the obstacle's contact: time constant 2 physics steps, critically damped
+
+
+def _add_obstacle(robot_spec: mujoco.MjSpec, ob: ObstacleSpec, friction: float) -> None:
+    """The plate of `ob` (its offset already in the base frame): welded to the world when rigid, else on a slide
+    joint along its normal with the spring and damper."""
+    n = np.asarray(ob.normal, dtype=float) / np.linalg.norm(ob.normal)
+    quat = np.zeros(4)
+    mujoco.mju_quatZ2Vec(quat, n)
+    body = robot_spec.worldbody.add_body(name="mpic_obstacle", pos=list(np.asarray(ob.offset) - _THICKNESS * n),
+                                         quat=list(quat))
+    if math.isfinite(ob.stiffness):
+        body.add_joint(type=mujoco.mjtJoint.mjJNT_SLIDE, name="mpic_obstacle_slide", axis=[0, 0, 1],
+                       stiffness=[ob.stiffness, 0, 0], damping=[ob.damping, 0, 0])
+        body.explicitinertial = True
+        body.mass = ob.mass
+        body.inertia = [1e-3, 1e-3, 1e-3]
+    body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[ob.size, ob.size, _THICKNESS], contype=1, conaffinity=1,
+                  condim=3, rgba=[0.85, 0.6, 0.5, 1], friction=[friction, 0.005, 0.0001], solref=_STIFF_CONTACT,
+                  mass=0.0)
 
 
 def _finite(where: str, values, n: int | None = None) -> None:
@@ -256,6 +306,8 @@ class MujocoPlant:
                                           pos=[0.45, 0.0, spec.surface.height - 0.01], size=[0.4, 0.4, 0.01],
                                           contype=1, conaffinity=1, condim=3, rgba=[0.6, 0.6, 0.65, 1],
                                           friction=[spec.surface.friction, 0.005, 0.0001])
+        if spec.obstacle.enabled:
+            _add_obstacle(robot_spec, spec.obstacle, spec.surface.friction)
         robot_spec.worldbody.add_light(pos=[0.6, -0.6, 1.5], dir=[-0.3, 0.3, -1.0], diffuse=[0.8, 0.8, 0.8])
         robot_spec.add_sensor(type=mujoco.mjtSensor.mjSENS_FORCE, objtype=mujoco.mjtObj.mjOBJ_SITE, objname="mpic_ft")
         robot_spec.add_sensor(type=mujoco.mjtSensor.mjSENS_TORQUE, objtype=mujoco.mjtObj.mjOBJ_SITE,

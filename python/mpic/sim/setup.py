@@ -101,6 +101,7 @@ def build_plant(scenario: Scenario) -> MujocoPlant:
     urdf, package_dirs = _robot_path(scenario.robot)
     spec = copy.deepcopy(scenario.plant)
     spec.surface.height = float(scenario.task.origin[2])
+    spec.obstacle.offset = tuple(np.asarray(spec.obstacle.offset) + np.asarray(scenario.task.origin, dtype=float))
     model = load_robot(str(urdf), scenario.robot.tool_frame, scenario.robot.locked_joints)
     locked = dict(zip(model.locked_joints, np.asarray(model.locked_positions).tolist(), strict=True))
     return MujocoPlant(urdf, scenario.robot.tool_frame, spec, package_dirs, list(model.joint_names), locked)

@@ -133,9 +133,14 @@ def rectangle(corner=(-0.05, -0.04), length=0.15, width=0.08, v_max=0.01, a_max=
     return path
 
 
+def line(start=(0.0, 0.0), end=(0.1, 0.0), v_max=0.1, a_max=1.0, j_max=10.0) -> Path:
+    """One straight S-curve from start to end (the contact scenarios drive the tool into an obstacle with it)."""
+    return Path(tuple(start)).line(tuple(end), v_max, a_max, j_max)
+
+
 def build_path(spec: dict) -> Path:
-    """A Path from a scenario's task.path mapping: {type: rectangle | semicircle, ...its arguments}."""
-    kinds = {"rectangle": rectangle, "semicircle": semicircle}
+    """A Path from a scenario's task.path mapping: {type: rectangle | semicircle | line, ...its arguments}."""
+    kinds = {"rectangle": rectangle, "semicircle": semicircle, "line": line}
     spec = dict(spec)
     kind = spec.pop("type", None)
     if kind not in kinds:
