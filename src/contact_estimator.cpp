@@ -18,9 +18,8 @@ ContactEstimator::ContactEstimator(const ContactParameters& params, double perio
     : params_(params), alpha_(force_cutoff > 0.0 ? 1.0 - std::exp(-2.0 * M_PI * force_cutoff * period) : 1.0) {
   params.validate("contact");
   // The prior: a stiffness and a damping anywhere in their ranges, the force at the start within 100 N.
-  P0_.diagonal() << params.stiffness_max * params.stiffness_max, std::max(params.damping_max, 1.0) *
-                                                                      std::max(params.damping_max, 1.0),
-      1e4;
+  P0_.diagonal() << params.stiffness_max * params.stiffness_max,
+      std::max(params.damping_max, 1.0) * std::max(params.damping_max, 1.0), 1e4;
 }
 
 void ContactEstimator::reset() {

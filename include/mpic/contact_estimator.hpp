@@ -22,18 +22,18 @@ namespace mpic {
 /// stiffness_prior (0: no model yet). Below release_force the contact is lost and the estimate reset: the MPIC's
 /// prediction is then exactly the constant-force one.
 struct ContactParameters {
-#define MPIC_CONTACT_FIELDS(F)                                                                                     \
-  F(bool, enabled, true, Range{}, "", "estimate the contact's stiffness and damping and give them to the MPIC")   \
-  F(double, contact_force, 5.0, Range::above(0), "N", "an axis is in contact from this force along it on")        \
-  F(double, release_force, 2.0, Range::atLeast(0), "N", "... and out of contact below this (the estimate reset)") \
-  F(double, forgetting, 0.95, Range::openClosed(0, 1), "", "the least squares' forgetting factor per cycle")       \
-  F(double, stiffness_max, 1e5, Range::above(0), "N/m", "the estimate's largest stiffness")                      \
-  F(double, damping_max, 200.0, Range::atLeast(0), "N s/m", "the estimate's largest damping")                       \
-  F(double, excitation, 0.01, Range::atLeast(0), "m/s",                                                         \
-    "the estimate learns while the TCP moves along the axis faster than this, and is held otherwise")             \
-  F(int, settle, 10, Range::atLeast(1), "", "updates of a new contact's estimate before it may be trusted")        \
+#define MPIC_CONTACT_FIELDS(F)                                                                                        \
+  F(bool, enabled, true, Range{}, "", "estimate the contact's stiffness and damping and give them to the MPIC")       \
+  F(double, contact_force, 5.0, Range::above(0), "N", "an axis is in contact from this force along it on")            \
+  F(double, release_force, 2.0, Range::atLeast(0), "N", "... and out of contact below this (the estimate reset)")     \
+  F(double, forgetting, 0.95, Range::openClosed(0, 1), "", "the least squares' forgetting factor per cycle")          \
+  F(double, stiffness_max, 1e5, Range::above(0), "N/m", "the estimate's largest stiffness")                           \
+  F(double, damping_max, 200.0, Range::atLeast(0), "N s/m", "the estimate's largest damping")                         \
+  F(double, excitation, 0.01, Range::atLeast(0), "m/s",                                                               \
+    "the estimate learns while the TCP moves along the axis faster than this, and is held otherwise")                 \
+  F(int, settle, 10, Range::atLeast(1), "", "updates of a new contact's estimate before it may be trusted")           \
   F(double, trust, 0.2, Range::above(0), "", "the estimate is trusted while its standard error is within this share") \
-  F(double, stiffness_prior, 1e4, Range::atLeast(0), "N/m",                                                        \
+  F(double, stiffness_prior, 1e4, Range::atLeast(0), "N/m",                                                           \
     "the stiffness the MPIC predicts with from a contact's start until its estimate is trusted (0: none)")
   MPIC_FIELDS(ContactParameters, MPIC_CONTACT_FIELDS)
   static constexpr const char* kDoc = "The contact's spring and damper in the MPIC's prediction of the force.";
@@ -69,15 +69,15 @@ class ContactEstimator {
     Eigen::Vector3d theta = Eigen::Vector3d::Zero();  // K_e, D_e, c
     Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
     int samples = 0;
-    double noise = 0.0;                  // the residuals' variance, forgetting as P [N²]
-    double k = 0.0, d = 0.0;             // what the MPIC gets
-    bool trusted = false;                // an estimate was trusted in this contact
+    double noise = 0.0;       // the residuals' variance, forgetting as P [N²]
+    double k = 0.0, d = 0.0;  // what the MPIC gets
+    bool trusted = false;     // an estimate was trusted in this contact
   };
   void start(Axis& a, double p, double f) const;
   void learn(Axis& a, double p, double v, double f) const;
 
   ContactParameters params_;
-  double alpha_ = 1.0;  // the low-pass' step share (1: none)
+  double alpha_ = 1.0;     // the low-pass' step share (1: none)
   bool filtered_ = false;  // the low-pass has a sample
   Eigen::Vector3d p_f_ = Eigen::Vector3d::Zero(), v_f_ = Eigen::Vector3d::Zero();
   Eigen::Matrix3d P0_ = Eigen::Matrix3d::Zero();

@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-KINDS = ("path", "velocity", "joints", "eso", "force", "wall", "pfl", "ssm", "impedance", "margin")
+KINDS = ("path", "velocity", "joints", "eso", "force", "wall", "pfl", "ssm", "impedance", "margin", "contact")
 STYLE = {"mpic": ("MPIC", "tab:blue", "-"), "impedance": ("IC", "tab:red", "--"),
          "clamped_impedance": ("IC, clamped", "tab:orange", ":")}
 
@@ -216,8 +216,33 @@ def plot_impedance(logs: dict, title: str, out: Path) -> None:
     _finish(fig, axes[0], title, out, legend_axes=axes)
 
 
+def plot_contact(logs: dict, title: str, out: Path) -> None:
+    """A contact along x: the plant's contact force, the force the MPIC's plan predicted Np steps earlier for now, the
+    force limit; the contact's stiffness the MPIC predicted with, and the least squares' estimate."""
+    log = logs.get("mpic")
+    if log is None:
+        return
+    t = log["t"]
+    np_steps = int(log["horizon"]) if "horizon" in log else 10
+    fig, axes = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    axes[0].plot(t, -log["f_true"][:, 0], color="k", lw=1.4, label="contact force on the plant")
+    axes[0].plot(t[np_steps:], -log["predicted_force"][:-np_steps, 0], color="tab:blue", lw=1.0, ls="--",
+                 label=f"predicted {np_steps} steps before")
+    axes[0].plot(t, -log["f_ext"][:, 0], color="0.6", lw=0.8, label="measured (sensor path)")
+    limit = log.get("force_limit")
+    if limit is not None and np.isfinite(limit[0]):
+        axes[0].axhline(limit[0], color="tab:red", ls="-.", lw=1.2, label="force limit")
+    axes[0].set_ylabel("force into the contact, −f_x [N]")
+    axes[1].plot(t, log["contact_stiffness"][:, 0], color="tab:purple", lw=1.2, label="K_e the MPIC predicted with")
+    axes[1].plot(t, log["contact_estimate"][:, 0], color="tab:purple", lw=0.8, alpha=0.5, label="least squares")
+    axes[1].set_ylabel("stiffness [N/m]")
+    axes[1].set_xlabel("time [s]")
+    _finish(fig, axes[0], title, out, legend_axes=axes)
+
+
 PLOTTERS = {"path": plot_path, "velocity": plot_velocity, "joints": plot_joints, "eso": plot_eso, "force": plot_force,
-            "wall": plot_wall, "pfl": plot_pfl, "ssm": plot_ssm, "impedance": plot_impedance, "margin": plot_margin}
+            "wall": plot_wall, "pfl": plot_pfl, "ssm": plot_ssm, "impedance": plot_impedance, "margin": plot_margin,
+            "contact": plot_contact}
 
 
 def figures_for(scenario, logs: dict, out_dir: Path) -> list[Path]:

@@ -5,7 +5,7 @@ description: >-
   horizon with the stiffness and damping it estimates from the contact (controller.contact), and holds the force it
   predicts on its plan within the force limit along x (mpic.constraints.force_limit, 40 N). Compare with
   controller.contact.enabled=false: the force held constant over the horizon, the limit cannot be planned for.
-figures: {"force": force}
+figures: {"contact": contact, "force": force}
 robot: {urdf: ur5}
 task:
   origin: [0.45, 0.0, 0.15]
