@@ -21,6 +21,7 @@ nav:
   - Campaigns: campaigns.md
   - Limits that move: limits.md
   - The bound on the arm: tracking-margin.md
+  - The force in the prediction: contact-model.md
   - What the MPIC does: theory.md
   - The solvers' contract: solvers.md
   - Design: design.md

@@ -108,8 +108,8 @@ void Mpic::applyPlan(const Eigen::VectorXd& du, MpicOutput& out, bool predicted)
   out.planned_p = pred_p_;
   out.planned_v = pred_v_;
   for (int k = 0; k < params_.Np; ++k)  // the environment model's force (f_0 held without one)
-    out.planned_f.col(k) = last_f_ - env_k_.cwiseProduct(pred_p_.col(k) - state_.p) -
-                           env_d_.cwiseProduct(pred_v_.col(k) - state_.v);
+    out.planned_f.col(k) =
+        last_f_ - env_k_.cwiseProduct(pred_p_.col(k) - state_.p) - env_d_.cwiseProduct(pred_v_.col(k) - state_.v);
   double plan_excess = 0.0;
   for (int k = 0; k < params_.Np; ++k)
     plan_excess =

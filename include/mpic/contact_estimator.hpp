@@ -33,7 +33,7 @@ struct ContactParameters {
     "the estimate learns while the TCP moves along the axis faster than this, and is held otherwise")                 \
   F(int, settle, 10, Range::atLeast(1), "", "updates of a new contact's estimate before it may be trusted")           \
   F(double, trust, 0.2, Range::above(0), "", "the estimate is trusted while its standard error is within this share") \
-  F(double, stiffness_prior, 1e4, Range::atLeast(0), "N/m",                                                           \
+  F(double, stiffness_prior, 0.0, Range::atLeast(0), "N/m",                                                           \
     "the stiffness the MPIC predicts with from a contact's start until its estimate is trusted (0: none)")
   MPIC_FIELDS(ContactParameters, MPIC_CONTACT_FIELDS)
   static constexpr const char* kDoc = "The contact's spring and damper in the MPIC's prediction of the force.";

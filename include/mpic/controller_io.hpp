@@ -4,12 +4,12 @@
 
 #include <Eigen/Core>
 
+#include "mpic/contact_estimator.hpp"
 #include "mpic/impedance.hpp"
 #include "mpic/joint_map.hpp"
 #include "mpic/joint_tracker.hpp"
 #include "mpic/mpic.hpp"
 #include "mpic/safety_parameters.hpp"
-#include "mpic/contact_estimator.hpp"
 #include "mpic/tracking_margin.hpp"
 
 namespace mpic {
@@ -83,7 +83,7 @@ struct ControllerOutput {
   ContactInfo contact;            //!< the contact model the MPIC predicted the force with (contact: off: zeros)
   /// The force the MPIC predicted at step Np of its plan (the environment model's; without one the force held) [N]
   Eigen::Vector3d predicted_force = Eigen::Vector3d::Zero();
-  double update_time_us = 0.0;    //!< wall time of the whole update [µs]
+  double update_time_us = 0.0;  //!< wall time of the whole update [µs]
 };
 
 /// The one status of a cycle, by precedence: a latched fault, a rejected input (rejected_inputs != 0), the

@@ -6,13 +6,13 @@
 #include <string>
 
 #include "mpic/adrc.hpp"
+#include "mpic/contact_estimator.hpp"
 #include "mpic/fields.hpp"
 #include "mpic/iso15066.hpp"
 #include "mpic/joint_map.hpp"
 #include "mpic/joint_tracker.hpp"
 #include "mpic/mpic.hpp"
 #include "mpic/safety_parameters.hpp"
-#include "mpic/contact_estimator.hpp"
 #include "mpic/tracking_margin.hpp"
 #include "mpic/wrench_path.hpp"
 

@@ -400,8 +400,8 @@ class Mpic {
   Eigen::Vector3d env_k_ = Eigen::Vector3d::Zero(), env_d_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d anchor_ = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
   Eigen::Vector3d force_lo_ = Eigen::Vector3d::Constant(-kInf), force_hi_ = Eigen::Vector3d::Constant(kInf);
-  bool force_moved_ = false;  // applyEnvironment changed force_lo_ or force_hi_
-  mutable Eigen::VectorXd hess_r_;                                                  // hessianTimes' T x
+  bool force_moved_ = false;        // applyEnvironment changed force_lo_ or force_hi_
+  mutable Eigen::VectorXd hess_r_;  // hessianTimes' T x
   Eigen::VectorXd g_, r0_, du_, resid_, free_lb_, free_ub_;
   mutable Eigen::VectorXd lbA_, ubA_, offset_;  // the polytope rows' completed on demand (completeOffsets)
   mutable bool offsets_complete_ = true;

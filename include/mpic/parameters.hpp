@@ -81,8 +81,8 @@ struct ConstraintParameters {
     "v_c lower bound")                                                                                                 \
   F(Eigen::Vector3d, velocity_upper, Eigen::Vector3d::Constant(kInf), Range::unrestricted(), "m/s", "v_c upper bound") \
   F(Eigen::Vector3d, force_limit, Eigen::Vector3d::Constant(kInf), Range::above(0).orInf(), "N",                       \
-    "|f_k| <= this per axis on the contact force the environment model predicts (MpicInput::environment), steps "  \
-    "1…Np: position rows whose levels follow the model (an axis with a finite one has them; free without contact)") \
+    "|f_k| <= this per axis on the contact force the environment model predicts (MpicInput::environment), steps "      \
+    "1…Np: position rows whose levels follow the model (an axis with a finite one has them; free without contact)")    \
   F(std::vector<HalfSpace>, halfspaces, {}, Range{}, "m", "extra n·p_c <= d")                                          \
   F(std::vector<HalfSpace>, velocity_halfspaces, {}, Range{}, "m/s", "extra n·v_c <= d")                               \
   F(double, speed_limit, 0.25, Range::above(0).orInf(), "m/s",                                                         \

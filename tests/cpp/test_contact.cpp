@@ -113,7 +113,8 @@ struct RandomContactStream {
       in.environment.damping = V3(100.0 * u(rng), 0.0, 0.0);
     }
     in.environment.anchor = p + V3(0.002 * (u(rng) - 0.5), 0.0, 0.0);
-    in.holdReference(p + V3(0.1 + 0.1 * u(rng), 0.01 * (u(rng) - 0.5), 0.0), V3::Zero(), V3::Zero());  // far: the plan pushes
+    in.holdReference(p + V3(0.1 + 0.1 * u(rng), 0.01 * (u(rng) - 0.5), 0.0), V3::Zero(),
+                     V3::Zero());  // far: the plan pushes
   }
 };
 

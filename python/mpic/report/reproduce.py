@@ -329,6 +329,11 @@ def reproduce(out: Path, quick: bool = False, progress=None, names: list[str] | 
         margin_results = run_margin(out, quick, progress=progress)
         arm_lines += margin_section(margin_results)
         (out / "margin" / "summary.json").write_text(json.dumps(margin_results, indent=2))
+        from mpic.report.contact import contact_section, run_contact
+
+        contact_results = run_contact(out, quick, progress=progress)
+        arm_lines += contact_section(contact_results)
+        (out / "contact" / "summary.json").write_text(json.dumps(contact_results, indent=2))
     wall = time.perf_counter() - start
     summary = {scn: {law: r.summary for law, r in runs.items()} for scn, runs in results.items()}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))

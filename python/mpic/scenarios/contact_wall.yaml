@@ -21,5 +21,6 @@ controller:
     Np: 10
     constraints: {force_limit: [80.0, .inf, .inf]}
   adrc: {r0: 20, h0: 0.1, omega0: 90}
+  contact: {stiffness_prior: 10000.0}  # a contact is expected here: predict with 10 kN/m until the estimate is trusted
 laws: [mpic]
 quick: {task.tail: 0.5}

@@ -1,0 +1,99 @@
+"""The report's "The force in the prediction" section: the tool driven into a person's hand (a spring-mounted plate)
+and into a rigid plate, with the force held constant over the MPIC's horizon (controller.contact.enabled=false), with
+the contact model (the estimated spring and damper in the prediction) and no force limit, and with the model and the
+force limit: the plant's contact force, how well the plan predicted it, and the stiffness estimate."""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from mpic.sim.runner import run
+from mpic.sim.scenario import load_scenario
+
+# (label, scenario, overrides, the contact's true stiffness [N/m])
+CONTACTS = (
+    ("hand 1 kN/m, 0.1 m/s", "contact_hand", ["plant.obstacle.stiffness=1000", "task.path.v_max=0.1"], 1000.0),
+    ("hand 5 kN/m, 0.2 m/s", "contact_hand", [], 5000.0),
+    ("hand 10 kN/m, 0.25 m/s", "contact_hand", ["plant.obstacle.stiffness=10000", "task.path.v_max=0.25"], 10000.0),
+    ("rigid plate, 0.1 m/s", "contact_wall", [], float("inf")),
+)
+MODES = {"constant": ["controller.contact.enabled=false"],
+         "model": ["controller.mpic.constraints.force_limit=[.inf, .inf, .inf]"],
+         "model + limit": []}
+SETTLE_S = 0.02  # the impact's first milliseconds are physics
+
+
+def contact_metrics(log: dict, true_stiffness: float) -> dict:
+    """The contact along x: peak force, peak after the first 20 ms, the excess over the limit after them, the
+    stiffness handed to the MPIC 100 ms after the contact began and at the end, the plan's force error at step Np."""
+    t, f = log["t"], -log["f_true"][:, 0]
+    inside = np.nonzero(f > 1.0)[0]
+    if len(inside) == 0:
+        return {"contact": False}
+    t0 = t[inside[0]]
+    late = t >= t0 + SETTLE_S
+    limit = float(log["force_limit"][0])
+    n = int(log["horizon"])
+    pred, meas = -log["predicted_force"][:-n, 0], -log["f_ext"][n:, 0]
+    during = (t[:-n] >= t0) & (meas > 1.0)
+    k_at = log["contact_stiffness"][np.searchsorted(t, t0 + 0.1), 0]
+    return {"contact": True, "peak_n": float(f.max()), "peak_after_20ms_n": float(f[late].max()),
+            "over_limit_after_20ms_n": float(f[late].max() - limit) if np.isfinite(limit) else None,
+            "stiffness_at_100ms": float(k_at), "stiffness_end": float(log["contact_stiffness"][-1, 0]),
+            "true_stiffness": true_stiffness,
+            "prediction_rms_n": float(np.sqrt(np.mean((pred[during] - meas[during]) ** 2))) if during.any() else None,
+            "limit_n": limit}
+
+
+def _one(job):
+    label, name, overrides, mode, quick, true_k, out = job
+    scenario = load_scenario(name, quick=quick, overrides=overrides + MODES[mode])
+    result = run(scenario, "mpic")
+    folder = label.replace(" ", "_").replace("/", "").replace(",", "")
+    result.save(Path(out) / "contact" / folder / mode.replace(" ", ""))
+    return label, mode, contact_metrics(result.log, true_k)
+
+
+def run_contact(out: Path, quick: bool, workers: int | None = None, progress=None) -> dict:
+    """Every contact of CONTACTS in every mode of MODES: {label: {mode: metrics}}."""
+    jobs = [(label, name, ov, mode, quick, k, str(out)) for label, name, ov, k in CONTACTS for mode in MODES]
+    results: dict = {}
+    with ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
+        for i, (label, mode, metrics) in enumerate(pool.map(_one, jobs)):
+            results.setdefault(label, {})[mode] = metrics
+            if progress is not None:
+                progress("force in the prediction", f"{label} {mode}", i + 1, len(jobs))
+    return results
+
+
+def _n(x, digits: int = 1) -> str:
+    return "-" if x is None else f"{x:.{digits}f}"
+
+
+def contact_section(results: dict) -> list[str]:
+    lines = ["", "## The force in the prediction", "",
+             "The tool driven along +x into a person's hand (a 0.6 kg plate behind a spring) and into a rigid plate "
+             "(scenarios `contact_hand`, `contact_wall`; docs/contact-model.md). *constant*: the force held over the "
+             "MPIC's horizon (`controller.contact.enabled=false`), the paper's prediction; *model*: the contact's "
+             "spring and damper, estimated online, in the prediction, no force limit; *model + limit*: with the "
+             "force limit on the predicted force (`mpic.constraints.force_limit`, 40 N on the hand, 80 N on the "
+             "plate). Forces on the plant [N]; *after 20 ms*: from 20 ms after the contact began; *K at 100 ms*: "
+             "the stiffness the MPIC predicted with 100 ms after it [N/m]; *prediction*: RMS of the force the plan "
+             "predicted at step Np against the force measured Np steps later, in contact [N].", "",
+             "| contact | mode | peak | peak after 20 ms | over the limit after 20 ms | K at 100 ms (true) | K at the "
+             "end | prediction |", "|---|---|---|---|---|---|---|---|"]
+    for label, modes in results.items():
+        for mode, m in modes.items():
+            if not m.get("contact"):
+                lines.append(f"| {label} | {mode} | no contact | | | | | |")
+                continue
+            true_k = "rigid" if not np.isfinite(m["true_stiffness"]) else f"{m['true_stiffness']:.0f}"
+            over = _n(m["over_limit_after_20ms_n"]) if mode == "model + limit" else "-"
+            lines.append(f"| {label} | {mode} | {_n(m['peak_n'])} | {_n(m['peak_after_20ms_n'])} | {over} | "
+                         f"{m['stiffness_at_100ms']:.0f} ({true_k}) | {m['stiffness_end']:.0f} | "
+                         f"{_n(m['prediction_rms_n'], 2)} |")
+    return lines
