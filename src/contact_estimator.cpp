@@ -89,7 +89,6 @@ void ContactEstimator::update(const Eigen::Vector3d& p_tcp, const Eigen::Vector3
     info_.damping[i] = environment.damping[i] = a.contact ? a.d : 0.0;
     info_.estimate[i] = a.contact ? a.theta[0] : 0.0;
     info_.samples[i] = a.contact ? std::max(a.samples, 1) : 0;
-    environment.anchor[i] = p_f_[i];  // where the force was measured, low-passed as it
   }
 }
 

@@ -12,6 +12,7 @@ namespace mpic {
 namespace {
 constexpr double kMaxEnvironment = 1e7;  // [N/m] and [N s/m]
 constexpr double kRebuildShare = 0.01;   // a model that moves by less leaves the Hessian as it is
+constexpr double kForceBraking = 0.9;    // a force beyond the limit is brought back braking at this share of the limit
 }  // namespace
 
 bool Mpic::applyEnvironment(const EnvironmentModel& env, bool& valid) {
@@ -19,9 +20,7 @@ bool Mpic::applyEnvironment(const EnvironmentModel& env, bool& valid) {
     return x.allFinite() && x.minCoeff() >= 0.0 && x.maxCoeff() <= kMaxEnvironment;
   };
   bool rebuild = false;
-  const bool anchor_ok = (env.anchor.array().isFinite() || env.anchor.array().isNaN()).all();
-  if (sane(env.stiffness) && sane(env.damping) && anchor_ok) {
-    anchor_ = env.anchor;
+  if (sane(env.stiffness) && sane(env.damping)) {
     const auto& imp = params_.impedance;
     // Replaced where the axis' coefficient moves by more than 1 % of the impedance's plus the model's, or starts or
     // ends (exactly zero: the paper's prediction, bit for bit).
@@ -38,18 +37,30 @@ bool Mpic::applyEnvironment(const EnvironmentModel& env, bool& valid) {
   } else {
     valid = false;
   }
-  // The force levels: |f_0 − K_e (p_k − anchor)| <= F_max along each axis with a model and a limit. The damper's part
+  // The force levels: |f_0 − K_e (p_k − p_0)| <= F_max along each axis with a model and a limit. The damper's part
   // is left out of the rows: a plan that slows toward the contact only lowers it (|v_k| <= |v_0| along the axis).
   const auto& limit = params_.constraints.force_limit;
   const Eigen::Vector3d lo_before = force_lo_, hi_before = force_hi_;
   for (int i = 0; i < 3; ++i) {
     const bool on = std::isfinite(limit[i]) && env_k_[i] > 0.0;
-    const double at = std::isnan(anchor_[i]) ? state_.p[i] : anchor_[i];
+    const double at = state_.p[i];
     force_lo_[i] = on ? at + (last_f_[i] - limit[i]) / env_k_[i] : -kInf;
     force_hi_[i] = on ? at + (last_f_[i] + limit[i]) / env_k_[i] : kInf;
   }
-  force_moved_ = force_lo_ != lo_before || force_hi_ != hi_before;
+  // The levels of forceLevel also move with p_0, v_0: rewritten every cycle while a level is set.
+  force_moved_ = force_lo_ != lo_before || force_hi_ != hi_before || force_lo_.array().isFinite().any() ||
+                 force_hi_.array().isFinite().any();
   return rebuild;
+}
+
+double Mpic::forceLevel(int i, int step, bool upper) const {
+  const double level = upper ? force_hi_[i] : force_lo_[i];
+  if (!std::isfinite(level) || !std::isfinite(brake_accel_)) return level;
+  // Where braking along the axis at a share of the acceleration limit takes p_c by step k: the level never asks for
+  // more (a level ahead of it is the force limit's own).
+  const double t = step * model_.period(), a = kForceBraking * brake_accel_;
+  const double reach = state_.p[i] + state_.v[i] * t + (upper ? -0.5 : 0.5) * a * t * t;
+  return upper ? std::max(level, reach) : std::min(level, reach);
 }
 
 }  // namespace mpic

@@ -345,9 +345,11 @@ bool Mpic::rewriteRow(int r) {
   const HalfSpace* h = nullptr;
   switch (row.origin) {
     case Origin::AxisPosition: {  // within the contact-force levels too (the same at every step of this cycle)
-      const double lo = std::max(s.position_lower[i], force_lo_[i]), hi = std::min(s.position_upper[i], force_hi_[i]);
-      const double blo = std::max(before.position_lower[i], force_lo_[i]);
-      const double bhi = std::min(before.position_upper[i], force_hi_[i]);
+      const int kb = std::max(row.step - 1, 1);
+      const double lo = std::max(s.position_lower[i], forceLevel(i, row.step, false));
+      const double hi = std::min(s.position_upper[i], forceLevel(i, row.step, true));
+      const double blo = std::max(before.position_lower[i], forceLevel(i, kb, false));
+      const double bhi = std::min(before.position_upper[i], forceLevel(i, kb, true));
       const double mi = withinLevels(m, lo, hi), mbi = withinLevels(mb, blo, bhi);
       row_lo_[r] = followingLevel(lo + mi, blo + mbi, row.cv, false, Np, Ts);
       row_hi_[r] = followingLevel(hi - mi, bhi - mbi, row.cv, true, Np, Ts);

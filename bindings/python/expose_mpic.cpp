@@ -46,8 +46,7 @@ void exposeMpicIo(nb::module_& m) {
                                "The contact's spring and damper per axis in the force prediction (zero: f_ext held).")
       .def(nb::init<>())
       .def_rw("stiffness", &EnvironmentModel::stiffness, "K_e per axis (3,) [N/m]")
-      .def_rw("damping", &EnvironmentModel::damping, "D_e per axis (3,) [N s/m]")
-      .def_rw("anchor", &EnvironmentModel::anchor, "where the measured force belongs (3,) (NaN: the command) [m]");
+      .def_rw("damping", &EnvironmentModel::damping, "D_e per axis (3,) [N s/m]");
 
   nb::class_<MpicInput>(m, "MpicInput", "One cycle's input; column k of each reference is prediction step k.")
       .def(nb::init<int>(), "Np"_a = kDefaultHorizon)

@@ -92,15 +92,12 @@ int normalsShape(const Eigen::Ref<const Eigen::MatrixXd>& n, int count);
 /// force at step 0. Zero (the default): the force is held constant over the horizon, exactly the paper's MPIC. The
 /// model enters the cost (each residual against its predicted force: the impedance's K + K_e and D + D_e on the plan's
 /// state, the Hessian rebuilt when an axis' model moves by more than 1 %) and the force limit's rows
-/// (ConstraintParameters::force_limit). The rows predict the force where the arm will be, f_0 − K_e (p_k − anchor),
-/// anchor the position the measured force belongs to: the TCP (low-passed as the force was); the cost's residuals keep
-/// the command's p_0 as theirs, so the step-0 residual, and an unconstrained plan, are the impedance law's on the
-/// measured force exactly. Stiffness and damping finite and in [0, 1e7], the anchor finite or NaN (the command's p_0);
-/// else the input is rejected (invalid_input) and the last model kept.
+/// (ConstraintParameters::force_limit). The step-0 residual does not depend on the model, so an unconstrained plan is
+/// the impedance law's on the measured force exactly. Stiffness and damping finite and in [0, 1e7]; else the input is
+/// rejected (invalid_input) and the last model kept.
 struct EnvironmentModel {
   Eigen::Vector3d stiffness = Eigen::Vector3d::Zero();  //!< K_e per axis [N/m]
   Eigen::Vector3d damping = Eigen::Vector3d::Zero();    //!< D_e per axis [N s/m]
-  Eigen::Vector3d anchor = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());  //!< [m]
 };
 
 /// One cycle's input. Column k of the reference is the reference at prediction step k (k = 0 is now).
@@ -398,8 +395,11 @@ class Mpic {
   // The environment model in use (EnvironmentModel), and this cycle's contact-force levels on p_c per axis (±inf:
   // free), as the axis position rows take them.
   Eigen::Vector3d env_k_ = Eigen::Vector3d::Zero(), env_d_ = Eigen::Vector3d::Zero();
-  Eigen::Vector3d anchor_ = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
   Eigen::Vector3d force_lo_ = Eigen::Vector3d::Constant(-kInf), force_hi_ = Eigen::Vector3d::Constant(kInf);
+  /// The contact-force level of axis i at step k (upper or lower): a force beyond the limit now need not be back within
+  /// it at step 1 (the hard problem would be infeasible, the soft one brake at the acceleration limit and chatter),
+  /// only as fast as braking at 90 % of the acceleration limit from p_0, v_0 brings it back.
+  double forceLevel(int i, int step, bool upper) const;
   bool force_moved_ = false;        // applyEnvironment changed force_lo_ or force_hi_
   mutable Eigen::VectorXd hess_r_;  // hessianTimes' T x
   Eigen::VectorXd g_, r0_, du_, resid_, free_lb_, free_ub_;

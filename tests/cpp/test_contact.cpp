@@ -56,7 +56,6 @@ TEST(ContactEstimator, ConvergesOnAContactOfKnownStiffness) {
     EXPECT_NEAR(env.stiffness[0], K, 0.05 * K);
     EXPECT_EQ(env.stiffness[1], 0.0);  // no contact along y and z
     EXPECT_EQ(env.stiffness[2], 0.0);
-    EXPECT_NEAR(env.anchor[0], c.p[0], 0.002);  // low-passed as the force
   }
 }
 
@@ -112,7 +111,6 @@ struct RandomContactStream {
       in.environment.stiffness = V3(1000.0 + 9000.0 * u(rng), 0.0, 0.0);
       in.environment.damping = V3(100.0 * u(rng), 0.0, 0.0);
     }
-    in.environment.anchor = p + V3(0.002 * (u(rng) - 0.5), 0.0, 0.0);
     in.holdReference(p + V3(0.1 + 0.1 * u(rng), 0.01 * (u(rng) - 0.5), 0.0), V3::Zero(),
                      V3::Zero());  // far: the plan pushes
   }
@@ -123,6 +121,9 @@ TEST(MpicContact, TheForceRowsHoldOnThePlanEveryBackend) {
     mpic::MpicParameters p;
     p.solver.backend = backend;
     p.constraints.force_limit = V3(30.0, mpic::kInf, mpic::kInf);
+    // No acceleration limit: the rows are the force limit's alone (with one, a force beyond the limit is brought back
+    // only as fast as braking can: ForceBeyondTheLimitIsBroughtBackWithinTheAccelerationLimit).
+    p.constraints.acceleration_limit = mpic::kInf;
     mpic::Mpic mpc(p, kTs);
     mpc.reset(V3(0.4, 0.0, 0.2));
     mpic::MpicInput in = mpc.makeInput();
@@ -144,8 +145,8 @@ TEST(MpicContact, TheForceRowsHoldOnThePlanEveryBackend) {
       ++hard;
       double worst = -mpic::kInf;
       for (int k = 0; k < p.Np; ++k) {
-        // The rows' force: the measured one less the spring's from the anchor (the damper's part left to the plan).
-        const double f = in.f_ext[0] - in.environment.stiffness[0] * (out.planned_p(0, k) - in.environment.anchor[0]);
+        // The rows' force: the measured one less the spring's from p_0 (the damper's part left to the plan).
+        const double f = in.f_ext[0] - in.environment.stiffness[0] * (out.planned_p(0, k) - p0[0]);
         worst = std::max(worst, std::abs(f) - 30.0);
       }
       EXPECT_LE(worst, 1e-6) << mpic::toString(backend) << " cycle " << c;
@@ -153,6 +154,27 @@ TEST(MpicContact, TheForceRowsHoldOnThePlanEveryBackend) {
     }
     EXPECT_GT(hard, 300) << mpic::toString(backend);
     EXPECT_GT(active, 50) << mpic::toString(backend) << ": the rows must bind in this stream";
+  }
+}
+
+TEST(MpicContact, ForceBeyondTheLimitIsBroughtBackWithinTheAccelerationLimit) {
+  // 35 N into a 5 kN/m contact with a 30 N limit, from rest: the level is 1 mm behind the command. The hard problem
+  // stays feasible (braking at 90 % of the limit reaches it), and the plan's force is within the limit by step Np.
+  for (const auto backend : kBackends) {
+    mpic::MpicParameters p;
+    p.solver.backend = backend;
+    p.constraints.force_limit = V3(30.0, mpic::kInf, mpic::kInf);
+    mpic::Mpic mpc(p, kTs);
+    mpc.reset(V3(0.4, 0.0, 0.2));
+    mpic::MpicInput in = mpc.makeInput();
+    mpic::MpicOutput out = mpc.makeOutput();
+    in.holdReference(V3(0.45, 0.0, 0.2), V3::Zero(), V3::Zero());  // still pulled into the contact
+    in.f_ext = V3(-35.0, 0.0, 0.0);
+    in.environment.stiffness = V3(5000.0, 0.0, 0.0);
+    EXPECT_EQ(mpc.update(in, out), mpic::Status::Solved) << mpic::toString(backend);
+    const double f_end = in.f_ext[0] - 5000.0 * (out.planned_p(0, p.Np - 1) - 0.4);
+    EXPECT_LE(std::abs(f_end), 30.0 + 1e-6) << mpic::toString(backend);
+    EXPECT_LT(out.command.v[0], 0.0) << mpic::toString(backend);  // backing off
   }
 }
 
@@ -182,7 +204,7 @@ TEST(MpicContact, UnconstrainedItIsTheImpedanceLawOnTheMeasuredForce) {
 }
 
 TEST(MpicContact, WithoutAModelItIsTheConstantForceMpicBitForBit) {
-  // A zero model (with or without an anchor) is the paper's prediction: the same commands, bit for bit, as an MPIC
+  // A zero model (zero damping too) is the paper's prediction: the same commands, bit for bit, as an MPIC
   // given no model; and with no force limit configured, the same to rounding.
   for (const auto backend : kBackends) {
     mpic::MpicParameters p;

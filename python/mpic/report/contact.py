@@ -43,6 +43,7 @@ def contact_metrics(log: dict, true_stiffness: float) -> dict:
     k_at = log["contact_stiffness"][np.searchsorted(t, t0 + 0.1), 0]
     return {"contact": True, "peak_n": float(f.max()), "peak_after_20ms_n": float(f[late].max()),
             "over_limit_after_20ms_n": float(f[late].max() - limit) if np.isfinite(limit) else None,
+            "cycles_over_limit_10pct": float(np.mean(f[late] > 1.1 * limit)) if np.isfinite(limit) else None,
             "stiffness_at_100ms": float(k_at), "stiffness_end": float(log["contact_stiffness"][-1, 0]),
             "true_stiffness": true_stiffness,
             "prediction_rms_n": float(np.sqrt(np.mean((pred[during] - meas[during]) ** 2))) if during.any() else None,
@@ -82,18 +83,21 @@ def contact_section(results: dict) -> list[str]:
              "spring and damper, estimated online, in the prediction, no force limit; *model + limit*: with the "
              "force limit on the predicted force (`mpic.constraints.force_limit`, 40 N on the hand, 80 N on the "
              "plate). Forces on the plant [N]; *after 20 ms*: from 20 ms after the contact began; *K at 100 ms*: "
-             "the stiffness the MPIC predicted with 100 ms after it [N/m]; *prediction*: RMS of the force the plan "
+             "the stiffness the MPIC predicted with 100 ms after it [N/m]; *cycles > F + 10 %*: the share of the cycles "
+             "after 20 ms with the force more than 10 % over the limit; *prediction*: RMS of the force the plan "
              "predicted at step Np against the force measured Np steps later, in contact [N].", "",
-             "| contact | mode | peak | peak after 20 ms | over the limit after 20 ms | K at 100 ms (true) | K at the "
-             "end | prediction |", "|---|---|---|---|---|---|---|---|"]
+             "| contact | mode | peak | peak after 20 ms | over the limit after 20 ms | cycles > F + 10 % | K at 100 ms "
+             "(true) | K at the end | prediction |", "|---|---|---|---|---|---|---|---|---|"]
     for label, modes in results.items():
         for mode, m in modes.items():
             if not m.get("contact"):
-                lines.append(f"| {label} | {mode} | no contact | | | | | |")
+                lines.append(f"| {label} | {mode} | no contact | | | | | | |")
                 continue
             true_k = "rigid" if not np.isfinite(m["true_stiffness"]) else f"{m['true_stiffness']:.0f}"
-            over = _n(m["over_limit_after_20ms_n"]) if mode == "model + limit" else "-"
-            lines.append(f"| {label} | {mode} | {_n(m['peak_n'])} | {_n(m['peak_after_20ms_n'])} | {over} | "
+            limited = mode == "model + limit"
+            over = _n(m["over_limit_after_20ms_n"]) if limited else "-"
+            share = f"{100 * m['cycles_over_limit_10pct']:.1f} %" if limited else "-"
+            lines.append(f"| {label} | {mode} | {_n(m['peak_n'])} | {_n(m['peak_after_20ms_n'])} | {over} | {share} | "
                          f"{m['stiffness_at_100ms']:.0f} ({true_k}) | {m['stiffness_end']:.0f} | "
                          f"{_n(m['prediction_rms_n'], 2)} |")
     return lines
