@@ -83,11 +83,11 @@ def contact_section(results: dict) -> list[str]:
              "spring and damper, estimated online, in the prediction, no force limit; *model + limit*: with the "
              "force limit on the predicted force (`mpic.constraints.force_limit`, 40 N on the hand, 80 N on the "
              "plate). Forces on the plant [N]; *after 20 ms*: from 20 ms after the contact began; *K at 100 ms*: "
-             "the stiffness the MPIC predicted with 100 ms after it [N/m]; *cycles > F + 10 %*: the share of the cycles "
-             "after 20 ms with the force more than 10 % over the limit; *prediction*: RMS of the force the plan "
-             "predicted at step Np against the force measured Np steps later, in contact [N].", "",
-             "| contact | mode | peak | peak after 20 ms | over the limit after 20 ms | cycles > F + 10 % | K at 100 ms "
-             "(true) | K at the end | prediction |", "|---|---|---|---|---|---|---|---|---|"]
+             "the stiffness the MPIC predicted with 100 ms after it [N/m]; *cycles > F + 10 %*: the share of the "
+             "cycles after 20 ms with the force more than 10 % over the limit; *prediction*: RMS of the force the "
+             "plan predicted at step Np against the force measured Np steps later, in contact [N].", "",
+             "| contact | mode | peak | peak after 20 ms | over the limit after 20 ms | cycles > F + 10 % | "
+             "K at 100 ms (true) | K at the end | prediction |", "|---|---|---|---|---|---|---|---|---|"]
     for label, modes in results.items():
         for mode, m in modes.items():
             if not m.get("contact"):
