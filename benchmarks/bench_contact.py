@@ -15,9 +15,7 @@ from __future__ import annotations
 import argparse
 import platform
 
-import numpy as np
-from mpic.sim.runner import run
-from mpic.sim.scenario import load_scenario
+from bench_margin import compare_on_off
 
 RUNS = ("rectangle_hri", "contact_hand", "contact_wall")
 
@@ -28,26 +26,7 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="the scenarios' quick durations")
     args = ap.parse_args()
     print(f"# bench_contact: {platform.processor() or platform.machine()}, {args.repeats} repeats")
-    print("| run | update without [µs] med / p99 / max | with | ratio median | ratio p99 |")
-    print("|---|---|---|---|---|")
-    worst = 0.0
-    for name in RUNS:
-        times: dict[bool, list[np.ndarray]] = {True: [], False: []}
-        for _ in range(args.repeats):
-            for contact in (False, True):
-                scenario = load_scenario(name, quick=args.quick,
-                                         overrides=[f"controller.contact.enabled={str(contact).lower()}"])
-                times[contact].append(run(scenario, "mpic").log["update_time_us"])
-        on, off = np.concatenate(times[True]), np.concatenate(times[False])
-
-        def fmt(t):
-            return f"{np.median(t):.1f} / {np.percentile(t, 99):.1f} / {t.max():.0f}"
-
-        r_med = np.median(on) / np.median(off)
-        r_p99 = np.percentile(on, 99) / np.percentile(off, 99)
-        worst = max(worst, r_p99)
-        print(f"| {name} | {fmt(off)} | {fmt(on)} | {r_med:.2f} | {r_p99:.2f} |", flush=True)
-    print(f"\nlargest p99 ratio with / without: {worst:.2f} (target <= 1.5)")
+    compare_on_off(RUNS, "controller.contact.enabled", args.repeats, args.quick, 1.5)
 
 
 if __name__ == "__main__":

@@ -20,32 +20,37 @@ from mpic.sim.scenario import load_scenario
 RUNS = ("rectangle_position", "semicircle_position", "rectangle_hri", "rectangle_velocity")
 
 
+def compare_on_off(runs: tuple[str, ...], switch: str, repeats: int, quick: bool, target: float) -> None:
+    """Prints Controller.update's times of each run with the boolean `switch` (a dotted parameter) off and on,
+    alternated `repeats` times, and the ratios on / off of the median and the p99; last the largest p99 ratio."""
+    print("| run | update without [µs] med / p99 / max | with | ratio median | ratio p99 |")
+    print("|---|---|---|---|---|")
+    worst = 0.0
+    for name in runs:
+        times: dict[bool, list[np.ndarray]] = {True: [], False: []}
+        for _ in range(repeats):
+            for on in (False, True):
+                scenario = load_scenario(name, quick=quick, overrides=[f"{switch}={str(on).lower()}"])
+                times[on].append(run(scenario, "mpic").log["update_time_us"])
+        with_, without = np.concatenate(times[True]), np.concatenate(times[False])
+
+        def fmt(t):
+            return f"{np.median(t):.1f} / {np.percentile(t, 99):.1f} / {t.max():.0f}"
+
+        r_med = np.median(with_) / np.median(without)
+        r_p99 = np.percentile(with_, 99) / np.percentile(without, 99)
+        worst = max(worst, r_p99)
+        print(f"| {name} | {fmt(without)} | {fmt(with_)} | {r_med:.2f} | {r_p99:.2f} |", flush=True)
+    print(f"\nlargest p99 ratio with / without: {worst:.2f} (target <= {target})")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="the scenarios' quick durations")
     args = ap.parse_args()
     print(f"# bench_margin: {platform.processor() or platform.machine()}, {args.repeats} repeats")
-    print("| run | update without [µs] med / p99 / max | with | ratio median | ratio p99 |")
-    print("|---|---|---|---|---|")
-    worst = 0.0
-    for name in RUNS:
-        times: dict[bool, list[np.ndarray]] = {True: [], False: []}
-        for _ in range(args.repeats):
-            for margin in (False, True):
-                scenario = load_scenario(name, quick=args.quick,
-                                         overrides=[f"controller.margin.enabled={str(margin).lower()}"])
-                times[margin].append(run(scenario, "mpic").log["update_time_us"])
-        on, off = np.concatenate(times[True]), np.concatenate(times[False])
-
-        def fmt(t):
-            return f"{np.median(t):.1f} / {np.percentile(t, 99):.1f} / {t.max():.0f}"
-
-        r_med = np.median(on) / np.median(off)
-        r_p99 = np.percentile(on, 99) / np.percentile(off, 99)
-        worst = max(worst, r_p99)
-        print(f"| {name} | {fmt(off)} | {fmt(on)} | {r_med:.2f} | {r_p99:.2f} |", flush=True)
-    print(f"\nlargest p99 ratio with / without: {worst:.2f} (target <= 1.3)")
+    compare_on_off(RUNS, "controller.margin.enabled", args.repeats, args.quick, 1.3)
 
 
 if __name__ == "__main__":
