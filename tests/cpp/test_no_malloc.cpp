@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <mpic/contact_estimator.hpp>
 #include <mpic/controller.hpp>
 #include <mpic/momentum_observer.hpp>
 #include <mpic/mpic.hpp>
@@ -311,6 +312,48 @@ TEST_P(MovingLimitsNoMalloc, UpdateAllocatesNothing) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, MovingLimitsNoMalloc,
+                         ::testing::Values(mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog,
+                                           mpic::QpBackend::Dual),
+                         [](const auto& info) { return std::string(mpic::toString(info.param)); });
+
+// The force in the prediction: an environment model that moves every cycle (the Hessian rebuilt), the contact-force
+// rows binding, and the contact estimator in front of it.
+class ContactNoMalloc : public ::testing::TestWithParam<mpic::QpBackend> {};
+
+TEST_P(ContactNoMalloc, UpdateAllocatesNothing) {
+  mpic::MpicParameters p;
+  p.solver.backend = GetParam();
+  p.constraints.force_limit = Eigen::Vector3d(30.0, mpic::kInf, mpic::kInf);
+  mpic::Mpic mpc(p);
+  mpc.reset(Eigen::Vector3d::Zero());
+  auto in = mpc.makeInput();
+  auto out = mpc.makeOutput();
+  in.holdReference(Eigen::Vector3d(0.1, 0.0, 0.0), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+  mpic::ContactEstimator est(mpic::ContactParameters{}, mpc.period(), 50.0);
+  int solved = 0;
+  long news = -1;
+  {
+    NoMalloc guard;
+    CountNew counter;
+    for (int k = 0; k < 1000; ++k) {
+      const double x = mpc.command().p.x();  // a 5 kN/m spring at x = 0
+      in.f_ext = Eigen::Vector3d(x > 0.0 ? -5000.0 * x : 0.0, 0.0, 0.0);
+      est.update(mpc.command().p, mpc.command().v, in.f_ext, in.environment);
+      if (k % 2 == 0) in.environment.stiffness.x() = 4000.0 + 2000.0 * std::sin(0.01 * k);  // moving: rebuilds
+      mpc.update(in, out);
+      solved += mpic::isSolved(out.status);
+    }
+    news = counter.count();
+  }
+  EXPECT_GT(solved, 900);
+  if (GetParam() == mpic::QpBackend::qpOASES) {
+    std::printf("[qpOASES] %ld C++ allocations inside the solves\n", news);
+  } else {
+    EXPECT_EQ(news, 0) << "C++ allocations inside the backend";
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Backends, ContactNoMalloc,
                          ::testing::Values(mpic::QpBackend::qpOASES, mpic::QpBackend::Eiquadprog,
                                            mpic::QpBackend::Dual),
                          [](const auto& info) { return std::string(mpic::toString(info.param)); });
