@@ -25,6 +25,7 @@ MODES = {"constant": ["controller.contact.enabled=false"],
          "model": ["controller.mpic.constraints.force_limit=[.inf, .inf, .inf]"],
          "model + limit": []}
 SETTLE_S = 0.02  # the impact's first milliseconds are physics
+SETTLED_S = 0.5  # the settled force: its mean over the run's last half second
 
 
 def contact_metrics(log: dict, true_stiffness: float) -> dict:
@@ -41,7 +42,9 @@ def contact_metrics(log: dict, true_stiffness: float) -> dict:
     pred, meas = -log["predicted_force"][:-n, 0], -log["f_ext"][n:, 0]
     during = (t[:-n] >= t0) & (meas > 1.0)
     k_at = log["contact_stiffness"][np.searchsorted(t, t0 + 0.1), 0]
+    settled = float(f[t >= t[-1] - SETTLED_S].mean())
     return {"contact": True, "peak_n": float(f.max()), "peak_after_20ms_n": float(f[late].max()),
+            "settled_n": settled, "overshoot_after_20ms_n": float(f[late].max()) - settled,
             "over_limit_after_20ms_n": float(f[late].max() - limit) if np.isfinite(limit) else None,
             "cycles_over_limit_10pct": float(np.mean(f[late] > 1.1 * limit)) if np.isfinite(limit) else None,
             "stiffness_at_100ms": float(k_at), "stiffness_end": float(log["contact_stiffness"][-1, 0]),
@@ -82,22 +85,25 @@ def contact_section(results: dict) -> list[str]:
              "MPIC's horizon (`controller.contact.enabled=false`), the paper's prediction; *model*: the contact's "
              "spring and damper, estimated online, in the prediction, no force limit; *model + limit*: with the "
              "force limit on the predicted force (`mpic.constraints.force_limit`, 40 N on the hand, 80 N on the "
-             "plate). Forces on the plant [N]; *after 20 ms*: from 20 ms after the contact began; *K at 100 ms*: "
-             "the stiffness the MPIC predicted with 100 ms after it [N/m]; *cycles > F + 10 %*: the share of the "
+             "plate). Forces on the plant [N]; *after 20 ms*: from 20 ms after the contact began; *settled*: the "
+             "mean over the last 0.5 s; *overshoot*: the peak after 20 ms above it; *K at 100 ms*: the stiffness "
+             "the MPIC predicted with 100 ms after it [N/m]; *cycles > F + 10 %*: the share of the "
              "cycles after 20 ms with the force more than 10 % over the limit; *prediction*: RMS of the force the "
              "plan predicted at step Np against the force measured Np steps later, in contact [N].", "",
-             "| contact | mode | peak | peak after 20 ms | over the limit after 20 ms | cycles > F + 10 % | "
-             "K at 100 ms (true) | K at the end | prediction |", "|---|---|---|---|---|---|---|---|---|"]
+             "| contact | mode | peak | peak after 20 ms | settled | overshoot | over the limit after 20 ms | "
+             "cycles > F + 10 % | K at 100 ms (true) | K at the end | prediction |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for label, modes in results.items():
         for mode, m in modes.items():
             if not m.get("contact"):
-                lines.append(f"| {label} | {mode} | no contact | | | | | | |")
+                lines.append(f"| {label} | {mode} | no contact | | | | | | | | |")
                 continue
             true_k = "rigid" if not np.isfinite(m["true_stiffness"]) else f"{m['true_stiffness']:.0f}"
             limited = mode == "model + limit"
             over = _n(m["over_limit_after_20ms_n"]) if limited else "-"
             share = f"{100 * m['cycles_over_limit_10pct']:.1f} %" if limited else "-"
-            lines.append(f"| {label} | {mode} | {_n(m['peak_n'])} | {_n(m['peak_after_20ms_n'])} | {over} | {share} | "
+            lines.append(f"| {label} | {mode} | {_n(m['peak_n'])} | {_n(m['peak_after_20ms_n'])} | "
+                         f"{_n(m['settled_n'])} | {_n(m['overshoot_after_20ms_n'])} | {over} | {share} | "
                          f"{m['stiffness_at_100ms']:.0f} ({true_k}) | {m['stiffness_end']:.0f} | "
                          f"{_n(m['prediction_rms_n'], 2)} |")
     return lines
