@@ -13,6 +13,7 @@ namespace {
 constexpr double kMaxEnvironment = 1e7;  // [N/m] and [N s/m]
 constexpr double kRebuildShare = 0.01;   // a model that moves by less leaves the Hessian as it is
 constexpr double kForceBraking = 0.9;    // a force beyond the limit is brought back braking at this share of the limit
+constexpr double kForceStep = 0.5;       // the share of the way to the force limit one cycle's rows allow
 }  // namespace
 
 bool Mpic::applyEnvironment(const EnvironmentModel& env, bool& valid) {
@@ -37,15 +38,17 @@ bool Mpic::applyEnvironment(const EnvironmentModel& env, bool& valid) {
   } else {
     valid = false;
   }
-  // The force levels: |f_0 − K_e (p_k − p_0)| <= F_max along each axis with a model and a limit. The damper's part
-  // is left out of the rows: a plan that slows toward the contact only lowers it (|v_k| <= |v_0| along the axis).
+  // The force levels: |f_0 − K_e (p_k − p_0)| <= f_0 + kForceStep (±F_max − f_0) along each axis with a model and a
+  // limit: half the way from the measured force to the limit per cycle (the full way, with the force measured late and
+  // filtered, made the force chatter about the limit); within the limit whenever f_0 is. The damper's part is left out
+  // of the rows: a plan that slows toward the contact only lowers it (|v_k| <= |v_0| along the axis).
   const auto& limit = params_.constraints.force_limit;
   const Eigen::Vector3d lo_before = force_lo_, hi_before = force_hi_;
   for (int i = 0; i < 3; ++i) {
     const bool on = std::isfinite(limit[i]) && env_k_[i] > 0.0;
     const double at = state_.p[i];
-    force_lo_[i] = on ? at + (last_f_[i] - limit[i]) / env_k_[i] : -kInf;
-    force_hi_[i] = on ? at + (last_f_[i] + limit[i]) / env_k_[i] : kInf;
+    force_lo_[i] = on ? at + kForceStep * (last_f_[i] - limit[i]) / env_k_[i] : -kInf;
+    force_hi_[i] = on ? at + kForceStep * (last_f_[i] + limit[i]) / env_k_[i] : kInf;
   }
   // The levels of forceLevel also move with p_0, v_0: rewritten every cycle while a level is set.
   force_moved_ = force_lo_ != lo_before || force_hi_ != hi_before || force_lo_.array().isFinite().any() ||

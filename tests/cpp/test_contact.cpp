@@ -143,13 +143,16 @@ TEST(MpicContact, TheForceRowsHoldOnThePlanEveryBackend) {
                     1e-9);
       if (out.status != mpic::Status::Solved && out.status != mpic::Status::SolvedUnconstrained) continue;
       ++hard;
-      double worst = -mpic::kInf;
+      double worst = -mpic::kInf, beyond = 0.0;
       for (int k = 0; k < p.Np; ++k) {
-        // The rows' force: the measured one less the spring's from p_0 (the damper's part left to the plan).
-        const double f = in.f_ext[0] - in.environment.stiffness[0] * (out.planned_p(0, k) - p0[0]);
-        worst = std::max(worst, std::abs(f) - 30.0);
+        // The rows' force: the measured one less the spring's from p_0 (the damper's part left to the plan), within
+        // half the way from the measured force to ±30 N; so within ±30 N whenever the measured force is.
+        const double f0 = in.f_ext[0], f = f0 - in.environment.stiffness[0] * (out.planned_p(0, k) - p0[0]);
+        worst = std::max(worst, std::abs(f - 0.5 * f0) - 0.5 * 30.0);
+        if (std::abs(f0) <= 30.0) beyond = std::max(beyond, std::abs(f) - 30.0);
       }
       EXPECT_LE(worst, 1e-6) << mpic::toString(backend) << " cycle " << c;
+      EXPECT_LE(beyond, 1e-6) << mpic::toString(backend) << " cycle " << c;
       active += worst > -1e-3 ? 1 : 0;
     }
     EXPECT_GT(hard, 300) << mpic::toString(backend);
@@ -158,8 +161,9 @@ TEST(MpicContact, TheForceRowsHoldOnThePlanEveryBackend) {
 }
 
 TEST(MpicContact, ForceBeyondTheLimitIsBroughtBackWithinTheAccelerationLimit) {
-  // 35 N into a 5 kN/m contact with a 30 N limit, from rest: the level is 1 mm behind the command. The hard problem
-  // stays feasible (braking at 90 % of the limit reaches it), and the plan's force is within the limit by step Np.
+  // 35 N into a 5 kN/m contact with a 30 N limit, from rest: the rows take half the excess back this cycle, a level
+  // 0.5 mm behind the command. The hard problem stays feasible (braking at 90 % of the limit reaches it), and the
+  // plan's force is within 35 − 2.5 N by step Np.
   for (const auto backend : kBackends) {
     mpic::MpicParameters p;
     p.solver.backend = backend;
@@ -173,7 +177,7 @@ TEST(MpicContact, ForceBeyondTheLimitIsBroughtBackWithinTheAccelerationLimit) {
     in.environment.stiffness = V3(5000.0, 0.0, 0.0);
     EXPECT_EQ(mpc.update(in, out), mpic::Status::Solved) << mpic::toString(backend);
     const double f_end = in.f_ext[0] - 5000.0 * (out.planned_p(0, p.Np - 1) - 0.4);
-    EXPECT_LE(std::abs(f_end), 30.0 + 1e-6) << mpic::toString(backend);
+    EXPECT_LE(std::abs(f_end), 32.5 + 1e-6) << mpic::toString(backend);
     EXPECT_LT(out.command.v[0], 0.0) << mpic::toString(backend);  // backing off
   }
 }
