@@ -12,21 +12,13 @@ repeats (issue 37's target of the p99: <= 1.5).
 
 from __future__ import annotations
 
-import argparse
-import platform
-
-from bench_margin import compare_on_off
+from bench_margin import on_off_main
 
 RUNS = ("rectangle_hri", "contact_hand", "contact_wall")
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--quick", action="store_true", help="the scenarios' quick durations")
-    args = ap.parse_args()
-    print(f"# bench_contact: {platform.processor() or platform.machine()}, {args.repeats} repeats")
-    compare_on_off(RUNS, "controller.contact.enabled", args.repeats, args.quick, 1.5)
+    on_off_main(__doc__, "bench_contact", RUNS, "controller.contact.enabled", 1.5)
 
 
 if __name__ == "__main__":

@@ -44,13 +44,18 @@ def compare_on_off(runs: tuple[str, ...], switch: str, repeats: int, quick: bool
     print(f"\nlargest p99 ratio with / without: {worst:.2f} (target <= {target})")
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def on_off_main(doc: str, name: str, runs: tuple[str, ...], switch: str, target: float) -> None:
+    """The command line of an on / off benchmark (--repeats, --quick), then compare_on_off."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="the scenarios' quick durations")
     args = ap.parse_args()
-    print(f"# bench_margin: {platform.processor() or platform.machine()}, {args.repeats} repeats")
-    compare_on_off(RUNS, "controller.margin.enabled", args.repeats, args.quick, 1.3)
+    print(f"# {name}: {platform.processor() or platform.machine()}, {args.repeats} repeats")
+    compare_on_off(runs, switch, args.repeats, args.quick, target)
+
+
+def main() -> None:
+    on_off_main(__doc__, "bench_margin", RUNS, "controller.margin.enabled", 1.3)
 
 
 if __name__ == "__main__":

@@ -37,7 +37,6 @@ void ContactEstimator::start(Axis& a, double p, double f) const {
   a.noise = 0.0;
   a.k = params_.stiffness_prior;
   a.d = 0.0;
-  a.trusted = false;
 }
 
 void ContactEstimator::learn(Axis& a, double p, double v, double f) const {
@@ -65,7 +64,6 @@ void ContactEstimator::learn(Axis& a, double p, double v, double f) const {
   if (a.samples >= params_.settle && K > 0.0 && std::sqrt(a.P(0, 0) * a.noise) <= params_.trust * K) {
     a.k = std::min(K, params_.stiffness_max);
     a.d = std::clamp(a.theta[1], 0.0, params_.damping_max);
-    a.trusted = true;
   }
 }
 

@@ -222,13 +222,17 @@ void Mpic::fillLinearTerms(double speed_limit) {
   for (int r = step_begin_[2] - speed_facets_; r < step_begin_[2]; ++r) m0 = std::max(m0, rows_[r].w.dot(v0));
   // The force of the residual at step k: f_0 held, less the environment model's K_e (p_k − p_0) + D_e (v_k − v_0),
   // whose p_k, v_k parts are in κ, δ (buildResidualMap): here the rest, −(f_0 + K_e p_0 + D_e v_0) / M.
-  Eigen::Array3d force;
-  for (int i = 0; i < 3; ++i) force[i] = (last_f_[i] + env_k_[i] * p0[i] + env_d_[i] * v0[i]) / imp.M[i];
+  // The reference's coefficients are the impedance's alone, K/M and D/M.
+  Eigen::Array3d force, kr, dr;
+  for (int i = 0; i < 3; ++i) {
+    force[i] = (last_f_[i] + env_k_[i] * p0[i] + env_d_[i] * v0[i]) / imp.M[i];
+    kr[i] = imp.K[i] / imp.M[i];
+    dr[i] = imp.D[i] / imp.M[i];
+  }
   for (int k = 0; k < params_.Np; ++k)
     for (int i = 0; i < 3; ++i) {
       const double kappa = kappa_[i], delta = delta_[i];
-      const double kr = imp.K[i] / imp.M[i], dr = imp.D[i] / imp.M[i];  // the reference's: the impedance alone
-      const double ref = last_ad_(i, k) + kr * last_pd_(i, k) + dr * last_vd_(i, k);
+      const double ref = last_ad_(i, k) + kr[i] * last_pd_(i, k) + dr[i] * last_vd_(i, k);
       r0_[3 * k + i] = w_[3 * k + i] * um[i] + kappa * (p0[i] + k * Ts * v0[i]) + delta * v0[i] - force[i] - ref;
     }
   resid_ = r0_;  // g = Tᵀ R̄ r0

@@ -43,16 +43,16 @@ bool Mpic::applyEnvironment(const EnvironmentModel& env, bool& valid) {
   // filtered, made the force chatter about the limit); within the limit whenever f_0 is. The damper's part is left out
   // of the rows: a plan that slows toward the contact only lowers it (|v_k| <= |v_0| along the axis).
   const auto& limit = params_.constraints.force_limit;
-  const Eigen::Vector3d lo_before = force_lo_, hi_before = force_hi_;
+  const bool set_before = force_lo_.array().isFinite().any() || force_hi_.array().isFinite().any();
   for (int i = 0; i < 3; ++i) {
     const bool on = std::isfinite(limit[i]) && env_k_[i] > 0.0;
     const double at = state_.p[i];
     force_lo_[i] = on ? at + kForceStep * (last_f_[i] - limit[i]) / env_k_[i] : -kInf;
     force_hi_[i] = on ? at + kForceStep * (last_f_[i] + limit[i]) / env_k_[i] : kInf;
   }
-  // The levels of forceLevel also move with p_0, v_0: rewritten every cycle while a level is set.
-  force_moved_ = force_lo_ != lo_before || force_hi_ != hi_before || force_lo_.array().isFinite().any() ||
-                 force_hi_.array().isFinite().any();
+  // The levels move with p_0, v_0 and f_0 (forceLevel): the rows are rewritten every cycle a level is set, and the
+  // cycle after the last, to free them.
+  force_moved_ = set_before || force_lo_.array().isFinite().any() || force_hi_.array().isFinite().any();
   return rebuild;
 }
 

@@ -344,7 +344,7 @@ bool Mpic::rewriteRow(int r) {
   const int i = row.index;
   const HalfSpace* h = nullptr;
   switch (row.origin) {
-    case Origin::AxisPosition: {  // within the contact-force levels too (the same at every step of this cycle)
+    case Origin::AxisPosition: {  // within the contact-force levels too (Mpic::forceLevel, step by step)
       const int kb = std::max(row.step - 1, 1);
       const double lo = std::max(s.position_lower[i], forceLevel(i, row.step, false));
       const double hi = std::min(s.position_upper[i], forceLevel(i, row.step, true));

@@ -54,7 +54,6 @@ class ContactEstimator {
   /// `period`: the control period [s]; `force_cutoff`: the low-pass the measured force passed (0: none) [Hz]. Throws
   /// MpicError naming the field.
   ContactEstimator(const ContactParameters& params, double period, double force_cutoff);
-  bool enabled() const { return params_.enabled; }
   void reset();
   /// One cycle: the TCP's position and velocity and the measured external force on it (base frame) → the
   /// environment model (zero out of contact). Allocation-free; a sample that is not finite changes nothing.
@@ -70,8 +69,7 @@ class ContactEstimator {
     Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
     int samples = 0;
     double noise = 0.0;       // the residuals' variance, forgetting as P [N²]
-    double k = 0.0, d = 0.0;  // what the MPIC gets
-    bool trusted = false;     // an estimate was trusted in this contact
+    double k = 0.0, d = 0.0;  // what the MPIC gets: the last trusted estimate (the prior before the first)
   };
   void start(Axis& a, double p, double f) const;
   void learn(Axis& a, double p, double v, double f) const;

@@ -400,7 +400,7 @@ class Mpic {
   /// it at step 1 (the hard problem would be infeasible, the soft one brake at the acceleration limit and chatter),
   /// only as fast as braking at 90 % of the acceleration limit from p_0, v_0 brings it back.
   double forceLevel(int i, int step, bool upper) const;
-  bool force_moved_ = false;        // applyEnvironment changed force_lo_ or force_hi_
+  bool force_moved_ = false;        // a contact-force level is set, or was last cycle: the position rows to rewrite
   mutable Eigen::VectorXd hess_r_;  // hessianTimes' T x
   Eigen::VectorXd g_, r0_, du_, resid_, free_lb_, free_ub_;
   mutable Eigen::VectorXd lbA_, ubA_, offset_;  // the polytope rows' completed on demand (completeOffsets)
