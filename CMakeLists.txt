@@ -43,6 +43,7 @@ set(MPIC_CORE_SOURCES_REL
   src/mpic_margins.cpp
   src/mpic_environment.cpp
   src/contact_estimator.cpp
+  src/energy_tank.cpp
   src/mpic_split.cpp
   src/mpic_soft.cpp
   src/mpic_ramp.cpp

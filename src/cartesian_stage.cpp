@@ -31,6 +31,9 @@ class MpicStage final : public CartesianStage {
   void setImpedance(const ImpedanceParameters& impedance, const Eigen::Matrix3d& R, double ramp_time) override {
     mpic_.setImpedance(impedance, R, ramp_time);
   }
+  const ImpedanceParameters& impedance() const override { return mpic_.parameters().impedance; }
+  bool rampStep(Eigen::Vector3d& dM, Eigen::Vector3d& dK) const override { return mpic_.rampStep(dM, dK); }
+  void setRampPace(double pace) override { mpic_.setRampPace(pace); }
   Eigen::Vector3d predictedForce(const Eigen::Vector3d& /*measured*/) const override {
     return out_.planned_f.col(out_.planned_f.cols() - 1);
   }
@@ -66,6 +69,7 @@ class ImpedanceStage final : public CartesianStage {
   void setImpedance(const ImpedanceParameters& impedance, const Eigen::Matrix3d& /*R*/, double /*ramp*/) override {
     ic_.setImpedance(impedance);
   }
+  const ImpedanceParameters& impedance() const override { return ic_.model().parameters(); }
 
  private:
   ImpedanceController ic_;

@@ -40,6 +40,9 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
   ContactParameters contact_params = params.contact;  // the force prediction is the MPIC's
   contact_params.enabled = params.contact.enabled && params.cartesian_law == CartesianLaw::Mpic;
   ContactEstimator contact(contact_params, period, params.wrench.cutoff_frequency);
+  EnergyTankParameters tank_params = params.tank;  // the impedance laws have no ramp to stretch
+  tank_params.enabled = params.tank.enabled && params.cartesian_law == CartesianLaw::Mpic;
+  EnergyTank tank(tank_params, period, params.mpic.Np);
   InputGuard guard(*robot, params.safety, params.wrench, period);
   auto joint_map = std::make_unique<JointMap>(*robot, params.joint_map, period);
   {
@@ -66,6 +69,7 @@ void Controller::configure(const RobotModel& model, const ControllerParameters& 
   limits_ = std::move(limits);
   margin_ = std::move(margin);
   contact_ = contact;
+  tank_ = tank;
   cartesian_ = std::move(cartesian);
   guard_ = guard;
   wrench_ = WrenchPath(params.wrench, period);
@@ -123,6 +127,7 @@ void Controller::resetCommon(double t, const VectorJ& q, const VectorJ& qd) {
   governor_.releaseHold();
   margin_.reset();
   contact_.reset();
+  tank_.reset();
   supervisor_.reset();
   wrench_.reset();
   if (observer_) observer_->reset(q, qd);
@@ -199,6 +204,13 @@ unsigned Controller::operate(const ControllerReference& ref, const Matrix6J& J, 
   // The contact's spring and damper for the force over the horizon.
   contact_.update(p_meas_, v_tcp, out.f_ext, mpic_in_.environment);
   out.contact = contact_.info();
+  // The energy tank: the ramp's step and the reference's motion paid for, or slowed.
+  if (tank_.enabled()) {
+    Eigen::Vector3d dM, dK;
+    cartesian_->rampStep(dM, dK);
+    tank_.govern(last_command_, cartesian_->impedance(), dM, dK, mpic_in_);
+    cartesian_->setRampPace(tank_.info().ramp_pace);
+  }
   // The Cartesian law, then the command pulled back where it leads the arm too far.
   mpic_in_.f_ext = out.f_ext;
   out.mpic_status = cartesian_->update(mpic_in_, limits_.current(), out.cartesian, out.mpic_info);
@@ -210,6 +222,8 @@ unsigned Controller::operate(const ControllerReference& ref, const Matrix6J& J, 
   out.joint = joint_map_->update(out.cartesian.p, out.cartesian.v, guard_.R_d(), guard_.w_d(), out.m_ext);
   if (out.joint.info.limited || out.joint.info.position_error > 1e-4)
     governor_.pull(out.cartesian, out.joint.p_reach, out.joint.v_reach);
+  // The tank's balance on the command sent, the reference given restored.
+  if (tank_.enabled()) tank_.account(out.cartesian, cartesian_->impedance(), p_meas_, out.f_ext, mpic_in_);
   // Joint tracking (Eq. 10-13 or Eq. 2-3); the feed-forward uses only the validated, filtered wrench.
   if (!(track(J, params_.wrench.joint_feedforward ? 1.0 : 0.0, 0.0, out) && out.cartesian.p.allFinite() &&
         out.joint.q.allFinite()))
@@ -334,6 +348,7 @@ ControllerStatus Controller::update(double t, const VectorJ& q, const VectorJ& q
     stop(J, out);
   else if (supervisor_.faulted())
     supervisor_.passiveHold(*model_, guard_, wrench_, J, tau_lower_, tau_upper_, out);  // a stage failed
+  out.tank = tank_.info();                                                              // (held through a stop)
 
   // Last guard: whatever happened upstream, a finite torque within the limits leaves.
   bool saturated = out.tracker.saturated;

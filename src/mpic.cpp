@@ -155,7 +155,7 @@ bool Mpic::takeInputs(const MpicInput& in) {
     valid = false;
   }
   const bool rebuild = applyEnvironment(braking_ ? EnvironmentModel{} : in.environment, valid);
-  if (ramp_done_ < ramp_cycles_)
+  if (ramp_done_ < ramp_cycles_ && ramp_pace_ > 0.0)
     stepImpedanceRamp();
   else if (rebuild)
     refreshHessian();

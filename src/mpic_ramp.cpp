@@ -36,18 +36,29 @@ void Mpic::setImpedance(const ImpedanceParameters& impedance, const Eigen::Matri
   ramp_to_ = impedance;
   ramp_R_to_ = R;
   ramp_cycles_ = std::max(1, static_cast<int>(std::ceil(ramp_time / model_.period() - 1e-9)));
-  ramp_done_ = 0;
+  ramp_done_ = 0.0;
+}
+
+bool Mpic::rampStep(Eigen::Vector3d& dM, Eigen::Vector3d& dK) const {
+  if (!(ramp_done_ < ramp_cycles_)) {
+    dM.setZero();
+    dK.setZero();
+    return false;
+  }
+  dM = (ramp_to_.M - ramp_from_.M) / ramp_cycles_;
+  dK = (ramp_to_.K - ramp_from_.K) / ramp_cycles_;
+  return true;
 }
 
 void Mpic::stepImpedanceRamp() {
-  ++ramp_done_;
-  const double s = static_cast<double>(ramp_done_) / ramp_cycles_;
+  ramp_done_ = std::min(ramp_done_ + ramp_pace_, static_cast<double>(ramp_cycles_));  // whole steps at pace 1
+  const double s = ramp_done_ / ramp_cycles_;
   ImpedanceParameters& imp = params_.impedance;
   imp.M = ramp_from_.M + s * (ramp_to_.M - ramp_from_.M);
   imp.D = ramp_from_.D + s * (ramp_to_.D - ramp_from_.D);
   imp.K = ramp_from_.K + s * (ramp_to_.K - ramp_from_.K);
   params_.R = ramp_R_from_ + s * (ramp_R_to_ - ramp_R_from_);
-  if (ramp_done_ == ramp_cycles_) {  // exactly the target at the end
+  if (ramp_done_ >= ramp_cycles_) {  // exactly the target at the end
     imp = ramp_to_;
     params_.R = ramp_R_to_;
   }

@@ -43,6 +43,16 @@ void exposeStageParameters(nb::module_& m) {
       .def_ro("damping", &ContactInfo::damping, "D_e (3,) [N s/m]")
       .def_ro("samples", &ContactInfo::samples, "updates since the contact began (3,) (0: no contact)")
       .def_ro("estimate", &ContactInfo::estimate, "the least squares stiffness now, trusted or not (3,) [N/m]");
+  bindParameters<EnergyTankParameters>(m, "EnergyTankParameters");
+  nb::class_<EnergyTankInfo>(m, "EnergyTankInfo", "The energy tank this cycle.")
+      .def_ro("level", &EnergyTankInfo::level, "T [J]")
+      .def_ro("storage", &EnergyTankInfo::storage, "H of the command against the reference it follows [J]")
+      .def_ro("port_work", &EnergyTankInfo::port_work, "the measured force's work on the TCP since reset [J]")
+      .def_ro("refused", &EnergyTankInfo::refused, "what the ramp and the reference were refused since reset [J]")
+      .def_ro("forced", &EnergyTankInfo::forced, "what drained it below its minimum since reset [J]")
+      .def_ro("ramp_pace", &EnergyTankInfo::ramp_pace, "the share of its step the impedance ramp took")
+      .def_ro("reference_pace", &EnergyTankInfo::reference_pace, "the share of its motion the reference took")
+      .def_ro("reference_lag", &EnergyTankInfo::reference_lag, "the reference followed behind the given one [m]");
   bindParameters<PflParameters>(m, "PflParameters")
       .def(
           "limits",
@@ -108,6 +118,7 @@ void exposeControllerIo(nb::module_& m) {
       .def_ro("margin", &ControllerOutput::margin, "how far inside its bounds the command keeps (TrackingMarginInfo)")
       .def_ro("contact", &ControllerOutput::contact, "the contact model of the force prediction (ContactInfo)")
       .def_ro("predicted_force", &ControllerOutput::predicted_force, "the force the plan predicted at step Np (3,) [N]")
+      .def_ro("tank", &ControllerOutput::tank, "the energy tank (EnergyTankInfo)")
       .def_ro("update_time_us", &ControllerOutput::update_time_us, "[µs]")
       .def(
           "log_row",

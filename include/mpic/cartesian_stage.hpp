@@ -29,6 +29,17 @@ class CartesianStage {
   virtual void correct(const Eigen::Vector3d& p, const Eigen::Vector3d& v) = 0;
   /// New gains, reached over ramp_time [s] where the law ramps (the MPIC), else at once.
   virtual void setImpedance(const ImpedanceParameters& impedance, const Eigen::Matrix3d& R, double ramp_time) = 0;
+  /// The gains in force now (an impedance ramp's current ones).
+  virtual const ImpedanceParameters& impedance() const = 0;
+  /// The change of M and K one whole step of a running impedance ramp makes (false, zeros: none; the impedance laws
+  /// take new gains at once, without a ramp).
+  virtual bool rampStep(Eigen::Vector3d& dM, Eigen::Vector3d& dK) const {
+    dM.setZero();
+    dK.setZero();
+    return false;
+  }
+  /// The share of a ramp's step the next updates take, in [0, 1] (Mpic::setRampPace); the impedance laws have none.
+  virtual void setRampPace(double /*pace*/) {}
   /// The force the last update's plan predicted at its last step (MpicOutput::planned_f); the impedance laws predict
   /// none: `measured`, held.
   virtual Eigen::Vector3d predictedForce(const Eigen::Vector3d& measured) const { return measured; }

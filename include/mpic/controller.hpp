@@ -1,6 +1,6 @@
 // The composed interaction controller, a pipeline of stages each cycle:
-//   input guard → fault supervisor → wrench path → limit composer → tracking margin → contact estimator → Cartesian
-//   stage (MPIC or IC)
+//   input guard → fault supervisor → wrench path → limit composer → tracking margin → contact estimator → energy tank
+//   → Cartesian stage (MPIC or IC)
 //   → command governor → joint map → joint tracker (ADRC or computed torque) → last guard → τ,
 // and, once a fault has latched, the controlled stop (the Cartesian stage braking, the hold active or passive).
 #pragma once
@@ -15,6 +15,7 @@
 #include "mpic/contact_estimator.hpp"
 #include "mpic/controller_io.hpp"
 #include "mpic/controller_parameters.hpp"
+#include "mpic/energy_tank.hpp"
 #include "mpic/fault_supervisor.hpp"
 #include "mpic/impedance.hpp"
 #include "mpic/input_guard.hpp"
@@ -116,6 +117,7 @@ class Controller {
   LimitComposer limits_;
   TrackingMargin margin_;
   ContactEstimator contact_;
+  EnergyTank tank_;
   std::unique_ptr<CartesianStage> cartesian_;
   CommandGovernor governor_;
   std::unique_ptr<JointMap> joint_map_;

@@ -7,6 +7,7 @@
 
 #include "mpic/adrc.hpp"
 #include "mpic/contact_estimator.hpp"
+#include "mpic/energy_tank.hpp"
 #include "mpic/fields.hpp"
 #include "mpic/iso15066.hpp"
 #include "mpic/joint_map.hpp"
@@ -40,6 +41,7 @@ struct ControllerParameters {
   F(SsmParameters, ssm, {}, Range{}, "", "ISO/TS 15066 speed and separation monitoring")                           \
   F(TrackingMarginParameters, margin, {}, Range{}, "", "the bounds tightened by the arm's tracking error")         \
   F(ContactParameters, contact, {}, Range{}, "", "the contact's spring and damper in the MPIC's force prediction") \
+  F(EnergyTankParameters, tank, {}, Range{}, "", "the energy tank: the human port kept passive")                   \
   F(Eigen::VectorXd, torque_limit, {}, Range::above(0), "N m",                                                     \
     "one per joint, or one for every joint; empty: the URDF's effort limits")                                      \
   F(double, torque_limit_scale, 1.0, Range::openClosed(0, 1), "", "applied to the torque limits")                  \

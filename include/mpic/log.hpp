@@ -55,7 +55,15 @@ namespace mpic {
   F(contact_stiffness, o.contact.stiffness, "N/m", "the contact's stiffness the MPIC predicted with (0: none)") \
   F(contact_damping, o.contact.damping, "N s/m", "the contact's damping the MPIC predicted with")               \
   F(contact_estimate, o.contact.estimate, "N/m", "the least squares' stiffness of the contact, trusted or not") \
-  F(predicted_force, o.predicted_force, "N", "the force the MPIC's plan predicted at step Np")
+  F(predicted_force, o.predicted_force, "N", "the force the MPIC's plan predicted at step Np")                  \
+  F(tank_level, o.tank.level, "J", "the energy tank's level T (tank: off: 0)")                                  \
+  F(tank_storage, o.tank.storage, "J", "the impedance's storage H against the reference it follows")            \
+  F(tank_port_work, o.tank.port_work, "J", "the measured force's work on the TCP since reset")                  \
+  F(tank_refused, o.tank.refused, "J", "what the ramp and the reference were refused since reset")              \
+  F(tank_forced, o.tank.forced, "J", "what drained the tank below its minimum since reset")                     \
+  F(tank_ramp_pace, o.tank.ramp_pace, "-", "the share of its step the impedance ramp took")                     \
+  F(tank_reference_pace, o.tank.reference_pace, "-", "the share of its motion the reference took")              \
+  F(tank_reference_lag, o.tank.reference_lag, "m", "how far the reference followed is behind the one given")
 
 struct LogField {
   const char* name;

@@ -190,6 +190,11 @@ class Mpic {
   void setImpedance(const ImpedanceParameters& impedance, double ramp_time = 0.0) {
     setImpedance(impedance, params_.R, ramp_time);
   }
+  /// The share of a ramp's step each later update takes, in [0, 1] (default 1: the ramp as set; 0: it waits; NaN: 0):
+  /// a ramp that stretches (the energy tank's, EnergyTank). Real-time safe.
+  void setRampPace(double pace) { ramp_pace_ = pace >= 0.0 ? std::min(pace, 1.0) : 0.0; }
+  /// The change of M and K one whole step of the running ramp makes (false, zeros: none running).
+  bool rampStep(Eigen::Vector3d& dM, Eigen::Vector3d& dK) const;
   /// The bound levels and half-spaces of step k = 1…Np as applied in the last update.
   const ConstraintParameters& constraintsAt(int k) const { return steps_[k - 1]; }
 
@@ -456,10 +461,12 @@ class Mpic {
   double lambda_max_R_ = 1.0;
   bool hessian_couples_ = true;  // H_ may have non-zero blocks between two axes (R is not diagonal or was not)
   Eigen::Matrix3d lambda_R_ = Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());  // its R
-  // A running impedance change: from ramp_from_ to ramp_to_ in ramp_cycles_ updates, ramp_done_ so far.
+  // A running impedance change: from ramp_from_ to ramp_to_ in ramp_cycles_ steps, ramp_done_ so far (a share per
+  // update: ramp_pace_).
   ImpedanceParameters ramp_from_, ramp_to_;
   Eigen::Matrix3d ramp_R_from_, ramp_R_to_;
-  int ramp_cycles_ = 0, ramp_done_ = 0;
+  int ramp_cycles_ = 0;
+  double ramp_done_ = 0.0, ramp_pace_ = 1.0;
   // One field of the constraint values applyValues applied last, in storage sized at construction for its largest
   // shape (a field too large for it is not kept: the next call is applied in full).
   struct AppliedField {

@@ -1,0 +1,89 @@
+// The energy tank: the controller passive at the human port by construction (spec §12; Ferraguti, Secchi, Fantuzzi,
+// ICRA 2013 and IEEE T-RO 2015; docs/passivity.md). The tank's level is an energy balance measured each cycle, so
+// every source of energy pays, whatever it is; the sources the controller may slow are slowed before they overdraw it.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+
+#include "mpic/fields.hpp"
+#include "mpic/impedance.hpp"
+#include "mpic/mpic.hpp"
+
+namespace mpic {
+
+/// The tank T, its level a balance kept each cycle: T(t) = T(0) + H(0) − H(t) + W(t) − what spilled over T_max, with
+/// H = ½ ṽᵀ M ṽ + ½ x̃ᵀ K x̃ the impedance's storage (x̃ = p_c − p_r, ṽ = v_c − v_r against the reference it follows)
+/// and W = ∫ f_extᵀ ṗ the work the environment did on the arm (the measured force, the measured TCP). So the balance
+/// changes only by the port's work and by what the controller injects: dissipation (the damping, a bound that stops a
+/// push) fills it, a stiffness raised while displaced, a reference dragged against the force, a command bent by a
+/// moving bound drain it. While T ≥ T_min, W(t) ≥ −(H(0) + T(0)): the environment never gets out more than was stored.
+/// Before each cycle the two changes the controller may slow are priced and paid within min(T − T_min, power_limit ·
+/// period): the impedance ramp's step (½ x̃ᵀ ΔK x̃ + ½ ṽᵀ ΔM ṽ) and the reference's motion (−(x̃ᵀ K v_r + ṽᵀ M a_r) ·
+/// period: under the law −f_extᵀ v_r · period, against a bound the spring it stretches);
+/// what the tank cannot pay is refused in proportion, so the ramp stretches and the reference waits (it falls behind
+/// by a gap it catches up at `catch_up` once paid), never a jump. What the tank does not govern — a bound that moves
+/// into the command — is never refused (the bound is the stronger guarantee): below T_min it is counted as forced.
+/// Under the MPIC only (the impedance laws take new gains at once).
+struct EnergyTankParameters {
+#define MPIC_TANK_FIELDS(F)                                                                                          \
+  F(bool, enabled, true, Range{}, "",                                                                                \
+    "keep the human port passive: price the impedance ramp and the reference's motion, refuse what the tank cannot " \
+    "pay")                                                                                                           \
+  F(double, initial, 1.0, Range::atLeast(0), "J", "the tank's energy at reset, T(0)")                                \
+  F(double, minimum, 0.1, Range::atLeast(0), "J", "T_min: the tank pays nothing below it")                           \
+  F(double, maximum, 2.0, Range::above(0), "J", "T_max: dissipation beyond it is not stored")                        \
+  F(double, power_limit, 5.0, Range::above(0).orInf(), "W", "the most the ramp and the reference draw per second")   \
+  F(double, catch_up, 1.0, Range::above(0), "1/s", "the rate at which a reference that waited catches up, when paid")
+  MPIC_FIELDS(EnergyTankParameters, MPIC_TANK_FIELDS)
+  static constexpr const char* kDoc =
+      "The energy tank: what the controller may inject into the human port, paid for, refused when it cannot be.";
+  /// Throws MpicError naming the field: minimum <= initial <= maximum, minimum < maximum.
+  void validate(const std::string& prefix = "") const;
+};
+
+/// The tank this cycle (zeros, paces 1 while it is off).
+struct EnergyTankInfo {
+  double level = 0.0;           //!< T [J]
+  double storage = 0.0;         //!< H of the command against the reference it follows [J]
+  double port_work = 0.0;       //!< W since reset: the measured force's work on the TCP [J]
+  double refused = 0.0;         //!< since reset: what the ramp and the reference asked for and were not paid [J]
+  double forced = 0.0;          //!< since reset: drained below T_min by what the tank does not govern [J]
+  double ramp_pace = 1.0;       //!< the share of its step the impedance ramp took this cycle
+  double reference_pace = 1.0;  //!< the share of its motion the reference took this cycle
+  double reference_lag = 0.0;   //!< how far the reference the law follows is behind the one given [m]
+};
+
+class EnergyTank {
+ public:
+  EnergyTank() = default;
+  /// Throws MpicError naming the field. `Np`: the horizon (the reference's columns).
+  EnergyTank(const EnergyTankParameters& params, double period, int Np);
+  bool enabled() const { return params_.enabled; }
+  void reset();
+  /// Before the Cartesian stage: prices the ramp's step (dM, dK: Mpic::rampStep) and the reference's motion at the
+  /// gains in force, from the command sent last cycle, sets info().ramp_pace and
+  /// reference_pace, and where the reference waits, or has waited, rewrites in.p_d, v_d, a_d to the one the law
+  /// follows (the given one is kept for restore()). Allocation-free.
+  void govern(const CartesianCommand& last, const ImpedanceParameters& gains, const Eigen::Vector3d& dM,
+              const Eigen::Vector3d& dK, MpicInput& in);
+  /// After it: the balance, from the command sent, the gains in force, the measured TCP and force, and the reference
+  /// the law followed (`in`, as govern left it). Then restores the given reference in `in`.
+  void account(const CartesianCommand& command, const ImpedanceParameters& gains, const Eigen::Vector3d& p_tcp,
+               const Eigen::Vector3d& f_ext, MpicInput& in);
+  const EnergyTankInfo& info() const { return info_; }
+
+ private:
+  EnergyTankParameters params_;
+  double period_ = kDefaultPeriod;
+  EnergyTankInfo info_;
+  Eigen::Vector3d gap_ = Eigen::Vector3d::Zero();  // given reference − followed one, at step 0 [m]
+  Eigen::Vector3d r_ = Eigen::Vector3d::Zero(), vr_ = Eigen::Vector3d::Zero();  // the one followed last cycle
+  Eigen::Vector3d p_last_ = Eigen::Vector3d::Zero(), f_last_ = Eigen::Vector3d::Zero();
+  double storage_last_ = 0.0;
+  bool started_ = false;    // a balance has a first sample
+  bool rewritten_ = false;  // this cycle's reference is the followed one, the given one in the buffers below
+  Eigen::Matrix3Xd p_d_, v_d_, a_d_;
+};
+
+}  // namespace mpic
