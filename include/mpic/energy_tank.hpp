@@ -30,9 +30,9 @@ struct EnergyTankParameters {
   F(bool, enabled, true, Range{}, "",                                                                                \
     "keep the human port passive: price the impedance ramp and the reference's motion, refuse what the tank cannot " \
     "pay")                                                                                                           \
-  F(double, initial, 1.0, Range::atLeast(0), "J", "the tank's energy at reset, T(0)")                                \
-  F(double, minimum, 0.1, Range::atLeast(0), "J", "T_min: the tank pays nothing below it")                           \
-  F(double, maximum, 2.0, Range::above(0), "J", "T_max: dissipation beyond it is not stored")                        \
+  F(double, initial, 0.5, Range::atLeast(0), "J", "the tank's energy at reset, T(0)")                                \
+  F(double, minimum, 0.05, Range::atLeast(0), "J", "T_min: the tank pays nothing below it")                           \
+  F(double, maximum, 1.0, Range::above(0), "J", "T_max: dissipation beyond it is not stored")                        \
   F(double, power_limit, 5.0, Range::above(0).orInf(), "W", "the most the ramp and the reference draw per second")   \
   F(double, catch_up, 1.0, Range::above(0), "1/s", "the rate at which a reference that waited catches up, when paid")
   MPIC_FIELDS(EnergyTankParameters, MPIC_TANK_FIELDS)

@@ -33,6 +33,7 @@ PLANT_LOG_FIELDS = {
     "wall_level": ("1 per wall", "m", "each moving wall's level the command had to keep (step 1), base frame"),
     "human_points": ("3 per person", "m", "each tracked person's point, base frame (3 columns per person)"),
     "stiffness": (3, "N/m", "the stiffness K the impedance changes schedule (reached at the end of each ramp)"),
+    "port_work": (1, "J", "the person's work on the arm since the start, ∫ F_hᵀ v dt (scripted force, plant TCP)"),
 }
 # Per run, not per cycle.
 RUN_LOG_FIELDS = {
@@ -45,6 +46,8 @@ RUN_LOG_FIELDS = {
     "force_limit": (3, "N", "the contact-force limit on the MPIC's predicted force (controller.mpic.constraints)"),
     "horizon": (1, "-", "the MPIC's prediction horizon Np"),
     "pfl_direction": (3, "-", "controller.pfl.direction (0: every direction)"),
+    "arm_energy_0": (1, "J", "E(0): the arm's kinetic energy and the impedance's storage H at the start"),
+    "tank_initial": (1, "J", "T(0): controller.tank.initial (also where the tank is off: the same port bound)"),
     "q_lower": ("n", "rad", "URDF joint position limits"),
     "q_upper": ("n", "rad", ""),
 }
@@ -120,5 +123,27 @@ def decode(trace: Trace, controller: Controller, scenario: Scenario, ref: Refere
         "pfl_direction": np.asarray(controller.parameters.pfl.direction, dtype=float),
         "stiffness": _stiffness_schedule(scenario, controller.parameters, ref.t),
         "q_lower": np.asarray(model.position_lower), "q_upper": np.asarray(model.position_upper),
+        "port_work": _port_work(trace.human, trace.p),
+        "arm_energy_0": np.float64(_start_energy(controller, log, trace, ref)),
+        "tank_initial": np.float64(controller.parameters.tank.initial),
     })
     return log
+
+
+def _port_work(force: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """∫ F_hᵀ v dt at each cycle: the force is held over each period while the TCP moves from p[k] to p[k+1]."""
+    if len(p) == 0:
+        return np.zeros(0)
+    return np.concatenate([[0.0], np.cumsum((force[:-1] * np.diff(p, axis=0)).sum(axis=1))])
+
+
+def _start_energy(controller: Controller, log: dict, trace: Trace, ref: Reference) -> float:
+    """E(0) of the port inequality: ½ q̇ᵀ M(q) q̇ of the arm and ½ ṽᵀ M ṽ + ½ x̃ᵀ K x̃ of the impedance (the configured
+    gains, the command against the reference) at the first cycle."""
+    if len(trace.q) == 0:
+        return 0.0
+    qd = trace.qd[0]
+    kinetic = 0.5 * float(qd @ controller.model.mass_matrix(trace.q[0]) @ qd)
+    imp = controller.parameters.mpic.impedance
+    x, v = log["p_c"][0] - ref.p[0], log["v_c"][0] - ref.v[0]
+    return kinetic + 0.5 * float(v ** 2 @ np.asarray(imp.M) + x ** 2 @ np.asarray(imp.K))

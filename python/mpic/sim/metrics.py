@@ -50,10 +50,38 @@ def summarise(log: dict, law: str, scenario: Scenario, wall: float, params) -> d
         **_safety_summary(log),
         **_limits_summary(log, scenario, params),
         "margin": _margin_summary(log, scenario, params),
+        "tank": tank_summary(log, params, law),
         "invalid_input_cycles": int((ctrl_status == int(ControllerStatus.invalid_input.value)).sum()),
         "torque_saturated_cycles": int((ctrl_status == int(ControllerStatus.torque_saturated.value)).sum()),
         "realtime_factor": float((t[-1] if len(t) else 0.0) / wall) if wall > 0 else math.inf,
         "wall_time_s": float(wall),
+    }
+
+
+PORT_TOLERANCE_J = 0.01  # the port inequality's tolerance: W(t) >= -(E(0) + T(0)) - this
+
+
+def tank_summary(log: dict, params, law: str) -> dict:
+    """The energy tank and the port inequality on the plant: W(t) = ∫ F_hᵀ v dt (the scripted person's force, the
+    TCP's velocity) against −(E(0) + T(0)), E(0) the arm's and the impedance's energy at the start, T(0) the tank's
+    initial energy (the same bound with the tank off). port_margin_j = min_t W(t) + E(0) + T(0): the inequality holds
+    where it is >= −PORT_TOLERANCE_J."""
+    w = log["port_work"]
+    bound = -(float(log["arm_energy_0"]) + float(log["tank_initial"]))
+    on = bool(params.tank.enabled and law == "mpic")
+    level = log["tank_level"]
+    return {
+        "enabled": on,
+        "min_level_j": float(level.min()) if on and len(level) else 0.0,
+        "max_level_j": float(level.max()) if on and len(level) else 0.0,
+        "refused_j": float(log["tank_refused"][-1]) if len(level) else 0.0,
+        "forced_j": float(log["tank_forced"][-1]) if len(level) else 0.0,
+        "min_ramp_pace": float(log["tank_ramp_pace"].min()) if len(level) else 1.0,
+        "max_reference_lag_m": float(log["tank_reference_lag"].max()) if len(level) else 0.0,
+        "port_work_min_j": float(w.min()) if len(w) else 0.0,
+        "port_work_end_j": float(w[-1]) if len(w) else 0.0,
+        "port_bound_j": bound,
+        "port_margin_j": float(w.min()) - bound if len(w) else -bound,
     }
 
 
