@@ -37,6 +37,7 @@ void EnergyTank::reset() {
   info_ = EnergyTankInfo{};
   info_.level = params_.initial;
   gap_.setZero();
+  committed_ = 0.0;
   started_ = false;
   rewritten_ = false;
 }
@@ -50,21 +51,27 @@ void EnergyTank::govern(const CartesianCommand& last, const ImpedanceParameters&
     return;
   }
   // The reference first, priced at the command sent last cycle (x̃, ṽ against the reference followed now): at pace p
-  // it moves at p w (w: its velocity and the catch-up of a gap), which changes the storage by
-  //   ΔH(p) = ½ (ṽ_p)ᵀ M ṽ_p − ½ (ṽ_last)ᵀ M ṽ_last − p x̃ᵀ K w · period,   ṽ_p = v_c − p w,
-  // (the velocity it leaves, and the spring its next step stretches; under the law −f_extᵀ w · period, against a bound
-  // that holds the command the spring it stretches), a convex parabola in p. The largest p in [0, 1] the budget pays;
-  // where none, the cheapest. What the reference leaves of the budget (a credit too) goes to the ramp's step,
+  // it moves at p w (w: its velocity and the catch-up of a gap) and steps on by p u (u: its step and the catch-up's),
+  // which changes the storage by
+  //   ΔH(p) = ½ ṽ_pᵀ M ṽ_p − ½ ṽ_lastᵀ M ṽ_last + ½ (x̃ − p u)ᵀ K (x̃ − p u) − ½ x̃ᵀ K x̃,   ṽ_p = v_c − p w
+  // (the velocity it leaves, and the spring its next step stretches: under the law about −f_extᵀ w · period, against a
+  // bound that holds the command the spring it stretches), a convex parabola in p. The largest p in [0, 1] the budget
+  // pays; where none, the cheapest. What the reference leaves of the budget (a credit too) goes to the ramp's step,
   // ½ x̃ᵀ ΔK x̃ + ½ ṽ_pᵀ ΔM ṽ_p a whole one, paid in proportion.
-  const Eigen::Vector3d x = last.p - (in.p_d.col(0) - gap_);
+  const Eigen::Vector3d p0 = in.p_d.col(0);
+  const Eigen::Vector3d x = last.p - (p0 - gap_);
   const Eigen::Vector3d w = in.v_d.col(0) + params_.catch_up * gap_;
+  const Eigen::Vector3d u = (Np > 1 ? Eigen::Vector3d(in.p_d.col(1) - p0) : Eigen::Vector3d(in.v_d.col(0) * period_)) +
+                            (params_.catch_up * period_) * gap_;
   const Eigen::Vector3d v_last = last.v - (started_ ? vr_ : w);
-  const Eigen::Vector3d Mw = gains.M.cwiseProduct(w);
-  const double qa = 0.5 * w.dot(Mw), qb = -last.v.dot(Mw) - x.cwiseProduct(gains.K).dot(w) * period_;
+  const Eigen::Vector3d Mw = gains.M.cwiseProduct(w), Ku = gains.K.cwiseProduct(u);
+  const double qa = 0.5 * (w.dot(Mw) + u.dot(Ku)), qb = -last.v.dot(Mw) - x.dot(Ku);
   const double qc = 0.5 * last.v.cwiseAbs2().dot(gains.M) - 0.5 * v_last.cwiseAbs2().dot(gains.M);
   const auto cost = [&](double p) { return (qa * p + qb) * p + qc; };
+  // The budget: above the minimum, less what last cycle's pace will stretch the spring by (its position moves in this
+  // cycle's balance, after this price), within the power limit (inf · period: inf).
   const double budget =
-      std::min(params_.power_limit * period_, std::max(0.0, info_.level - params_.minimum));  // inf · period: inf
+      std::min(params_.power_limit * period_, std::max(0.0, info_.level - params_.minimum - committed_));
   double pace = 1.0;
   if (!std::isfinite(cost(1.0))) {
     pace = 0.0;
@@ -87,6 +94,7 @@ void EnergyTank::govern(const CartesianCommand& last, const ImpedanceParameters&
     info_.refused += ramp - std::max(left, 0.0);
   }
   info_.reference_pace = pace;
+  committed_ = std::max(0.0, (0.5 * pace * u.dot(Ku) - x.dot(Ku)) * pace);
   if (pace == 1.0 && gap_.squaredNorm() == 0.0) return;  // the given reference, untouched
   // The reference the law follows: the given one less the gap, moving at `pace` of its speed (and catching up), over
   // the horizon as a time scaling; the given one is kept for account() to restore.
@@ -94,15 +102,14 @@ void EnergyTank::govern(const CartesianCommand& last, const ImpedanceParameters&
   v_d_ = in.v_d;
   a_d_ = in.a_d;
   rewritten_ = true;
-  const Eigen::Vector3d p0 = p_d_.col(0), start = p0 - gap_;
+  const Eigen::Vector3d start = p0 - gap_;
   for (int k = 0; k < Np; ++k) {
     in.p_d.col(k) = start + pace * (p_d_.col(k) - p0 + (params_.catch_up * k * period_) * gap_);
     in.v_d.col(k) = pace * (v_d_.col(k) + params_.catch_up * gap_);
     in.a_d.col(k) = (pace * pace) * a_d_.col(k);
   }
-  // The gap next cycle: the given reference's step not taken, less what was caught up.
-  const Eigen::Vector3d step = Np > 1 ? Eigen::Vector3d(p_d_.col(1) - p0) : Eigen::Vector3d(v_d_.col(0) * period_);
-  gap_ += (1.0 - pace) * step - (pace * params_.catch_up * period_) * gap_;
+  // The gap next cycle: the given reference's step not taken, less what was caught up (the one followed steps by p u).
+  gap_ += (1.0 - pace) * (u - (params_.catch_up * period_) * gap_) - (pace * params_.catch_up * period_) * gap_;
   if (pace == 1.0 && gap_.norm() < kGapZero) gap_.setZero();
 }
 

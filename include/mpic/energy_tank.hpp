@@ -31,7 +31,7 @@ struct EnergyTankParameters {
     "keep the human port passive: price the impedance ramp and the reference's motion, refuse what the tank cannot " \
     "pay")                                                                                                           \
   F(double, initial, 0.5, Range::atLeast(0), "J", "the tank's energy at reset, T(0)")                                \
-  F(double, minimum, 0.05, Range::atLeast(0), "J", "T_min: the tank pays nothing below it")                           \
+  F(double, minimum, 0.05, Range::atLeast(0), "J", "T_min: the tank pays nothing below it")                          \
   F(double, maximum, 1.0, Range::above(0), "J", "T_max: dissipation beyond it is not stored")                        \
   F(double, power_limit, 5.0, Range::above(0).orInf(), "W", "the most the ramp and the reference draw per second")   \
   F(double, catch_up, 1.0, Range::above(0), "1/s", "the rate at which a reference that waited catches up, when paid")
@@ -81,6 +81,7 @@ class EnergyTank {
   Eigen::Vector3d r_ = Eigen::Vector3d::Zero(), vr_ = Eigen::Vector3d::Zero();  // the one followed last cycle
   Eigen::Vector3d p_last_ = Eigen::Vector3d::Zero(), f_last_ = Eigen::Vector3d::Zero();
   double storage_last_ = 0.0;
+  double committed_ = 0.0;  // what this cycle's pace stretches the spring by in the next balance [J]
   bool started_ = false;    // a balance has a first sample
   bool rewritten_ = false;  // this cycle's reference is the followed one, the given one in the buffers below
   Eigen::Matrix3Xd p_d_, v_d_, a_d_;

@@ -21,7 +21,8 @@ add_executable(mpic_tests
   test_momentum_observer.cpp
   test_wrench_source.cpp
   test_tracking_margin.cpp
-  test_contact.cpp)
+  test_contact.cpp
+  test_energy_tank.cpp)
 target_link_libraries(mpic_tests PRIVATE mpic_core GTest::gtest_main)
 # The unit tests of internal parts (the QP backends, the axis interior point) include their headers from src/.
 target_include_directories(mpic_tests PRIVATE ${PROJECT_SOURCE_DIR}/src)
@@ -59,7 +60,8 @@ if(MPIC_SANITIZE)
                                       test_interior_point.cpp test_limits.cpp test_limits_changes.cpp test_arms.cpp test_stages.cpp test_momentum_observer.cpp
                                       test_wrench_source.cpp
   test_tracking_margin.cpp
-  test_contact.cpp)
+  test_contact.cpp
+  test_energy_tank.cpp)
   target_link_libraries(mpic_sanitized_tests PRIVATE mpic_core_sanitized GTest::gtest_main)
   target_include_directories(mpic_sanitized_tests PRIVATE ${PROJECT_SOURCE_DIR}/src)
   target_compile_definitions(mpic_sanitized_tests PRIVATE MPIC_UR5_URDF="${MPIC_UR5_URDF}" MPIC_ROBOTS_DIR="${MPIC_ROBOTS_DIR}")

@@ -402,6 +402,50 @@ TEST(ControllerLimitsNoMalloc, UpdateAllocatesNothing) {
   }
 }
 
+// The energy tank binding: a reference that runs on past a bound (it waits, then catches up) and a stiffness raised
+// while the command is displaced (the ramp stretches).
+TEST(EnergyTankNoMalloc, UpdateAllocatesNothing) {
+  mpic::RobotModel model(MPIC_UR5_URDF, "tool0");
+  model.setToolOffset(Eigen::Vector3d(0.0, 0.0, 0.15));
+  const mpic::Vector6d q0 = (mpic::Vector6d() << 0.3, -1.2, 1.6, -1.9, -1.57, 0.0).finished();
+  Eigen::Vector3d p0;
+  Eigen::Matrix3d R0;
+  model.forwardKinematics(q0, p0, R0);
+  mpic::ControllerParameters p;
+  p.mpic.constraints.position_upper.x() = p0.x() + 0.005;
+  p.tank.initial = 0.06;
+  p.tank.minimum = 0.05;
+  mpic::Controller c(model, p);
+  auto ref = c.makeReference();
+  ref.R_d = R0;
+  auto out = c.makeOutput();
+  c.reset(0.0, q0, mpic::Vector6d::Zero());
+  mpic::ImpedanceParameters stiff = p.mpic.impedance;
+  stiff.K *= 4.0;
+  double ramp_pace = 1.0, reference_pace = 1.0;
+  {
+    NoMalloc guard;
+    for (int k = 1; k < 1500; ++k) {
+      const double x = std::min(k, 700) * 0.002 * 0.05;  // out to 70 mm past the start at 0.05 m/s, then held
+      for (int j = 0; j < p.mpic.Np; ++j) {
+        ref.p_d.col(j) = p0 + Eigen::Vector3d(x + (k < 700 ? j * 0.002 * 0.05 : 0.0), 0.0, 0.0);
+        ref.v_d.col(j) = Eigen::Vector3d(k < 700 ? 0.05 : 0.0, 0.0, 0.0);
+        ref.a_d.col(j).setZero();
+      }
+      if (k == 800) c.setImpedance(stiff, 0.1);
+      mpic::Vector6d w = mpic::Vector6d::Zero();
+      w[0] = k > 1000 ? -20.0 : 0.0;
+      c.update(k * 0.002, q0, mpic::Vector6d::Zero(), w, ref, out);
+      ramp_pace = std::min(ramp_pace, out.tank.ramp_pace);
+      reference_pace = std::min(reference_pace, out.tank.reference_pace);
+    }
+  }
+  EXPECT_LT(reference_pace, 1.0);
+  EXPECT_LT(ramp_pace, 1.0);
+  EXPECT_GT(out.tank.refused, 0.0);
+  EXPECT_TRUE(out.tau.allFinite());
+}
+
 }  // namespace
 
 namespace {
