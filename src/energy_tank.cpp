@@ -81,7 +81,6 @@ void EnergyTank::govern(const CartesianCommand& last, const ImpedanceParameters&
     pace = cheapest;
     if (cost(cheapest) <= budget && disc >= 0.0)
       pace = std::min(std::max((-qb + std::sqrt(disc)) / (2.0 * qa), cheapest), 1.0);
-    info_.refused += std::max(0.0, cost(1.0) - cost(pace));
   }
   const double left = budget - (std::isfinite(cost(pace)) ? cost(pace) : 0.0);
   const Eigen::Vector3d v_p = last.v - pace * w;
@@ -91,9 +90,10 @@ void EnergyTank::govern(const CartesianCommand& last, const ImpedanceParameters&
     info_.ramp_pace = 0.0;
   } else if (ramp > 0.0 && ramp > left) {
     info_.ramp_pace = std::max(left, 0.0) / ramp;
-    info_.refused += ramp - std::max(left, 0.0);
   }
   info_.reference_pace = pace;
+  info_.ramp_delay += (1.0 - info_.ramp_pace) * period_;
+  info_.reference_delay += (1.0 - pace) * period_;
   committed_ = std::max(0.0, (0.5 * pace * u.dot(Ku) - x.dot(Ku)) * pace);
   if (pace == 1.0 && gap_.squaredNorm() == 0.0) return;  // the given reference, untouched
   // The reference the law follows: the given one less the gap, moving at `pace` of its speed (and catching up), over

@@ -82,7 +82,7 @@ struct ControllerOutput {
   double ssm_speed_limit = kInf;  //!< the speed limit of speed and separation monitoring (inf: off) [m/s]
   TrackingMarginInfo margin;      //!< how far inside its bounds the command keeps this cycle (margin: off: zeros)
   ContactInfo contact;            //!< the contact model the MPIC predicted the force with (contact: off: zeros)
-  EnergyTankInfo tank;            //!< the energy tank's level and what it refused (tank: off: zeros)
+  EnergyTankInfo tank;            //!< the energy tank's level and what it slowed (tank: off: zeros)
   /// The force the MPIC predicted at step Np of its plan (the environment model's; without one the force held) [N]
   Eigen::Vector3d predicted_force = Eigen::Vector3d::Zero();
   double update_time_us = 0.0;  //!< wall time of the whole update [µs]

@@ -44,14 +44,15 @@ struct EnergyTankParameters {
 
 /// The tank this cycle (zeros, paces 1 while it is off).
 struct EnergyTankInfo {
-  double level = 0.0;           //!< T [J]
-  double storage = 0.0;         //!< H of the command against the reference it follows [J]
-  double port_work = 0.0;       //!< W since reset: the measured force's work on the TCP [J]
-  double refused = 0.0;         //!< since reset: what the ramp and the reference asked for and were not paid [J]
-  double forced = 0.0;          //!< since reset: drained below T_min by what the tank does not govern [J]
-  double ramp_pace = 1.0;       //!< the share of its step the impedance ramp took this cycle
-  double reference_pace = 1.0;  //!< the share of its motion the reference took this cycle
-  double reference_lag = 0.0;   //!< how far the reference the law follows is behind the one given [m]
+  double level = 0.0;       //!< T [J]
+  double storage = 0.0;     //!< H of the command against the reference it follows [J]
+  double port_work = 0.0;   //!< W since reset: the measured force's work on the TCP [J]
+  double ramp_delay = 0.0;  //!< since reset: how much longer the impedance ramps took, Σ (1 − ramp pace) period [s]
+  double reference_delay = 0.0;  //!< since reset: how long the reference waited, Σ (1 − reference pace) period [s]
+  double forced = 0.0;           //!< since reset: drained below T_min by what the tank does not govern [J]
+  double ramp_pace = 1.0;        //!< the share of its step the impedance ramp took this cycle
+  double reference_pace = 1.0;   //!< the share of its motion the reference took this cycle
+  double reference_lag = 0.0;    //!< how far the reference the law follows is behind the one given [m]
 };
 
 class EnergyTank {

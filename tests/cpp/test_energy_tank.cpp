@@ -101,7 +101,7 @@ TEST(EnergyTank, ARampItCannotPayStretches) {
   c.p = V3(0.1, 0.0, 0.0);
   tank.govern(c, gains(100.0), V3::Zero(), V3(100.0, 0.0, 0.0), in);
   EXPECT_NEAR(tank.info().ramp_pace, 0.9, 1e-12);
-  EXPECT_NEAR(tank.info().refused, 0.05, 1e-12);
+  EXPECT_NEAR(tank.info().ramp_delay, 0.1 * kTs, 1e-12);
   // A lower stiffness at the same displacement is free, and so is any ramp at the reference.
   tank.govern(c, gains(100.0), V3::Zero(), V3(-100.0, 0.0, 0.0), in);
   EXPECT_EQ(tank.info().ramp_pace, 1.0);

@@ -442,7 +442,8 @@ TEST(EnergyTankNoMalloc, UpdateAllocatesNothing) {
   }
   EXPECT_LT(reference_pace, 1.0);
   EXPECT_LT(ramp_pace, 1.0);
-  EXPECT_GT(out.tank.refused, 0.0);
+  EXPECT_GT(out.tank.ramp_delay, 0.0);
+  EXPECT_GT(out.tank.reference_delay, 0.0);
   EXPECT_TRUE(out.tau.allFinite());
 }
 

@@ -334,6 +334,11 @@ def reproduce(out: Path, quick: bool = False, progress=None, names: list[str] | 
         contact_results = run_contact(out, quick, progress=progress)
         arm_lines += contact_section(contact_results)
         (out / "contact" / "summary.json").write_text(json.dumps(contact_results, indent=2))
+        from mpic.report.passivity import passivity_section, run_passivity
+
+        passivity_results = run_passivity(out, quick, progress=progress)
+        arm_lines += passivity_section(passivity_results)
+        (out / "passivity" / "summary.json").write_text(json.dumps(passivity_results, indent=2))
     wall = time.perf_counter() - start
     summary = {scn: {law: r.summary for law, r in runs.items()} for scn, runs in results.items()}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
