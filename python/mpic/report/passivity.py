@@ -85,8 +85,8 @@ def passivity_section(results: dict) -> list[str]:
              "how far the reference the law followed fell behind the one given, at most; *forced*: what drained the "
              "tank below its minimum, which the tank does not govern (a bound that moves into the command, the arm's "
              "tracking of the command).", "",
-             "| scenario | tank | min W [J] | bound [J] | margin [J] | holds | T min – max [J] | ramps stretched by [s] "
-             "| reference waited [s] | lag [mm] | forced [J] |",
+             "| scenario | tank | min W [J] | bound [J] | margin [J] | holds | T min – max [J] | "
+             "ramps stretched by [s] | reference waited [s] | lag [mm] | forced [J] |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, modes in results.items():
         for mode, s in modes.items():
