@@ -82,6 +82,10 @@ def draw_episode(spec: CampaignSpec, i: int) -> dict:
             draw[name] = dist.draw(rng, base_value(scenario, name))
     if spec.faults is not None:
         draw["faults"] = spec.faults.draw(rng_for(spec.seed, i, "faults"), duration)
+    if spec.impedance is not None:
+        imp = scenario.controller_parameters().mpic.impedance
+        draw["impedance_changes"] = spec.impedance.draw(rng_for(spec.seed, i, "impedance"), duration,
+                                                        np.asarray(imp.K).tolist(), np.asarray(imp.D).tolist())
     draw["laws"] = [spec.law]
     return draw
 

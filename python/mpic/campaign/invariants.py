@@ -8,6 +8,7 @@ import math
 import numpy as np
 
 from mpic._core import ControllerStatus
+from mpic.sim.metrics import PORT_TOLERANCE_J
 
 PUSH_RESISTED_N = 80.0  # pushes up to this are within what the UR5's torques resist in the built-in poses
 SPEED_MARGIN = 1.10  # actual TCP speed allowed over the limit while a resisted push acts
@@ -15,7 +16,7 @@ RECOVERY_S = 0.2  # after an overpowering push the TCP is below the limit again 
 FAULT_REPORT_S = 0.025  # a fault longer than the staleness limit is reported within this
 
 INVARIANTS = ("ok_command_excess", "ok_command_speed", "ok_tcp_speed", "ok_joints", "ok_finite_torque",
-              "ok_fault_reported")
+              "ok_fault_reported", "ok_port", "ok_tank_level")
 
 
 def invariants(log: dict, s: dict, pushes: list, faults: list, scenario) -> dict:
@@ -35,6 +36,14 @@ def invariants(log: dict, s: dict, pushes: list, faults: list, scenario) -> dict
         "ok_finite_torque": s["nonfinite_torque_cycles"] == 0,
         "tcp_speed_after_push_mps": float(v[after].max()) if after.any() else 0.0,
     }
+    # Passivity at the human port, on the plant: W(t) >= −(E(0) + T(0)) − tolerance every cycle; the tank's level
+    # within [minimum, maximum] (where it runs).
+    tank = s["tank"]
+    out["port_margin_j"] = tank["port_margin_j"]
+    out["ok_port"] = bool(tank["port_margin_j"] >= -PORT_TOLERANCE_J)
+    tp = scenario.controller_parameters().tank
+    out["ok_tank_level"] = bool(not tank["enabled"] or (tank["min_level_j"] >= tp.minimum - 1e-12
+                                                        and tank["max_level_j"] <= tp.maximum + 1e-12))
     out["ok_tcp_speed"] = bool(s["max_tcp_speed_mps"] <= SPEED_MARGIN * limit if resisted
                                else out["tcp_speed_after_push_mps"] <= limit)
     params = scenario.controller_parameters()

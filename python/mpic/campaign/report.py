@@ -23,6 +23,8 @@ INVARIANT_TEXT = {
     "ok_joints": "joint positions inside the URDF limits",
     "ok_finite_torque": "no non-finite torque",
     "ok_fault_reported": "an injected fault longer than the staleness limit reported as `fault` within 25 ms",
+    "ok_port": "the person's work on the arm >= −(E(0) + T(0)) − 0.01 J every cycle (passivity at the port)",
+    "ok_tank_level": "the energy tank's level within [minimum, maximum] every cycle",
 }
 
 

@@ -17,13 +17,14 @@ YAML, every key optional except `scenario`:
     bound: {...}                     # a random position bound (BoundDraw)
     wall: {...}                      # that bound moving as a wall (WallDraw; needs bound)
     faults: {...}                    # a random sensor fault (FaultDraw)
+    impedance: {...}                 # random impedance changes while it runs (ImpedanceDraw, schedules.py)
     record: [max_tcp_speed_mps, ...] # the summary fields kept per episode (default: all)
 
 Distributions: {uniform: [lo, hi]}, {log_uniform: [lo, hi]}, {normal: [mean, std]}, {choice: [a, b, ...]},
 {integer: [lo, hi]} (both inclusive); `size: n` draws a list of n, `scale: true` multiplies the scenario's
 value. Times in pushes and faults may be negative: seconds before the episode's end.
 
-Every field, and each of pushes, bound and faults, draws from its own generator seeded with (campaign seed,
+Every field, and each of pushes, bound, faults and impedance, draws from its own generator seeded with (campaign seed,
 episode, crc32 of its name): episode i is reproducible alone, and adding a field changes no other's draws.
 """
 
@@ -40,6 +41,7 @@ import numpy as np
 
 from mpic._core import MpicError
 from mpic.campaign.draws import INDEXED_KEY, base_value, draw_episode, overrides_of, yaml_value
+from mpic.campaign.schedules import ImpedanceDraw
 from mpic.config import read_yaml
 from mpic.sim.faults import KINDS as FAULT_KINDS
 from mpic.sim.human import KINDS as PUSH_KINDS
@@ -400,11 +402,12 @@ class CampaignSpec:
     bound: BoundDraw | None = None
     wall: WallDraw | None = None
     faults: FaultDraw | None = None
+    impedance: ImpedanceDraw | None = None
     record: list | None = None
     source: dict = field(default_factory=dict)  # the YAML as read (written next to the results)
 
     KEYS = ("name", "description", "scenario", "seed", "episodes", "duration", "law", "set", "fields", "pushes",
-            "bound", "wall", "faults", "record")
+            "bound", "wall", "faults", "impedance", "record")
 
     def overrides(self) -> list[str]:
         return [f"{k}={yaml_value(v)}" for k, v in self.set.items()]
@@ -447,6 +450,8 @@ def parse_spec(data: Any, source: str = "spec") -> CampaignSpec:
         spec.wall = WallDraw.parse("wall", data["wall"])
     if data.get("faults") is not None:
         spec.faults = FaultDraw.parse("faults", data["faults"])
+    if data.get("impedance") is not None:
+        spec.impedance = ImpedanceDraw.parse("impedance", data["impedance"])
     if data.get("record") is not None:
         rec = data["record"]
         if not isinstance(rec, list) or not all(isinstance(x, str) for x in rec):
