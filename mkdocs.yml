@@ -22,6 +22,7 @@ nav:
   - Limits that move: limits.md
   - The bound on the arm: tracking-margin.md
   - The force in the prediction: contact-model.md
+  - Passivity: passivity.md
   - What the MPIC does: theory.md
   - The solvers' contract: solvers.md
   - Design: design.md

@@ -85,7 +85,8 @@ def draw_episode(spec: CampaignSpec, i: int) -> dict:
     if spec.impedance is not None:
         imp = scenario.controller_parameters().mpic.impedance
         draw["impedance_changes"] = spec.impedance.draw(rng_for(spec.seed, i, "impedance"), duration,
-                                                        np.asarray(imp.K).tolist(), np.asarray(imp.D).tolist())
+                                                        np.asarray(imp.K).tolist(), np.asarray(imp.D).tolist(),
+                                                        draw.get("human", []))
     draw["laws"] = [spec.law]
     return draw
 
