@@ -35,7 +35,7 @@ EnergyTank::EnergyTank(const EnergyTankParameters& params, double period, int Np
 
 void EnergyTank::reset() {
   info_ = EnergyTankInfo{};
-  info_.level = params_.initial;
+  info_.level = params_.enabled ? params_.initial : 0.0;  // off: zeros
   gap_.setZero();
   committed_ = 0.0;
   started_ = false;
