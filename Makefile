@@ -65,6 +65,7 @@ bench: install
 	$(PY) benchmarks/bench_limits.py
 	$(PY) benchmarks/bench_margin.py
 	$(PY) benchmarks/bench_contact.py
+	$(PY) benchmarks/bench_passivity.py
 	$(PY) benchmarks/bench_replay.py
 	$(PY) benchmarks/bench_replay.py --every-run
 	$(PY) benchmarks/bench_budget.py

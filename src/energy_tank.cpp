@@ -1,6 +1,7 @@
 #include "mpic/energy_tank.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "mpic/errors.hpp"
@@ -13,7 +14,6 @@ double storageOf(const Eigen::Vector3d& x, const Eigen::Vector3d& v, const Eigen
                  const Eigen::Vector3d& K) {
   return 0.5 * (v.cwiseAbs2().dot(M) + x.cwiseAbs2().dot(K));
 }
-constexpr double kGapZero = 1e-9;  // a gap below this is none: the given reference is followed exactly [m]
 }  // namespace
 
 void EnergyTankParameters::validate(const std::string& prefix) const {
@@ -36,94 +36,123 @@ EnergyTank::EnergyTank(const EnergyTankParameters& params, double period, int Np
 void EnergyTank::reset() {
   info_ = EnergyTankInfo{};
   info_.level = params_.enabled ? params_.initial : 0.0;  // off: zeros
-  gap_.setZero();
-  committed_ = 0.0;
+  followed_ = false;
   started_ = false;
   rewritten_ = false;
 }
+
+namespace {
+/// The largest p in [0, 1] with a p² + b p + c <= budget (a >= 0), or where none, the cheapest.
+double affordablePace(double a, double b, double c, double budget) {
+  const auto cost = [&](double p) { return (a * p + b) * p + c; };
+  if (!std::isfinite(a + b + c)) return 0.0;
+  if (cost(1.0) <= budget) return 1.0;
+  if (!(a > 0.0)) return b < 0.0 ? 1.0 : 0.0;  // linear: the cheaper end
+  const double cheapest = std::min(std::max(-b / (2.0 * a), 0.0), 1.0);
+  const double disc = b * b - 4.0 * a * (c - budget);
+  if (cost(cheapest) > budget || disc < 0.0) return cheapest;
+  return std::min(std::max((-b + std::sqrt(disc)) / (2.0 * a), cheapest), 1.0);
+}
+}  // namespace
 
 void EnergyTank::govern(const CartesianCommand& last, const ImpedanceParameters& gains, const Eigen::Vector3d& dM,
                         const Eigen::Vector3d& dK, MpicInput& in) {
   rewritten_ = false;
   const int Np = static_cast<int>(in.p_d.cols());
-  if (Np != p_d_.cols() || !(last.p.allFinite() && last.v.allFinite())) {
+  if (Np != p_d_.cols() || !(last.p.allFinite() && last.v.allFinite() && in.p_d.allFinite() && in.v_d.allFinite())) {
     info_.ramp_pace = info_.reference_pace = 1.0;
     return;
   }
-  // The reference first, priced at the command sent last cycle (x̃, ṽ against the reference followed now): at pace p
-  // it moves at p w (w: its velocity and the catch-up of a gap) and steps on by p u (u: its step and the catch-up's),
-  // which changes the storage by
-  //   ΔH(p) = ½ ṽ_pᵀ M ṽ_p − ½ ṽ_lastᵀ M ṽ_last + ½ (x̃ − p u)ᵀ K (x̃ − p u) − ½ x̃ᵀ K x̃,   ṽ_p = v_c − p w
-  // (the velocity it leaves, and the spring its next step stretches: under the law about −f_extᵀ w · period, against a
-  // bound that holds the command the spring it stretches), a convex parabola in p. The largest p in [0, 1] the budget
-  // pays; where none, the cheapest. What the reference leaves of the budget (a credit too) goes to the ramp's step,
-  // ½ x̃ᵀ ΔK x̃ + ½ ṽ_pᵀ ΔM ṽ_p a whole one, paid in proportion.
-  const Eigen::Vector3d p0 = in.p_d.col(0);
-  const Eigen::Vector3d x = last.p - (p0 - gap_);
-  const Eigen::Vector3d w = in.v_d.col(0) + params_.catch_up * gap_;
-  const Eigen::Vector3d u = (Np > 1 ? Eigen::Vector3d(in.p_d.col(1) - p0) : Eigen::Vector3d(in.v_d.col(0) * period_)) +
-                            (params_.catch_up * period_) * gap_;
-  const Eigen::Vector3d v_last = last.v - (started_ ? vr_ : w);
-  const Eigen::Vector3d Mw = gains.M.cwiseProduct(w), Ku = gains.K.cwiseProduct(u);
-  const double qa = 0.5 * (w.dot(Mw) + u.dot(Ku)), qb = -last.v.dot(Mw) - x.dot(Ku);
-  const double qc = 0.5 * last.v.cwiseAbs2().dot(gains.M) - 0.5 * v_last.cwiseAbs2().dot(gains.M);
-  const auto cost = [&](double p) { return (qa * p + qb) * p + qc; };
-  // The budget: above the minimum, less what last cycle's pace will stretch the spring by (its position moves in this
-  // cycle's balance, after this price), within the power limit (inf · period: inf).
-  const double budget =
-      std::min(params_.power_limit * period_, std::max(0.0, info_.level - params_.minimum - committed_));
-  double pace = 1.0;
-  if (!std::isfinite(cost(1.0))) {
-    pace = 0.0;
-  } else if (qa > 0.0 && cost(1.0) > budget) {  // (qa = 0: a reference at rest, nothing to slow)
-    const double cheapest = std::min(std::max(-qb / (2.0 * qa), 0.0), 1.0);
-    const double disc = qb * qb - 4.0 * qa * (qc - budget);
-    pace = cheapest;
-    if (cost(cheapest) <= budget && disc >= 0.0)
-      pace = std::min(std::max((-qb + std::sqrt(disc)) / (2.0 * qa), cheapest), 1.0);
+  const Eigen::Vector3d p0 = in.p_d.col(0), v0 = in.v_d.col(0);
+  if (!followed_) {
+    r_ = p0;
+    vr_ = v0;
+    given_last_ = p0;
+    followed_ = true;
   }
-  const double left = budget - (std::isfinite(cost(pace)) ? cost(pace) : 0.0);
-  const Eigen::Vector3d v_p = last.v - pace * w;
-  const double ramp = 0.5 * (v_p.cwiseAbs2().dot(dM) + x.cwiseAbs2().dot(dK));
+  // The reference followed steps toward the given one: all the way, within the given one's own step and
+  // catch_up_speed · period on each axis (a reference that waited catches up no faster).
+  const Eigen::Vector3d reach = (p0 - given_last_).cwiseAbs().array() + params_.catch_up_speed * period_;
+  const Eigen::Vector3d want = p0 - r_, step = want.cwiseMax(-reach).cwiseMin(reach);
+  given_last_ = p0;
+  // The reference first, axis by axis, priced at the command sent last cycle (x̃ = p_c − r, ṽ against the velocity it
+  // followed): at pace p the axis steps by p Δ and moves at p v_d, which changes the storage by
+  //   ΔH(p) = ½ M (v_c − p v_d)² − ½ M (v_c − v_r)² + ½ K (x̃ − p Δ)² − ½ K x̃²
+  // (under the law about −f_ext v_d · period: a reference dragged against the force; against a bound that holds the
+  // command, the spring it stretches), a convex parabola in p. Axes whose whole step is free (or a credit) take it,
+  // their credit added to the budget; the others split it, each the largest pace its share pays. What the reference
+  // leaves (a credit too) goes to the ramp's step, ½ x̃ᵀ ΔK x̃ + ½ ṽᵀ ΔM ṽ a whole one, paid in proportion.
+  const Eigen::Vector3d x = last.p - r_;
+  const Eigen::Array3d M = gains.M.array(), K = gains.K.array(), v = last.v.array(), w = v0.array(), d = step.array();
+  const Eigen::Array3d qa = 0.5 * (M * w * w + K * d * d), qb = -M * v * w - K * x.array() * d,
+                       qc = 0.5 * M * (v * v - (v - vr_.array()).square());
+  double pool = std::min(params_.power_limit * period_, std::max(0.0, info_.level - params_.minimum));
+  Eigen::Array3d pace = Eigen::Array3d::Ones();
+  std::array<bool, 3> open{};
+  int costly = 0;
+  for (int i = 0; i < 3; ++i) {
+    const double whole = qa[i] + qb[i] + qc[i];
+    if (!std::isfinite(whole)) {
+      pace[i] = 0.0;
+    } else if (whole <= 0.0) {
+      pool -= whole;
+    } else {
+      open[i] = true;
+      ++costly;
+    }
+  }
+  for (int pass = 0; pass < 2 && costly > 0; ++pass) {
+    const double share = std::max(pool, 0.0) / costly;
+    for (int i = 0; i < 3; ++i) {
+      if (!open[i]) continue;
+      const double whole = qa[i] + qb[i] + qc[i];
+      if (pass == 0 && whole > share) continue;  // the second pass, with what the cheaper axes left
+      pace[i] = pass == 0 ? 1.0 : affordablePace(qa[i], qb[i], qc[i], share);
+      pool -= (qa[i] * pace[i] + qb[i]) * pace[i] + qc[i];
+      open[i] = false;
+      --costly;
+    }
+  }
+  Eigen::Vector3d r = r_ + (pace * d).matrix();
+  for (int i = 0; i < 3; ++i)
+    if (pace[i] == 1.0 && step[i] == want[i]) r[i] = p0[i];  // caught up: the given one, exactly
+  r_ = r;
+  vr_ = (pace * w).matrix();
+  info_.reference_pace = pace.minCoeff();
+  info_.reference_delay += (1.0 - info_.reference_pace) * period_;
+  info_.reference_lag = (p0 - r).norm();
+  const Eigen::Array3d x_p = (last.p - r).array(), v_p = (last.v - vr_).array();
+  const double ramp = 0.5 * (v_p.square() * dM.array() + x_p.square() * dK.array()).sum();
   info_.ramp_pace = 1.0;
   if (!std::isfinite(ramp)) {
     info_.ramp_pace = 0.0;
-  } else if (ramp > 0.0 && ramp > left) {
-    info_.ramp_pace = std::max(left, 0.0) / ramp;
+  } else if (ramp > 0.0 && ramp > pool) {
+    info_.ramp_pace = std::max(pool, 0.0) / ramp;
   }
-  info_.reference_pace = pace;
   info_.ramp_delay += (1.0 - info_.ramp_pace) * period_;
-  info_.reference_delay += (1.0 - pace) * period_;
-  committed_ = std::max(0.0, (0.5 * pace * u.dot(Ku) - x.dot(Ku)) * pace);
-  if (pace == 1.0 && gap_.squaredNorm() == 0.0) return;  // the given reference, untouched
-  // The reference the law follows: the given one less the gap, moving at `pace` of its speed (and catching up), over
-  // the horizon as a time scaling; the given one is kept for account() to restore.
+  if (r == p0 && (pace == 1.0).all()) return;  // the given reference, untouched
+  // The reference the law follows: from r, the given one's motion over the horizon time-scaled by each axis' pace;
+  // the given one is kept for account() to restore.
   p_d_ = in.p_d;
   v_d_ = in.v_d;
   a_d_ = in.a_d;
   rewritten_ = true;
-  const Eigen::Vector3d start = p0 - gap_;
+  const Eigen::Vector3d pv = pace.matrix(), pa = pace.square().matrix();
   for (int k = 0; k < Np; ++k) {
-    in.p_d.col(k) = start + pace * (p_d_.col(k) - p0 + (params_.catch_up * k * period_) * gap_);
-    in.v_d.col(k) = pace * (v_d_.col(k) + params_.catch_up * gap_);
-    in.a_d.col(k) = (pace * pace) * a_d_.col(k);
+    in.p_d.col(k) = r + pv.cwiseProduct(p_d_.col(k) - p0);
+    in.v_d.col(k) = pv.cwiseProduct(v_d_.col(k));
+    in.a_d.col(k) = pa.cwiseProduct(a_d_.col(k));
   }
-  // The gap next cycle: the given reference's step not taken, less what was caught up (the one followed steps by p u).
-  gap_ += (1.0 - pace) * (u - (params_.catch_up * period_) * gap_) - (pace * params_.catch_up * period_) * gap_;
-  if (pace == 1.0 && gap_.norm() < kGapZero) gap_.setZero();
 }
 
 void EnergyTank::account(const CartesianCommand& command, const ImpedanceParameters& gains,
                          const Eigen::Vector3d& p_tcp, const Eigen::Vector3d& f_ext, MpicInput& in) {
-  r_ = in.p_d.col(0);
-  vr_ = in.v_d.col(0);
   if (rewritten_) {
     in.p_d = p_d_;
     in.v_d = v_d_;
     in.a_d = a_d_;
     rewritten_ = false;
   }
-  info_.reference_lag = gap_.norm();
   const double H = storageOf(command.p - r_, command.v - vr_, gains.M, gains.K);
   if (!(std::isfinite(H) && p_tcp.allFinite() && f_ext.allFinite())) return;  // the balance waits for a sane sample
   info_.storage = H;

@@ -19,11 +19,13 @@ namespace mpic {
 /// push) fills it, a stiffness raised while displaced, a reference dragged against the force, a command bent by a
 /// moving bound drain it. While T ≥ T_min, W(t) ≥ −(H(0) + T(0)): the environment never gets out more than was stored.
 /// Before each cycle the two changes the controller may slow are priced and paid within min(T − T_min, power_limit ·
-/// period): the impedance ramp's step (½ x̃ᵀ ΔK x̃ + ½ ṽᵀ ΔM ṽ) and the reference's motion (−(x̃ᵀ K v_r + ṽᵀ M a_r) ·
-/// period: under the law −f_extᵀ v_r · period, against a bound the spring it stretches);
-/// what the tank cannot pay is refused in proportion, so the ramp stretches and the reference waits (it falls behind
-/// by a gap it catches up at `catch_up` once paid), never a jump. What the tank does not govern — a bound that moves
-/// into the command — is never refused (the bound is the stronger guarantee): below T_min it is counted as forced.
+/// period). First the reference's motion, axis by axis: the storage change of stepping the reference the law follows
+/// toward the given one (under the law about −f_ext v_d · period, against a bound that holds the command the spring it
+/// stretches). Then the impedance ramp's step, ½ x̃ᵀ ΔK x̃ + ½ ṽᵀ ΔM ṽ. What the tank cannot pay is refused in
+/// proportion: the ramp stretches, and the reference waits on the axes that cost (it stays where the tank ran out and
+/// is the given one again once the given one comes back to it, or catches up when paid, at most catch_up_speed faster
+/// than the given one). Nothing jumps. What the tank does not govern — a bound that moves into the command, the arm's
+/// tracking — is never refused (the bound is the stronger guarantee): below T_min it is counted as forced.
 /// Under the MPIC only (the impedance laws take new gains at once).
 struct EnergyTankParameters {
 #define MPIC_TANK_FIELDS(F)                                                                                          \
@@ -34,7 +36,8 @@ struct EnergyTankParameters {
   F(double, minimum, 0.05, Range::atLeast(0), "J", "T_min: the tank pays nothing below it")                          \
   F(double, maximum, 1.0, Range::above(0), "J", "T_max: dissipation beyond it is not stored")                        \
   F(double, power_limit, 5.0, Range::above(0).orInf(), "W", "the most the ramp and the reference draw per second")   \
-  F(double, catch_up, 1.0, Range::above(0), "1/s", "the rate at which a reference that waited catches up, when paid")
+  F(double, catch_up_speed, 0.05, Range::above(0), "m/s",                                                            \
+    "how much faster than the given reference a reference that waited may catch up, on each axis, when paid")
   MPIC_FIELDS(EnergyTankParameters, MPIC_TANK_FIELDS)
   static constexpr const char* kDoc =
       "The energy tank: what the controller may inject into the human port, paid for, refused when it cannot be.";
@@ -78,12 +81,12 @@ class EnergyTank {
   EnergyTankParameters params_;
   double period_ = kDefaultPeriod;
   EnergyTankInfo info_;
-  Eigen::Vector3d gap_ = Eigen::Vector3d::Zero();  // given reference − followed one, at step 0 [m]
-  Eigen::Vector3d r_ = Eigen::Vector3d::Zero(), vr_ = Eigen::Vector3d::Zero();  // the one followed last cycle
+  Eigen::Vector3d r_ = Eigen::Vector3d::Zero(), vr_ = Eigen::Vector3d::Zero();  // the reference followed, step 0
+  Eigen::Vector3d given_last_ = Eigen::Vector3d::Zero();                        // the given one's, last cycle
   Eigen::Vector3d p_last_ = Eigen::Vector3d::Zero(), f_last_ = Eigen::Vector3d::Zero();
   double storage_last_ = 0.0;
-  double committed_ = 0.0;  // what this cycle's pace stretches the spring by in the next balance [J]
   bool started_ = false;    // a balance has a first sample
+  bool followed_ = false;   // r_ holds the reference followed
   bool rewritten_ = false;  // this cycle's reference is the followed one, the given one in the buffers below
   Eigen::Matrix3Xd p_d_, v_d_, a_d_;
 };

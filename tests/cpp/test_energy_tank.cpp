@@ -151,7 +151,7 @@ TEST(EnergyTank, AReferenceThatStretchesTheSpringWaitsThenCatchesUp) {
   EXPECT_LE(tank.info().storage, H0 + 0.02 + 1e-9);
   EXPECT_NEAR(tank.info().storage - H0, p.initial - tank.info().level, 1e-12);
   // The given reference stops; the arm yields along the force it is pushed with (the port fills the tank): the gap is
-  // caught up at catch_up (1/s).
+  // caught up, at most catch_up_speed (0.05 m/s) faster than the given one.
   V3 tcp = V3::Zero();
   const V3 push(-10.0, 0.0, 0.0);
   for (int k = 0; k < 3000; ++k) {
