@@ -77,3 +77,15 @@ def test_the_passivity_campaign_draws_in_phase_changes_and_checks_the_port():
     row = run_episode(spec, 2)
     assert row["error"] == ""
     assert row["ok_port"] and row["ok_tank_level"] and row["port_margin_j"] >= -PORT_TOLERANCE_J
+
+
+def test_the_pumping_campaign_breaks_the_port_without_the_tank_and_holds_with_it():
+    # Episode 1 of the randomized pumped stiffness (measured over 100 episodes: ok_port in 100 with the tank, margin
+    # >= +0.065 J; in 20 without it, margin down to -1.03 J).
+    spec = load_spec("pumping")
+    on = run_episode(spec, 1)
+    off = run_episode(parse_spec({**spec.source, "set": {"controller.tank.enabled": False}}), 1)
+    assert on["error"] == "" and off["error"] == ""
+    assert on["ok_port"] and on["ok_tank_level"]
+    assert not off["ok_port"] and off["port_margin_j"] <= -10 * PORT_TOLERANCE_J
+
