@@ -53,6 +53,37 @@ double affordablePace(double a, double b, double c, double budget) {
   if (cost(cheapest) > budget || disc < 0.0) return cheapest;
   return std::min(std::max((-b + std::sqrt(disc)) / (2.0 * a), cheapest), 1.0);
 }
+
+/// Each axis' pace from the parabolas qa p² + qb p + qc of its price: an axis whose whole step (p = 1) is free, or a
+/// credit, takes it and adds the credit to `pool`; the others split the pool, those whose whole step fits an equal
+/// share first, then the rest, each the largest pace its share pays. `pool` is left with what remains.
+Eigen::Array3d splitBudget(const Eigen::Array3d& qa, const Eigen::Array3d& qb, const Eigen::Array3d& qc, double& pool) {
+  Eigen::Array3d pace = Eigen::Array3d::Ones();
+  const Eigen::Array3d whole = qa + qb + qc;
+  std::array<bool, 3> open{};
+  int costly = 0;
+  for (int i = 0; i < 3; ++i) {
+    if (!std::isfinite(whole[i])) {
+      pace[i] = 0.0;
+    } else if (whole[i] <= 0.0) {
+      pool -= whole[i];
+    } else {
+      open[i] = true;
+      ++costly;
+    }
+  }
+  for (int pass = 0; pass < 2 && costly > 0; ++pass) {
+    const double share = std::max(pool, 0.0) / costly;
+    for (int i = 0; i < 3; ++i) {
+      if (!open[i] || (pass == 0 && whole[i] > share)) continue;  // the second pass, with what the others left
+      pace[i] = pass == 0 ? 1.0 : affordablePace(qa[i], qb[i], qc[i], share);
+      pool -= (qa[i] * pace[i] + qb[i]) * pace[i] + qc[i];
+      open[i] = false;
+      --costly;
+    }
+  }
+  return pace;
+}
 }  // namespace
 
 void EnergyTank::govern(const CartesianCommand& last, const ImpedanceParameters& gains, const Eigen::Vector3d& dM,
@@ -87,32 +118,7 @@ void EnergyTank::govern(const CartesianCommand& last, const ImpedanceParameters&
   const Eigen::Array3d qa = 0.5 * (M * w * w + K * d * d), qb = -M * v * w - K * x.array() * d,
                        qc = 0.5 * M * (v * v - (v - vr_.array()).square());
   double pool = std::min(params_.power_limit * period_, std::max(0.0, info_.level - params_.minimum));
-  Eigen::Array3d pace = Eigen::Array3d::Ones();
-  std::array<bool, 3> open{};
-  int costly = 0;
-  for (int i = 0; i < 3; ++i) {
-    const double whole = qa[i] + qb[i] + qc[i];
-    if (!std::isfinite(whole)) {
-      pace[i] = 0.0;
-    } else if (whole <= 0.0) {
-      pool -= whole;
-    } else {
-      open[i] = true;
-      ++costly;
-    }
-  }
-  for (int pass = 0; pass < 2 && costly > 0; ++pass) {
-    const double share = std::max(pool, 0.0) / costly;
-    for (int i = 0; i < 3; ++i) {
-      if (!open[i]) continue;
-      const double whole = qa[i] + qb[i] + qc[i];
-      if (pass == 0 && whole > share) continue;  // the second pass, with what the cheaper axes left
-      pace[i] = pass == 0 ? 1.0 : affordablePace(qa[i], qb[i], qc[i], share);
-      pool -= (qa[i] * pace[i] + qb[i]) * pace[i] + qc[i];
-      open[i] = false;
-      --costly;
-    }
-  }
+  const Eigen::Array3d pace = splitBudget(qa, qb, qc, pool);
   Eigen::Vector3d r = r_ + (pace * d).matrix();
   for (int i = 0; i < 3; ++i)
     if (pace[i] == 1.0 && step[i] == want[i]) r[i] = p0[i];  // caught up: the given one, exactly
@@ -130,15 +136,18 @@ void EnergyTank::govern(const CartesianCommand& last, const ImpedanceParameters&
     info_.ramp_pace = std::max(pool, 0.0) / ramp;
   }
   info_.ramp_delay += (1.0 - info_.ramp_pace) * period_;
-  if (r == p0 && (pace == 1.0).all()) return;  // the given reference, untouched
+  if (!(r == p0 && (pace == 1.0).all())) follow(r, pace, in);  // else the given reference, untouched
+}
+
+void EnergyTank::follow(const Eigen::Vector3d& r, const Eigen::Array3d& pace, MpicInput& in) {
   // The reference the law follows: from r, the given one's motion over the horizon time-scaled by each axis' pace;
   // the given one is kept for account() to restore.
   p_d_ = in.p_d;
   v_d_ = in.v_d;
   a_d_ = in.a_d;
   rewritten_ = true;
-  const Eigen::Vector3d pv = pace.matrix(), pa = pace.square().matrix();
-  for (int k = 0; k < Np; ++k) {
+  const Eigen::Vector3d p0 = p_d_.col(0), pv = pace.matrix(), pa = pace.square().matrix();
+  for (int k = 0; k < p_d_.cols(); ++k) {
     in.p_d.col(k) = r + pv.cwiseProduct(p_d_.col(k) - p0);
     in.v_d.col(k) = pv.cwiseProduct(v_d_.col(k));
     in.a_d.col(k) = pa.cwiseProduct(a_d_.col(k));

@@ -78,6 +78,10 @@ class EnergyTank {
   const EnergyTankInfo& info() const { return info_; }
 
  private:
+  /// Rewrites in.p_d, v_d, a_d to the reference the law follows: from r at step 0, the given one's motion time-scaled
+  /// by each axis' pace (the given one kept).
+  void follow(const Eigen::Vector3d& r, const Eigen::Array3d& pace, MpicInput& in);
+
   EnergyTankParameters params_;
   double period_ = kDefaultPeriod;
   EnergyTankInfo info_;
