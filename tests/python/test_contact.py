@@ -15,8 +15,9 @@ def _run(name: str, overrides: list[str]):
 
 
 def test_the_force_limit_on_the_predicted_force_lowers_the_peak(tmp_path):
-    constant = _run("contact_hand", ["controller.contact.enabled=false"])
-    model = _run("contact_hand", [])
+    # The force prediction alone: the energy tank off in both (it also stops the reference pressing on into the hand).
+    constant = _run("contact_hand", ["controller.contact.enabled=false", "controller.tank.enabled=false"])
+    model = _run("contact_hand", ["controller.tank.enabled=false"])
     c, m = contact_metrics(constant.log, 5000.0), contact_metrics(model.log, 5000.0)
     assert c["contact"] and m["contact"]
     # Measured on this contact (5 kN/m at 0.2 m/s, limit 40 N): 91 N with the force held, 49 N with the model.

@@ -21,9 +21,13 @@ CONTACTS = (
     ("hand 10 kN/m, 0.25 m/s", "contact_hand", ["plant.obstacle.stiffness=10000", "task.path.v_max=0.25"], 10000.0),
     ("rigid plate, 0.1 m/s", "contact_wall", [], float("inf")),
 )
-MODES = {"constant": ["controller.contact.enabled=false"],
-         "model": ["controller.mpic.constraints.force_limit=[.inf, .inf, .inf]"],
-         "model + limit": []}
+# The force prediction's modes with the energy tank off (it also stops a reference pressing on into the contact once
+# the spring it stretches holds what the tank can pay), and last the default: the model, the limit and the tank.
+NO_TANK = ["controller.tank.enabled=false"]
+MODES = {"constant": ["controller.contact.enabled=false", *NO_TANK],
+         "model": ["controller.mpic.constraints.force_limit=[.inf, .inf, .inf]", *NO_TANK],
+         "model + limit": NO_TANK,
+         "model + limit + tank": []}
 SETTLE_S = 0.02  # the impact's first milliseconds are physics
 SETTLED_S = 0.5  # the settled force: its mean over the run's last half second
 
@@ -85,8 +89,11 @@ def contact_section(results: dict) -> list[str]:
              "MPIC's horizon (`controller.contact.enabled=false`), the paper's prediction; *model*: the contact's "
              "spring and damper, estimated online, in the prediction, no force limit; *model + limit*: with the "
              "force limit on the predicted force (`mpic.constraints.force_limit`, 40 N on the hand, 80 N on the "
-             "plate). Forces on the plant [N]; *after 20 ms*: from 20 ms after the contact began; *settled*: the "
-             "mean over the last 0.5 s; *overshoot*: the peak after 20 ms above it; *K at 100 ms*: the stiffness "
+             "plate); these three with the energy tank off. *model + limit + tank*: the default, the tank on "
+             "(docs/passivity.md): it also stops the reference pressing on into the contact once the spring "
+             "it stretches holds what the tank can pay. Forces on the plant [N]; *after 20 ms*: from 20 ms after "
+             "the contact began; *settled*: the mean over the last 0.5 s; *overshoot*: the peak after 20 ms above "
+             "it; *K at 100 ms*: the stiffness "
              "the MPIC predicted with 100 ms after it [N/m]; *cycles > F + 10 %*: the share of the "
              "cycles after 20 ms with the force more than 10 % over the limit; *prediction*: RMS of the force the "
              "plan predicted at step Np against the force measured Np steps later, in contact [N].", "",
@@ -99,7 +106,7 @@ def contact_section(results: dict) -> list[str]:
                 lines.append(f"| {label} | {mode} | no contact | | | | | | | | |")
                 continue
             true_k = "rigid" if not np.isfinite(m["true_stiffness"]) else f"{m['true_stiffness']:.0f}"
-            limited = mode == "model + limit"
+            limited = mode.startswith("model + limit")
             over = _n(m["over_limit_after_20ms_n"]) if limited else "-"
             share = f"{100 * m['cycles_over_limit_10pct']:.1f} %" if limited else "-"
             lines.append(f"| {label} | {mode} | {_n(m['peak_n'])} | {_n(m['peak_after_20ms_n'])} | "
