@@ -10,7 +10,7 @@ from mpic.api import Controller
 from mpic.campaign.draws import draw_episode
 from mpic.campaign.episode import run_episode
 from mpic.campaign.spec import load_spec, parse_spec
-from mpic.report.passivity import passivity_section, plot_tank
+from mpic.report.passivity import passivity_section, plot_passivity
 from mpic.sim.metrics import PORT_TOLERANCE_J
 from mpic.sim.runner import build_controller_model, run
 from mpic.sim.scenario import load_scenario
@@ -43,7 +43,7 @@ def test_the_tank_keeps_the_pumped_stiffness_passive_and_without_it_the_person_i
     # Without the tank the controller says nothing of it.
     assert (off.log["tank_level"] == 0.0).all() and not t_off["enabled"]
     logs = {"pumped_stiffness": {"tank": on.log, "no tank": off.log}}
-    plot_tank(logs, tmp_path / "tank.png")
+    plot_passivity(logs, tmp_path / "tank.png")
     assert (tmp_path / "tank.png").stat().st_size > 0
     lines = passivity_section({"pumped_stiffness": {"tank": on.summary, "no tank": off.summary}})
     assert any("**no**" in line for line in lines) and any("| yes |" in line for line in lines)

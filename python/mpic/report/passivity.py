@@ -42,11 +42,11 @@ def run_passivity(out: Path, quick: bool, workers: int | None = None, progress=N
             logs.setdefault(name, {})[mode] = log
             if progress is not None:
                 progress("passivity", f"{name} {mode}", i + 1, len(jobs))
-    plot_tank(logs, out / "figures" / "passivity_tank.png")
+    plot_passivity(logs, out / "figures" / "passivity_tank.png")
     return results
 
 
-def plot_tank(logs: dict, out: Path) -> None:
+def plot_passivity(logs: dict, out: Path) -> None:
     """Per scenario: the person's work on the arm with and without the tank against the port bound; the tank's
     level."""
     fig, axes = plt.subplots(2, len(logs), figsize=(4.2 * len(logs), 5.5), sharex="col", squeeze=False)

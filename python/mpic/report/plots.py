@@ -240,9 +240,30 @@ def plot_contact(logs: dict, title: str, out: Path) -> None:
     _finish(fig, axes[0], title, out, legend_axes=axes)
 
 
+def plot_tank(logs: dict, title: str, out: Path) -> None:
+    """The energy tank in one run: the person's work on the arm against the port bound −(E(0) + T(0)), the tank's
+    level and the stiffness the impedance changes schedule along x."""
+    log = logs.get("mpic")
+    if log is None:
+        return
+    t = log["t"]
+    fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    axes[0].plot(t, log["port_work"], color="k", lw=1.2, label="W(t), the person's work on the arm")
+    bound = -(float(log["arm_energy_0"]) + float(log["tank_initial"]))
+    axes[0].axhline(bound, color="tab:blue", ls="--", lw=1.0, label="−(E(0) + T(0))")
+    axes[0].set_ylabel("energy [J]")
+    axes[1].plot(t, log["tank_level"], color="tab:green", lw=1.2, label="tank level T")
+    axes[1].set_ylabel("tank level [J]")
+    axes[1].set_xlabel("time [s]")
+    twin = axes[1].twinx()
+    twin.plot(t, log["stiffness"][:, 0], color="0.6", lw=0.8, label="K_x scheduled")
+    twin.set_ylabel("K_x [N/m]")
+    _finish(fig, axes[0], title, out, legend_axes=axes)
+
+
 PLOTTERS = {"path": plot_path, "velocity": plot_velocity, "joints": plot_joints, "eso": plot_eso, "force": plot_force,
             "wall": plot_wall, "pfl": plot_pfl, "ssm": plot_ssm, "impedance": plot_impedance, "margin": plot_margin,
-            "contact": plot_contact}
+            "contact": plot_contact, "tank": plot_tank}
 
 
 def figures_for(scenario, logs: dict, out_dir: Path) -> list[Path]:

@@ -6,7 +6,7 @@ description: >-
   against the person's 20 N; once the push has eased it falls back to 250 N/m. Each cycle the person receives about
   0.5 J more than they put in. The energy tank (controller.tank, on by default) prices each step of the stiffness
   ramp at the displacement and stretches the ramp to what it can pay; compare with controller.tank.enabled=false.
-figures: {}
+figures: {"tank": tank}
 robot: {urdf: ur5}
 task:
   origin: [0.45, 0.0, 0.15]
