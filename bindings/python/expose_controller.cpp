@@ -52,7 +52,8 @@ void exposeStageParameters(nb::module_& m) {
       .def_ro("reference_delay", &EnergyTankInfo::reference_delay, "how long the reference waited, since reset [s]")
       .def_ro("forced", &EnergyTankInfo::forced, "what drained it below its minimum since reset [J]")
       .def_ro("ramp_pace", &EnergyTankInfo::ramp_pace, "the share of its step the impedance ramp took")
-      .def_ro("reference_pace", &EnergyTankInfo::reference_pace, "the share of its motion the reference took")
+      .def_ro("reference_pace", &EnergyTankInfo::reference_pace,
+              "the share of its step the reference took, on its slowest axis")
       .def_ro("reference_lag", &EnergyTankInfo::reference_lag, "the reference followed behind the given one [m]");
   bindParameters<PflParameters>(m, "PflParameters")
       .def(

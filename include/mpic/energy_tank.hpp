@@ -54,7 +54,7 @@ struct EnergyTankInfo {
   double reference_delay = 0.0;  //!< since reset: how long the reference waited, Σ (1 − reference pace) period [s]
   double forced = 0.0;           //!< since reset: drained below T_min by what the tank does not govern [J]
   double ramp_pace = 1.0;        //!< the share of its step the impedance ramp took this cycle
-  double reference_pace = 1.0;   //!< the share of its motion the reference took this cycle
+  double reference_pace = 1.0;   //!< the share of its step the reference took this cycle, on its slowest axis
   double reference_lag = 0.0;    //!< how far the reference the law follows is behind the one given [m]
 };
 

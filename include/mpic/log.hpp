@@ -63,7 +63,7 @@ namespace mpic {
   F(tank_reference_delay, o.tank.reference_delay, "s", "how long the reference waited, since reset")            \
   F(tank_forced, o.tank.forced, "J", "what drained the tank below its minimum since reset")                     \
   F(tank_ramp_pace, o.tank.ramp_pace, "-", "the share of its step the impedance ramp took")                     \
-  F(tank_reference_pace, o.tank.reference_pace, "-", "the share of its motion the reference took")              \
+  F(tank_reference_pace, o.tank.reference_pace, "-", "the share of its step the reference took, slowest axis")  \
   F(tank_reference_lag, o.tank.reference_lag, "m", "how far the reference followed is behind the one given")
 
 struct LogField {
