@@ -116,8 +116,9 @@ def reproduce(
 
 @app.command()
 def campaign(
-    spec: str = typer.Argument("safety", help="a built-in spec (safety, push_sweep, stiffness_sweep), a YAML file, "
-                               "or a scenario name (the safety spec on it); or `replay` DIR"),
+    spec: str = typer.Argument("safety", help="a built-in spec (safety, push_sweep, stiffness_sweep, moving_wall, "
+                               "passivity, pumping), a YAML file, or a scenario name (the safety spec on it); or "
+                               "`replay` DIR"),
     folder: Path = typer.Argument(None, help="replay only: the campaign folder"),
     out: Path = typer.Option(None, "--out", help="folder for the table, summary.json and REPORT.md (rerun into it "
                              "to resume); replay: where the episode goes (default DIR/replay/episode_i)"),
