@@ -36,23 +36,21 @@ double storage(const mpic::CartesianCommand& c, const V3& r, const V3& vr, const
 }
 
 TEST(EnergyTank, RejectsLevelsOutOfOrder) {
+  const auto expectError = [](const mpic::EnergyTankParameters& p, const std::string& field) {
+    try {
+      mpic::EnergyTank(p, kTs, kNp);
+      FAIL() << "no error for " << field;
+    } catch (const mpic::MpicError& e) {
+      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+    }
+  };
   mpic::EnergyTankParameters p;
   p.minimum = 2.0;
   p.maximum = 1.0;
-  try {
-    mpic::EnergyTank(p, kTs, kNp);
-    FAIL() << "no error";
-  } catch (const mpic::MpicError& e) {
-    EXPECT_NE(std::string(e.what()).find("tank.minimum"), std::string::npos) << e.what();
-  }
+  expectError(p, "tank.minimum");
   p = mpic::EnergyTankParameters{};
   p.initial = 3.0;
-  try {
-    mpic::EnergyTank(p, kTs, kNp);
-    FAIL() << "no error";
-  } catch (const mpic::MpicError& e) {
-    EXPECT_NE(std::string(e.what()).find("tank.initial"), std::string::npos) << e.what();
-  }
+  expectError(p, "tank.initial");
 }
 
 TEST(EnergyTank, TheLevelIsThePortsWorkLessTheStoragesGrowth) {

@@ -41,12 +41,12 @@ def invariants(log: dict, s: dict, pushes: list, faults: list, scenario) -> dict
     tank = s["tank"]
     out["port_margin_j"] = tank["port_margin_j"]
     out["ok_port"] = bool(tank["port_margin_j"] >= -PORT_TOLERANCE_J)
-    tp = scenario.controller_parameters().tank
+    params = scenario.controller_parameters()
+    tp = params.tank
     out["ok_tank_level"] = bool(not tank["enabled"] or (tank["min_level_j"] >= tp.minimum - 1e-12
                                                         and tank["max_level_j"] <= tp.maximum + 1e-12))
     out["ok_tcp_speed"] = bool(s["max_tcp_speed_mps"] <= SPEED_MARGIN * limit if resisted
                                else out["tcp_speed_after_push_mps"] <= limit)
-    params = scenario.controller_parameters()
     # A fault is expected to latch if it lasts longer than the staleness limit and ends inside the episode.
     end = float(t[-1]) if len(t) else 0.0
     out["fault_expected"] = bool(faults and faults[0]["duration"] > params.safety.fault_time + params.period

@@ -5,12 +5,11 @@ force limit: the plant's contact force, how well the plan predicted it, and the 
 
 from __future__ import annotations
 
-import os
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
+from mpic.report.jobs import pooled
 from mpic.sim.runner import run
 from mpic.sim.scenario import load_scenario
 
@@ -70,11 +69,9 @@ def run_contact(out: Path, quick: bool, workers: int | None = None, progress=Non
     """Every contact of CONTACTS in every mode of MODES: {label: {mode: metrics}}."""
     jobs = [(label, name, ov, mode, quick, k, str(out)) for label, name, ov, k in CONTACTS for mode in MODES]
     results: dict = {}
-    with ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
-        for i, (label, mode, metrics) in enumerate(pool.map(_one, jobs)):
-            results.setdefault(label, {})[mode] = metrics
-            if progress is not None:
-                progress("force in the prediction", f"{label} {mode}", i + 1, len(jobs))
+    for label, mode, metrics in pooled(_one, jobs, "force in the prediction", lambda r: f"{r[0]} {r[1]}", workers,
+                                       progress):
+        results.setdefault(label, {})[mode] = metrics
     return results
 
 

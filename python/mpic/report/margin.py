@@ -4,10 +4,9 @@ inside it the arm stays while the command holds the bound (the price in workspac
 
 from __future__ import annotations
 
-import os
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from mpic.report.jobs import pooled
 from mpic.robots import EXAMPLE_ROBOTS
 from mpic.sim.runner import run
 from mpic.sim.scenario import load_scenario
@@ -37,11 +36,9 @@ def run_margin(out: Path, quick: bool, arms: list[str] | None = None, workers: i
     jobs = [(arm, name, margin, quick, str(out)) for arm in arms or list(EXAMPLE_ROBOTS) for name in RUNS
             for margin in (True, False)]
     results: dict = {}
-    with ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
-        for k, (arm, name, margin, summary) in enumerate(pool.map(_one, jobs)):
-            results.setdefault(arm, {}).setdefault(name, {})["on" if margin else "off"] = summary
-            if progress is not None:
-                progress("bound on the arm", f"{arm} {name}", k + 1, len(jobs))
+    for arm, name, margin, summary in pooled(_one, jobs, "bound on the arm", lambda r: f"{r[0]} {r[1]}", workers,
+                                             progress):
+        results.setdefault(arm, {}).setdefault(name, {})["on" if margin else "off"] = summary
     return results
 
 

@@ -5,8 +5,6 @@ and the tank's level over time (a figure)."""
 
 from __future__ import annotations
 
-import os
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import matplotlib
@@ -14,6 +12,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from mpic.report.jobs import pooled  # noqa: E402
 from mpic.sim.metrics import PORT_TOLERANCE_J  # noqa: E402
 from mpic.sim.runner import run  # noqa: E402
 from mpic.sim.scenario import load_scenario  # noqa: E402
@@ -36,12 +35,9 @@ def run_passivity(out: Path, quick: bool, workers: int | None = None, progress=N
     jobs = [(name, mode, quick, str(out)) for name in SCENARIOS for mode in MODES]
     results: dict = {}
     logs: dict = {}
-    with ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
-        for i, (name, mode, summary, log) in enumerate(pool.map(_one, jobs)):
-            results.setdefault(name, {})[mode] = summary
-            logs.setdefault(name, {})[mode] = log
-            if progress is not None:
-                progress("passivity", f"{name} {mode}", i + 1, len(jobs))
+    for name, mode, summary, log in pooled(_one, jobs, "passivity", lambda r: f"{r[0]} {r[1]}", workers, progress):
+        results.setdefault(name, {})[mode] = summary
+        logs.setdefault(name, {})[mode] = log
     plot_passivity(logs, out / "figures" / "passivity_tank.png")
     return results
 
