@@ -202,6 +202,7 @@ bool complete(const JointTrackerInput& in, int n, JointTrackerInput& full) {
   full.qd = in.qd.size() == n ? in.qd : VectorJ::Zero(n);
   full.qd_c = in.qd_c.size() == n ? in.qd_c : VectorJ::Zero(n);
   full.tau_ext = in.tau_ext.size() == n ? in.tau_ext : VectorJ::Zero(n);
+  full.rejection = std::isfinite(in.rejection) ? std::min(std::max(in.rejection, 0.0), 1.0) : 1.0;
   const bool bounded = in.tau_lower.size() == n && in.tau_upper.size() == n;
   full.tau_lower = bounded ? in.tau_lower : VectorJ();
   full.tau_upper = bounded ? in.tau_upper : VectorJ();
@@ -230,7 +231,7 @@ void Adrc::update(const JointTrackerInput& in_raw, JointTrackerOutput& out) {
   const VectorJ& x2 = eso_.velocity();
   const VectorJ& x3 = eso_.disturbance();
   // Eq. 12: η = kp e1 + kd e2 − x̂3,  τ = M̂(q) η + Ĉ q̇ + Ĝ (velocity terms at the observer's x̂2).
-  eta_ = kp_.cwiseProduct(td_.position() - x1) + kd_.cwiseProduct(td_.velocity() - x2) - x3;
+  eta_ = kp_.cwiseProduct(td_.position() - x1) + kd_.cwiseProduct(td_.velocity() - x2) - in.rejection * x3;
   if (params_.acceleration_feedforward) eta_ += td_.acceleration();
   M_ = model_.massMatrix(in.q);
   n_ = model_.nonlinearEffects(in.q, x2);

@@ -184,11 +184,17 @@ bool Controller::track(const Matrix6J& J, double feedforward, double damping, Co
   tracker_in_.qd = guard_.qd();
   tracker_in_.q_c = out.joint.q;
   tracker_in_.qd_c = out.joint.qd;
+  tracker_in_.rejection = rejection_;
   if (feedforward > 0.0)
     tracker_in_.tau_ext = feedforward * wrench_.feedforwardTorque(J, out.f_ext, out.m_ext);
   else
     tracker_in_.tau_ext.setZero(model_->dof());
-  if (damping > 0.0) tracker_in_.tau_ext.noalias() += (2.0 * damping) * (model_->massMatrix(guard_.q()) * guard_.qd());
+  if (damping > 0.0) {
+    damping_tau_.noalias() = (2.0 * damping) * (model_->massMatrix(guard_.q()) * guard_.qd());
+    tracker_in_.tau_ext += damping_tau_;
+  } else {
+    damping_tau_.setZero(model_->dof());
+  }
   tracker_->update(tracker_in_, out.tracker);
   if (!out.tracker.tau.allFinite()) return false;
   out.tau = out.tracker.tau;
@@ -231,6 +237,21 @@ unsigned Controller::operate(const ControllerReference& ref, const Matrix6J& J, 
   return flags;
 }
 
+const VectorJ& Controller::holdExternalTorque(const Matrix6J& J, const ControllerOutput& out) {
+  // Measured: Jᵀw of the trusted wrench. Else as the tracker's observer sees it: its disturbance (the push, with the
+  // model's error) and the external torque it was told of, less the hold's damping fed to it as one.
+  if (supervisor_.wrenchTrusted(guard_)) {
+    Vector6d w;
+    w << out.f_ext, out.m_ext;
+    hold_tau_.noalias() = J.transpose() * w;
+  } else if (out.tracker.eso_disturbance_torque.size() == model_->dof()) {
+    hold_tau_ = out.tracker.eso_disturbance_torque + tracker_in_.tau_ext - damping_tau_;
+  } else {
+    hold_tau_.setZero(model_->dof());
+  }
+  return hold_tau_;
+}
+
 void Controller::stop(const Matrix6J& J, ControllerOutput& out) {
   // Brake the command within the acceleration limit (force and reference ignored) and hold it: with the joint
   // tracker while the joint readings are trusted, else passively.
@@ -268,16 +289,24 @@ void Controller::stop(const Matrix6J& J, ControllerOutput& out) {
       out.joint.q = guard_.q() + (e_max / lead) * (out.joint.q - guard_.q());
       out.joint.qd.setZero();
     }
+    // The tank pays for the observer's rejection of the push; not past a position bound (the stronger guarantee).
+    if (tank_.enabled()) rejection_ = tank_.holdRejection(limits_.current().positionExcess(p_meas_) > 0.0);
+  } else {
+    tank_.leaveHold();
   }
   // Part of the wrench feed-forward while the wrench is trusted: it resists a push, and lets go when the push
   // does, at once for that part (the observer alone lags both). The whole of it would, against a rigid surface,
   // cancel the reaction to the arm's own push, which then grows until the torque saturates (the held command does
   // not yield to the force); below one that loop converges.
-  if (active && track(J, supervisor_.holdFeedforward(guard_), params_.safety.hold_damping, out)) {
+  const bool tracked = active && track(J, supervisor_.holdFeedforward(guard_), params_.safety.hold_damping, out);
+  rejection_ = 1.0;
+  if (tracked) {
     // An active hold that saturates for safety.fault_time cannot hold: passive from the next cycle on.
     supervisor_.noteSaturation(out.tracker.saturated);
+    if (tank_.enabled()) tank_.accountHold(guard_.q(), holdExternalTorque(J, out));
     return;
   }
+  tank_.leaveHold();
   if (active) supervisor_.raiseInternal(supervisor_.heldOrientation());  // the tracker failed: passive from now on
   supervisor_.passiveHold(*model_, guard_, wrench_, J, tau_lower_, tau_upper_, out);
 }

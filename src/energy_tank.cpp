@@ -39,6 +39,7 @@ void EnergyTank::reset() {
   followed_ = false;
   started_ = false;
   rewritten_ = false;
+  hold_started_ = false;
 }
 
 namespace {
@@ -175,11 +176,38 @@ void EnergyTank::account(const CartesianCommand& command, const ImpedanceParamet
   storage_last_ = H;
   p_last_ = p_tcp;
   f_last_ = f_ext;
+  settle();
+}
+
+void EnergyTank::settle() {
   info_.level = std::min(info_.level, params_.maximum);  // dissipation beyond T_max is not stored
   if (info_.level < params_.minimum) {
     info_.forced += params_.minimum - info_.level;
     info_.level = params_.minimum;
   }
+}
+
+double EnergyTank::holdRejection(bool past_bound) {
+  constexpr double kBand = 0.05;  // the share falls from 1 to 0 over this share of T_max − T_min above T_min
+  const double band = kBand * (params_.maximum - params_.minimum);
+  info_.hold_rejection =
+      params_.enabled && !past_bound ? std::min(std::max((info_.level - params_.minimum) / band, 0.0), 1.0) : 1.0;
+  return info_.hold_rejection;
+}
+
+void EnergyTank::accountHold(const VectorJ& q, const VectorJ& tau_ext) {
+  if (!params_.enabled) return;
+  if (!(q.allFinite() && tau_ext.allFinite() && q.size() == tau_ext.size())) return;  // waits for a sane sample
+  info_.storage = 0.0;
+  if (hold_started_ && q_hold_last_.size() == q.size()) {
+    const double work = 0.5 * (tau_ext + tau_hold_last_).dot(q - q_hold_last_);
+    info_.port_work += work;
+    info_.level += work;
+  }
+  hold_started_ = true;
+  q_hold_last_ = q;
+  tau_hold_last_ = tau_ext;
+  settle();
 }
 
 }  // namespace mpic

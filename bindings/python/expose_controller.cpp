@@ -47,14 +47,17 @@ void exposeStageParameters(nb::module_& m) {
   nb::class_<EnergyTankInfo>(m, "EnergyTankInfo", "The energy tank this cycle.")
       .def_ro("level", &EnergyTankInfo::level, "T [J]")
       .def_ro("storage", &EnergyTankInfo::storage, "H of the command against the reference it follows [J]")
-      .def_ro("port_work", &EnergyTankInfo::port_work, "the measured force's work on the TCP since reset [J]")
+      .def_ro("port_work", &EnergyTankInfo::port_work,
+              "the environment's work on the arm since reset, as the tank counts it [J]")
       .def_ro("ramp_delay", &EnergyTankInfo::ramp_delay, "how much longer the impedance ramps took, since reset [s]")
       .def_ro("reference_delay", &EnergyTankInfo::reference_delay, "how long the reference waited, since reset [s]")
       .def_ro("forced", &EnergyTankInfo::forced, "what drained it below its minimum since reset [J]")
       .def_ro("ramp_pace", &EnergyTankInfo::ramp_pace, "the share of its step the impedance ramp took")
       .def_ro("reference_pace", &EnergyTankInfo::reference_pace,
               "the share of its step the reference took, on its slowest axis")
-      .def_ro("reference_lag", &EnergyTankInfo::reference_lag, "the reference followed behind the given one [m]");
+      .def_ro("reference_lag", &EnergyTankInfo::reference_lag, "the reference followed behind the given one [m]")
+      .def_ro("hold_rejection", &EnergyTankInfo::hold_rejection,
+              "the share of its observed disturbance the fault hold's tracker cancelled");
   bindParameters<PflParameters>(m, "PflParameters")
       .def(
           "limits",

@@ -108,6 +108,9 @@ class Controller {
   /// The joint tracker toward out.joint with `feedforward` times the clamped Jᵀw and joint damping 2 `damping` M̂ q̇
   /// fed to it; false (out.tau untouched) if its torque is not finite.
   bool track(const Matrix6J& J, double feedforward, double damping, ControllerOutput& out);
+  /// The external joint torque in the active hold, for the tank's balance: the trusted wrench's, else as the
+  /// tracker's observer sees it (zero for a tracker without one).
+  const VectorJ& holdExternalTorque(const Matrix6J& J, const ControllerOutput& out);
 
   ControllerParameters params_;
   std::unique_ptr<RobotModel> model_;  // the stages below refer to it
@@ -131,7 +134,10 @@ class Controller {
   VectorJ gravity_;                // g(q) the robot adds this cycle (robot_adds_gravity; else zero)
   std::unique_ptr<RobotModel> observer_model_;  // wrench.source observer: the model, its rotor inertia as measured
   std::unique_ptr<MomentumObserver> observer_;
-  VectorJ push_tau_;  // Jᵀw of the last trusted wrench: with last_tau_ it drives the dead reckoning of q̇
+  VectorJ damping_tau_;     // the joint damping the last track() fed the tracker as an external torque
+  VectorJ hold_tau_;        // holdExternalTorque's
+  double rejection_ = 1.0;  // the share of its observed disturbance the tracker cancels (the tank's, in a hold)
+  VectorJ push_tau_;        // Jᵀw of the last trusted wrench: with last_tau_ it drives the dead reckoning of q̇
   CartesianCommand last_command_;  // the command sent last cycle (the controlled stop starts from it)
   double reset_excess_ = 0.0;
   bool reset_ = false;

@@ -23,6 +23,7 @@ struct JointTrackerInput {
   VectorJ tau_ext{};    //!< known external joint torque, e.g. Jᵀ w from the F/T sensor [N m]
   VectorJ tau_lower{};  //!< this cycle's torque bounds (a rate limit) [N m]; empty: ± the tracker's torque limits
   VectorJ tau_upper{};
+  double rejection = 1.0;  //!< the share of its observed disturbance a tracker with an observer cancels, in [0, 1]
 };
 
 struct JointTrackerOutput {

@@ -58,13 +58,14 @@ namespace mpic {
   F(predicted_force, o.predicted_force, "N", "the force the MPIC's plan predicted at step Np")                  \
   F(tank_level, o.tank.level, "J", "the energy tank's level T (tank: off: 0)")                                  \
   F(tank_storage, o.tank.storage, "J", "the impedance's storage H against the reference it follows")            \
-  F(tank_port_work, o.tank.port_work, "J", "the measured force's work on the TCP since reset")                  \
+  F(tank_port_work, o.tank.port_work, "J", "the environment's work on the arm since reset (tank's count)")      \
   F(tank_ramp_delay, o.tank.ramp_delay, "s", "how much longer the impedance ramps took, since reset")           \
   F(tank_reference_delay, o.tank.reference_delay, "s", "how long the reference waited, since reset")            \
   F(tank_forced, o.tank.forced, "J", "what drained the tank below its minimum since reset")                     \
   F(tank_ramp_pace, o.tank.ramp_pace, "-", "the share of its step the impedance ramp took")                     \
   F(tank_reference_pace, o.tank.reference_pace, "-", "the share of its step the reference took, slowest axis")  \
-  F(tank_reference_lag, o.tank.reference_lag, "m", "how far the reference followed is behind the one given")
+  F(tank_reference_lag, o.tank.reference_lag, "m", "how far the reference followed is behind the one given")    \
+  F(tank_hold_rejection, o.tank.hold_rejection, "-", "share of the push the fault hold's observer cancels")
 
 struct LogField {
   const char* name;

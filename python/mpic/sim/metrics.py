@@ -79,6 +79,7 @@ def tank_summary(log: dict, params, law: str) -> dict:
         "forced_j": float(log["tank_forced"][-1]) if len(level) else 0.0,
         "min_ramp_pace": float(log["tank_ramp_pace"].min()) if len(level) else 1.0,
         "max_reference_lag_m": float(log["tank_reference_lag"].max()) if len(level) else 0.0,
+        "min_hold_rejection": float(log["tank_hold_rejection"].min()) if len(level) else 1.0,
         "port_work_min_j": float(w.min()) if len(w) else 0.0,
         "port_work_end_j": float(w[-1]) if len(w) else 0.0,
         "port_bound_j": bound,
