@@ -289,4 +289,30 @@ TEST(Adrc, SaturatesAndFeedsTheAppliedTorqueToTheObserver) {
   EXPECT_LT((out.eso_disturbance - expected).cwiseAbs().maxCoeff(), 1e-3 * (1.0 + expected.cwiseAbs().maxCoeff()));
 }
 
+TEST(Adrc, RejectionScalesTheObservedDisturbanceItCancels) {
+  // With a share of its disturbance cancelled, the torque differs from the full one by exactly the share left, M̂ x̂3;
+  // the observer, fed the torque applied, still learns the whole disturbance.
+  mpic::RobotModel model(MPIC_UR5_URDF, "tool0");
+  const Vector6d limit = model.effortLimit();
+  const Vector6d q = (Vector6d() << 0.1, -1.0, 1.2, -1.5, -1.5, 0.2).finished();
+  const Vector6d push = (Vector6d() << 8.0, -5.0, 3.0, 1.0, -1.0, 0.5).finished();  // held still against it
+  mpic::Adrc adrc(model, mpic::AdrcParameters{}, 0.002, limit);
+  adrc.reset(q, Vector6d::Zero(), model.gravity(q) - push);
+  mpic::JointTrackerInput in;
+  in.q = q;
+  in.q_c = q;
+  mpic::JointTrackerOutput full, part;
+  for (int k = 0; k < 50; ++k) adrc.update(in, full);
+  ASSERT_GT(full.eso_disturbance_torque.norm(), 1.0);
+  mpic::Adrc twin = adrc;
+  twin.update(in, full);
+  in.rejection = 0.25;
+  adrc.update(in, part);
+  const Vector6d left = 0.75 * full.eso_disturbance_torque;
+  EXPECT_LT((part.tau_unsaturated - full.tau_unsaturated - left).cwiseAbs().maxCoeff(), 1e-6 * left.norm());
+  in.rejection = std::nan("");  // not a share: the whole, never a NaN torque
+  adrc.update(in, part);
+  EXPECT_TRUE(part.tau.allFinite());
+}
+
 }  // namespace

@@ -205,4 +205,45 @@ TEST(MpicRamp, APaceStretchesTheRampAndPaceOneIsTheRampAsSet) {
   EXPECT_EQ(half.parameters().impedance.K, stiff.K);
 }
 
+TEST(EnergyTank, InAFaultHoldTheLevelIsTheJointWorkAndTheRejectionFallsToNoneAtTheMinimum) {
+  mpic::EnergyTankParameters p;  // T(0) 0.5, T_min 0.05, T_max 1: the band is 0.0475 J
+  mpic::EnergyTank tank(p, kTs, kNp);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0.0, 1.0);
+  mpic::VectorJ q = mpic::VectorJ::Zero(6), tau(6);
+  double work = 0.0;
+  mpic::VectorJ q_last, tau_last;
+  EXPECT_EQ(tank.holdRejection(false), 1.0);
+  // A push the hold drives the arm against: ½ (τ + τ_last)ᵀ Δq < 0 each cycle, the level falls by it.
+  for (int k = 0; k < 400 && tank.info().level > p.minimum + 1e-9; ++k) {
+    for (int j = 0; j < 6; ++j) tau[j] = 20.0 + n(rng);
+    if (k > 0) q -= mpic::VectorJ::Constant(6, 1e-4);
+    tank.accountHold(q, tau);
+    if (k > 0) work += 0.5 * (tau + tau_last).dot(q - q_last);
+    q_last = q;
+    tau_last = tau;
+    if (tank.info().forced == 0.0) EXPECT_NEAR(tank.info().level, p.initial + work, 1e-12);
+    EXPECT_NEAR(tank.info().port_work, work, 1e-12);
+    EXPECT_EQ(tank.info().storage, 0.0);
+    const double share = tank.holdRejection(false);
+    EXPECT_NEAR(share, std::min((tank.info().level - p.minimum) / (0.05 * (p.maximum - p.minimum)), 1.0), 1e-12);
+  }
+  EXPECT_EQ(tank.info().level, p.minimum);
+  EXPECT_EQ(tank.holdRejection(false), 0.0);
+  EXPECT_EQ(tank.info().hold_rejection, 0.0);
+  EXPECT_EQ(tank.holdRejection(true), 1.0);  // past a bound: never refused
+  // Out of the hold and back: no work across the gap (a jump in q is not the port's).
+  tank.leaveHold();
+  const double level = tank.info().level;
+  q -= mpic::VectorJ::Constant(6, 0.5);
+  tank.accountHold(q, tau);
+  EXPECT_EQ(tank.info().level, level);
+  // The person pushing the arm on pays the tank back: the rejection returns.
+  for (int k = 0; k < 200; ++k) {
+    q += mpic::VectorJ::Constant(6, 1e-4);
+    tank.accountHold(q, tau);
+  }
+  EXPECT_EQ(tank.holdRejection(false), 1.0);
+}
+
 }  // namespace

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from mpic._core import MpicError
+from mpic._core import ControllerStatus, MpicError
 from mpic.api import Controller
 from mpic.campaign.draws import draw_episode
-from mpic.campaign.episode import run_episode
+from mpic.campaign.episode import run_episode, simulate_episode
 from mpic.campaign.spec import load_spec, parse_spec
 from mpic.report.passivity import passivity_section, plot_passivity
 from mpic.sim.metrics import PORT_TOLERANCE_J
@@ -89,3 +89,26 @@ def test_the_pumping_campaign_breaks_the_port_without_the_tank_and_holds_with_it
     assert on["ok_port"] and on["ok_tank_level"]
     assert not off["ok_port"] and off["port_margin_j"] <= -10 * PORT_TOLERANCE_J
 
+
+
+def test_a_fault_hold_under_a_hard_push_gives_back_no_more_than_the_person_put_in():
+    # Safety campaign episode 128: an F/T fault latches a stop at 1.63 s, then a 90 N push for 1.2 s. The hold's
+    # observer rejects the push, an integrator: unpaid, it drove the arm back against the push and, lagging its
+    # release, on past the hold (measured: margin -0.114 J without the tank). Paid by the tank it cancels less of the
+    # push as the tank runs low, none at T_min, and the arm goes back to the hold once the push ends.
+    spec = load_spec("safety")
+    on = simulate_episode(spec, 128, draw_episode(spec, 128))[2]
+    off_spec = parse_spec({**spec.source, "set": {"controller.tank.enabled": False}})
+    off = simulate_episode(off_spec, 128, draw_episode(off_spec, 128))[2]
+    stopped = on.log["status"].astype(int) == int(ControllerStatus.fault.value)
+    assert stopped[-1] and stopped.sum() > 1000
+    assert on.summary["tank"]["port_margin_j"] >= -PORT_TOLERANCE_J
+    assert off.summary["tank"]["port_margin_j"] <= -10 * PORT_TOLERANCE_J
+    assert on.summary["tank"]["min_hold_rejection"] < 0.1  # the tank ran low in the hold and the rejection fell
+    assert (on.log["tank_hold_rejection"][~stopped] == 1.0).all()
+    # As the push ends (3.17-3.22 s, under 7 N): the arm back at the hold; unpaid, it overshot it by 10 mm.
+    for result, least, most in ((on, 0.0, 1e-3), (off, 5e-3, np.inf)):
+        t = result.log["t"]
+        ending = (t > 3.17) & (t < 3.22)
+        gap = np.linalg.norm(result.log["p"][ending] - result.log["p_c"][ending], axis=1).max()
+        assert least < gap < most
