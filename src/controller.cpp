@@ -237,18 +237,22 @@ unsigned Controller::operate(const ControllerReference& ref, const Matrix6J& J, 
   return flags;
 }
 
+bool Controller::trustedWrenchTorque(const Matrix6J& J, const ControllerOutput& out, VectorJ& tau) const {
+  if (!supervisor_.wrenchTrusted(guard_)) return false;
+  Vector6d w;
+  w << out.f_ext, out.m_ext;
+  tau.noalias() = J.transpose() * w;
+  return true;
+}
+
 const VectorJ& Controller::holdExternalTorque(const Matrix6J& J, const ControllerOutput& out) {
   // Measured: Jᵀw of the trusted wrench. Else as the tracker's observer sees it: its disturbance (the push, with the
   // model's error) and the external torque it was told of, less the hold's damping fed to it as one.
-  if (supervisor_.wrenchTrusted(guard_)) {
-    Vector6d w;
-    w << out.f_ext, out.m_ext;
-    hold_tau_.noalias() = J.transpose() * w;
-  } else if (out.tracker.eso_disturbance_torque.size() == model_->dof()) {
+  if (trustedWrenchTorque(J, out, hold_tau_)) return hold_tau_;
+  if (out.tracker.eso_disturbance_torque.size() == model_->dof())
     hold_tau_ = out.tracker.eso_disturbance_torque + tracker_in_.tau_ext - damping_tau_;
-  } else {
+  else
     hold_tau_.setZero(model_->dof());
-  }
   return hold_tau_;
 }
 
@@ -388,13 +392,7 @@ ControllerStatus Controller::update(double t, const VectorJ& q, const VectorJ& q
   if (params_.robot_adds_gravity) out.tau -= gravity_;  // within the rate limit of the torque sent last
   last_sent_ = out.tau;
   last_command_ = out.cartesian;
-  push_tau_.setZero();
-  if (supervisor_.wrenchTrusted(guard_)) {
-    Vector6d w;
-    w << out.f_ext, out.m_ext;
-    push_tau_.noalias() = J.transpose() * w;
-    if (!push_tau_.allFinite()) push_tau_.setZero();
-  }
+  if (!trustedWrenchTorque(J, out, push_tau_) || !push_tau_.allFinite()) push_tau_.setZero(model_->dof());
 
   out.rejected_inputs = flags;
   out.fault_reason = supervisor_.reason();

@@ -108,6 +108,8 @@ class Controller {
   /// The joint tracker toward out.joint with `feedforward` times the clamped Jᵀw and joint damping 2 `damping` M̂ q̇
   /// fed to it; false (out.tau untouched) if its torque is not finite.
   bool track(const Matrix6J& J, double feedforward, double damping, ControllerOutput& out);
+  /// Jᵀw of this cycle's wrench into `tau` where it is trusted; false (tau untouched) where not.
+  bool trustedWrenchTorque(const Matrix6J& J, const ControllerOutput& out, VectorJ& tau) const;
   /// The external joint torque in the active hold, for the tank's balance: the trusted wrench's, else as the
   /// tracker's observer sees it (zero for a tracker without one).
   const VectorJ& holdExternalTorque(const Matrix6J& J, const ControllerOutput& out);

@@ -117,7 +117,11 @@ def test_the_robot_gone_mid_run_is_one_line_a_non_zero_exit_and_the_log_so_far(t
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     folder = tmp_path / "fr3_push" / "franka"
     pid = _server_pid(folder / "server_spec.json")
-    time.sleep(2.0)  # a second or so into the torque loop
+    # Once it serves (its start takes longer on a loaded machine), a second or so into the torque loop.
+    deadline = time.monotonic() + 60.0
+    while time.monotonic() < deadline and "ready " not in (folder / "server.log").read_text():
+        time.sleep(0.05)
+    time.sleep(2.0)
     os.kill(pid, signal.SIGKILL)
     stdout, stderr = cli.communicate(timeout=120)
     assert cli.returncode == 1, stderr
