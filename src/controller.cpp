@@ -295,8 +295,6 @@ void Controller::stop(const Matrix6J& J, ControllerOutput& out) {
     }
     // The tank pays for the observer's rejection of the push; not past a position bound (the stronger guarantee).
     if (tank_.enabled()) rejection_ = tank_.holdRejection(limits_.current().positionExcess(p_meas_) > 0.0);
-  } else {
-    tank_.leaveHold();
   }
   // Part of the wrench feed-forward while the wrench is trusted: it resists a push, and lets go when the push
   // does, at once for that part (the observer alone lags both). The whole of it would, against a rigid surface,
@@ -310,7 +308,7 @@ void Controller::stop(const Matrix6J& J, ControllerOutput& out) {
     if (tank_.enabled()) tank_.accountHold(guard_.q(), holdExternalTorque(J, out));
     return;
   }
-  tank_.leaveHold();
+  tank_.leaveHold();  // passive (or the tracker failed): the hold's balance starts again when it is active
   if (active) supervisor_.raiseInternal(supervisor_.heldOrientation());  // the tracker failed: passive from now on
   supervisor_.passiveHold(*model_, guard_, wrench_, J, tau_lower_, tau_upper_, out);
 }
