@@ -10,6 +10,7 @@
 #include <optional>
 
 #include "axis_ipm.hpp"
+#include "soft_ipm.hpp"
 #include "mpic/mpic.hpp"
 #include "qp_solver.hpp"
 #include "step_cost.hpp"

@@ -4,7 +4,10 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 
 #include "mpic/errors.hpp"
 #include "mpic/mpic.hpp"
@@ -56,6 +59,19 @@ void Mpic::buildSoftProblem() {
   SolverParameters soft_settings = params_.solver;
   soft_settings.backend = QpBackend::Dual;
   soft_ = makeQpSolver(Hs_, As_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, soft_settings, soft_operator_.get());
+  if (params_.solver.soft_interior_point) {
+    std::vector<SoftInteriorPoint::Row> rows;
+    rows.reserve(m_);
+    for (const Row& row : rows_)
+      rows.push_back({row.step, row.kind == RowKind::Position   ? SoftInteriorPoint::Kind::Position
+                                : row.kind == RowKind::Velocity ? SoftInteriorPoint::Kind::Velocity
+                                                                : SoftInteriorPoint::Kind::Acceleration});
+    soft_ipm_ = std::make_unique<SoftInteriorPoint>(params_.Np, rows);
+    ipm_lo_.setZero(m_);
+    ipm_hi_.setZero(m_);
+    ipm_du_.setZero(n_);
+    ipm_slack_.setZero(m_);
+  }
 }
 
 void Mpic::fillSoftBounds() {
@@ -87,6 +103,7 @@ Status Mpic::solveSoft(SolveClock& clock, MpicOutput& out, bool& use_plan) {
   completeOffsets();
   fillSoftBounds();
   soft_g_.head(n_) = g_;
+  if (soft_ipm_ && solveSoftInteriorPoint(out)) return Status::SolvedSoft;
   // A hot start from the last update's soft solve, which may have been cut short by a budget (work, iterations, time):
   // its working set is valid, and this solve goes on from it. Else every slack at 0, the rest free.
   if (soft_kept_at_ != updates_ - 1) soft_->startAtLowerBounds(n_);
@@ -106,6 +123,34 @@ Status Mpic::solveSoft(SolveClock& clock, MpicOutput& out, bool& use_plan) {
   }
   use_plan = false;
   return failedStatus(sres.outcome);
+}
+
+bool Mpic::solveSoftInteriorPoint(MpicOutput& out) {
+  // The same problem in stage form: a position row's bounds are those of its two rows with the slack, the others'
+  // those of their one row. The model is set each solve (a soft solve is rare; the impedance may have moved).
+  const double lambda = lambda_max_R_;
+  soft_ipm_->setModel(model_.period(), model_.beta(), kappa_, delta_, Rblk_, params_.solver.soft_penalty * lambda,
+                      kSoftSlackWeight * lambda);
+  for (int r = 0; r < m_; ++r) {
+    ipm_lo_[r] = soft_lbA_[r];
+    ipm_hi_[r] = soft_ubA_[r];
+  }
+  for (std::size_t j = 0; j < soft_rows_.size(); ++j) ipm_lo_[soft_rows_[j]] = soft_lbA_[m_ + static_cast<int>(j)];
+  const auto t0_dbg = std::chrono::steady_clock::now();
+  const QpResult res = soft_ipm_->solve(r0_, dir_, cv_, scale_, ipm_lo_, ipm_hi_, ipm_du_, ipm_slack_,
+                                        work_limit_ - out.info.work, params_.solver.max_iterations);
+  if (std::getenv("MPIC_IPM_TIME"))
+    std::fprintf(stderr, "ipm %d it %d us %.1f m %d polished %d\n", int(res.outcome), res.iterations,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_dbg).count() * 1e6, m_,
+                 int(soft_ipm_->polished()));
+  out.info.iterations += res.iterations;
+  out.info.work += res.work;
+  if (res.outcome != QpOutcome::Solved || !ipm_du_.allFinite()) return false;
+  du_ = ipm_du_;
+  soft_x_.head(n_) = du_;
+  for (std::size_t j = 0; j < soft_rows_.size(); ++j) soft_x_[n_ + static_cast<int>(j)] = ipm_slack_[soft_rows_[j]];
+  out.info.used_soft = true;
+  return true;
 }
 
 }  // namespace mpic

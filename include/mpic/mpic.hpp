@@ -16,6 +16,7 @@
 namespace mpic {
 
 class AxisInteriorPoint;
+class SoftInteriorPoint;
 struct StepCost;
 
 class QpSolver;
@@ -272,6 +273,9 @@ class Mpic {
   /// The split axes, then (unless they decided) the coupled QP: the hard problem's outcome, its plan in du_.
   QpOutcome solveHard(SolveClock& clock, MpicOutput& out);
   Status solveSoft(SolveClock& clock, MpicOutput& out, bool& use_plan);
+  /// The soft problem by its structured interior point (soft_ipm.hpp); false where it did not solve it (the dual
+  /// active set then does).
+  bool solveSoftInteriorPoint(MpicOutput& out);
   /// The last plan shifted by a step and completed by braking (or braking alone), applied.
   void fallbackPlan(MpicOutput& out);
   /// Row r's levels (and direction) from its step's values; true if its row of A changed.
@@ -443,6 +447,10 @@ class Mpic {
   std::unique_ptr<RowOperator> row_operator_, soft_operator_;
   mutable Eigen::VectorXd soft_Ax_;  // the soft operator's A Δu
   std::unique_ptr<QpSolver> hard_, soft_;
+  // solver.soft_interior_point: the soft problem's structured interior point, and its rows' bounds, its
+  // solution's increments and slacks.
+  std::unique_ptr<SoftInteriorPoint> soft_ipm_;
+  Eigen::VectorXd ipm_lo_, ipm_hi_, ipm_du_, ipm_slack_;
   std::vector<AxisProblem> axes_;        // solver.split_axes: the axes that have rows
   bool separable_ = false;               // H is block diagonal by axis now (R diagonal)
   bool skip_split_ = false;              // the last plan was the coupled QP's, a coupled row active

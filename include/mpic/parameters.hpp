@@ -143,6 +143,9 @@ struct SolverParameters {
   F(int, interior_point_first_horizon, 150, Range::atLeast(0), "steps",                                            \
     "from this Np on, the interior point first (interior_point_after unused: an active-set change costs O(Np²))")  \
   F(bool, soft_constraints, true, Range{}, "", "on an infeasible hard set, solve with exact-penalty slack")        \
+  F(bool, soft_interior_point, true, Range{}, "",                                                                  \
+    "solve the soft problem by the structured interior point (O(Np) per iteration, a nearly constant count), "     \
+    "the dual active set where it does not converge; false: the dual active set alone")                            \
   F(double, soft_penalty, 1e6, Range::above(0), "", "L1 slack weight, relative to the largest eigenvalue of R")
   MPIC_FIELDS(SolverParameters, MPIC_SOLVER_FIELDS)
   static constexpr const char* kDoc = "QP backend and its settings.";
