@@ -3,14 +3,15 @@
     python benchmarks/bench_contract.py [--instances 150] [--seed 1]
 
 The instances of tests/python/qp_reference.py (Np 3–25, periods 1–10 ms, every discretisation, half-spaces across
-the box, crossed bounds, starts outside), each one Mpic's first update after its reset (cold: the worst case; the
-soft problem is solved by the dual for every backend), with the default settings. Printed per backend: how many
-commands are the reference's (quadprog on the hard problem where feasible, else on the soft one) within 1e-9 m and
-1e-9 m/s (or a feasible plan of no higher cost: tests/python/qp_reference.py agrees), how many updates the
-slowest instance took to reach it (a solve cut by the work bound falls back and goes on in the next update), and
-the update times, median / p99 / max [µs], on the feasible and on the infeasible instances, the medians as ratios
-to the default dual's, same run. Then the same instances run on for 30 updates: the soft updates after the first
-(hot-started from the last soft solve).
+the box, crossed bounds, starts outside), each one Mpic's first update after its reset (cold: the worst case), with
+the default settings. Printed per backend: how many commands are the reference's (quadprog on the hard problem where
+feasible, else on the soft one) within 1e-9 m and 1e-9 m/s (or a feasible plan of no higher cost:
+tests/python/qp_reference.py agrees), how many updates the slowest instance took to reach it (a solve cut by the
+work bound falls back and goes on in the next update), and the update times, median / p99 / max [µs], on the
+feasible and on the infeasible instances. The soft problem is solved by the structured interior point
+(solver.soft_interior_point, the default) whatever the backend; the first row is the dual backend with the soft
+problem by the dual active set instead, the baseline of the medians' ratios, same run. Then the same instances run
+on for 30 updates: the soft updates after the first.
 """
 
 from __future__ import annotations
@@ -26,7 +27,12 @@ import numpy as np
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent / "tests" / "python"))
 from qp_reference import agrees, first_update, instance, step  # noqa: E402
 
-BACKENDS = [mpic.QpBackend.dual, mpic.QpBackend.qpoases, mpic.QpBackend.eiquadprog]
+# (label, backend, soft problem by the structured interior point): the first row is the baseline of the ratios, the
+# dual backend with the soft problem by the dual active set (solver.soft_interior_point = false).
+CONFIGS = [("dual, soft by the dual active set", mpic.QpBackend.dual, False),
+           ("dual", mpic.QpBackend.dual, True),
+           ("qpoases", mpic.QpBackend.qpoases, True),
+           ("eiquadprog", mpic.QpBackend.eiquadprog, True)]
 
 
 def stats(t) -> str:
@@ -42,12 +48,13 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     problems = [instance(rng) for _ in range(args.instances)]
     rows = {}
-    for backend in BACKENDS:
+    for label, backend, interior_point in CONFIGS:
         right = wrong = 0
         times = {True: [], False: []}
         later, iterations, reached, short = [], [], [], []
         for problem in problems:
             _, Ts, _, _, f, ref, limits = problem
+            problem[0].solver.soft_interior_point = interior_point
             ctrl, out = first_update(problem, backend)
             if out.status == mpic.Status.solved_unconstrained:
                 continue
@@ -69,24 +76,25 @@ def main() -> None:
                 if o.info.used_soft:
                     later.append(o.info.solve_time_us)
             reached.append(updates if ok else np.inf)
-        rows[backend] = (right, wrong, times, later, iterations, reached, short)
-    base = {k: np.median(rows[mpic.QpBackend.dual][2][k]) for k in (True, False)}
-    base_later = np.median(rows[mpic.QpBackend.dual][3])
+        rows[label] = (right, wrong, times, later, iterations, reached, short)
+    baseline = CONFIGS[0][0]
+    base = {k: np.median(rows[baseline][2][k]) for k in (True, False)}
+    base_later = np.median(rows[baseline][3])
     print(f"# {platform.machine()} / {platform.python_implementation()} {platform.python_version()}; "
           f"{args.instances} instances (seed {args.seed}); first update after reset, default settings; times in µs "
-          "(median / p99 / max), medians as ratios to the dual's, same run")
-    print("| backend | the reference's command at the first update | updates to reach it, most | feasible: instances, "
-          "time | infeasible: instances, time | infeasible: active-set changes, median / max | soft updates after "
+          f"(median / p99 / max), medians as ratios to '{baseline}', same run")
+    print("| backend (soft problem) | the reference's command at the first update | updates to reach it, most | feasible: instances, "
+          "time | infeasible: instances, time | infeasible: iterations, median / max | soft updates after "
           "the first (30 per instance) | first updates at periods <= 2 ms: instances, time |")
     print("|---|---|---|---|---|---|---|---|")
-    for backend, (right, wrong, times, later, iterations, reached, short) in rows.items():
+    for label, (right, wrong, times, later, iterations, reached, short) in rows.items():
         cells = [f"{right} of {right + wrong}", f"{max(reached):g}"]
         for k in (True, False):
             cells.append(f"{len(times[k])}, {stats(times[k])} ({np.median(times[k]) / base[k]:.1f}×)")
         cells.append(f"{np.median(iterations):.0f} / {np.max(iterations)}")
         cells.append(f"{len(later)}, {stats(later)} ({np.median(later) / base_later:.1f}×)")
         cells.append(f"{len(short)}, {stats(short)}")
-        print(f"| {backend.name} | {' | '.join(cells)} |", flush=True)
+        print(f"| {label} | {' | '.join(cells)} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -4,10 +4,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 
 #include "mpic/errors.hpp"
 #include "mpic/mpic.hpp"
@@ -103,29 +100,56 @@ Status Mpic::solveSoft(SolveClock& clock, MpicOutput& out, bool& use_plan) {
   completeOffsets();
   fillSoftBounds();
   soft_g_.head(n_) = g_;
-  if (soft_ipm_ && solveSoftInteriorPoint(out)) return Status::SolvedSoft;
-  // A hot start from the last update's soft solve, which may have been cut short by a budget (work, iterations, time):
-  // its working set is valid, and this solve goes on from it. Else every slack at 0, the rest free.
-  if (soft_kept_at_ != updates_ - 1) soft_->startAtLowerBounds(n_);
-  soft_->setWorkLimit(work_limit_ - out.info.work);  // what the coupled solve left of the update's
-  const QpResult sres = soft_->solve(soft_g_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, soft_x_, clock.remaining(),
-                                     params_.solver.max_iterations);
-  clock.solved();
-  out.info.iterations += sres.iterations;
-  out.info.work += sres.work;
-  out.info.used_soft = true;
-  if (sres.outcome == QpOutcome::Solved || sres.outcome == QpOutcome::MaxIterations ||
-      sres.outcome == QpOutcome::OverBudget)
-    soft_kept_at_ = updates_;
-  if (sres.outcome == QpOutcome::Solved && soft_x_.allFinite()) {
+  // The dual active set with `work` multiply-adds: a hot start from its last soft solve, in this update or the last,
+  // which may have been cut short by a budget (work, iterations, time): its working set is valid, and this solve goes
+  // on from it. Else every slack at 0, the rest free.
+  // The dual and the interior point share the soft problem's iterations (max_iterations).
+  const int iterations_before = out.info.iterations;
+  const auto iterations_left = [&] {
+    return params_.solver.max_iterations - (out.info.iterations - iterations_before);
+  };
+  const auto dual = [&](double work) {
+    if (iterations_left() <= 0) return QpOutcome::MaxIterations;
+    if (soft_kept_at_ != updates_ - 1 && soft_kept_at_ != updates_) soft_->startAtLowerBounds(n_);
+    soft_->setWorkLimit(work);
+    const QpResult sres =
+        soft_->solve(soft_g_, soft_lb_, soft_ub_, soft_lbA_, soft_ubA_, soft_x_, clock.remaining(), iterations_left());
+    clock.solved();
+    out.info.iterations += sres.iterations;
+    out.info.work += sres.work;
+    out.info.used_soft = true;
+    if (sres.outcome == QpOutcome::Solved || sres.outcome == QpOutcome::MaxIterations ||
+        sres.outcome == QpOutcome::OverBudget)
+      soft_kept_at_ = updates_;
+    return sres.outcome == QpOutcome::Solved && soft_x_.allFinite() ? QpOutcome::Solved
+           : sres.outcome == QpOutcome::Solved                      ? QpOutcome::Failed
+                                                                    : sres.outcome;
+  };
+  // The interior point takes a cold soft problem (its iterations are few whatever the active set); the dual active
+  // set one that goes on from the last update's (hot, it is done in a few changes). In a soft episode the dual is
+  // primed: from the update after the interior point's on, it goes on from where it stopped with a share of the
+  // update's work (kSoftDualShare), and the interior point solves the update where that share did not finish.
+  QpOutcome outcome = QpOutcome::Failed;
+  if (soft_ipm_) {
+    if (soft_kept_at_ == updates_ - 1 || soft_ipm_->solved_at == updates_ - 1)
+      outcome = dual(std::min(work_limit_ - out.info.work, kSoftDualShare * work_limit_));
+    if (outcome != QpOutcome::Solved && iterations_left() > 0 &&
+        solveSoftInteriorPoint(clock, out, iterations_left())) {
+      clock.solved();
+      soft_ipm_->solved_at = updates_;
+      return Status::SolvedSoft;
+    }
+  }
+  if (outcome != QpOutcome::Solved) outcome = dual(work_limit_ - out.info.work);
+  if (outcome == QpOutcome::Solved) {
     du_ = soft_x_.head(n_);
     return Status::SolvedSoft;
   }
   use_plan = false;
-  return failedStatus(sres.outcome);
+  return failedStatus(outcome);
 }
 
-bool Mpic::solveSoftInteriorPoint(MpicOutput& out) {
+bool Mpic::solveSoftInteriorPoint(SolveClock& clock, MpicOutput& out, int max_iterations) {
   // The same problem in stage form: a position row's bounds are those of its two rows with the slack, the others'
   // those of their one row. The model is set each solve (a soft solve is rare; the impedance may have moved).
   const double lambda = lambda_max_R_;
@@ -136,13 +160,8 @@ bool Mpic::solveSoftInteriorPoint(MpicOutput& out) {
     ipm_hi_[r] = soft_ubA_[r];
   }
   for (std::size_t j = 0; j < soft_rows_.size(); ++j) ipm_lo_[soft_rows_[j]] = soft_lbA_[m_ + static_cast<int>(j)];
-  const auto t0_dbg = std::chrono::steady_clock::now();
   const QpResult res = soft_ipm_->solve(r0_, dir_, cv_, scale_, ipm_lo_, ipm_hi_, ipm_du_, ipm_slack_,
-                                        work_limit_ - out.info.work, params_.solver.max_iterations);
-  if (std::getenv("MPIC_IPM_TIME"))
-    std::fprintf(stderr, "ipm %d it %d us %.1f m %d polished %d\n", int(res.outcome), res.iterations,
-                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_dbg).count() * 1e6, m_,
-                 int(soft_ipm_->polished()));
+                                        work_limit_ - out.info.work, max_iterations, clock.remaining());
   out.info.iterations += res.iterations;
   out.info.work += res.work;
   if (res.outcome != QpOutcome::Solved || !ipm_du_.allFinite()) return false;

@@ -7,13 +7,15 @@
 // lower side d = c + σ − lo, an upper side d = hi − c + σ (σ = 0 on a hard row), a soft row's d = σ. With Δt and Δz
 // eliminated the Newton step minimises the model Σ ½ h_i (∇d_iᵀ Δ)² − γ_i ∇d_iᵀ Δ (h = z/t,
 // γ = z + (rc − z (d − t)) / t) plus the objective's; with Δσ eliminated too, a row is one term ½ hc Δc² − gc Δc on
-// its value c, and the stage problem is a linear-quadratic one in (Δs, Δr).
+// its value c, and the stage problem is a linear-quadratic one in (Δs, Δr). A side a row lacks keeps t = z = 1 and
+// every term of it is masked by has_.
 #include "soft_ipm.hpp"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
+#include <numeric>
 
 namespace mpic {
 namespace {
@@ -22,87 +24,153 @@ constexpr double kDualTolerance = 1e-9;     // stationarity, relative to its lar
 constexpr double kGapTolerance = 1e-14;     // mean t z, relative to the penalty (the multipliers' scale)
 constexpr double kGapFloor = 1e-20;         // the gap past which an iteration gains nothing
 constexpr double kBoundary = 0.995;         // fraction of the step to the boundary of t, z >= 0
-constexpr int kPolishSteps = 4;             // augmented Lagrangian steps on an active set (each one Riccati pass)
+// A solve that has not converged in kIterationLimit iterations, or that has taken kStallSteps steps below
+// kStallStep once its rows had nearly converged (kStallPrimal), has lost its way (measured: 20–30 iterations
+// on random instances, where a stalled one goes on with steps of 1e-3 to 1e-1 for hundreds; the first iterations'
+// steps from a start far outside may be that short too): it stops, and the dual active set decides with the work
+// left.
+constexpr int kIterationLimit = 60;
+constexpr int kStallSteps = 4;
+constexpr double kStallStep = 0.1;
+constexpr double kStallPrimal = 1e-7;
+constexpr int kPolishSteps = 8;             // augmented Lagrangian steps on an active set (each one Riccati pass)
 constexpr int kPolishRounds = 4;            // active sets the polish tries
 constexpr double kPolishWeight = 1e8;       // their penalty, relative to 1 + the largest residual weight
-constexpr double kPolishTolerance = 1e-12;  // an active row's |c − bound| at which the polish has converged
-// Multiply-adds of one iteration (two Riccati passes and two row passes), per stage and per row.
-constexpr double kStageWork = 2.0 * 900.0, kRowWork = 2.0 * 110.0;
+constexpr double kPolishTolerance = 1e-14;  // a held row's |c − bound| at which the polish has converged
+// Multiply-adds of one iteration (two Riccati passes, the row terms, values and steps twice), per stage and per row.
+constexpr double kStageWork = 1400.0, kRowWork = 160.0;
 }  // namespace
 
-SoftInteriorPoint::SoftInteriorPoint(int Np, const std::vector<Row>& rows)
-    : N_(Np), m_(static_cast<int>(rows.size())) {
-  stage_.resize(m_);
-  soft_.resize(m_);
-  kind_.resize(m_);
-  for (int j = 0; j < m_; ++j) {
-    stage_[j] = rows[j].kind == Kind::Acceleration ? rows[j].step - 1 : rows[j].step;
-    soft_[j] = rows[j].kind == Kind::Position;
-    kind_[j] = rows[j].kind;
-  }
+SoftInteriorPoint::SoftInteriorPoint(int Np, const std::vector<Row>& rows) : N_(Np), m_(static_cast<int>(rows.size())) {
+  // Internally the rows are by stage, then kind (row j is the caller's order_[j]): a stage's rows of a kind are a
+  // block of n_.
+  const auto stageOf = [](const Row& r) { return r.kind == Kind::Acceleration ? r.step - 1 : r.step; };
   order_.resize(m_);
-  for (int j = 0; j < m_; ++j) order_[j] = j;
-  std::stable_sort(order_.begin(), order_.end(), [&](int x, int y) { return stage_[x] < stage_[y]; });
-  stage_begin_.assign(N_ + 2, m_);
-  for (int k = N_ + 1, pos = m_; k >= 0; --k) {
-    while (pos > 0 && stage_[order_[pos - 1]] >= k) --pos;
-    stage_begin_[k] = pos;
+  std::iota(order_.begin(), order_.end(), 0);
+  std::stable_sort(order_.begin(), order_.end(), [&](int x, int y) {
+    const int sx = stageOf(rows[x]), sy = stageOf(rows[y]);
+    return sx != sy ? sx < sy : rows[x].kind < rows[y].kind;
+  });
+  kind_.resize(m_);
+  stage_.resize(m_);
+  soft_.setZero(m_);
+  for (int j = 0; j < m_; ++j) {
+    kind_[j] = rows[order_[j]].kind;
+    stage_[j] = stageOf(rows[order_[j]]);
+    soft_[j] = kind_[j] == Kind::Position ? 1.0 : 0.0;
   }
-  a_.setZero(6, m_);
-  e_.setZero(3, m_);
-  for (auto* v : {&c0_, &lo_, &hi_, &sigma_, &c_, &dsigma_, &hc_, &gc_, &alpha_, &b0_, &y_, &bound_, &sigma_keep_})
+  stages_.resize(N_ + 1);
+  int most = 0;
+  for (int k = 0, j = 0; k <= N_; ++k) {
+    Stage& st = stages_[k];
+    st.pos = j;
+    while (j < m_ && stage_[j] == k && kind_[j] == Kind::Position) ++j;
+    st.vel = j;
+    while (j < m_ && stage_[j] == k && kind_[j] == Kind::Velocity) ++j;
+    st.acc = j;
+    while (j < m_ && stage_[j] == k) ++j;
+    st.end = j;
+    most = std::max(most, st.end - st.pos);
+  }
+  n_.setZero(3, m_);
+  for (auto* v :
+       {&cv_, &c0_, &lo_, &hi_, &sigma_, &c_, &dc_, &dsigma_, &hc_, &gc_, &alpha_, &b0_, &y_, &bound_, &sigma_keep_})
     v->setZero(m_);
-  mode_.assign(m_, Mode::Free);
   has_.setZero(3, m_);
-  for (auto* v : {&d_, &t_, &z_, &rp_, &rc_, &dt_, &dz_, &h_, &gamma_}) v->setZero(3, m_);
+  for (auto* v : {&d_, &t_, &inv_t_, &z_, &rp_, &dt_, &dz_, &h_, &gamma_}) v->setZero(3, m_);
+  rc_.setZero(3, m_);
   W_.setZero(3, 3 * N_);
-  for (auto* v : {&r0_, &r_, &dr_, &l_}) v->setZero(3, N_);
-  s_.setZero(6, N_ + 1);
-  ds_.setZero(6, N_ + 1);
-  s_keep_.setZero(6, N_ + 1);
-  r_keep_.setZero(3, N_);
+  for (auto* v : {&r0_, &r_, &dr_, &l_, &r_keep_}) v->setZero(3, N_);
+  for (auto* v : {&s_, &ds_, &s_keep_}) v->setZero(6, N_ + 1);
   gain_.assign(N_, Mat36::Zero());
   hrr_inv_.assign(N_, Eigen::Matrix3d::Zero());
+  mode_.assign(m_, Mode::Free);
+  // The first estimate of an iteration's cost (the time limit's): two directions on these sizes (the values do not
+  // matter), per unit of its work.
+  inv_t_.setOnes();
+  t_.setOnes();
+  z_.setOnes();
+  const auto t0 = std::chrono::steady_clock::now();
+  direction(rc_, true);
+  direction(rc_, false);
+  iteration_cost_.fill(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() /
+                       std::max(1.0, workPerIteration()));
 }
 
 void SoftInteriorPoint::setModel(double Ts, double beta, const Eigen::Array3d& kappa, const Eigen::Array3d& delta,
                                  const Eigen::Matrix3Xd& weights, double penalty, double slack_weight) {
-  Ts_ = Ts;
-  beta_ = beta;
   kappa_ = kappa;
   delta_ = delta;
   W_ = weights;
   rho_ = penalty;
   eps_ = slack_weight;
-  // u = r − r0 − κ p − δ v into p⁺ = p + Ts v + β u, v⁺ = v + Ts u, per axis (states p_i, v_i at 2i, 2i + 1).
+  // u = r − r0 − κ p − δ v into p⁺ = p + Ts v + β u, v⁺ = v + Ts u.
   A_.setZero();
+  A_.topLeftCorner<3, 3>().diagonal() = 1.0 - beta * kappa;
+  A_.topRightCorner<3, 3>().diagonal() = Ts - beta * delta;
+  A_.bottomLeftCorner<3, 3>().diagonal() = -Ts * kappa;
+  A_.bottomRightCorner<3, 3>().diagonal() = 1.0 - Ts * delta;
   B_.setZero();
-  for (int i = 0; i < 3; ++i) {
-    A_(2 * i, 2 * i) = 1.0 - beta * kappa[i];
-    A_(2 * i, 2 * i + 1) = Ts - beta * delta[i];
-    A_(2 * i + 1, 2 * i) = -Ts * kappa[i];
-    A_(2 * i + 1, 2 * i + 1) = 1.0 - Ts * delta[i];
-    B_(2 * i, i) = beta;
-    B_(2 * i + 1, i) = Ts;
-  }
+  B_.topRows<3>().diagonal().setConstant(beta);
+  B_.bottomRows<3>().diagonal().setConstant(Ts);
 }
 
-double SoftInteriorPoint::workPerIteration() const { return kStageWork * N_ + kRowWork * m_; }
+double SoftInteriorPoint::workPerIteration() const {
+  return kStageWork * N_ + kRowWork * m_;
+}
+
+void SoftInteriorPoint::setRows(const Eigen::Matrix<double, Eigen::Dynamic, 3>& dir, const Eigen::VectorXd& cv,
+                                const Eigen::VectorXd& scale, const Eigen::VectorXd& lo, const Eigen::VectorXd& hi) {
+  for (int j = 0; j < m_; ++j) {
+    const int row = order_[j];
+    n_.col(j) = scale[row] * dir.row(row).transpose();
+    cv_[j] = kind_[j] == Kind::Position ? cv[row] : 0.0;
+    c0_[j] = kind_[j] == Kind::Acceleration ? -n_.col(j).dot(r0_.col(stage_[j])) : 0.0;  // u = r − r0 − κ p − δ v
+    const bool low = std::abs(lo[row]) < kQpInfinity, up = std::abs(hi[row]) < kQpInfinity;
+    has_(Lower, j) = low ? 1.0 : 0.0;
+    has_(Upper, j) = up ? 1.0 : 0.0;
+    has_(Slack, j) = soft_[j];
+    lo_[j] = low ? lo[row] : 0.0;  // a missing side: a finite stand-in, masked
+    hi_[j] = up ? hi[row] : 0.0;
+  }
+  sides_ = has_.sum();
+}
 
 void SoftInteriorPoint::simulate() {
   s_.col(0).setZero();
   for (int k = 0; k < N_; ++k) s_.col(k + 1).noalias() = A_ * s_.col(k) + B_ * (r_.col(k) - r0_.col(k));
 }
 
-void SoftInteriorPoint::rowValues() {
+void SoftInteriorPoint::values(const Eigen::Matrix<double, 6, Eigen::Dynamic>& s, const Eigen::Matrix3Xd& r,
+                               bool constant, Eigen::VectorXd& out) const {
+  // Plain loops: a stage has a few dozen rows of three coefficients, where a product's dispatch costs more.
+  for (int k = 0; k <= N_; ++k) {
+    const Stage& st = stages_[k];
+    const double* x = s.col(k).data();
+    for (int j = st.pos; j < st.vel; ++j) {
+      const double* n = n_.col(j).data();
+      out[j] = n[0] * (x[0] + cv_[j] * x[3]) + n[1] * (x[1] + cv_[j] * x[4]) + n[2] * (x[2] + cv_[j] * x[5]);
+    }
+    for (int j = st.vel; j < st.acc; ++j) {
+      const double* n = n_.col(j).data();
+      out[j] = n[0] * x[3] + n[1] * x[4] + n[2] * x[5];
+    }
+    if (st.end == st.acc) continue;
+    double u[3];
+    for (int i = 0; i < 3; ++i) u[i] = r(i, k) - kappa_[i] * x[i] - delta_[i] * x[3 + i];
+    for (int j = st.acc; j < st.end; ++j) {
+      const double* n = n_.col(j).data();
+      out[j] = n[0] * u[0] + n[1] * u[1] + n[2] * u[2] + (constant ? c0_[j] : 0.0);
+    }
+  }
+}
+
+void SoftInteriorPoint::sideValues() {
+  values(s_, r_, true, c_);
   for (int j = 0; j < m_; ++j) {
-    const int k = stage_[j];
-    double c = a_.col(j).dot(s_.col(k)) + c0_[j];
-    if (k < N_) c += e_.col(j).dot(r_.col(k));
-    c_[j] = c;
-    const double sg = soft_[j] ? sigma_[j] : 0.0;
-    d_(Lower, j) = c + sg - lo_[j];
-    d_(Upper, j) = hi_[j] - c + sg;
+    const double sg = soft_[j] * sigma_[j];
+    d_(Lower, j) = (c_[j] + sg - lo_[j]) * has_(Lower, j);
+    d_(Upper, j) = (hi_[j] - c_[j] + sg) * has_(Upper, j);
     d_(Slack, j) = sg;
   }
 }
@@ -114,63 +182,92 @@ void SoftInteriorPoint::direction(const Eigen::Matrix3Xd& rc, bool factor) {
 }
 
 void SoftInteriorPoint::rowTerms(const Eigen::Matrix3Xd& rc) {
-  // Each side's weight h and target γ, then each row's hc, gc on its value (its slack eliminated).
+  // Each side's weight h and target γ, then each row's hc, gc on its value: on a soft row the three sides' terms
+  // and ½ ε Δσ² + (ρ + ε σ) Δσ, minimised over Δσ for a given Δc.
   for (int j = 0; j < m_; ++j) {
     for (int i = 0; i < 3; ++i) {
-      if (has_(i, j) == 0.0) {
-        h_(i, j) = gamma_(i, j) = 0.0;
-        continue;
-      }
-      const double inv_t = 1.0 / t_(i, j);
-      h_(i, j) = z_(i, j) * inv_t;
-      gamma_(i, j) = z_(i, j) + (rc(i, j) - z_(i, j) * rp_(i, j)) * inv_t;
+      h_(i, j) = z_(i, j) * inv_t_(i, j) * has_(i, j);
+      gamma_(i, j) = (z_(i, j) + (rc(i, j) - z_(i, j) * rp_(i, j)) * inv_t_(i, j)) * has_(i, j);
     }
-    const double hl = h_(Lower, j), hu = h_(Upper, j);
-    if (soft_[j]) {
-      // ½ ε Δσ² + (ρ + ε σ) Δσ + the three sides' terms, minimised over Δσ for a given Δc.
-      alpha_[j] = eps_ + hl + hu + h_(Slack, j);
-      b0_[j] = rho_ + eps_ * sigma_[j] - gamma_(Lower, j) - gamma_(Upper, j) - gamma_(Slack, j);
-      hc_[j] = hl + hu - (hl - hu) * (hl - hu) / alpha_[j];
-      gc_[j] = gamma_(Lower, j) - gamma_(Upper, j) + b0_[j] * (hl - hu) / alpha_[j];
-    } else {
-      hc_[j] = hl + hu;
-      gc_[j] = gamma_(Lower, j) - gamma_(Upper, j);
-    }
+    const double hl = h_(Lower, j), hu = h_(Upper, j), diff = hl - hu, soft = soft_[j];
+    const double alpha = eps_ + hl + hu + h_(Slack, j);
+    const double b0 = soft * (rho_ + eps_ * sigma_[j] - gamma_(Lower, j) - gamma_(Upper, j) - gamma_(Slack, j));
+    alpha_[j] = alpha;
+    b0_[j] = b0;
+    hc_[j] = hl + hu - soft * diff * diff / alpha;
+    gc_[j] = gamma_(Lower, j) - gamma_(Upper, j) + b0 * diff / alpha;
   }
 }
 
+void SoftInteriorPoint::blockSums(int begin, int end, bool factor, Eigen::Matrix3d& N, Eigen::Vector3d& g) const {
+  // Σ hc n nᵀ (its upper triangle, mirrored) and Σ gc n over rows begin…end−1, in registers.
+  double s00 = 0.0, s01 = 0.0, s02 = 0.0, s11 = 0.0, s12 = 0.0, s22 = 0.0, g0 = 0.0, g1 = 0.0, g2 = 0.0;
+  for (int j = begin; j < end; ++j) {
+    const double* n = n_.col(j).data();
+    const double gw = gc_[j];
+    g0 += gw * n[0];
+    g1 += gw * n[1];
+    g2 += gw * n[2];
+    if (!factor) continue;
+    const double w0 = hc_[j] * n[0], w1 = hc_[j] * n[1], w2 = hc_[j] * n[2];
+    s00 += w0 * n[0];
+    s01 += w0 * n[1];
+    s02 += w0 * n[2];
+    s11 += w1 * n[1];
+    s12 += w1 * n[2];
+    s22 += w2 * n[2];
+  }
+  g << g0, g1, g2;
+  if (factor) N << s00, s01, s02, s01, s11, s12, s02, s12, s22;
+}
+
 void SoftInteriorPoint::riccati(bool factor) {
-  // Backwards: V_k(Δs) = ½ Δsᵀ P Δs + qᵀ Δs; per stage Δr_k = L_k Δs_k + l_k.
+  // Backwards: V_k(Δs) = ½ Δsᵀ P Δs + qᵀ Δs; per stage Δr_k = L_k Δs_k + l_k. A stage's rows enter through the sums
+  // Σ hc n nᵀ of its blocks (with cv and cv² on the position rows): with K = diag κ, D = diag δ,
+  //   Q_pp = N0 + K Na K, Q_pv = N1 + K Na D, Q_vv = N2 + Nv + D Na D, Q_r(p, v) = −Na (K, D), Q_rr = W + Na.
+  const Eigen::Matrix3d K = kappa_.matrix().asDiagonal(), D = delta_.matrix().asDiagonal();
   Mat6 P = Mat6::Zero();
   Vec6 q = Vec6::Zero();
-  for (int pos = stage_begin_[N_]; pos < stage_begin_[N_ + 1]; ++pos) {
-    const int j = order_[pos];
-    if (factor) P.noalias() += hc_[j] * a_.col(j) * a_.col(j).transpose();
-    q.noalias() -= gc_[j] * a_.col(j);
-  }
-  for (int k = N_ - 1; k >= 0; --k) {
-    Mat6 Qss = Mat6::Zero();
-    Mat63 Qsr = Mat63::Zero();
-    Eigen::Matrix3d Qrr = W_.middleCols<3>(3 * k);
-    Vec6 qs = Vec6::Zero();
-    Eigen::Vector3d qr = W_.middleCols<3>(3 * k) * r_.col(k);
-    for (int pos = stage_begin_[k]; pos < stage_begin_[k + 1]; ++pos) {
-      const int j = order_[pos];
-      const auto a = a_.col(j);
-      const auto e = e_.col(j);
-      if (factor) {
-        Qss.noalias() += hc_[j] * a * a.transpose();
-        Qsr.noalias() += hc_[j] * a * e.transpose();
-        Qrr.noalias() += hc_[j] * e * e.transpose();
-      }
-      qs.noalias() -= gc_[j] * a;
-      qr.noalias() -= gc_[j] * e;
+  for (int k = N_; k >= 0; --k) {
+    const Stage& st = stages_[k];
+    // The blocks' sums: N0 = Σ hc n nᵀ over the position rows (N1, N2 with cv and cv²: only the rows with a cv, the
+    // terminal braking rows), Nv, Na over the velocity and acceleration rows; g0, g1, gv, ga the same of gc n.
+    Eigen::Matrix3d N0, N1 = Eigen::Matrix3d::Zero(), N2 = Eigen::Matrix3d::Zero(), Nv, Na;
+    Eigen::Vector3d g0, g1 = Eigen::Vector3d::Zero(), gv, ga;
+    blockSums(st.pos, st.vel, factor, N0, g0);
+    blockSums(st.vel, st.acc, factor, Nv, gv);
+    blockSums(st.acc, st.end, factor, Na, ga);
+    for (int j = st.pos; j < st.vel; ++j) {
+      const double c = cv_[j];
+      if (c == 0.0) continue;
+      const auto n = n_.col(j);
+      g1.noalias() += c * gc_[j] * n;
+      if (!factor) continue;
+      N1.noalias() += c * hc_[j] * n * n.transpose();
+      N2.noalias() += c * c * hc_[j] * n * n.transpose();
     }
-    const Eigen::Vector3d hr = qr + B_.transpose() * q;
+    Vec6 qs;
+    qs << -g0 + K * ga, -g1 - gv + D * ga;
+    Mat6 Qss;
+    if (factor) {
+      Qss.topLeftCorner<3, 3>() = N0 + K * Na * K;
+      Qss.topRightCorner<3, 3>() = N1 + K * Na * D;
+      Qss.bottomLeftCorner<3, 3>() = Qss.topRightCorner<3, 3>().transpose();
+      Qss.bottomRightCorner<3, 3>() = N2 + Nv + D * Na * D;
+    }
+    if (k == N_) {  // the terminal state: no input
+      if (factor) P = Qss;
+      q = qs;
+      continue;
+    }
+    const auto W = W_.middleCols<3>(3 * k);
+    const Eigen::Vector3d hr = W * r_.col(k) - ga + B_.transpose() * q;
     if (factor) {
       const Mat63 PB = P * B_;
-      const Eigen::Matrix3d Hrr = Qrr + B_.transpose() * PB;
-      const Mat36 Hrs = Qsr.transpose() + PB.transpose() * A_;
+      const Eigen::Matrix3d Hrr = W + Na + B_.transpose() * PB;
+      Mat36 Hrs;
+      Hrs << -Na * K, -Na * D;
+      Hrs.noalias() += PB.transpose() * A_;
       hrr_inv_[k] = Hrr.llt().solve(Eigen::Matrix3d::Identity());
       gain_[k].noalias() = -hrr_inv_[k] * Hrs;
       if (k > 0) {
@@ -191,94 +288,102 @@ void SoftInteriorPoint::riccati(bool factor) {
 
 void SoftInteriorPoint::sideSteps(const Eigen::Matrix3Xd& rc) {
   // Each row's Δc and Δσ, each side's Δt and Δz.
+  values(ds_, dr_, false, dc_);
   for (int j = 0; j < m_; ++j) {
-    const int k = stage_[j];
-    double dc = a_.col(j).dot(ds_.col(k));
-    if (k < N_) dc += e_.col(j).dot(dr_.col(k));
-    const double dsg = soft_[j] ? -(b0_[j] + (h_(Lower, j) - h_(Upper, j)) * dc) / alpha_[j] : 0.0;
+    const double dc = dc_[j];
+    const double dsg = -soft_[j] * (b0_[j] + (h_(Lower, j) - h_(Upper, j)) * dc) / alpha_[j];
     dsigma_[j] = dsg;
-    const double dd[3] = {dc + dsg, -dc + dsg, dsg};
+    const double dd[3] = {dc + dsg, dsg - dc, dsg};
     for (int i = 0; i < 3; ++i) {
-      if (has_(i, j) == 0.0) {
-        dt_(i, j) = dz_(i, j) = 0.0;
-        continue;
-      }
-      dt_(i, j) = dd[i] + rp_(i, j);
-      dz_(i, j) = (rc(i, j) - z_(i, j) * dt_(i, j)) / t_(i, j);
+      const double dt = (dd[i] + rp_(i, j)) * has_(i, j);
+      dt_(i, j) = dt;
+      dz_(i, j) = (rc(i, j) - z_(i, j) * dt) * inv_t_(i, j) * has_(i, j);
     }
   }
 }
 
 double SoftInteriorPoint::stepLength(double tau) const {
-  double most = 0.0;  // the most negative Δt/t and Δz/z
-  for (int j = 0; j < m_; ++j)
-    for (int i = 0; i < 3; ++i) {
-      if (has_(i, j) == 0.0) continue;
-      most = std::min({most, dt_(i, j) / t_(i, j), dz_(i, j) / z_(i, j)});
-    }
+  // The most negative Δt/t and Δz/z (t, z > 0; a missing side's Δ is 0): a division only for a new minimum.
+  double most = 0.0;
+  const double* t = t_.data();
+  const double* z = z_.data();
+  const double* dt = dt_.data();
+  const double* dz = dz_.data();
+  for (int i = 0; i < 3 * m_; ++i) {
+    if (dt[i] < most * t[i]) most = dt[i] / t[i];
+    if (dz[i] < most * z[i]) most = dz[i] / z[i];
+  }
   return most < 0.0 ? std::min(1.0, -tau / most) : 1.0;
 }
 
 double SoftInteriorPoint::stationarity() const {
-  // W_k r_k − Σ y e − Bᵀ λ_{k+1}, λ_k = Σ_{rows at k} y a + Āᵀ λ_{k+1}, y = z_lower − z_upper on a row's value; and
-  // ρ + ε σ − (z_lower + z_upper + z_slack) on a slack. Relative to the largest term.
+  // W_k r_k − Σ_acc y n − Bᵀ λ_{k+1}, λ_k the adjoint of the rows' values, y = z_lower − z_upper on a row's value;
+  // and ρ + ε σ − (z_lower + z_upper + z_slack) on a slack. Relative to the largest term.
+  const auto y = [&](int j) { return z_(Lower, j) * has_(Lower, j) - z_(Upper, j) * has_(Upper, j); };
   Vec6 lambda = Vec6::Zero();
   double worst = 0.0, size = 1.0;
   for (int k = N_; k >= 0; --k) {
-    Eigen::Vector3d rows = k < N_ ? Eigen::Vector3d(B_.transpose() * lambda) : Eigen::Vector3d::Zero();
-    Vec6 next = k < N_ ? Vec6(A_.transpose() * lambda) : Vec6::Zero();
-    for (int pos = stage_begin_[k]; pos < stage_begin_[k + 1]; ++pos) {
-      const int j = order_[pos];
-      const double y = z_(Lower, j) - z_(Upper, j);
-      next.noalias() += y * a_.col(j);
-      if (k < N_) rows.noalias() += y * e_.col(j);
+    const Stage& st = stages_[k];
+    Eigen::Vector3d yp = Eigen::Vector3d::Zero(), ycp = Eigen::Vector3d::Zero(), yv = Eigen::Vector3d::Zero(),
+                    ya = Eigen::Vector3d::Zero();
+    for (int j = st.pos; j < st.vel; ++j) {
+      yp.noalias() += y(j) * n_.col(j);
+      ycp.noalias() += y(j) * cv_[j] * n_.col(j);
+    }
+    for (int j = st.vel; j < st.acc; ++j) yv.noalias() += y(j) * n_.col(j);
+    for (int j = st.acc; j < st.end; ++j) ya.noalias() += y(j) * n_.col(j);
+    Vec6 next;
+    next << yp - (kappa_ * ya.array()).matrix(), ycp + yv - (delta_ * ya.array()).matrix();
+    if (k < N_) {
+      next.noalias() += A_.transpose() * lambda;
+      const Eigen::Vector3d rows = B_.transpose() * lambda + ya;
+      const Eigen::Vector3d cost = W_.middleCols<3>(3 * k) * r_.col(k);
+      worst = std::max(worst, (cost - rows).cwiseAbs().maxCoeff());
+      size = std::max({size, cost.cwiseAbs().maxCoeff(), rows.cwiseAbs().maxCoeff()});
     }
     lambda = next;
-    if (k == N_) continue;
-    const Eigen::Vector3d cost = W_.middleCols<3>(3 * k) * r_.col(k);
-    worst = std::max(worst, (cost - rows).cwiseAbs().maxCoeff());
-    size = std::max({size, cost.cwiseAbs().maxCoeff(), rows.cwiseAbs().maxCoeff()});
   }
-  for (int j = 0; j < m_; ++j) {
-    if (!soft_[j]) continue;
-    const double grad = rho_ + eps_ * sigma_[j];
-    worst = std::max(worst, std::abs(grad - z_(Lower, j) - z_(Upper, j) - z_(Slack, j)) * size / rho_);
-  }
-  return worst / size;
+  double slack = 0.0;
+  for (int j = 0; j < m_; ++j)
+    if (soft_[j] > 0.0)
+      slack = std::max(slack, std::abs(rho_ + eps_ * sigma_[j] - z_(Lower, j) * has_(Lower, j) -
+                                       z_(Upper, j) * has_(Upper, j) - z_(Slack, j)));
+  return std::max(worst, slack * size / rho_) / size;
 }
 
 QpResult SoftInteriorPoint::solve(const Eigen::VectorXd& r0, const Eigen::Matrix<double, Eigen::Dynamic, 3>& dir,
                                   const Eigen::VectorXd& cv, const Eigen::VectorXd& scale, const Eigen::VectorXd& lo,
                                   const Eigen::VectorXd& hi, Eigen::VectorXd& du, Eigen::VectorXd& slack,
-                                  double work_limit, int max_iterations) {
+                                  double work_limit, int max_iterations, double time_limit_s) {
+  const auto start = std::chrono::steady_clock::now();
   QpResult res;
   res.outcome = QpOutcome::Failed;
+  polished_ = false;
   for (int k = 0; k < N_; ++k) r0_.col(k) = r0.segment<3>(3 * k);
   setRows(dir, cv, scale, lo, hi);
-  // From IC (r = 0, the unconstrained optimum): each slack the least that meets its row, each side's slack t its
-  // value floored at 1, the multipliers at 1 on a hard side and at the share of ρ that meets a slack's stationarity.
+  // From IC (r = 0, the unconstrained optimum): each slack the least that meets its row plus 1, each side's slack t
+  // its value floored at 1, the multipliers at 1 on a hard side and at the shares of ρ that meet a slack's
+  // stationarity on a soft row's.
   r_.setZero();
   simulate();
   sigma_.setZero();
-  rowValues();
-  for (int j = 0; j < m_; ++j)
-    if (soft_[j]) sigma_[j] = std::max({0.0, -d_(Lower, j), -d_(Upper, j)}) + 1.0;
-  rowValues();
+  sideValues();
+  for (int j = 0; j < m_; ++j) sigma_[j] = soft_[j] * (std::max({0.0, -d_(Lower, j), -d_(Upper, j)}) + 1.0);
+  sideValues();
   for (int j = 0; j < m_; ++j) {
-    const double sides = has_(Lower, j) + has_(Upper, j);
+    const double sides = std::max(1.0, has_(Lower, j) + has_(Upper, j));
     for (int i = 0; i < 3; ++i) {
-      t_(i, j) = has_(i, j) != 0.0 ? std::max(d_(i, j), 1.0) : 1.0;
-      z_(i, j) = has_(i, j) == 0.0 ? 0.0 : !soft_[j] ? 1.0 : i == Slack ? 0.5 * rho_ : 0.5 * rho_ / sides;
+      t_(i, j) = has_(i, j) > 0.0 ? std::max(d_(i, j), 1.0) : 1.0;
+      z_(i, j) = has_(i, j) > 0.0 && soft_[j] > 0.0 ? (i == Slack ? 0.5 * rho_ : 0.5 * rho_ / sides) : 1.0;
     }
   }
   const double per_iteration = workPerIteration();
+  int stalled = 0;  // steps below kStallStep once the rows had nearly converged
   for (;;) {
-    rp_ = (d_ - t_).cwiseProduct(has_);
-    const double mu = sides_ > 0 ? t_.cwiseProduct(z_).cwiseProduct(has_).sum() / sides_ : 0.0;
-    const double primal = rp_.cwiseAbs().maxCoeff();
+    rp_ = (d_ - t_) * has_;
+    const double mu = sides_ > 0 ? (t_ * z_ * has_).sum() / sides_ : 0.0;
+    const double primal = rp_.abs().maxCoeff();
     if (!std::isfinite(primal) || !std::isfinite(mu)) return res;  // Failed
-    if (std::getenv("MPIC_IPM_DEBUG"))
-      std::fprintf(stderr, "it %d primal %.3e mu %.3e stat %.3e\n", res.iterations, primal, mu / rho_, stationarity());
     // Converged on the rows and the gap: the active set solved exactly where it is the solution's (polish), else
     // the iterate where it is stationary to the tolerance. Past kGapFloor nothing is left to gain (the barrier's
     // weights swamp the rounding): the caller's exact method then decides.
@@ -287,76 +392,59 @@ QpResult SoftInteriorPoint::solve(const Eigen::VectorXd& r0, const Eigen::Matrix
       if (polished_ || stationarity() <= kDualTolerance) break;
       if (mu <= kGapFloor * rho_) return res;  // Failed
     }
+    if (res.iterations >= kIterationLimit || stalled >= kStallSteps) return res;  // Failed
     if (res.iterations >= max_iterations || res.work + per_iteration > work_limit) {
       res.outcome = QpOutcome::MaxIterations;
       return res;
     }
+    // Under a time limit an iteration (and the polish after it) begins only when it can end in time.
+    const bool timed = std::isfinite(time_limit_s);
+    if (timed) {
+      const auto now = std::chrono::steady_clock::now();
+      if (!iteration_cost_.affords(std::chrono::duration<double>(now - start).count(), 2.0 * per_iteration,
+                                   time_limit_s)) {
+        res.outcome = QpOutcome::OverBudget;
+        return res;
+      }
+      iteration_cost_.begun = now;
+    }
     ++res.iterations;
     res.work += per_iteration;
+    inv_t_ = t_.inverse();
     // Predictor: the affine direction (target t z = 0), with this iteration's factors.
-    rc_ = -t_.cwiseProduct(z_).cwiseProduct(has_);
+    rc_ = (-t_ * z_ * has_).matrix();
     direction(rc_, true);
     const double a_aff = stepLength(1.0);
-    const double mu_aff =
-        ((t_ + a_aff * dt_).array() * (z_ + a_aff * dz_).array() * has_.array()).sum() / sides_;
+    const double mu_aff = ((t_ + a_aff * dt_) * (z_ + a_aff * dz_) * has_).sum() / sides_;
     const double ratio = mu_aff / mu, centring = ratio * ratio * ratio;
     // Corrector: centred, with the affine step's second-order term.
-    rc_ = (rc_.array() - dt_.array() * dz_.array() + centring * mu).matrix().cwiseProduct(has_);
+    rc_ = ((rc_.array() - dt_ * dz_ + centring * mu) * has_).matrix();
     direction(rc_, false);
     const double step = stepLength(kBoundary);
+    stalled += step < kStallStep && primal <= kStallPrimal;
     r_ += step * dr_;
     s_ += step * ds_;
     sigma_ += step * dsigma_;
     t_ += step * dt_;
     z_ += step * dz_;
-    rowValues();
+    sideValues();
+    if (timed)
+      iteration_cost_.record(
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - iteration_cost_.begun).count() /
+          per_iteration);
   }
+  res.work += polished_work_;
   // The input increments of the solution, and the slacks.
   Eigen::Vector3d up = Eigen::Vector3d::Zero();
   for (int k = 0; k < N_; ++k) {
-    const Eigen::Array3d p(s_(0, k), s_(2, k), s_(4, k)), v(s_(1, k), s_(3, k), s_(5, k));
-    const Eigen::Vector3d u = r_.col(k) - r0_.col(k) - (kappa_ * p + delta_ * v).matrix();
+    const Eigen::Vector3d u =
+        r_.col(k) - r0_.col(k) - (kappa_ * s_.col(k).head<3>().array() + delta_ * s_.col(k).tail<3>().array()).matrix();
     du.segment<3>(3 * k) = u - up;
     up = u;
   }
-  for (int j = 0; j < m_; ++j) slack[j] = soft_[j] ? std::max(sigma_[j], 0.0) : 0.0;
-  res.work += polished_work_;
+  for (int j = 0; j < m_; ++j) slack[order_[j]] = soft_[j] > 0.0 ? std::max(sigma_[j], 0.0) : 0.0;
   res.outcome = QpOutcome::Solved;
   return res;
-}
-
-void SoftInteriorPoint::setRows(const Eigen::Matrix<double, Eigen::Dynamic, 3>& dir, const Eigen::VectorXd& cv,
-                                const Eigen::VectorXd& scale, const Eigen::VectorXd& lo, const Eigen::VectorXd& hi) {
-  // The rows' coefficients on their stage's (s, r): a position row scale n·(p + cv v), a velocity row scale n·v, an
-  // acceleration row scale n·u = scale n·(r − r0 − κ p − δ v) of the step before (its r0 part a constant).
-  sides_ = 0.0;
-  for (int j = 0; j < m_; ++j) {
-    const Eigen::Vector3d n = scale[j] * dir.row(j).transpose();
-    a_.col(j).setZero();
-    e_.col(j).setZero();
-    c0_[j] = 0.0;
-    for (int i = 0; i < 3; ++i) switch (kind_[j]) {
-        case Kind::Position:
-          a_(2 * i, j) = n[i];
-          a_(2 * i + 1, j) = n[i] * cv[j];
-          break;
-        case Kind::Velocity: a_(2 * i + 1, j) = n[i]; break;
-        case Kind::Acceleration:
-          a_(2 * i, j) = -n[i] * kappa_[i];
-          a_(2 * i + 1, j) = -n[i] * delta_[i];
-          e_(i, j) = n[i];
-          c0_[j] -= n[i] * r0_(i, stage_[j]);
-          break;
-      }
-    lo_[j] = lo[j];
-    hi_[j] = hi[j];
-    has_(Lower, j) = std::abs(lo[j]) < kQpInfinity ? 1.0 : 0.0;
-    has_(Upper, j) = std::abs(hi[j]) < kQpInfinity ? 1.0 : 0.0;
-    has_(Slack, j) = soft_[j] ? 1.0 : 0.0;
-    if (has_(Lower, j) == 0.0) lo_[j] = 0.0;  // no side: a finite stand-in, never read but kept out of NaNs
-    if (has_(Upper, j) == 0.0) hi_[j] = 0.0;
-    sides_ += has_.col(j).sum();
-  }
 }
 
 bool SoftInteriorPoint::polish() {
@@ -373,25 +461,36 @@ bool SoftInteriorPoint::polish() {
   sigma_keep_ = sigma_;
   polished_work_ = 0.0;
   for (int j = 0; j < m_; ++j) {
-    const double unit = soft_[j] ? rho_ : 1.0;
-    const bool lower = has_(Lower, j) != 0.0 && z_(Lower, j) > unit * t_(Lower, j);
-    const bool upper = has_(Upper, j) != 0.0 && z_(Upper, j) > unit * t_(Upper, j);
-    const bool at_zero = !soft_[j] || z_(Slack, j) > unit * t_(Slack, j);
-    y_[j] = z_(Lower, j) - z_(Upper, j);
+    const bool soft = soft_[j] > 0.0;
+    const double unit = soft ? rho_ : 1.0;
+    const bool lower = has_(Lower, j) > 0.0 && z_(Lower, j) > unit * t_(Lower, j);
+    const bool upper = has_(Upper, j) > 0.0 && z_(Upper, j) > unit * t_(Upper, j);
+    const bool at_zero = !soft || z_(Slack, j) > unit * t_(Slack, j);
     const bool at_lower = lower && (!upper || z_(Lower, j) >= z_(Upper, j));
     if (lower && upper && !at_zero && lo_[j] > hi_[j])
       setMode(j, Mode::Crossed);
     else if (lower || upper)
       setMode(j, at_zero ? (at_lower ? Mode::AtLower : Mode::AtUpper) : (at_lower ? Mode::OverLower : Mode::OverUpper));
-    else
-      setMode(j, at_zero ? Mode::Free : sigma_[j] + c_[j] - lo_[j] < hi_[j] - c_[j] + sigma_[j] ? Mode::OverLower
-                                                                                               : Mode::OverUpper);
+    else if (at_zero)
+      setMode(j, Mode::Free);
+    else  // a slack above 0 with neither side taken: over the side it is nearer
+      setMode(j, d_(Lower, j) < d_(Upper, j) ? Mode::OverLower : Mode::OverUpper);
+    y_[j] = mode_[j] == Mode::Free || mode_[j] == Mode::OverLower || mode_[j] == Mode::OverUpper
+                ? 0.0
+                : z_(Lower, j) * has_(Lower, j) - z_(Upper, j) * has_(Upper, j);
   }
   for (int round = 0; round < kPolishRounds; ++round) {
     if (!activeSetSolve()) return restore();
     if (reviseActiveSet()) return true;
   }
   return restore();
+}
+
+bool SoftInteriorPoint::restore() {
+  r_ = r_keep_;
+  s_ = s_keep_;
+  sigma_ = sigma_keep_;
+  return false;
 }
 
 void SoftInteriorPoint::setMode(int j, Mode mode) {
@@ -402,12 +501,12 @@ void SoftInteriorPoint::setMode(int j, Mode mode) {
 
 bool SoftInteriorPoint::activeSetSolve() {
   // min the objective s.t. c_j = bound_j on the held rows, by steps of the augmented Lagrangian
-  // − y (c − b) + ½ w (c − b)² from the current iterate, each one Riccati pass (the factors of the first: the terms'
-  // weights are the same every step), y ← y − w (c − b) after each.
+  // − y (c − b) + ½ w (c − b)² from the interior point's iterate, each one Riccati pass (the factors of the first:
+  // the terms' weights are the same every step), y ← y − w (c − b) after each.
   const double weight = kPolishWeight * (1.0 + W_.cwiseAbs().maxCoeff());
   r_ = r_keep_;
   s_ = s_keep_;
-  valuesOnly();
+  values(s_, r_, true, c_);
   for (int step = 0; step < kPolishSteps; ++step) {
     for (int j = 0; j < m_; ++j) {
       switch (mode_[j]) {
@@ -429,10 +528,10 @@ bool SoftInteriorPoint::activeSetSolve() {
       }
     }
     riccati(step == 0);
-    polished_work_ += (step == 0 ? 1.0 : 0.5) * (kStageWork * N_ + kRowWork * m_) / 2.0;
+    polished_work_ += (step == 0 ? 0.5 : 0.3) * workPerIteration();
     r_ += dr_;
     s_ += ds_;
-    valuesOnly();
+    values(s_, r_, true, c_);
     bool converged = true;
     for (int j = 0; j < m_; ++j) {
       if (mode_[j] != Mode::AtLower && mode_[j] != Mode::AtUpper && mode_[j] != Mode::Crossed) continue;
@@ -450,65 +549,58 @@ bool SoftInteriorPoint::reviseActiveSet() {
   // (and, on a soft row, within the penalty) its side needs. Where not, the rows that break it change their role:
   // a held row of the wrong sign is let go (a soft row past its penalty goes over its bound), a free row beyond a
   // bound is held there, a row over its bound by less than nothing is held at it. The slacks on success.
-  double y_size = 1.0;
-  for (int j = 0; j < m_; ++j) y_size = std::max(y_size, std::abs(y_[j]));
-  const double ytol = 1e-9 * y_size, ctol = kPrimalTolerance;
+  const double ytol = 1e-9 * std::max(1.0, y_.cwiseAbs().maxCoeff()), ctol = kPrimalTolerance;
   bool solution = true;
   for (int j = 0; j < m_; ++j) {
     const double c = c_[j];
-    const bool low = has_(Lower, j) != 0.0, up = has_(Upper, j) != 0.0;
+    const bool low = has_(Lower, j) > 0.0, up = has_(Upper, j) > 0.0, soft = soft_[j] > 0.0;
     switch (mode_[j]) {
       case Mode::Free:
         sigma_[j] = 0.0;
-        if (low && c < lo_[j] - ctol) setMode(j, Mode::AtLower);
-        else if (up && c > hi_[j] + ctol) setMode(j, Mode::AtUpper);
-        else continue;
+        if (low && c < lo_[j] - ctol)
+          setMode(j, Mode::AtLower);
+        else if (up && c > hi_[j] + ctol)
+          setMode(j, Mode::AtUpper);
+        else
+          continue;
         break;
       case Mode::AtLower:
       case Mode::AtUpper: {
         sigma_[j] = 0.0;
-        const double push = mode_[j] == Mode::AtLower ? y_[j] : -y_[j];  // the multiplier of the held side
-        if (push < -ytol) setMode(j, Mode::Free);
-        else if (soft_[j] && push > rho_ + ytol) setMode(j, mode_[j] == Mode::AtLower ? Mode::OverLower : Mode::OverUpper);
-        else continue;
+        const bool at_lower = mode_[j] == Mode::AtLower;
+        const double push = at_lower ? y_[j] : -y_[j];  // the multiplier of the held side
+        if (push < -ytol)
+          setMode(j, Mode::Free);
+        else if (soft && push > rho_ + ytol)
+          setMode(j, at_lower ? Mode::OverLower : Mode::OverUpper);
+        else if (at_lower ? up && c > hi_[j] + ctol : low && c < lo_[j] - ctol)
+          setMode(j, soft ? Mode::Crossed : at_lower ? Mode::AtUpper : Mode::AtLower);
+        else
+          continue;
         break;
       }
-      case Mode::Crossed: {
+      case Mode::Crossed:
         sigma_[j] = 0.5 * (lo_[j] - hi_[j]);
         if (std::abs(y_[j]) <= rho_ + eps_ * sigma_[j] + ytol) continue;
         setMode(j, y_[j] > 0.0 ? Mode::OverLower : Mode::OverUpper);
         break;
-      }
       case Mode::OverLower:
       case Mode::OverUpper: {
-        const double sg = mode_[j] == Mode::OverLower ? lo_[j] - c : c - hi_[j];
+        const bool over_lower = mode_[j] == Mode::OverLower;
+        const double sg = over_lower ? lo_[j] - c : c - hi_[j];
         sigma_[j] = std::max(sg, 0.0);
-        if (sg < -ctol) setMode(j, mode_[j] == Mode::OverLower ? Mode::AtLower : Mode::AtUpper);
-        else if (mode_[j] == Mode::OverLower ? up && c - sg > hi_[j] + ctol : low && c + sg < lo_[j] - ctol)
+        if (sg < -ctol)
+          setMode(j, over_lower ? Mode::AtLower : Mode::AtUpper);
+        else if (over_lower ? up && c - sg > hi_[j] + ctol : low && c + sg < lo_[j] - ctol)
           setMode(j, Mode::Crossed);
-        else continue;
+        else
+          continue;
         break;
       }
     }
     solution = false;
   }
   return solution;
-}
-
-void SoftInteriorPoint::valuesOnly() {
-  for (int j = 0; j < m_; ++j) {
-    const int k = stage_[j];
-    double c = a_.col(j).dot(s_.col(k)) + c0_[j];
-    if (k < N_) c += e_.col(j).dot(r_.col(k));
-    c_[j] = c;
-  }
-}
-
-bool SoftInteriorPoint::restore() {
-  r_ = r_keep_;
-  s_ = s_keep_;
-  sigma_ = sigma_keep_;
-  return false;
 }
 
 }  // namespace mpic

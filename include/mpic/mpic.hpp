@@ -275,7 +275,7 @@ class Mpic {
   Status solveSoft(SolveClock& clock, MpicOutput& out, bool& use_plan);
   /// The soft problem by its structured interior point (soft_ipm.hpp); false where it did not solve it (the dual
   /// active set then does).
-  bool solveSoftInteriorPoint(MpicOutput& out);
+  bool solveSoftInteriorPoint(SolveClock& clock, MpicOutput& out, int max_iterations);
   /// The last plan shifted by a step and completed by braking (or braking alone), applied.
   void fallbackPlan(MpicOutput& out);
   /// Row r's levels (and direction) from its step's values; true if its row of A changed.

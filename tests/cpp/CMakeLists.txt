@@ -14,6 +14,7 @@ add_executable(mpic_tests
   test_dual.cpp
   test_split.cpp
   test_interior_point.cpp
+  test_soft_ipm.cpp
   test_limits.cpp
   test_limits_changes.cpp
   test_arms.cpp
@@ -57,7 +58,7 @@ if(MPIC_SANITIZE)
   add_executable(mpic_sanitized_tests test_parameters.cpp test_impedance.cpp test_mpic.cpp test_robot_model.cpp
                                       test_joint_map.cpp
                                       test_adrc.cpp test_controller.cpp test_safety.cpp test_solver_budget.cpp test_dual.cpp test_split.cpp
-                                      test_interior_point.cpp test_limits.cpp test_limits_changes.cpp test_arms.cpp test_stages.cpp test_momentum_observer.cpp
+                                      test_interior_point.cpp test_soft_ipm.cpp test_limits.cpp test_limits_changes.cpp test_arms.cpp test_stages.cpp test_momentum_observer.cpp
                                       test_wrench_source.cpp
   test_tracking_margin.cpp
   test_contact.cpp

@@ -92,7 +92,8 @@ TEST(Parameters, FieldTableGivesMembersDefaultsAndChecks) {
   EXPECT_EQ(names, (std::vector<std::string>{"backend", "max_iterations", "work_rate", "time_budget_us",
                                              "time_budget_margin_us", "warm_start", "skip_when_inactive", "split_axes",
                                              "interior_point_horizon", "interior_point_after", "interior_point_probe",
-                                             "interior_point_first_horizon", "soft_constraints", "soft_penalty"}));
+                                             "interior_point_first_horizon", "soft_constraints", "soft_interior_point",
+                                             "soft_penalty"}));
   mpic::MpicParameters p;
   p.solver.soft_penalty = -2.0;
   try {

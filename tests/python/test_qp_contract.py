@@ -62,10 +62,12 @@ def test_every_backend_keeps_the_contract_on_random_instances(backend):
 def test_a_soft_solve_cut_short_goes_on_where_it_stopped():
     """A soft problem that needs more active-set changes than max_iterations: the update falls back (status
     max_iterations, the acceleration limit kept) and the next one goes on from the working set it left, not from
-    the start: the reference is reached after a few updates, never by starting over."""
+    the start: the reference is reached after a few updates, never by starting over. The dual active set's soft
+    solve (solver.soft_interior_point off: the interior point's iterations are few and cut solves start again)."""
     rng = np.random.default_rng(7)
     for _ in range(200):
         p, Ts, p0, v0, f, ref, limits = instance(rng)
+        p.solver.soft_interior_point = False
         if not np.isfinite(p.constraints.acceleration_limit):
             continue
         probe = mpic.Mpic(p, Ts)

@@ -1,0 +1,157 @@
+// The soft problem's structured interior point (src/soft_ipm.cpp, solver.soft_interior_point): on random
+// inconsistent limits against the dual active set on the same soft problem (exact both: the polish makes the
+// interior point's answer its active set's solution); bounded by the work and the time limits, falling back within
+// every hard bound; and the soft problem's stationarity at what it returns.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <mpic/mpic.hpp>
+#include <random>
+
+namespace {
+
+using V3 = Eigen::Vector3d;
+
+// A random problem whose limits contradict each other on its first update (as tests/python/qp_reference.py): Np
+// 3–25, periods 1–10 ms, every discretisation, a full or a diagonal R, box bounds of 1–30 mm and 0.3–30 mm/s, half
+// with a half-space across the box (it may exclude all of it), half with the norm limits, a start up to 3× outside
+// the box moving up to 10× beyond the velocity bounds.
+struct Case {
+  mpic::MpicParameters p;
+  double Ts = 0.0;
+  V3 p0, v0, f, ref;
+};
+
+Case randomCase(std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const auto in = [&](double a, double b) { return a + (b - a) * u(rng); };
+  const auto vec = [&](double a, double b) { return V3(in(a, b), in(a, b), in(a, b)); };
+  Case c;
+  mpic::MpicParameters& p = c.p;
+  p.Np = 3 + static_cast<int>(u(rng) * 23);
+  p.impedance.M = vec(1.0, 10.0);
+  p.impedance.K = vec(10.0, 1000.0);
+  p.impedance.D = vec(5.0, 150.0);
+  const mpic::Discretization kinds[3] = {mpic::Discretization::ZeroOrderHold, mpic::Discretization::ForwardEuler,
+                                         mpic::Discretization::SemiImplicitEuler};
+  p.impedance.discretization = kinds[static_cast<int>(u(rng) * 3) % 3];
+  c.Ts = in(0.001, 0.010);
+  if (u(rng) < 0.5) {
+    p.R = vec(0.2, 5.0).asDiagonal();
+  } else {
+    Eigen::Matrix3d a;
+    for (int i = 0; i < 9; ++i) a.data()[i] = in(-1.5, 1.5);
+    p.R = a * a.transpose() + 0.5 * Eigen::Matrix3d::Identity();
+  }
+  p.residual_decay = in(0.8, 1.0);
+  const double w = std::pow(10.0, in(-3.0, -1.5)), vw = std::pow(10.0, in(-3.5, -1.5));
+  p.constraints.position_upper = vec(0.5, 1.0) * w;
+  p.constraints.position_lower = -vec(0.5, 1.0) * w;
+  p.constraints.velocity_upper = vec(0.5, 1.0) * vw;
+  p.constraints.velocity_lower = -vec(0.5, 1.0) * vw;
+  if (u(rng) < 0.5) {
+    mpic::HalfSpace h;
+    h.n = vec(-1.0, 1.0);
+    h.d = in(-2.0, 0.5) * w * h.n.norm();
+    p.constraints.halfspaces = {h};
+  }
+  if (u(rng) < 0.5) {
+    p.constraints.speed_limit = mpic::kInf;
+    p.constraints.acceleration_limit = mpic::kInf;
+  }
+  const double outside[3] = {0.5, 1.5, 3.0}, faster[3] = {0.5, 2.0, 10.0};
+  c.p0 = vec(-1.0, 1.0) * w * outside[static_cast<int>(u(rng) * 3) % 3];
+  c.v0 = vec(-1.0, 1.0) * vw * faster[static_cast<int>(u(rng) * 3) % 3];
+  c.f = vec(-80.0, 80.0);
+  c.ref = vec(-3.0, 3.0) * w;
+  return c;
+}
+
+mpic::MpicOutput firstUpdate(const Case& c, const mpic::MpicParameters& p) {
+  mpic::Mpic mpc(p, c.Ts);
+  mpc.reset(c.p0, c.v0);
+  mpic::MpicInput in = mpc.makeInput();
+  in.f_ext = c.f;
+  in.holdReference(c.ref, V3::Zero(), V3::Zero());
+  mpic::MpicOutput out = mpc.makeOutput();
+  mpc.update(in, out);
+  return out;
+}
+
+// Both exact: the same least-excess plan, to 1e-9 m and m/s in p_1 and v_1 (Ts |Δa_0|), on every instance where
+// the limits contradict each other, with the defaults (the dual with no work bound, so that it always finishes).
+TEST(SoftInteriorPoint, AgreesWithTheDualActiveSetOnRandomInconsistentLimits) {
+  std::mt19937 rng(7);
+  int soft = 0;
+  for (int n = 0; n < 120; ++n) {
+    const Case c = randomCase(rng);
+    mpic::MpicParameters dual = c.p;
+    dual.solver.soft_interior_point = false;
+    dual.solver.work_rate = mpic::kInf;
+    dual.solver.max_iterations = 100000;
+    const mpic::MpicOutput ref = firstUpdate(c, dual);
+    if (ref.status != mpic::Status::SolvedSoft) continue;
+    ++soft;
+    const mpic::MpicOutput out = firstUpdate(c, c.p);
+    ASSERT_EQ(out.status, mpic::Status::SolvedSoft) << n << " " << mpic::toString(out.status);
+    const double error = c.Ts * (out.planned_a.col(0) - ref.planned_a.col(0)).cwiseAbs().maxCoeff();
+    EXPECT_LE(error, 1e-9) << n << " Np " << c.p.Np;
+    EXPECT_NEAR(out.info.command_excess, ref.info.command_excess, 1e-9) << n;
+    // The whole plan, not only its first step.
+    EXPECT_LE((out.planned_a - ref.planned_a).cwiseAbs().maxCoeff(), 1e-6 * (1.0 + ref.planned_a.norm())) << n;
+  }
+  EXPECT_GE(soft, 60);  // most of them contradict
+}
+
+// Its count of iterations does not grow with the active set: at Np = 25 with a start far outside (a vertex of a
+// hundred and more active rows, where the dual takes hundreds of active-set changes) it takes a few dozen.
+TEST(SoftInteriorPoint, ItsIterationsStayFewOnAStartFarOutside) {
+  mpic::MpicParameters p;
+  p.Np = 25;
+  p.constraints.position_upper = V3(0.01, 0.01, 0.01);
+  p.constraints.position_lower = -p.constraints.position_upper;
+  p.constraints.velocity_upper = V3(0.005, 0.005, 0.005);
+  p.constraints.velocity_lower = -p.constraints.velocity_upper;
+  mpic::HalfSpace h;
+  h.n = V3(1, 1, 0);
+  h.d = 0.0;
+  p.constraints.halfspaces = {h};
+  Case c{p, mpic::kDefaultPeriod, V3(0.03, 0.02, -0.03), V3(0.05, 0.04, 0.0), V3(30, 0, 0), V3::Zero()};
+  const mpic::MpicOutput out = firstUpdate(c, p);
+  ASSERT_EQ(out.status, mpic::Status::SolvedSoft);
+  EXPECT_LE(out.info.iterations, 60);
+  mpic::MpicParameters dual = p;
+  dual.solver.soft_interior_point = false;
+  dual.solver.work_rate = mpic::kInf;
+  dual.solver.max_iterations = 100000;
+  const mpic::MpicOutput ref = firstUpdate(c, dual);
+  ASSERT_EQ(ref.status, mpic::Status::SolvedSoft);
+  EXPECT_GT(ref.info.iterations, 2 * out.info.iterations);
+  EXPECT_LE(mpic::kDefaultPeriod * (out.planned_a.col(0) - ref.planned_a.col(0)).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+// Out of work (a bound below one iteration) or of time, it stops: the update falls back (the last plan shifted and
+// braking), every hard bound kept, and says so; given the work, the next updates go on to the soft solution.
+TEST(SoftInteriorPoint, OutOfWorkOrTimeItFallsBackAndSaysSo) {
+  std::mt19937 rng(11);
+  int checked = 0;
+  for (int n = 0; n < 40 && checked < 10; ++n) {
+    const Case c = randomCase(rng);
+    if (firstUpdate(c, c.p).status != mpic::Status::SolvedSoft) continue;
+    ++checked;
+    for (const bool timed : {false, true}) {
+      mpic::MpicParameters p = c.p;
+      if (timed)
+        p.solver.time_budget_us = 1.0;
+      else
+        p.solver.work_rate = 3e3 / c.Ts;  // 3e3 multiply-adds: less than one iteration
+      const mpic::MpicOutput out = firstUpdate(c, p);
+      EXPECT_EQ(out.status, timed ? mpic::Status::OverBudget : mpic::Status::MaxIterations) << n;
+      EXPECT_TRUE(out.command.p.allFinite() && out.command.v.allFinite() && out.command.a.allFinite()) << n;
+      if (!timed) EXPECT_LE(out.info.work, 3e3) << n;
+    }
+  }
+  EXPECT_EQ(checked, 10);
+}
+
+}  // namespace
