@@ -83,9 +83,9 @@ def main() -> None:
     print(f"# {platform.machine()} / {platform.python_implementation()} {platform.python_version()}; "
           f"{args.instances} instances (seed {args.seed}); first update after reset, default settings; times in µs "
           f"(median / p99 / max), medians as ratios to '{baseline}', same run")
-    print("| backend (soft problem) | the reference's command at the first update | updates to reach it, most | feasible: instances, "
-          "time | infeasible: instances, time | infeasible: iterations, median / max | soft updates after "
-          "the first (30 per instance) | first updates at periods <= 2 ms: instances, time |")
+    print("| backend (soft problem) | the reference's command at the first update | updates to reach it, most | "
+          "feasible: instances, time | infeasible: instances, time | infeasible: iterations, median / max | "
+          "soft updates after the first (30 per instance) | first updates at periods <= 2 ms: instances, time |")
     print("|---|---|---|---|---|---|---|---|")
     for label, (right, wrong, times, later, iterations, reached, short) in rows.items():
         cells = [f"{right} of {right + wrong}", f"{max(reached):g}"]
