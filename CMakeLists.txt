@@ -67,6 +67,7 @@ set(MPIC_CORE_SOURCES_REL
   src/qp_dual_setup.cpp
   src/axis_ipm.cpp
   src/soft_ipm.cpp
+  src/soft_ipm_polish.cpp
   src/qp_eiquadprog.cpp)
 list(TRANSFORM MPIC_CORE_SOURCES_REL PREPEND "${CMAKE_CURRENT_SOURCE_DIR}/" OUTPUT_VARIABLE MPIC_CORE_SOURCES)
 set(MPIC_SOURCE_DIR "${CMAKE_CURRENT_SOURCE_DIR}")

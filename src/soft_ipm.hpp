@@ -67,6 +67,7 @@ class SoftInteriorPoint {
   using Mat36 = Eigen::Matrix<double, 3, 6>;
   using Row3 = Eigen::Array<double, 1, Eigen::Dynamic>;
   enum Side { Lower = 0, Upper = 1, Slack = 2 };
+  static constexpr double kPrimalTolerance = 1e-10;  // |d − t| of every side at the solution [A's unit rows]
   /// A stage's rows by kind: positions [pos, vel), velocities [vel, acc), accelerations [acc, end).
   struct Stage {
     int pos, vel, acc, end;
@@ -75,7 +76,10 @@ class SoftInteriorPoint {
   /// n_, cv_, c0_, the bounds and the sides of this solve's rows.
   void setRows(const Eigen::Matrix<double, Eigen::Dynamic, 3>& dir, const Eigen::VectorXd& cv,
                const Eigen::VectorXd& scale, const Eigen::VectorXd& lo, const Eigen::VectorXd& hi);
-  void simulate();  // s_ from r_
+  void startFromIc();  // the first iterate: IC, its slacks and sides' slacks, the multipliers
+  void simulate();     // s_ from r_
+  /// The solution's input increments (3Np) and slacks (the caller's rows).
+  void writeSolution(Eigen::VectorXd& du, Eigen::VectorXd& slack) const;
   /// out = each row's value on (s, r) (with its constant where `constant`).
   void values(const Eigen::Matrix<double, 6, Eigen::Dynamic>& s, const Eigen::Matrix3Xd& r, bool constant,
               Eigen::VectorXd& out) const;
