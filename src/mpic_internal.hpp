@@ -10,9 +10,9 @@
 #include <optional>
 
 #include "axis_ipm.hpp"
-#include "soft_ipm.hpp"
 #include "mpic/mpic.hpp"
 #include "qp_solver.hpp"
+#include "soft_ipm.hpp"
 #include "step_cost.hpp"
 
 namespace mpic {
@@ -20,7 +20,7 @@ namespace mpic_internal {
 
 inline constexpr double kActiveTolerance = 1e-9;    // normalised rows: [m/s²] of Δu along the row
 inline constexpr double kFeasibleTolerance = 1e-9;  // physical excess a solved plan may show [m, m/s]
-inline constexpr double kSoftDualShare = 0.25;    // of an update's work, the dual's soft solve in a soft episode
+inline constexpr double kSoftDualShare = 0.25;      // of an update's work, the dual's soft solve in a soft episode
 inline constexpr double kSoftSlackWeight = 1e-4;    // quadratic slack weight, relative to λmax(R)
 inline constexpr double kTailCap = 4.0;  // a measured tail of the update counts as at most this many times their median
 inline constexpr int kInteriorPointIterations = 60;  // of one axis' interior point before the backend takes the axis
