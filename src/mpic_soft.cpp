@@ -100,14 +100,14 @@ Status Mpic::solveSoft(SolveClock& clock, MpicOutput& out, bool& use_plan) {
   completeOffsets();
   fillSoftBounds();
   soft_g_.head(n_) = g_;
-  // The dual active set with `work` multiply-adds: a hot start from its last soft solve, in this update or the last,
-  // which may have been cut short by a budget (work, iterations, time): its working set is valid, and this solve goes
-  // on from it. Else every slack at 0, the rest free.
   // The dual and the interior point share the soft problem's iterations (max_iterations).
   const int iterations_before = out.info.iterations;
   const auto iterations_left = [&] {
     return params_.solver.max_iterations - (out.info.iterations - iterations_before);
   };
+  // The dual active set with `work` multiply-adds: a hot start from its last soft solve, in this update or the last,
+  // which may have been cut short by a budget (work, iterations, time): its working set is valid, and this solve goes
+  // on from it. Else every slack at 0, the rest free.
   const auto dual = [&](double work) {
     if (iterations_left() <= 0) return QpOutcome::MaxIterations;
     if (soft_kept_at_ != updates_ - 1 && soft_kept_at_ != updates_) soft_->startAtLowerBounds(n_);

@@ -399,7 +399,9 @@ QpResult SoftInteriorPoint::solve(const Eigen::VectorXd& r0, const Eigen::Matrix
     // the iterate where it is stationary to the tolerance. Past kGapFloor nothing is left to gain (the barrier's
     // weights swamp the rounding): the caller's exact method then decides.
     if (primal <= kPrimalTolerance && mu <= kGapTolerance * rho_) {
+      polish_work_limit_ = work_limit - res.work;
       polished_ = polish();
+      res.work += polished_work_;  // counted, whether or not it stands
       if (polished_ || stationarity() <= kDualTolerance) break;
       if (mu <= kGapFloor * rho_) return res;  // Failed
     }
@@ -444,7 +446,6 @@ QpResult SoftInteriorPoint::solve(const Eigen::VectorXd& r0, const Eigen::Matrix
           std::chrono::duration<double>(std::chrono::steady_clock::now() - iteration_cost_.begun).count() /
           per_iteration);
   }
-  res.work += polished_work_;
   writeSolution(du, slack);
   res.outcome = QpOutcome::Solved;
   return res;

@@ -133,7 +133,7 @@ class SoftInteriorPoint {
   Eigen::VectorXd y_, bound_, sigma_keep_;
   Eigen::Matrix3Xd r_keep_;
   Eigen::Matrix<double, 6, Eigen::Dynamic> s_keep_;
-  double polished_work_ = 0.0;
+  double polished_work_ = 0.0, polish_work_limit_ = 0.0;  // the last polish's work, and what it may count
   bool polished_ = false;
   StepCost iteration_cost_;  // the time an iteration takes per unit of its work (the time limit's estimate)
 };

@@ -94,8 +94,11 @@ bool SoftInteriorPoint::activeSetSolve() {
           break;
       }
     }
+    // A pass costs about half an iteration with the factors, a third without: within what the solve has left.
+    const double pass = (step == 0 ? 0.5 : 0.3) * workPerIteration();
+    if (polished_work_ + pass > polish_work_limit_) return false;
     riccati(step == 0);
-    polished_work_ += (step == 0 ? 0.5 : 0.3) * workPerIteration();
+    polished_work_ += pass;
     r_ += dr_;
     s_ += ds_;
     values(s_, r_, true, c_);

@@ -97,6 +97,7 @@ TEST(SoftInteriorPoint, AgreesWithTheDualActiveSetOnRandomInconsistentLimits) {
     const double error = c.Ts * (out.planned_a.col(0) - ref.planned_a.col(0)).cwiseAbs().maxCoeff();
     EXPECT_LE(error, 1e-9) << n << " Np " << c.p.Np;
     EXPECT_NEAR(out.info.command_excess, ref.info.command_excess, 1e-9) << n;
+    EXPECT_LE(out.info.work, c.p.solver.work_rate * c.Ts) << n;  // the polish counted within the bound too
     // The whole plan, not only its first step.
     EXPECT_LE((out.planned_a - ref.planned_a).cwiseAbs().maxCoeff(), 1e-6 * (1.0 + ref.planned_a.norm())) << n;
   }
