@@ -55,7 +55,6 @@ SoftInteriorPoint::SoftInteriorPoint(int Np, const std::vector<Row>& rows) : N_(
     soft_[j] = kind_[j] == Kind::Position ? 1.0 : 0.0;
   }
   stages_.resize(N_ + 1);
-  int most = 0;
   for (int k = 0, j = 0; k <= N_; ++k) {
     Stage& st = stages_[k];
     st.pos = j;
@@ -65,7 +64,6 @@ SoftInteriorPoint::SoftInteriorPoint(int Np, const std::vector<Row>& rows) : N_(
     st.acc = j;
     while (j < m_ && stage_[j] == k) ++j;
     st.end = j;
-    most = std::max(most, st.end - st.pos);
   }
   n_.setZero(3, m_);
   for (auto* v :
