@@ -131,12 +131,12 @@ Status Mpic::solveSoft(SolveClock& clock, MpicOutput& out, bool& use_plan) {
   // update's work (kSoftDualShare), and the interior point solves the update where that share did not finish.
   QpOutcome outcome = QpOutcome::Failed;
   if (soft_ipm_) {
-    if (soft_kept_at_ == updates_ - 1 || soft_ipm_->solved_at == updates_ - 1)
+    if (soft_kept_at_ == updates_ - 1 || soft_ipm_at_ == updates_ - 1)
       outcome = dual(std::min(work_limit_ - out.info.work, kSoftDualShare * work_limit_));
     if (outcome != QpOutcome::Solved && iterations_left() > 0 &&
         solveSoftInteriorPoint(clock, out, iterations_left())) {
       clock.solved();
-      soft_ipm_->solved_at = updates_;
+      soft_ipm_at_ = updates_;
       return Status::SolvedSoft;
     }
   }

@@ -58,7 +58,6 @@ class SoftInteriorPoint {
   double workPerIteration() const;
   /// The last solve's answer is its active set's exact solution (else the interior point's iterate).
   bool polished() const { return polished_; }
-  long solved_at = -2;  // the caller's: the last update this solved (Mpic::solveSoft)
 
  private:
   using Vec6 = Eigen::Matrix<double, 6, 1>;

@@ -466,6 +466,7 @@ class Mpic {
   long updates_ = 0;          // update() calls
   double work_limit_ = kInf;  // solver.work_rate × period: multiply-adds of one update's coupled and soft solves
   long soft_kept_at_ = -2;    // the last update whose soft solve left a working set to go on from
+  long soft_ipm_at_ = -2;     // the last update whose soft problem the interior point solved
   double lambda_max_R_ = 1.0;
   bool hessian_couples_ = true;  // H_ may have non-zero blocks between two axes (R is not diagonal or was not)
   Eigen::Matrix3d lambda_R_ = Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());  // its R
