@@ -22,7 +22,13 @@ namespace {
 constexpr double kDualTolerance = 1e-9;  // stationarity, relative to its largest term
 constexpr double kGapTolerance = 1e-14;  // mean t z, relative to the penalty (the multipliers' scale)
 constexpr double kGapFloor = 1e-20;      // the gap past which an iteration gains nothing
-constexpr double kBoundary = 0.995;      // fraction of the step to the boundary of t, z >= 0
+// The polish is tried from a gap of kPolishGap (relative to the penalty), and again each time the gap has fallen by
+// kPolishAgain, and once after each stalled step: the active set is mostly decided long before the gap's tolerance,
+// and the last iterations' weights (z/t up to 1e19) are those that make the Newton directions inaccurate and may
+// stall the solve. Measured on 232 random inconsistent instances (tests/cpp/test_soft_ipm.cpp's, seed 7): the
+// update's iterations (the hard attempt's included) 5843 in all before, 5105 with it; 18 at the median, now 15.
+constexpr double kPolishGap = 1e-8, kPolishAgain = 1e-2;
+constexpr double kBoundary = 0.995;  // fraction of the step to the boundary of t, z >= 0
 // A solve that has not converged in kIterationLimit iterations, or that has taken kStallSteps steps below
 // kStallStep once its rows had nearly converged (kStallPrimal), has lost its way (measured: 20–30 iterations
 // on random instances, where a stalled one goes on with steps of 1e-3 to 1e-1 for hundreds; the first iterations'
@@ -66,11 +72,11 @@ SoftInteriorPoint::SoftInteriorPoint(int Np, const std::vector<Row>& rows) : N_(
     st.end = j;
   }
   n_.setZero(3, m_);
-  for (auto* v :
-       {&cv_, &c0_, &lo_, &hi_, &sigma_, &c_, &dc_, &dsigma_, &hc_, &gc_, &alpha_, &b0_, &y_, &bound_, &sigma_keep_})
+  for (auto* v : {&cv_, &c0_, &lo_, &hi_, &sigma_, &c_, &dc_, &dsigma_, &hc_, &gc_, &inv_alpha_, &b0_, &y_, &bound_,
+                  &sigma_keep_})
     v->setZero(m_);
   has_.setZero(3, m_);
-  for (auto* v : {&d_, &t_, &inv_t_, &z_, &rp_, &dt_, &dz_, &h_, &gamma_}) v->setZero(3, m_);
+  for (auto* v : {&d_, &t_, &inv_t_, &z_, &rp_, &dt_, &dz_, &h_}) v->setZero(3, m_);
   rc_.setZero(3, m_);
   W_.setZero(3, 3 * N_);
   for (auto* v : {&r0_, &r_, &dr_, &l_, &r_keep_}) v->setZero(3, N_);
@@ -98,14 +104,15 @@ void SoftInteriorPoint::setModel(double Ts, double beta, const Eigen::Array3d& k
   rho_ = penalty;
   eps_ = slack_weight;
   // u = r − r0 − κ p − δ v into p⁺ = p + Ts v + β u, v⁺ = v + Ts u.
-  A_.setZero();
-  A_.topLeftCorner<3, 3>().diagonal() = 1.0 - beta * kappa;
-  A_.topRightCorner<3, 3>().diagonal() = Ts - beta * delta;
-  A_.bottomLeftCorner<3, 3>().diagonal() = -Ts * kappa;
-  A_.bottomRightCorner<3, 3>().diagonal() = 1.0 - Ts * delta;
-  B_.setZero();
-  B_.topRows<3>().diagonal().setConstant(beta);
-  B_.bottomRows<3>().diagonal().setConstant(Ts);
+  a_pp_ = 1.0 - beta * kappa;
+  a_pv_ = Ts - beta * delta;
+  a_vp_ = -Ts * kappa;
+  a_vv_ = 1.0 - Ts * delta;
+  beta_ = beta;
+  ts_ = Ts;
+  kk_ = kappa.matrix() * kappa.matrix().transpose();
+  kd_ = kappa.matrix() * delta.matrix().transpose();
+  dd_ = delta.matrix() * delta.matrix().transpose();
 }
 
 double SoftInteriorPoint::workPerIteration() const {
@@ -131,7 +138,7 @@ void SoftInteriorPoint::setRows(const Eigen::Matrix<double, Eigen::Dynamic, 3>& 
 
 void SoftInteriorPoint::simulate() {
   s_.col(0).setZero();
-  for (int k = 0; k < N_; ++k) s_.col(k + 1).noalias() = A_ * s_.col(k) + B_ * (r_.col(k) - r0_.col(k));
+  for (int k = 0; k < N_; ++k) s_.col(k + 1) = next(s_.col(k), r_.col(k) - r0_.col(k));
 }
 
 void SoftInteriorPoint::values(const Eigen::Matrix<double, 6, Eigen::Dynamic>& s, const Eigen::Matrix3Xd& r,
@@ -168,27 +175,52 @@ void SoftInteriorPoint::sideValues() {
   }
 }
 
-void SoftInteriorPoint::direction(const Eigen::Matrix3Xd& rc, bool factor) {
-  rowTerms(rc);
+double SoftInteriorPoint::direction(const Eigen::Matrix3Xd& rc, bool factor) {
+  if (factor) rowWeights();
+  rowTargets(rc);
   riccati(factor);
-  sideSteps(rc);
+  return sideSteps(rc);
 }
 
-void SoftInteriorPoint::rowTerms(const Eigen::Matrix3Xd& rc) {
-  // Each side's weight h and target γ, then each row's hc, gc on its value: on a soft row the three sides' terms
-  // and ½ ε Δσ² + (ρ + ε σ) Δσ, minimised over Δσ for a given Δc.
-  for (int j = 0; j < m_; ++j) {
-    for (int i = 0; i < 3; ++i) {
-      h_(i, j) = z_(i, j) * inv_t_(i, j) * has_(i, j);
-      gamma_(i, j) = (z_(i, j) + (rc(i, j) - z_(i, j) * rp_(i, j)) * inv_t_(i, j)) * has_(i, j);
+void SoftInteriorPoint::rowWeights() {
+  // Each side's weight h = z / t, then each row's hc on its value: on a soft row the three sides' terms and
+  // ½ ε Δσ² minimised over Δσ for a given Δc (1/α kept for the targets and the steps).
+  for (const Stage& st : stages_) {
+    for (int j = st.pos; j < st.vel; ++j) {
+      const double hl = z_(Lower, j) * inv_t_(Lower, j) * has_(Lower, j);
+      const double hu = z_(Upper, j) * inv_t_(Upper, j) * has_(Upper, j);
+      const double hs = z_(Slack, j) * inv_t_(Slack, j);
+      const double inv_alpha = 1.0 / (eps_ + hl + hu + hs), diff = hl - hu;
+      h_(Lower, j) = hl;
+      h_(Upper, j) = hu;
+      h_(Slack, j) = hs;
+      inv_alpha_[j] = inv_alpha;
+      hc_[j] = hl + hu - diff * diff * inv_alpha;
     }
-    const double hl = h_(Lower, j), hu = h_(Upper, j), diff = hl - hu, soft = soft_[j];
-    const double alpha = eps_ + hl + hu + h_(Slack, j);
-    const double b0 = soft * (rho_ + eps_ * sigma_[j] - gamma_(Lower, j) - gamma_(Upper, j) - gamma_(Slack, j));
-    alpha_[j] = alpha;
-    b0_[j] = b0;
-    hc_[j] = hl + hu - soft * diff * diff / alpha;
-    gc_[j] = gamma_(Lower, j) - gamma_(Upper, j) + b0 * diff / alpha;
+    for (int j = st.vel; j < st.end; ++j) {
+      const double hl = z_(Lower, j) * inv_t_(Lower, j) * has_(Lower, j);
+      const double hu = z_(Upper, j) * inv_t_(Upper, j) * has_(Upper, j);
+      h_(Lower, j) = hl;
+      h_(Upper, j) = hu;
+      hc_[j] = hl + hu;
+    }
+  }
+}
+
+void SoftInteriorPoint::rowTargets(const Eigen::Matrix3Xd& rc) {
+  // Each side's target γ = z + (rc − z (d − t)) / t, then each row's gc on its value: on a soft row with
+  // (ρ + ε σ − Σ γ) Δσ minimised over Δσ as in rowWeights.
+  const auto gamma = [&](int i, int j) {
+    return (z_(i, j) + (rc(i, j) - z_(i, j) * rp_(i, j)) * inv_t_(i, j)) * has_(i, j);
+  };
+  for (const Stage& st : stages_) {
+    for (int j = st.pos; j < st.vel; ++j) {
+      const double gl = gamma(Lower, j), gu = gamma(Upper, j), gs = gamma(Slack, j);
+      const double b0 = rho_ + eps_ * sigma_[j] - gl - gu - gs;
+      b0_[j] = b0;
+      gc_[j] = gl - gu + b0 * (h_(Lower, j) - h_(Upper, j)) * inv_alpha_[j];
+    }
+    for (int j = st.vel; j < st.end; ++j) gc_[j] = gamma(Lower, j) - gamma(Upper, j);
   }
 }
 
@@ -218,7 +250,6 @@ void SoftInteriorPoint::riccati(bool factor) {
   // Backwards: V_k(Δs) = ½ Δsᵀ P Δs + qᵀ Δs; per stage Δr_k = L_k Δs_k + l_k. A stage's rows enter through the sums
   // Σ hc n nᵀ of its blocks (with cv and cv² on the position rows): with K = diag κ, D = diag δ,
   //   Q_pp = N0 + K Na K, Q_pv = N1 + K Na D, Q_vv = N2 + Nv + D Na D, Q_r(p, v) = −Na (K, D), Q_rr = W + Na.
-  const Eigen::Matrix3d K = kappa_.matrix().asDiagonal(), D = delta_.matrix().asDiagonal();
   Mat6 P = Mat6::Zero();
   Vec6 q = Vec6::Zero();
   for (int k = N_; k >= 0; --k) {
@@ -240,13 +271,13 @@ void SoftInteriorPoint::riccati(bool factor) {
       N2.noalias() += c * c * hc_[j] * n * n.transpose();
     }
     Vec6 qs;
-    qs << -g0 + K * ga, -g1 - gv + D * ga;
+    qs << -g0 + (kappa_ * ga.array()).matrix(), -g1 - gv + (delta_ * ga.array()).matrix();
     Mat6 Qss;
-    if (factor) {
-      Qss.topLeftCorner<3, 3>() = N0 + K * Na * K;
-      Qss.topRightCorner<3, 3>() = N1 + K * Na * D;
+    if (factor) {  // K Na K is Na's entries times κ_i κ_j, and so on (K, D diagonal)
+      Qss.topLeftCorner<3, 3>() = N0.array() + Na.array() * kk_.array();
+      Qss.topRightCorner<3, 3>() = N1.array() + Na.array() * kd_.array();
       Qss.bottomLeftCorner<3, 3>() = Qss.topRightCorner<3, 3>().transpose();
-      Qss.bottomRightCorner<3, 3>() = N2 + Nv + D * Na * D;
+      Qss.bottomRightCorner<3, 3>() = N2.array() + Nv.array() + Na.array() * dd_.array();
     }
     if (k == N_) {  // the terminal state: no input
       if (factor) P = Qss;
@@ -254,59 +285,64 @@ void SoftInteriorPoint::riccati(bool factor) {
       continue;
     }
     const auto W = W_.middleCols<3>(3 * k);
-    const Eigen::Vector3d hr = W * r_.col(k) - ga + B_.transpose() * q;
+    const Eigen::Vector3d hr = W * r_.col(k) - ga + inputAdjoint(q);
     if (factor) {
-      const Mat63 PB = P * B_;
-      const Eigen::Matrix3d Hrr = W + Na + B_.transpose() * PB;
+      // P B, Bᵀ P B and (P B)ᵀ A, Aᵀ P A by the blocks' diagonals.
+      Mat63 PB = beta_ * P.leftCols<3>() + ts_ * P.rightCols<3>();
+      const Eigen::Matrix3d Hrr = W + Na + beta_ * PB.topRows<3>() + ts_ * PB.bottomRows<3>();
       Mat36 Hrs;
-      Hrs << -Na * K, -Na * D;
-      Hrs.noalias() += PB.transpose() * A_;
+      Hrs << -Na * kappa_.matrix().asDiagonal(), -Na * delta_.matrix().asDiagonal();
+      Hrs += timesA(Mat36(PB.transpose()));
       hrr_inv_[k] = Hrr.llt().solve(Eigen::Matrix3d::Identity());
       gain_[k].noalias() = -hrr_inv_[k] * Hrs;
       if (k > 0) {
-        const Mat6 next = Qss + A_.transpose() * P * A_ + Hrs.transpose() * gain_[k];
+        Mat6 next = Qss;
+        next.noalias() += Hrs.transpose() * gain_[k];
+        next += adjointTimes(timesA(P));
         P = 0.5 * (next + next.transpose());
       }
     }
     l_.col(k).noalias() = -hrr_inv_[k] * hr;
-    if (k > 0) q = qs + A_.transpose() * q + gain_[k].transpose() * hr;
+    if (k > 0) {
+      Vec6 qn = qs + adjoint(q);
+      qn.noalias() += gain_[k].transpose() * hr;
+      q = qn;
+    }
   }
   // Forwards: the states and inputs.
   ds_.col(0).setZero();
   for (int k = 0; k < N_; ++k) {
     dr_.col(k).noalias() = gain_[k] * ds_.col(k) + l_.col(k);
-    ds_.col(k + 1).noalias() = A_ * ds_.col(k) + B_ * dr_.col(k);
+    ds_.col(k + 1) = next(ds_.col(k), dr_.col(k));
   }
 }
 
-void SoftInteriorPoint::sideSteps(const Eigen::Matrix3Xd& rc) {
-  // Each row's Δc and Δσ, each side's Δt and Δz.
+double SoftInteriorPoint::sideSteps(const Eigen::Matrix3Xd& rc) {
+  // Each row's Δc and Δσ, each side's Δt and Δz; and the most negative Δt/t and Δz/z (t, z > 0; a missing side's
+  // Δ is 0), a division only for a new minimum.
   values(ds_, dr_, false, dc_);
-  for (int j = 0; j < m_; ++j) {
-    const double dc = dc_[j];
-    const double dsg = -soft_[j] * (b0_[j] + (h_(Lower, j) - h_(Upper, j)) * dc) / alpha_[j];
-    dsigma_[j] = dsg;
+  double most = 0.0;
+  const auto sides = [&](int j, double dc, double dsg) {
     const double dd[3] = {dc + dsg, dsg - dc, dsg};
     for (int i = 0; i < 3; ++i) {
       const double dt = (dd[i] + rp_(i, j)) * has_(i, j);
+      const double dz = (rc(i, j) - z_(i, j) * dt) * inv_t_(i, j) * has_(i, j);
       dt_(i, j) = dt;
-      dz_(i, j) = (rc(i, j) - z_(i, j) * dt) * inv_t_(i, j) * has_(i, j);
+      dz_(i, j) = dz;
+      if (dt < most * t_(i, j)) most = dt / t_(i, j);
+      if (dz < most * z_(i, j)) most = dz / z_(i, j);
     }
+  };
+  for (const Stage& st : stages_) {
+    for (int j = st.pos; j < st.vel; ++j) {
+      const double dc = dc_[j];
+      const double dsg = -(b0_[j] + (h_(Lower, j) - h_(Upper, j)) * dc) * inv_alpha_[j];
+      dsigma_[j] = dsg;
+      sides(j, dc, dsg);
+    }
+    for (int j = st.vel; j < st.end; ++j) sides(j, dc_[j], 0.0);
   }
-}
-
-double SoftInteriorPoint::stepLength(double tau) const {
-  // The most negative Δt/t and Δz/z (t, z > 0; a missing side's Δ is 0): a division only for a new minimum.
-  double most = 0.0;
-  const double* t = t_.data();
-  const double* z = z_.data();
-  const double* dt = dt_.data();
-  const double* dz = dz_.data();
-  for (int i = 0; i < 3 * m_; ++i) {
-    if (dt[i] < most * t[i]) most = dt[i] / t[i];
-    if (dz[i] < most * z[i]) most = dz[i] / z[i];
-  }
-  return most < 0.0 ? std::min(1.0, -tau / most) : 1.0;
+  return most;
 }
 
 double SoftInteriorPoint::stationarity() const {
@@ -328,8 +364,8 @@ double SoftInteriorPoint::stationarity() const {
     Vec6 next;
     next << yp - (kappa_ * ya.array()).matrix(), ycp + yv - (delta_ * ya.array()).matrix();
     if (k < N_) {
-      next.noalias() += A_.transpose() * lambda;
-      const Eigen::Vector3d rows = B_.transpose() * lambda + ya;
+      next += adjoint(lambda);
+      const Eigen::Vector3d rows = inputAdjoint(lambda) + ya;
       const Eigen::Vector3d cost = W_.middleCols<3>(3 * k) * r_.col(k);
       worst = std::max(worst, (cost - rows).cwiseAbs().maxCoeff());
       size = std::max({size, cost.cwiseAbs().maxCoeff(), rows.cwiseAbs().maxCoeff()});
@@ -346,8 +382,10 @@ double SoftInteriorPoint::stationarity() const {
 
 void SoftInteriorPoint::startFromIc() {
   // From IC (r = 0, the unconstrained optimum): each slack the least that meets its row plus 1, each side's slack t
-  // its value floored at 1, the multipliers at 1 on a hard side and at the shares of ρ that meet a slack's
-  // stationarity on a soft row's.
+  // its value floored at 1; the multipliers at the shares of ρ that meet a slack's stationarity on a soft row's, and
+  // at the same on a hard row's (on the scale of the soft rows', the start is nearly centred: started at 1, they
+  // must grow by ρ ~ 1e7 while their slacks block the first steps at 1e-4 to 1e-2, measured; 24 iterations at the
+  // median, now 18).
   r_.setZero();
   simulate();
   sigma_.setZero();
@@ -358,9 +396,33 @@ void SoftInteriorPoint::startFromIc() {
     const double sides = std::max(1.0, has_(Lower, j) + has_(Upper, j));
     for (int i = 0; i < 3; ++i) {
       t_(i, j) = has_(i, j) > 0.0 ? std::max(d_(i, j), 1.0) : 1.0;
-      z_(i, j) = has_(i, j) > 0.0 && soft_[j] > 0.0 ? (i == Slack ? 0.5 * rho_ : 0.5 * rho_ / sides) : 1.0;
+      z_(i, j) = has_(i, j) > 0.0 ? (i == Slack ? 0.5 * rho_ : 0.5 * rho_ / sides) : 1.0;
     }
   }
+}
+
+void SoftInteriorPoint::residuals(double& mu, double& primal) {
+  // One pass over the sides (a hard row's slack side is none: it stays 0; a missing side's t = z = 1):
+  // rp = d − t, 1/t, the predictor's target rc = −t z; the mean t z and the largest |rp|.
+  double gap = 0.0, worst = 0.0;
+  const auto side = [&](int i, int j) {
+    const double t = t_(i, j), z = z_(i, j), has = has_(i, j), rp = (d_(i, j) - t) * has;
+    rp_(i, j) = rp;
+    inv_t_(i, j) = 1.0 / t;
+    rc_(i, j) = -t * z * has;
+    gap += t * z * has;
+    worst = std::max(worst, std::abs(rp));
+  };
+  for (const Stage& st : stages_) {
+    for (int j = st.pos; j < st.vel; ++j)
+      for (int i = 0; i < 3; ++i) side(i, j);
+    for (int j = st.vel; j < st.end; ++j) {
+      side(Lower, j);
+      side(Upper, j);
+    }
+  }
+  mu = sides_ > 0 ? gap / sides_ : 0.0;
+  primal = worst;
 }
 
 void SoftInteriorPoint::writeSolution(Eigen::VectorXd& du, Eigen::VectorXd& slack) const {
@@ -387,20 +449,26 @@ QpResult SoftInteriorPoint::solve(const Eigen::VectorXd& r0, const Eigen::Matrix
   setRows(dir, cv, scale, lo, hi);
   startFromIc();
   const double per_iteration = workPerIteration();
-  int stalled = 0;  // steps below kStallStep once the rows had nearly converged
+  int stalled = 0;                       // steps below kStallStep once the rows had nearly converged
+  int rescued = 0;                       // the stalled steps after which the polish was last tried
+  double polish_at = kPolishGap * rho_;  // the gap at which the polish is tried next, before convergence
   for (;;) {
-    rp_ = (d_ - t_) * has_;
-    const double mu = sides_ > 0 ? (t_ * z_ * has_).sum() / sides_ : 0.0;
-    const double primal = rp_.abs().maxCoeff();
+    double mu = 0.0, primal = 0.0;
+    residuals(mu, primal);
     if (!std::isfinite(primal) || !std::isfinite(mu)) return res;  // Failed
     // Converged on the rows and the gap: the active set solved exactly where it is the solution's (polish), else
     // the iterate where it is stationary to the tolerance. Past kGapFloor nothing is left to gain (the barrier's
-    // weights swamp the rounding): the caller's exact method then decides.
-    if (primal <= kPrimalTolerance && mu <= kGapTolerance * rho_) {
+    // weights swamp the rounding): the caller's exact method then decides. Before that, the polish is tried early
+    // (kPolishGap) and after a stalled step; only its exact answer ends the solve then.
+    const bool converged = primal <= kPrimalTolerance && mu <= kGapTolerance * rho_;
+    const bool rescue = stalled > rescued && primal <= kStallPrimal;
+    if (converged || rescue || (primal <= kPrimalTolerance && mu <= polish_at)) {
+      polish_at = std::min(polish_at, kPolishAgain * mu);
+      rescued = stalled;
       polish_work_limit_ = work_limit - res.work;
-      polished_ = polish();
+      polished_ = polish(converged);
       res.work += polished_work_;  // counted, whether or not it stands
-      if (polished_ || stationarity() <= kDualTolerance) break;
+      if (polished_ || (converged && stationarity() <= kDualTolerance)) break;
       if (mu <= kGapFloor * rho_) return res;  // Failed
     }
     if (res.iterations >= kIterationLimit || stalled >= kStallSteps) return res;  // Failed
@@ -421,17 +489,13 @@ QpResult SoftInteriorPoint::solve(const Eigen::VectorXd& r0, const Eigen::Matrix
     }
     ++res.iterations;
     res.work += per_iteration;
-    inv_t_ = t_.inverse();
-    // Predictor: the affine direction (target t z = 0), with this iteration's factors.
-    rc_ = (-t_ * z_ * has_).matrix();
-    direction(rc_, true);
-    const double a_aff = stepLength(1.0);
+    // Predictor: the affine direction (target t z = 0, rc_ from residuals()), with this iteration's factors.
+    const double a_aff = stepLength(direction(rc_, true), 1.0);
     const double mu_aff = ((t_ + a_aff * dt_) * (z_ + a_aff * dz_) * has_).sum() / sides_;
     const double ratio = mu_aff / mu, centring = ratio * ratio * ratio;
     // Corrector: centred, with the affine step's second-order term.
     rc_ = ((rc_.array() - dt_ * dz_ + centring * mu) * has_).matrix();
-    direction(rc_, false);
-    const double step = stepLength(kBoundary);
+    const double step = stepLength(direction(rc_, false), kBoundary);
     stalled += step < kStallStep && primal <= kStallPrimal;
     r_ += step * dr_;
     s_ += step * ds_;

@@ -20,6 +20,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <vector>
 
 #include "qp_solver.hpp"
@@ -83,27 +84,32 @@ class SoftInteriorPoint {
   void values(const Eigen::Matrix<double, 6, Eigen::Dynamic>& s, const Eigen::Matrix3Xd& r, bool constant,
               Eigen::VectorXd& out) const;
   void sideValues();  // c_ and every side's d_ from s_, r_, sigma_
-  /// The Newton direction for the complementarity targets rc (3 × rows); `factor`: the Riccati factors first.
-  void direction(const Eigen::Matrix3Xd& rc, bool factor);
-  void rowTerms(const Eigen::Matrix3Xd& rc);  // h_, gamma_, then each row's hc_, gc_ (its slack eliminated)
+  /// The Newton direction for the complementarity targets rc (3 × rows), and its most negative Δt/t or Δz/z;
+  /// `factor`: the weights and the Riccati factors first (else those of the last call).
+  double direction(const Eigen::Matrix3Xd& rc, bool factor);
+  void rowWeights();                            // h_, then each row's hc_ (its slack eliminated), inv_alpha_
+  void rowTargets(const Eigen::Matrix3Xd& rc);  // each row's gc_ (its slack eliminated), b0_
   /// dr_, ds_: the minimiser of Σ ½ Δrᵀ W Δr + (W r)ᵀ Δr + Σ_j ½ hc_j Δc_j² − gc_j Δc_j over the dynamics;
   /// `factor`: the Riccati factors from hc_ first (else those of the last call).
   void riccati(bool factor);
   /// Σ hc n nᵀ (with `factor`) and Σ gc n over rows begin…end−1.
   void blockSums(int begin, int end, bool factor, Eigen::Matrix3d& N, Eigen::Vector3d& g) const;
-  void sideSteps(const Eigen::Matrix3Xd& rc);  // dsigma_, dt_, dz_ from dr_, ds_
-  double stepLength(double tau) const;         // the largest step in (0, 1] keeping t, z >= (1 − tau) t, z
+  double sideSteps(const Eigen::Matrix3Xd& rc);  // dsigma_, dt_, dz_ from dr_, ds_; the most negative Δt/t, Δz/z
+  /// The largest step in (0, 1] keeping t, z >= (1 − tau) t, z, from the most negative Δt/t, Δz/z.
+  static double stepLength(double most, double tau) { return most < 0.0 ? std::min(1.0, -tau / most) : 1.0; }
+  void residuals(double& mu, double& primal);  // rp_, inv_t_ and the predictor's rc_; the mean gap, the largest |rp|
   double stationarity() const;                 // the dual residual, relative to its largest term
-  /// The converged iterate's active set solved exactly (soft_ipm.cpp); false, the iterate as it was, where that
-  /// is not a solution.
-  bool polish();
+  /// The iterate's active set solved exactly (soft_ipm.cpp); false, the iterate as it was, where that is not a
+  /// solution. `converged`: the iterate's rows and gap have converged (else a row may be beyond its bound by rounding
+  /// alone, not by the interior point's tolerance, to be free).
+  bool polish(bool converged);
   bool restore();  // the iterate before the polish; false
   enum class Mode : signed char { Free, AtLower, AtUpper, Crossed, OverLower, OverUpper };
   void setMode(int j, Mode mode);  // row j's role, its bound (a new free or over row: multiplier 0)
   /// The objective on the rows' roles from the interior point's iterate; false if it did not converge.
   bool activeSetSolve();
   /// Whether that is the soft problem's solution (the slacks then set); else the rows that break it revised.
-  bool reviseActiveSet();
+  bool reviseActiveSet(double ctol);  // ctol: how far beyond its bound a row may end free or over
 
   int N_, m_;
   std::vector<int> order_;  // internal row j is the caller's row order_[j]: by stage, then kind
@@ -116,15 +122,49 @@ class SoftInteriorPoint {
   Eigen::Array3Xd has_;  // 1 where row j has that side, else 0
 
   Eigen::Array3d kappa_ = Eigen::Array3d::Zero(), delta_ = Eigen::Array3d::Zero();
-  Mat6 A_ = Mat6::Identity();  // s = (p, v): blocks diag(1 − β κ), diag(Ts − β δ); diag(−Ts κ), diag(1 − Ts δ)
-  Mat63 B_ = Mat63::Zero();  // (β I; Ts I)
+  // The step s⁺ = A s + B r: A's blocks are diagonal, diag(a_pp), diag(a_pv); diag(a_vp), diag(a_vv), and B = (β I;
+  // Ts I); the Riccati recursion works on them block by block (a dense 6 × 6 product costs 4–6× more).
+  Eigen::Array3d a_pp_ = Eigen::Array3d::Ones(), a_pv_ = Eigen::Array3d::Zero(), a_vp_ = Eigen::Array3d::Zero(),
+                 a_vv_ = Eigen::Array3d::Ones();
+  double beta_ = 0.0, ts_ = 0.0;
+  // κ κᵀ, κ δᵀ, δ δᵀ: K X K is X's entries times κ_i κ_j (K = diag κ), and so on.
+  Eigen::Matrix3d kk_ = Eigen::Matrix3d::Zero(), kd_ = Eigen::Matrix3d::Zero(), dd_ = Eigen::Matrix3d::Zero();
+  Vec6 next(const Vec6& s, const Eigen::Vector3d& r) const {  // A s + B r
+    Vec6 out;
+    out << (a_pp_ * s.head<3>().array() + a_pv_ * s.tail<3>().array() + beta_ * r.array()).matrix(),
+        (a_vp_ * s.head<3>().array() + a_vv_ * s.tail<3>().array() + ts_ * r.array()).matrix();
+    return out;
+  }
+  Vec6 adjoint(const Vec6& x) const {  // Aᵀ x
+    Vec6 out;
+    out << (a_pp_ * x.head<3>().array() + a_vp_ * x.tail<3>().array()).matrix(),
+        (a_pv_ * x.head<3>().array() + a_vv_ * x.tail<3>().array()).matrix();
+    return out;
+  }
+  Eigen::Vector3d inputAdjoint(const Vec6& x) const { return beta_ * x.head<3>() + ts_ * x.tail<3>(); }  // Bᵀ x
+  template <int Rows>
+  Eigen::Matrix<double, Rows, 6> timesA(const Eigen::Matrix<double, Rows, 6>& X) const {  // X A
+    Eigen::Matrix<double, Rows, 6> out;
+    out.template leftCols<3>() = X.template leftCols<3>() * a_pp_.matrix().asDiagonal() +
+                                 X.template rightCols<3>() * a_vp_.matrix().asDiagonal();
+    out.template rightCols<3>() = X.template leftCols<3>() * a_pv_.matrix().asDiagonal() +
+                                  X.template rightCols<3>() * a_vv_.matrix().asDiagonal();
+    return out;
+  }
+  Mat6 adjointTimes(const Mat6& X) const {  // Aᵀ X
+    Mat6 out;
+    out.topRows<3>() = a_pp_.matrix().asDiagonal() * X.topRows<3>() + a_vp_.matrix().asDiagonal() * X.bottomRows<3>();
+    out.bottomRows<3>() =
+        a_pv_.matrix().asDiagonal() * X.topRows<3>() + a_vv_.matrix().asDiagonal() * X.bottomRows<3>();
+    return out;
+  }
   double rho_ = 1.0, eps_ = 1.0;
   Eigen::Matrix3Xd W_, r0_, r_, dr_, l_;
   Eigen::Matrix<double, 6, Eigen::Dynamic> s_, ds_;
   std::vector<Mat36> gain_;               // L_k: Δr_k = L_k Δs_k + l_k
   std::vector<Eigen::Matrix3d> hrr_inv_;  // (R_k + Bᵀ P B)⁻¹ per stage
-  Eigen::VectorXd sigma_, c_, dc_, dsigma_, hc_, gc_, alpha_, b0_;
-  Eigen::Array3Xd d_, t_, inv_t_, z_, rp_, dt_, dz_, h_, gamma_;
+  Eigen::VectorXd sigma_, c_, dc_, dsigma_, hc_, gc_, inv_alpha_, b0_;
+  Eigen::Array3Xd d_, t_, inv_t_, z_, rp_, dt_, dz_, h_;
   Eigen::Matrix3Xd rc_;
   double sides_ = 0.0;
   // The polish: each row's role in the active set, its bound there and its multiplier (z_lower − z_upper).

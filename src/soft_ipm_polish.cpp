@@ -3,6 +3,7 @@
 // roles a row takes and the checks the result must pass.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "soft_ipm.hpp"
 
@@ -12,9 +13,13 @@ constexpr int kPolishSteps = 8;             // augmented Lagrangian steps on an 
 constexpr int kPolishRounds = 4;            // active sets the polish tries
 constexpr double kPolishWeight = 1e8;       // their penalty, relative to 1 + the largest residual weight
 constexpr double kPolishTolerance = 1e-14;  // a held row's |c − bound| at which the polish has converged
+constexpr double kPolishContraction = 0.1;  // the least fall of the worst miss a step that goes on
+// A polish tried before the interior point has converged keeps a row free only within rounding of its bound: the
+// iterate's tolerance is not yet the answer's (measured: a plan excess 2.8e-12 off the dual's with 1e-10).
+constexpr double kEarlyTolerance = 1e-13;
 }  // namespace
 
-bool SoftInteriorPoint::polish() {
+bool SoftInteriorPoint::polish(bool converged) {
   // The interior point's active set, solved exactly: a side is active where its multiplier exceeds its slack (the
   // multiplier in units of the penalty on a soft row's sides). Each row is then free, held at a bound (c = b: a hard
   // row's active side, a soft row's active side with its slack at 0, or the midpoint of a soft row's crossed bounds),
@@ -48,7 +53,7 @@ bool SoftInteriorPoint::polish() {
   }
   for (int round = 0; round < kPolishRounds; ++round) {
     if (!activeSetSolve()) return restore();
-    if (reviseActiveSet()) return true;
+    if (reviseActiveSet(converged ? kPrimalTolerance : kEarlyTolerance)) return true;
   }
   return restore();
 }
@@ -74,6 +79,7 @@ bool SoftInteriorPoint::activeSetSolve() {
   r_ = r_keep_;
   s_ = s_keep_;
   values(s_, r_, true, c_);
+  double last = std::numeric_limits<double>::infinity();  // the last step's worst miss
   for (int step = 0; step < kPolishSteps; ++step) {
     for (int j = 0; j < m_; ++j) {
       switch (mode_[j]) {
@@ -102,24 +108,28 @@ bool SoftInteriorPoint::activeSetSolve() {
     r_ += dr_;
     s_ += ds_;
     values(s_, r_, true, c_);
-    bool converged = true;
+    double worst = 0.0;  // the largest miss, relative to kPolishTolerance
     for (int j = 0; j < m_; ++j) {
       if (mode_[j] != Mode::AtLower && mode_[j] != Mode::AtUpper && mode_[j] != Mode::Crossed) continue;
       const double miss = c_[j] - bound_[j];
       y_[j] -= weight * miss;
-      converged = converged && std::abs(miss) <= kPolishTolerance * (1.0 + std::abs(bound_[j]));
+      worst = std::max(worst, std::abs(miss) / (kPolishTolerance * (1.0 + std::abs(bound_[j]))));
     }
-    if (converged) return r_.allFinite();
+    if (worst <= 1.0) return r_.allFinite();
+    // On rows that can all be held the misses fall by orders of magnitude a step (3 steps from the interior point's
+    // iterate, measured); where they cannot (more rows held than the plan can meet at once) they stall.
+    if (!(worst <= kPolishContraction * last)) return false;
+    last = worst;
   }
   return false;
 }
 
-bool SoftInteriorPoint::reviseActiveSet() {
+bool SoftInteriorPoint::reviseActiveSet(double ctol) {
   // Whether the active-set solution is a solution of the soft problem: every side met, every multiplier of the sign
   // (and, on a soft row, within the penalty) its side needs. Where not, the rows that break it change their role:
   // a held row of the wrong sign is let go (a soft row past its penalty goes over its bound), a free row beyond a
   // bound is held there, a row over its bound by less than nothing is held at it. The slacks on success.
-  const double ytol = 1e-9 * std::max(1.0, y_.cwiseAbs().maxCoeff()), ctol = kPrimalTolerance;
+  const double ytol = 1e-9 * std::max(1.0, y_.cwiseAbs().maxCoeff());
   bool solution = true;
   for (int j = 0; j < m_; ++j) {
     const double c = c_[j];

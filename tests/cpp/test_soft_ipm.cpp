@@ -78,6 +78,15 @@ mpic::MpicOutput firstUpdate(const Case& c, const mpic::MpicParameters& p) {
   return out;
 }
 
+// The reference: the soft problem by the dual active set, with no work bound, so that it always finishes.
+mpic::MpicOutput dualReference(const Case& c) {
+  mpic::MpicParameters dual = c.p;
+  dual.solver.soft_interior_point = false;
+  dual.solver.work_rate = mpic::kInf;
+  dual.solver.max_iterations = 100000;
+  return firstUpdate(c, dual);
+}
+
 // Both exact: the same least-excess plan, to 1e-9 m and m/s in p_1 and v_1 (Ts |Δa_0|), on every instance where
 // the limits contradict each other, with the defaults (the dual with no work bound, so that it always finishes).
 TEST(SoftInteriorPoint, AgreesWithTheDualActiveSetOnRandomInconsistentLimits) {
@@ -85,11 +94,7 @@ TEST(SoftInteriorPoint, AgreesWithTheDualActiveSetOnRandomInconsistentLimits) {
   int soft = 0;
   for (int n = 0; n < 120; ++n) {
     const Case c = randomCase(rng);
-    mpic::MpicParameters dual = c.p;
-    dual.solver.soft_interior_point = false;
-    dual.solver.work_rate = mpic::kInf;
-    dual.solver.max_iterations = 100000;
-    const mpic::MpicOutput ref = firstUpdate(c, dual);
+    const mpic::MpicOutput ref = dualReference(c);
     if (ref.status != mpic::Status::SolvedSoft) continue;
     ++soft;
     const mpic::MpicOutput out = firstUpdate(c, c.p);
@@ -102,6 +107,41 @@ TEST(SoftInteriorPoint, AgreesWithTheDualActiveSetOnRandomInconsistentLimits) {
     EXPECT_LE((out.planned_a - ref.planned_a).cwiseAbs().maxCoeff(), 1e-6 * (1.0 + ref.planned_a.norm())) << n;
   }
   EXPECT_GE(soft, 60);  // most of them contradict
+}
+
+// Where the speed limit cuts the velocity box's corners (its facets bind, beside the acceleration limit's): the same
+// least-excess plan as the dual's wherever it is solved, and a fallback that says so where not.
+TEST(SoftInteriorPoint, AgreesWhereTheSpeedLimitCutsTheVelocityBox) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int soft = 0, fell = 0;
+  for (int n = 0; n < 200; ++n) {
+    Case c = randomCase(rng);
+    const double corner = c.p.constraints.velocity_upper.cwiseMax(-c.p.constraints.velocity_lower).norm();
+    c.p.constraints.speed_limit = (0.6 + 0.5 * u(rng)) * corner;  // below the corner: its facets cut the box
+    c.p.constraints.acceleration_limit = 10.0;
+    const mpic::MpicOutput ref = dualReference(c);
+    if (ref.status != mpic::Status::SolvedSoft) continue;
+    ++soft;
+    const mpic::MpicOutput out = firstUpdate(c, c.p);
+    if (out.status != mpic::Status::SolvedSoft) {  // fell back: out of work, the last plan braking, said so
+      ++fell;
+      EXPECT_EQ(out.status, mpic::Status::MaxIterations) << n;
+      EXPECT_TRUE(out.command.p.allFinite() && out.command.v.allFinite() && out.command.a.allFinite()) << n;
+      continue;
+    }
+    EXPECT_LE(c.Ts * (out.planned_a.col(0) - ref.planned_a.col(0)).cwiseAbs().maxCoeff(), 1e-9) << n;
+    EXPECT_NEAR(out.info.command_excess, ref.info.command_excess, 1e-9) << n;
+    // The plan keeps the speed limit where the dual's does (the facets are its inscribed polytope).
+    for (int k = 0; k < c.p.Np; ++k)
+      EXPECT_LE(out.planned_v.col(k).norm(), std::max(c.p.constraints.speed_limit, ref.planned_v.col(k).norm()) + 1e-9)
+          << n << " step " << k;
+  }
+  EXPECT_GE(soft, 100);
+  // Not met yet (docs/solvers.md): where the facets bind, the interior point stalls on some of the polytope's
+  // vertices (its weights past 1e13 on facets active together) and the dual active set, cold, does not finish within
+  // the work bound: measured, 15 of 156 fall back on their first update.
+  EXPECT_LE(fell, 15);
 }
 
 // Its count of iterations does not grow with the active set: at Np = 25 with a start far outside (a vertex of a
