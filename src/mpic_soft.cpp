@@ -128,11 +128,13 @@ Status Mpic::solveSoft(SolveClock& clock, MpicOutput& out, bool& use_plan) {
   // The interior point takes a cold soft problem (its iterations are few whatever the active set); the dual active
   // set one that goes on from the last update's (hot, it is done in a few changes). In a soft episode the dual is
   // primed: from the update after the interior point's on, it goes on from where it stopped with a share of the
-  // update's work (kSoftDualShare), and the interior point solves the update where that share did not finish.
+  // update's work (kSoftDualShare, and no more than kSoftDualIterations of the interior point's iterations), and the
+  // interior point solves the update where that share did not finish.
   QpOutcome outcome = QpOutcome::Failed;
   if (soft_ipm_) {
     if (soft_kept_at_ == updates_ - 1 || soft_ipm_at_ == updates_ - 1)
-      outcome = dual(std::min(work_limit_ - out.info.work, kSoftDualShare * work_limit_));
+      outcome = dual(std::min({work_limit_ - out.info.work, kSoftDualShare * work_limit_,
+                               kSoftDualIterations * soft_ipm_->workPerIteration()}));
     if (outcome != QpOutcome::Solved && iterations_left() > 0 &&
         solveSoftInteriorPoint(clock, out, iterations_left())) {
       clock.solved();
