@@ -22,11 +22,11 @@ inline constexpr double kActiveTolerance = 1e-9;    // normalised rows: [m/s²] 
 inline constexpr double kFeasibleTolerance = 1e-9;  // physical excess a solved plan may show [m, m/s]
 inline constexpr double kSoftDualShare = 0.25;      // of an update's work, the dual's soft solve in a soft episode
 // ... and at most the work of this many interior-point iterations (the dual's counted work runs 4–5× faster, so about
-// the time of 4–5 of them): where its hot start does not finish in that, the interior point takes the update.
-// Measured on bench_contract.py's soft updates after the first (development VM; median / p99 / max, the max noisy): a
-// quarter of the work alone (2.4e7 multiply-adds at a 9.5 ms period, then the interior point) 17 / 1756 / 4141 µs;
-// 10 iterations 148 / 953 / 2922; 20: 23 / 981 / 1282; 40: 16 / 973 / 1848.
-inline constexpr double kSoftDualIterations = 20.0;
+// the time of 6–7 of them): where its hot start does not finish in that, the interior point takes the update.
+// Measured on bench_contract.py's soft updates after the first (development VM; median / p99 / max µs, the max
+// noisy): a quarter of the work alone (2.4e7 multiply-adds at a 9.5 ms period, then the interior point) 17 / 1756 /
+// 4141; 20 iterations 44 / 894 / 3191; 30: 17 / 800 / 1128.
+inline constexpr double kSoftDualIterations = 30.0;
 inline constexpr double kSoftSlackWeight = 1e-4;  // quadratic slack weight, relative to λmax(R)
 inline constexpr double kTailCap = 4.0;  // a measured tail of the update counts as at most this many times their median
 inline constexpr int kInteriorPointIterations = 60;  // of one axis' interior point before the backend takes the axis

@@ -28,7 +28,8 @@ constexpr double kGapFloor = 1e-20;      // the gap past which an iteration gain
 // stall the solve. Measured on 232 random inconsistent instances (tests/cpp/test_soft_ipm.cpp's, seed 7): the
 // update's iterations (the hard attempt's included) 5843 in all before, 5105 with it; 18 at the median, now 15.
 constexpr double kPolishGap = 1e-8, kPolishAgain = 1e-2;
-constexpr double kBoundary = 0.995;  // fraction of the step to the boundary of t, z >= 0
+constexpr double kBoundary = 0.995;     // fraction of the step to the boundary of t, z >= 0
+constexpr double kScreenMargin = 1e-6;  // a screened row's least distance from its box, relative (screen())
 // A solve that has not converged in kIterationLimit iterations, or that has taken kStallSteps steps below
 // kStallStep once its rows had nearly converged (kStallPrimal), has lost its way (measured: 20–30 iterations
 // on random instances, where a stalled one goes on with steps of 1e-3 to 1e-1 for hundreds; the first iterations'
@@ -70,7 +71,10 @@ SoftInteriorPoint::SoftInteriorPoint(int Np, const std::vector<Row>& rows) : N_(
     st.acc = j;
     while (j < m_ && stage_[j] == k) ++j;
     st.end = j;
+    st.hard = st.vel;
   }
+  order0_ = order_;
+  kept_ = m_;
   n_.setZero(3, m_);
   for (auto* v : {&cv_, &c0_, &lo_, &hi_, &sigma_, &c_, &dc_, &dsigma_, &hc_, &gc_, &inv_alpha_, &b0_, &y_, &bound_,
                   &sigma_keep_})
@@ -116,11 +120,59 @@ void SoftInteriorPoint::setModel(double Ts, double beta, const Eigen::Array3d& k
 }
 
 double SoftInteriorPoint::workPerIteration() const {
-  return kStageWork * N_ + kRowWork * m_;
+  return kStageWork * N_ + kRowWork * kept_;
+}
+
+void SoftInteriorPoint::screen(const Eigen::Matrix<double, Eigen::Dynamic, 3>& dir, const Eigen::VectorXd& scale,
+                               const Eigen::VectorXd& lo, const Eigen::VectorXd& hi) {
+  // A stage's box: the intersection of its velocity rows along one axis (n = a e_i: lo <= a v_i <= hi). Its other
+  // velocity rows (the speed limit's facets, half-spaces on v) that the box implies with a margin cannot be active
+  // where the box rows hold, so the soft problem's solution is the same without them, and the iterations skip them
+  // (a 0.25 m/s speed limit beside a box of mm/s: 14 of a stage's 34 rows). The margin covers the box rows' own
+  // tolerance many times over.
+  kept_ = m_;
+  const auto normal = [&](int row) { return Eigen::Vector3d(scale[row] * dir.row(row).transpose()); };
+  const auto finite = [](double b) { return std::abs(b) < kQpInfinity; };
+  for (Stage& st : stages_) {
+    Eigen::Vector3d box_lo = Eigen::Vector3d::Constant(-kQpInfinity), box_hi = Eigen::Vector3d::Constant(kQpInfinity);
+    for (int j = st.vel; j < st.acc; ++j) {
+      const int row = order0_[j];
+      const Eigen::Vector3d n = normal(row);
+      int axis = -1, nonzero = 0;
+      for (int i = 0; i < 3; ++i)
+        if (n[i] != 0.0) axis = i, ++nonzero;
+      if (nonzero != 1) continue;
+      const double a = n[axis];  // v_i in [lo/a, hi/a] (a > 0) or [hi/a, lo/a]; crossed bounds: empty
+      const double l = finite(lo[row]) ? lo[row] / a : -std::copysign(kQpInfinity, a);
+      const double h = finite(hi[row]) ? hi[row] / a : std::copysign(kQpInfinity, a);
+      box_lo[axis] = std::max(box_lo[axis], a > 0.0 ? l : h);
+      box_hi[axis] = std::min(box_hi[axis], a > 0.0 ? h : l);
+    }
+    const bool boxed =
+        (box_hi - box_lo).minCoeff() >= 0.0 && box_hi.maxCoeff() < kQpInfinity && box_lo.minCoeff() > -kQpInfinity;
+    const auto implied = [&](int row) {  // n·v over the box: each component at the end its sign picks
+      const Eigen::Vector3d n = normal(row);
+      double most = 0.0, least = 0.0;
+      for (int i = 0; i < 3; ++i) {
+        most += n[i] * (n[i] > 0.0 ? box_hi[i] : box_lo[i]);
+        least += n[i] * (n[i] > 0.0 ? box_lo[i] : box_hi[i]);
+      }
+      const double margin = kScreenMargin * (1.0 + std::max(std::abs(most), std::abs(least)));
+      return (!finite(lo[row]) || least >= lo[row] + margin) && (!finite(hi[row]) || most <= hi[row] - margin);
+    };
+    int out = st.vel;  // the implied rows first, then the others, each in the constructor's order
+    for (const bool first : {true, false}) {
+      for (int j = st.vel; j < st.acc; ++j)
+        if ((boxed && implied(order0_[j])) == first) order_[out++] = order0_[j];
+      if (first) st.hard = out;
+    }
+    kept_ -= st.hard - st.vel;
+  }
 }
 
 void SoftInteriorPoint::setRows(const Eigen::Matrix<double, Eigen::Dynamic, 3>& dir, const Eigen::VectorXd& cv,
                                 const Eigen::VectorXd& scale, const Eigen::VectorXd& lo, const Eigen::VectorXd& hi) {
+  screen(dir, scale, lo, hi);
   for (int j = 0; j < m_; ++j) {
     const int row = order_[j];
     n_.col(j) = scale[row] * dir.row(row).transpose();
@@ -133,6 +185,16 @@ void SoftInteriorPoint::setRows(const Eigen::Matrix<double, Eigen::Dynamic, 3>& 
     lo_[j] = low ? lo[row] : 0.0;  // a missing side: a finite stand-in, masked
     hi_[j] = up ? hi[row] : 0.0;
   }
+  for (const Stage& st : stages_)  // a screened row: no side, no step, no value
+    for (int j = st.vel; j < st.hard; ++j) {
+      has_.col(j).setZero();
+      dt_.col(j).setZero();
+      dz_.col(j).setZero();
+      rp_.col(j).setZero();
+      rc_.col(j).setZero();
+      inv_t_.col(j).setOnes();
+      c_[j] = dc_[j] = 0.0;
+    }
   sides_ = has_.sum();
 }
 
@@ -151,7 +213,7 @@ void SoftInteriorPoint::values(const Eigen::Matrix<double, 6, Eigen::Dynamic>& s
       const double* n = n_.col(j).data();
       out[j] = n[0] * (x[0] + cv_[j] * x[3]) + n[1] * (x[1] + cv_[j] * x[4]) + n[2] * (x[2] + cv_[j] * x[5]);
     }
-    for (int j = st.vel; j < st.acc; ++j) {
+    for (int j = st.hard; j < st.acc; ++j) {
       const double* n = n_.col(j).data();
       out[j] = n[0] * x[3] + n[1] * x[4] + n[2] * x[5];
     }
@@ -197,7 +259,7 @@ void SoftInteriorPoint::rowWeights() {
       inv_alpha_[j] = inv_alpha;
       hc_[j] = hl + hu - diff * diff * inv_alpha;
     }
-    for (int j = st.vel; j < st.end; ++j) {
+    for (int j = st.hard; j < st.end; ++j) {
       const double hl = z_(Lower, j) * inv_t_(Lower, j) * has_(Lower, j);
       const double hu = z_(Upper, j) * inv_t_(Upper, j) * has_(Upper, j);
       h_(Lower, j) = hl;
@@ -220,7 +282,7 @@ void SoftInteriorPoint::rowTargets(const Eigen::Matrix3Xd& rc) {
       b0_[j] = b0;
       gc_[j] = gl - gu + b0 * (h_(Lower, j) - h_(Upper, j)) * inv_alpha_[j];
     }
-    for (int j = st.vel; j < st.end; ++j) gc_[j] = gamma(Lower, j) - gamma(Upper, j);
+    for (int j = st.hard; j < st.end; ++j) gc_[j] = gamma(Lower, j) - gamma(Upper, j);
   }
 }
 
@@ -259,7 +321,7 @@ void SoftInteriorPoint::riccati(bool factor) {
     Eigen::Matrix3d N0, N1 = Eigen::Matrix3d::Zero(), N2 = Eigen::Matrix3d::Zero(), Nv, Na;
     Eigen::Vector3d g0, g1 = Eigen::Vector3d::Zero(), gv, ga;
     blockSums(st.pos, st.vel, factor, N0, g0);
-    blockSums(st.vel, st.acc, factor, Nv, gv);
+    blockSums(st.hard, st.acc, factor, Nv, gv);
     blockSums(st.acc, st.end, factor, Na, ga);
     for (int j = st.pos; j < st.vel; ++j) {
       const double c = cv_[j];
@@ -340,7 +402,7 @@ double SoftInteriorPoint::sideSteps(const Eigen::Matrix3Xd& rc) {
       dsigma_[j] = dsg;
       sides(j, dc, dsg);
     }
-    for (int j = st.vel; j < st.end; ++j) sides(j, dc_[j], 0.0);
+    for (int j = st.hard; j < st.end; ++j) sides(j, dc_[j], 0.0);
   }
   return most;
 }
@@ -359,7 +421,7 @@ double SoftInteriorPoint::stationarity() const {
       yp.noalias() += y(j) * n_.col(j);
       ycp.noalias() += y(j) * cv_[j] * n_.col(j);
     }
-    for (int j = st.vel; j < st.acc; ++j) yv.noalias() += y(j) * n_.col(j);
+    for (int j = st.hard; j < st.acc; ++j) yv.noalias() += y(j) * n_.col(j);
     for (int j = st.acc; j < st.end; ++j) ya.noalias() += y(j) * n_.col(j);
     Vec6 next;
     next << yp - (kappa_ * ya.array()).matrix(), ycp + yv - (delta_ * ya.array()).matrix();
@@ -402,7 +464,8 @@ void SoftInteriorPoint::startFromIc() {
 }
 
 void SoftInteriorPoint::residuals(double& mu, double& primal) {
-  // One pass over the sides (a hard row's slack side is none: it stays 0; a missing side's t = z = 1):
+  // One pass over the sides of the rows the iterations work on (a hard row's slack side is none and a screened row's
+  // are none: they stay 0; a missing side's t = z = 1):
   // rp = d − t, 1/t, the predictor's target rc = −t z; the mean t z and the largest |rp|.
   double gap = 0.0, worst = 0.0;
   const auto side = [&](int i, int j) {
@@ -416,7 +479,7 @@ void SoftInteriorPoint::residuals(double& mu, double& primal) {
   for (const Stage& st : stages_) {
     for (int j = st.pos; j < st.vel; ++j)
       for (int i = 0; i < 3; ++i) side(i, j);
-    for (int j = st.vel; j < st.end; ++j) {
+    for (int j = st.hard; j < st.end; ++j) {
       side(Lower, j);
       side(Upper, j);
     }

@@ -68,10 +68,14 @@ class SoftInteriorPoint {
   using Row3 = Eigen::Array<double, 1, Eigen::Dynamic>;
   enum Side { Lower = 0, Upper = 1, Slack = 2 };
   static constexpr double kPrimalTolerance = 1e-10;  // |d − t| of every side at the solution [A's unit rows]
-  /// A stage's rows by kind: positions [pos, vel), velocities [vel, acc), accelerations [acc, end).
+  /// A stage's rows by kind: positions [pos, vel), velocities [vel, acc), accelerations [acc, end); of the velocity
+  /// rows, those this solve screened out first, [vel, hard) (screen()), and the iterations work on [hard, end).
   struct Stage {
-    int pos, vel, acc, end;
+    int pos, vel, acc, end, hard;
   };
+  /// order_'s velocity blocks for these bounds: each stage's rows its box implies first (stages_[k].hard after them).
+  void screen(const Eigen::Matrix<double, Eigen::Dynamic, 3>& dir, const Eigen::VectorXd& scale,
+              const Eigen::VectorXd& lo, const Eigen::VectorXd& hi);
 
   /// n_, cv_, c0_, the bounds and the sides of this solve's rows.
   void setRows(const Eigen::Matrix<double, Eigen::Dynamic, 3>& dir, const Eigen::VectorXd& cv,
@@ -107,12 +111,14 @@ class SoftInteriorPoint {
   enum class Mode : signed char { Free, AtLower, AtUpper, Crossed, OverLower, OverUpper };
   void setMode(int j, Mode mode);  // row j's role, its bound (a new free or over row: multiplier 0)
   /// The objective on the rows' roles from the interior point's iterate; false if it did not converge.
-  bool activeSetSolve();
+  bool activeSetSolve(bool converged);  // not `converged` (an early polish): given up where the misses stall
   /// Whether that is the soft problem's solution (the slacks then set); else the rows that break it revised.
   bool reviseActiveSet(double ctol);  // ctol: how far beyond its bound a row may end free or over
 
   int N_, m_;
-  std::vector<int> order_;  // internal row j is the caller's row order_[j]: by stage, then kind
+  std::vector<int> order_;   // internal row j is the caller's row order_[j]: by stage, then kind (this solve's)
+  std::vector<int> order0_;  // the same before screening: screen() starts from it, so that no solve depends on the last
+  int kept_ = 0;             // the rows the iterations work on
   std::vector<Stage> stages_;
   std::vector<Kind> kind_;
   std::vector<int> stage_;  // row j's stage: its step (an acceleration row: the step before)

@@ -13,9 +13,9 @@ constexpr int kPolishSteps = 8;             // augmented Lagrangian steps on an 
 constexpr int kPolishRounds = 4;            // active sets the polish tries
 constexpr double kPolishWeight = 1e8;       // their penalty, relative to 1 + the largest residual weight
 constexpr double kPolishTolerance = 1e-14;  // a held row's |c − bound| at which the polish has converged
-constexpr double kPolishContraction = 0.1;  // the least fall of the worst miss a step that goes on
+constexpr double kPolishContraction = 0.5;  // the least fall of the worst miss a step that goes on
 // A polish tried before the interior point has converged keeps a row free only within rounding of its bound: the
-// iterate's tolerance is not yet the answer's (measured: a plan excess 2.8e-12 off the dual's with 1e-10).
+// iterate's tolerance is not yet the answer's.
 constexpr double kEarlyTolerance = 1e-13;
 }  // namespace
 
@@ -52,7 +52,7 @@ bool SoftInteriorPoint::polish(bool converged) {
                 : z_(Lower, j) * has_(Lower, j) - z_(Upper, j) * has_(Upper, j);
   }
   for (int round = 0; round < kPolishRounds; ++round) {
-    if (!activeSetSolve()) return restore();
+    if (!activeSetSolve(converged)) return restore();
     if (reviseActiveSet(converged ? kPrimalTolerance : kEarlyTolerance)) return true;
   }
   return restore();
@@ -71,7 +71,7 @@ void SoftInteriorPoint::setMode(int j, Mode mode) {
   bound_[j] = mode == Mode::AtLower ? lo_[j] : mode == Mode::AtUpper ? hi_[j] : 0.5 * (lo_[j] + hi_[j]);
 }
 
-bool SoftInteriorPoint::activeSetSolve() {
+bool SoftInteriorPoint::activeSetSolve(bool converged) {
   // min the objective s.t. c_j = bound_j on the held rows, by steps of the augmented Lagrangian
   // − y (c − b) + ½ w (c − b)² from the interior point's iterate, each one Riccati pass (the factors of the first:
   // the terms' weights are the same every step), y ← y − w (c − b) after each.
@@ -117,8 +117,10 @@ bool SoftInteriorPoint::activeSetSolve() {
     }
     if (worst <= 1.0) return r_.allFinite();
     // On rows that can all be held the misses fall by orders of magnitude a step (3 steps from the interior point's
-    // iterate, measured); where they cannot (more rows held than the plan can meet at once) they stall.
-    if (!(worst <= kPolishContraction * last)) return false;
+    // iterate, measured, some by less); where they cannot (more rows held than the plan can meet at once) they stall.
+    // An early polish gives up at a fall of less than 2× (the interior point goes on); the converged one takes its
+    // kPolishSteps (else the iterate's 1e-10 stands: a plan 2.8e-12 m off the dual's, tests/cpp/test_limits.cpp).
+    if (!converged && !(worst <= kPolishContraction * last)) return false;
     last = worst;
   }
   return false;
