@@ -15,8 +15,9 @@
 // eliminated in it row by row, and a stage's rows enter through a few 3×3 sums of n nᵀ. The dense dual active set
 // pays O(n²) per change of its active set, and a cold soft optimum is a vertex of 100–200 active rows reached
 // through hundreds of changes (up to ~8 ms at Np = 25); this solve is a nearly constant count of O(Np + rows)
-// iterations. Its converged active set is then solved exactly (the polish), so the answer is the soft problem's
-// to rounding, not to the interior point's tolerances. It allocates nothing after construction.
+// iterations; the velocity rows its stage's box implies (the speed limit's facets beside a box of mm/s) are left out
+// of them (screen()). Its active set is then solved exactly (the polish), so the answer is the soft problem's to
+// rounding, not to the interior point's tolerances. It allocates nothing after construction.
 #pragma once
 
 #include <Eigen/Core>
