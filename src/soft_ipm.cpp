@@ -76,11 +76,11 @@ SoftInteriorPoint::SoftInteriorPoint(int Np, const std::vector<Row>& rows) : N_(
   order0_ = order_;
   kept_ = m_;
   n_.setZero(3, m_);
-  for (auto* v : {&cv_, &c0_, &lo_, &hi_, &sigma_, &c_, &dc_, &dsigma_, &hc_, &gc_, &inv_alpha_, &b0_, &y_, &bound_,
-                  &sigma_keep_})
+  for (auto* v : {&cv_, &c0_, &lo_, &hi_, &sigma_, &c_, &dc_, &dsigma_, &hc_, &gc_, &hdiff_, &inv_alpha_, &b0_, &y_,
+                  &bound_, &sigma_keep_})
     v->setZero(m_);
   has_.setZero(3, m_);
-  for (auto* v : {&d_, &t_, &inv_t_, &z_, &rp_, &dt_, &dz_, &h_}) v->setZero(3, m_);
+  for (auto* v : {&d_, &t_, &inv_t_, &z_, &rp_, &dt_, &dz_}) v->setZero(3, m_);
   rc_.setZero(3, m_);
   W_.setZero(3, 3 * N_);
   for (auto* v : {&r0_, &r_, &dr_, &l_, &r_keep_}) v->setZero(3, N_);
@@ -246,24 +246,20 @@ double SoftInteriorPoint::direction(const Eigen::Matrix3Xd& rc, bool factor) {
 
 void SoftInteriorPoint::rowWeights() {
   // Each side's weight h = z / t, then each row's hc on its value: on a soft row the three sides' terms and
-  // ½ ε Δσ² minimised over Δσ for a given Δc (1/α kept for the targets and the steps).
+  // ½ ε Δσ² minimised over Δσ for a given Δc (h_lower − h_upper and 1/α kept for the targets and the steps).
   for (const Stage& st : stages_) {
     for (int j = st.pos; j < st.vel; ++j) {
       const double hl = z_(Lower, j) * inv_t_(Lower, j) * has_(Lower, j);
       const double hu = z_(Upper, j) * inv_t_(Upper, j) * has_(Upper, j);
       const double hs = z_(Slack, j) * inv_t_(Slack, j);
       const double inv_alpha = 1.0 / (eps_ + hl + hu + hs), diff = hl - hu;
-      h_(Lower, j) = hl;
-      h_(Upper, j) = hu;
-      h_(Slack, j) = hs;
+      hdiff_[j] = diff;
       inv_alpha_[j] = inv_alpha;
       hc_[j] = hl + hu - diff * diff * inv_alpha;
     }
     for (int j = st.hard; j < st.end; ++j) {
       const double hl = z_(Lower, j) * inv_t_(Lower, j) * has_(Lower, j);
       const double hu = z_(Upper, j) * inv_t_(Upper, j) * has_(Upper, j);
-      h_(Lower, j) = hl;
-      h_(Upper, j) = hu;
       hc_[j] = hl + hu;
     }
   }
@@ -280,7 +276,7 @@ void SoftInteriorPoint::rowTargets(const Eigen::Matrix3Xd& rc) {
       const double gl = gamma(Lower, j), gu = gamma(Upper, j), gs = gamma(Slack, j);
       const double b0 = rho_ + eps_ * sigma_[j] - gl - gu - gs;
       b0_[j] = b0;
-      gc_[j] = gl - gu + b0 * (h_(Lower, j) - h_(Upper, j)) * inv_alpha_[j];
+      gc_[j] = gl - gu + b0 * hdiff_[j] * inv_alpha_[j];
     }
     for (int j = st.hard; j < st.end; ++j) gc_[j] = gamma(Lower, j) - gamma(Upper, j);
   }
@@ -398,7 +394,7 @@ double SoftInteriorPoint::sideSteps(const Eigen::Matrix3Xd& rc) {
   for (const Stage& st : stages_) {
     for (int j = st.pos; j < st.vel; ++j) {
       const double dc = dc_[j];
-      const double dsg = -(b0_[j] + (h_(Lower, j) - h_(Upper, j)) * dc) * inv_alpha_[j];
+      const double dsg = -(b0_[j] + hdiff_[j] * dc) * inv_alpha_[j];
       dsigma_[j] = dsg;
       sides(j, dc, dsg);
     }

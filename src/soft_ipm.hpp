@@ -92,7 +92,7 @@ class SoftInteriorPoint {
   /// The Newton direction for the complementarity targets rc (3 × rows), and its most negative Δt/t or Δz/z;
   /// `factor`: the weights and the Riccati factors first (else those of the last call).
   double direction(const Eigen::Matrix3Xd& rc, bool factor);
-  void rowWeights();                            // h_, then each row's hc_ (its slack eliminated), inv_alpha_
+  void rowWeights();  // each row's hc_ (its slack eliminated); on a soft row hdiff_, inv_alpha_
   void rowTargets(const Eigen::Matrix3Xd& rc);  // each row's gc_ (its slack eliminated), b0_
   /// dr_, ds_: the minimiser of Σ ½ Δrᵀ W Δr + (W r)ᵀ Δr + Σ_j ½ hc_j Δc_j² − gc_j Δc_j over the dynamics;
   /// `factor`: the Riccati factors from hc_ first (else those of the last call).
@@ -171,7 +171,8 @@ class SoftInteriorPoint {
   std::vector<Mat36> gain_;               // L_k: Δr_k = L_k Δs_k + l_k
   std::vector<Eigen::Matrix3d> hrr_inv_;  // (R_k + Bᵀ P B)⁻¹ per stage
   Eigen::VectorXd sigma_, c_, dc_, dsigma_, hc_, gc_, inv_alpha_, b0_;
-  Eigen::Array3Xd d_, t_, inv_t_, z_, rp_, dt_, dz_, h_;
+  Eigen::VectorXd hdiff_;  // a soft row's h_lower − h_upper (h = z / t), for its targets and its steps
+  Eigen::Array3Xd d_, t_, inv_t_, z_, rp_, dt_, dz_;
   Eigen::Matrix3Xd rc_;
   double sides_ = 0.0;
   // The polish: each row's role in the active set, its bound there and its multiplier (z_lower − z_upper).
