@@ -23,10 +23,15 @@ inline constexpr double kFeasibleTolerance = 1e-9;  // physical excess a solved 
 inline constexpr double kSoftDualShare = 0.25;      // of an update's work, the dual's soft solve in a soft episode
 // ... and at most the work of this many interior-point iterations (the dual's counted work runs 4–5× faster, so about
 // the time of 6–7 of them): where its hot start does not finish in that, the interior point takes the update.
-// Measured on bench_contract.py's soft updates after the first (development VM; median / p99 / max µs, the max
-// noisy): a quarter of the work alone (2.4e7 multiply-adds at a 9.5 ms period, then the interior point) 17 / 1756 /
-// 4141; 20 iterations 44 / 894 / 3191; 30: 17 / 800 / 1128.
+// Measured on bench_contract.py's soft updates after the first, without the rule below (development VM; median /
+// p99 / max µs of one run, the max noisy): a quarter of the work alone (2.4e7 multiply-adds at a 9.5 ms period, then
+// the interior point) 17 / 1756 / 4141; 20 iterations 44 / 894 / 3191; 30: 17 / 800 / 1128.
 inline constexpr double kSoftDualIterations = 30.0;
+// ... and, after an update the interior point solved, only where the fewest changes from the dual's cold start to
+// that answer, each at the least work a change counts, fit in this many shares (its hot start from its own
+// unfinished set is often nearer). Measured as above, each update's least time of three runs: 1 share 106 / 505 /
+// 773; 2: 92 / 461 / 587; 4: 32 / 676 / 1105.
+inline constexpr double kSoftDualReach = 2.0;
 inline constexpr double kSoftSlackWeight = 1e-4;  // quadratic slack weight, relative to λmax(R)
 inline constexpr double kTailCap = 4.0;  // a measured tail of the update counts as at most this many times their median
 inline constexpr int kInteriorPointIterations = 60;  // of one axis' interior point before the backend takes the axis

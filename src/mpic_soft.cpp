@@ -126,15 +126,19 @@ Status Mpic::solveSoft(SolveClock& clock, MpicOutput& out, bool& use_plan) {
                                                                     : sres.outcome;
   };
   // The interior point takes a cold soft problem (its iterations are few whatever the active set); the dual active
-  // set one that goes on from the last update's (hot, it is done in a few changes). In a soft episode the dual is
-  // primed: from the update after the interior point's on, it goes on from where it stopped with a share of the
-  // update's work (kSoftDualShare, and no more than kSoftDualIterations of the interior point's iterations), and the
-  // interior point solves the update where that share did not finish.
+  // set one that goes on from the last update's (hot, it is done in a few changes). In a soft episode the dual gets
+  // a share of the update's work first (kSoftDualShare, and no more than kSoftDualIterations of the interior point's
+  // iterations), and the interior point solves the update where that share did not finish. The share is given
+  // where the dual can finish in it: it solved the last update (it goes on from that answer), or the interior point
+  // did and the fewest changes from the dual's cold start to that answer (changes()) fit in kSoftDualReach shares.
+  // Else the interior point takes the update alone: a vertex of 100–200 active rows is out of the dual's reach.
   QpOutcome outcome = QpOutcome::Failed;
   if (soft_ipm_) {
-    if (soft_kept_at_ == updates_ - 1 || soft_ipm_at_ == updates_ - 1)
-      outcome = dual(std::min({work_limit_ - out.info.work, kSoftDualShare * work_limit_,
-                               kSoftDualIterations * soft_ipm_->workPerIteration()}));
+    const double share = std::min({work_limit_ - out.info.work, kSoftDualShare * work_limit_,
+                                   kSoftDualIterations * soft_ipm_->workPerIteration()});
+    if (soft_dual_at_ == updates_ - 1 ||
+        (soft_ipm_at_ == updates_ - 1 && soft_ipm_->changes() * soft_->leastChangeWork() <= kSoftDualReach * share))
+      outcome = dual(share);
     if (outcome != QpOutcome::Solved && iterations_left() > 0 &&
         solveSoftInteriorPoint(clock, out, iterations_left())) {
       clock.solved();
@@ -144,6 +148,7 @@ Status Mpic::solveSoft(SolveClock& clock, MpicOutput& out, bool& use_plan) {
   }
   if (outcome != QpOutcome::Solved) outcome = dual(work_limit_ - out.info.work);
   if (outcome == QpOutcome::Solved) {
+    soft_dual_at_ = updates_;
     du_ = soft_x_.head(n_);
     return Status::SolvedSoft;
   }
@@ -170,7 +175,7 @@ bool Mpic::solveSoftInteriorPoint(SolveClock& clock, MpicOutput& out, int max_it
   du_ = ipm_du_;
   soft_x_.head(n_) = du_;
   for (std::size_t j = 0; j < soft_rows_.size(); ++j) soft_x_[n_ + static_cast<int>(j)] = ipm_slack_[soft_rows_[j]];
-  out.info.used_soft = true;
+  out.info.used_soft = out.info.soft_interior_point = true;
   return true;
 }
 

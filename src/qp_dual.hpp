@@ -76,6 +76,8 @@ class DualActiveSet final : public QpSolver {
 
   bool startAtLowerBounds(int begin) override;
 
+  double leastChangeWork() const override { return n_ * 5.0 * n_ + 4.0 * m_; }  // iterationWork() at q = n/2
+
   void setWorkLimit(double multiply_adds) override { work_limit_ = multiply_adds; }
 
   QpResult solve(const Eigen::VectorXd& g, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,

@@ -49,6 +49,9 @@ class QpSolver {
   /// step is larger than the bounds' tolerance). Only where H is diagonal on that block; false: not offered (the
   /// working set is as it was).
   virtual bool startAtLowerBounds(int /*begin*/) { return false; }
+  /// The least work one active-set change counts (the multiply-adds setWorkLimit bounds), whatever the active set;
+  /// 0 where the backend counts none.
+  virtual double leastChangeWork() const { return 0.0; }
 };
 
 /// A x for the caller's row matrix A, computed the way the caller knows best (the MPIC: from its prediction, O(m)

@@ -568,6 +568,7 @@ QpResult SoftInteriorPoint::solve(const Eigen::VectorXd& r0, const Eigen::Matrix
           per_iteration);
   }
   writeSolution(du, slack);
+  changes_ = countChanges();
   res.outcome = QpOutcome::Solved;
   return res;
 }

@@ -60,6 +60,10 @@ class SoftInteriorPoint {
   double workPerIteration() const;
   /// The last solve's answer is its active set's exact solution (else the interior point's iterate).
   bool polished() const { return polished_; }
+  /// The active-set changes from the dual active set's cold start on the soft problem (every slack at 0, no row
+  /// active) to the last Solved answer, the fewest that method can take to reach it: one per side held at a bound
+  /// (its row added), two per row beyond one (its row added, its slack's bound dropped), three between crossed bounds.
+  int changes() const { return changes_; }
 
  private:
   using Vec6 = Eigen::Matrix<double, 6, 1>;
@@ -110,6 +114,8 @@ class SoftInteriorPoint {
   bool polish(bool converged);
   bool restore();  // the iterate before the polish; false
   enum class Mode : signed char { Free, AtLower, AtUpper, Crossed, OverLower, OverUpper };
+  Mode role(int j) const;          // row j's role at the iterate: the side its multiplier takes, if any
+  int countChanges() const;        // changes() from the roles (the polish's where it stood, else the iterate's)
   void setMode(int j, Mode mode);  // row j's role, its bound (a new free or over row: multiplier 0)
   /// The objective on the rows' roles from the interior point's iterate; false if it did not converge.
   bool activeSetSolve(bool converged);  // not `converged` (an early polish): given up where the misses stall
@@ -182,6 +188,7 @@ class SoftInteriorPoint {
   Eigen::Matrix<double, 6, Eigen::Dynamic> s_keep_;
   double polished_work_ = 0.0, polish_work_limit_ = 0.0;  // the last polish's work, and what it may count
   bool polished_ = false;
+  int changes_ = 0;
   StepCost iteration_cost_;  // the time an iteration takes per unit of its work (the time limit's estimate)
 };
 

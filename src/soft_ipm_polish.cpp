@@ -33,20 +33,7 @@ bool SoftInteriorPoint::polish(bool converged) {
   sigma_keep_ = sigma_;
   polished_work_ = 0.0;
   for (int j = 0; j < m_; ++j) {
-    const bool soft = soft_[j] > 0.0;
-    const double unit = soft ? rho_ : 1.0;
-    const bool lower = has_(Lower, j) > 0.0 && z_(Lower, j) > unit * t_(Lower, j);
-    const bool upper = has_(Upper, j) > 0.0 && z_(Upper, j) > unit * t_(Upper, j);
-    const bool at_zero = !soft || z_(Slack, j) > unit * t_(Slack, j);
-    const bool at_lower = lower && (!upper || z_(Lower, j) >= z_(Upper, j));
-    if (lower && upper && !at_zero && lo_[j] > hi_[j])
-      setMode(j, Mode::Crossed);
-    else if (lower || upper)
-      setMode(j, at_zero ? (at_lower ? Mode::AtLower : Mode::AtUpper) : (at_lower ? Mode::OverLower : Mode::OverUpper));
-    else if (at_zero)
-      setMode(j, Mode::Free);
-    else  // a slack above 0 with neither side taken: over the side it is nearer
-      setMode(j, d_(Lower, j) < d_(Upper, j) ? Mode::OverLower : Mode::OverUpper);
+    setMode(j, role(j));
     y_[j] = mode_[j] == Mode::Free || mode_[j] == Mode::OverLower || mode_[j] == Mode::OverUpper
                 ? 0.0
                 : z_(Lower, j) * has_(Lower, j) - z_(Upper, j) * has_(Upper, j);
@@ -56,6 +43,35 @@ bool SoftInteriorPoint::polish(bool converged) {
     if (reviseActiveSet(converged ? kPrimalTolerance : kEarlyTolerance)) return true;
   }
   return restore();
+}
+
+SoftInteriorPoint::Mode SoftInteriorPoint::role(int j) const {
+  const bool soft = soft_[j] > 0.0;
+  const double unit = soft ? rho_ : 1.0;
+  const bool lower = has_(Lower, j) > 0.0 && z_(Lower, j) > unit * t_(Lower, j);
+  const bool upper = has_(Upper, j) > 0.0 && z_(Upper, j) > unit * t_(Upper, j);
+  const bool at_zero = !soft || z_(Slack, j) > unit * t_(Slack, j);
+  const bool at_lower = lower && (!upper || z_(Lower, j) >= z_(Upper, j));
+  if (lower && upper && !at_zero && lo_[j] > hi_[j]) return Mode::Crossed;
+  if (lower || upper)
+    return at_zero ? (at_lower ? Mode::AtLower : Mode::AtUpper) : (at_lower ? Mode::OverLower : Mode::OverUpper);
+  if (at_zero) return Mode::Free;
+  return d_(Lower, j) < d_(Upper, j) ? Mode::OverLower : Mode::OverUpper;  // a slack above 0, no side taken
+}
+
+int SoftInteriorPoint::countChanges() const {
+  int changes = 0;
+  for (int j = 0; j < m_; ++j) {
+    switch (polished_ ? mode_[j] : role(j)) {
+      case Mode::Free: break;
+      case Mode::AtLower:
+      case Mode::AtUpper: changes += 1; break;
+      case Mode::OverLower:
+      case Mode::OverUpper: changes += 2; break;
+      case Mode::Crossed: changes += 3; break;
+    }
+  }
+  return changes;
 }
 
 bool SoftInteriorPoint::restore() {

@@ -70,6 +70,8 @@ void exposeMpicIo(nb::module_& m) {
               "the update took longer than solver.time_budget_us (its command sent late)")
       .def_ro("solver_skipped", &SolverInfo::solver_skipped)
       .def_ro("used_soft", &SolverInfo::used_soft)
+      .def_ro("soft_interior_point", &SolverInfo::soft_interior_point,
+              "the soft problem was solved by the structured interior point (solver.soft_interior_point)")
       .def_ro("margin_dropped", &SolverInfo::margin_dropped,
               "the input's margins left the hard problem infeasible: dropped, and solved again without")
       .def_ro("split_axes", &SolverInfo::split_axes, "solved as one QP per axis (solver.split_axes)")

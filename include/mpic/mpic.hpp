@@ -133,6 +133,8 @@ struct SolverInfo {
   bool over_time = false;
   bool solver_skipped = false;  //!< IC optimum was feasible; no QP solved
   bool used_soft = false;       //!< the exact-penalty problem was solved
+  /// ... by the structured interior point (solver.soft_interior_point), not the dual active set
+  bool soft_interior_point = false;
   /// The hard problem with the input's margins (MpicInput::margins) was infeasible: they were dropped and the
   /// problem solved again without them
   bool margin_dropped = false;
@@ -467,6 +469,7 @@ class Mpic {
   double work_limit_ = kInf;  // solver.work_rate × period: multiply-adds of one update's coupled and soft solves
   long soft_kept_at_ = -2;    // the last update whose soft solve left a working set to go on from
   long soft_ipm_at_ = -2;     // the last update whose soft problem the interior point solved
+  long soft_dual_at_ = -2;    // the last update whose soft problem the dual active set solved
   double lambda_max_R_ = 1.0;
   bool hessian_couples_ = true;  // H_ may have non-zero blocks between two axes (R is not diagonal or was not)
   Eigen::Matrix3d lambda_R_ = Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());  // its R

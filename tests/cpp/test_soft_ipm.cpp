@@ -79,12 +79,15 @@ mpic::MpicOutput firstUpdate(const Case& c, const mpic::MpicParameters& p) {
 }
 
 // The reference: the soft problem by the dual active set, with no work bound, so that it always finishes.
-mpic::MpicOutput dualReference(const Case& c) {
-  mpic::MpicParameters dual = c.p;
+mpic::MpicParameters dualParameters(const mpic::MpicParameters& p) {
+  mpic::MpicParameters dual = p;
   dual.solver.soft_interior_point = false;
   dual.solver.work_rate = mpic::kInf;
   dual.solver.max_iterations = 100000;
-  return firstUpdate(c, dual);
+  return dual;
+}
+mpic::MpicOutput dualReference(const Case& c) {
+  return firstUpdate(c, dualParameters(c.p));
 }
 
 // Both exact: the same least-excess plan, to 1e-9 m and m/s in p_1 and v_1 (Ts |Δa_0|), on every instance where
@@ -144,31 +147,88 @@ TEST(SoftInteriorPoint, AgreesWhereTheSpeedLimitCutsTheVelocityBox) {
   EXPECT_LE(fell, 15);
 }
 
-// Its count of iterations does not grow with the active set: at Np = 25 with a start far outside (a vertex of a
-// hundred and more active rows, where the dual takes hundreds of active-set changes) it takes a few dozen.
-TEST(SoftInteriorPoint, ItsIterationsStayFewOnAStartFarOutside) {
+// A box of ±10 mm and ±5 mm/s at horizon Np.
+mpic::MpicParameters boxOf(int Np) {
   mpic::MpicParameters p;
-  p.Np = 25;
+  p.Np = Np;
   p.constraints.position_upper = V3(0.01, 0.01, 0.01);
   p.constraints.position_lower = -p.constraints.position_upper;
   p.constraints.velocity_upper = V3(0.005, 0.005, 0.005);
   p.constraints.velocity_lower = -p.constraints.velocity_upper;
+  return p;
+}
+
+// A start far outside that box and a half-space at Np = 25: a soft optimum at a vertex of a hundred and more rows.
+Case farOutside() {
+  mpic::MpicParameters p = boxOf(25);
   mpic::HalfSpace h;
   h.n = V3(1, 1, 0);
   h.d = 0.0;
   p.constraints.halfspaces = {h};
-  Case c{p, mpic::kDefaultPeriod, V3(0.03, 0.02, -0.03), V3(0.05, 0.04, 0.0), V3(30, 0, 0), V3::Zero()};
-  const mpic::MpicOutput out = firstUpdate(c, p);
+  return Case{p, mpic::kDefaultPeriod, V3(0.03, 0.02, -0.03), V3(0.05, 0.04, 0.0), V3(30, 0, 0), V3::Zero()};
+}
+
+// Its count of iterations does not grow with the active set: at Np = 25 with a start far outside (a vertex of a
+// hundred and more active rows, where the dual takes hundreds of active-set changes) it takes a few dozen.
+TEST(SoftInteriorPoint, ItsIterationsStayFewOnAStartFarOutside) {
+  const Case c = farOutside();
+  const mpic::MpicOutput out = firstUpdate(c, c.p);
   ASSERT_EQ(out.status, mpic::Status::SolvedSoft);
   EXPECT_LE(out.info.iterations, 60);
-  mpic::MpicParameters dual = p;
-  dual.solver.soft_interior_point = false;
-  dual.solver.work_rate = mpic::kInf;
-  dual.solver.max_iterations = 100000;
-  const mpic::MpicOutput ref = firstUpdate(c, dual);
+  const mpic::MpicOutput ref = dualReference(c);
   ASSERT_EQ(ref.status, mpic::Status::SolvedSoft);
   EXPECT_GT(ref.info.iterations, 2 * out.info.iterations);
   EXPECT_LE(mpic::kDefaultPeriod * (out.planned_a.col(0) - ref.planned_a.col(0)).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+// A soft episode, the same inputs for `updates` updates: each update's output, for the defaults and for the soft
+// problem by the dual active set alone with no work bound (the reference; both exact, so their plans and states
+// stay the same).
+struct Episode {
+  std::vector<mpic::MpicOutput> out, ref;
+};
+Episode softEpisode(const Case& c, int updates) {
+  const mpic::MpicParameters dual = dualParameters(c.p);
+  Episode e;
+  for (const bool reference : {false, true}) {
+    mpic::Mpic mpc(reference ? dual : c.p, c.Ts);
+    mpc.reset(c.p0, c.v0);
+    mpic::MpicInput in = mpc.makeInput();
+    in.f_ext = c.f;
+    in.holdReference(c.ref, V3::Zero(), V3::Zero());
+    for (int k = 0; k < updates; ++k) {
+      mpic::MpicOutput out = mpc.makeOutput();
+      mpc.update(in, out);
+      (reference ? e.ref : e.out).push_back(out);
+    }
+  }
+  return e;
+}
+
+// In a soft episode the dual active set goes on from the interior point's answer only where it can reach it within
+// its share of the update; else the interior point takes each update alone, so that an update costs about one
+// interior-point solve, not that and the dual's share. Both ways the plan is the least-excess one.
+TEST(SoftInteriorPoint, InASoftEpisodeTheDualTakesOverWhereItCanReachTheAnswer) {
+  // Near: one axis just beyond its bound and moving out; the answer holds a few rows, within the dual's reach.
+  const Case near{boxOf(10), mpic::kDefaultPeriod, V3(0.0101, 0.0, 0.0), V3(0.004, 0.0, 0.0), V3(20, 0, 0), V3::Zero()};
+  const Case far = farOutside();  // a vertex of a hundred and more active rows: out of the dual's reach
+  for (const Case* c : {&near, &far}) {
+    const Episode e = softEpisode(*c, 6);
+    for (std::size_t k = 0; k < e.out.size(); ++k) {
+      const mpic::MpicOutput& out = e.out[k];
+      ASSERT_EQ(out.status, mpic::Status::SolvedSoft) << k;
+      ASSERT_EQ(e.ref[k].status, mpic::Status::SolvedSoft) << k;
+      EXPECT_LE(c->Ts * (out.planned_a.col(0) - e.ref[k].planned_a.col(0)).cwiseAbs().maxCoeff(), 1e-9) << k;
+      if (k == 0) {
+        EXPECT_TRUE(out.info.soft_interior_point);  // a cold soft problem: the interior point
+      } else if (c == &near) {
+        EXPECT_FALSE(out.info.soft_interior_point) << k;  // the dual, from the update after the interior point's on
+      } else {
+        EXPECT_TRUE(out.info.soft_interior_point) << k;
+        EXPECT_LE(out.info.work, 1.5 * e.out[0].info.work) << k;  // no dual share spent before it
+      }
+    }
+  }
 }
 
 // Out of work (a bound below one iteration) or of time, it stops: the update falls back (the last plan shifted and
