@@ -33,6 +33,10 @@ TrackingMargin::TrackingMargin(const TrackingMarginParameters& params, const Con
   last_h_.setZero(nh, Np);
   last_v_.setZero(3, Np);
   last_vh_.setZero(nv, Np);
+  lag_p_.setZero(3, Np);
+  lag_h_.setZero(nh, Np);
+  lag_now_p_.setZero(3, Np);
+  lag_now_h_.setZero(nh, Np);
 }
 
 void TrackingMargin::reset() {
@@ -48,24 +52,32 @@ void TrackingMargin::reset() {
   released_ = 0;
   dropped();
   speed_margin_ = 0.0;
+  lag_ev_ = lag_vv_ = lag_ = 0.0;
   info_ = TrackingMarginInfo{};
 }
 
 void TrackingMargin::dropped() {
+  lag_p_.setZero();
+  lag_h_.setZero();
   last_p_.setZero();
   last_h_.setZero();
   last_v_.setZero();
   last_vh_.setZero();
 }
 
-template <typename Last, typename Out>
-double TrackingMargin::plan(double target, bool near, double rate, Last&& last, Out&& out) const {
-  const double m = near ? target : 0.0;
+template <typename Target, typename Last, typename Out>
+double TrackingMargin::planSteps(Target&& target, bool near, double rate, Last&& last, Out&& out) const {
   // Step k takes at most what step k+1 had last cycle (the last plan, shifted, keeps it), the last step grows by
   // rate · period; the margin falls at once.
-  for (int k = 0; k < Np_; ++k) out(k) = std::min(m, k + 1 < Np_ ? last(k + 1) : last(Np_ - 1) + rate * period_);
+  for (int k = 0; k < Np_; ++k)
+    out(k) = std::min(near ? target(k) : 0.0, k + 1 < Np_ ? last(k + 1) : last(Np_ - 1) + rate * period_);
   last = out;
   return out(0);
+}
+
+template <typename Last, typename Out>
+double TrackingMargin::plan(double target, bool near, double rate, Last&& last, Out&& out) const {
+  return planSteps([target](int) { return target; }, near, rate, last, out);
 }
 
 namespace {
@@ -88,6 +100,10 @@ void TrackingMargin::envelope(double& env, double deviation) const {
 
 double TrackingMargin::target(double env, double floor, double cap) const {
   return std::clamp(params_.gain * env, floor, cap);
+}
+
+double TrackingMargin::lagMargin(double speed) const {
+  return speed > 0.0 ? std::min(params_.gain * lag_ * speed, params_.position_cap) : 0.0;
 }
 
 double TrackingMargin::yielded(double margin, double force) const {
@@ -133,6 +149,19 @@ void TrackingMargin::axes(const TrackingSample& sample, const Eigen::Vector3d& e
     const bool near_p = tp.position && axisClearance(lim.position_lower, lim.position_upper, i, p_c[i], last) < tp.near;
     info_.position[i] = plan(yielded(target(env_p_[i], tp.position_floor, tp.position_cap), force), near_p,
                              tp.position_rate, last_p_.row(i), out.position.row(i));
+    if (tp.lag) {
+      // The levels' inward speed at each step of the preview (between steps k and k+1; the last step keeps the one
+      // before it), the faster of the two: the margin is the axis' one, on both levels.
+      const auto lag = [&](int k) {
+        const int a = std::max(0, std::min(k, Np_ - 2)), b = std::min(a + 1, Np_ - 1);
+        const double up = at(lim.position_upper, i, a, kInf) - at(lim.position_upper, i, b, kInf),
+                     low = at(lim.position_lower, i, b, -kInf) - at(lim.position_lower, i, a, -kInf);
+        return lagMargin(std::max(std::isfinite(up) ? up : 0.0, std::isfinite(low) ? low : 0.0) / period_);
+      };
+      planSteps(lag, near_p, tp.lag_rate, lag_p_.row(i), lag_now_p_.row(i));
+      out.position.row(i) += lag_now_p_.row(i);
+      info_.position[i] = out.position(i, 0);
+    }
     const bool near_v =
         tp.velocity && axisClearance(lim.velocity_lower, lim.velocity_upper, i, v_c[i], last) < tp.near_speed;
     info_.velocity[i] = plan(target(env_v_[i], tp.velocity_floor, tp.velocity_cap), near_v, tp.velocity_rate,
@@ -156,8 +185,19 @@ double TrackingMargin::halfspaces(const HalfSpaceRows& rows, const TrackingSampl
       envelope(rows.env[h], n.dot(rows.deviation) / norm);
     const double clearance = std::min(level, at(rows.offsets, h, Np_ - 1, kInf) / norm) - n.dot(rows.x) / norm;
     const double goal = target(rows.env[h], rows.floor, rows.cap);
-    largest = std::max(largest, plan(position ? yielded(goal, force) : goal, rows.on && clearance < rows.near,
-                                     rows.rate, rows.last.row(h), rows.to.row(h)));
+    const bool near = rows.on && clearance < rows.near;
+    double first = plan(position ? yielded(goal, force) : goal, near, rows.rate, rows.last.row(h), rows.to.row(h));
+    if (position && params_.lag) {
+      const auto lag = [&](int k) {  // the level's inward speed between steps, as the axes'
+        const Eigen::Index a = std::max(0, std::min(k, Np_ - 2)), b = std::min<Eigen::Index>(a + 1, Np_ - 1);
+        const double fall = at(rows.offsets, h, a, kInf) - at(rows.offsets, h, b, kInf);
+        return std::isfinite(fall) ? lagMargin(fall / (norm * period_)) : 0.0;
+      };
+      planSteps(lag, near, params_.lag_rate, lag_h_.row(h), lag_now_h_.row(h));
+      rows.to.row(h) += lag_now_h_.row(h);
+      first = rows.to(h, 0);
+    }
+    largest = std::max(largest, first);
   }
   if (!given) {
     rows.to.setZero();
@@ -179,6 +219,12 @@ void TrackingMargin::update(const TrackingSample& sample, double configured_spee
   }
   const Eigen::Vector3d &p_c = sample.command.p, &v_c = sample.command.v;
   const Eigen::Vector3d e = sample.p_tcp - p_c, ev = sample.v_tcp - v_c;
+  if (tp.lag) {  // the lag time: the deviation against the command's velocity, fitted with forgetting
+    lag_ev_ = decay_ * lag_ev_ - e.dot(v_c);
+    lag_vv_ = decay_ * lag_vv_ + v_c.squaredNorm();
+    lag_ = lag_vv_ > 0.0 ? std::clamp(lag_ev_ / lag_vv_, 0.0, tp.lag_time_cap) : 0.0;
+    info_.lag_time = lag_;
+  }
   const ConstraintValues& lim = in.limits;  // 1 or Np columns (the limit composer's: Np); an empty field: far
   axes(sample, e, ev, lim, out);
   info_.halfspace =

@@ -34,6 +34,7 @@ void exposeStageParameters(nb::module_& m) {
   nb::class_<TrackingMarginInfo>(m, "TrackingMarginInfo", "The margins applied this cycle, at step 1.")
       .def_ro("position", &TrackingMarginInfo::position, "each axis' position rows (3,) [m]")
       .def_ro("halfspace", &TrackingMarginInfo::halfspace, "the largest of the position half-spaces' [m]")
+      .def_ro("lag_time", &TrackingMarginInfo::lag_time, "the arm's estimated lag behind a moving command [s]")
       .def_ro("velocity", &TrackingMarginInfo::velocity, "each axis' velocity rows (3,) [m/s]")
       .def_ro("velocity_halfspace", &TrackingMarginInfo::velocity_halfspace, "the largest velocity half-space's [m/s]")
       .def_ro("speed", &TrackingMarginInfo::speed, "the speed limit's [m/s]");

@@ -46,6 +46,12 @@ struct TrackingMarginParameters {
   F(double, hold_force, 20.0, Range::atLeast(0), "N", "... the force along the outward normal that holds it")        \
   F(double, yield_stiffness, 1e5, Range::above(0).orInf(), "N/m",                                                    \
     "a position margin gives way to the force pushing the arm outward: less by force / this; inf: never")            \
+  F(bool, lag, true, Range{}, "",                                                                                    \
+    "a position level that moves inward over the preview takes, besides, the arm's lag behind a moving command: "    \
+    "gain × the estimated lag time × the level's inward speed at each step")                                         \
+  F(double, lag_time_cap, 0.05, Range::atLeast(0), "s", "the largest lag time the estimate takes")                   \
+  F(double, lag_rate, 0.02, Range::above(0), "m/s",                                                                  \
+    "the lag margin grows at most this fast (the command must follow it within its acceleration limit)")             \
   F(bool, position, true, Range{}, "", "the axes' position bounds take a margin")                                    \
   F(bool, halfspaces, true, Range{}, "", "the position half-spaces (walls, reach sphere, SSM keep-outs) take one")   \
   F(bool, velocity, true, Range{}, "", "the axes' velocity bounds take one")                                         \
@@ -68,6 +74,7 @@ struct TrackingSample {
 struct TrackingMarginInfo {
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  //!< each axis' position rows [m]
   double halfspace = 0.0;                              //!< the largest of the position half-spaces' [m]
+  double lag_time = 0.0;                               //!< the arm's estimated lag behind a moving command [s]
   Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  //!< each axis' velocity rows [m/s]
   double velocity_halfspace = 0.0;                     //!< the largest of the velocity half-spaces' [m/s]
   double speed = 0.0;                                  //!< the speed limit's [m/s]
@@ -104,6 +111,9 @@ class TrackingMargin {
   /// `rate` per step, into `out` (1 × Np); returns step 1's.
   template <typename Last, typename Out>
   double plan(double target, bool near, double rate, Last&& last, Out&& out) const;
+  /// The same with a target per step, target(k) for step k + 1.
+  template <typename Target, typename Last, typename Out>
+  double planSteps(Target&& target, bool near, double rate, Last&& last, Out&& out) const;
   using Plans = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   /// The envelope's step: the deviation's size or the decayed peak.
   void envelope(double& env, double deviation) const;
@@ -138,6 +148,13 @@ class TrackingMargin {
   };
   /// Their margins into rows.to; the largest at step 1.
   double halfspaces(const HalfSpaceRows& rows, const TrackingSample& sample);
+  /// The lag margin of a level moving inward at `speed` [m/s] (0 where it does not): gain × lag time × speed, within
+  /// position_cap.
+  double lagMargin(double speed) const;
+
+  // The lag time's estimate: the least-squares fit of the deviation to −τ v_c, Σ −e·v_c over Σ |v_c|², both
+  // decaying with decay_time.
+  double lag_ev_ = 0.0, lag_vv_ = 0.0, lag_ = 0.0;
 
   TrackingMarginParameters params_;
   int Np_ = 0;
@@ -150,6 +167,8 @@ class TrackingMargin {
   // The margins planned last cycle, one row per constraint row (steps 1…Np): axes, half-spaces, velocity axes,
   // velocity half-spaces.
   Plans last_p_, last_h_, last_v_, last_vh_;
+  Plans lag_p_, lag_h_;  // the lag margins planned last cycle (axes, position half-spaces), and this cycle's
+  Plans lag_now_p_, lag_now_h_;
   double speed_margin_ = 0.0;
   // How long each position row's arm has been held beyond its tightened level (hold_time), and the releases.
   Eigen::Vector3d held_p_ = Eigen::Vector3d::Zero();

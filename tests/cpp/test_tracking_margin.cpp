@@ -204,6 +204,35 @@ TEST(TrackingMargin, ConvergesOnASyntheticLagOfKnownSize) {
   EXPECT_NEAR(s.margin.info().position.x(), tp.gain * 2e-4 * std::exp(-1.0), 1e-3 * tp.gain * 2e-4);
 }
 
+TEST(TrackingMargin, AMovingLevelTakesTheArmsLagBehindAMovingCommand) {
+  // The command moving at 5 cm/s away from the wall x <= 0.01, the TCP 15 ms behind it (0.75 mm), and the wall
+  // closing in at 5 cm/s over the preview: the lag time is estimated, and each step's margin has gain × 15 ms × 5 cm/s
+  // on top of the envelope's, grown at lag_rate at most. A level that does not move takes none.
+  mpic::TrackingMarginParameters tp;
+  const double tau = 0.015, v = -0.05;
+  const int Np = mpic::kDefaultHorizon;
+  Stage moving(tp), fixed(tp);
+  tp.lag = false;
+  Stage without(tp);
+  for (int k = 0; k < Np; ++k) moving.in.limits.position_upper(0, k) = 0.01 + v * kTs * (k + 1);
+  without.in.limits = moving.in.limits;
+  for (Stage* s : {&moving, &fixed, &without}) s->command.v = V3(v, 0.0, 0.0);
+  Eigen::RowVectorXd last = Eigen::RowVectorXd::Zero(Np);
+  for (int k = 0; k < 2000; ++k) {
+    for (Stage* s : {&moving, &fixed, &without}) s->step(V3(-tau * v, 0.0, 0.0));
+    const Eigen::RowVectorXd lag = moving.in.margins.position.row(0) - without.in.margins.position.row(0);
+    for (int j = 0; j + 1 < Np; ++j) ASSERT_LE(lag(j), last(j + 1) + 1e-12) << k;
+    ASSERT_LE(lag(Np - 1), last(Np - 1) + tp.lag_rate * kTs + 1e-12) << k;
+    last = lag;
+  }
+  EXPECT_NEAR(moving.margin.info().lag_time, tau, 1e-12);
+  EXPECT_NEAR(fixed.margin.info().lag_time, tau, 1e-12);
+  EXPECT_EQ(without.margin.info().lag_time, 0.0);
+  for (int j = 0; j < Np; ++j) EXPECT_NEAR(last(j), tp.gain * tau * -v, 1e-12) << j;
+  EXPECT_TRUE(fixed.in.margins.position.row(0).isApprox(without.in.margins.position.row(0), 0.0));
+  EXPECT_GT(without.margin.info().position.x(), 0.0);  // the envelope's margin, the same in all three
+}
+
 TEST(TrackingMargin, NoMarginWhereNoBoundIsNear) {
   mpic::TrackingMarginParameters tp;
   Stage s(tp, 0.1);  // the wall 9 cm ahead of the command
