@@ -87,6 +87,15 @@ double at(const M& m, Eigen::Index r, Eigen::Index k, double free) {
   return m.cols() == 0 ? free : m(r, std::min<Eigen::Index>(k, m.cols() - 1));
 }
 
+/// Whether row r of a per-cycle field takes more than one value over the preview (a level that moves; else it has no
+/// lag margin, and none planned from before: the plan is all zeros, skipped).
+template <typename M>
+bool moves(const M& m, Eigen::Index r) {
+  for (Eigen::Index k = 1; k < m.cols(); ++k)
+    if (m(r, k) != m(r, 0)) return true;
+  return false;
+}
+
 /// How far `x` is inside axis i's levels, at step 1 and at step `last` + 1 (the nearer of the four).
 double axisClearance(const Eigen::Matrix3Xd& lower, const Eigen::Matrix3Xd& upper, int i, double x, int last) {
   return std::min({at(upper, i, 0, kInf) - x, x - at(lower, i, 0, -kInf), at(upper, i, last, kInf) - x,
@@ -149,7 +158,7 @@ void TrackingMargin::axes(const TrackingSample& sample, const Eigen::Vector3d& e
     const bool near_p = tp.position && axisClearance(lim.position_lower, lim.position_upper, i, p_c[i], last) < tp.near;
     info_.position[i] = plan(yielded(target(env_p_[i], tp.position_floor, tp.position_cap), force), near_p,
                              tp.position_rate, last_p_.row(i), out.position.row(i));
-    if (tp.lag) {
+    if (tp.lag && (moves(lim.position_upper, i) || moves(lim.position_lower, i) || !lag_p_.row(i).isZero(0.0))) {
       // The levels' inward speed at each step of the preview (between steps k and k+1; the last step keeps the one
       // before it), the faster of the two: the margin is the axis' one, on both levels.
       const auto lag = [&](int k) {
@@ -187,7 +196,7 @@ double TrackingMargin::halfspaces(const HalfSpaceRows& rows, const TrackingSampl
     const double goal = target(rows.env[h], rows.floor, rows.cap);
     const bool near = rows.on && clearance < rows.near;
     double first = plan(position ? yielded(goal, force) : goal, near, rows.rate, rows.last.row(h), rows.to.row(h));
-    if (position && params_.lag) {
+    if (position && params_.lag && (moves(rows.offsets, h) || !lag_h_.row(h).isZero(0.0))) {
       const auto lag = [&](int k) {  // the level's inward speed between steps, as the axes'
         const Eigen::Index a = std::max(0, std::min(k, Np_ - 2)), b = std::min<Eigen::Index>(a + 1, Np_ - 1);
         const double fall = at(rows.offsets, h, a, kInf) - at(rows.offsets, h, b, kInf);
