@@ -228,9 +228,11 @@ void TrackingMargin::update(const TrackingSample& sample, double configured_spee
   }
   const Eigen::Vector3d &p_c = sample.command.p, &v_c = sample.command.v;
   const Eigen::Vector3d e = sample.p_tcp - p_c, ev = sample.v_tcp - v_c;
-  if (tp.lag) {  // the lag time: the deviation against the command's velocity, fitted with forgetting
-    lag_ev_ = decay_ * lag_ev_ - e.dot(v_c);
-    lag_vv_ = decay_ * lag_vv_ + v_c.squaredNorm();
+  // The lag time: the deviation against the command's velocity, fitted with forgetting (a sample that is not finite
+  // is left out: it would stay in the sums).
+  if (const double ev_dot = e.dot(v_c), vv = v_c.squaredNorm(); tp.lag && std::isfinite(ev_dot) && std::isfinite(vv)) {
+    lag_ev_ = decay_ * lag_ev_ - ev_dot;
+    lag_vv_ = decay_ * lag_vv_ + vv;
     lag_ = lag_vv_ > 0.0 ? std::clamp(lag_ev_ / lag_vv_, 0.0, tp.lag_time_cap) : 0.0;
     info_.lag_time = lag_;
   }

@@ -231,6 +231,10 @@ TEST(TrackingMargin, AMovingLevelTakesTheArmsLagBehindAMovingCommand) {
   for (int j = 0; j < Np; ++j) EXPECT_NEAR(last(j), tp.gain * tau * -v, 1e-12) << j;
   EXPECT_TRUE(fixed.in.margins.position.row(0).isApprox(without.in.margins.position.row(0), 0.0));
   EXPECT_GT(without.margin.info().position.x(), 0.0);  // the envelope's margin, the same in all three
+  // A reading that is not finite is left out of the fit: the estimate stays.
+  moving.step(V3(std::nan(""), 0.0, 0.0));
+  moving.step(V3(-tau * v, 0.0, 0.0));
+  EXPECT_NEAR(moving.margin.info().lag_time, tau, 1e-12);
 }
 
 TEST(TrackingMargin, NoMarginWhereNoBoundIsNear) {
