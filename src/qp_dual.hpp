@@ -76,7 +76,7 @@ class DualActiveSet final : public QpSolver {
 
   bool startAtLowerBounds(int begin) override;
 
-  double leastChangeWork() const override { return n_ * 5.0 * n_ + 4.0 * m_; }  // iterationWork() at q = n/2
+  double leastChangeWork() const override { return changeWork(0.5 * n_); }  // max(n − q, q) is n/2 at the least
 
   void setWorkLimit(double multiply_adds) override { work_limit_ = multiply_adds; }
 
@@ -259,7 +259,9 @@ class DualActiveSet final : public QpSolver {
   /// The work of a kind of step (an iteration, a drop in a settle, a whole settle; its cost a StepCost), counted in
   /// multiply-adds from n, m and the active set's size q at its start (an add's rotations grow with n − q, a drop's
   /// with q). Before any step of a kind was measured, its rate is the calibration's (construction).
-  double iterationWork() const { return n_ * (2.0 * n_ + 6.0 * std::max(n_ - q_, q_)) + 4.0 * m_; }
+  double iterationWork() const { return changeWork(std::max(n_ - q_, q_)); }
+  /// An iteration's work where its rotations span `wider` columns (the larger of n − q and q).
+  double changeWork(double wider) const { return n_ * (2.0 * n_ + 6.0 * wider) + 4.0 * m_; }
   double dropWork() const { return n_ * (8.0 * q_ + 1.0) + 2.0 * q_ * q_; }
   double settleWork() const { return n_ * (2.0 * n_ + 3.0 * q_) + q_ * q_ + m_; }
   double refreshWork() const { return n_ * (n_ + q_ * (3.0 * n_ + 1.0)); }

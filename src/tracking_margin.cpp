@@ -35,8 +35,6 @@ TrackingMargin::TrackingMargin(const TrackingMarginParameters& params, const Con
   last_vh_.setZero(nv, Np);
   lag_p_.setZero(3, Np);
   lag_h_.setZero(nh, Np);
-  lag_now_p_.setZero(3, Np);
-  lag_now_h_.setZero(nh, Np);
 }
 
 void TrackingMargin::reset() {
@@ -167,8 +165,8 @@ void TrackingMargin::axes(const TrackingSample& sample, const Eigen::Vector3d& e
                      low = at(lim.position_lower, i, b, -kInf) - at(lim.position_lower, i, a, -kInf);
         return lagMargin(std::max(std::isfinite(up) ? up : 0.0, std::isfinite(low) ? low : 0.0) / period_);
       };
-      planSteps(lag, near_p, tp.lag_rate, lag_p_.row(i), lag_now_p_.row(i));
-      out.position.row(i) += lag_now_p_.row(i);
+      planSteps(lag, near_p, tp.lag_rate, lag_p_.row(i), lag_p_.row(i));
+      out.position.row(i) += lag_p_.row(i);
       info_.position[i] = out.position(i, 0);
     }
     const bool near_v =
@@ -202,8 +200,8 @@ double TrackingMargin::halfspaces(const HalfSpaceRows& rows, const TrackingSampl
         const double fall = at(rows.offsets, h, a, kInf) - at(rows.offsets, h, b, kInf);
         return std::isfinite(fall) ? lagMargin(fall / (norm * period_)) : 0.0;
       };
-      planSteps(lag, near, params_.lag_rate, lag_h_.row(h), lag_now_h_.row(h));
-      rows.to.row(h) += lag_now_h_.row(h);
+      planSteps(lag, near, params_.lag_rate, lag_h_.row(h), lag_h_.row(h));
+      rows.to.row(h) += lag_h_.row(h);
       first = rows.to(h, 0);
     }
     largest = std::max(largest, first);

@@ -111,7 +111,8 @@ class TrackingMargin {
   /// `rate` per step, into `out` (1 × Np); returns step 1's.
   template <typename Last, typename Out>
   double plan(double target, bool near, double rate, Last&& last, Out&& out) const;
-  /// The same with a target per step, target(k) for step k + 1.
+  /// The same with a target per step, target(k) for step k + 1; `out` may be `last` itself (step k reads step k + 1
+  /// before it is written).
   template <typename Target, typename Last, typename Out>
   double planSteps(Target&& target, bool near, double rate, Last&& last, Out&& out) const;
   using Plans = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
@@ -167,8 +168,7 @@ class TrackingMargin {
   // The margins planned last cycle, one row per constraint row (steps 1…Np): axes, half-spaces, velocity axes,
   // velocity half-spaces.
   Plans last_p_, last_h_, last_v_, last_vh_;
-  Plans lag_p_, lag_h_;  // the lag margins planned last cycle (axes, position half-spaces), and this cycle's
-  Plans lag_now_p_, lag_now_h_;
+  Plans lag_p_, lag_h_;  // the lag margins planned (axes, position half-spaces), each cycle over the last one's
   double speed_margin_ = 0.0;
   // How long each position row's arm has been held beyond its tightened level (hold_time), and the releases.
   Eigen::Vector3d held_p_ = Eigen::Vector3d::Zero();
