@@ -28,6 +28,7 @@ TrackingMargin::TrackingMargin(const TrackingMarginParameters& params, const Con
   env_h_.setZero(nh);
   env_vh_.setZero(nv);
   held_h_.setZero(nh);
+  pinned_h_.setZero(nh);
   locked_h_.setZero(nh);
   last_p_.setZero(3, Np);
   last_h_.setZero(nh, Np);
@@ -45,6 +46,8 @@ void TrackingMargin::reset() {
   env_s_ = 0.0;
   held_p_.setZero();
   held_h_.setZero();
+  pinned_p_.setZero();
+  pinned_h_.setZero();
   locked_p_.setZero();
   locked_h_.setZero();
   released_ = 0;
@@ -113,8 +116,18 @@ double TrackingMargin::lagMargin(double speed) const {
   return speed > 0.0 ? std::min(params_.gain * lag_ * speed, params_.position_cap) : 0.0;
 }
 
-double TrackingMargin::yielded(double margin, double force) const {
-  return std::max(0.0, margin - std::max(force, 0.0) / params_.yield_stiffness);
+bool TrackingMargin::pinned(double arm_clearance, double command_clearance) const {
+  return arm_clearance > -params_.yield_clearance &&
+         arm_clearance < params_.yield_clearance + (1.0 - kHeldShare) * std::max(command_clearance, 0.0);
+}
+
+bool TrackingMargin::yields(double& timer, bool pinned) const {
+  timer = pinned ? timer + period_ : 0.0;
+  return pinned && timer >= params_.yield_time;
+}
+
+double TrackingMargin::yielded(double margin, double force, bool pinned) const {
+  return pinned ? std::max(0.0, margin - std::max(force, 0.0) / params_.yield_stiffness) : margin;
 }
 
 template <typename Last>
@@ -151,10 +164,15 @@ void TrackingMargin::axes(const TrackingSample& sample, const Eigen::Vector3d& e
     const double above = x[i] - (at(lim.position_upper, i, 0, kInf) - m);
     const double below = at(lim.position_lower, i, 0, -kInf) + m - x[i];
     const double beyond = std::max(above, below), force = above >= below ? sample.f_ext[i] : -sample.f_ext[i];
+    // Pinned: the arm stays at the bound while the command keeps off it, now or over its plan.
+    const double level = above >= below ? at(lim.position_upper, i, 0, kInf) : at(lim.position_lower, i, 0, -kInf);
+    const double sign = above >= below ? 1.0 : -1.0;
+    const bool pin = yields(
+        pinned_p_[i], pinned(sign * (level - x[i]), std::max(sign * (level - p_c[i]), last_p_.row(i).maxCoeff())));
     if (learns(held_p_[i], locked_p_[i], beyond, force, m, env_p_[i], last_p_.row(i))) envelope(env_p_[i], e[i]);
     envelope(env_v_[i], ev[i]);
     const bool near_p = tp.position && axisClearance(lim.position_lower, lim.position_upper, i, p_c[i], last) < tp.near;
-    info_.position[i] = plan(yielded(target(env_p_[i], tp.position_floor, tp.position_cap), force), near_p,
+    info_.position[i] = plan(yielded(target(env_p_[i], tp.position_floor, tp.position_cap), force, pin), near_p,
                              tp.position_rate, last_p_.row(i), out.position.row(i));
     if (tp.lag && (moves(lim.position_upper, i) || moves(lim.position_lower, i) || !lag_p_.row(i).isZero(0.0))) {
       // The levels' inward speed at each step of the preview (between steps k and k+1; the last step keeps the one
@@ -187,13 +205,16 @@ double TrackingMargin::halfspaces(const HalfSpaceRows& rows, const TrackingSampl
     const Eigen::Vector3d n = rows.normals.col(h);
     const double norm = n.norm();
     const double m = rows.last(h, 0), level = at(rows.offsets, h, 0, kInf) / norm, force = n.dot(sample.f_ext) / norm;
-    if (!position || learns((*rows.held)[h], (*rows.locked)[h], n.dot(sample.p_tcp) / norm - (level - m), force, m,
-                            rows.env[h], rows.last.row(h)))
+    const double beyond = n.dot(sample.p_tcp) / norm - (level - m);
+    const bool pin = position && yields((*rows.pinned)[h],
+                                        pinned(level - n.dot(sample.p_tcp) / norm,
+                                               std::max(level - n.dot(rows.x) / norm, rows.last.row(h).maxCoeff())));
+    if (!position || learns((*rows.held)[h], (*rows.locked)[h], beyond, force, m, rows.env[h], rows.last.row(h)))
       envelope(rows.env[h], n.dot(rows.deviation) / norm);
     const double clearance = std::min(level, at(rows.offsets, h, Np_ - 1, kInf) / norm) - n.dot(rows.x) / norm;
     const double goal = target(rows.env[h], rows.floor, rows.cap);
     const bool near = rows.on && clearance < rows.near;
-    double first = plan(position ? yielded(goal, force) : goal, near, rows.rate, rows.last.row(h), rows.to.row(h));
+    double first = plan(position ? yielded(goal, force, pin) : goal, near, rows.rate, rows.last.row(h), rows.to.row(h));
     if (position && params_.lag && (moves(rows.offsets, h) || !lag_h_.row(h).isZero(0.0))) {
       const auto lag = [&](int k) {  // the level's inward speed between steps, as the axes'
         const Eigen::Index a = std::max(0, std::min(k, Np_ - 2)), b = std::min<Eigen::Index>(a + 1, Np_ - 1);
@@ -238,12 +259,12 @@ void TrackingMargin::update(const TrackingSample& sample, double configured_spee
   axes(sample, e, ev, lim, out);
   info_.halfspace =
       halfspaces({lim.halfspace_normals, lim.halfspace_offsets, p_c, e, tp.halfspaces, tp.near, tp.position_floor,
-                  tp.position_cap, tp.position_rate, env_h_, last_h_, out.halfspaces, &held_h_, &locked_h_},
+                  tp.position_cap, tp.position_rate, env_h_, last_h_, out.halfspaces, &held_h_, &locked_h_, &pinned_h_},
                  sample);
   info_.velocity_halfspace =
       halfspaces({lim.velocity_halfspace_normals, lim.velocity_halfspace_offsets, v_c, ev, tp.velocity_halfspaces,
                   tp.near_speed, tp.velocity_floor, tp.velocity_cap, tp.velocity_rate, env_vh_, last_vh_,
-                  out.velocity_halfspaces, nullptr, nullptr},
+                  out.velocity_halfspaces, nullptr, nullptr, nullptr},
                  sample);
   // The speed limit (a norm, so no plan over the horizon: the MPIC meets a lowered limit as fast as braking allows).
   envelope(env_s_, sample.v_tcp.norm() - v_c.norm());

@@ -27,35 +27,40 @@ namespace mpic {
 /// saw, so does the error (the paper's runs: a periodic stick-slip at the bound of ±0.2 mm, a lag of a few tenths of a
 /// millimetre at the corners). A new excitation larger than any recent one is not foreseen: it is learnt as it happens.
 struct TrackingMarginParameters {
-#define MPIC_TRACKING_MARGIN_FIELDS(F)                                                                               \
-  F(bool, enabled, true, Range{}, "", "tighten the MPIC's bounds by what the arm's tracking of the command misses")  \
-  F(double, gain, 1.5, Range::atLeast(0), "", "the margin: this times the envelope of the measured deviation")       \
-  F(double, decay_time, 2.0, Range::above(0), "s", "the envelope's time constant once the deviation shrinks")        \
-  F(double, position_floor, 0.0, Range::atLeast(0), "m", "the least margin of a position row near the command")      \
-  F(double, position_cap, 0.002, Range::atLeast(0), "m", "the largest margin of a position row")                     \
-  F(double, velocity_floor, 0.0, Range::atLeast(0), "m/s", "the least margin of a velocity row or the speed limit")  \
-  F(double, velocity_cap, 0.01, Range::atLeast(0), "m/s", "the largest margin of a velocity row or the speed limit") \
-  F(double, position_rate, 0.01, Range::above(0), "m/s", "a position margin grows at most this fast")                \
-  F(double, velocity_rate, 0.1, Range::above(0), "m/s²", "a velocity margin grows at most this fast")                \
-  F(double, near, 0.02, Range::atLeast(0), "m",                                                                      \
-    "a position row takes a margin while the command is within this of its level (at step 1 or Np)")                 \
-  F(double, near_speed, 0.05, Range::atLeast(0), "m/s", "a velocity row or the speed limit: the same, in speed")     \
-  F(double, hold_time, 0.1, Range::above(0), "s",                                                                    \
-    "a position row's arm beyond the command's tightened level by most of the margin, pushed outward by more than "  \
-    "hold_force, this long is held there: the margin is released")                                                   \
-  F(double, hold_force, 20.0, Range::atLeast(0), "N", "... the force along the outward normal that holds it")        \
-  F(double, yield_stiffness, 1e5, Range::above(0).orInf(), "N/m",                                                    \
-    "a position margin gives way to the force pushing the arm outward: less by force / this; inf: never")            \
-  F(bool, lag, true, Range{}, "",                                                                                    \
-    "a position level that moves inward over the preview takes, besides, the arm's lag behind a moving command: "    \
-    "gain × the estimated lag time × the level's inward speed at each step")                                         \
-  F(double, lag_time_cap, 0.05, Range::atLeast(0), "s", "the largest lag time the estimate takes")                   \
-  F(double, lag_rate, 0.02, Range::above(0), "m/s",                                                                  \
-    "the lag margin grows at most this fast (the command must follow it within its acceleration limit)")             \
-  F(bool, position, true, Range{}, "", "the axes' position bounds take a margin")                                    \
-  F(bool, halfspaces, true, Range{}, "", "the position half-spaces (walls, reach sphere, SSM keep-outs) take one")   \
-  F(bool, velocity, true, Range{}, "", "the axes' velocity bounds take one")                                         \
-  F(bool, velocity_halfspaces, true, Range{}, "", "the velocity half-spaces (PFL's row) take one")                   \
+#define MPIC_TRACKING_MARGIN_FIELDS(F)                                                                                 \
+  F(bool, enabled, true, Range{}, "", "tighten the MPIC's bounds by what the arm's tracking of the command misses")    \
+  F(double, gain, 1.5, Range::atLeast(0), "", "the margin: this times the envelope of the measured deviation")         \
+  F(double, decay_time, 2.0, Range::above(0), "s", "the envelope's time constant once the deviation shrinks")          \
+  F(double, position_floor, 0.0, Range::atLeast(0), "m", "the least margin of a position row near the command")        \
+  F(double, position_cap, 0.002, Range::atLeast(0), "m", "the largest margin of a position row")                       \
+  F(double, velocity_floor, 0.0, Range::atLeast(0), "m/s", "the least margin of a velocity row or the speed limit")    \
+  F(double, velocity_cap, 0.01, Range::atLeast(0), "m/s", "the largest margin of a velocity row or the speed limit")   \
+  F(double, position_rate, 0.01, Range::above(0), "m/s", "a position margin grows at most this fast")                  \
+  F(double, velocity_rate, 0.1, Range::above(0), "m/s²", "a velocity margin grows at most this fast")                  \
+  F(double, near, 0.02, Range::atLeast(0), "m",                                                                        \
+    "a position row takes a margin while the command is within this of its level (at step 1 or Np)")                   \
+  F(double, near_speed, 0.05, Range::atLeast(0), "m/s", "a velocity row or the speed limit: the same, in speed")       \
+  F(double, hold_time, 0.1, Range::above(0), "s",                                                                      \
+    "a position row's arm beyond the command's tightened level by most of the margin, pushed outward by more than "    \
+    "hold_force, this long is held there: the margin is released")                                                     \
+  F(double, hold_force, 20.0, Range::atLeast(0), "N", "... the force along the outward normal that holds it")          \
+  F(double, yield_stiffness, 1e5, Range::above(0).orInf(), "N/m",                                                      \
+    "a position margin gives way to the force pushing the arm outward while the arm is pinned at the bound: less by "  \
+    "force / this; inf: never")                                                                                        \
+  F(double, yield_clearance, 1e-5, Range::atLeast(0), "m",                                                             \
+    "... pinned: the arm beyond the bound by less than this, and inside it by less than this plus a fifth of how far " \
+    "the command (or its planned margin) keeps off it")                                                                \
+  F(double, yield_time, 0.05, Range::atLeast(0), "s", "... for this long")                                             \
+  F(bool, lag, true, Range{}, "",                                                                                      \
+    "a position level that moves inward over the preview takes, besides, the arm's lag behind a moving command: "      \
+    "gain × the estimated lag time × the level's inward speed at each step")                                           \
+  F(double, lag_time_cap, 0.05, Range::atLeast(0), "s", "the largest lag time the estimate takes")                     \
+  F(double, lag_rate, 0.02, Range::above(0), "m/s",                                                                    \
+    "the lag margin grows at most this fast (the command must follow it within its acceleration limit)")               \
+  F(bool, position, true, Range{}, "", "the axes' position bounds take a margin")                                      \
+  F(bool, halfspaces, true, Range{}, "", "the position half-spaces (walls, reach sphere, SSM keep-outs) take one")     \
+  F(bool, velocity, true, Range{}, "", "the axes' velocity bounds take one")                                           \
+  F(bool, velocity_halfspaces, true, Range{}, "", "the velocity half-spaces (PFL's row) take one")                     \
   F(bool, speed, true, Range{}, "", "the speed limit takes one")
   MPIC_FIELDS(TrackingMarginParameters, MPIC_TRACKING_MARGIN_FIELDS)
   static constexpr const char* kDoc = "Constraint tightening by the arm's tracking error (the bound on the arm).";
@@ -120,10 +125,17 @@ class TrackingMargin {
   void envelope(double& env, double deviation) const;
   /// gain × envelope within [floor, cap].
   double target(double env, double floor, double cap) const;
-  /// A position margin given way to the force pushing the arm outward (yield_stiffness), never below 0: held against
-  /// an obstacle at the bound the command lies in it by no more than force / stiffness, which a tracker's observer
-  /// would wind up against however shallow.
-  double yielded(double margin, double force) const;
+  /// The arm is at the bound: beyond it by less than yield_clearance, inside it by less than yield_clearance plus
+  /// 1 − kHeldShare of how far the command keeps off it (`command_clearance`: the command's or its planned margin's).
+  /// Held there for yield_time, it does not follow the command away from the bound: something at the bound holds it.
+  bool pinned(double arm_clearance, double command_clearance) const;
+  /// A row's pin timer (`timer`) on with `pinned` this cycle: whether its margin yields (pinned for yield_time).
+  bool yields(double& timer, bool pinned) const;
+  /// A position margin given way to the force pushing the arm outward (yield_stiffness), never below 0, while the arm
+  /// is pinned (`pinned`: yields): held against an obstacle at the bound the command lies in it by no more than
+  /// force / stiffness, which a tracker's observer would wind up against however shallow. An arm that follows its
+  /// command under a push, or is pushed through the bound, keeps all of it.
+  double yielded(double margin, double force, bool pinned) const;
   /// A position row whose arm stays beyond the level the command keeps (`beyond`) by most of the margin, pushed
   /// outward by more than hold_force, for hold_time, is held: its margin is released (`last_plan` zeroed, `locked`
   /// set) until the arm has come off the level by as much. Returns whether the envelope learns this cycle.
@@ -146,6 +158,7 @@ class TrackingMargin {
     Eigen::MatrixXd& to;
     Eigen::VectorXd* held;
     Eigen::VectorXd* locked;
+    Eigen::VectorXd* pinned;
   };
   /// Their margins into rows.to; the largest at step 1.
   double halfspaces(const HalfSpaceRows& rows, const TrackingSample& sample);
@@ -173,6 +186,9 @@ class TrackingMargin {
   // How long each position row's arm has been held beyond its tightened level (hold_time), and the releases.
   Eigen::Vector3d held_p_ = Eigen::Vector3d::Zero();
   Eigen::VectorXd held_h_;
+  // How long each position row's arm has been pinned at the bound (yield_time).
+  Eigen::Vector3d pinned_p_ = Eigen::Vector3d::Zero();
+  Eigen::VectorXd pinned_h_;
   // After a release: the margin released (0: learning), until the arm has come off the level by as much.
   Eigen::Vector3d locked_p_ = Eigen::Vector3d::Zero();
   Eigen::VectorXd locked_h_;
