@@ -14,6 +14,7 @@ constexpr double kMaxEnvironment = 1e7;  // [N/m] and [N s/m]
 constexpr double kRebuildShare = 0.01;   // a model that moves by less leaves the Hessian as it is
 constexpr double kForceBraking = 0.9;    // a force beyond the limit is brought back braking at this share of the limit
 constexpr double kForceStep = 0.05;      // the share of the way to the force limit step k may go: k times this ...
+constexpr double kForceBackStep = 0.25;  // ... or this, back from beyond the limit ...
 constexpr double kForceShare = 0.5;      // ... up to this share
 }  // namespace
 
@@ -40,8 +41,9 @@ bool Mpic::applyEnvironment(const EnvironmentModel& env, bool& valid) {
     valid = false;
   }
   // The force levels: |f_0 − K_e (p_k − p_0)| <= f_0 + s_k (±F_max − f_0) along each axis with a model and a limit,
-  // s_k = min(k kForceStep, kForceShare) (forceLevel): here the full way, p_0 + (f_0 ± F_max) / K_e. Within the limit
-  // whenever f_0 is. The damper's part is left out of the rows: a plan that slows toward the contact only lowers it
+  // s_k = min(k kForceStep, kForceShare), back from beyond the limit kForceBackStep (forceLevel): here the full way,
+  // p_0 + (f_0 ± F_max) / K_e. Within the limit whenever f_0 is. The damper's part is left out of the rows: a plan that
+  // slows toward the contact only lowers it
   // (|v_k| <= |v_0| along the axis).
   const auto& limit = params_.constraints.force_limit;
   const bool set_before = force_lo_.array().isFinite().any() || force_hi_.array().isFinite().any();
@@ -61,10 +63,13 @@ double Mpic::forceLevel(int i, int step, bool upper) const {
   const double full = upper ? force_hi_[i] : force_lo_[i];
   if (!std::isfinite(full)) return full;
   // Step k goes the share s_k of the way: step 1's is one cycle's gain of a loop through the force measured late
-  // (filtered, the arm lagging the command), small; the whole way made the force chatter about the limit, and half
-  // of it at every step still did, every other cycle. The plan's end keeps half, and slows before the contact as far
-  // ahead as it did.
-  const double level = state_.p[i] + std::min(kForceStep * step, kForceShare) * (full - state_.p[i]);
+  // (filtered, the arm lagging the command). The whole way made the force chatter about the limit, and half of it at
+  // every step still did, every other cycle; so toward the limit step 1 goes a twentieth. Back from beyond it, a
+  // quarter: a contact too stiff to meet at speed within the limit (20 kN/m at 0.25 m/s) stays over it for less. The
+  // plan's end keeps half, and slows before the contact as far ahead as it did.
+  const bool beyond = upper ? full < state_.p[i] : full > state_.p[i];
+  const double level =
+      state_.p[i] + std::min((beyond ? kForceBackStep : kForceStep) * step, kForceShare) * (full - state_.p[i]);
   if (!std::isfinite(brake_accel_)) return level;
   // Where braking along the axis at a share of the acceleration limit takes p_c by step k: the level never asks for
   // more (a level ahead of it is the force limit's own).

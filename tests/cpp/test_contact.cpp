@@ -146,11 +146,13 @@ TEST(MpicContact, TheForceRowsHoldOnThePlanEveryBackend) {
       double worst = -mpic::kInf, beyond = 0.0;
       for (int k = 0; k < p.Np; ++k) {
         // The rows' force: the measured one less the spring's from p_0 (the damper's part left to the plan), within
-        // a share of the way from the measured force to ±30 N that grows by a twentieth per step up to half (step 1:
-        // 5 %, step 10 on: 50 %); so within ±30 N whenever the measured force is.
+        // a share of the way from the measured force to ±30 N that grows per step up to half: by a twentieth toward
+        // the limit, by a quarter back from beyond it (step 1: 5 % / 25 %, half from step 10 / 2 on); so within ±30 N
+        // whenever the measured force is.
         const double f0 = in.f_ext[0], f = f0 - in.environment.stiffness[0] * (out.planned_p(0, k) - p0[0]);
-        const double share = std::min(0.05 * (k + 1), 0.5);
-        worst = std::max(worst, std::abs(f - (1.0 - share) * f0) - share * 30.0);
+        const auto share = [k](bool back) { return std::min((back ? 0.25 : 0.05) * (k + 1), 0.5); };
+        const double up = f0 + share(f0 > 30.0) * (30.0 - f0), down = f0 + share(f0 < -30.0) * (-30.0 - f0);
+        worst = std::max({worst, f - up, down - f});
         if (std::abs(f0) <= 30.0) beyond = std::max(beyond, std::abs(f) - 30.0);
       }
       EXPECT_LE(worst, 1e-6) << mpic::toString(backend) << " cycle " << c;
@@ -163,9 +165,9 @@ TEST(MpicContact, TheForceRowsHoldOnThePlanEveryBackend) {
 }
 
 TEST(MpicContact, ForceBeyondTheLimitIsBroughtBackWithinTheAccelerationLimit) {
-  // 35 N into a 5 kN/m contact with a 30 N limit, from rest: the rows take half the excess back by step 10 (a level
-  // 0.5 mm behind the command; at step 1 a twentieth of it). The hard problem stays feasible (braking at 90 % of the
-  // limit reaches it), and the plan's force is within 35 − 2.5 N by step Np.
+  // 35 N into a 5 kN/m contact with a 30 N limit, from rest: the rows take half the excess back by step 2 (a level
+  // 0.5 mm behind the command; at step 1 a quarter of it), where braking at 90 % of the acceleration limit reaches it.
+  // The hard problem stays feasible, and the plan's force is within 35 − 2.5 N by step Np.
   for (const auto backend : kBackends) {
     mpic::MpicParameters p;
     p.solver.backend = backend;
