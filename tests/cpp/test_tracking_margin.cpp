@@ -160,8 +160,13 @@ struct Stage {
   mpic::MpicInput in{mpic::kDefaultHorizon};
   mpic::CartesianCommand command;
   V3 force = V3::Zero();  // the measured force at the TCP
-  explicit Stage(const mpic::TrackingMarginParameters& params, double x_max = 0.01) : tp(params) {
-    c.position_upper = V3(x_max, mpic::kInf, mpic::kInf);
+  // The wall as an axis bound, or as the half-space 2x <= 2 x_max (a normal not of unit length).
+  explicit Stage(const mpic::TrackingMarginParameters& params, double x_max = 0.01, bool halfspace = false)
+      : tp(params) {
+    if (halfspace)
+      c.halfspaces.push_back({V3(2.0, 0.0, 0.0), 2.0 * x_max});
+    else
+      c.position_upper = V3(x_max, mpic::kInf, mpic::kInf);
     c.speed_limit = 0.25;
     margin = mpic::TrackingMargin(tp, c, mpic::kDefaultHorizon, kTs);
     in.limits.assign(c, mpic::kDefaultHorizon);
@@ -314,35 +319,43 @@ TEST(TrackingMargin, AnArmHeldBeyondTheTightenedLevelReleasesTheMargin) {
 }
 
 TEST(TrackingMargin, AMarginGivesWayToTheForceOnlyWhereTheArmIsPinnedAtTheBound) {
-  // A lag of 0.2 mm learnt (margin 0.3 mm), then a 10 N push outward along the wall's normal.
-  mpic::TrackingMarginParameters tp;
-  Stage s(tp);
-  for (int k = 0; k < 500; ++k) s.step(V3(-2e-4, 0.0, 0.0));
-  EXPECT_NEAR(s.margin.info().position.x(), 3e-4, 1e-12);
-  s.force = V3(10.0, 0.0, 0.0);
-  // An arm that follows its command under the push keeps the whole margin: it is what keeps the arm inside.
-  for (int k = 0; k < 200; ++k) s.step(V3(-2e-4, 0.0, 0.0));
-  EXPECT_NEAR(s.margin.info().position.x(), 3e-4, 1e-12);
-  // An arm pushed through the bound (0.1 mm beyond it) is not held by anything at the bound: the margin stays.
-  for (int k = 0; k < 200; ++k) s.step(V3(0.0101 - s.command.p.x(), 0.0, 0.0));
-  EXPECT_NEAR(s.margin.info().position.x(), 3e-4, 1e-12);
-  // Pinned at the bound (on a surface there) while the command keeps 0.5 mm off it: after yield_time the margin is
-  // less by 10 N / yield_stiffness, and stays so while the arm is pinned.
-  const V3 at_bound(0.01 - s.command.p.x(), 0.0, 0.0);
-  int cycles = 0;
-  for (; (cycles + 1) * kTs < tp.yield_time - 0.5 * kTs; ++cycles) {  // the timer short of yield_time
-    s.step(at_bound);
-    EXPECT_NEAR(s.margin.info().position.x(), 3e-4, 1e-12) << "cycle " << cycles;
+  // A lag of 0.2 mm learnt (margin 0.3 mm), then a 10 N push outward along the wall's normal; the wall an axis bound
+  // and a half-space alike.
+  for (const bool halfspace : {false, true}) {
+    SCOPED_TRACE(halfspace ? "half-space" : "axis");
+    mpic::TrackingMarginParameters tp;
+    Stage s(tp, 0.01, halfspace);
+    const auto margin = [&s, halfspace] {
+      return halfspace ? s.margin.info().halfspace : s.margin.info().position.x();
+    };
+    for (int k = 0; k < 500; ++k) s.step(V3(-2e-4, 0.0, 0.0));
+    EXPECT_NEAR(margin(), 3e-4, 1e-12);
+    s.force = V3(10.0, 0.0, 0.0);
+    // An arm that follows its command under the push keeps the whole margin: it is what keeps the arm inside.
+    for (int k = 0; k < 200; ++k) s.step(V3(-2e-4, 0.0, 0.0));
+    EXPECT_NEAR(margin(), 3e-4, 1e-12);
+    // An arm pushed through the bound (0.1 mm beyond it) is not held by anything at the bound: the margin stays.
+    for (int k = 0; k < 200; ++k) s.step(V3(0.0101 - s.command.p.x(), 0.0, 0.0));
+    EXPECT_NEAR(margin(), 3e-4, 1e-12);
+    // Pinned at the bound (on a surface there) while the command keeps 0.5 mm off it: after yield_time the margin
+    // is less by 10 N / yield_stiffness, and stays so while the arm is pinned.
+    const V3 at_bound(0.01 - s.command.p.x(), 0.0, 0.0);
+    int cycles = 0;
+    for (; (cycles + 1) * kTs < tp.yield_time - 0.5 * kTs; ++cycles) {  // the timer short of yield_time
+      s.step(at_bound);
+      EXPECT_NEAR(margin(), 3e-4, 1e-12) << "cycle " << cycles;
+    }
+    EXPECT_EQ(cycles, 24);
+    for (int k = 0; k < 200; ++k) s.step(at_bound);
+    EXPECT_NEAR(margin(), 3e-4 - 10.0 / tp.yield_stiffness, 1e-12);
+    EXPECT_EQ(s.margin.released(), 0);  // 10 N is below hold_force: yielded, not released
+    // A push inward takes nothing away: the margin grows back at its rate.
+    s.force = V3(-10.0, 0.0, 0.0);
+    for (int k = 0; k < 100; ++k) s.step(V3(-2e-4, 0.0, 0.0));
+    EXPECT_NEAR(margin(), 3e-4, 1e-12);
   }
-  EXPECT_EQ(cycles, 24);
-  for (int k = 0; k < 200; ++k) s.step(at_bound);
-  EXPECT_NEAR(s.margin.info().position.x(), 3e-4 - 10.0 / tp.yield_stiffness, 1e-12);
-  EXPECT_EQ(s.margin.released(), 0);  // 10 N is below hold_force: yielded, not released
-  // A push inward takes nothing away: the margin grows back at its rate.
-  s.force = V3(-10.0, 0.0, 0.0);
-  for (int k = 0; k < 100; ++k) s.step(V3(-2e-4, 0.0, 0.0));
-  EXPECT_NEAR(s.margin.info().position.x(), 3e-4, 1e-12);
   // With yield_time 0 the pinned arm's margin gives way at once.
+  mpic::TrackingMarginParameters tp;
   tp.yield_time = 0.0;
   Stage at_once(tp);
   for (int k = 0; k < 500; ++k) at_once.step(V3(-2e-4, 0.0, 0.0));
