@@ -43,8 +43,7 @@ bool Mpic::applyEnvironment(const EnvironmentModel& env, bool& valid) {
   // The force levels: |f_0 − K_e (p_k − p_0)| <= f_0 + s_k (±F_max − f_0) along each axis with a model and a limit,
   // s_k = min(k kForceStep, kForceShare), back from beyond the limit kForceBackStep (forceLevel): here the full way,
   // p_0 + (f_0 ± F_max) / K_e. Within the limit whenever f_0 is. The damper's part is left out of the rows: a plan that
-  // slows toward the contact only lowers it
-  // (|v_k| <= |v_0| along the axis).
+  // slows toward the contact only lowers it (|v_k| <= |v_0| along the axis).
   const auto& limit = params_.constraints.force_limit;
   const bool set_before = force_lo_.array().isFinite().any() || force_hi_.array().isFinite().any();
   for (int i = 0; i < 3; ++i) {
@@ -66,7 +65,7 @@ double Mpic::forceLevel(int i, int step, bool upper) const {
   // (filtered, the arm lagging the command). The whole way made the force chatter about the limit, and half of it at
   // every step still did, every other cycle; so toward the limit step 1 goes a twentieth. Back from beyond it, a
   // quarter: a contact too stiff to meet at speed within the limit (20 kN/m at 0.25 m/s) stays over it for less. The
-  // plan's end keeps half, and slows before the contact as far ahead as it did.
+  // plan's end keeps half the way, so the plan still slows before the contact from Np steps ahead.
   const bool beyond = upper ? full < state_.p[i] : full > state_.p[i];
   const double level =
       state_.p[i] + std::min((beyond ? kForceBackStep : kForceStep) * step, kForceShare) * (full - state_.p[i]);

@@ -408,9 +408,9 @@ class Mpic {
   Eigen::Vector3d env_k_ = Eigen::Vector3d::Zero(), env_d_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d force_lo_ = Eigen::Vector3d::Constant(-kInf), force_hi_ = Eigen::Vector3d::Constant(kInf);
   /// The contact-force level of axis i at step k (upper or lower): the share min(k / 20, 1/2) of the way from p_0 to
-  /// the level of the limit. A force beyond the limit now need not be back within it at step 1 (the hard problem would
-  /// be infeasible, the soft one brake at the acceleration limit and chatter), only as fast as braking at 90 % of the
-  /// acceleration limit from p_0, v_0 brings it back.
+  /// the level of the limit (back from beyond it min(k / 4, 1/2)). A force beyond the limit now need not be back within
+  /// it at step 1 (the hard problem would be infeasible, the soft one brake at the acceleration limit and chatter),
+  /// only as fast as braking at 90 % of the acceleration limit from p_0, v_0 brings it back.
   double forceLevel(int i, int step, bool upper) const;
   bool force_moved_ = false;        // a contact-force level is set, or was last cycle: the position rows to rewrite
   mutable Eigen::VectorXd hess_r_;  // hessianTimes' T x

@@ -22,7 +22,9 @@ namespace mpic {
 /// force pushing it outward by more than hold_force, for hold_time, is held there (by a surface, by a push it cannot
 /// move against; meanwhile, pressed there by a quarter of that, it teaches the envelope nothing): holding the command
 /// off would only wind the tracker up against it, so that row's margin is released, and learnt again once the arm has
-/// come off the level by as much. Why it bounds the error: the tracker (ADRC) rejects what it can and leaves an error
+/// come off the level by as much. A row whose arm is pinned at the bound (at it while the command keeps off, for
+/// yield_time) gives way to the outward force by force / yield_stiffness; an arm that follows its command under a push
+/// keeps the whole margin. Why it bounds the error: the tracker (ADRC) rejects what it can and leaves an error
 /// set by the command's motion, the force and the plant's friction; while these stay within what the envelope's memory
 /// saw, so does the error (the paper's runs: a periodic stick-slip at the bound of ±0.2 mm, a lag of a few tenths of a
 /// millimetre at the corners). A new excitation larger than any recent one is not foreseen: it is learnt as it happens.
