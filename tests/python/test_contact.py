@@ -4,7 +4,7 @@ changed without a contact."""
 from __future__ import annotations
 
 import numpy as np
-from mpic.report.contact import contact_metrics, contact_section
+from mpic.report.contact import contact_metrics, contact_section, contact_sweep_section
 from mpic.report.plots import plot_contact
 from mpic.sim.runner import run
 from mpic.sim.scenario import load_scenario
@@ -31,6 +31,11 @@ def test_the_force_limit_on_the_predicted_force_lowers_the_peak(tmp_path):
     plot_contact({"mpic": model.log}, "contact", tmp_path / "contact.png")
     assert (tmp_path / "contact.png").stat().st_size > 0
     assert any("contact_hand" in line or "hand" in line for line in contact_section({"hand": {"model": m}}))
+    # The sweep's row: the stopping force v²/(2a) · k = 0.2² / 20 · 5000 N, the peaks and shares held → default.
+    a = {"acceleration_limit": 10.0}
+    sweep = contact_sweep_section({(5000.0, 0.2): {"held": {**c, **a}, "default": {**m, **a}}})
+    row = next(line for line in sweep if line.startswith("| 5 kN/m, 0.2 m/s |"))
+    assert row.startswith(f"| 5 kN/m, 0.2 m/s | 10.0 | {c['peak_after_20ms_n']:.1f} → {m['peak_after_20ms_n']:.1f} |")
 
 
 def test_without_a_contact_the_controller_is_unchanged():

@@ -27,6 +27,11 @@ MODES = {"constant": ["controller.contact.enabled=false", *NO_TANK],
          "model": ["controller.mpic.constraints.force_limit=[.inf, .inf, .inf]", *NO_TANK],
          "model + limit": NO_TANK,
          "model + limit + tank": []}
+# Hands of other stiffnesses met at other speeds (each run short, --quick's): the force held constant over the horizon
+# against the default (the model, the limit, the tank).
+SWEEP_STIFFNESS = (2000.0, 5000.0, 10000.0, 20000.0)  # [N/m]
+SWEEP_SPEED = (0.1, 0.25)  # [m/s]
+SWEEP_MODES = {"held": ["controller.contact.enabled=false"], "default": []}
 SETTLE_S = 0.02  # the impact's first milliseconds are physics
 SETTLED_S = 0.5  # the settled force: its mean over the run's last half second
 
@@ -73,6 +78,52 @@ def run_contact(out: Path, quick: bool, workers: int | None = None, progress=Non
                                        progress):
         results.setdefault(label, {})[mode] = metrics
     return results
+
+
+def _sweep_one(job):
+    k, v, mode, out = job
+    scenario = load_scenario("contact_hand", quick=True, overrides=[f"plant.obstacle.stiffness={k:g}",
+                                                                    f"task.path.v_max={v:g}", *SWEEP_MODES[mode]])
+    result = run(scenario, "mpic")
+    result.save(Path(out) / "contact_sweep" / f"hand_{k:g}_{v:g}" / mode)
+    metrics = contact_metrics(result.log, k)
+    metrics["acceleration_limit"] = float(scenario.controller_parameters().mpic.constraints.acceleration_limit)
+    return k, v, mode, metrics
+
+
+def run_contact_sweep(out: Path, workers: int | None = None, progress=None) -> dict:
+    """Every hand of SWEEP_STIFFNESS x SWEEP_SPEED in each mode of SWEEP_MODES: {(stiffness, speed): {mode: metrics}}
+    (logs under out/contact_sweep)."""
+    jobs = [(k, v, mode, str(out)) for k in SWEEP_STIFFNESS for v in SWEEP_SPEED for mode in SWEEP_MODES]
+    results: dict = {}
+    for k, v, mode, metrics in pooled(_sweep_one, jobs, "contacts swept", lambda r: f"{r[0]:g} N/m {r[1]:g} m/s",
+                                      workers, progress):
+        results.setdefault((k, v), {})[mode] = metrics
+    return results
+
+
+def contact_sweep_section(results: dict) -> list[str]:
+    """The sweep's table: per hand, the peak after the first 20 ms and the share of the cycles over F + 10 %, with the
+    force held and with the default."""
+    lines = ["", "Hands of other stiffnesses and speeds (`contact_hand --quick` with `plant.obstacle.stiffness` and "
+             "`task.path.v_max`; logs under contact_sweep/): *held*, the force held constant over the horizon "
+             "(`controller.contact.enabled=false`); *default*, the model, the 40 N limit and the tank. Both with the "
+             "tank. *Stopping force*: v²/(2a) · k, a spring's force after braking from the contact's speed v at the "
+             "acceleration limit a once in contact: a rough gauge of how hard the contact is to meet within the limit "
+             "(the plate's give makes the real one smaller).",
+             "", "| hand | stopping force [N] | peak after 20 ms, held → default [N] | cycles > F + 10 %, held → "
+             "default |", "|---|---|---|---|"]
+    for (k, v), modes in sorted(results.items()):
+        held, default = modes.get("held", {}), modes.get("default", {})
+        if not (held.get("contact") and default.get("contact")):
+            lines.append(f"| {k / 1000:g} kN/m, {v:g} m/s | | no contact | |")
+            continue
+        accel = default["acceleration_limit"]
+        stop = _n(v * v / (2.0 * accel) * k) if np.isfinite(accel) else "-"
+        lines.append(f"| {k / 1000:g} kN/m, {v:g} m/s | {stop} | {_n(held['peak_after_20ms_n'])} → "
+                     f"{_n(default['peak_after_20ms_n'])} | {100 * held['cycles_over_limit_10pct']:.1f} % → "
+                     f"{100 * default['cycles_over_limit_10pct']:.1f} % |")
+    return lines
 
 
 def _n(x, digits: int = 1) -> str:

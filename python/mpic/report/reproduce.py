@@ -329,11 +329,15 @@ def reproduce(out: Path, quick: bool = False, progress=None, names: list[str] | 
         margin_results = run_margin(out, quick, progress=progress)
         arm_lines += margin_section(margin_results)
         (out / "margin" / "summary.json").write_text(json.dumps(margin_results, indent=2))
-        from mpic.report.contact import contact_section, run_contact
+        from mpic.report.contact import contact_section, contact_sweep_section, run_contact, run_contact_sweep
 
         contact_results = run_contact(out, quick, progress=progress)
         arm_lines += contact_section(contact_results)
         (out / "contact" / "summary.json").write_text(json.dumps(contact_results, indent=2))
+        sweep = run_contact_sweep(out, progress=progress)
+        arm_lines += contact_sweep_section(sweep)
+        (out / "contact_sweep" / "summary.json").write_text(
+            json.dumps({f"{k:g} N/m, {v:g} m/s": m for (k, v), m in sweep.items()}, indent=2))
         from mpic.report.passivity import passivity_section, run_passivity
 
         passivity_results = run_passivity(out, quick, progress=progress)
