@@ -109,8 +109,7 @@ def contact_sweep_section(results: dict) -> list[str]:
              "`task.path.v_max`; logs under contact_sweep/): *held*, the force held constant over the horizon "
              "(`controller.contact.enabled=false`); *default*, the model, the 40 N limit and the tank. Both with the "
              "tank. *Stopping force*: v²/(2a) · k, a spring's force after braking from the contact's speed v at the "
-             "acceleration limit a once in contact: a rough gauge of how hard the contact is to meet within the limit "
-             "(the plate's give makes the real one smaller).",
+             "acceleration limit a once in contact: a rough gauge of how hard the contact is to meet within the limit.",
              "", "| hand | stopping force [N] | peak after 20 ms, held → default [N] | cycles > F + 10 %, held → "
              "default |", "|---|---|---|---|"]
     for (k, v), modes in sorted(results.items()):
