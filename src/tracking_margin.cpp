@@ -161,12 +161,12 @@ void TrackingMargin::axes(const TrackingSample& sample, const Eigen::Vector3d& e
     // One margin for both levels, near while either level is. The side the arm is nearer to (beyond the level the
     // command kept by `beyond`), and the force along its outward normal.
     const double m = last_p_(i, 0);
-    const double above = x[i] - (at(lim.position_upper, i, 0, kInf) - m);
-    const double below = at(lim.position_lower, i, 0, -kInf) + m - x[i];
-    const double beyond = std::max(above, below), force = above >= below ? sample.f_ext[i] : -sample.f_ext[i];
+    const double upper = at(lim.position_upper, i, 0, kInf), lower = at(lim.position_lower, i, 0, -kInf);
+    const double above = x[i] - (upper - m), below = lower + m - x[i];
+    const bool up = above >= below;
+    const double beyond = std::max(above, below), force = up ? sample.f_ext[i] : -sample.f_ext[i];
     // Pinned: the arm stays at the bound while the command keeps off it, now or over its plan.
-    const double level = above >= below ? at(lim.position_upper, i, 0, kInf) : at(lim.position_lower, i, 0, -kInf);
-    const double sign = above >= below ? 1.0 : -1.0;
+    const double level = up ? upper : lower, sign = up ? 1.0 : -1.0;
     const bool pin = yields(
         pinned_p_[i], pinned(sign * (level - x[i]), std::max(sign * (level - p_c[i]), last_p_.row(i).maxCoeff())));
     if (learns(held_p_[i], locked_p_[i], beyond, force, m, env_p_[i], last_p_.row(i))) envelope(env_p_[i], e[i]);
@@ -205,10 +205,10 @@ double TrackingMargin::halfspaces(const HalfSpaceRows& rows, const TrackingSampl
     const Eigen::Vector3d n = rows.normals.col(h);
     const double norm = n.norm();
     const double m = rows.last(h, 0), level = at(rows.offsets, h, 0, kInf) / norm, force = n.dot(sample.f_ext) / norm;
-    const double beyond = n.dot(sample.p_tcp) / norm - (level - m);
-    const bool pin = position && yields((*rows.pinned)[h],
-                                        pinned(level - n.dot(sample.p_tcp) / norm,
-                                               std::max(level - n.dot(rows.x) / norm, rows.last.row(h).maxCoeff())));
+    const double arm = n.dot(sample.p_tcp) / norm, beyond = arm - (level - m);
+    const bool pin =
+        position && yields((*rows.pinned)[h],
+                           pinned(level - arm, std::max(level - n.dot(rows.x) / norm, rows.last.row(h).maxCoeff())));
     if (!position || learns((*rows.held)[h], (*rows.locked)[h], beyond, force, m, rows.env[h], rows.last.row(h)))
       envelope(rows.env[h], n.dot(rows.deviation) / norm);
     const double clearance = std::min(level, at(rows.offsets, h, Np_ - 1, kInf) / norm) - n.dot(rows.x) / norm;
